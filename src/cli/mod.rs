@@ -1,0 +1,86 @@
+//! Argument parsing, dispatch and exit codes. Commands print what the library returns; they
+//! never compute results themselves.
+
+mod validate;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit code for success.
+pub const EXIT_OK: u8 = 0;
+/// Exit code when a design fails its requirements or is infeasible.
+pub const EXIT_FAILED: u8 = 1;
+/// Exit code for unusable input (a design file that does not validate, a bad argument).
+pub const EXIT_INPUT: u8 = 2;
+
+#[derive(Parser)]
+#[command(name = "chaosmask", version, about = "Design and verify observers that remove a chaotic mask from transmitted sensor data")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse and validate design files and print a summary of each.
+    Validate {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Print machine-readable JSON on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// An error that decides the exit code: input errors exit 2, everything else 1.
+pub struct Failure {
+    code: u8,
+    error: anyhow::Error,
+}
+
+impl Failure {
+    /// Unusable input (exit 2).
+    pub fn input(error: impl Into<anyhow::Error>) -> Self {
+        Self { code: EXIT_INPUT, error: error.into() }
+    }
+    /// A failed computation or requirement (exit 1).
+    pub fn failed(error: impl Into<anyhow::Error>) -> Self {
+        Self { code: EXIT_FAILED, error: error.into() }
+    }
+}
+
+/// Parses the command line, runs the command and maps the outcome to an exit code.
+pub fn run() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_INPUT } else { EXIT_OK };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Validate { designs, json } => validate::run(&designs, json),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(f) => {
+            eprintln!("error: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+/// Loads a design, mapping its error to an input failure.
+pub fn load_design(path: &std::path::Path) -> Result<chaosmask::design::Design, Failure> {
+    chaosmask::design::load(path).map_err(Failure::input)
+}
+
+/// Prints a value as pretty JSON on stdout.
+pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
+    let s = serde_json::to_string_pretty(value).map_err(Failure::failed)?;
+    println!("{s}");
+    Ok(())
+}

@@ -1,0 +1,49 @@
+//! `chaosmask validate DESIGN...`
+
+use super::{Failure, EXIT_OK, load_design, print_json};
+use chaosmask::system::{DesignSummary, summarize};
+use std::path::PathBuf;
+
+fn fmt_eigs(e: &[[f64; 2]]) -> String {
+    e.iter()
+        .map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn print_text(s: &DesignSummary) {
+    println!("{}: valid", s.name);
+    println!("  plant: nx = {}, nu = {}, ny = {}; mask: nxi = {}; extended n = {}", s.nx, s.nu, s.ny, s.nxi, s.nx + s.nxi);
+    println!("  eig(A)    = {}", fmt_eigs(&s.eig_a));
+    println!("  eig(Phi)  = {}", fmt_eigs(&s.eig_phi));
+    if let Some(e) = &s.eig_a_bk {
+        println!("  eig(A-BK) = {}", fmt_eigs(e));
+    }
+    for (i, p) in s.phi.iter().enumerate() {
+        println!("  phi[{}] = {p}", i + 1);
+    }
+    println!(
+        "  observability rank of (Abar, Cbar): {} of {}{}",
+        s.observability_rank,
+        s.nx + s.nxi,
+        if s.observable { "" } else { "  (NOT observable)" }
+    );
+    println!("  sha256: {}", s.sha256);
+}
+
+/// Validates every design; the first invalid file stops with exit code 2.
+pub fn run(paths: &[PathBuf], json: bool) -> Result<u8, Failure> {
+    let mut summaries = Vec::new();
+    for p in paths {
+        let d = load_design(p)?;
+        let s = summarize(&d).map_err(Failure::failed)?;
+        if !json {
+            print_text(&s);
+        }
+        summaries.push(s);
+    }
+    if json {
+        print_json(&summaries)?;
+    }
+    Ok(EXIT_OK)
+}

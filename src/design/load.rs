@@ -1,0 +1,493 @@
+//! Reading a design file into a validated [`Design`].
+
+use super::reader::{Item, Num, Table};
+use super::*;
+use crate::numerics::linalg::mat_from_rows;
+use crate::poly::{self, PolyMap};
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+/// Largest supported extended dimension `n = nxi + nx`.
+pub const MAX_STATES: usize = 200;
+/// Largest number of fixed simulation steps `t_end / dt` accepted.
+pub const MAX_SIM_STEPS: f64 = 2e7;
+/// Largest attractor integration span `transient + horizon` (s).
+const MAX_ATTRACTOR_SPAN: f64 = 1e6;
+
+const ROOT_KEYS: &[&str] = &[
+    "name", "description", "plant", "mask", "attractor", "scaling", "lmi", "observer",
+    "eavesdropper", "simulation", "attack", "check",
+];
+
+/// Reads, parses and validates the design file at `path`.
+pub fn load(path: &Path) -> Result<Design, DesignError> {
+    let bytes = std::fs::read(path).map_err(|source| DesignError::Io { file: path.to_path_buf(), source })?;
+    parse_design(&bytes, path)
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text.as_bytes()[..offset.min(text.len())];
+    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+    let col = before.iter().rev().take_while(|&&b| b != b'\n').count() + 1;
+    (line, col)
+}
+
+/// Parses and validates design-file contents; `path` is used in messages and as the source.
+pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
+    let sha256 = format!("{:x}", Sha256::digest(bytes));
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let ok = std::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or("");
+        let (line, column) = line_col(ok, ok.len());
+        DesignError::Syntax {
+            file: path.to_path_buf(),
+            line: Some(line),
+            column: Some(column),
+            message: format!("not valid UTF-8 at line {line}, column {column}"),
+        }
+    })?;
+    let root: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
+        let msg = e.message().trim().to_string();
+        let message = match (line, column) {
+            (Some(l), Some(c)) => format!("malformed TOML at line {l}, column {c}: {msg}"),
+            _ => format!("malformed TOML: {msg}"),
+        };
+        DesignError::Syntax { file: path.to_path_buf(), line, column, message }
+    })?;
+    let t = Table::root(path, &root);
+    let design = build(&t, Source { path: path.to_path_buf(), sha256 })?;
+    t.finish(ROOT_KEYS)?;
+    Ok(design)
+}
+
+fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
+    let name = t.req("name", "the design's name")?.as_str()?.to_string();
+    if name.trim().is_empty() {
+        return Err(t.err("name", "must not be empty"));
+    }
+    if name.len() > 200 {
+        return Err(t.err("name", "longer than 200 characters"));
+    }
+    let description = match t.get("description") {
+        Some(i) => i.as_str()?.to_string(),
+        None => String::new(),
+    };
+    let plant_t = t.table("plant")?.ok_or_else(|| t.err("plant", "missing (required: the plant's A, C)"))?;
+    let plant = plant(&plant_t)?;
+    let mask_t = t.table("mask")?.ok_or_else(|| t.err("mask", "missing (required: the chaotic mask)"))?;
+    let mask = mask(&mask_t, plant.ny())?;
+    let n = mask.nxi() + plant.nx();
+    if n > MAX_STATES {
+        return Err(t.err("mask", format!("nxi + nx = {n} exceeds the supported maximum of {MAX_STATES}")));
+    }
+
+    let attractor = match t.table("attractor")? {
+        Some(a) => attractor(&a)?,
+        None => AttractorSettings::default(),
+    };
+    let scaling = match t.table("scaling")? {
+        Some(s) => scaling(&s, &mask)?,
+        None => ScalingSpec::None,
+    };
+    let lmi = match t.table("lmi")? {
+        Some(l) => lmi(&l)?,
+        None => LmiSettings::default(),
+    };
+    let observer_gain = match t.table("observer")? {
+        Some(o) => {
+            let l = o.req("L", "the extended gain to verify")?;
+            let m = l.as_matrix_dims(n, plant.ny(), "nxi + nx x ny")?;
+            o.finish(&["L"])?;
+            Some(mat_from_rows(&m))
+        }
+        None => None,
+    };
+    let eavesdropper_gain = match t.table("eavesdropper")? {
+        Some(e) => {
+            let l = e.req("L", "the unprotected estimator's gain")?;
+            let m = l.as_matrix_dims(plant.nx(), plant.ny(), "nx x ny")?;
+            e.finish(&["L"])?;
+            Some(mat_from_rows(&m))
+        }
+        None => None,
+    };
+    let simulation = match t.table("simulation")? {
+        Some(s) => simulation(&s)?,
+        None => SimulationSettings::default(),
+    };
+    let attacks = match t.get("attack") {
+        Some(a) => attacks(&a, &plant, &simulation)?,
+        None => Vec::new(),
+    };
+    let check = match t.table("check")? {
+        Some(c) => check(&c)?,
+        None => CheckSpec::default(),
+    };
+    Ok(Design {
+        name,
+        description,
+        source,
+        plant,
+        mask,
+        attractor,
+        scaling,
+        lmi,
+        observer_gain,
+        eavesdropper_gain,
+        simulation,
+        attacks,
+        check,
+    })
+}
+
+fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
+    let a_item = t.req("A", "the state matrix, nx x nx")?;
+    let a = a_item.as_matrix()?;
+    let nx = a.len();
+    if a[0].len() != nx {
+        return Err(a_item.err(format!("expected a square matrix (nx x nx), found {} x {}", nx, a[0].len())));
+    }
+    let c_item = t.req("C", "the output matrix, ny x nx")?;
+    let c = c_item.as_matrix()?;
+    let ny = c.len();
+    let c = c_item.as_matrix_dims(ny, nx, "ny x nx")?;
+    let b = match t.get("B") {
+        Some(i) => {
+            let m = i.as_matrix()?;
+            let nu = m[0].len();
+            mat_from_rows(&i.as_matrix_dims(nx, nu, "nx x nu")?)
+        }
+        None => faer::Mat::zeros(nx, 0),
+    };
+    let nu = b.ncols();
+    let k = match t.get("K") {
+        Some(i) if nu == 0 => return Err(i.err("a feedback gain needs plant.B (the plant has no input)")),
+        Some(i) => mat_from_rows(&i.as_matrix_dims(nu, nx, "nu x nx")?),
+        None => faer::Mat::zeros(nu, nx),
+    };
+    let x0 = match t.get("x0") {
+        Some(i) => i.as_vector_len(nx, "nx")?,
+        None => vec![0.0; nx],
+    };
+    t.finish(&["A", "B", "C", "K", "x0"])?;
+    Ok(Plant { a: mat_from_rows(&a), b, c: mat_from_rows(&c), k, x0 })
+}
+
+fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    matches!(chars.next(), Some(c) if c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+fn mask(t: &Table<'_>, ny: usize) -> Result<Mask, DesignError> {
+    let states_item = t.req("states", "the mask's state names, e.g. [\"xi1\", \"xi2\", \"xi3\"]")?;
+    let states = states_item.as_string_array()?;
+    if states.is_empty() {
+        return Err(states_item.err("empty array: the mask needs at least one state"));
+    }
+    if states.len() > MAX_MATRIX_DIM {
+        return Err(states_item.err(format!("more than {MAX_MATRIX_DIM} states")));
+    }
+    for (i, s) in states.iter().enumerate() {
+        if !is_identifier(s) {
+            return Err(states_item.err_at(i, format!("'{s}' is not a name (letters, digits, '_', not starting with a digit)")));
+        }
+        if let Some(j) = states[..i].iter().position(|p| p == s) {
+            return Err(states_item.err_at(i, format!("duplicate state name '{s}' (also entry {})", j + 1)));
+        }
+    }
+    let nxi = states.len();
+    let phi_lin = t.req("Phi", "the linear part, nxi x nxi")?.as_matrix_dims(nxi, nxi, "nxi x nxi")?;
+    let phi_item = t.req("phi", "one polynomial expression per state")?;
+    let phi_source = phi_item.as_string_array()?;
+    if phi_source.len() != nxi {
+        return Err(phi_item.err(format!("expected {nxi} expressions (one per state), found {}", phi_source.len())));
+    }
+    let components = phi_source
+        .iter()
+        .enumerate()
+        .map(|(i, src)| {
+            poly::parse(src, &states).map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", truncate(src, 80))))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
+    let xi0 = t.req("xi0", "the mask's initial state")?.as_vector_len(nxi, "nxi")?;
+    t.finish(&["states", "Phi", "phi", "Lambda", "xi0"])?;
+    Ok(Mask {
+        states,
+        phi_linear: mat_from_rows(&phi_lin),
+        phi: PolyMap::new(components),
+        phi_source,
+        lambda: mat_from_rows(&lambda),
+        xi0,
+    })
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n { s.to_string() } else { format!("{}...", s.chars().take(n).collect::<String>()) }
+}
+
+fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
+    let d = AttractorSettings::default();
+    let s = AttractorSettings {
+        transient: t.num_or("transient", Num::NonNegative, d.transient)?,
+        horizon: t.num_or("horizon", Num::Positive, d.horizon)?,
+        margin: t.num_or("margin", Num::NonNegative, d.margin)?,
+        rtol: t.num_or("rtol", Num::Positive, d.rtol)?,
+        atol: t.num_or("atol", Num::Positive, d.atol)?,
+        divergence_bound: t.num_or("divergence_bound", Num::Positive, d.divergence_bound)?,
+    };
+    if s.transient + s.horizon > MAX_ATTRACTOR_SPAN {
+        return Err(t.err("horizon", format!("transient + horizon = {} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s", s.transient + s.horizon)));
+    }
+    if s.rtol < 1e-14 || s.atol < 1e-14 {
+        let key = if s.rtol < 1e-14 { "rtol" } else { "atol" };
+        return Err(t.err(key, "below 1e-14: unreachable in double precision"));
+    }
+    if s.margin > 10.0 {
+        return Err(t.err("margin", format!("{} means inflating the box {}-fold; margin is relative (0.05 = 5 %)", s.margin, 1.0 + s.margin)));
+    }
+    t.finish(&["transient", "horizon", "margin", "rtol", "atol", "divergence_bound"])?;
+    Ok(s)
+}
+
+fn coordinate(item: &Item<'_>, nxi: usize) -> Result<usize, DesignError> {
+    let c = item.as_usize()?;
+    if c == 0 || c > nxi {
+        return Err(item.err(format!("must be a mask state index between 1 and {nxi}, found {c}")));
+    }
+    Ok(c - 1)
+}
+
+const BETA_LIMIT: f64 = 1e8;
+
+fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
+    let nxi = mask.nxi();
+    let given: Vec<&str> = ["S", "beta", "search"].into_iter().filter(|k| t.has(k)).collect();
+    if given.len() > 1 {
+        return Err(t.err(given[1], format!("give only one of S, beta or search (found {})", given.join(" and "))));
+    }
+    let mode = match t.get("mode") {
+        Some(i) => match i.as_str()? {
+            "mask" => Some(ScalingMode::Mask),
+            "coordinates" => Some(ScalingMode::Coordinates),
+            other => return Err(i.err(format!("expected \"mask\" or \"coordinates\", found \"{other}\""))),
+        },
+        None => None,
+    };
+    let need_mode = || {
+        mode.ok_or_else(|| {
+            t.err("mode", "required with a scaling: \"mask\" (Lambda kept, the scaled system is a new mask) or \"coordinates\" (Lambda S^-1, the transmitted signal is unchanged)")
+        })
+    };
+    let spec = if let Some(i) = t.get("S") {
+        let s = i.as_vector_len(nxi, "nxi")?;
+        if let Some(k) = s.iter().position(|&v| v <= 0.0) {
+            return Err(i.err_at(k, format!("scaling entries must be positive, found {}", s[k])));
+        }
+        if let Some(k) = s.iter().position(|&v| !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&v)) {
+            return Err(i.err_at(k, format!("{} is outside the supported range [1e-8, 1e8]", s[k])));
+        }
+        ScalingSpec::Fixed { s, mode: need_mode()? }
+    } else if let Some(i) = t.get("beta") {
+        let beta = i.as_positive()?;
+        if !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&beta) {
+            return Err(i.err(format!("{beta} is outside the supported range [1e-8, 1e8]")));
+        }
+        let c = t.req("coordinate", "the mask state (1-based) divided by beta")?;
+        ScalingSpec::Beta { coordinate: coordinate(&c, nxi)?, beta, mode: need_mode()? }
+    } else if let Some(i) = t.get("search") {
+        let s = i.as_table()?;
+        let c = coordinate(&s.req("coordinate", "the mask state (1-based) divided by beta")?, nxi)?;
+        let lo_item = s.req("beta_min", "the lower end of the beta search")?;
+        let beta_min = lo_item.as_positive()?;
+        let hi_item = s.req("beta_max", "the upper end of the beta search")?;
+        let beta_max = hi_item.as_positive()?;
+        if beta_min >= beta_max {
+            return Err(hi_item.err(format!("beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}")));
+        }
+        if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
+            return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
+        }
+        let points = match s.get("points") {
+            Some(p) => {
+                let v = p.as_usize()?;
+                if !(3..=200).contains(&v) {
+                    return Err(p.err(format!("must be between 3 and 200, found {v}")));
+                }
+                v
+            }
+            None => 13,
+        };
+        s.finish(&["coordinate", "beta_min", "beta_max", "points"])?;
+        ScalingSpec::Search { coordinate: c, beta_min, beta_max, points, mode: need_mode()? }
+    } else {
+        if let Some(i) = t.get("coordinate") {
+            return Err(i.err("coordinate needs beta (or use search = { coordinate, beta_min, beta_max })"));
+        }
+        ScalingSpec::None
+    };
+    if let (ScalingSpec::Fixed { .. } | ScalingSpec::Search { .. }, Some(i)) = (&spec, t.get("coordinate")) {
+        return Err(i.err("coordinate belongs with beta (for search it goes inside search = { .. })"));
+    }
+    t.finish(&["S", "beta", "coordinate", "search", "mode"])?;
+    Ok(spec)
+}
+
+fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
+    let d = LmiSettings::default();
+    let eps = t.num_or("eps", Num::Positive, d.eps)?;
+    if eps > 1.0 {
+        return Err(t.err("eps", format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)")));
+    }
+    let form = match t.get("form") {
+        Some(i) => match i.as_str()? {
+            "paper" => LmiForm::Paper,
+            "structured" => LmiForm::Structured,
+            other => return Err(i.err(format!("expected \"paper\" or \"structured\", found \"{other}\""))),
+        },
+        None => d.form,
+    };
+    let objective = match t.get("objective") {
+        Some(i) => match i.as_str()? {
+            "feasibility" => Objective::Feasibility,
+            "min-gain" => Objective::MinGain,
+            other => return Err(i.err(format!("expected \"feasibility\" or \"min-gain\", found \"{other}\""))),
+        },
+        None => d.objective,
+    };
+    let decay_rate = t.num_or("decay_rate", Num::NonNegative, d.decay_rate)?;
+    t.finish(&["eps", "form", "objective", "decay_rate"])?;
+    Ok(LmiSettings { eps, form, objective, decay_rate })
+}
+
+fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
+    let d = SimulationSettings::default();
+    let t_end = t.num_or("t_end", Num::Positive, d.t_end)?;
+    let dt = t.num_or("dt", Num::Positive, d.dt)?;
+    if dt > t_end {
+        return Err(t.err("dt", format!("dt = {dt} s is larger than t_end = {t_end} s")));
+    }
+    if t_end / dt > MAX_SIM_STEPS {
+        return Err(t.err("dt", format!("t_end / dt = {:.3e} steps exceeds the supported maximum of {MAX_SIM_STEPS:.0e}", t_end / dt)));
+    }
+    let noise_std = t.num_or("noise_std", Num::NonNegative, d.noise_std)?;
+    let seed = match t.get("seed") {
+        Some(i) => i.as_usize()? as u64,
+        None => d.seed,
+    };
+    let runs = match t.get("runs") {
+        Some(i) => {
+            let r = i.as_usize()?;
+            if !(10..=100_000).contains(&r) {
+                return Err(i.err(format!("must be between 10 and 100000, found {r}")));
+            }
+            r
+        }
+        None => d.runs,
+    };
+    let false_alarm = t.num_or("false_alarm", Num::Positive, d.false_alarm)?;
+    if false_alarm >= 0.5 {
+        return Err(t.err("false_alarm", format!("{false_alarm} is not a small probability (use e.g. 0.01)")));
+    }
+    let threshold = t.num_or("threshold", Num::Positive, d.threshold)?;
+    t.finish(&["t_end", "dt", "noise_std", "seed", "runs", "false_alarm", "threshold"])?;
+    Ok(SimulationSettings { t_end, dt, noise_std, seed, runs, false_alarm, threshold })
+}
+
+fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<Vec<Attack>, DesignError> {
+    let mut out = Vec::new();
+    for a in item.as_table_array()? {
+        let kind_item = a.req("kind", "\"eavesdrop\", \"replay\" or \"fdi\"")?;
+        let kind = kind_item.as_str()?;
+        let start_in_run = |a: &Table<'_>, default: f64| -> Result<f64, DesignError> {
+            let start = a.num_or("start", Num::NonNegative, default)?;
+            if start >= sim.t_end {
+                return Err(a.err("start", format!("{start} s is not before the end of the run (simulation.t_end = {} s)", sim.t_end)));
+            }
+            Ok(start)
+        };
+        let attack = match kind {
+            "eavesdrop" => {
+                a.finish(&["kind"])?;
+                Attack::Eavesdrop
+            }
+            "replay" => {
+                let start = start_in_run(&a, 40.0)?;
+                let duration = a.num_or("duration", Num::Positive, 10.0)?;
+                if duration > start {
+                    return Err(a.err("duration", format!("the recording [start - duration, start) would begin before t = 0 (start = {start} s, duration = {duration} s)")));
+                }
+                let input = match a.get("input") {
+                    Some(i) if plant.nu() == 0 => return Err(i.err("the plant has no input (plant.B is absent)")),
+                    Some(i) => i.as_vector_len(plant.nu(), "nu")?,
+                    None => {
+                        let mut v = vec![0.0; plant.nu()];
+                        if let Some(first) = v.first_mut() {
+                            *first = 1.0;
+                        }
+                        v
+                    }
+                };
+                a.finish(&["kind", "start", "duration", "input"])?;
+                Attack::Replay { start, duration, input }
+            }
+            "fdi" => {
+                let start = start_in_run(&a, 30.0)?;
+                let duration = a.get("duration").map(|i| i.as_positive()).transpose()?;
+                let m = a.req("M", "the stealth bound on ||phi_a||")?.as_positive()?;
+                let direction = match a.get("direction") {
+                    Some(i) => {
+                        let d = i.as_vector_len(plant.ny(), "ny")?;
+                        let norm = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+                        if norm == 0.0 {
+                            return Err(i.err("the direction must not be zero"));
+                        }
+                        d.iter().map(|v| v / norm).collect()
+                    }
+                    None => vec![1.0 / (plant.ny() as f64).sqrt(); plant.ny()],
+                };
+                let signal = match a.get("signal") {
+                    Some(i) => match i.as_str()? {
+                        "sine" => FdiSignal::Sine { omega: a.num_or("omega", Num::Positive, 0.5)? },
+                        "constant" => FdiSignal::Constant,
+                        other => return Err(i.err(format!("expected \"sine\" or \"constant\", found \"{other}\""))),
+                    },
+                    None => FdiSignal::Sine { omega: a.num_or("omega", Num::Positive, 0.5)? },
+                };
+                if matches!(signal, FdiSignal::Constant) && a.has("omega") {
+                    return Err(a.err("omega", "a constant signal has no frequency"));
+                }
+                a.finish(&["kind", "start", "duration", "M", "direction", "signal", "omega"])?;
+                Attack::Fdi { start, duration, m, direction, signal }
+            }
+            other => return Err(kind_item.err(format!("expected \"eavesdrop\", \"replay\" or \"fdi\", found \"{other}\""))),
+        };
+        out.push(attack);
+    }
+    Ok(out)
+}
+
+fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
+    let d = CheckSpec::default();
+    let min_margin = t.get("min_margin").map(|i| i.as_positive()).transpose()?;
+    let max_gain_norm = t.get("max_gain_norm").map(|i| i.as_positive()).transpose()?;
+    let require_verified = match t.get("require_verified") {
+        Some(i) => i.as_bool()?,
+        None => d.require_verified,
+    };
+    let expect = match t.get("expect") {
+        Some(i) => match i.as_str()? {
+            "feasible" => Expectation::Feasible,
+            "infeasible" => Expectation::Infeasible,
+            other => return Err(i.err(format!("expected \"feasible\" or \"infeasible\", found \"{other}\""))),
+        },
+        None => d.expect,
+    };
+    let simulate = match t.get("simulate") {
+        Some(i) => i.as_bool()?,
+        None => d.simulate,
+    };
+    t.finish(&["min_margin", "max_gain_norm", "require_verified", "expect", "simulate"])?;
+    Ok(CheckSpec { min_margin, max_gain_norm, require_verified, expect, simulate })
+}

@@ -1,0 +1,335 @@
+//! A checked walk over a parsed TOML tree that knows the key path of every value, so each
+//! error names the file, the key (`plant.C`, `attack[1].M`) and the reason.
+
+use super::DesignError;
+use std::cell::RefCell;
+use std::collections::BTreeSet;
+use std::path::Path;
+use toml::Value;
+
+/// Largest accepted matrix dimension (rows or columns) anywhere in a design file.
+pub const MAX_MATRIX_DIM: usize = 256;
+
+/// A table being read; keys not consumed before [`Table::finish`] are reported as unknown.
+pub(crate) struct Table<'a> {
+    file: &'a Path,
+    path: String,
+    table: &'a toml::Table,
+    used: RefCell<BTreeSet<String>>,
+}
+
+/// One value with its key path.
+pub(crate) struct Item<'a> {
+    file: &'a Path,
+    pub(crate) path: String,
+    value: &'a Value,
+}
+
+fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::String(_) => "a string",
+        Value::Integer(_) => "an integer",
+        Value::Float(_) => "a number",
+        Value::Boolean(_) => "a boolean",
+        Value::Datetime(_) => "a date",
+        Value::Array(_) => "an array",
+        Value::Table(_) => "a table",
+    }
+}
+
+impl<'a> Table<'a> {
+    /// The root table of a file.
+    pub(crate) fn root(file: &'a Path, table: &'a toml::Table) -> Self {
+        Self { file, path: String::new(), table, used: RefCell::new(BTreeSet::new()) }
+    }
+
+    fn child_path(&self, key: &str) -> String {
+        if self.path.is_empty() { key.to_string() } else { format!("{}.{key}", self.path) }
+    }
+
+    /// An error at `key` of this table.
+    pub(crate) fn err(&self, key: &str, reason: impl Into<String>) -> DesignError {
+        DesignError::invalid(self.file, self.child_path(key), reason)
+    }
+
+    /// The value at `key`, if present.
+    pub(crate) fn get(&self, key: &str) -> Option<Item<'a>> {
+        self.used.borrow_mut().insert(key.to_string());
+        self.table
+            .get(key)
+            .map(|value| Item { file: self.file, path: self.child_path(key), value })
+    }
+
+    /// The value at `key`, or an error saying it is required.
+    pub(crate) fn req(&self, key: &str, what: &str) -> Result<Item<'a>, DesignError> {
+        self.get(key).ok_or_else(|| self.err(key, format!("missing (required: {what})")))
+    }
+
+    /// True when the key is present (marks it as known).
+    pub(crate) fn has(&self, key: &str) -> bool {
+        self.get(key).is_some()
+    }
+
+    /// A sub-table, if present.
+    pub(crate) fn table(&self, key: &str) -> Result<Option<Table<'a>>, DesignError> {
+        self.get(key).map(|i| i.as_table()).transpose()
+    }
+
+    /// Errors on the first key of this table that was never asked for.
+    pub(crate) fn finish(&self, known: &[&str]) -> Result<(), DesignError> {
+        let used = self.used.borrow();
+        for key in self.table.keys() {
+            if !used.contains(key) {
+                let hint = if known.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (known keys: {})", known.join(", "))
+                };
+                return Err(self.err(key, format!("unknown key{hint}")));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<'a> Item<'a> {
+    /// An error at this item.
+    pub(crate) fn err(&self, reason: impl Into<String>) -> DesignError {
+        DesignError::invalid(self.file, self.path.clone(), reason)
+    }
+
+    /// An error at element `index` (0-based) of this item, shown 1-based as `key[i]`.
+    pub(crate) fn err_at(&self, index: usize, reason: impl Into<String>) -> DesignError {
+        DesignError::invalid(self.file, format!("{}[{}]", self.path, index + 1), reason)
+    }
+
+    pub(crate) fn as_table(&self) -> Result<Table<'a>, DesignError> {
+        match self.value {
+            Value::Table(t) => Ok(Table {
+                file: self.file,
+                path: self.path.clone(),
+                table: t,
+                used: RefCell::new(BTreeSet::new()),
+            }),
+            v => Err(self.err(format!("expected a table, found {}", type_name(v)))),
+        }
+    }
+
+    /// An array of tables (`[[attack]]`), each with its path `key[i]`.
+    pub(crate) fn as_table_array(&self) -> Result<Vec<Table<'a>>, DesignError> {
+        let Value::Array(items) = self.value else {
+            return Err(self.err(format!(
+                "expected an array of tables ([[{}]]), found {}",
+                self.path,
+                type_name(self.value)
+            )));
+        };
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| match v {
+                Value::Table(t) => Ok(Table {
+                    file: self.file,
+                    path: format!("{}[{}]", self.path, i + 1),
+                    table: t,
+                    used: RefCell::new(BTreeSet::new()),
+                }),
+                other => Err(self.err_at(i, format!("expected a table, found {}", type_name(other)))),
+            })
+            .collect()
+    }
+
+    pub(crate) fn as_str(&self) -> Result<&'a str, DesignError> {
+        match self.value {
+            Value::String(s) => Ok(s),
+            v => Err(self.err(format!("expected a string, found {}", type_name(v)))),
+        }
+    }
+
+    pub(crate) fn as_bool(&self) -> Result<bool, DesignError> {
+        match self.value {
+            Value::Boolean(b) => Ok(*b),
+            v => Err(self.err(format!("expected true or false, found {}", type_name(v)))),
+        }
+    }
+
+    /// A finite number (integers are accepted and converted).
+    pub(crate) fn as_f64(&self) -> Result<f64, DesignError> {
+        number(self.value).map_err(|r| self.err(r))
+    }
+
+    /// A finite number that is strictly positive.
+    pub(crate) fn as_positive(&self) -> Result<f64, DesignError> {
+        let v = self.as_f64()?;
+        if v > 0.0 { Ok(v) } else { Err(self.err(format!("must be positive, found {v}"))) }
+    }
+
+    /// A finite number that is zero or positive.
+    pub(crate) fn as_non_negative(&self) -> Result<f64, DesignError> {
+        let v = self.as_f64()?;
+        if v >= 0.0 { Ok(v) } else { Err(self.err(format!("must not be negative, found {v}"))) }
+    }
+
+    /// A number checked by `kind`.
+    pub(crate) fn as_num(&self, kind: Num) -> Result<f64, DesignError> {
+        match kind {
+            Num::Positive => self.as_positive(),
+            Num::NonNegative => self.as_non_negative(),
+        }
+    }
+
+    /// A non-negative integer.
+    pub(crate) fn as_usize(&self) -> Result<usize, DesignError> {
+        match self.value {
+            Value::Integer(i) if *i >= 0 => Ok(*i as usize),
+            Value::Integer(i) => Err(self.err(format!("must not be negative, found {i}"))),
+            v => Err(self.err(format!("expected an integer, found {}", type_name(v)))),
+        }
+    }
+
+    /// An array of strings.
+    pub(crate) fn as_string_array(&self) -> Result<Vec<String>, DesignError> {
+        let Value::Array(items) = self.value else {
+            return Err(self.err(format!("expected an array of strings, found {}", type_name(self.value))));
+        };
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| match v {
+                Value::String(s) => Ok(s.clone()),
+                other => Err(self.err_at(i, format!("expected a string, found {}", type_name(other)))),
+            })
+            .collect()
+    }
+
+    /// A non-empty vector of finite numbers.
+    pub(crate) fn as_vector(&self) -> Result<Vec<f64>, DesignError> {
+        let Value::Array(items) = self.value else {
+            return Err(self.err(format!("expected an array of numbers, found {}", type_name(self.value))));
+        };
+        if items.is_empty() {
+            return Err(self.err("empty array"));
+        }
+        if items.len() > MAX_MATRIX_DIM {
+            return Err(self.err(format!(
+                "{} entries exceed the supported maximum of {MAX_MATRIX_DIM}",
+                items.len()
+            )));
+        }
+        items.iter().enumerate().map(|(i, v)| number(v).map_err(|r| self.err_at(i, r))).collect()
+    }
+
+    /// A vector of exactly `len` numbers; `what` names the expected length (e.g. "nx").
+    pub(crate) fn as_vector_len(&self, len: usize, what: &str) -> Result<Vec<f64>, DesignError> {
+        let v = self.as_vector()?;
+        if v.len() != len {
+            return Err(self.err(format!("expected {len} entries ({what}), found {}", v.len())));
+        }
+        Ok(v)
+    }
+
+    /// A non-empty rectangular matrix written as an array of rows, of finite numbers.
+    pub(crate) fn as_matrix(&self) -> Result<Vec<Vec<f64>>, DesignError> {
+        let Value::Array(rows) = self.value else {
+            return Err(self.err(format!(
+                "expected a matrix (an array of rows), found {}",
+                type_name(self.value)
+            )));
+        };
+        if rows.is_empty() {
+            return Err(self.err("empty matrix"));
+        }
+        if rows.len() > MAX_MATRIX_DIM {
+            return Err(self.err(format!(
+                "{} rows exceed the supported maximum of {MAX_MATRIX_DIM}",
+                rows.len()
+            )));
+        }
+        let mut out = Vec::with_capacity(rows.len());
+        let mut width = None;
+        for (i, row) in rows.iter().enumerate() {
+            let Value::Array(entries) = row else {
+                return Err(self.err(format!(
+                    "expected a matrix (an array of rows); row {} is {}",
+                    i + 1,
+                    type_name(row)
+                )));
+            };
+            if entries.is_empty() {
+                return Err(self.err(format!("row {} is empty", i + 1)));
+            }
+            if entries.len() > MAX_MATRIX_DIM {
+                return Err(self.err(format!(
+                    "row {} has {} entries, more than the supported maximum of {MAX_MATRIX_DIM}",
+                    i + 1,
+                    entries.len()
+                )));
+            }
+            match width {
+                None => width = Some(entries.len()),
+                Some(w) if w != entries.len() => {
+                    return Err(self.err(format!(
+                        "ragged rows: row 1 has {w} entries, row {} has {}",
+                        i + 1,
+                        entries.len()
+                    )));
+                }
+                _ => {}
+            }
+            let row: Result<Vec<f64>, _> = entries
+                .iter()
+                .enumerate()
+                .map(|(j, v)| {
+                    number(v).map_err(|r| {
+                        DesignError::invalid(self.file, format!("{}[{}][{}]", self.path, i + 1, j + 1), r)
+                    })
+                })
+                .collect();
+            out.push(row?);
+        }
+        Ok(out)
+    }
+
+    /// A matrix of the given shape; `shape` describes it for the message (e.g. "ny x nx").
+    pub(crate) fn as_matrix_dims(
+        &self,
+        rows: usize,
+        cols: usize,
+        shape: &str,
+    ) -> Result<Vec<Vec<f64>>, DesignError> {
+        let m = self.as_matrix()?;
+        let (r, c) = (m.len(), m[0].len());
+        if r != rows || c != cols {
+            return Err(self.err(format!("expected {rows} x {cols} ({shape}), found {r} x {c}")));
+        }
+        Ok(m)
+    }
+}
+
+/// The sign constraint on a scalar setting.
+#[derive(Clone, Copy)]
+pub(crate) enum Num {
+    /// Strictly positive.
+    Positive,
+    /// Zero or positive.
+    NonNegative,
+}
+
+impl Table<'_> {
+    /// The number at `key` checked by `kind`, or `default` when absent.
+    pub(crate) fn num_or(&self, key: &str, kind: Num, default: f64) -> Result<f64, DesignError> {
+        match self.get(key) {
+            Some(i) => i.as_num(kind),
+            None => Ok(default),
+        }
+    }
+}
+
+fn number(v: &Value) -> Result<f64, String> {
+    match v {
+        Value::Float(f) if f.is_finite() => Ok(*f),
+        Value::Float(f) => Err(format!("{f} is not a finite number")),
+        Value::Integer(i) => Ok(*i as f64),
+        other => Err(format!("expected a number, found {}", type_name(other))),
+    }
+}

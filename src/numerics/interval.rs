@@ -1,0 +1,110 @@
+//! Closed intervals with outward rounding: every operation returns an interval that contains
+//! the exact real result for all real operands in its inputs.
+//!
+//! Rust has no control of the FPU rounding mode, so each bound computed in round-to-nearest is
+//! pushed one ulp outward (`next_down` / `next_up`). Round-to-nearest errs by at most half an
+//! ulp, so the widened bound is on the safe side of the exact value.
+
+/// A closed interval `[lo, hi]` with `lo <= hi` (both finite or infinite, never NaN).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+}
+
+fn down(x: f64) -> f64 {
+    if x == 0.0 { x } else { x.next_down() }
+}
+
+fn up(x: f64) -> f64 {
+    if x == 0.0 { x } else { x.next_up() }
+}
+
+impl Interval {
+    /// The interval `[lo, hi]`; panics in debug builds if `lo > hi`.
+    pub fn new(lo: f64, hi: f64) -> Self {
+        debug_assert!(lo <= hi, "interval [{lo}, {hi}] is empty");
+        Self { lo, hi }
+    }
+
+    /// The degenerate interval `[x, x]` (exact: `x` is a float).
+    pub fn point(x: f64) -> Self {
+        Self { lo: x, hi: x }
+    }
+
+    /// Midpoint (rounded; not a rigorous quantity).
+    pub fn mid(&self) -> f64 {
+        0.5 * (self.lo + self.hi)
+    }
+
+    /// Width `hi - lo` (rounded).
+    pub fn width(&self) -> f64 {
+        self.hi - self.lo
+    }
+
+    /// Rigorous upper bound on `|x|` for `x` in the interval.
+    pub fn mag(&self) -> f64 {
+        self.lo.abs().max(self.hi.abs())
+    }
+
+    /// Enclosure of the sum.
+    pub fn add(self, o: Self) -> Self {
+        let (lo, hi) = (self.lo + o.lo, self.hi + o.hi);
+        // Exact sums of zero-width operands need no widening only when exact; widen always.
+        Self { lo: down(lo), hi: up(hi) }
+    }
+
+    /// Enclosure of the difference.
+    pub fn sub(self, o: Self) -> Self {
+        self.add(Self { lo: -o.hi, hi: -o.lo })
+    }
+
+    /// Enclosure of the product.
+    pub fn mul(self, o: Self) -> Self {
+        let c = [self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi];
+        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Self { lo: down(lo), hi: up(hi) }
+    }
+
+    /// Enclosure of `x^p` over the interval, exact in shape (even powers of an interval that
+    /// contains 0 start at 0).
+    pub fn powi(self, p: u32) -> Self {
+        if p == 0 {
+            return Self::point(1.0);
+        }
+        let mut r = self;
+        for _ in 1..p {
+            r = r.mul(self);
+        }
+        if p % 2 == 0 {
+            let lo = if self.lo <= 0.0 && self.hi >= 0.0 { 0.0 } else { r.lo.max(0.0) };
+            Self { lo, hi: r.hi }
+        } else {
+            r
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn even_power_of_straddling_interval() {
+        let x = Interval::new(-1.0, 2.0);
+        let sq = x.powi(2);
+        assert_eq!(sq.lo, 0.0);
+        assert!(sq.hi >= 4.0 && sq.hi < 4.0 + 1e-14);
+    }
+
+    #[test]
+    fn sum_encloses_inexact_result() {
+        // 0.1 + 0.2 is not 0.3 in binary; the enclosure must contain the exact decimal sum of
+        // the two doubles, which lies strictly between the neighbouring doubles.
+        let s = Interval::point(0.1).add(Interval::point(0.2));
+        assert!(s.lo < 0.1 + 0.2 && s.hi > 0.1 + 0.2);
+    }
+}

@@ -1,0 +1,149 @@
+//! Dense linear-algebra helpers on faer matrices, shared by every stage: construction from
+//! rows, block assembly, norms, eigenvalues, singular values and solves.
+
+use faer::prelude::*;
+use faer::{Mat, MatRef, Side};
+
+/// A decomposition that did not converge (faer reports this for pathological inputs only).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0} did not converge")]
+pub struct NoConvergence(pub &'static str);
+
+/// Builds a matrix from rows (all rows must have the same length; `rows` may be empty).
+pub fn mat_from_rows(rows: &[Vec<f64>]) -> Mat<f64> {
+    let nr = rows.len();
+    let nc = rows.first().map_or(0, Vec::len);
+    Mat::from_fn(nr, nc, |i, j| rows[i][j])
+}
+
+/// The matrix as a vector of rows (for JSON and TOML output).
+pub fn mat_to_rows(m: MatRef<'_, f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
+}
+
+/// The diagonal matrix with `d` on its diagonal.
+pub fn diag(d: &[f64]) -> Mat<f64> {
+    Mat::from_fn(d.len(), d.len(), |i, j| if i == j { d[i] } else { 0.0 })
+}
+
+/// `diag(a, b)` as a block-diagonal matrix.
+pub fn block_diag(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let (ra, ca) = (a.nrows(), a.ncols());
+    Mat::from_fn(ra + b.nrows(), ca + b.ncols(), |i, j| match (i < ra, j < ca) {
+        (true, true) => a[(i, j)],
+        (false, false) => b[(i - ra, j - ca)],
+        _ => 0.0,
+    })
+}
+
+/// `[a b]` (same number of rows).
+pub fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    assert_eq!(a.nrows(), b.nrows());
+    let ca = a.ncols();
+    Mat::from_fn(a.nrows(), ca + b.ncols(), |i, j| if j < ca { a[(i, j)] } else { b[(i, j - ca)] })
+}
+
+/// `[a; b]` (same number of columns).
+pub fn vcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    assert_eq!(a.ncols(), b.ncols());
+    let ra = a.nrows();
+    Mat::from_fn(ra + b.nrows(), a.ncols(), |i, j| if i < ra { a[(i, j)] } else { b[(i - ra, j)] })
+}
+
+/// Singular values in non-increasing order.
+pub fn singular_values(m: MatRef<'_, f64>) -> Result<Vec<f64>, NoConvergence> {
+    if m.nrows() == 0 || m.ncols() == 0 {
+        return Ok(Vec::new());
+    }
+    m.singular_values().map_err(|_| NoConvergence("SVD"))
+}
+
+/// The spectral norm `||m||_2` (largest singular value; 0 for an empty matrix).
+pub fn spectral_norm(m: MatRef<'_, f64>) -> Result<f64, NoConvergence> {
+    Ok(singular_values(m)?.first().copied().unwrap_or(0.0))
+}
+
+/// Eigenvalues of the symmetric part `(m + m')/2`, in non-decreasing order.
+pub fn sym_eigenvalues(m: MatRef<'_, f64>) -> Result<Vec<f64>, NoConvergence> {
+    let n = m.nrows();
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let s = Mat::from_fn(n, n, |i, j| 0.5 * (m[(i, j)] + m[(j, i)]));
+    s.self_adjoint_eigenvalues(Side::Lower).map_err(|_| NoConvergence("symmetric eigenvalue"))
+}
+
+/// Eigenvalues of a general real matrix, sorted by real part, then imaginary part.
+pub fn eigenvalues(m: MatRef<'_, f64>) -> Result<Vec<c64>, NoConvergence> {
+    if m.nrows() == 0 {
+        return Ok(Vec::new());
+    }
+    let mut ev = m.eigenvalues().map_err(|_| NoConvergence("eigenvalue"))?;
+    ev.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    Ok(ev)
+}
+
+/// Solves `a x = b` by LU with partial pivoting (no explicit inverse).
+pub fn solve(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    a.partial_piv_lu().solve(b)
+}
+
+/// Numerical rank: singular values above `max(m, n) * eps * sigma_max`.
+pub fn rank(m: MatRef<'_, f64>) -> Result<usize, NoConvergence> {
+    let s = singular_values(m)?;
+    let Some(&smax) = s.first() else { return Ok(0) };
+    let tol = (m.nrows().max(m.ncols()) as f64) * f64::EPSILON * smax;
+    Ok(s.iter().filter(|&&v| v > tol).count())
+}
+
+/// The observability matrix `[C; C A; ..; C A^(n-1)]`.
+pub fn observability_matrix(a: MatRef<'_, f64>, c: MatRef<'_, f64>) -> Mat<f64> {
+    let n = a.nrows();
+    let p = c.nrows();
+    let mut out = Mat::<f64>::zeros(n * p, n);
+    let mut block = c.to_owned();
+    for k in 0..n {
+        out.as_mut().submatrix_mut(k * p, 0, p, n).copy_from(&block);
+        block = &block * a;
+    }
+    out
+}
+
+/// Largest absolute entry (0 for an empty matrix).
+pub fn max_abs(m: MatRef<'_, f64>) -> f64 {
+    let mut v = 0.0_f64;
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            v = v.max(m[(i, j)].abs());
+        }
+    }
+    v
+}
+
+/// Frobenius norm.
+pub fn frobenius(m: MatRef<'_, f64>) -> f64 {
+    m.norm_l2()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn observability_of_chain() {
+        // Double integrator with position output is observable; velocity output is not.
+        let a = mat_from_rows(&[vec![0.0, 1.0], vec![0.0, 0.0]]);
+        let c_pos = mat_from_rows(&[vec![1.0, 0.0]]);
+        let c_vel = mat_from_rows(&[vec![0.0, 1.0]]);
+        assert_eq!(rank(observability_matrix(a.as_ref(), c_pos.as_ref()).as_ref()).unwrap(), 2);
+        assert_eq!(rank(observability_matrix(a.as_ref(), c_vel.as_ref()).as_ref()).unwrap(), 1);
+    }
+
+    #[test]
+    fn eigenvalues_of_rotation() {
+        let a = mat_from_rows(&[vec![-1.0, 2.0], vec![-2.0, -1.0]]);
+        let ev = eigenvalues(a.as_ref()).unwrap();
+        assert!((ev[0].re + 1.0).abs() < 1e-14 && (ev[0].im + 2.0).abs() < 1e-14);
+        assert!((ev[1].re + 1.0).abs() < 1e-14 && (ev[1].im - 2.0).abs() < 1e-14);
+    }
+}

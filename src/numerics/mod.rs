@@ -1,0 +1,7 @@
+//! Shared numerics: integrators, dense linear algebra, interval arithmetic, and the
+//! Hamiltonian imaginary-axis test used by the distance to unobservability and the
+//! H-infinity norm. Every stage calls these instead of carrying its own copy.
+
+pub mod interval;
+pub mod linalg;
+pub mod ode;
