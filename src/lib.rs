@@ -14,3 +14,8 @@ pub mod design;
 pub mod numerics;
 pub mod poly;
 pub mod system;
+pub mod attractor;
+pub mod lipschitz;
+pub mod scaling;
+pub mod unobservability;
+pub mod analysis;

@@ -5,3 +5,6 @@
 pub mod interval;
 pub mod linalg;
 pub mod ode;
+pub mod hamiltonian;
+pub mod lipschitz1d;
+pub mod optimize;

@@ -1,0 +1,160 @@
+//! Stages 1-4 together: the attractor box, the certified Lipschitz bound and the distance to
+//! unobservability, unscaled and in the design's scaled coordinates.
+
+use crate::attractor::{AttractorBox, AttractorError, attractor_box};
+use crate::design::{Design, ScalingMode};
+use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
+use crate::numerics::linalg::NoConvergence;
+use crate::scaling::{Scaling, scale_mask};
+use crate::system::{ExtendedSystem, MaskModel};
+use crate::unobservability::{Unobservability, UnobservabilitySettings, distance_to_unobservability};
+use serde::Serialize;
+
+/// Why the analysis stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// No attractor box (diverging mask, zero-width box, integrator failure).
+    #[error(transparent)]
+    Attractor(#[from] AttractorError),
+    /// A dense decomposition failed to converge.
+    #[error("numerical failure: {0}")]
+    Numerics(#[from] NoConvergence),
+}
+
+/// Settings of the analysis stages.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AnalysisSettings {
+    /// Lipschitz branch and bound.
+    pub lipschitz: LipschitzSettings,
+    /// Distance to unobservability.
+    pub unobservability: UnobservabilitySettings,
+}
+
+/// The box as seen in one coordinate system (the full evidence is in [`Analysis::attractor`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BoxInCoordinates {
+    /// Half-widths `sigma` (inflated by the margin) in these coordinates.
+    pub sigma: Vec<f64>,
+    /// Measured maxima in these coordinates.
+    pub sigma_measured: Vec<f64>,
+}
+
+/// The screening indicator `delta_jw > ell` (paper, Proposition 3). It is neither sufficient
+/// nor necessary for feasibility (design-notes.md §3); the LMI decides.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Screening {
+    /// `delta_jw.lower > ell.upper`: the indicator holds with certainty.
+    pub delta_exceeds_ell: bool,
+    /// `delta_jw.upper / ell.upper`.
+    pub ratio: f64,
+}
+
+/// Stages 2-4 in one coordinate system.
+#[derive(Clone, Debug, Serialize)]
+pub struct CoordinateAnalysis {
+    /// The scaling that defines these coordinates (`S = I` when unscaled).
+    pub scaling: Scaling,
+    /// The box in these coordinates.
+    pub attractor: BoxInCoordinates,
+    /// Certified Lipschitz bracket of `phi` over the box in these coordinates.
+    pub lipschitz: LipschitzBound,
+    /// Distance to unobservability of `(Abar, Cbar)` in these coordinates.
+    pub unobservability: Unobservability,
+    /// `delta_jw > ell`, as a screening figure only.
+    pub screening: Screening,
+    /// The mask model in these coordinates.
+    #[serde(skip)]
+    pub mask: MaskModel,
+    /// The extended system in these coordinates.
+    #[serde(skip)]
+    pub system: ExtendedSystem,
+}
+
+/// The whole analysis.
+#[derive(Clone, Debug, Serialize)]
+pub struct Analysis {
+    /// The measured box in the design's own coordinates, with all its evidence.
+    pub attractor: AttractorBox,
+    /// Stages 2-4 unscaled.
+    pub unscaled: CoordinateAnalysis,
+    /// Stages 2-4 in the design's scaled coordinates, when it has a scaling.
+    pub scaled: Option<CoordinateAnalysis>,
+    /// `delta_jw` with the same S in the other scaling mode, for comparison.
+    pub scaled_other_mode: Option<Unobservability>,
+}
+
+impl Analysis {
+    /// The coordinates the observer is designed in (scaled when the design scales).
+    pub fn design_coordinates(&self) -> &CoordinateAnalysis {
+        self.scaled.as_ref().unwrap_or(&self.unscaled)
+    }
+}
+
+/// Stages 2-4 for the mask model `mask` (already in its coordinates) with box `sigma`.
+pub fn analyze_coordinates(
+    design: &Design,
+    mask: MaskModel,
+    scaling: Scaling,
+    bx: &AttractorBox,
+    settings: &AnalysisSettings,
+) -> Result<CoordinateAnalysis, AnalysisError> {
+    let scaled_box = bx.scaled(&scaling.s);
+    let lipschitz = lipschitz_bound(&mask.phi, &scaled_box.sigma, &scaled_box.trajectory.xi, &settings.lipschitz)?;
+    let system = ExtendedSystem::new(&design.plant, &mask);
+    let unobservability =
+        distance_to_unobservability(system.a_bar.as_ref(), system.c_bar.as_ref(), &settings.unobservability)?;
+    let screening = Screening {
+        delta_exceeds_ell: unobservability.delta_jw.lower > lipschitz.upper,
+        ratio: unobservability.delta_jw.upper / lipschitz.upper,
+    };
+    Ok(CoordinateAnalysis {
+        scaling,
+        attractor: BoxInCoordinates { sigma: scaled_box.sigma, sigma_measured: scaled_box.sigma_measured },
+        lipschitz,
+        unobservability,
+        screening,
+        mask,
+        system,
+    })
+}
+
+/// Measures the attractor box of the design's mask (unscaled).
+pub fn measure_box(design: &Design) -> Result<AttractorBox, AttractorError> {
+    attractor_box(&MaskModel::from_mask(&design.mask), &design.attractor, &design.mask.states)
+}
+
+/// Runs stages 1-4, unscaled and with `scaling` (when it is not the identity).
+pub fn analyze(design: &Design, scaling: Option<&Scaling>, settings: &AnalysisSettings) -> Result<Analysis, AnalysisError> {
+    let bx = measure_box(design)?;
+    analyze_with_box(design, bx, scaling, settings)
+}
+
+/// Stages 2-4 given an already measured box.
+pub fn analyze_with_box(
+    design: &Design,
+    bx: AttractorBox,
+    scaling: Option<&Scaling>,
+    settings: &AnalysisSettings,
+) -> Result<Analysis, AnalysisError> {
+    let base = MaskModel::from_mask(&design.mask);
+    let nxi = base.nxi();
+    let unscaled = analyze_coordinates(design, base.clone(), Scaling::identity(nxi), &bx, settings)?;
+    let (scaled, scaled_other_mode) = match scaling {
+        Some(sc) if !sc.is_identity() => {
+            let scaled = analyze_coordinates(design, scale_mask(&base, sc), sc.clone(), &bx, settings)?;
+            let other = Scaling {
+                mode: match sc.mode {
+                    ScalingMode::Mask => ScalingMode::Coordinates,
+                    ScalingMode::Coordinates => ScalingMode::Mask,
+                },
+                ..sc.clone()
+            };
+            let sys = ExtendedSystem::new(&design.plant, &scale_mask(&base, &other));
+            let quick = UnobservabilitySettings { eising_tol: None, sweep_points: settings.unobservability.sweep_points, ..settings.unobservability };
+            let other_u = distance_to_unobservability(sys.a_bar.as_ref(), sys.c_bar.as_ref(), &quick)?;
+            (Some(scaled), Some(other_u))
+        }
+        _ => (None, None),
+    };
+    Ok(Analysis { attractor: bx, unscaled, scaled, scaled_other_mode })
+}

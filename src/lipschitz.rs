@@ -1,0 +1,235 @@
+//! Stage 2: a certified bracket on the Lipschitz constant of `phi` over the WHOLE box
+//! `prod [-sigma_i, sigma_i]` (the observer's clipped estimate can land anywhere in it):
+//! `ell = sup_box ||J(xi)||_2`, bounded above rigorously by interval arithmetic on the exact
+//! polynomial Jacobian with branch and bound, and below by the norm at evaluated points.
+
+use crate::numerics::interval::Interval;
+use crate::numerics::linalg::{NoConvergence, spectral_norm};
+use crate::poly::{Jacobian, PolyMap};
+use faer::Mat;
+use serde::Serialize;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+/// Relative inflation applied to a floating-point spectral norm so that it bounds the exact
+/// norm of the same matrix: the SVD's backward error is below `n * u * ||M||`, far under this.
+pub const NORM_SAFETY: f64 = 1e-12;
+
+/// Settings of the branch and bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LipschitzSettings {
+    /// Stop when `upper <= lower * (1 + rel_tol) + abs_tol`.
+    pub rel_tol: f64,
+    /// Absolute part of the stopping rule.
+    pub abs_tol: f64,
+    /// Most boxes to evaluate before returning a (still certified, wider) bracket.
+    pub max_boxes: usize,
+}
+
+impl Default for LipschitzSettings {
+    fn default() -> Self {
+        Self { rel_tol: 1e-6, abs_tol: 1e-12, max_boxes: 200_000 }
+    }
+}
+
+/// How the bracket was obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LipschitzMethod {
+    /// The Jacobian is constant: its norm is the constant.
+    Constant,
+    /// Interval branch and bound on the Jacobian entries.
+    BranchAndBound,
+}
+
+/// The certified bracket with its evidence.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LipschitzBound {
+    /// Certified upper bound on `sup_box ||J||_2` (this is what the LMI uses).
+    pub upper: f64,
+    /// Largest `||J||_2` found at an evaluated point.
+    pub lower: f64,
+    /// The point where `lower` was attained.
+    pub lower_point: Vec<f64>,
+    /// For a Jacobian affine in xi (phi of degree <= 2): the exact sup, attained at a vertex.
+    pub vertex_exact: Option<f64>,
+    /// Whether the bracket met the tolerance.
+    pub converged: bool,
+    /// Boxes evaluated by the branch and bound.
+    pub boxes: usize,
+    /// Method used.
+    pub method: LipschitzMethod,
+    /// Degree of the Jacobian entries.
+    pub jacobian_degree: u32,
+    /// Coordinates the Jacobian depends on (0-based).
+    pub variables: Vec<usize>,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+fn norm_at(jac: &Jacobian, x: &[f64], buf: &mut [f64]) -> Result<f64, NoConvergence> {
+    let n = jac.dim();
+    jac.eval_into(x, buf);
+    let m = Mat::from_fn(n, n, |i, k| buf[i * n + k]);
+    spectral_norm(m.as_ref())
+}
+
+fn round_up(x: f64) -> f64 {
+    if x == 0.0 { 0.0 } else { x.next_up() }
+}
+
+/// A rigorous upper bound on `||J(x)||_2` for all `x` in the box, from the entry enclosures:
+/// the smaller of `|| |J| ||_2` (entrywise magnitudes) and `||J(c)||_2 + ||R||_2` (midpoint
+/// matrix plus entrywise radius), each inflated by `NORM_SAFETY`.
+fn box_upper(jac: &Jacobian, bx: &[Interval]) -> Result<f64, NoConvergence> {
+    let n = jac.dim();
+    let enc = jac.eval_interval(bx);
+    let mag = Mat::from_fn(n, n, |i, k| enc[i * n + k].mag());
+    let b1 = round_up(spectral_norm(mag.as_ref())? * (1.0 + NORM_SAFETY));
+    let mid = Mat::from_fn(n, n, |i, k| enc[i * n + k].mid());
+    let rad = Mat::from_fn(n, n, |i, k| {
+        let e = enc[i * n + k];
+        let m = e.mid();
+        round_up((e.hi - m).max(m - e.lo))
+    });
+    let b2 = round_up(
+        spectral_norm(mid.as_ref())? * (1.0 + NORM_SAFETY) + spectral_norm(rad.as_ref())? * (1.0 + NORM_SAFETY),
+    );
+    Ok(b1.min(b2))
+}
+
+struct Node {
+    upper: f64,
+    bx: Vec<Interval>,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, o: &Self) -> bool {
+        self.upper == o.upper
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.upper.total_cmp(&o.upper)
+    }
+}
+
+/// Exact `sup ||J||_2` over the box when the Jacobian is affine: `||J(xi)||_2` is then convex,
+/// so the sup is attained at a vertex of the box (only the coordinates J depends on matter).
+/// Returns `None` when J is not affine or has more than 20 such coordinates.
+pub fn vertex_sup(phi: &PolyMap, sigma: &[f64]) -> Result<Option<(f64, Vec<f64>)>, NoConvergence> {
+    let jac = phi.jacobian();
+    let vars = jac.variables_used();
+    if jac.degree() > 1 || vars.len() > 20 {
+        return Ok(None);
+    }
+    let n = jac.dim();
+    let mut buf = vec![0.0; n * n];
+    let mut best = (f64::NEG_INFINITY, vec![0.0; n]);
+    for mask in 0u32..(1u32 << vars.len()) {
+        let mut x = vec![0.0; n];
+        for (b, &k) in vars.iter().enumerate() {
+            x[k] = if mask & (1 << b) != 0 { sigma[k] } else { -sigma[k] };
+        }
+        let v = norm_at(&jac, &x, &mut buf)?;
+        if v > best.0 {
+            best = (v, x);
+        }
+    }
+    Ok(Some(best))
+}
+
+/// Certified bracket on the Lipschitz constant of `phi` over `prod [-sigma_i, sigma_i]`.
+/// `samples` are extra points (e.g. attractor samples) where the norm is evaluated for the
+/// lower bound.
+pub fn lipschitz_bound(
+    phi: &PolyMap,
+    sigma: &[f64],
+    samples: &[Vec<f64>],
+    settings: &LipschitzSettings,
+) -> Result<LipschitzBound, NoConvergence> {
+    let started = Instant::now();
+    let jac = phi.jacobian();
+    let n = jac.dim();
+    let vars = jac.variables_used();
+    let mut buf = vec![0.0; n * n];
+    let root: Vec<Interval> = sigma.iter().map(|&s| Interval::new(-s, s)).collect();
+
+    // Lower bound: the centre, the vertices (when few), the given samples.
+    let mut lower = (norm_at(&jac, &vec![0.0; n], &mut buf)?, vec![0.0; n]);
+    let mut consider = |x: &[f64], lower: &mut (f64, Vec<f64>)| -> Result<(), NoConvergence> {
+        let v = norm_at(&jac, x, &mut buf)?;
+        if v > lower.0 {
+            *lower = (v, x.to_vec());
+        }
+        Ok(())
+    };
+    let vertex_exact = vertex_sup(phi, sigma)?;
+    if let Some((_, x)) = &vertex_exact {
+        consider(x, &mut lower)?;
+    } else if vars.len() <= 12 {
+        for mask in 0u32..(1u32 << vars.len()) {
+            let mut x = vec![0.0; n];
+            for (b, &k) in vars.iter().enumerate() {
+                x[k] = if mask & (1 << b) != 0 { sigma[k] } else { -sigma[k] };
+            }
+            consider(&x, &mut lower)?;
+        }
+    }
+    for s in samples {
+        let inside: Vec<f64> = s.iter().zip(sigma).map(|(v, b)| v.clamp(-b, *b)).collect();
+        consider(&inside, &mut lower)?;
+    }
+
+    let method = if jac.degree() == 0 { LipschitzMethod::Constant } else { LipschitzMethod::BranchAndBound };
+    let mut heap = BinaryHeap::new();
+    heap.push(Node { upper: box_upper(&jac, &root)?, bx: root });
+    let mut boxes = 1;
+    let done = |upper: f64, lower: f64| upper <= lower * (1.0 + settings.rel_tol) + settings.abs_tol;
+    let mut converged = false;
+    while let Some(top) = heap.peek() {
+        if done(top.upper, lower.0) {
+            converged = true;
+            break;
+        }
+        if boxes >= settings.max_boxes || vars.is_empty() {
+            break;
+        }
+        let node = heap.pop().expect("peeked");
+        // Split the widest coordinate the Jacobian depends on.
+        let &k = vars
+            .iter()
+            .max_by(|&&a, &&b| node.bx[a].width().total_cmp(&node.bx[b].width()))
+            .expect("vars is not empty");
+        let m = node.bx[k].mid();
+        for half in [Interval::new(node.bx[k].lo, m), Interval::new(m, node.bx[k].hi)] {
+            let mut child = node.bx.clone();
+            child[k] = half;
+            let centre: Vec<f64> = child.iter().map(Interval::mid).collect();
+            consider(&centre, &mut lower)?;
+            let upper = box_upper(&jac, &child)?;
+            boxes += 1;
+            heap.push(Node { upper, bx: child });
+        }
+    }
+    let upper = heap.peek().map_or(lower.0, |t| t.upper).max(lower.0);
+    Ok(LipschitzBound {
+        upper,
+        lower: lower.0,
+        lower_point: lower.1,
+        vertex_exact: vertex_exact.map(|(v, _)| v),
+        converged,
+        boxes,
+        method,
+        jacobian_degree: jac.degree(),
+        variables: vars,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}

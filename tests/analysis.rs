@@ -1,0 +1,292 @@
+//! Analysis stages against independently derived values: closed forms, hand computations,
+//! brute-force sweeps and a second algorithm.
+
+use chaosmask::attractor::{AttractorError, attractor_box};
+use chaosmask::design::{AttractorSettings, ScalingMode};
+use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound, vertex_sup};
+use chaosmask::numerics::linalg::mat_from_rows;
+use chaosmask::numerics::ode::{Dopri5Settings, Flow, dopri5};
+use chaosmask::poly::{PolyMap, parse};
+use chaosmask::scaling::{Scaling, scale_mask};
+use chaosmask::system::MaskModel;
+use chaosmask::unobservability::{Method, SingularValueCurve, delta_jw, eising_distance};
+use faer::Mat;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn names(n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("xi{i}")).collect()
+}
+
+fn polymap(src: &[&str]) -> PolyMap {
+    let nm = names(src.len());
+    PolyMap::new(src.iter().map(|s| parse(s, &nm).unwrap()).collect())
+}
+
+fn rossler() -> MaskModel {
+    MaskModel {
+        phi_linear: mat_from_rows(&[vec![0.0, -1.0, -1.0], vec![1.0, 0.0, 0.0], vec![0.0, 0.5, -0.5]]),
+        phi: polymap(&["0", "0", "-0.5*xi2^2"]),
+        lambda: mat_from_rows(&[vec![1.0, 0.0, 0.0], vec![0.0, 2.0, 1.0]]),
+        xi0: vec![0.1, 0.3, 0.0],
+    }
+}
+
+fn settings(transient: f64, horizon: f64) -> AttractorSettings {
+    AttractorSettings { transient, horizon, ..AttractorSettings::default() }
+}
+
+// ---------------------------------------------------------------- attractor box
+
+#[test]
+fn harmonic_oscillator_box_is_exactly_one_including_peaks_between_steps() {
+    // xi = (cos t, -sin t): sigma = (1, 1). With h_max = horizon / 100 = 1 s, almost every
+    // peak falls strictly inside a step, so this checks the dense-output refinement.
+    let mask = MaskModel {
+        phi_linear: mat_from_rows(&[vec![0.0, 1.0], vec![-1.0, 0.0]]),
+        phi: polymap(&["0", "0"]),
+        lambda: mat_from_rows(&[vec![1.0, 0.0]]),
+        xi0: vec![1.0, 0.0],
+    };
+    let b = attractor_box(&mask, &settings(0.3, 100.0), &names(2)).unwrap();
+    for s in &b.sigma {
+        assert!((s - 1.0).abs() < 1e-8, "sigma {:?}", b.sigma);
+    }
+    assert!(b.converged && b.warnings.is_empty());
+    assert_eq!(b.trajectory.t.len(), chaosmask::attractor::TRAJECTORY_POINTS);
+}
+
+#[test]
+fn rossler_box_matches_the_erratum_value() {
+    // design-notes.md erratum 7: sigma_2 is about 2.40 from a long simulation.
+    let b = attractor_box(&rossler(), &settings(100.0, 2000.0), &names(3)).unwrap();
+    assert!((b.sigma[1] - 2.40).abs() < 0.02, "sigma_2 = {}", b.sigma[1]);
+    assert!(b.converged, "convergence {}", b.convergence);
+}
+
+#[test]
+fn margin_inflates_the_measured_box() {
+    let s = AttractorSettings { margin: 0.05, ..settings(100.0, 500.0) };
+    let b = attractor_box(&rossler(), &s, &names(3)).unwrap();
+    for (inf, raw) in b.sigma.iter().zip(&b.sigma_measured) {
+        assert!((inf / raw - 1.05).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn diverging_mask_is_reported() {
+    let mask = MaskModel {
+        phi_linear: mat_from_rows(&[vec![0.5]]),
+        phi: polymap(&["xi1^2"]),
+        lambda: mat_from_rows(&[vec![1.0]]),
+        xi0: vec![1.0],
+    };
+    match attractor_box(&mask, &settings(10.0, 100.0), &names(1)) {
+        Err(AttractorError::Diverged { t, .. }) => assert!(t < 10.0),
+        other => panic!("expected divergence, got {other:?}"),
+    }
+}
+
+#[test]
+fn zero_width_box_is_reported() {
+    let mut m = rossler();
+    m.xi0 = vec![0.0, 0.0, 0.0]; // the origin is an equilibrium
+    let e = attractor_box(&m, &settings(10.0, 100.0), &names(3)).unwrap_err();
+    assert!(matches!(e, AttractorError::ZeroBox { .. }), "{e}");
+    assert!(e.to_string().contains("zero width in xi1"));
+}
+
+#[test]
+fn too_short_horizon_warns() {
+    // A slowly growing spiral: r = e^{0.001 t}; the max over the second half is about
+    // e^{0.05} / 1 larger than over the first, a 5 % change.
+    let mask = MaskModel {
+        phi_linear: mat_from_rows(&[vec![0.001, 1.0], vec![-1.0, 0.001]]),
+        phi: polymap(&["0", "0"]),
+        lambda: mat_from_rows(&[vec![1.0, 0.0]]),
+        xi0: vec![1.0, 0.0],
+    };
+    let b = attractor_box(&mask, &settings(0.0, 100.0), &names(2)).unwrap();
+    assert!(!b.converged);
+    assert!((b.convergence - (1.0 - (-0.05f64).exp())).abs() < 2e-3, "{}", b.convergence);
+    assert!(b.warnings[0].contains("horizon may be too short"));
+}
+
+// ---------------------------------------------------------------- Lipschitz bound
+
+#[test]
+fn rossler_lipschitz_constant_is_sigma_2() {
+    // J has the single entry -xi2, so sup ||J|| over the box is exactly sigma_2.
+    let sigma = [1.757, 2.395, 2.011];
+    let l = lipschitz_bound(&rossler().phi, &sigma, &[], &LipschitzSettings::default()).unwrap();
+    assert!(l.lower == 2.395 && l.upper >= 2.395 && l.upper <= 2.395 * (1.0 + 1e-9), "{l:?}");
+    assert_eq!(l.variables, vec![1]);
+}
+
+#[test]
+fn lorenz_branch_and_bound_meets_the_vertex_oracle() {
+    // phi = (0, -x1 x3, x1 x2): J = [[0,0,0],[-x3,0,-x1],[x2,x1,0]] is affine, so the exact sup
+    // is the largest norm over the 8 vertices; the interval branch and bound must certify an
+    // upper bound within its tolerance of it.
+    let phi = polymap(&["0", "-xi1*xi3", "xi1*xi2"]);
+    let sigma = [19.6, 27.1, 47.8];
+    let (exact, _) = vertex_sup(&phi, &sigma).unwrap().unwrap();
+    let s = LipschitzSettings { rel_tol: 1e-6, ..Default::default() };
+    let l = lipschitz_bound(&phi, &sigma, &[], &s).unwrap();
+    assert!(l.converged);
+    assert!(l.upper >= exact * (1.0 - 1e-15), "upper {} below the exact {}", l.upper, exact);
+    assert!(l.upper <= exact * (1.0 + 1.01e-6), "upper {} vs exact {}", l.upper, exact);
+    // Hand check of the oracle at the vertex (s1, s2, s3): J = [[0,0,0],[-s3,0,-s1],[s2,s1,0]]
+    // has ||J||_2 >= its largest row norm.
+    assert!(exact >= (47.8f64.powi(2) + 19.6f64.powi(2)).sqrt());
+}
+
+#[test]
+fn cubic_lipschitz_constant_by_branch_and_bound() {
+    // phi_1 = -0.25 x1^3 + x2: J = [[-0.75 x1^2, 1], [0, 0]], ||J|| = sqrt(0.5625 x1^4 + 1),
+    // maximal at |x1| = sigma_1. Not affine, so only the branch and bound applies.
+    let phi = polymap(&["-0.25*xi1^3 + xi2", "0"]);
+    let sigma = [1.3, 0.7];
+    let exact = (0.5625 * 1.3f64.powi(4) + 1.0).sqrt();
+    assert!(vertex_sup(&phi, &sigma).unwrap().is_none());
+    let l = lipschitz_bound(&phi, &sigma, &[], &LipschitzSettings::default()).unwrap();
+    assert!(l.converged, "{l:?}");
+    assert!(l.upper >= exact && l.upper <= exact * (1.0 + 1.01e-6), "{l:?} vs {exact}");
+    assert!(l.lower <= exact * (1.0 + 1e-15));
+}
+
+// ---------------------------------------------------------------- scaling
+
+#[test]
+fn scaled_and_unscaled_masks_follow_the_same_physical_trajectory() {
+    let base = rossler();
+    let sc = Scaling::beta(3, 2, 100.0, ScalingMode::Coordinates);
+    let scaled = scale_mask(&base, &sc);
+    let run = |m: &MaskModel| {
+        let mut y = m.xi0.clone();
+        let s = Dopri5Settings { rtol: 1e-12, atol: 1e-12, ..Default::default() };
+        dopri5(|_, x, dx| m.vector_field(x, dx), 0.0, &mut y, 30.0, &s, |_| Flow::Continue).unwrap();
+        y
+    };
+    let (y, yp) = (run(&base), run(&scaled));
+    for i in 0..3 {
+        let back = yp[i] / sc.s[i];
+        assert!((back - y[i]).abs() < 1e-8 * (1.0 + y[i].abs()), "xi{} {back} vs {}", i + 1, y[i]);
+    }
+}
+
+#[test]
+fn scaled_rossler_matrix_refutes_the_printed_entry() {
+    // Erratum 1: Phi' = S Phi S^-1 has (3,2) = 0.5 / beta, not the printed 0.5 beta; (1,3) = -beta.
+    let beta = 100.0;
+    let m = scale_mask(&rossler(), &Scaling::beta(3, 2, beta, ScalingMode::Mask));
+    assert_eq!(m.phi_linear[(2, 1)], 0.5 / beta);
+    assert_ne!(m.phi_linear[(2, 1)], 0.5 * beta);
+    assert_eq!(m.phi_linear[(0, 2)], -beta);
+    // phi'_3(xi') = (1/beta) * (-0.5 xi2'^2): the printed -(0.5/beta) xi2'^2.
+    let t = &m.phi.components()[2].terms()[0];
+    assert!((t.coef + 0.5 / beta).abs() < 1e-18 && t.powers == vec![0, 2, 0]);
+    // "mask" keeps Lambda; "coordinates" divides column 3 by 1/beta.
+    assert_eq!(m.lambda[(1, 2)], 1.0);
+    let c = scale_mask(&rossler(), &Scaling::beta(3, 2, beta, ScalingMode::Coordinates));
+    assert_eq!(c.lambda[(1, 2)], beta);
+}
+
+#[test]
+fn scaled_lipschitz_bound_is_recomputed_from_the_transformed_polynomial() {
+    let beta = 100.0;
+    let sc = Scaling::beta(3, 2, beta, ScalingMode::Mask);
+    let m = scale_mask(&rossler(), &sc);
+    let sigma: Vec<f64> = [1.757, 2.395, 2.011].iter().zip(&sc.s).map(|(a, b)| a * b).collect();
+    let l = lipschitz_bound(&m.phi, &sigma, &[], &LipschitzSettings::default()).unwrap();
+    // J'(xi') = S J S^-1 has the single entry -xi2' / beta: sup = sigma_2 / beta.
+    assert!((l.upper / (2.395 / beta) - 1.0).abs() < 1e-9, "{}", l.upper);
+}
+
+// ---------------------------------------------------------------- distance to unobservability
+
+fn scalar_pair(a: f64, c: &[Vec<f64>]) -> (Mat<f64>, Mat<f64>) {
+    let n = c[0].len();
+    (Mat::from_fn(n, n, |i, j| if i == j { -a } else { 0.0 }), mat_from_rows(c))
+}
+
+#[test]
+fn closed_form_for_a_multiple_of_the_identity() {
+    // A = -a I: [jwI - A; C]^H [..] = (w^2 + a^2) I + C'C, so
+    // delta_jw = sqrt(a^2 + lambda_min(C'C)) at w = 0 and delta_c = sqrt(lambda_min(C'C)).
+    let (a, c) = scalar_pair(0.7, &[vec![1.0, 0.5], vec![0.0, 0.3]]);
+    // C'C = [[1, 0.5], [0.5, 0.34]]: lambda_min = (1.34 - sqrt(1.34^2 - 4 * 0.09)) / 2.
+    let lmin = (1.34 - (1.34f64.powi(2) - 0.36).sqrt()) / 2.0;
+    let exact = (0.49 + lmin).sqrt();
+    for method in [Method::Hamiltonian, Method::BranchAndBound] {
+        let d = delta_jw(a.as_ref(), c.as_ref(), 1e-8, method).unwrap();
+        assert!(d.lower <= exact + 1e-14 && exact <= d.upper + 1e-14, "{method:?}: {d:?} vs {exact}");
+        assert!(d.upper - d.lower <= 1e-8 * (1.0 + 1e-6) && d.omega.abs() < 1e-3, "{method:?}: {d:?}");
+    }
+    let e = eising_distance(a.as_ref(), c.as_ref(), 1e-6, exact).unwrap();
+    assert!(e.lower <= lmin.sqrt() + 1e-12 && lmin.sqrt() <= e.upper + 1e-12, "{e:?} vs {}", lmin.sqrt());
+    assert!((e.lambda[0] + 0.7).abs() < 1e-3);
+}
+
+#[test]
+fn unobservable_by_construction_gives_zero() {
+    // An oscillator (eigenvalues +-j) that C does not see: delta_jw = delta_c = 0 (at w = 1).
+    let a = mat_from_rows(&[
+        vec![-1.0, 0.0, 0.0],
+        vec![0.0, 0.0, 1.0],
+        vec![0.0, -1.0, 0.0],
+    ]);
+    let c = mat_from_rows(&[vec![1.0, 0.0, 0.0]]);
+    for method in [Method::Hamiltonian, Method::BranchAndBound] {
+        let d = delta_jw(a.as_ref(), c.as_ref(), 1e-8, method).unwrap();
+        assert!(d.lower == 0.0 && d.upper < 1e-8, "{method:?}: {d:?}");
+        assert!((d.omega - 1.0).abs() < 1e-4, "{d:?}");
+    }
+}
+
+fn random_pair(rng: &mut ChaCha8Rng, n: usize, p: usize) -> (Mat<f64>, Mat<f64>) {
+    let a = Mat::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+    let c = Mat::from_fn(p, n, |_, _| rng.random_range(-1.0..1.0));
+    (a, c)
+}
+
+#[test]
+fn brackets_contain_the_brute_force_minimum_on_random_pairs() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for case in 0..12 {
+        let (n, p) = (2 + case % 5, 1 + case % 2);
+        let (a, c) = random_pair(&mut rng, n, p);
+        let mut curve = SingularValueCurve::new(a.as_ref(), c.as_ref(), 0.0);
+        let w_max = curve.norm_a().unwrap() + curve.s(0.0).unwrap();
+        let k = 20_000;
+        let h = w_max / k as f64;
+        let brute = (0..=k).map(|i| curve.s(i as f64 * h).unwrap()).fold(f64::INFINITY, f64::min);
+        let tol = 1e-7;
+        let mut brackets = Vec::new();
+        for method in [Method::Hamiltonian, Method::BranchAndBound] {
+            let d = delta_jw(a.as_ref(), c.as_ref(), tol, method).unwrap();
+            // The certified lower bound is below every attained value, and the bracket is
+            // within tol of the true minimum, which the grid brackets as [brute - h/2, brute].
+            assert!(d.lower <= brute + 1e-12, "case {case} {method:?}: lower {} > brute {brute}", d.lower);
+            assert!(d.upper <= brute + tol + 1e-12, "case {case} {method:?}: upper {} vs brute {brute}", d.upper);
+            assert!(d.upper >= brute - h / 2.0 - 1e-12);
+            assert!(d.converged && d.upper - d.lower <= tol * (1.0 + 1e-9));
+            brackets.push(d);
+        }
+        assert!(brackets[0].lower <= brackets[1].upper + 1e-12 && brackets[1].lower <= brackets[0].upper + 1e-12);
+        // Eising's distance is never larger than the paper's quantity, and is below a
+        // brute-force grid over the complex plane.
+        let e = eising_distance(a.as_ref(), c.as_ref(), 1e-5, brackets[0].upper).unwrap();
+        assert!(e.upper <= brackets[0].upper + 1e-12, "case {case}: delta_c {} > delta_jw {}", e.upper, brackets[0].upper);
+        let r = w_max;
+        let mut grid_min = f64::INFINITY;
+        for i in 0..=60 {
+            let x = -r + 2.0 * r * i as f64 / 60.0;
+            let mut cx = SingularValueCurve::new(a.as_ref(), c.as_ref(), x);
+            for j in 0..=60 {
+                grid_min = grid_min.min(cx.s(r * j as f64 / 60.0).unwrap());
+            }
+        }
+        assert!(e.lower <= grid_min + 1e-12, "case {case}: delta_c lower {} > grid {grid_min}", e.lower);
+    }
+}
