@@ -19,3 +19,4 @@ pub mod lipschitz;
 pub mod scaling;
 pub mod unobservability;
 pub mod analysis;
+pub mod pipeline;

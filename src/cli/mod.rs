@@ -1,6 +1,7 @@
 //! Argument parsing, dispatch and exit codes. Commands print what the library returns; they
 //! never compute results themselves.
 
+mod analyze;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -32,6 +33,53 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Attractor box, certified Lipschitz bound and distance to unobservability, unscaled and
+    /// scaled.
+    Analyze {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Print machine-readable JSON on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Primary method for delta_jw (the other one always runs as a cross-check).
+        #[arg(long, value_enum, default_value_t = MethodArg::Hamiltonian)]
+        method: MethodArg,
+        /// Width of the certified bracket on delta_jw.
+        #[arg(long, default_value_t = 1e-6, value_parser = positive_f64)]
+        tol: f64,
+    },
+}
+
+/// `--method` values.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum MethodArg {
+    /// Hamiltonian level sets (Byers, Boyd-Balakrishnan).
+    Hamiltonian,
+    /// Piyavskii-Shubert branch and bound.
+    Bnb,
+}
+
+impl From<MethodArg> for chaosmask::unobservability::Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Hamiltonian => Self::Hamiltonian,
+            MethodArg::Bnb => Self::BranchAndBound,
+        }
+    }
+}
+
+fn positive_f64(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("expected a positive number, found '{s}'")),
+    }
+}
+
+/// Formats a vector as `[a, b, c]` with `digits` decimals.
+pub fn fmt_vec(v: &[f64], digits: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.digits$}")).collect();
+    format!("[{}]", parts.join(", "))
 }
 
 /// An error that decides the exit code: input errors exit 2, everything else 1.
@@ -63,6 +111,9 @@ pub fn run() -> ExitCode {
     };
     let result = match cli.command {
         Command::Validate { designs, json } => validate::run(&designs, json),
+        Command::Analyze { designs, json, method, tol } => {
+            analyze::run(&designs, &analyze::Options { json, method: method.into(), tol })
+        }
     };
     match result {
         Ok(code) => ExitCode::from(code),
