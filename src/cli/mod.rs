@@ -2,6 +2,8 @@
 //! never compute results themselves.
 
 mod analyze;
+mod progress;
+mod synth;
 mod validate;
 
 use clap::{Parser, Subcommand};
@@ -49,6 +51,45 @@ enum Command {
         #[arg(long, default_value_t = 1e-6, value_parser = positive_f64)]
         tol: f64,
     },
+    /// Analysis, LMI synthesis with independent verification, and gain export.
+    Synth {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Write the verified gain to FILE (format from the extension: .json, .toml, .h).
+        #[arg(short, long, value_name = "FILE")]
+        output: Option<PathBuf>,
+        /// Format of the gain file, overriding the extension.
+        #[arg(long, value_enum)]
+        format: Option<FormatArg>,
+        /// Print machine-readable JSON on stdout.
+        #[arg(long)]
+        json: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
+/// `--format` values of `synth`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum FormatArg {
+    /// JSON.
+    Json,
+    /// TOML.
+    Toml,
+    /// C header.
+    C,
+}
+
+impl From<FormatArg> for chaosmask::export::GainFormat {
+    fn from(f: FormatArg) -> Self {
+        match f {
+            FormatArg::Json => Self::Json,
+            FormatArg::Toml => Self::Toml,
+            FormatArg::C => Self::CHeader,
+        }
+    }
 }
 
 /// `--method` values.
@@ -113,6 +154,9 @@ pub fn run() -> ExitCode {
         Command::Validate { designs, json } => validate::run(&designs, json),
         Command::Analyze { designs, json, method, tol } => {
             analyze::run(&designs, &analyze::Options { json, method: method.into(), tol })
+        }
+        Command::Synth { designs, output, format, json, quiet } => {
+            synth::run(&designs, &synth::Options { output, format: format.map(Into::into), json, quiet })
         }
     };
     match result {

@@ -120,6 +120,11 @@ pub fn max_abs(m: MatRef<'_, f64>) -> f64 {
     v
 }
 
+/// True when every entry is finite.
+pub fn all_finite(m: MatRef<'_, f64>) -> bool {
+    (0..m.ncols()).all(|j| (0..m.nrows()).all(|i| m[(i, j)].is_finite()))
+}
+
 /// Frobenius norm.
 pub fn frobenius(m: MatRef<'_, f64>) -> f64 {
     m.norm_l2()

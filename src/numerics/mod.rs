@@ -8,3 +8,4 @@ pub mod ode;
 pub mod hamiltonian;
 pub mod lipschitz1d;
 pub mod optimize;
+pub mod hinf;

@@ -1,0 +1,119 @@
+//! `chaosmask synth DESIGN [-o FILE] [--format json|toml|c] [--json]`
+
+use super::progress::Bar;
+use super::{EXIT_FAILED, EXIT_OK, Failure, fmt_vec, load_design, print_json};
+use chaosmask::analysis::AnalysisSettings;
+use chaosmask::export::{GainFormat, gain_file, render};
+use chaosmask::lmi::LmiStatus;
+use chaosmask::pipeline;
+use chaosmask::summary::{SynthSummary, advice, synth_summary};
+use std::path::PathBuf;
+
+/// Options of `synth`.
+pub struct Options {
+    pub output: Option<PathBuf>,
+    pub format: Option<GainFormat>,
+    pub json: bool,
+    pub quiet: bool,
+}
+
+fn print_text(s: &SynthSummary, advice: &[String]) {
+    let l = &s.lmi;
+    println!("{}: {}", s.design, l.status.as_str());
+    println!("  {}", l.message);
+    println!(
+        "  form {} / objective {}{}; ell = {:.6e}, eps = {:e}, decay rate = {}",
+        l.form.as_str(),
+        l.objective.as_str(),
+        if l.given_gain { " (given gain checked)" } else { "" },
+        l.ell,
+        l.eps,
+        l.decay_rate
+    );
+    println!("  scaling S = {} ({} mode{})", fmt_vec(&s.scaling.s, 6), s.scaling.mode.as_str(), s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}")));
+    for m in &l.margins {
+        println!(
+            "  margin ({:<10}) ell_max in [{:.6}, {:.6}]  margin {:.4}{}",
+            m.form.as_str(),
+            m.ell_max,
+            m.ell_max_estimate,
+            m.margin,
+            if m.limited_by_eps { "  (lower bound: gamma at the eps floor)" } else { "" }
+        );
+    }
+    if let Some(g) = &s.gain {
+        println!("  ||L||_2 = {:.6}; slowest observer pole {:.6}; tolerates ell < {:.6} (bounded-real test)", g.norm, g.slowest_pole, g.ell_tolerated);
+        println!("  L =");
+        for row in &g.l {
+            println!("    {}", fmt_vec(row, 6));
+        }
+        let poles: Vec<String> = s.observer_poles.iter().map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") }).collect();
+        println!("  observer poles: {}", poles.join(", "));
+    }
+    if let Some(o) = &s.other_mode {
+        println!(
+            "  same gain in \"{}\" mode: {} (Hurwitz: {}, margin {:.4}) - {}",
+            o.mode.as_str(),
+            o.status.as_str(),
+            o.hurwitz.map_or("-".into(), |h| h.to_string()),
+            o.margin,
+            o.message
+        );
+    }
+    if let Some(b) = &s.beta_search {
+        println!("  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s", b.beta, b.margin, b.points.len(), b.seconds);
+    }
+    for a in advice {
+        println!("  hint: {a}");
+    }
+}
+
+/// Runs `synth` on each design; exits 1 if any is not feasible.
+pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
+    if opts.output.is_some() && paths.len() > 1 {
+        return Err(Failure::input(anyhow::anyhow!("-o FILE takes a single design")));
+    }
+    let format = match (&opts.output, opts.format) {
+        (_, Some(f)) => Some(f),
+        (Some(p), None) => Some(GainFormat::from_extension(p).ok_or_else(|| {
+            Failure::input(anyhow::anyhow!("{}: cannot tell the format from the extension; use .json, .toml or .h, or --format", p.display()))
+        })?),
+        (None, None) => None,
+    };
+    let mut code = EXIT_OK;
+    let mut summaries = Vec::new();
+    for p in paths {
+        let d = load_design(p)?;
+        let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
+        let report = pipeline::synth(&d, &AnalysisSettings::default(), &mut bar)
+            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display()))))?;
+        bar.finish();
+        let s = synth_summary(&d, &report);
+        let hints = advice(&d, &report);
+        if !opts.json {
+            print_text(&s, &hints);
+        }
+        if s.lmi.status != LmiStatus::Feasible {
+            code = EXIT_FAILED;
+            if let Some(out) = &opts.output {
+                eprintln!("{}: not written: {} is {}", out.display(), d.name, s.lmi.status.as_str());
+            }
+        } else if let (Some(out), Some(fmt)) = (&opts.output, format) {
+            let file = gain_file(&d, &report).map_err(Failure::failed)?;
+            let text = render(&file, &d, &report, fmt);
+            chaosmask::output::write_atomic(out, text.as_bytes()).map_err(Failure::failed)?;
+            if !opts.json {
+                println!("  wrote {}", out.display());
+            }
+        }
+        summaries.push(s);
+    }
+    if opts.json {
+        if summaries.len() == 1 {
+            print_json(&summaries[0])?;
+        } else {
+            print_json(&summaries)?;
+        }
+    }
+    Ok(code)
+}

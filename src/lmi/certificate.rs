@@ -1,0 +1,82 @@
+//! The independent check of every returned `(P, N)`: the LMI matrix is rebuilt in f64 from
+//! the values by dense products (not from the solver's data) and its eigenvalues are computed
+//! by faer's symmetric eigensolver. Nothing is called feasible unless this passes.
+//!
+//! Pass means `max eig(M) < -tol_M` and `min eig(P) > tol_P`, where the tolerances bound the
+//! rounding of the assembly and of a backward-stable eigensolver (a multiple of
+//! `dim * u * ||summands||_F`), so a pass holds for the exact matrix built from these `P, N`.
+
+use super::observer_lmi::ObserverLmi;
+use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
+use faer::Mat;
+use serde::Serialize;
+
+/// Safety factor on the rounding allowance.
+const ROUNDING_FACTOR: f64 = 16.0;
+
+/// The evidence of one check.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Certificate {
+    /// `P` (n x n).
+    #[serde(serialize_with = "crate::serialize::mat")]
+    pub p: Mat<f64>,
+    /// `N` (n x ny); absent for a given gain.
+    #[serde(serialize_with = "crate::serialize::opt_mat")]
+    pub n: Option<Mat<f64>>,
+    /// The `gamma = ell^-2` the LMI was checked at.
+    pub gamma: f64,
+    /// The Lipschitz constant this certifies, `gamma^-1/2`.
+    pub ell: f64,
+    /// Largest eigenvalue of the assembled LMI matrix (must be `< -tol_lmi`).
+    pub max_eig_lmi: f64,
+    /// Smallest eigenvalue of `P` (must be `> tol_p`).
+    pub min_eig_p: f64,
+    /// Largest eigenvalue of `P` (for the condition number).
+    pub max_eig_p: f64,
+    /// Rounding allowance for the LMI eigenvalues.
+    pub tol_lmi: f64,
+    /// Rounding allowance for the eigenvalues of `P`.
+    pub tol_p: f64,
+    /// Dimension of the LMI matrix.
+    pub dim: usize,
+    /// Whether both eigenvalue conditions hold.
+    pub passed: bool,
+}
+
+/// Checks `(P, N)` against `lmi` at `gamma`; `P` is symmetrised first.
+pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64) -> Result<Certificate, NoConvergence> {
+    let d = lmi.n();
+    let p = Mat::from_fn(d, d, |i, j| 0.5 * (p[(i, j)] + p[(j, i)]));
+    let finite = all_finite(p.as_ref()) && n.is_none_or(|n| all_finite(n.as_ref())) && gamma.is_finite();
+    let m = lmi.assemble(&p, n, gamma);
+    let dim = m.nrows();
+    let u = f64::EPSILON;
+    // Sum of the norms of the summands of M: 2||P At|| + 2||N C|| + ||E_in||^2 + 2||P E_out|| + gamma sqrt(r).
+    let pa = frobenius((&p * &lmi.a_tilde).as_ref());
+    let nc = n.map_or(0.0, |n| frobenius((n * &lmi.c_bar).as_ref()));
+    let scale = 2.0 * pa + 2.0 * nc + lmi.e_in.len() as f64 + 2.0 * frobenius(p.as_ref()) + gamma * (lmi.r() as f64).sqrt();
+    let tol_lmi = ROUNDING_FACTOR * dim as f64 * u * scale;
+    let tol_p = ROUNDING_FACTOR * d as f64 * u * frobenius(p.as_ref());
+    if !finite {
+        return Ok(Certificate {
+            p,
+            n: n.cloned(),
+            gamma,
+            ell: gamma.powf(-0.5),
+            max_eig_lmi: f64::NAN,
+            min_eig_p: f64::NAN,
+            max_eig_p: f64::NAN,
+            tol_lmi,
+            tol_p,
+            dim,
+            passed: false,
+        });
+    }
+    let ev = sym_eigenvalues(m.as_ref())?;
+    let evp = sym_eigenvalues(p.as_ref())?;
+    let max_eig_lmi = *ev.last().expect("dim >= 1");
+    let min_eig_p = evp[0];
+    let max_eig_p = *evp.last().expect("n >= 1");
+    let passed = max_eig_lmi < -tol_lmi && min_eig_p > tol_p;
+    Ok(Certificate { p, n: n.cloned(), gamma, ell: gamma.powf(-0.5), max_eig_lmi, min_eig_p, max_eig_p, tol_lmi, tol_p, dim, passed })
+}

@@ -1,0 +1,147 @@
+//! The Lipschitz margin: the largest `ell` a design (or a given gain) tolerates, as a bracket.
+//!
+//! The LMI is linear in `gamma = ell^-2`, so one SDP minimising `gamma` estimates
+//! `ell_max = gamma_min^-1/2`. For synthesis the infimum is approached only as the gain grows
+//! without bound, so the solver's point sits on the boundary; the verified lower bound is a
+//! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
+
+use super::certificate::{Certificate, verify};
+use super::observer_lmi::{Gamma, ObserverLmi};
+use super::sdp::{SdpProblem, SolverReport};
+use super::solve::{LmiStatus, solve_lmi};
+use crate::design::LmiForm;
+use crate::numerics::linalg::NoConvergence;
+use clarabel::solver::SolverStatus;
+use serde::Serialize;
+
+/// Relative increases of `gamma_min` tried, in order, for the verified lower bound.
+const LADDER: [f64; 13] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0];
+
+/// The margin bracket and its evidence.
+#[derive(Clone, Debug, Serialize)]
+pub struct Margin {
+    /// Form of the LMI.
+    pub form: LmiForm,
+    /// The design's `ell` (certified upper bound on the Lipschitz constant).
+    pub ell: f64,
+    /// The solver's `gamma_min` (NaN when the margin SDP gave none).
+    pub gamma_min: f64,
+    /// `gamma_min^-1/2`: the solver's estimate of `ell_max` (not verified).
+    pub ell_max_estimate: f64,
+    /// The largest `ell` with a certificate that passed the independent check (0 if none).
+    pub ell_max_verified: f64,
+    /// `ell_max_verified / ell`: the design's figure of merit (> 1: feasible with room).
+    pub margin: f64,
+    /// `ell_max_estimate / ell`.
+    pub margin_estimate: f64,
+    /// True when `gamma_min` sits at the floor `eps` that `-gamma I <= -eps I` imposes: the
+    /// true `ell_max` may be larger (even unbounded); the bracket is then a lower bound only.
+    pub limited_by_eps: bool,
+    /// Clarabel's report of the margin SDP.
+    pub solver: SolverReport,
+    /// The certificate behind `ell_max_verified`.
+    #[serde(skip)]
+    pub certificate: Option<Certificate>,
+    /// SDPs solved for this bracket.
+    pub solves: usize,
+}
+
+/// The margin of `lmi` relative to the design's `ell`.
+pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConvergence> {
+    if lmi.r() == 0 {
+        // phi is affine (ell = 0): no Lipschitz term, any ell the same LMI tolerates is moot.
+        return Ok(Margin {
+            form: lmi.form,
+            ell,
+            gamma_min: 0.0,
+            ell_max_estimate: f64::INFINITY,
+            ell_max_verified: f64::INFINITY,
+            margin: f64::INFINITY,
+            margin_estimate: f64::INFINITY,
+            limited_by_eps: false,
+            solver: SolverReport::not_run(),
+            certificate: None,
+            solves: 0,
+        });
+    }
+    let mut prob = SdpProblem::new();
+    let vars = lmi.add_to(&mut prob, Gamma::Variable);
+    let gv = vars.gamma.expect("gamma is a variable");
+    prob.minimize_var(gv, 1.0);
+    let sol = prob.solve(SdpProblem::default_settings());
+    let mut solves = 1;
+    let usable = matches!(
+        sol.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved | SolverStatus::InsufficientProgress | SolverStatus::MaxIterations
+    ) && sol.x.iter().all(|v| v.is_finite());
+    let gamma_min = if usable { sol.x[gv] } else { f64::NAN };
+    let mut best: Option<Certificate> = None;
+    if usable && gamma_min > 0.0 {
+        // The solver's own point first.
+        let p = vars.p.value(&sol.x);
+        let n = vars.n.as_ref().map(|v| v.value(&sol.x));
+        let own = verify(lmi, &p, n.as_ref(), gamma_min)?;
+        if own.passed {
+            best = Some(own);
+        } else {
+            for d in LADDER {
+                let g = gamma_min * (1.0 + d);
+                let (out, _, _) = solve_lmi(lmi, g, |_, _| {})?;
+                solves += 1;
+                if out.status == LmiStatus::Feasible {
+                    best = out.certificate;
+                    break;
+                }
+            }
+        }
+    }
+    if best.is_none() {
+        let (cert, n) = bisect_verified(lmi)?;
+        best = cert;
+        solves += n;
+    }
+    let ell_max_estimate = if gamma_min > 0.0 { gamma_min.powf(-0.5) } else { f64::NAN };
+    let ell_max_verified = best.as_ref().map_or(0.0, |c| c.ell);
+    Ok(Margin {
+        form: lmi.form,
+        ell,
+        gamma_min,
+        ell_max_estimate,
+        ell_max_verified,
+        margin: ell_max_verified / ell,
+        margin_estimate: ell_max_estimate / ell,
+        limited_by_eps: gamma_min <= lmi.eps * (1.0 + 1e-2),
+        solver: sol.report,
+        certificate: best,
+        solves,
+    })
+}
+
+/// Fallback when the margin SDP gives no usable `gamma`: bisection on `log gamma` with
+/// feasibility solves, keeping the smallest verified `gamma`.
+fn bisect_verified(lmi: &ObserverLmi) -> Result<(Option<Certificate>, usize), NoConvergence> {
+    let (mut lo, mut hi) = (-30.0_f64, 30.0_f64); // ln gamma
+    let mut best = None;
+    let mut solves = 0;
+    let (out, _, _) = solve_lmi(lmi, hi.exp(), |_, _| {})?;
+    solves += 1;
+    if out.status != LmiStatus::Feasible {
+        return Ok((None, solves));
+    }
+    best = out.certificate.or(best);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        let (out, _, _) = solve_lmi(lmi, mid.exp(), |_, _| {})?;
+        solves += 1;
+        if out.status == LmiStatus::Feasible {
+            hi = mid;
+            best = out.certificate;
+        } else {
+            lo = mid;
+        }
+        if hi - lo < 1e-4 {
+            break;
+        }
+    }
+    Ok((best, solves))
+}

@@ -1,0 +1,213 @@
+//! The observer LMI of design-notes.md §2 in both forms, as data and as a Clarabel problem.
+//!
+//! With `At = Abar + alpha I` (decay rate alpha), selection matrices `E_out` (n x r) and `E_in`
+//! (n x c), and `gamma = ell^-2`, the LMI in `P` (n x n, symmetric) and `N` (n x ny) is
+//!
+//! ```text
+//!   M(P, N, gamma) = [ P At + At' P - N Cbar - Cbar' N' + E_in E_in'   P E_out  ]  <= -eps I,
+//!                    [ E_out' P                                      -gamma I ]
+//!   P >= eps I.
+//! ```
+//!
+//! The paper's form (Proposition 1) has `E_out = I_n`, `E_in = [I_nxi; 0]`; the structured form
+//! keeps only the mask rows where `phi_i` is not zero (`E_out`) and the coordinates that occur in
+//! `phi` (`E_in`). For a given gain `L` the same LMI in `P` alone uses `At - L Cbar` and no `N`.
+
+use super::sdp::{AffineSym, MatVar, SdpProblem, SymVar};
+use crate::design::LmiForm;
+use crate::poly::PolyMap;
+use crate::system::ExtendedSystem;
+use faer::Mat;
+
+/// The data of one observer LMI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObserverLmi {
+    /// Which form.
+    pub form: LmiForm,
+    /// `At = Abar + alpha I` (or `Abar + alpha I - L Cbar` for a given gain).
+    pub a_tilde: Mat<f64>,
+    /// `Cbar` (absent, i.e. 0 x n, for a given gain).
+    pub c_bar: Mat<f64>,
+    /// Indices of the columns of `E_out` in `0..n`.
+    pub e_out: Vec<usize>,
+    /// Indices of the columns of `E_in` in `0..n`.
+    pub e_in: Vec<usize>,
+    /// Decay rate alpha built into `a_tilde`.
+    pub decay_rate: f64,
+    /// Strictness margin.
+    pub eps: f64,
+}
+
+/// The variables of an assembled problem.
+#[derive(Clone, Debug)]
+pub struct LmiVars {
+    /// `P`.
+    pub p: SymVar,
+    /// `N` (absent for a given gain).
+    pub n: Option<MatVar>,
+    /// `gamma`, when it is a variable.
+    pub gamma: Option<usize>,
+}
+
+/// How `gamma = ell^-2` enters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gamma {
+    /// A fixed value.
+    Fixed(f64),
+    /// A decision variable.
+    Variable,
+}
+
+impl ObserverLmi {
+    /// The LMI for synthesising a gain for `sys` with mask nonlinearity `phi` (in the same
+    /// coordinates).
+    pub fn new(sys: &ExtendedSystem, phi: &PolyMap, form: LmiForm, decay_rate: f64, eps: f64) -> Self {
+        let n = sys.n();
+        let (e_out, e_in) = match form {
+            LmiForm::Paper => ((0..n).collect(), (0..sys.nxi).collect()),
+            LmiForm::Structured => (phi.active_rows(), phi.active_inputs()),
+        };
+        let a_tilde = Mat::from_fn(n, n, |i, j| sys.a_bar[(i, j)] + if i == j { decay_rate } else { 0.0 });
+        Self { form, a_tilde, c_bar: sys.c_bar.clone(), e_out, e_in, decay_rate, eps }
+    }
+
+    /// The LMI in `P` alone that certifies the given gain `l` (n x ny).
+    pub fn for_gain(&self, l: &Mat<f64>) -> Self {
+        let a_cl = &self.a_tilde - l * &self.c_bar;
+        let n = a_cl.nrows();
+        Self { a_tilde: a_cl, c_bar: Mat::zeros(0, n), ..self.clone() }
+    }
+
+    /// Extended dimension n.
+    pub fn n(&self) -> usize {
+        self.a_tilde.nrows()
+    }
+
+    /// Number of outputs (0 for a given gain).
+    pub fn ny(&self) -> usize {
+        self.c_bar.nrows()
+    }
+
+    /// Number of rows of `E_out` in use (the size of the gamma block).
+    pub fn r(&self) -> usize {
+        self.e_out.len()
+    }
+
+    /// Whether `N` is a decision variable (false for a given gain).
+    pub fn has_gain_variable(&self) -> bool {
+        self.ny() > 0
+    }
+
+    /// Adds `P`, `N` (when synthesising) and `gamma` (when variable) to `prob`, imposes
+    /// `M <= -eps I` and `P >= eps I`, and returns the variables.
+    pub fn add_to(&self, prob: &mut SdpProblem, gamma: Gamma) -> LmiVars {
+        let n = self.n();
+        let ny = self.ny();
+        let r = self.r();
+        let p = prob.sym(n);
+        let nv = self.has_gain_variable().then(|| prob.mat(n, ny));
+        let gv = match gamma {
+            Gamma::Variable => Some(prob.scalar()),
+            Gamma::Fixed(_) => None,
+        };
+        let a = &self.a_tilde;
+        let c = &self.c_bar;
+        let mut m = AffineSym::zeros(n + r);
+        for j in 0..n {
+            for i in 0..=j {
+                // (P At)_ij + (P At)_ji
+                for k in 0..n {
+                    m.add_var(i, j, p.at(i, k), a[(k, j)]);
+                    m.add_var(i, j, p.at(j, k), a[(k, i)]);
+                }
+                // -(N C)_ij - (N C)_ji
+                if let Some(nv) = &nv {
+                    for l in 0..ny {
+                        m.add_var(i, j, nv.at(i, l), -c[(l, j)]);
+                        m.add_var(i, j, nv.at(j, l), -c[(l, i)]);
+                    }
+                }
+            }
+        }
+        for &k in &self.e_in {
+            m.add_const(k, k, 1.0);
+        }
+        for (q, &k) in self.e_out.iter().enumerate() {
+            for i in 0..n {
+                m.add_var(i, n + q, p.at(i, k), 1.0);
+            }
+            match (gamma, gv) {
+                (Gamma::Fixed(g), _) => m.add_const(n + q, n + q, -g),
+                (Gamma::Variable, Some(v)) => m.add_var(n + q, n + q, v, -1.0),
+                (Gamma::Variable, None) => unreachable!(),
+            }
+        }
+        // -M - eps I >= 0
+        let mut f = m.negated();
+        for i in 0..n + r {
+            f.add_const(i, i, -self.eps);
+        }
+        prob.psd(&f);
+        prob.psd(&p_minus(&p, self.eps, None));
+        LmiVars { p, n: nv, gamma: gv }
+    }
+
+    /// The LMI matrix `M(P, N, gamma)` assembled numerically from values, by a route
+    /// independent of [`ObserverLmi::add_to`] (dense products).
+    pub fn assemble(&self, p: &Mat<f64>, n_mat: Option<&Mat<f64>>, gamma: f64) -> Mat<f64> {
+        let n = self.n();
+        let r = self.r();
+        let pa = p * &self.a_tilde;
+        let mut x = &pa + pa.transpose();
+        if let Some(nm) = n_mat {
+            let nc = nm * &self.c_bar;
+            x = &x - &nc - nc.transpose();
+        }
+        for &k in &self.e_in {
+            x[(k, k)] += 1.0;
+        }
+        Mat::from_fn(n + r, n + r, |i, j| match (i < n, j < n) {
+            (true, true) => x[(i, j)],
+            (true, false) => p[(i, self.e_out[j - n])],
+            (false, true) => p[(self.e_out[i - n], j)],
+            (false, false) => {
+                if i == j {
+                    -gamma
+                } else {
+                    0.0
+                }
+            }
+        })
+    }
+}
+
+/// `P - (eps + mu) I` as an expression (`mu` a variable when given).
+pub fn p_minus(p: &SymVar, eps: f64, mu: Option<usize>) -> AffineSym {
+    let n = p.dim();
+    let mut f = AffineSym::zeros(n);
+    for j in 0..n {
+        for i in 0..=j {
+            f.add_var(i, j, p.at(i, j), 1.0);
+        }
+        f.add_const(j, j, -eps);
+        if let Some(mu) = mu {
+            f.add_var(j, j, mu, -1.0);
+        }
+    }
+    f
+}
+
+/// `[[t I_ny, N'], [N, t I_n]] >= 0`, i.e. `||N||_2 <= t`.
+pub fn norm_bound(n_var: &MatVar, n: usize, ny: usize, t: usize) -> AffineSym {
+    let mut f = AffineSym::zeros(ny + n);
+    for a in 0..ny {
+        f.add_var(a, a, t, 1.0);
+    }
+    for i in 0..n {
+        f.add_var(ny + i, ny + i, t, 1.0);
+        for a in 0..ny {
+            f.add_var(a, ny + i, n_var.at(i, a), 1.0);
+        }
+    }
+    f
+}

@@ -1,0 +1,99 @@
+//! The H-infinity norm `||C (sI - A)^-1 B||_inf` of a stable system as a certified bracket, by
+//! the level-set method of [`super::hamiltonian`] on `H(g) = [[A, B B'/g], [-C'C/g, -A']]`
+//! (Bruinsma-Steinbuch). The bounded-real check of an observer gain uses it.
+
+use super::hamiltonian::{Extremum, level_set_extremum};
+use super::linalg::{NoConvergence, eigenvalues, max_abs};
+use faer::prelude::*;
+use faer::{Mat, MatRef, c64};
+use serde::Serialize;
+
+/// A bracket on the H-infinity norm.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct HinfNorm {
+    /// Attained value `sigma_max(G(j w*))` (a lower bound).
+    pub lower: f64,
+    /// Certified upper bound (infinite when `A` is not Hurwitz).
+    pub upper: f64,
+    /// The frequency `w*` (rad/s).
+    pub omega: f64,
+    /// Whether `A` is Hurwitz.
+    pub stable: bool,
+}
+
+/// `sigma_max(C (j w I - A)^-1 B)`.
+pub fn gain_at(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>, w: f64) -> Result<f64, NoConvergence> {
+    let n = a.nrows();
+    let m = Mat::from_fn(n, n, |i, j| c64::new(-a[(i, j)], if i == j { w } else { 0.0 }));
+    let bc = Mat::from_fn(n, b.ncols(), |i, j| c64::new(b[(i, j)], 0.0));
+    let x = m.partial_piv_lu().solve(&bc);
+    let cc = Mat::from_fn(c.nrows(), n, |i, j| c64::new(c[(i, j)], 0.0));
+    let g = &cc * &x;
+    let s = g.singular_values().map_err(|_| NoConvergence("complex SVD"))?;
+    Ok(s.first().copied().unwrap_or(0.0))
+}
+
+/// The H-infinity norm to relative bracket width `rel_tol`.
+pub fn hinf_norm(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>, rel_tol: f64) -> Result<HinfNorm, NoConvergence> {
+    let poles = eigenvalues(a)?;
+    let stable = poles.iter().all(|z| z.re < 0.0);
+    if !stable {
+        return Ok(HinfNorm { lower: f64::INFINITY, upper: f64::INFINITY, omega: 0.0, stable });
+    }
+    if max_abs(b) == 0.0 || max_abs(c) == 0.0 {
+        return Ok(HinfNorm { lower: 0.0, upper: 0.0, omega: 0.0, stable });
+    }
+    let mut seeds = vec![0.0];
+    seeds.extend(poles.iter().map(|z| z.im.abs()));
+    seeds.extend(poles.iter().map(|z| z.norm()));
+    let g0 = seeds.iter().map(|&w| gain_at(a, b, c, w)).try_fold(0.0_f64, |m, v| v.map(|v| m.max(v)))?;
+    let bbt = b * b.transpose();
+    let ctc = c.transpose() * c;
+    let n = a.nrows();
+    let ham = |g: f64| {
+        Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
+            (true, true) => a[(i, j)],
+            (true, false) => bbt[(i, j - n)] / g,
+            (false, true) => -ctc[(i - n, j)] / g,
+            (false, false) => -a[(j - n, i - n)],
+        })
+    };
+    let tol = rel_tol * g0;
+    match level_set_extremum(|w| gain_at(a, b, c, w), ham, &seeds, tol, Extremum::Max)? {
+        Some(br) => Ok(HinfNorm { lower: br.lower, upper: br.upper, omega: br.argmin, stable }),
+        None => {
+            // Unresolved level-set test: fall back to a dense frequency sweep with a crude,
+            // explicitly uncertified upper estimate (never used to declare anything verified).
+            let w_top = seeds.iter().copied().fold(1.0, f64::max) * 100.0;
+            let mut best = (g0, 0.0);
+            for k in 0..20_000 {
+                let w = w_top * (k as f64 / 20_000.0).powi(2);
+                let v = gain_at(a, b, c, w)?;
+                if v > best.0 {
+                    best = (v, w);
+                }
+            }
+            Ok(HinfNorm { lower: best.0, upper: f64::INFINITY, omega: best.1, stable })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::linalg::mat_from_rows;
+
+    #[test]
+    fn second_order_resonance_peak() {
+        // G(s) = 1 / (s^2 + 2 z s + 1): peak 1 / (2 z sqrt(1 - z^2)) at w = sqrt(1 - 2 z^2).
+        let z = 0.1;
+        let a = mat_from_rows(&[vec![0.0, 1.0], vec![-1.0, -2.0 * z]]);
+        let b = mat_from_rows(&[vec![0.0], vec![1.0]]);
+        let c = mat_from_rows(&[vec![1.0, 0.0]]);
+        let h = hinf_norm(a.as_ref(), b.as_ref(), c.as_ref(), 1e-9).unwrap();
+        let exact = 1.0 / (2.0 * z * (1.0 - z * z).sqrt());
+        assert!(h.lower <= exact * (1.0 + 1e-12) && exact <= h.upper * (1.0 + 1e-12), "{h:?} vs {exact}");
+        assert!(h.upper - h.lower <= 1e-8 * exact);
+        assert!((h.omega - (1.0 - 2.0 * z * z).sqrt()).abs() < 1e-5);
+    }
+}

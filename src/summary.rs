@@ -1,0 +1,251 @@
+//! The machine-readable summary of a synthesis (`synth --json`, `check --format json`, and the
+//! figures the report quotes). It only rearranges results; it computes nothing.
+
+use crate::beta_search::BetaSearch;
+use crate::design::{Design, LmiForm, Objective, ScalingMode};
+use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
+use crate::lmi::{LmiStatus, MuSearch, Synthesis};
+use crate::numerics::linalg::mat_to_rows;
+use crate::pipeline::SynthReport;
+use serde::Serialize;
+
+/// One form's margin.
+#[derive(Clone, Debug, Serialize)]
+pub struct MarginSummary {
+    /// The form.
+    pub form: LmiForm,
+    /// Verified largest tolerable ell.
+    pub ell_max: f64,
+    /// The solver's estimate above it.
+    pub ell_max_estimate: f64,
+    /// `ell_max / ell`.
+    pub margin: f64,
+    /// `ell_max_estimate / ell`.
+    pub margin_estimate: f64,
+    /// The bracket is a lower bound only (gamma at the eps floor).
+    pub limited_by_eps: bool,
+}
+
+/// The LMI part.
+#[derive(Clone, Debug, Serialize)]
+pub struct LmiSummary {
+    /// "feasible" | "infeasible" | "unverified" | "failed".
+    pub status: LmiStatus,
+    /// One sentence on the verdict.
+    pub message: String,
+    /// The form the gain comes from.
+    pub form: LmiForm,
+    /// The objective.
+    pub objective: Objective,
+    /// Whether a given gain was checked instead of synthesised.
+    pub given_gain: bool,
+    /// Strictness margin.
+    pub eps: f64,
+    /// Certified decay rate alpha.
+    pub decay_rate: f64,
+    /// Certified Lipschitz bound used.
+    pub ell: f64,
+    /// Largest eigenvalue of the assembled LMI (NaN when there is no point).
+    pub max_eig_lmi: f64,
+    /// Smallest eigenvalue of P.
+    pub min_eig_p: f64,
+    /// Rounding allowance on the LMI eigenvalues.
+    pub tol_lmi: f64,
+    /// Verified largest tolerable ell of the design's form.
+    pub ell_max: f64,
+    /// The solver's estimate of it.
+    pub ell_max_estimate: f64,
+    /// `ell_max / ell` of the design's form.
+    pub margin: f64,
+    /// Both forms, the design's first.
+    pub margins: Vec<MarginSummary>,
+    /// Clarabel's report of the design's solve.
+    pub solver: SolverReport,
+    /// The checked infeasibility certificate, when there is one.
+    pub infeasibility: Option<InfeasibilityCertificate>,
+    /// The mu search of the min-gain objective.
+    pub mu_search: Option<MuSearch>,
+}
+
+/// The gain part.
+#[derive(Clone, Debug, Serialize)]
+pub struct GainSummary {
+    /// `Lbar` as rows.
+    #[serde(rename = "L")]
+    pub l: Vec<Vec<f64>>,
+    /// `||Lbar||_2`.
+    pub norm: f64,
+    /// Largest real part of the observer poles.
+    pub slowest_pole: f64,
+    /// Whether `Abar - Lbar Cbar` is Hurwitz.
+    pub hurwitz: bool,
+    /// Largest ell this gain is proved to tolerate (bounded-real test).
+    pub ell_tolerated: f64,
+}
+
+/// The scaling part.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScalingSummary {
+    /// Diagonal of S.
+    #[serde(rename = "S")]
+    pub s: Vec<f64>,
+    /// beta, when `S = diag(1, .., 1/beta, .., 1)`.
+    pub beta: Option<f64>,
+    /// 1-based coordinate divided by beta.
+    pub coordinate: Option<usize>,
+    /// The mode.
+    pub mode: ScalingMode,
+}
+
+/// A given gain in the other scaling mode.
+#[derive(Clone, Debug, Serialize)]
+pub struct OtherModeSummary {
+    /// That mode.
+    pub mode: ScalingMode,
+    /// Its verdict.
+    pub status: LmiStatus,
+    /// Why.
+    pub message: String,
+    /// Whether the gain makes `Abar - L Cbar` Hurwitz there.
+    pub hurwitz: Option<bool>,
+    /// Slowest pole there.
+    pub slowest_pole: Option<f64>,
+    /// Margin of the design's form there.
+    pub margin: f64,
+}
+
+/// `synth --json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SynthSummary {
+    /// Design name.
+    pub design: String,
+    /// SHA-256 of the design file.
+    pub design_sha256: String,
+    /// The LMI.
+    pub lmi: LmiSummary,
+    /// The gain (absent when none was found).
+    pub gain: Option<GainSummary>,
+    /// Observer poles `[re, im]` (empty without a gain).
+    pub observer_poles: Vec<[f64; 2]>,
+    /// The scaling the gain is for.
+    pub scaling: ScalingSummary,
+    /// The beta search, when one ran.
+    pub beta_search: Option<BetaSearch>,
+    /// A given gain checked in the other scaling mode.
+    pub other_mode: Option<OtherModeSummary>,
+    /// Seconds spent in the synthesis stage.
+    pub seconds: f64,
+}
+
+fn margins(s: &Synthesis) -> Vec<MarginSummary> {
+    s.margins
+        .iter()
+        .map(|m| MarginSummary {
+            form: m.form,
+            ell_max: m.ell_max_verified,
+            ell_max_estimate: m.ell_max_estimate,
+            margin: m.margin,
+            margin_estimate: m.margin_estimate,
+            limited_by_eps: m.limited_by_eps,
+        })
+        .collect()
+}
+
+/// Builds the summary of a synthesis report.
+pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
+    let s = &r.synthesis;
+    let out = &s.outcome;
+    let cert = out.certificate.as_ref();
+    let m = s.margin();
+    let coords = r.analysis.design_coordinates();
+    SynthSummary {
+        design: design.name.clone(),
+        design_sha256: design.source.sha256.clone(),
+        lmi: LmiSummary {
+            status: out.status,
+            message: out.message.clone(),
+            form: s.form,
+            objective: s.objective,
+            given_gain: s.given_gain,
+            eps: s.eps,
+            decay_rate: s.decay_rate,
+            ell: s.ell,
+            max_eig_lmi: cert.map_or(f64::NAN, |c| c.max_eig_lmi),
+            min_eig_p: cert.map_or(f64::NAN, |c| c.min_eig_p),
+            tol_lmi: cert.map_or(f64::NAN, |c| c.tol_lmi),
+            ell_max: m.ell_max_verified,
+            ell_max_estimate: m.ell_max_estimate,
+            margin: m.margin,
+            margins: margins(s),
+            solver: out.solver.clone(),
+            infeasibility: out.infeasibility.clone(),
+            mu_search: s.mu_search.clone(),
+        },
+        gain: out.gain.as_ref().map(|g| GainSummary {
+            l: mat_to_rows(g.l.as_ref()),
+            norm: g.norm,
+            slowest_pole: g.slowest_pole,
+            hurwitz: g.hurwitz,
+            ell_tolerated: g.ell_tolerated,
+        }),
+        observer_poles: out.gain.as_ref().map_or(Vec::new(), |g| g.poles.iter().map(|z| [z.re, z.im]).collect()),
+        scaling: ScalingSummary {
+            s: coords.scaling.s.clone(),
+            beta: coords.scaling.beta,
+            coordinate: coords.scaling.coordinate.map(|c| c + 1),
+            mode: coords.scaling.mode,
+        },
+        beta_search: r.beta_search.clone(),
+        other_mode: r.other_mode.as_ref().map(|o| OtherModeSummary {
+            mode: o.mode,
+            status: o.synthesis.outcome.status,
+            message: o.synthesis.outcome.message.clone(),
+            hurwitz: o.synthesis.outcome.gain.as_ref().map(|g| g.hurwitz),
+            slowest_pole: o.synthesis.outcome.gain.as_ref().map(|g| g.slowest_pole),
+            margin: o.synthesis.margin().margin,
+        }),
+        seconds: s.seconds,
+    }
+}
+
+/// What to change when a design is not feasible: concrete suggestions drawn from the results
+/// (the other form's margin, the scaling, the decay rate).
+pub fn advice(design: &Design, r: &SynthReport) -> Vec<String> {
+    let s = &r.synthesis;
+    let mut out = Vec::new();
+    if s.outcome.status == LmiStatus::Feasible {
+        return out;
+    }
+    let m = s.margin();
+    out.push(format!(
+        "the {} form tolerates ell up to {:.4} (verified) but the mask needs ell = {:.4}: margin {:.3} < 1",
+        m.form.as_str(),
+        m.ell_max_verified,
+        s.ell,
+        m.margin
+    ));
+    if let Some(other) = s.margins.get(1).filter(|o| o.margin > 1.0) {
+        out.push(format!(
+            "the {} form has margin {:.3}{}: set [lmi] form = \"{}\"",
+            other.form.as_str(),
+            other.margin,
+            if other.limited_by_eps { " (a lower bound)" } else { "" },
+            other.form.as_str()
+        ));
+    }
+    if r.analysis.scaled.is_none() {
+        let rows = design.mask.phi.active_rows();
+        let names: Vec<&str> = rows.iter().map(|&i| design.mask.states[i].as_str()).collect();
+        if let Some(&k) = rows.first() {
+            out.push(format!(
+                "try a coordinate scaling of the state(s) whose equations carry phi ({}): [scaling] search = {{ coordinate = {}, beta_min = 1.0, beta_max = 1000.0 }} with mode = \"mask\" or \"coordinates\"",
+                names.join(", "),
+                k + 1
+            ));
+        }
+    }
+    if s.decay_rate > 0.0 {
+        out.push(format!("lower [lmi] decay_rate (now {}): a smaller certified decay leaves more room", s.decay_rate));
+    }
+    out
+}
