@@ -287,6 +287,15 @@ impl SdpProblem {
         self.cones.push(SupportedConeT::NonnegativeConeT(1));
     }
 
+    /// The slack `s = b - A x` (the stacked cone vectors) at a point `x`.
+    pub fn slack(&self, x: &[f64]) -> Vec<f64> {
+        let mut s = self.rows_b.clone();
+        for ((&r, &c), &v) in self.triplets.0.iter().zip(&self.triplets.1).zip(&self.triplets.2) {
+            s[r] -= v * x[c];
+        }
+        s
+    }
+
     /// Number of scalar variables.
     pub fn nvars(&self) -> usize {
         self.nvars

@@ -1,0 +1,246 @@
+//! The LMI layer against closed forms, a second algorithm (the bounded-real lemma), and the
+//! reference design's documented behaviour (design-notes.md §2, §5, §6).
+
+use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
+use chaosmask::design::{LmiForm, LmiSettings, Objective, ScalingMode, load};
+use chaosmask::lmi::sdp::{AffineSym, SdpProblem, smat, svec};
+use chaosmask::lmi::solve::classify;
+use chaosmask::lmi::{Gamma, LmiStatus, ObserverLmi, lipschitz_margin, solve_lmi, synthesize, verify};
+use chaosmask::numerics::hinf::hinf_norm;
+use chaosmask::numerics::linalg::sym_eigenvalues;
+use chaosmask::scaling::Scaling;
+use faer::Mat;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use std::sync::OnceLock;
+
+fn random_sym(rng: &mut ChaCha8Rng, n: usize) -> Mat<f64> {
+    let m = Mat::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
+    Mat::from_fn(n, n, |i, j| m[(i, j)] + m[(j, i)])
+}
+
+/// The reference design analysed unscaled and with beta = 100 ("mask").
+fn reference() -> &'static (CoordinateAnalysis, CoordinateAnalysis) {
+    static CELL: OnceLock<(CoordinateAnalysis, CoordinateAnalysis)> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let d = load(Path::new("designs/b747-rossler.toml")).unwrap();
+        let sc = Scaling::beta(3, 2, 100.0, ScalingMode::Mask);
+        let a = analyze(&d, Some(&sc), &AnalysisSettings::default()).unwrap();
+        (a.unscaled.clone(), a.scaled.clone().unwrap())
+    })
+}
+
+fn settings(form: LmiForm, objective: Objective) -> LmiSettings {
+    LmiSettings { form, objective, ..LmiSettings::default() }
+}
+
+#[test]
+fn svec_round_trip_and_trace_identity() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let (x, y) = (random_sym(&mut rng, 5), random_sym(&mut rng, 5));
+    let back = smat(&svec(&x), 5);
+    for i in 0..5 {
+        for j in 0..5 {
+            assert!((back[(i, j)] - x[(i, j)]).abs() < 1e-15);
+        }
+    }
+    let dot: f64 = svec(&x).iter().zip(svec(&y)).map(|(a, b)| a * b).sum();
+    let trace: f64 = (0..5).map(|i| (0..5).map(|k| x[(i, k)] * y[(k, i)]).sum::<f64>()).sum();
+    assert!((dot - trace).abs() < 1e-12, "{dot} vs {trace}");
+}
+
+#[test]
+fn closed_form_sdp_sum_of_negative_eigenvalues() {
+    // min tr(C X) s.t. 0 <= X <= I has the value sum of the negative eigenvalues of C
+    // (X = projector onto the negative eigenspace). n = 5 exercises the triangle ordering
+    // beyond n = 3, where upper- and lower-triangle stackings differ.
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let n = 5;
+    let c = random_sym(&mut rng, n);
+    let mut prob = SdpProblem::new();
+    let x = prob.sym(n);
+    let (mut lower, mut upper) = (AffineSym::zeros(n), AffineSym::zeros(n));
+    for j in 0..n {
+        for i in 0..=j {
+            lower.add_var(i, j, x.at(i, j), 1.0);
+            upper.add_var(i, j, x.at(i, j), -1.0);
+            prob.minimize_var(x.at(i, j), if i == j { c[(i, i)] } else { 2.0 * c[(i, j)] });
+        }
+        upper.add_const(j, j, 1.0);
+    }
+    prob.psd(&lower);
+    prob.psd(&upper);
+    let sol = prob.solve(SdpProblem::default_settings());
+    let exact: f64 = sym_eigenvalues(c.as_ref()).unwrap().into_iter().filter(|&v| v < 0.0).sum();
+    assert_eq!(sol.report.status, "Solved");
+    assert!((sol.report.objective - exact).abs() < 1e-6, "{} vs {exact}", sol.report.objective);
+}
+
+#[test]
+fn closed_form_sdp_largest_eigenvalue() {
+    // min t s.t. t I - C >= 0 gives lambda_max(C): the constant part of a 6 x 6 block.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let n = 6;
+    let c = random_sym(&mut rng, n);
+    let mut prob = SdpProblem::new();
+    let t = prob.scalar();
+    let mut f = AffineSym::zeros(n);
+    for j in 0..n {
+        for i in 0..=j {
+            f.add_const(i, j, -c[(i, j)]);
+        }
+        f.add_var(j, j, t, 1.0);
+    }
+    prob.psd(&f);
+    prob.minimize_var(t, 1.0);
+    let sol = prob.solve(SdpProblem::default_settings());
+    let exact = *sym_eigenvalues(c.as_ref()).unwrap().last().unwrap();
+    assert!((sol.x[t] - exact).abs() < 1e-7, "{} vs {exact}", sol.x[t]);
+}
+
+#[test]
+fn clarabel_data_of_the_observer_lmi_matches_the_independent_assembly() {
+    // At random (P, N, gamma), the problem's slack b - A x must equal svec(-M - eps I) and
+    // svec(P - eps I) computed by the dense assembly used for verification.
+    let (_, scaled) = reference();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for form in [LmiForm::Paper, LmiForm::Structured] {
+        let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.1, 1e-6);
+        let mut prob = SdpProblem::new();
+        let vars = lmi.add_to(&mut prob, Gamma::Variable);
+        let x: Vec<f64> = (0..prob.nvars()).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let p = vars.p.value(&x);
+        let n = vars.n.as_ref().unwrap().value(&x);
+        let gamma = x[vars.gamma.unwrap()];
+        let m = lmi.assemble(&p, Some(&n), gamma);
+        let d = m.nrows();
+        let expected_m = svec(&Mat::from_fn(d, d, |i, j| -m[(i, j)] - if i == j { 1e-6 } else { 0.0 }));
+        let k = p.nrows();
+        let expected_p = svec(&Mat::from_fn(k, k, |i, j| p[(i, j)] - if i == j { 1e-6 } else { 0.0 }));
+        let slack = prob.slack(&x);
+        assert_eq!(slack.len(), expected_m.len() + expected_p.len());
+        for (a, b) in slack.iter().zip(expected_m.iter().chain(&expected_p)) {
+            assert!((a - b).abs() < 1e-12 * (1.0 + b.abs()), "{form:?}: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn unscaled_paper_form_is_infeasible_with_a_checked_certificate() {
+    let (unscaled, _) = reference();
+    let s = synthesize(unscaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();
+    assert_eq!(s.outcome.status, LmiStatus::Infeasible, "{}", s.outcome.message);
+    let cert = s.outcome.infeasibility.as_ref().unwrap();
+    assert!(cert.valid && cert.b_dot_z < 0.0 && cert.excluded_radius >= 1e4, "{cert:?}");
+    // design-notes.md erratum 6: the unscaled pair tolerates a Lipschitz constant of about 0.75.
+    let m = s.margin_of(LmiForm::Paper).unwrap();
+    assert!((0.74..0.76).contains(&m.ell_max_verified), "{}", m.ell_max_verified);
+    assert!(m.margin < 1.0 && m.ell_max_verified <= m.ell_max_estimate * (1.0 + 1e-9));
+}
+
+#[test]
+fn scaled_reference_design_is_feasible_and_verified() {
+    let (_, scaled) = reference();
+    let s = synthesize(scaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();
+    assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
+    let c = s.outcome.certificate.as_ref().unwrap();
+    assert!(c.passed && c.max_eig_lmi < 0.0 && c.min_eig_p > 0.0);
+    let g = s.outcome.gain.as_ref().unwrap();
+    assert!(g.hurwitz && g.ell_tolerated > s.ell, "bounded-real test must agree: {} vs {}", g.ell_tolerated, s.ell);
+    assert!(s.margin().margin > 1.0);
+}
+
+#[test]
+fn structured_form_is_never_more_conservative() {
+    let (unscaled, scaled) = reference();
+    for c in [unscaled, scaled] {
+        let s = synthesize(c, &settings(LmiForm::Structured, Objective::Feasibility), None).unwrap();
+        let (st, pa) = (s.margin_of(LmiForm::Structured).unwrap(), s.margin_of(LmiForm::Paper).unwrap());
+        assert!(st.ell_max_verified >= pa.ell_max_verified, "{} < {}", st.ell_max_verified, pa.ell_max_verified);
+        // design-notes.md §2: structured is feasible on this design even unscaled.
+        assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
+    }
+}
+
+#[test]
+fn min_gain_beats_feasibility() {
+    let (_, scaled) = reference();
+    let f = synthesize(scaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();
+    let m = synthesize(scaled, &settings(LmiForm::Paper, Objective::MinGain), None).unwrap();
+    let (nf, nm) = (f.outcome.gain.unwrap().norm, m.outcome.gain.unwrap().norm);
+    assert_eq!(m.outcome.status, LmiStatus::Feasible);
+    assert!(nm < nf, "min-gain ||L|| = {nm} must be below feasibility's {nf}");
+    let search = m.mu_search.unwrap();
+    assert!(search.mu > 0.0 && search.mu < search.mu_max && nm <= search.bound * (1.0 + 1e-6));
+}
+
+#[test]
+fn decay_rate_is_certified() {
+    let (_, scaled) = reference();
+    let alpha = 0.2;
+    let s = synthesize(scaled, &LmiSettings { decay_rate: alpha, ..settings(LmiForm::Structured, Objective::MinGain) }, None).unwrap();
+    assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
+    let g = s.outcome.gain.unwrap();
+    // V' <= -2 alpha V implies every pole has real part <= -alpha.
+    assert!(g.slowest_pole <= -alpha + 1e-9, "slowest pole {}", g.slowest_pole);
+}
+
+#[test]
+fn given_gain_margin_matches_the_bounded_real_lemma() {
+    // For a fixed gain, min gamma of the LMI in P is ||E_in'(sI - Acl)^-1 E_out||_inf^2: the SDP
+    // and the Hamiltonian level-set method must agree.
+    let (_, scaled) = reference();
+    let d = load(Path::new("designs/b747-rossler-paper-gain.toml")).unwrap();
+    let l = d.observer_gain.unwrap();
+    for form in [LmiForm::Paper, LmiForm::Structured] {
+        let base = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-9);
+        let lmi = base.for_gain(&l);
+        let m = lipschitz_margin(&lmi, scaled.lipschitz.upper).unwrap();
+        let n = lmi.n();
+        let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
+        let e_in = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
+        let h = hinf_norm(lmi.a_tilde.as_ref(), e_out.as_ref(), e_in.as_ref(), 1e-10).unwrap();
+        let exact = 1.0 / h.upper;
+        assert!((m.ell_max_verified / exact - 1.0).abs() < 1e-3, "{form:?}: SDP {} vs bounded-real {exact}", m.ell_max_verified);
+        assert!(m.ell_max_verified <= 1.0 / h.lower * (1.0 + 1e-9), "a verified ell cannot exceed 1/||H||");
+    }
+}
+
+#[test]
+fn feasible_is_never_reported_without_the_check() {
+    let (_, scaled) = reference();
+    let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, LmiForm::Paper, 0.0, 1e-6);
+    let gamma = scaled.lipschitz.upper.powi(-2);
+    let (good, mut sol, vars) = solve_lmi(&lmi, gamma, |_, _| {}).unwrap();
+    assert_eq!(good.status, LmiStatus::Feasible);
+    // Doctor the solver's answer: negate P. The solver status still says "Solved".
+    let mut prob = SdpProblem::new();
+    let _ = lmi.add_to(&mut prob, Gamma::Fixed(gamma));
+    for j in 0..lmi.n() {
+        for i in 0..=j {
+            let k = vars.p.at(i, j);
+            sol.x[k] = -sol.x[k];
+        }
+    }
+    let bad = classify(&lmi, &prob, &sol, &vars, gamma).unwrap();
+    assert_eq!(bad.status, LmiStatus::Unverified, "{}", bad.message);
+    assert!(bad.gain.is_none());
+    // And the check itself rejects P = -I outright.
+    let n = lmi.n();
+    let neg = Mat::from_fn(n, n, |i, j| if i == j { -1.0 } else { 0.0 });
+    assert!(!verify(&lmi, &neg, None, gamma).unwrap().passed);
+}
+
+#[test]
+fn paper_gain_verdict_in_both_scaling_modes() {
+    // design-notes.md §4: the printed gain fits "mask" mode; in "coordinates" mode it does not
+    // make Abar - L Cbar Hurwitz.
+    let d = load(Path::new("designs/b747-rossler-paper-gain.toml")).unwrap();
+    let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::default(), &mut chaosmask::pipeline::Quiet).unwrap();
+    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
+    let other = r.other_mode.unwrap();
+    assert_eq!(other.mode, ScalingMode::Coordinates);
+    assert_eq!(other.synthesis.outcome.status, LmiStatus::Infeasible);
+    assert!(!other.synthesis.outcome.gain.unwrap().hurwitz);
+}
