@@ -26,3 +26,4 @@ pub mod beta_search;
 pub mod output;
 pub mod export;
 pub mod summary;
+pub mod sim;

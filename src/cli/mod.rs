@@ -3,6 +3,7 @@
 
 mod analyze;
 mod progress;
+mod simulate;
 mod synth;
 mod validate;
 
@@ -69,6 +70,59 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// The verification simulator: attack-free loop, eavesdropping, replay, FDI and its
+    /// visibility, and the detection study when the design has sensor noise.
+    Simulate {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Which scenarios to run.
+        #[arg(long, value_enum, default_value_t = ScenarioArg::All)]
+        scenario: ScenarioArg,
+        /// Monte Carlo runs per set for the detection study (default: the design's).
+        #[arg(long, value_parser = runs_arg)]
+        runs: Option<usize>,
+        /// Print machine-readable JSON on stdout.
+        #[arg(long)]
+        json: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+}
+
+/// `--scenario` values.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ScenarioArg {
+    /// Every scenario the design lists (and the detection study when it has noise).
+    All,
+    /// The attack-free run.
+    None,
+    /// The eavesdropper (part of the attack-free run).
+    Eavesdrop,
+    /// The replay attack.
+    Replay,
+    /// The stealthy FDI attack and its visibility.
+    Fdi,
+}
+
+impl From<ScenarioArg> for chaosmask::sim::Scenario {
+    fn from(s: ScenarioArg) -> Self {
+        match s {
+            ScenarioArg::All => Self::All,
+            ScenarioArg::None => Self::None,
+            ScenarioArg::Eavesdrop => Self::Eavesdrop,
+            ScenarioArg::Replay => Self::Replay,
+            ScenarioArg::Fdi => Self::Fdi,
+        }
+    }
+}
+
+fn runs_arg(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(v) if (10..=100_000).contains(&v) => Ok(v),
+        _ => Err(format!("expected an integer between 10 and 100000, found '{s}'")),
+    }
 }
 
 /// `--format` values of `synth`.
@@ -157,6 +211,9 @@ pub fn run() -> ExitCode {
         }
         Command::Synth { designs, output, format, json, quiet } => {
             synth::run(&designs, &synth::Options { output, format: format.map(Into::into), json, quiet })
+        }
+        Command::Simulate { designs, scenario, runs, json, quiet } => {
+            simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }
     };
     match result {

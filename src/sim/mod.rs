@@ -1,0 +1,489 @@
+//! Stage 7: the verification simulator, the three attacks and the detector's real detection
+//! figures (design-notes.md §1, §7).
+//!
+//! [`simulate`] runs, for a verified (or given) gain: the attack-free loop (estimation error,
+//! settle time, and the eavesdropper with and without the mask), the replay attack, the
+//! stealthy FDI attack, the FDI visibility of `T(jw)` with the worst-case sinusoid simulated
+//! through the nonlinear loop, and, when the design has sensor noise, the Monte Carlo detection
+//! study with calibrated thresholds and ROC curves.
+
+pub mod detection;
+pub mod engine;
+pub mod model;
+pub mod run;
+pub mod sampled;
+pub mod visibility;
+
+use crate::design::{Attack, Design, FdiSignal, LmiForm};
+use crate::lmi::{ObserverLmi, solve_lmi};
+use crate::numerics::linalg::{self, NoConvergence};
+use crate::pipeline::{Progress, SynthReport};
+use crate::system::ExtendedSystem;
+use detection::{AttackDetection, loop_detection, run_parallel};
+use faer::Mat;
+use model::SimModel;
+use run::{PhiA, Plan, RunConfig, RunOutput, Traces, run};
+use serde::Serialize;
+use std::time::Instant;
+use visibility::{TransferT, Visibility, visibility};
+
+/// Why a simulation could not be completed.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// There is no gain to simulate.
+    #[error("no gain to simulate: the design is {0} (synthesise a feasible gain first)")]
+    NoGain(&'static str),
+    /// A loop left every bound: the gain does not stabilise it.
+    #[error(
+        "the {scenario} run diverged: the {which} left the bound |state| < 1e8 at t = {t:.3} s; the gain does not stabilise the loop, so no metrics or files are produced"
+    )]
+    Diverged {
+        /// Scenario.
+        scenario: &'static str,
+        /// Which loop.
+        which: &'static str,
+        /// Time (s).
+        t: f64,
+    },
+    /// No unprotected gain could be designed.
+    #[error("the design has no [eavesdropper] L and none could be designed: {0}")]
+    NoPlainGain(String),
+    /// A dense decomposition failed.
+    #[error("numerical failure: {0}")]
+    Numerics(#[from] NoConvergence),
+}
+
+/// Longest settling time given to the worst-case FDI run before its steady state is measured.
+pub const MAX_WORST_CASE_SECONDS: f64 = 600.0;
+
+/// Which scenarios to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scenario {
+    /// Everything the design lists.
+    All,
+    /// The attack-free run only.
+    None,
+    /// The attack-free run (it carries the eavesdropper).
+    Eavesdrop,
+    /// Replay.
+    Replay,
+    /// FDI (with the visibility analysis).
+    Fdi,
+}
+
+/// Attack-free figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct NoAttack {
+    /// `||xbar - xhat||` at t = 0.
+    pub initial_error: f64,
+    /// `||xbar - xhat||` at the end of the run.
+    pub final_error: f64,
+    /// Time after which the error stays below 1e-3 of its initial value (None: never).
+    pub settle_time: Option<f64>,
+}
+
+/// Eavesdropping figures: RMS of the eavesdropper's plant error over the last third.
+#[derive(Clone, Debug, Serialize)]
+pub struct Eavesdrop {
+    /// With the mask.
+    pub rms_masked: f64,
+    /// Without the mask.
+    pub rms_unmasked: f64,
+    /// `rms_masked / rms_unmasked`.
+    pub ratio: f64,
+}
+
+/// Replay figures (noise-free detector at the design's threshold).
+#[derive(Clone, Debug, Serialize)]
+pub struct Replay {
+    /// Replay window (s).
+    pub window: [f64; 2],
+    /// Harmful input added to u during the replay.
+    pub input: Vec<f64>,
+    /// Detector threshold nu.
+    pub threshold: f64,
+    /// Largest `||z||` in the window with the mask.
+    pub max_innovation_masked: f64,
+    /// Largest `||z||` in the window without the mask.
+    pub max_innovation_unmasked: f64,
+    /// Whether `z'z > nu` somewhere in the window, with the mask.
+    pub detected_masked: bool,
+    /// The same without the mask.
+    pub detected_unmasked: bool,
+    /// First alarm (s after the replay starts), with the mask.
+    pub alarm_time_masked: Option<f64>,
+    /// First alarm without the mask.
+    pub alarm_time_unmasked: Option<f64>,
+}
+
+/// FDI figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct Fdi {
+    /// Attack window (s).
+    pub window: [f64; 2],
+    /// The stealth bound M.
+    #[serde(rename = "M")]
+    pub m: f64,
+    /// The default or configured `phi_a`, in words.
+    pub signal: String,
+    /// Largest `||dz||` with the mask.
+    pub max_dz_masked: f64,
+    /// Largest `||dz||` without the mask (equals M for a peak-M signal: stealthy).
+    pub max_dz_unmasked: f64,
+    /// Whether the masked `||dz||` exceeds M (the attack is no longer stealthy).
+    pub exposed: bool,
+    /// Largest deviation of the unprotected estimate the attacker achieves.
+    pub estimate_deviation: f64,
+    /// `min_w sigma_min(T(jw))`.
+    pub visibility: f64,
+    /// The frequency attaining it.
+    pub visibility_omega: f64,
+    /// The worst-case direction.
+    pub visibility_direction: Vec<[f64; 2]>,
+    /// Linear prediction of the steady-state peak `||dz||` of the worst-case sinusoid, from the
+    /// continuous-time `T(jw)`.
+    pub worst_case_predicted: f64,
+    /// The same from the sampled-data transfer of the simulated loops (hold at dt, RK4): what
+    /// the simulator should measure up to the mask nonlinearity.
+    pub worst_case_predicted_sampled: f64,
+    /// Simulated steady-state peak `||dz||` of the worst-case sinusoid (nonlinear loop).
+    pub worst_case_max_dz: f64,
+    /// The visibility analysis.
+    #[serde(skip)]
+    pub analysis: Visibility,
+}
+
+/// Thinned traces of every run, for the figures.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SimTraces {
+    /// Attack-free run.
+    pub no_attack: Option<Traces>,
+    /// Replay run.
+    pub replay: Option<Traces>,
+    /// FDI run.
+    pub fdi: Option<Traces>,
+    /// Worst-case FDI run.
+    pub worst_case: Option<Traces>,
+}
+
+/// Detection study (noise runs).
+#[derive(Clone, Debug, Serialize)]
+pub struct DetectionStudy {
+    /// Runs per set.
+    pub runs: usize,
+    /// Noise standard deviation.
+    pub noise_std: f64,
+    /// Target false-alarm probability per window.
+    pub target_false_alarm: f64,
+    /// Replay figures.
+    pub replay: Option<AttackDetection>,
+    /// FDI figures.
+    pub fdi: Option<AttackDetection>,
+}
+
+/// Everything the simulator measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct Simulation {
+    /// Simulated time (s).
+    pub t_end: f64,
+    /// Step (s).
+    pub dt: f64,
+    /// The unprotected (and eavesdropper's) gain used.
+    #[serde(serialize_with = "crate::serialize::mat")]
+    pub plain_gain: Mat<f64>,
+    /// Whether that gain was designed by the toolkit (the design gave none).
+    pub plain_gain_designed: bool,
+    /// Attack-free figures.
+    pub no_attack: NoAttack,
+    /// Eavesdropping figures.
+    pub eavesdrop: Eavesdrop,
+    /// Replay figures.
+    pub replay: Option<Replay>,
+    /// FDI figures.
+    pub fdi: Option<Fdi>,
+    /// Monte Carlo detection figures (when the design has noise).
+    pub detection: Option<DetectionStudy>,
+    /// Traces for plots.
+    #[serde(skip)]
+    pub traces: SimTraces,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Options of a simulation.
+#[derive(Clone, Copy, Debug)]
+pub struct SimOptions {
+    /// Which scenarios.
+    pub scenario: Scenario,
+    /// Monte Carlo runs per set (default: the design's).
+    pub runs: Option<usize>,
+    /// Worker threads for the Monte Carlo study.
+    pub threads: usize,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        Self { scenario: Scenario::All, runs: None, threads }
+    }
+}
+
+/// A stabilising unprotected gain when the design gives none: the LMI
+/// `P (A + 0.5 I) + (..)' P - N C - C' N' <= -eps I`, `L = P^-1 N` (decay rate 0.5).
+pub fn default_plain_gain(design: &Design) -> Result<Mat<f64>, SimError> {
+    let p = &design.plant;
+    let sys = ExtendedSystem { a_bar: p.a.clone(), b_bar: p.b.clone(), c_bar: p.c.clone(), nxi: 0 };
+    let mut lmi = ObserverLmi::new(&sys, &crate::poly::PolyMap::new(Vec::new()), LmiForm::Structured, 0.5, 1e-6);
+    lmi.e_out.clear();
+    lmi.e_in.clear();
+    let (out, _, _) = solve_lmi(&lmi, 1.0, |_, _| {})?;
+    out.gain.map(|g| g.l).ok_or_else(|| SimError::NoPlainGain(out.message))
+}
+
+fn steps_of(t: f64, dt: f64) -> usize {
+    (t / dt).round() as usize
+}
+
+fn check(out: &RunOutput, scenario: &'static str) -> Result<(), SimError> {
+    match out.diverged {
+        Some((t, which)) => Err(SimError::Diverged { scenario, which, t }),
+        None => Ok(()),
+    }
+}
+
+fn phi_a_of(m: f64, direction: &[f64], signal: &FdiSignal) -> (PhiA, String) {
+    match signal {
+        FdiSignal::Sine { omega } => (
+            PhiA::Sine { m, direction: direction.to_vec(), omega: *omega },
+            format!("M d sin({omega} (t - start)), d = {direction:.3?}"),
+        ),
+        FdiSignal::Constant => (PhiA::Constant { m, direction: direction.to_vec() }, format!("M d, d = {direction:.3?}")),
+    }
+}
+
+/// Runs the simulation scenarios of `design` with the gain of `report`.
+pub fn simulate(design: &Design, report: &SynthReport, opts: &SimOptions, progress: &mut dyn Progress) -> Result<Simulation, SimError> {
+    let started = Instant::now();
+    let out = &report.synthesis.outcome;
+    let gain = out.gain.as_ref().ok_or(SimError::NoGain(out.status.as_str()))?;
+    let coords = report.analysis.design_coordinates();
+    let (plain_gain, designed) = match &design.eavesdropper_gain {
+        Some(l) => (l.clone(), false),
+        None => (default_plain_gain(design)?, true),
+    };
+    let model = SimModel::new(design, &coords.mask, &coords.system, &coords.attractor.sigma, &gain.l, &plain_gain);
+    let s = &design.simulation;
+    let steps = steps_of(s.t_end, s.dt);
+    let sel = opts.scenario;
+    let want = |which: Scenario| sel == Scenario::All || sel == which;
+    let replay_attack = design.attacks.iter().find_map(|a| match a {
+        Attack::Replay { start, duration, input } => Some((*start, *duration, input.clone())),
+        _ => None,
+    });
+    let fdi_attack = design.attacks.iter().find_map(|a| match a {
+        Attack::Fdi { start, duration, m, direction, signal } => Some((*start, *duration, *m, direction.clone(), signal.clone())),
+        _ => None,
+    });
+    let replay_window = replay_attack.as_ref().map(|(st, d, _)| (steps_of(*st, s.dt), steps_of(st + d, s.dt).min(steps + 1)));
+    let fdi_window = fdi_attack
+        .as_ref()
+        .map(|(st, d, ..)| (steps_of(*st, s.dt), d.map_or(steps + 1, |d| steps_of(st + d, s.dt).min(steps + 1))));
+    let base = RunConfig { steps, dt: s.dt, plan: Plan::None, windows: Vec::new(), noise: None, threshold: s.threshold, trace: true, steady_from: None };
+    let mut traces = SimTraces::default();
+
+    progress.begin("simulation: attack-free run", 0);
+    let none = run(&model, &base);
+    check(&none, "attack-free")?;
+    let no_attack = NoAttack { initial_error: none.error_initial, final_error: none.error_final, settle_time: none.settle_time };
+    let eavesdrop = Eavesdrop {
+        rms_masked: none.eavesdrop_rms[0],
+        rms_unmasked: none.eavesdrop_rms[1],
+        ratio: none.eavesdrop_rms[0] / none.eavesdrop_rms[1],
+    };
+    traces.no_attack = none.traces;
+
+    let replay = match (&replay_attack, replay_window) {
+        (Some((start, duration, input)), Some(w)) if want(Scenario::Replay) => {
+            progress.begin("simulation: replay", 0);
+            let plan = Plan::Replay { start: w.0, len: w.1 - w.0, input: input.clone() };
+            let r = run(&model, &RunConfig { plan, windows: vec![w], ..base.clone() });
+            check(&r, "replay")?;
+            let ws = &r.windows[0];
+            traces.replay = r.traces.clone();
+            Some(Replay {
+                window: [*start, start + duration],
+                input: input.clone(),
+                threshold: s.threshold,
+                max_innovation_masked: ws.max_g[0].sqrt(),
+                max_innovation_unmasked: ws.max_g[1].sqrt(),
+                detected_masked: ws.first_alarm[0].is_some(),
+                detected_unmasked: ws.first_alarm[1].is_some(),
+                alarm_time_masked: ws.first_alarm[0],
+                alarm_time_unmasked: ws.first_alarm[1],
+            })
+        }
+        _ => None,
+    };
+
+    let fdi = match (&fdi_attack, fdi_window) {
+        (Some((start, _, m, direction, signal)), Some(w)) if want(Scenario::Fdi) => {
+            progress.begin("simulation: FDI and its visibility", 0);
+            let (phi_a, signal_text) = phi_a_of(*m, direction, signal);
+            let r = run(&model, &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() });
+            check(&r, "FDI")?;
+            traces.fdi = r.traces.clone();
+            // Visibility of T(jw) and the worst-case sinusoid through the nonlinear loop.
+            let t = TransferT::new(&coords.system.a_bar, &coords.system.c_bar, &gain.l, &design.plant.a, &design.plant.c, &plain_gain);
+            let w_max = 10.0 * gain.poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
+            let vis = visibility(&t, w_max, 400)?;
+            let (dir, _) = t.worst_direction(vis.omega)?;
+            let peak = visibility::phasor_peak(&dir, vis.omega);
+            let worst = PhiA::Phasor {
+                vr: dir.iter().map(|z| z.re).collect(),
+                vi: dir.iter().map(|z| z.im).collect(),
+                omega: vis.omega,
+                scale: m / peak,
+            };
+            let td = sampled::SampledT::new(&model, s.dt).at(vis.omega);
+            let tdv: Vec<faer::c64> = (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
+            let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
+            // Long enough for every transient to die out, then the peak over the last periods.
+            let decay = [&gain.poles, &linalg::eigenvalues((&design.plant.a - &design.plant.b * &design.plant.k).as_ref())?, &linalg::eigenvalues((&design.plant.a - &plain_gain * &design.plant.c).as_ref())?]
+                .iter()
+                .flat_map(|p| p.iter().map(|z| -z.re))
+                .fold(f64::INFINITY, f64::min)
+                .max(1e-3);
+            let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
+            let settle = (14.0 / decay).min(MAX_WORST_CASE_SECONDS);
+            let span = settle + 5.0 * period;
+            let wsteps = w.0 + steps_of(span, s.dt);
+            let wcfg = RunConfig {
+                steps: wsteps,
+                plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: worst },
+                windows: vec![(w.0, wsteps + 1)],
+                steady_from: Some(w.0 + steps_of(settle, s.dt)),
+                ..base.clone()
+            };
+            let wr = run(&model, &wcfg);
+            check(&wr, "worst-case FDI")?;
+            traces.worst_case = wr.traces.clone();
+            Some(Fdi {
+                window: [*start, w.1 as f64 * s.dt],
+                m: *m,
+                signal: signal_text,
+                max_dz_masked: r.dz_max[0],
+                max_dz_unmasked: r.dz_max[1],
+                exposed: r.dz_max[0] > *m,
+                estimate_deviation: r.estimate_deviation,
+                visibility: vis.min_sigma,
+                visibility_omega: vis.omega,
+                visibility_direction: vis.direction.clone(),
+                worst_case_predicted: m * vis.predicted_ratio,
+                worst_case_predicted_sampled: m * sampled_ratio,
+                worst_case_max_dz: wr.dz_max_steady[0],
+                analysis: vis,
+            })
+        }
+        _ => None,
+    };
+
+    let detection = if s.noise_std > 0.0 && sel == Scenario::All {
+        Some(detection_study(&model, design, opts, &base, replay_window, fdi_window, progress)?)
+    } else {
+        None
+    };
+    Ok(Simulation {
+        t_end: s.t_end,
+        dt: s.dt,
+        plain_gain,
+        plain_gain_designed: designed,
+        no_attack,
+        eavesdrop,
+        replay,
+        fdi,
+        detection,
+        traces,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Seed of run `i` of set `set` (0: calibration, 1: validation, 2: replay, 3: FDI).
+fn seed(base: u64, set: u64, i: usize) -> u64 {
+    // SplitMix64 of a combined key: independent streams per set and run.
+    let mut z = base ^ (set << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn detection_study(
+    model: &SimModel,
+    design: &Design,
+    opts: &SimOptions,
+    base: &RunConfig,
+    replay_window: Option<(usize, usize)>,
+    fdi_window: Option<(usize, usize)>,
+    progress: &mut dyn Progress,
+) -> Result<DetectionStudy, SimError> {
+    let s = &design.simulation;
+    let runs = opts.runs.unwrap_or(s.runs);
+    let windows: Vec<(usize, usize)> = replay_window.into_iter().chain(fdi_window).collect();
+    let quiet = RunConfig { trace: false, ..base.clone() };
+    let free = |set: u64| -> Vec<RunConfig> {
+        (0..runs).map(|i| RunConfig { windows: windows.clone(), noise: Some((s.noise_std, seed(s.seed, set, i))), ..quiet.clone() }).collect()
+    };
+    let mut configs = free(0);
+    configs.extend(free(1));
+    let replay_plan = design.attacks.iter().find_map(|a| match a {
+        Attack::Replay { input, .. } => Some(input.clone()),
+        _ => None,
+    });
+    if let (Some(w), Some(input)) = (replay_window, replay_plan) {
+        configs.extend((0..runs).map(|i| RunConfig {
+            plan: Plan::Replay { start: w.0, len: w.1 - w.0, input: input.clone() },
+            windows: vec![w],
+            noise: Some((s.noise_std, seed(s.seed, 2, i))),
+            ..quiet.clone()
+        }));
+    }
+    let fdi_plan = design.attacks.iter().find_map(|a| match a {
+        Attack::Fdi { m, direction, signal, .. } => Some(phi_a_of(*m, direction, signal).0),
+        _ => None,
+    });
+    if let (Some(w), Some(phi_a)) = (fdi_window, fdi_plan) {
+        configs.extend((0..runs).map(|i| RunConfig {
+            plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
+            windows: vec![w],
+            noise: Some((s.noise_std, seed(s.seed, 3, i))),
+            ..quiet.clone()
+        }));
+    }
+    progress.begin("Monte Carlo detection study", configs.len() as u64);
+    let outs = run_parallel(model, &configs, opts.threads, || progress.advance(1));
+    for o in &outs {
+        check(o, "Monte Carlo")?;
+    }
+    let (calib, rest) = outs.split_at(runs);
+    let (valid, rest) = rest.split_at(runs);
+    let alpha = s.false_alarm;
+    let mut k = 0;
+    let mut figures = |w: Option<(usize, usize)>, attack: &[RunOutput]| {
+        w.map(|w| {
+            let idx = k;
+            k += 1;
+            let masked = loop_detection(calib, valid, attack, idx, 0, alpha);
+            AttackDetection {
+                window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
+                rate: masked.rate,
+                delay: masked.delay,
+                auc: masked.roc.auc,
+                unmasked: loop_detection(calib, valid, attack, idx, 1, alpha),
+                masked,
+            }
+        })
+    };
+    let (replay_runs, fdi_runs) = if replay_window.is_some() { rest.split_at(runs) } else { rest.split_at(0) };
+    let replay = figures(replay_window, replay_runs);
+    let fdi = figures(fdi_window, fdi_runs);
+    Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, replay, fdi })
+}
