@@ -1,0 +1,251 @@
+//! The simulator: the integrator against the matrix exponential, the paper's qualitative
+//! results (Figs. 4-7) on the reference design, the linear prediction of the FDI response
+//! against the nonlinear simulation, and the failure modes.
+
+use chaosmask::analysis::AnalysisSettings;
+use chaosmask::design::{Design, parse_design};
+use chaosmask::numerics::linalg::mat_from_rows;
+use chaosmask::numerics::ode::{Rk4Work, rk4_step};
+use chaosmask::pipeline::{Quiet, SynthReport, synth};
+use chaosmask::sim::model::SimModel;
+use chaosmask::sim::run::{PhiA, Plan, RunConfig, run};
+use chaosmask::sim::sampled::{SampledT, rk4_maps};
+use chaosmask::sim::visibility::phasor_peak;
+use chaosmask::sim::{SimError, SimOptions, Simulation, simulate};
+use faer::{Mat, c64};
+use std::path::Path;
+use std::process::Command;
+use std::sync::OnceLock;
+
+const REFERENCE: &str = include_str!("../designs/b747-rossler.toml");
+const PAPER_GAIN: &str = include_str!("../designs/b747-rossler-paper-gain.toml");
+
+fn design(text: &str) -> Design {
+    parse_design(text.as_bytes(), Path::new("test.toml")).unwrap()
+}
+
+fn synthesised(text: &str) -> (Design, SynthReport) {
+    let d = design(text);
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    (d, r)
+}
+
+fn reference() -> &'static (Design, SynthReport, Simulation) {
+    static CELL: OnceLock<(Design, SynthReport, Simulation)> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let (d, r) = synthesised(REFERENCE);
+        let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
+        (d, r, s)
+    })
+}
+
+/// exp(M) by scaling and squaring of a 30-term Taylor series (an independent oracle).
+fn expm(m: &Mat<f64>) -> Mat<f64> {
+    let n = m.nrows();
+    let norm: f64 = (0..n).map(|i| (0..n).map(|j| m[(i, j)].abs()).sum::<f64>()).fold(0.0, f64::max);
+    let k = (norm.log2().ceil().max(0.0) as i32) + 4;
+    let a = m * 0.5f64.powi(k);
+    let mut term = Mat::<f64>::identity(n, n);
+    let mut sum = term.clone();
+    for j in 1..30 {
+        term = &term * &a * (1.0 / j as f64);
+        sum = &sum + &term;
+    }
+    for _ in 0..k {
+        sum = &sum * &sum;
+    }
+    sum
+}
+
+#[test]
+fn rk4_matches_the_matrix_exponential_to_fourth_order() {
+    let a = mat_from_rows(&[vec![-0.5, 2.0, 0.0], vec![-2.0, -0.5, 1.0], vec![0.0, 0.0, -1.5]]);
+    let x0 = [1.0, -0.5, 2.0];
+    let t_end = 5.0;
+    let exact = &expm(&(&a * t_end)) * &Mat::from_fn(3, 1, |i, _| x0[i]);
+    let err = |h: f64| {
+        let mut y = x0;
+        let mut w = Rk4Work::new(3);
+        let steps = (t_end / h).round() as usize;
+        for k in 0..steps {
+            rk4_step(|_, x, dx| (0..3).for_each(|i| dx[i] = (0..3).map(|j| a[(i, j)] * x[j]).sum()), k as f64 * h, h, &mut y, &mut w);
+        }
+        (0..3).map(|i| (y[i] - exact[(i, 0)]).powi(2)).sum::<f64>().sqrt()
+    };
+    let (e1, e2) = (err(0.1), err(0.05));
+    let order = (e1 / e2).log2();
+    assert!((order - 4.0).abs() < 0.15, "observed order {order} (errors {e1:.3e}, {e2:.3e})");
+    assert!(e2 < 1e-5);
+    // The exact RK4 step map of the sampled-data model is the degree-4 Taylor polynomial,
+    // within O(h^5) of the exponential.
+    let h = 0.01;
+    let (phi, _) = rk4_maps(&a, &Mat::zeros(3, 0), h);
+    let e = expm(&(&a * h));
+    let diff = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| (phi[(i, j)] - e[(i, j)]).abs()).fold(0.0, f64::max);
+    assert!(diff < 1e-10 && diff > 0.0, "{diff}");
+}
+
+#[test]
+fn extended_observer_converges() {
+    let (_, _, s) = reference();
+    let n = &s.no_attack;
+    assert!(n.final_error < 1e-3 * n.initial_error, "{n:?}");
+    assert!(n.settle_time.unwrap() < 30.0, "{n:?}");
+}
+
+#[test]
+fn residual_error_is_the_receivers_hold_and_halves_with_dt() {
+    // The received signal is held over each step; the observer then tracks a signal delayed by
+    // about dt/2, so the steady residual is O(dt): halving dt halves it.
+    let (_, _, s) = reference();
+    let fine = REFERENCE.replace("dt = 1e-3", "dt = 5e-4");
+    let (d, r) = synthesised(&fine);
+    let sf = simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() }, &mut Quiet).unwrap();
+    let ratio = s.no_attack.final_error / sf.no_attack.final_error;
+    assert!((ratio - 2.0).abs() < 0.2, "ratio {ratio}");
+}
+
+#[test]
+fn eavesdropper_converges_only_without_the_mask() {
+    let (_, _, s) = reference();
+    assert!(s.eavesdrop.rms_unmasked < 1e-6, "{:?}", s.eavesdrop);
+    assert!(s.eavesdrop.rms_masked > 0.1, "{:?}", s.eavesdrop);
+}
+
+#[test]
+fn replay_is_invisible_without_the_mask_and_detected_with_it() {
+    let (_, _, s) = reference();
+    let r = s.replay.as_ref().unwrap();
+    assert!(r.max_innovation_unmasked < 1e-4 && !r.detected_unmasked, "{r:?}");
+    assert!(r.max_innovation_masked > 0.1 && r.detected_masked, "{r:?}");
+    assert!(r.alarm_time_masked.unwrap() < 1.0);
+}
+
+#[test]
+fn fdi_is_stealthy_without_the_mask_and_exposed_with_the_synthesised_gain() {
+    let (_, _, s) = reference();
+    let f = s.fdi.as_ref().unwrap();
+    // Without the mask dz = phi_a exactly at the samples: its peak is M.
+    assert!((f.max_dz_unmasked - f.m).abs() < 1e-6 * f.m, "{}", f.max_dz_unmasked);
+    assert!(f.exposed && f.max_dz_masked > f.m, "{}", f.max_dz_masked);
+    // ... but not in every direction: the visibility is far below 1 (design-notes.md §7).
+    assert!(f.visibility < 0.01 && f.worst_case_max_dz < 0.01 * f.m, "{} {}", f.visibility, f.worst_case_max_dz);
+}
+
+#[test]
+fn the_paper_gain_leaves_the_papers_own_fdi_below_m() {
+    // design-notes.md §7: with the printed gain even the sinusoidal attack stays below M.
+    let (d, r) = synthesised(PAPER_GAIN);
+    let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
+    let f = s.fdi.unwrap();
+    assert!(!f.exposed && f.max_dz_masked < f.m, "{}", f.max_dz_masked);
+    assert!(s.no_attack.final_error < 1e-3 * s.no_attack.initial_error);
+}
+
+/// Simulated steady-state peak ||dz|| of `phi_a = peak-M phasor along v at w`, and the
+/// sampled-data prediction.
+fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
+    let peak = phasor_peak(v, w);
+    let (steps, start, steady) = (240_000, 30_000, 200_000);
+    let cfg = RunConfig {
+        steps,
+        dt: 1e-3,
+        plan: Plan::Fdi {
+            start,
+            end: steps + 1,
+            phi_a: PhiA::Phasor { vr: v.iter().map(|z| z.re).collect(), vi: v.iter().map(|z| z.im).collect(), omega: w, scale: m / peak },
+        },
+        windows: vec![],
+        noise: None,
+        threshold: 1e-4,
+        trace: false,
+        steady_from: Some(steady),
+    };
+    let simulated = run(model, &cfg).dz_max_steady[0];
+    let t = SampledT::new(model, 1e-3).at(w);
+    let tv: Vec<c64> = (0..2).map(|i| (0..2).map(|j| t[(i, j)] * v[j]).sum()).collect();
+    (simulated, m * phasor_peak(&tv, w) / peak)
+}
+
+#[test]
+fn linear_prediction_agrees_with_the_nonlinear_simulation() {
+    let (d, r, s) = reference();
+    let c = r.analysis.design_coordinates();
+    let g = r.synthesis.outcome.gain.as_ref().unwrap();
+    let model = SimModel::new(d, &c.mask, &c.system, &c.attractor.sigma, &g.l, d.eavesdropper_gain.as_ref().unwrap());
+    let m = 0.5;
+    for (w, dir) in [(0.5, [0.6, 0.8]), (3.0, [1.0, 0.0])] {
+        let v: Vec<c64> = dir.iter().map(|&x| c64::new(x, 0.0)).collect();
+        let (sim, pred) = fdi_response(&model, &v, w, m);
+        assert!((sim / pred - 1.0).abs() < 0.02, "w = {w}: simulated {sim} vs predicted {pred}");
+    }
+    // In the worst-case direction T(jw) nearly cancels: what is left is the neglected mask
+    // nonlinearity, far below M either way.
+    let f = s.fdi.as_ref().unwrap();
+    assert!((f.worst_case_max_dz - f.worst_case_predicted_sampled).abs() < 0.01 * f.m);
+}
+
+#[test]
+fn a_gain_that_does_not_stabilise_is_reported_as_diverging() {
+    // design-notes.md §4: in "coordinates" mode the printed gain is not stabilising.
+    let text = PAPER_GAIN.replace("mode = \"mask\"", "mode = \"coordinates\"");
+    let (d, r) = synthesised(&text);
+    match simulate(&d, &r, &SimOptions::default(), &mut Quiet) {
+        Err(SimError::Diverged { scenario, t, .. }) => {
+            assert_eq!(scenario, "attack-free");
+            assert!(t.is_finite() && t < 60.0);
+        }
+        other => panic!("expected divergence, got {:?}", other.map(|s| s.no_attack)),
+    }
+    // The CLI says so and exits 1 without printing numbers.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad-gain.toml");
+    std::fs::write(&path, &text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).args(["simulate", "--json"]).arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("diverged") && !err.contains("NaN"), "{err}");
+}
+
+#[test]
+fn simulate_json_has_the_documented_keys() {
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).args(["simulate", "--json", "designs/b747-rossler.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "/no_attack/final_error",
+        "/no_attack/settle_time",
+        "/eavesdrop/rms_masked",
+        "/eavesdrop/rms_unmasked",
+        "/replay/max_innovation_masked",
+        "/replay/max_innovation_unmasked",
+        "/replay/detected_masked",
+        "/replay/detected_unmasked",
+        "/fdi/max_dz_masked",
+        "/fdi/max_dz_unmasked",
+        "/fdi/M",
+        "/fdi/visibility",
+        "/fdi/visibility_omega",
+        "/fdi/worst_case_max_dz",
+    ] {
+        assert!(v.pointer(key).is_some_and(|x| !x.is_null()), "missing {key}");
+    }
+}
+
+#[test]
+fn detection_study_under_noise() {
+    // Noise far below M: the FDI of size M is detected with or without the mask; the replay
+    // only with it (without it, at about the false-alarm rate).
+    let text = REFERENCE.replace("dt = 1e-3", "dt = 1e-3\nnoise_std = 0.01\nruns = 20\nseed = 5");
+    let (d, r) = synthesised(&text);
+    let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
+    let det = s.detection.unwrap();
+    let replay = det.replay.unwrap();
+    assert_eq!(replay.masked.rate, 1.0);
+    assert!(replay.unmasked.rate <= 0.2, "{}", replay.unmasked.rate);
+    assert!(replay.masked.roc.auc > 0.99 && (0.0..=1.0).contains(&replay.unmasked.roc.auc));
+    let fdi = det.fdi.unwrap();
+    assert_eq!(fdi.unmasked.rate, 1.0);
+    assert!(fdi.masked.delay.unwrap() >= 0.0);
+}
