@@ -27,3 +27,5 @@ pub mod output;
 pub mod export;
 pub mod summary;
 pub mod sim;
+pub mod report;
+pub mod check;

@@ -95,3 +95,30 @@ pub fn synth(design: &Design, settings: &AnalysisSettings, progress: &mut dyn Pr
     };
     Ok(SynthReport { analysis, beta_search, synthesis, other_mode })
 }
+
+/// Everything the report shows: synthesis, simulation (or why there is none), trade-off.
+pub struct FullRun {
+    /// Analysis and synthesis.
+    pub synth: SynthReport,
+    /// The simulation, or the reason it could not run.
+    pub sim: Result<crate::sim::Simulation, crate::sim::SimError>,
+    /// The decay-rate trade-off (empty for a given gain).
+    pub tradeoff: Vec<crate::lmi::tradeoff::TradeoffRow>,
+}
+
+/// Runs the whole pipeline for the report.
+pub fn full(design: &Design, settings: &AnalysisSettings, sim: &crate::sim::SimOptions, progress: &mut dyn Progress) -> Result<FullRun, AnalysisError> {
+    let synth_report = synth(design, settings, progress)?;
+    let sim_result = crate::sim::simulate(design, &synth_report, sim, progress);
+    let tradeoff = if synth_report.synthesis.given_gain {
+        Vec::new()
+    } else {
+        progress.begin("decay-rate trade-off", 0);
+        crate::lmi::tradeoff::decay_tradeoff(
+            synth_report.analysis.design_coordinates(),
+            &design.lmi,
+            &crate::lmi::tradeoff::DEFAULT_ALPHAS,
+        )?
+    };
+    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff })
+}

@@ -2,7 +2,9 @@
 //! never compute results themselves.
 
 mod analyze;
+mod check;
 mod progress;
+mod report;
 mod simulate;
 mod synth;
 mod validate;
@@ -70,6 +72,31 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// The CI gate: analysis and synthesis of each design against its [check] requirements.
+    /// Exit code 0 when all pass, 1 when any fails, 2 when any file is invalid.
+    Check {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = CheckFormatArg::Text)]
+        format: CheckFormatArg,
+    },
+    /// The whole pipeline and a design report (report.md, SVG figures, gains.json).
+    Report {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Output folder (default: reports/<design name>/).
+        #[arg(short, long, value_name = "DIR")]
+        output: Option<PathBuf>,
+        /// List the files written as JSON on stdout.
+        #[arg(long)]
+        json: bool,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// The verification simulator: attack-free loop, eavesdropping, replay, FDI and its
     /// visibility, and the detection study when the design has sensor noise.
     Simulate {
@@ -89,6 +116,17 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+}
+
+/// `--format` values of `check`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum CheckFormatArg {
+    /// One line per design and a summary.
+    Text,
+    /// JSON.
+    Json,
+    /// JUnit XML.
+    Junit,
 }
 
 /// `--scenario` values.
@@ -212,6 +250,15 @@ pub fn run() -> ExitCode {
         Command::Synth { designs, output, format, json, quiet } => {
             synth::run(&designs, &synth::Options { output, format: format.map(Into::into), json, quiet })
         }
+        Command::Check { designs, format } => check::run(
+            &designs,
+            match format {
+                CheckFormatArg::Text => check::Format::Text,
+                CheckFormatArg::Json => check::Format::Json,
+                CheckFormatArg::Junit => check::Format::Junit,
+            },
+        ),
+        Command::Report { designs, output, json, quiet } => report::run(&designs, &report::Options { output, quiet, json }),
         Command::Simulate { designs, scenario, runs, json, quiet } => {
             simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }

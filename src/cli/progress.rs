@@ -27,6 +27,11 @@ impl Bar {
         Self { bar, name: name.to_string() }
     }
 
+    /// Shows a stage of the command itself (outside the library's stages).
+    pub fn begin_stage(&mut self, stage: &str) {
+        chaosmask::pipeline::Progress::begin(self, stage, 0);
+    }
+
     /// Removes the bar.
     pub fn finish(&self) {
         if let Some(b) = &self.bar {

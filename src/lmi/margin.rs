@@ -110,7 +110,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         ell_max_verified,
         margin: ell_max_verified / ell,
         margin_estimate: ell_max_estimate / ell,
-        limited_by_eps: gamma_min <= lmi.eps * (1.0 + 1e-2),
+        limited_by_eps: gamma_min <= lmi.eps * 1.1,
         solver: sol.report,
         certificate: best,
         solves,

@@ -10,6 +10,7 @@ pub mod min_gain;
 pub mod observer_lmi;
 pub mod sdp;
 pub mod solve;
+pub mod tradeoff;
 
 pub use certificate::{Certificate, verify};
 pub use margin::{Margin, lipschitz_margin};

@@ -1,0 +1,235 @@
+//! The CI gate: analysis and synthesis of each design (and the simulation when the design's
+//! `[check]` asks for it) against the design's requirements, designs in parallel, with text,
+//! JSON and JUnit renderings.
+
+use crate::analysis::AnalysisSettings;
+use crate::design::{Design, Expectation, load};
+use crate::lmi::LmiStatus;
+use crate::pipeline::{Quiet, synth};
+use crate::sim::{SimOptions, simulate};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// The outcome of one design.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Every requirement holds.
+    Pass,
+    /// A requirement fails.
+    Fail,
+    /// The design file is unusable (or the computation could not run).
+    Invalid,
+}
+
+/// One design's check.
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckResult {
+    /// The file checked.
+    pub path: PathBuf,
+    /// Design name (the file name when it could not be read).
+    pub design: String,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// The LMI status, when synthesis ran.
+    pub lmi_status: Option<LmiStatus>,
+    /// Verified Lipschitz margin of the design's form.
+    pub margin: Option<f64>,
+    /// `||Lbar||_2`.
+    pub gain_norm: Option<f64>,
+    /// What was expected.
+    pub expect: Option<Expectation>,
+    /// One line per requirement checked, failed or not.
+    pub details: Vec<String>,
+    /// Why it failed (empty on pass).
+    pub failures: Vec<String>,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
+    CheckResult {
+        path: path.to_path_buf(),
+        design: path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned()),
+        verdict: Verdict::Invalid,
+        lmi_status: None,
+        margin: None,
+        gain_norm: None,
+        expect: None,
+        details: Vec::new(),
+        failures: vec![message],
+        seconds,
+    }
+}
+
+/// Checks one loaded design against its `[check]` requirements.
+pub fn check_design(design: &Design) -> CheckResult {
+    let started = Instant::now();
+    let path = &design.source.path;
+    let report = match synth(design, &AnalysisSettings::default(), &mut Quiet) {
+        Ok(r) => r,
+        Err(e) => return invalid(path, format!("analysis failed: {e}"), started.elapsed().as_secs_f64()),
+    };
+    let spec = &design.check;
+    let out = &report.synthesis.outcome;
+    let margin = report.synthesis.margin().margin;
+    let gain_norm = out.gain.as_ref().map(|g| g.norm);
+    let mut details = vec![format!("LMI ({} form, {}): {}", report.synthesis.form.as_str(), report.synthesis.objective.as_str(), out.message)];
+    let mut failures = Vec::new();
+    match spec.expect {
+        Expectation::Infeasible => {
+            details.push("expect = \"infeasible\": no verified gain may be found".into());
+            if out.status == LmiStatus::Feasible {
+                failures.push(format!("expected infeasible, but a verified gain was found (margin {margin:.4})"));
+            }
+        }
+        Expectation::Feasible => {
+            if spec.require_verified {
+                details.push("require_verified: the independent eigenvalue check must pass".into());
+                if out.status != LmiStatus::Feasible {
+                    failures.push(format!("not verified: {}", out.message));
+                }
+            }
+            if let Some(min) = spec.min_margin {
+                details.push(format!("min_margin = {min}: verified margin {margin:.6}"));
+                if !(margin >= min) {
+                    failures.push(format!("margin {margin:.6} is below min_margin = {min}"));
+                }
+            }
+            if let Some(max) = spec.max_gain_norm {
+                match gain_norm {
+                    Some(n) => {
+                        details.push(format!("max_gain_norm = {max}: ||L|| = {n:.6}"));
+                        if n > max {
+                            failures.push(format!("||L|| = {n:.6} exceeds max_gain_norm = {max}"));
+                        }
+                    }
+                    None => failures.push(format!("max_gain_norm = {max} cannot be checked: there is no gain")),
+                }
+            }
+            if spec.simulate {
+                match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {
+                    Ok(s) => {
+                        let ok = s.no_attack.final_error < 1e-3 * s.no_attack.initial_error;
+                        details.push(format!("simulate: error {:.3e} -> {:.3e}", s.no_attack.initial_error, s.no_attack.final_error));
+                        if !ok {
+                            failures.push(format!(
+                                "simulated estimation error does not fall below 1e-3 of its start ({:.3e} -> {:.3e})",
+                                s.no_attack.initial_error, s.no_attack.final_error
+                            ));
+                        }
+                    }
+                    Err(e) => failures.push(format!("simulation: {e}")),
+                }
+            }
+        }
+    }
+    CheckResult {
+        path: path.clone(),
+        design: design.name.clone(),
+        verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
+        lmi_status: Some(out.status),
+        margin: Some(margin),
+        gain_norm,
+        expect: Some(spec.expect),
+        details,
+        failures,
+        seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// Loads and checks every file, `threads` at a time; results keep the order of `paths`.
+pub fn check_all(paths: &[PathBuf], threads: usize) -> Vec<CheckResult> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<CheckResult>>> = Mutex::new(vec![None; paths.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..threads.clamp(1, paths.len().max(1)) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= paths.len() {
+                        break;
+                    }
+                    let started = Instant::now();
+                    let r = match load(&paths[i]) {
+                        Ok(d) => check_design(&d),
+                        Err(e) => invalid(&paths[i], e.to_string(), started.elapsed().as_secs_f64()),
+                    };
+                    results.lock().expect("no worker panics while holding the lock")[i] = Some(r);
+                }
+            });
+        }
+    });
+    results.into_inner().expect("workers finished").into_iter().map(|r| r.expect("every design checked")).collect()
+}
+
+/// The exit code of a set of results: 2 if any design is invalid, 1 if any fails, else 0.
+pub fn exit_code(results: &[CheckResult]) -> u8 {
+    if results.iter().any(|r| r.verdict == Verdict::Invalid) {
+        2
+    } else if results.iter().any(|r| r.verdict == Verdict::Fail) {
+        1
+    } else {
+        0
+    }
+}
+
+fn xml_escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&apos;"),
+            c if (c as u32) < 0x20 && c != '\n' && c != '\t' => o.push(' '),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// A JUnit XML document (one test case per design) for CI servers.
+pub fn junit(results: &[CheckResult]) -> String {
+    let failures = results.iter().filter(|r| r.verdict == Verdict::Fail).count();
+    let errors = results.iter().filter(|r| r.verdict == Verdict::Invalid).count();
+    let time: f64 = results.iter().map(|r| r.seconds).sum();
+    let mut o = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    o.push_str(&format!(
+        "<testsuites name=\"chaosmask check\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" time=\"{time:.3}\">\n",
+        results.len()
+    ));
+    o.push_str(&format!(
+        "  <testsuite name=\"chaosmask check\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"0\" time=\"{time:.3}\">\n",
+        results.len()
+    ));
+    for r in results {
+        o.push_str(&format!(
+            "    <testcase classname=\"chaosmask.check\" name=\"{}\" file=\"{}\" time=\"{:.3}\">\n",
+            xml_escape(&r.design),
+            xml_escape(&r.path.display().to_string()),
+            r.seconds
+        ));
+        match r.verdict {
+            Verdict::Pass => {}
+            Verdict::Fail => o.push_str(&format!(
+                "      <failure message=\"{}\" type=\"requirement\">{}</failure>\n",
+                xml_escape(r.failures.first().map_or("", String::as_str)),
+                xml_escape(&r.failures.join("\n"))
+            )),
+            Verdict::Invalid => o.push_str(&format!(
+                "      <error message=\"{}\" type=\"invalid design\">{}</error>\n",
+                xml_escape(r.failures.first().map_or("", String::as_str)),
+                xml_escape(&r.failures.join("\n"))
+            )),
+        }
+        o.push_str(&format!("      <system-out>{}</system-out>\n", xml_escape(&r.details.join("\n"))));
+        o.push_str("    </testcase>\n");
+    }
+    o.push_str("  </testsuite>\n</testsuites>\n");
+    o
+}

@@ -1,0 +1,55 @@
+//! `chaosmask check DESIGN... [--format text|json|junit]`: the CI gate.
+
+use super::{Failure, print_json};
+use chaosmask::check::{CheckResult, Verdict, check_all, exit_code, junit};
+use std::path::PathBuf;
+
+/// Output formats of `check`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// One line per design and a summary.
+    Text,
+    /// JSON on stdout.
+    Json,
+    /// JUnit XML on stdout.
+    Junit,
+}
+
+fn line(r: &CheckResult) -> String {
+    let v = match r.verdict {
+        Verdict::Pass => "PASS",
+        Verdict::Fail => "FAIL",
+        Verdict::Invalid => "INVALID",
+    };
+    let margin = r.margin.map_or("-".into(), |m| format!("{m:.4}"));
+    let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}"));
+    let status = r.lmi_status.map_or("-", |s| s.as_str());
+    format!("{v:<8} {:<32} lmi {status:<10} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.design, r.seconds)
+}
+
+/// Checks the designs; the exit code is 0 (all pass), 1 (a failure) or 2 (an invalid file).
+pub fn run(paths: &[PathBuf], format: Format) -> Result<u8, Failure> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let results = check_all(paths, threads);
+    match format {
+        Format::Text => {
+            for r in &results {
+                println!("{}", line(r));
+                for f in &r.failures {
+                    println!("         - {f}");
+                }
+            }
+            let count = |v: Verdict| results.iter().filter(|r| r.verdict == v).count();
+            println!(
+                "{} designs: {} passed, {} failed, {} invalid",
+                results.len(),
+                count(Verdict::Pass),
+                count(Verdict::Fail),
+                count(Verdict::Invalid)
+            );
+        }
+        Format::Json => print_json(&results)?,
+        Format::Junit => print!("{}", junit(&results)),
+    }
+    Ok(exit_code(&results))
+}

@@ -1,0 +1,54 @@
+//! The decay-rate trade-off: for several certified decay rates alpha, the Lipschitz margin,
+//! the smallest gain (min-gain objective) and the slowest observer pole, side by side.
+
+use super::observer_lmi::ObserverLmi;
+use super::{LmiStatus, lipschitz_margin, min_gain, solve_lmi};
+use crate::analysis::CoordinateAnalysis;
+use crate::design::LmiSettings;
+use crate::numerics::linalg::NoConvergence;
+use serde::Serialize;
+
+/// One row of the trade-off.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TradeoffRow {
+    /// Certified decay rate.
+    pub alpha: f64,
+    /// Verdict of the min-gain synthesis at the design's ell.
+    pub status: LmiStatus,
+    /// Verified Lipschitz margin at this alpha.
+    pub margin: f64,
+    /// `||Lbar||_2` of the min-gain solution.
+    pub gain_norm: Option<f64>,
+    /// Slowest observer pole of that solution.
+    pub slowest_pole: Option<f64>,
+}
+
+/// The default decay rates of the trade-off table.
+pub const DEFAULT_ALPHAS: [f64; 5] = [0.0, 0.05, 0.1, 0.2, 0.4];
+
+/// Computes the trade-off in the design's form for each alpha.
+pub fn decay_tradeoff(coords: &CoordinateAnalysis, settings: &LmiSettings, alphas: &[f64]) -> Result<Vec<TradeoffRow>, NoConvergence> {
+    let ell = coords.lipschitz.upper;
+    let gamma = ell.powi(-2);
+    alphas
+        .iter()
+        .map(|&alpha| {
+            let mut lmi = ObserverLmi::new(&coords.system, &coords.mask.phi, settings.form, alpha, settings.eps);
+            if ell == 0.0 {
+                lmi.e_out.clear();
+            }
+            let margin = lipschitz_margin(&lmi, ell)?.margin;
+            let out = match min_gain(&lmi, gamma)? {
+                Some((out, _)) => out,
+                None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+            };
+            Ok(TradeoffRow {
+                alpha,
+                status: out.status,
+                margin,
+                gain_norm: out.gain.as_ref().map(|g| g.norm),
+                slowest_pole: out.gain.as_ref().map(|g| g.slowest_pole),
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,269 @@
+//! The report's figures, each built from stage results only (nothing is recomputed here).
+
+use super::chart::{Chart, Legend, PALETTE, RefLine, Series, svg, svg_row};
+use crate::analysis::Analysis;
+use crate::beta_search::BetaSearch;
+use crate::sim::Simulation;
+use crate::sim::detection::AttackDetection;
+use plotters::style::BLACK;
+
+/// A rendered figure: file name, alt text, SVG document.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    /// File name inside the report folder.
+    pub file: String,
+    /// One-line caption (also the Markdown alt text).
+    pub caption: String,
+    /// The SVG document.
+    pub svg: String,
+}
+
+const W: u32 = 1000;
+const H: u32 = 460;
+
+fn fig(file: &str, caption: &str, svg: Result<String, String>) -> Result<Figure, String> {
+    Ok(Figure { file: file.into(), caption: caption.into(), svg: svg.map_err(|e| format!("{file}: {e}"))? })
+}
+
+fn col(v: &[Vec<f64>], i: usize) -> Vec<f64> {
+    v.iter().map(|x| x[i]).collect()
+}
+
+fn rect(sx: f64, sy: f64) -> (Vec<f64>, Vec<f64>) {
+    (vec![-sx, sx, sx, -sx, -sx], vec![-sy, -sy, sy, sy, -sy])
+}
+
+/// Paper Fig. 2: projections of the attractor with the box.
+pub fn attractor(a: &Analysis, names: &[String]) -> Result<Figure, String> {
+    let tr = &a.attractor.trajectory;
+    let sig = &a.attractor.sigma;
+    let n = sig.len();
+    let pairs: Vec<(usize, usize)> = if n >= 3 { vec![(0, 1), (1, 2)] } else if n == 2 { vec![(0, 1)] } else { vec![] };
+    let charts: Vec<Chart> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            let (bx, by) = rect(sig[i], sig[j]);
+            Chart {
+                title: format!("{} vs {}: the trajectory stays inside the box", names[j], names[i]),
+                x_label: format!("{} (state units)", names[i]),
+                y_label: format!("{} (state units)", names[j]),
+                series: vec![
+                    Series::new("trajectory after the transient", col(&tr.xi, i), col(&tr.xi, j), PALETTE[0]),
+                    Series::new("box +-sigma", bx, by, PALETTE[1]).dashed(),
+                ],
+                // Head room above the box for the legend.
+                y_range: Some((-1.1 * sig[j], 1.6 * sig[j])),
+                ..Chart::default()
+            }
+        })
+        .collect();
+    if charts.is_empty() {
+        let c = Chart {
+            title: format!("{} over time: it stays inside +-sigma", names[0]),
+            x_label: "t (s)".into(),
+            y_label: format!("{} (state units)", names[0]),
+            series: vec![Series::new(names[0].clone(), tr.t.clone(), col(&tr.xi, 0), PALETTE[0])],
+            hlines: vec![RefLine { at: sig[0], label: "+sigma".into(), color: PALETTE[1] }, RefLine { at: -sig[0], label: "-sigma".into(), color: PALETTE[1] }],
+            ..Chart::default()
+        };
+        return fig("attractor.svg", "Mask trajectory and its box (paper Fig. 2)", svg(&c, W, H));
+    }
+    fig("attractor.svg", "Attractor projections with the box the observer clips to (paper Fig. 2)", svg_row(&charts, W, H))
+}
+
+/// Paper Fig. 3: s(w) unscaled and scaled with delta marked.
+pub fn distance(a: &Analysis) -> Result<Figure, String> {
+    let mut series = vec![Series::new("unscaled", a.unscaled.unobservability.sweep.omega.clone(), a.unscaled.unobservability.sweep.s.clone(), PALETTE[0])];
+    let mut hlines = vec![RefLine { at: a.unscaled.unobservability.delta_jw.upper, label: format!("delta_jw unscaled = {:.4}", a.unscaled.unobservability.delta_jw.upper), color: PALETTE[0] }];
+    if let Some(s) = &a.scaled {
+        series.push(Series::new(format!("scaled ({} mode)", s.scaling.mode.as_str()), s.unobservability.sweep.omega.clone(), s.unobservability.sweep.s.clone(), PALETTE[1]));
+        hlines.push(RefLine { at: s.unobservability.delta_jw.upper, label: format!("delta_jw scaled = {:.4}", s.unobservability.delta_jw.upper), color: PALETTE[1] });
+    }
+    let c = Chart {
+        title: "s(w) = sigma_min([jwI - Abar; Cbar]): its minimum is the distance to unobservability".into(),
+        x_label: "w (rad/s)".into(),
+        y_label: "s(w)".into(),
+        series,
+        hlines,
+        log_x: true,
+        log_y: true,
+        ..Chart::default()
+    };
+    fig("distance.svg", "Distance to unobservability, unscaled and scaled (paper Fig. 3)", svg(&c, W, H))
+}
+
+/// The beta search: margin and delta against beta.
+pub fn beta_search(b: &BetaSearch) -> Result<Figure, String> {
+    let beta: Vec<f64> = b.points.iter().map(|p| p.beta).collect();
+    let margin = Chart {
+        title: "Lipschitz margin against beta: above 1 the LMI is feasible".into(),
+        x_label: "beta".into(),
+        y_label: "ell_max / ell".into(),
+        series: vec![Series::new("verified margin", beta.clone(), b.points.iter().map(|p| p.margin).collect(), PALETTE[0])],
+        hlines: vec![RefLine { at: 1.0, label: "margin = 1".into(), color: BLACK }],
+        vlines: vec![RefLine { at: b.beta, label: format!("chosen beta = {:.4}", b.beta), color: PALETTE[1] }],
+        log_x: true,
+        log_y: true,
+        ..Chart::default()
+    };
+    let delta = Chart {
+        title: "delta_jw against beta (screening figure only)".into(),
+        x_label: "beta".into(),
+        y_label: "delta_jw, ell".into(),
+        series: vec![
+            Series::new("delta_jw", beta.clone(), b.points.iter().map(|p| p.delta_upper).collect(), PALETTE[2]),
+            Series::new("ell", beta, b.points.iter().map(|p| p.ell).collect(), PALETTE[3]).dashed(),
+        ],
+        log_x: true,
+        log_y: true,
+        ..Chart::default()
+    };
+    fig("beta_search.svg", "The beta search: margin and delta_jw against beta", svg_row(&[margin, delta], W, H))
+}
+
+/// Paper Fig. 4: the mask states and their estimates, and the estimation error.
+pub fn no_attack(s: &Simulation, names: &[String]) -> Result<Figure, String> {
+    let tr = s.traces.no_attack.as_ref().ok_or("no attack-free trace")?;
+    let mut series = Vec::new();
+    for i in 0..names.len().min(3) {
+        series.push(Series::new(names[i].clone(), tr.t.clone(), col(&tr.xi, i), PALETTE[i]));
+        series.push(Series::new(format!("{} estimate", names[i]), tr.t.clone(), col(&tr.xi_hat, i), PALETTE[i]).dashed());
+    }
+    let top = tr.xi.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
+    let states = Chart {
+        title: "Mask states (solid) and their estimates (dashed) merge".into(),
+        x_label: "t (s)".into(),
+        y_label: "scaled mask states".into(),
+        series,
+        // The range of the true states; the estimates' first transient is clipped.
+        y_range: Some((-1.3 * top, 2.2 * top)),
+        ..Chart::default()
+    };
+    let err = Chart {
+        title: "Estimation error decays to the receiver-hold floor".into(),
+        x_label: "t (s)".into(),
+        y_label: "error norm".into(),
+        series: vec![
+            Series::new("||xbar - xhat||", tr.t.clone(), tr.error_masked.clone(), PALETTE[0]),
+            Series::new("||x - xhat|| (plant)", tr.t.clone(), tr.error_plant.clone(), PALETTE[1]),
+        ],
+        log_y: true,
+        ..Chart::default()
+    };
+    fig("no_attack.svg", "No attack: de-masking estimation (paper Fig. 4)", svg_row(&[states, err], W, H))
+}
+
+/// Paper Fig. 5: the eavesdropper's error with and without the mask.
+pub fn eavesdrop(s: &Simulation) -> Result<Figure, String> {
+    let tr = s.traces.no_attack.as_ref().ok_or("no attack-free trace")?;
+    let c = Chart {
+        title: "Eavesdropper's error: it converges without the mask, not with it".into(),
+        x_label: "t (s)".into(),
+        y_label: "||x - x_a||".into(),
+        series: vec![
+            Series::new("with the mask", tr.t.clone(), tr.eavesdrop_masked.clone(), PALETTE[1]),
+            Series::new("without the mask", tr.t.clone(), tr.eavesdrop_unmasked.clone(), PALETTE[0]),
+        ],
+        log_y: true,
+        ..Chart::default()
+    };
+    fig("eavesdrop.svg", "Eavesdropping error with and without the mask (paper Fig. 5)", svg(&c, W, H))
+}
+
+/// Paper Fig. 6: the innovation under replay.
+pub fn replay(s: &Simulation) -> Result<Option<Figure>, String> {
+    let (Some(tr), Some(r)) = (s.traces.replay.as_ref(), s.replay.as_ref()) else { return Ok(None) };
+    let c = Chart {
+        title: "Innovation under replay: it jumps with the mask, stays ~0 without".into(),
+        x_label: "t (s)".into(),
+        y_label: "||z||".into(),
+        series: vec![
+            Series::new("with the mask", tr.t.clone(), tr.innovation_masked.clone(), PALETTE[1]),
+            Series::new("without the mask", tr.t.clone(), tr.innovation_unmasked.clone(), PALETTE[0]),
+        ],
+        hlines: vec![RefLine { at: r.threshold.sqrt(), label: format!("detector sqrt(nu) = {:.3e}", r.threshold.sqrt()), color: BLACK }],
+        vlines: vec![
+            RefLine { at: r.window[0], label: "replay starts".into(), color: PALETTE[5] },
+            RefLine { at: r.window[1], label: "replay ends".into(), color: PALETTE[4] },
+        ],
+        log_y: true,
+        legend: Legend::LowerRight,
+        ..Chart::default()
+    };
+    fig("replay.svg", "Innovation under the replay attack (paper Fig. 6)", svg(&c, W, H)).map(Some)
+}
+
+/// Paper Fig. 7: the innovation difference under FDI against M.
+pub fn fdi(s: &Simulation) -> Result<Option<Figure>, String> {
+    let (Some(tr), Some(f)) = (s.traces.fdi.as_ref(), s.fdi.as_ref()) else { return Ok(None) };
+    let mut series = vec![
+        Series::new("with the mask", tr.t.clone(), tr.dz_masked.clone(), PALETTE[1]),
+        Series::new("without the mask", tr.t.clone(), tr.dz_unmasked.clone(), PALETTE[0]),
+    ];
+    if let Some(w) = &s.traces.worst_case {
+        let end = w.t.iter().position(|&t| t > s.t_end).unwrap_or(w.t.len());
+        series.push(Series::new("worst-case direction, with the mask", w.t[..end].to_vec(), w.dz_masked[..end].to_vec(), PALETTE[2]).dashed());
+    }
+    let c = Chart {
+        title: "Innovation difference under FDI: above M the attack is exposed".into(),
+        x_label: "t (s)".into(),
+        y_label: "||dz||".into(),
+        series,
+        hlines: vec![RefLine { at: f.m, label: format!("M = {}", f.m), color: BLACK }],
+        log_y: true,
+        legend: Legend::LowerRight,
+        y_range: Some((1e-6, 10.0 * f.max_dz_masked.max(f.m))),
+        ..Chart::default()
+    };
+    fig("fdi.svg", "Innovation difference under the stealthy FDI attack (paper Fig. 7)", svg(&c, W, H)).map(Some)
+}
+
+/// The FDI visibility: singular values of T(jw) with 1 marked.
+pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
+    let Some(f) = s.fdi.as_ref() else { return Ok(None) };
+    let v = &f.analysis;
+    let k = v.curve_sigma.first().map_or(0, Vec::len);
+    let series = (0..k)
+        .map(|i| {
+            let name = if i == 0 { "sigma_max".to_string() } else if i + 1 == k { "sigma_min".to_string() } else { format!("sigma_{}", i + 1) };
+            Series::new(name, v.curve_omega[1..].to_vec(), v.curve_sigma[1..].iter().map(|s| s[i]).collect(), PALETTE[i % PALETTE.len()])
+        })
+        .collect();
+    let c = Chart {
+        title: "Singular values of T(jw): below 1 an FDI at that frequency and direction stays stealthy".into(),
+        x_label: "w (rad/s)".into(),
+        y_label: "singular values of T(jw)".into(),
+        series,
+        hlines: vec![RefLine { at: 1.0, label: "gain 1".into(), color: BLACK }],
+        vlines: vec![RefLine { at: f.visibility_omega.max(v.curve_omega.get(1).copied().unwrap_or(1e-6)), label: format!("w* = {:.4}", f.visibility_omega), color: PALETTE[3] }],
+        log_x: true,
+        log_y: true,
+        ..Chart::default()
+    };
+    fig("visibility.svg", "FDI visibility: singular values of T(jw)", svg(&c, W, H)).map(Some)
+}
+
+/// ROC curves of the detection study.
+pub fn roc(s: &Simulation) -> Result<Option<Figure>, String> {
+    let Some(d) = s.detection.as_ref() else { return Ok(None) };
+    let mut series = Vec::new();
+    let mut add = |name: &str, a: &Option<AttackDetection>, c: usize| {
+        if let Some(a) = a {
+            series.push(Series::new(format!("{name}, with the mask (AUC {:.3})", a.masked.roc.auc), a.masked.roc.false_alarm.clone(), a.masked.roc.detection.clone(), PALETTE[c]));
+            series.push(Series::new(format!("{name}, without (AUC {:.3})", a.unmasked.roc.auc), a.unmasked.roc.false_alarm.clone(), a.unmasked.roc.detection.clone(), PALETTE[c]).dashed());
+        }
+    };
+    add("replay", &d.replay, 1);
+    add("FDI", &d.fdi, 0);
+    series.push(Series::new("chance", vec![0.0, 1.0], vec![0.0, 1.0], PALETTE[5]).dashed());
+    let c = Chart {
+        title: "ROC of the detector z'z > nu: the further above the diagonal, the better".into(),
+        x_label: "false-alarm rate".into(),
+        y_label: "detection rate".into(),
+        series,
+        y_range: Some((0.0, 1.02)),
+        legend: Legend::LowerRight,
+        ..Chart::default()
+    };
+    fig("roc.svg", "ROC curves of the detector under sensor noise", svg(&c, W, H)).map(Some)
+}
