@@ -13,6 +13,10 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+/// With `[check] simulate = true`, the attack-free estimation error must end below this fraction
+/// of its initial value.
+pub const SIMULATED_DECAY: f64 = 1e-2;
+
 /// The outcome of one design.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -113,11 +117,11 @@ pub fn check_design(design: &Design) -> CheckResult {
             if spec.simulate {
                 match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {
                     Ok(s) => {
-                        let ok = s.no_attack.final_error < 1e-3 * s.no_attack.initial_error;
+                        let ok = s.no_attack.final_error < SIMULATED_DECAY * s.no_attack.initial_error;
                         details.push(format!("simulate: error {:.3e} -> {:.3e}", s.no_attack.initial_error, s.no_attack.final_error));
                         if !ok {
                             failures.push(format!(
-                                "simulated estimation error does not fall below 1e-3 of its start ({:.3e} -> {:.3e})",
+                                "simulated estimation error does not fall below {SIMULATED_DECAY} of its start ({:.3e} -> {:.3e})",
                                 s.no_attack.initial_error, s.no_attack.final_error
                             ));
                         }

@@ -64,7 +64,7 @@ pub fn eising_distance(
     let res = minimize(f, -r, r, 1.0, tol, 32, &seeds, MAX_EVALUATIONS)?;
     let w = best.1;
     Ok(EisingBracket {
-        lower: res.lower,
+        lower: res.lower.max(0.0),
         upper: res.upper,
         lambda: [res.argmin, w],
         evaluations: res.evaluations,

@@ -1,0 +1,152 @@
+//! Every design under designs/ has the outcome its description states, and the `check` gate
+//! exits 0 on them, 1 on an impossible requirement and 2 on a broken file.
+
+use chaosmask::analysis::AnalysisSettings;
+use chaosmask::design::{Design, LmiForm, load, parse_design};
+use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound};
+use chaosmask::lmi::LmiStatus;
+use chaosmask::pipeline::{Quiet, SynthReport, synth};
+use chaosmask::scaling::{Scaling, scale_mask};
+use chaosmask::sim::{SimOptions, simulate};
+use chaosmask::system::MaskModel;
+use std::path::Path;
+use std::process::Command;
+
+fn run(name: &str) -> (Design, SynthReport) {
+    let d = load(&Path::new("designs").join(name)).unwrap();
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    (d, r)
+}
+
+#[test]
+fn reference_design_is_feasible_with_beta_100() {
+    let (_, r) = run("b747-rossler.toml");
+    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible);
+    assert_eq!(r.analysis.design_coordinates().scaling.beta, Some(100.0));
+    assert!(r.synthesis.margin().margin > 1.0);
+}
+
+#[test]
+fn unscaled_design_is_infeasible_on_purpose() {
+    let (_, r) = run("b747-rossler-unscaled.toml");
+    let s = &r.synthesis;
+    assert_eq!(s.outcome.status, LmiStatus::Infeasible, "{}", s.outcome.message);
+    assert!(s.outcome.infeasibility.as_ref().unwrap().valid);
+    assert!((0.30..0.32).contains(&s.margin().margin), "{}", s.margin().margin);
+}
+
+#[test]
+fn beta_search_turns_an_infeasible_design_feasible() {
+    let (_, r) = run("b747-rossler-beta-search.toml");
+    let b = r.beta_search.as_ref().unwrap();
+    let first = &b.points[0];
+    assert_eq!(first.beta, 1.0);
+    assert!(first.margin < 1.0, "unscaled margin {}", first.margin);
+    assert!(b.margin > 1.0 && r.synthesis.outcome.status == LmiStatus::Feasible);
+    // The margin grows with beta: the search ends at its upper bound.
+    assert!((b.beta / 1000.0 - 1.0).abs() < 0.05, "chosen beta {}", b.beta);
+    let ms: Vec<f64> = b.points.iter().filter(|p| p.beta <= 500.0).map(|p| p.margin).collect();
+    assert!(ms.windows(2).all(|w| w[1] > w[0]), "{ms:?}");
+}
+
+#[test]
+fn lorenz_is_infeasible_and_no_diagonal_scaling_helps() {
+    let (d, r) = run("lorenz-b747.toml");
+    assert_ne!(r.synthesis.outcome.status, LmiStatus::Feasible);
+    for m in &r.synthesis.margins {
+        assert!(m.margin < 1.0, "{:?} margin {}", m.form, m.margin);
+    }
+    // ell >= sigma_x in any diagonally scaled coordinates: J'_23 = -(s_y/s_z) x, J'_32 = (s_z/s_y) x.
+    let sigma = r.analysis.attractor.sigma.clone();
+    for s in [[1.0, 1.0, 1.0], [1.0, 0.1, 0.01], [0.01, 1.0, 10.0], [3.0, 0.5, 0.5]] {
+        let sc = Scaling { s: s.to_vec(), ..Scaling::identity(3) };
+        let m = scale_mask(&MaskModel::from_mask(&d.mask), &sc);
+        let sig: Vec<f64> = sigma.iter().zip(&s).map(|(a, b)| a * b).collect();
+        let ell = lipschitz_bound(&m.phi, &sig, &[], &LipschitzSettings::default()).unwrap().upper;
+        assert!(ell >= sigma[0] * (1.0 - 1e-9), "S = {s:?}: ell {ell} < sigma_x {}", sigma[0]);
+    }
+}
+
+#[test]
+fn sprott_f_needs_the_structured_form() {
+    let (d, r) = run("sprott-f-dcmotor.toml");
+    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
+    assert!(r.synthesis.margin_of(LmiForm::Paper).unwrap().margin < 1.0);
+    assert!(r.synthesis.margin_of(LmiForm::Structured).unwrap().margin > 1.0);
+    assert!(r.beta_search.as_ref().unwrap().points[0].margin > 1.0, "structured is feasible unscaled");
+    assert!(r.synthesis.outcome.gain.as_ref().unwrap().norm < 50.0);
+    let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
+    assert!(s.no_attack.final_error < 1e-2 * s.no_attack.initial_error, "{:?}", s.no_attack);
+}
+
+#[test]
+fn noisy_design_detects_the_replay_only_with_the_mask() {
+    let (d, r) = run("b747-rossler-noisy.toml");
+    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible);
+    let s = simulate(&d, &r, &SimOptions { runs: Some(30), ..SimOptions::default() }, &mut Quiet).unwrap();
+    let replay = s.detection.unwrap().replay.unwrap();
+    assert!(replay.masked.rate >= 0.9 && replay.unmasked.rate <= 0.2, "{} vs {}", replay.masked.rate, replay.unmasked.rate);
+}
+
+fn check(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("check").args(args).output().unwrap();
+    (out.status.code().unwrap(), String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn check_passes_every_shipped_design() {
+    let mut files: Vec<String> = std::fs::read_dir("designs")
+        .unwrap()
+        .map(|e| e.unwrap().path().display().to_string())
+        .filter(|p| p.ends_with(".toml"))
+        .collect();
+    files.sort();
+    let args: Vec<&str> = files.iter().map(String::as_str).collect();
+    let (code, out) = check(&args);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains(&format!("{} designs: {} passed, 0 failed, 0 invalid", files.len(), files.len())), "{out}");
+}
+
+#[test]
+fn check_exits_1_on_an_impossible_margin_and_2_on_a_broken_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
+    let strict = dir.path().join("strict.toml");
+    std::fs::write(&strict, &text).unwrap();
+    let (code, out) = check(&[strict.to_str().unwrap()]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("FAIL") && out.contains("below min_margin"), "{out}");
+
+    let broken = dir.path().join("broken.toml");
+    std::fs::write(&broken, "name = \"x\"\n[plant\n").unwrap();
+    let (code, out) = check(&[strict.to_str().unwrap(), broken.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}");
+    assert!(out.contains("INVALID") && out.contains("malformed TOML"), "{out}");
+}
+
+#[test]
+fn junit_output_is_well_formed() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
+    let strict = dir.path().join("strict & <odd>.toml");
+    std::fs::write(&strict, &text).unwrap();
+    let (code, xml) = check(&["--format", "junit", "designs/b747-rossler.toml", strict.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(xml.starts_with("<?xml version=\"1.0\" encoding=\"UTF-8\"?>"));
+    assert!(xml.contains("tests=\"2\" failures=\"1\" errors=\"0\""), "{xml}");
+    assert!(xml.contains("strict &amp; &lt;odd&gt;.toml") && !xml.contains("<odd>"));
+    // Balanced testcase elements and a failure element for the strict design only.
+    assert_eq!(xml.matches("<testcase ").count(), 2);
+    assert_eq!(xml.matches("</testcase>").count(), 2);
+    assert_eq!(xml.matches("<failure ").count(), 1);
+}
+
+#[test]
+fn a_design_kept_infeasible_fails_check_once_it_becomes_feasible() {
+    // expect = "infeasible" on the feasible reference: check must fail it.
+    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "expect = \"infeasible\"");
+    let d = parse_design(text.as_bytes(), Path::new("flip.toml")).unwrap();
+    let r = chaosmask::check::check_design(&d);
+    assert_eq!(r.verdict, chaosmask::check::Verdict::Fail);
+    assert!(r.failures[0].contains("expected infeasible"));
+}
