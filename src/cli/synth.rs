@@ -32,11 +32,11 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
     );
     println!("  scaling S = {} ({} mode{})", fmt_vec(&s.scaling.s, 6), s.scaling.mode.as_str(), s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}")));
     for m in &l.margins {
+        let est = if m.ell_max_estimate.is_finite() { format!("{:.6}", m.ell_max_estimate) } else { "n/a".into() };
         println!(
-            "  margin ({:<10}) ell_max in [{:.6}, {:.6}]  margin {:.4}{}",
+            "  margin ({:<10}) ell_max in [{:.6}, {est}]  margin {:.4}{}",
             m.form.as_str(),
             m.ell_max,
-            m.ell_max_estimate,
             m.margin,
             if m.limited_by_eps { "  (lower bound: gamma at the eps floor)" } else { "" }
         );

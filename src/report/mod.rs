@@ -6,7 +6,7 @@ pub mod chart;
 pub mod figures;
 mod markdown;
 
-pub use markdown::fmt_num;
+pub use markdown::{fmt_num, fmt_precise};
 
 use crate::design::Design;
 use crate::export::{GainFormat, gain_file, render};

@@ -1,0 +1,162 @@
+//! `chaosmask report` regenerates the reference report into a temporary folder: every figure
+//! exists and is well-formed SVG without NaN, and report.md and gains.json quote the library's
+//! own numbers. The committed reports/b747-rossler/ must quote the same numbers (not stale).
+
+use chaosmask::analysis::AnalysisSettings;
+use chaosmask::design::load;
+use chaosmask::pipeline::{FullRun, Quiet, full};
+use chaosmask::report::fmt_num;
+use chaosmask::sim::SimOptions;
+use std::path::Path;
+use std::process::Command;
+use std::sync::OnceLock;
+
+const FIGURES: [&str; 7] = ["attractor.svg", "distance.svg", "no_attack.svg", "eavesdrop.svg", "replay.svg", "fdi.svg", "visibility.svg"];
+
+/// A minimal XML well-formedness check: balanced, properly nested elements with quoted
+/// attributes, one root element named `svg`.
+fn well_formed_svg(doc: &str) -> Result<(), String> {
+    let mut stack: Vec<String> = Vec::new();
+    let mut roots = 0;
+    let mut rest = doc;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i..];
+        if let Some(body) = rest.strip_prefix("<?") {
+            rest = &body[body.find("?>").ok_or("unterminated <?")? + 2..];
+            continue;
+        }
+        if let Some(body) = rest.strip_prefix("<!--") {
+            rest = &body[body.find("-->").ok_or("unterminated comment")? + 3..];
+            continue;
+        }
+        let end = rest.find('>').ok_or("unterminated tag")?;
+        let tag = &rest[1..end];
+        rest = &rest[end + 1..];
+        if let Some(name) = tag.strip_prefix('/') {
+            let open = stack.pop().ok_or(format!("closing </{name}> without an opening tag"))?;
+            if open != name.trim() {
+                return Err(format!("</{name}> closes <{open}>"));
+            }
+            continue;
+        }
+        let self_closing = tag.ends_with('/');
+        let tag = tag.trim_end_matches('/');
+        let name: String = tag.chars().take_while(|c| !c.is_whitespace()).collect();
+        if name.is_empty() {
+            return Err("empty tag name".into());
+        }
+        if tag.matches('"').count() % 2 != 0 {
+            return Err(format!("unbalanced quotes in <{name}>"));
+        }
+        if stack.is_empty() {
+            roots += 1;
+            if name != "svg" {
+                return Err(format!("root element is <{name}>"));
+            }
+        }
+        if !self_closing {
+            stack.push(name);
+        }
+    }
+    if !stack.is_empty() {
+        return Err(format!("unclosed elements {stack:?}"));
+    }
+    if roots != 1 {
+        return Err(format!("{roots} root elements"));
+    }
+    Ok(())
+}
+
+fn reference() -> &'static FullRun {
+    static CELL: OnceLock<FullRun> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let d = load(Path::new("designs/b747-rossler.toml")).unwrap();
+        full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut Quiet).unwrap()
+    })
+}
+
+/// The library's figures that report.md must quote, formatted as the report formats them.
+fn expected_numbers() -> Vec<(String, String)> {
+    let f = reference();
+    let a = &f.synth.analysis;
+    let s = &f.synth.synthesis;
+    let g = s.outcome.gain.as_ref().unwrap();
+    let sim = f.sim.as_ref().unwrap();
+    let fdi = sim.fdi.as_ref().unwrap();
+    let mut v = vec![
+        ("sigma_2".into(), fmt_num(a.attractor.sigma[1])),
+        ("ell unscaled".into(), fmt_num(a.unscaled.lipschitz.upper)),
+        ("ell scaled".into(), fmt_num(a.scaled.as_ref().unwrap().lipschitz.upper)),
+        ("delta lower".into(), chaosmask::report::fmt_precise(a.unscaled.unobservability.delta_jw.lower)),
+        ("delta scaled upper".into(), chaosmask::report::fmt_precise(a.scaled.as_ref().unwrap().unobservability.delta_jw.upper)),
+        ("margin".into(), fmt_num(s.margin().margin)),
+        ("ell_max".into(), fmt_num(s.margin().ell_max_verified)),
+        ("||L||".into(), fmt_num(g.norm)),
+        ("L[0][0]".into(), fmt_num(g.l[(0, 0)])),
+        ("max eig".into(), fmt_num(s.outcome.certificate.as_ref().unwrap().max_eig_lmi)),
+        ("final error".into(), fmt_num(sim.no_attack.final_error)),
+        ("eavesdrop masked".into(), fmt_num(sim.eavesdrop.rms_masked)),
+        ("replay masked".into(), fmt_num(sim.replay.as_ref().unwrap().max_innovation_masked)),
+        ("fdi masked".into(), fmt_num(fdi.max_dz_masked)),
+        ("visibility".into(), fmt_num(fdi.visibility)),
+    ];
+    for row in &f.tradeoff {
+        v.push((format!("trade-off margin at alpha {}", row.alpha), fmt_num(row.margin)));
+    }
+    v
+}
+
+#[test]
+fn report_regenerates_with_valid_figures_and_the_librarys_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
+        .args(["report", "designs/b747-rossler.toml", "-q", "-o"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in FIGURES {
+        let svg = std::fs::read_to_string(dir.path().join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        well_formed_svg(&svg).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(!svg.contains("NaN") && !svg.contains(">inf<"), "{f} has NaN or inf text");
+        assert!(svg.matches("<text").count() > 10, "{f} has too few labels");
+        assert!(svg.contains("<polyline") || svg.contains("<path"), "{f} draws nothing");
+    }
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    for (what, num) in expected_numbers() {
+        assert!(md.contains(&num), "report.md lacks {what} = {num}");
+    }
+    for f in FIGURES {
+        assert!(md.contains(&format!("]({f})")), "report.md does not show {f}");
+    }
+    // gains.json carries exactly the library's gain.
+    let gains: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("gains.json")).unwrap()).unwrap();
+    let g = reference().synth.synthesis.outcome.gain.as_ref().unwrap();
+    for i in 0..g.l.nrows() {
+        for j in 0..g.l.ncols() {
+            assert_eq!(gains["L"][i][j].as_f64().unwrap(), g.l[(i, j)]);
+        }
+    }
+    assert_eq!(gains["status"], "feasible");
+    assert_eq!(gains["design_sha256"].as_str().unwrap().len(), 64);
+}
+
+#[test]
+fn committed_report_is_current() {
+    let dir = Path::new("reports/b747-rossler");
+    let md = std::fs::read_to_string(dir.join("report.md")).expect("reports/b747-rossler/report.md is committed");
+    for (what, num) in expected_numbers() {
+        assert!(md.contains(&num), "the committed report is stale: it lacks {what} = {num}; regenerate it with `cargo run --release -- report designs/b747-rossler.toml`");
+    }
+    for f in FIGURES {
+        well_formed_svg(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+}
+
+#[test]
+fn the_svg_checker_rejects_broken_documents() {
+    assert!(well_formed_svg("<svg><g></svg>").is_err());
+    assert!(well_formed_svg("<svg a=\"1></svg>").is_err());
+    assert!(well_formed_svg("<svg/><svg/>").is_err());
+    assert!(well_formed_svg("<?xml version=\"1.0\"?><svg><!-- x --><g/></svg>").is_ok());
+}
