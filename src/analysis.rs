@@ -30,6 +30,19 @@ pub struct AnalysisSettings {
     pub unobservability: UnobservabilitySettings,
 }
 
+impl AnalysisSettings {
+    /// What synthesis needs and nothing more: delta_jw by the primary method only, without the
+    /// cross-check, Eising's distance or the sweep curve (the `analyze` and `report` commands
+    /// show those). The certified brackets themselves are unchanged.
+    pub fn for_synthesis() -> Self {
+        let mut s = Self::default();
+        s.unobservability.cross_check = false;
+        s.unobservability.eising_tol = None;
+        s.unobservability.sweep_points = 0;
+        s
+    }
+}
+
 /// The box as seen in one coordinate system (the full evidence is in [`Analysis::attractor`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct BoxInCoordinates {

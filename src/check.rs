@@ -73,7 +73,7 @@ fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
 pub fn check_design(design: &Design) -> CheckResult {
     let started = Instant::now();
     let path = &design.source.path;
-    let report = match synth(design, &AnalysisSettings::default(), &mut Quiet) {
+    let report = match synth(design, &AnalysisSettings::for_synthesis(), &mut Quiet) {
         Ok(r) => r,
         Err(e) => return invalid(path, format!("analysis failed: {e}"), started.elapsed().as_secs_f64()),
     };

@@ -160,6 +160,7 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
         threshold: 1e-4,
         trace: false,
         steady_from: Some(steady),
+        eavesdropper: false,
     };
     let simulated = run(model, &cfg).dz_max_steady[0];
     let t = SampledT::new(model, 1e-3).at(w);

@@ -62,7 +62,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     for p in paths {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::default(), &mut bar)
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
             .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display()))))?;
         let so = SimOptions { scenario: opts.scenario, runs: opts.runs, ..SimOptions::default() };
         let s = simulate(&d, &report, &so, &mut bar)

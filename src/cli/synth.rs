@@ -85,7 +85,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     for p in paths {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::default(), &mut bar)
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
             .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display()))))?;
         bar.finish();
         let s = synth_summary(&d, &report);

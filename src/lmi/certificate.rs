@@ -8,6 +8,8 @@
 
 use super::observer_lmi::ObserverLmi;
 use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
+use faer::Side;
+use faer::linalg::solvers::Solve;
 use faer::Mat;
 use serde::Serialize;
 
@@ -79,4 +81,20 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     let max_eig_p = *evp.last().expect("n >= 1");
     let passed = max_eig_lmi < -tol_lmi && min_eig_p > tol_p;
     Ok(Certificate { p, n: n.cloned(), gamma, ell: gamma.powf(-0.5), max_eig_lmi, min_eig_p, max_eig_p, tol_lmi, tol_p, dim, passed })
+}
+
+/// The smallest `gamma` that a given `(P, N)` certifies: with `X` the upper-left block of the
+/// LMI matrix, `M < 0` holds iff `X < 0` and `gamma > lambda_max(E_out' P (-X)^-1 P E_out)`
+/// (Schur complement). `None` when `X` is not negative definite (no gamma works).
+pub fn best_gamma(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>) -> Result<Option<f64>, NoConvergence> {
+    let d = lmi.n();
+    let r = lmi.r();
+    let m = lmi.assemble(p, n, 0.0);
+    let neg_x = Mat::from_fn(d, d, |i, j| -0.5 * (m[(i, j)] + m[(j, i)]));
+    let pe = Mat::from_fn(d, r, |i, q| m[(i, d + q)]);
+    let Ok(llt) = neg_x.llt(Side::Lower) else { return Ok(None) };
+    let y = llt.solve(&pe);
+    let g = pe.transpose() * &y;
+    let ev = sym_eigenvalues(g.as_ref())?;
+    Ok(ev.last().copied().map(|v| v.max(0.0)))
 }

@@ -5,7 +5,7 @@
 //! without bound, so the solver's point sits on the boundary; the verified lower bound is a
 //! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
 
-use super::certificate::{Certificate, verify};
+use super::certificate::{Certificate, best_gamma, verify};
 use super::observer_lmi::{Gamma, ObserverLmi};
 use super::sdp::{SdpProblem, SolverReport};
 use super::solve::{LmiStatus, solve_lmi};
@@ -77,13 +77,23 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
     let gamma_min = if usable { sol.x[gv] } else { f64::NAN };
     let mut best: Option<Certificate> = None;
     if usable && gamma_min > 0.0 {
-        // The solver's own point first.
+        // The solver's own point first, at the smallest gamma it certifies (Schur complement),
+        // then at the solver's gamma; only then new solves at slightly larger gammas.
         let p = vars.p.value(&sol.x);
         let n = vars.n.as_ref().map(|v| v.value(&sol.x));
-        let own = verify(lmi, &p, n.as_ref(), gamma_min)?;
-        if own.passed {
-            best = Some(own);
-        } else {
+        if let Some(g) = best_gamma(lmi, &p, n.as_ref())? {
+            let at = verify(lmi, &p, n.as_ref(), g * (1.0 + 1e-7) + f64::MIN_POSITIVE)?;
+            if at.passed {
+                best = Some(at);
+            }
+        }
+        if best.is_none() {
+            let own = verify(lmi, &p, n.as_ref(), gamma_min)?;
+            if own.passed {
+                best = Some(own);
+            }
+        }
+        if best.is_none() {
             for d in LADDER {
                 let g = gamma_min * (1.0 + d);
                 let (out, _, _) = solve_lmi(lmi, g, |_, _| {})?;
@@ -100,8 +110,10 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         best = cert;
         solves += n;
     }
-    let ell_max_estimate = if gamma_min > 0.0 { gamma_min.powf(-0.5) } else { f64::NAN };
     let ell_max_verified = best.as_ref().map_or(0.0, |c| c.ell);
+    // The solver's gamma carries the eps slack, so its point may certify a slightly larger ell
+    // than its own estimate: the bracket's upper end is then the verified value.
+    let ell_max_estimate = if gamma_min > 0.0 { gamma_min.powf(-0.5).max(ell_max_verified) } else { f64::NAN };
     Ok(Margin {
         form: lmi.form,
         ell,

@@ -4,14 +4,14 @@
 
 use super::observer_lmi::{Gamma, ObserverLmi, norm_bound, p_minus};
 use super::sdp::SdpProblem;
-use super::solve::{LmiStatus, SolveOutcome, solve_lmi};
+use super::solve::{LmiStatus, SolveOutcome, solve_lmi_with};
 use crate::numerics::linalg::NoConvergence;
 use crate::numerics::optimize::brent_minimize;
 use clarabel::solver::SolverStatus;
 use serde::Serialize;
 
 /// Points of the coarse log grid over mu.
-const GRID: usize = 9;
+const GRID: usize = 7;
 
 /// The mu search and its curve.
 #[derive(Clone, Debug, Serialize)]
@@ -46,7 +46,7 @@ fn mu_max(lmi: &ObserverLmi, gamma: f64) -> Option<f64> {
 /// Solves the min-gain problem at one `mu`: returns the outcome and the bound `t / (eps + mu)`.
 fn at_mu(lmi: &ObserverLmi, gamma: f64, mu: f64) -> Result<(SolveOutcome, f64), NoConvergence> {
     let mut t_var = None;
-    let (out, sol, _) = solve_lmi(lmi, gamma, |prob, vars| {
+    let (out, sol, _) = solve_lmi_with(lmi, gamma, SdpProblem::search_settings(), |prob, vars| {
         let t = prob.scalar();
         let nv = vars.n.as_ref().expect("min-gain needs N");
         prob.psd(&norm_bound(nv, lmi.n(), lmi.ny(), t));
@@ -91,8 +91,8 @@ pub fn min_gain(lmi: &ObserverLmi, gamma: f64) -> Result<Option<(SolveOutcome, M
         },
         a,
         b,
-        1e-3,
-        25,
+        2e-2,
+        12,
     );
     if let Some(e) = failure {
         return Err(e);

@@ -106,10 +106,23 @@ pub fn solve_lmi<F>(lmi: &ObserverLmi, gamma: f64, extra: F) -> Result<(SolveOut
 where
     F: FnOnce(&mut SdpProblem, &LmiVars),
 {
+    solve_lmi_with(lmi, gamma, SdpProblem::default_settings(), extra)
+}
+
+/// [`solve_lmi`] with explicit Clarabel settings.
+pub fn solve_lmi_with<F>(
+    lmi: &ObserverLmi,
+    gamma: f64,
+    settings: clarabel::solver::DefaultSettings<f64>,
+    extra: F,
+) -> Result<(SolveOutcome, SdpSolution, LmiVars), NoConvergence>
+where
+    F: FnOnce(&mut SdpProblem, &LmiVars),
+{
     let mut prob = SdpProblem::new();
     let vars = lmi.add_to(&mut prob, Gamma::Fixed(gamma));
     extra(&mut prob, &vars);
-    let sol = prob.solve(SdpProblem::default_settings());
+    let sol = prob.solve(settings);
     let outcome = classify(lmi, &prob, &sol, &vars, gamma)?;
     Ok((outcome, sol, vars))
 }

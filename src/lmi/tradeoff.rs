@@ -26,29 +26,43 @@ pub struct TradeoffRow {
 /// The default decay rates of the trade-off table.
 pub const DEFAULT_ALPHAS: [f64; 5] = [0.0, 0.05, 0.1, 0.2, 0.4];
 
-/// Computes the trade-off in the design's form for each alpha.
-pub fn decay_tradeoff(coords: &CoordinateAnalysis, settings: &LmiSettings, alphas: &[f64]) -> Result<Vec<TradeoffRow>, NoConvergence> {
+/// One row of the trade-off.
+fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Result<TradeoffRow, NoConvergence> {
     let ell = coords.lipschitz.upper;
     let gamma = ell.powi(-2);
-    alphas
-        .iter()
-        .map(|&alpha| {
-            let mut lmi = ObserverLmi::new(&coords.system, &coords.mask.phi, settings.form, alpha, settings.eps);
-            if ell == 0.0 {
-                lmi.e_out.clear();
-            }
-            let margin = lipschitz_margin(&lmi, ell)?.margin;
-            let out = match min_gain(&lmi, gamma)? {
-                Some((out, _)) => out,
-                None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
-            };
-            Ok(TradeoffRow {
-                alpha,
-                status: out.status,
-                margin,
-                gain_norm: out.gain.as_ref().map(|g| g.norm),
-                slowest_pole: out.gain.as_ref().map(|g| g.slowest_pole),
-            })
-        })
-        .collect()
+    let mut lmi = ObserverLmi::new(&coords.system, &coords.mask.phi, settings.form, alpha, settings.eps);
+    if ell == 0.0 {
+        lmi.e_out.clear();
+    }
+    let margin = lipschitz_margin(&lmi, ell)?.margin;
+    let out = match min_gain(&lmi, gamma)? {
+        Some((out, _)) => out,
+        None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+    };
+    Ok(TradeoffRow {
+        alpha,
+        status: out.status,
+        margin,
+        gain_norm: out.gain.as_ref().map(|g| g.norm),
+        slowest_pole: out.gain.as_ref().map(|g| g.slowest_pole),
+    })
+}
+
+/// Computes the trade-off in the design's form for each alpha, the rows in parallel over the
+/// available cores (each row is an independent set of SDPs).
+pub fn decay_tradeoff(coords: &CoordinateAnalysis, settings: &LmiSettings, alphas: &[f64]) -> Result<Vec<TradeoffRow>, NoConvergence> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(alphas.len().max(1));
+    let chunk = alphas.len().div_ceil(threads.max(1)).max(1);
+    let parts: Vec<Result<Vec<TradeoffRow>, NoConvergence>> = std::thread::scope(|s| {
+        let handles: Vec<_> = alphas
+            .chunks(chunk)
+            .map(|part| s.spawn(move || part.iter().map(|&a| row(coords, settings, a)).collect::<Result<Vec<_>, _>>()))
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("a trade-off worker panicked")).collect()
+    });
+    let mut rows = Vec::with_capacity(alphas.len());
+    for p in parts {
+        rows.extend(p?);
+    }
+    Ok(rows)
 }

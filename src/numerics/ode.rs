@@ -357,9 +357,40 @@ where
     }
 }
 
+/// The exact effect of one [`rk4_step`] on a linear system `s' = M s + N w` with `w` held:
+/// `s+ = Phi s + Gamma w` with `Phi = sum_{k<=4} (hM)^k / k!` and
+/// `Gamma = h sum_{k<=3} (hM)^k / (k+1)! N` (RK4 reproduces the Taylor polynomial of degree 4).
+pub fn rk4_linear_maps(m: &faer::Mat<f64>, n: &faer::Mat<f64>, h: f64) -> (faer::Mat<f64>, faer::Mat<f64>) {
+    let d = m.nrows();
+    let hm = m * h;
+    let id = faer::Mat::<f64>::identity(d, d);
+    let hm2 = &hm * &hm;
+    let hm3 = &hm2 * &hm;
+    let hm4 = &hm3 * &hm;
+    let phi = &id + &hm + &hm2 * 0.5 + &hm3 * (1.0 / 6.0) + &hm4 * (1.0 / 24.0);
+    let psi = &id + &hm * 0.5 + &hm2 * (1.0 / 6.0) + &hm3 * (1.0 / 24.0);
+    (phi, &psi * n * h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn linear_maps_equal_an_rk4_step() {
+        let m = faer::Mat::from_fn(3, 3, |i, j| [[-0.5, 2.0, 0.1], [-2.0, -0.5, 1.0], [0.3, 0.0, -1.5]][i][j]);
+        let n = faer::Mat::from_fn(3, 2, |i, j| [[1.0, 0.0], [0.5, -1.0], [0.0, 2.0]][i][j]);
+        let (w, h) = ([0.7, -0.2], 0.05);
+        let mut y = [1.0, -0.5, 2.0];
+        let y0 = y;
+        let mut work = Rk4Work::new(3);
+        rk4_step(|_, x, dx| (0..3).for_each(|i| dx[i] = (0..3).map(|j| m[(i, j)] * x[j]).sum::<f64>() + n[(i, 0)] * w[0] + n[(i, 1)] * w[1]), 0.0, h, &mut y, &mut work);
+        let (phi, gamma) = rk4_linear_maps(&m, &n, h);
+        for i in 0..3 {
+            let v: f64 = (0..3).map(|j| phi[(i, j)] * y0[j]).sum::<f64>() + gamma[(i, 0)] * w[0] + gamma[(i, 1)] * w[1];
+            assert!((v - y[i]).abs() < 1e-14, "{v} vs {}", y[i]);
+        }
+    }
 
     /// Harmonic oscillator x'' = -x: exact solution (cos t, -sin t) from (1, 0).
     fn osc(_t: f64, y: &[f64], dy: &mut [f64]) {

@@ -323,6 +323,53 @@ impl PolyMap {
     }
 }
 
+/// A [`PolyMap`] flattened for fast repeated evaluation in a time loop: one list of terms with
+/// their factors, integer powers by multiplication. Same values as [`PolyMap::eval_into`] up
+/// to rounding.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompiledPolyMap {
+    dim: usize,
+    /// (component, coefficient, first factor, end of factors)
+    terms: Vec<(usize, f64, usize, usize)>,
+    /// (variable, power >= 1)
+    factors: Vec<(usize, u32)>,
+}
+
+impl CompiledPolyMap {
+    /// Flattens `phi`.
+    pub fn new(phi: &PolyMap) -> Self {
+        let mut terms = Vec::new();
+        let mut factors = Vec::new();
+        for (i, p) in phi.components().iter().enumerate() {
+            for t in p.terms() {
+                let start = factors.len();
+                factors.extend(t.powers.iter().enumerate().filter(|(_, e)| **e > 0).map(|(k, e)| (k, *e)));
+                terms.push((i, t.coef, start, factors.len()));
+            }
+        }
+        Self { dim: phi.dim(), terms, factors }
+    }
+
+    /// Writes `phi(x)` into `out`.
+    #[inline]
+    pub fn eval_into(&self, x: &[f64], out: &mut [f64]) {
+        out[..self.dim].iter_mut().for_each(|o| *o = 0.0);
+        for &(i, coef, a, b) in &self.terms {
+            let mut v = coef;
+            for &(k, e) in &self.factors[a..b] {
+                let xk = x[k];
+                v *= match e {
+                    1 => xk,
+                    2 => xk * xk,
+                    3 => xk * xk * xk,
+                    _ => xk.powi(e as i32),
+                };
+            }
+            out[i] += v;
+        }
+    }
+}
+
 /// The exact Jacobian of a [`PolyMap`], entry by entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Jacobian {

@@ -1,90 +1,141 @@
 //! The time loop: the masked loop (plant, mask, extended observer with `sat_sigma`, and the
-//! eavesdropper's estimator on the transmitted signal) and the unprotected loop (plant and
-//! plain Luenberger estimator), stepped by fixed-step RK4 with the received signal and the
-//! commanded input held over each step (sample and hold, like a digital receiver).
+//! eavesdropper's estimator on the received signal) and the unprotected loop (plant and plain
+//! Luenberger estimator), stepped by fixed-step RK4 with the received signal and the commanded
+//! input held over each step (sample and hold, like a digital receiver).
 //!
 //! Equations (design-notes.md §1, §7), with `u = -K xhat` computed at the sample:
 //!   plant       x'    = A x + B (u + u_attack)
 //!   mask        xi'   = Phi xi + phi(xi),             ybar = C x + Lambda xi
-//!   observer    xhat' = Abar xhat + Bbar u + G(sat(xihat)) + Lbar (r - Cbar xhat)
-//!   eavesdrop   xa'   = A xa + B u + L (r - C xa)
+//!   observer    xhat' = (Abar - Lbar Cbar) xhat + Bbar u + G(sat(xihat)) + Lbar r
+//!   eavesdrop   xa'   = (A - L C) xa + B u + L r
 //! where `r` is what the receiver gets (ybar, plus noise, plus an attack).
+//!
+//! With `u` and `r` held, these blocks do not interact within a step, and RK4 applied to the
+//! whole system equals RK4 applied to each block. The linear blocks (plant, eavesdropper, the
+//! whole unprotected loop) therefore take RK4's exact step map, precomputed once
+//! ([`crate::numerics::ode::rk4_linear_maps`]); only the mask and the extended observer, which
+//! carry `phi`, run the four stages. Nothing is allocated per step.
 
-use super::model::{SimModel, gemv};
-use crate::numerics::ode::{Rk4Work, rk4_step};
+use super::model::{Dense, SimModel};
+use crate::numerics::ode::{Rk4Work, rk4_linear_maps, rk4_step};
+use faer::Mat;
 
 /// A state norm above this ends a run as diverged.
 pub const DIVERGENCE_BOUND: f64 = 1e8;
 
-/// Scratch vectors for the right-hand sides.
-#[derive(Clone, Debug)]
-struct Scratch {
-    u_total: Vec<f64>,
-    sat: Vec<f64>,
-    phi: Vec<f64>,
-    innov: Vec<f64>,
+fn bounded(s: &[f64]) -> bool {
+    s.iter().all(|v| v.is_finite() && v.abs() < DIVERGENCE_BOUND)
 }
 
-impl Scratch {
-    fn new(m: &SimModel) -> Self {
-        Self { u_total: vec![0.0; m.nu()], sat: vec![0.0; m.nxi()], phi: vec![0.0; m.nxi()], innov: vec![0.0; m.ny()] }
+/// `u = -K xhat_plant`.
+fn commanded(m: &SimModel, xhat_plant: &[f64], u: &mut [f64]) {
+    m.k.mv(xhat_plant, u);
+    u.iter_mut().for_each(|v| *v = -*v);
+}
+
+/// RK4's exact step maps of the linear blocks at step `dt`.
+#[derive(Clone, Debug)]
+pub struct StepMaps {
+    /// Step (s).
+    pub dt: f64,
+    plant_phi: Dense,
+    plant_gamma: Dense,
+    eav_phi: Dense,
+    eav_gamma_u: Dense,
+    eav_gamma_r: Dense,
+    plain_phi: Dense,
+    plain_gamma: Dense,
+}
+
+impl StepMaps {
+    /// The maps of `m` at step `dt`.
+    pub fn new(m: &SimModel, dt: f64) -> Self {
+        let mm = &m.mats;
+        let (nx, nu, ny) = (m.nx(), m.nu(), m.ny());
+        let (pp, pg) = rk4_linear_maps(&mm.a, &mm.b, dt);
+        let a_cl = &mm.a - &mm.l_plain * &mm.c;
+        let bl = Mat::from_fn(nx, nu + ny, |i, j| if j < nu { mm.b[(i, j)] } else { mm.l_plain[(i, j - nu)] });
+        let (ep, eg) = rk4_linear_maps(&a_cl, &bl, dt);
+        // Unprotected loop: [x; xhat]' = [[A, 0], [0, A - L C]] [x; xhat] + [[B, 0, 0], [0, B, L]] [u_tot; u; r].
+        let mut big = Mat::<f64>::zeros(2 * nx, 2 * nx);
+        let mut inp = Mat::<f64>::zeros(2 * nx, 2 * nu + ny);
+        for i in 0..nx {
+            for j in 0..nx {
+                big[(i, j)] = mm.a[(i, j)];
+                big[(nx + i, nx + j)] = a_cl[(i, j)];
+            }
+            for j in 0..nu {
+                inp[(i, j)] = mm.b[(i, j)];
+                inp[(nx + i, nu + j)] = mm.b[(i, j)];
+            }
+            for j in 0..ny {
+                inp[(nx + i, 2 * nu + j)] = mm.l_plain[(i, j)];
+            }
+        }
+        let (lp, lg) = rk4_linear_maps(&big, &inp, dt);
+        let cols = |g: &Mat<f64>, from: usize, to: usize| Dense::from_mat(&Mat::from_fn(g.nrows(), to - from, |i, j| g[(i, from + j)]));
+        Self {
+            dt,
+            plant_phi: Dense::from_mat(&pp),
+            plant_gamma: Dense::from_mat(&pg),
+            eav_phi: Dense::from_mat(&ep),
+            eav_gamma_u: cols(&eg, 0, nu),
+            eav_gamma_r: cols(&eg, nu, nu + ny),
+            plain_phi: Dense::from_mat(&lp),
+            plain_gamma: Dense::from_mat(&lg),
+        }
     }
 }
 
-/// Plant + mask + extended observer (+ the eavesdropper's estimator on `r`).
-/// State layout: `[x (nx), xi (nxi), xhat (n: xihat then plant part), xa (nx)]`.
+/// Plant + mask + extended observer (+ optionally the eavesdropper's estimator on `r`).
+/// State layout: `[x (nx), xi (nxi), xhat (n: xihat then plant part), xa (nx, if kept)]`.
 #[derive(Clone, Debug)]
 pub struct MaskedLoop {
     /// The state vector.
     pub s: Vec<f64>,
     /// Commanded input `-K xhat` held over the current step.
     pub u: Vec<f64>,
+    eavesdropper: bool,
+    forcing: Vec<f64>,
+    u_total: Vec<f64>,
+    next: Vec<f64>,
+    sat: Vec<f64>,
+    phi: Vec<f64>,
     work: Rk4Work,
-    scratch: Scratch,
-}
-
-/// Plant + plain estimator. State layout: `[x (nx), xhat (nx)]`.
-#[derive(Clone, Debug)]
-pub struct PlainLoop {
-    /// The state vector.
-    pub s: Vec<f64>,
-    /// Commanded input `-K xhat` held over the current step.
-    pub u: Vec<f64>,
-    work: Rk4Work,
-    scratch: Scratch,
-}
-
-fn commanded(m: &SimModel, xhat_plant: &[f64], u: &mut [f64]) {
-    gemv(u, &m.k, xhat_plant, 0.0);
-    u.iter_mut().for_each(|v| *v = -*v);
-}
-
-fn bounded(s: &[f64]) -> bool {
-    s.iter().all(|v| v.is_finite() && v.abs() < DIVERGENCE_BOUND)
 }
 
 impl MaskedLoop {
-    /// Starts at `x0`, `xi0` with the estimates at zero.
-    pub fn new(m: &SimModel) -> Self {
+    /// Starts at `x0`, `xi0` with the estimates at zero; `eavesdropper` adds the attacker's
+    /// estimator on the received signal.
+    pub fn new(m: &SimModel, eavesdropper: bool) -> Self {
         let (nx, nxi, n) = (m.nx(), m.nxi(), m.n());
-        let mut s = vec![0.0; nx + nxi + n + nx];
+        let len = nx + nxi + n + if eavesdropper { nx } else { 0 };
+        let mut s = vec![0.0; len];
         s[..nx].copy_from_slice(&m.x0);
         s[nx..nx + nxi].copy_from_slice(&m.xi0);
-        let len = s.len();
-        Self { s, u: vec![0.0; m.nu()], work: Rk4Work::new(len), scratch: Scratch::new(m) }
+        Self {
+            s,
+            u: vec![0.0; m.nu()],
+            eavesdropper,
+            forcing: vec![0.0; n],
+            u_total: vec![0.0; m.nu()],
+            next: vec![0.0; nx],
+            sat: vec![0.0; nxi],
+            phi: vec![0.0; nxi],
+            work: Rk4Work::new(nxi + n),
+        }
     }
 
     /// The transmitted signal `ybar = C x + Lambda xi` now.
     pub fn transmitted(&self, m: &SimModel, out: &mut [f64]) {
         let (nx, nxi) = (m.nx(), m.nxi());
-        gemv(out, &m.c, &self.s[..nx], 0.0);
-        gemv(out, &m.lambda, &self.s[nx..nx + nxi], 1.0);
+        m.c.mv(&self.s[..nx], out);
+        m.lambda.mv_add(&self.s[nx..nx + nxi], out);
     }
 
     /// The innovation `r - Cbar xhat` for a received `r`.
     pub fn innovation(&self, m: &SimModel, r: &[f64], out: &mut [f64]) {
-        let (nx, nxi, n) = (m.nx(), m.nxi(), m.n());
-        gemv(out, &m.c_bar, &self.s[nx + nxi..nx + nxi + n], 0.0);
+        m.c_bar.mv(self.estimate(m), out);
         for (o, ri) in out.iter_mut().zip(r) {
             *o = ri - *o;
         }
@@ -93,19 +144,23 @@ impl MaskedLoop {
     /// `||xbar - xhat||` with `xbar = col(xi, x)`.
     pub fn estimation_error(&self, m: &SimModel) -> f64 {
         let (nx, nxi) = (m.nx(), m.nxi());
-        let xh = &self.s[nx + nxi..nx + nxi + m.n()];
-        let mut e = 0.0;
-        for i in 0..nxi {
-            e += (self.s[nx + i] - xh[i]).powi(2);
-        }
-        for i in 0..nx {
-            e += (self.s[i] - xh[nxi + i]).powi(2);
-        }
-        e.sqrt()
+        let xh = self.estimate(m);
+        let mask: f64 = (0..nxi).map(|i| (self.s[nx + i] - xh[i]).powi(2)).sum();
+        (mask + self.plant_error(m).powi(2)).sqrt()
     }
 
-    /// `||x - xa||`, the eavesdropper's error.
+    /// `||x - xhat||` over the plant part only.
+    pub fn plant_error(&self, m: &SimModel) -> f64 {
+        let (nx, nxi) = (m.nx(), m.nxi());
+        let xh = self.estimate(m);
+        (0..nx).map(|i| (self.s[i] - xh[nxi + i]).powi(2)).sum::<f64>().sqrt()
+    }
+
+    /// `||x - xa||`, the eavesdropper's error (NaN when the loop has no eavesdropper).
     pub fn eavesdrop_error(&self, m: &SimModel) -> f64 {
+        if !self.eavesdropper {
+            return f64::NAN;
+        }
         let (nx, nxi, n) = (m.nx(), m.nxi(), m.n());
         let xa = &self.s[nx + nxi + n..];
         (0..nx).map(|i| (self.s[i] - xa[i]).powi(2)).sum::<f64>().sqrt()
@@ -127,62 +182,67 @@ impl MaskedLoop {
         bounded(&self.s)
     }
 
-    /// One RK4 step of length `dt` with `r` received and `u_attack` added at the actuator.
-    pub fn step(&mut self, m: &SimModel, t: f64, dt: f64, r: &[f64], u_attack: &[f64]) {
+    /// One step of `maps.dt` with `r` received and `u_attack` added at the actuator.
+    pub fn step(&mut self, m: &SimModel, maps: &StepMaps, t: f64, r: &[f64], u_attack: &[f64]) {
         let (nx, nxi, n) = (m.nx(), m.nxi(), m.n());
-        commanded(m, &self.s[nx + nxi + nxi..nx + nxi + n], &mut self.u);
-        let u = &self.u;
-        let sc = &mut self.scratch;
-        for (t_, (a, b)) in sc.u_total.iter_mut().zip(u.iter().zip(u_attack)) {
+        let (oxi, oxh, oxa) = (nx, nx + nxi, nx + nxi + n);
+        commanded(m, &self.s[oxh + nxi..oxa], &mut self.u);
+        for (t_, (a, b)) in self.u_total.iter_mut().zip(self.u.iter().zip(u_attack)) {
             *t_ = a + b;
         }
+        // Plant: RK4's exact map.
+        maps.plant_phi.mv(&self.s[..nx], &mut self.next);
+        maps.plant_gamma.mv_add(&self.u_total, &mut self.next);
+        self.s[..nx].copy_from_slice(&self.next);
+        // Eavesdropper: RK4's exact map.
+        if self.eavesdropper {
+            maps.eav_phi.mv(&self.s[oxa..], &mut self.next);
+            maps.eav_gamma_u.mv_add(&self.u, &mut self.next);
+            maps.eav_gamma_r.mv_add(r, &mut self.next);
+            self.s[oxa..].copy_from_slice(&self.next);
+        }
+        // Mask and extended observer: RK4 stages, the observer's forcing held.
+        m.b_bar.mv(&self.u, &mut self.forcing);
+        m.l_bar.mv_add(r, &mut self.forcing);
+        let (forcing, sat, phi) = (&self.forcing, &mut self.sat, &mut self.phi);
         rk4_step(
             |_, y, dy| {
-                let (x, rest) = y.split_at(nx);
-                let (xi, rest) = rest.split_at(nxi);
-                let (xh, xa) = rest.split_at(n);
-                let (dx, drest) = dy.split_at_mut(nx);
-                let (dxi, drest) = drest.split_at_mut(nxi);
-                let (dxh, dxa) = drest.split_at_mut(n);
-                // Plant.
-                gemv(dx, &m.a, x, 0.0);
-                gemv(dx, &m.b, &sc.u_total, 1.0);
-                // Mask.
-                gemv(dxi, &m.phi_linear, xi, 0.0);
-                m.phi.eval_into(xi, &mut sc.phi);
-                for (d, p) in dxi.iter_mut().zip(&sc.phi) {
+                let (xi, xh) = y.split_at(nxi);
+                let (dxi, dxh) = dy.split_at_mut(nxi);
+                m.phi_linear.mv(xi, dxi);
+                m.phi_compiled.eval_into(xi, phi);
+                for (d, p) in dxi.iter_mut().zip(phi.iter()) {
                     *d += p;
                 }
-                // Extended observer with sat_sigma.
-                gemv(&mut sc.innov, &m.c_bar, xh, 0.0);
-                for (i, r_i) in r.iter().enumerate() {
-                    sc.innov[i] = r_i - sc.innov[i];
+                m.a_cl_bar.mv(xh, dxh);
+                for (d, f) in dxh.iter_mut().zip(forcing) {
+                    *d += f;
                 }
-                gemv(dxh, &m.a_bar, xh, 0.0);
-                gemv(dxh, &m.b_bar, u, 1.0);
-                gemv(dxh, &m.l_bar, &sc.innov, 1.0);
                 for i in 0..nxi {
-                    sc.sat[i] = xh[i].clamp(-m.sigma[i], m.sigma[i]);
+                    sat[i] = xh[i].clamp(-m.sigma[i], m.sigma[i]);
                 }
-                m.phi.eval_into(&sc.sat, &mut sc.phi);
-                for (d, p) in dxh.iter_mut().zip(&sc.phi) {
+                m.phi_compiled.eval_into(sat, phi);
+                for (d, p) in dxh.iter_mut().zip(phi.iter()) {
                     *d += p;
                 }
-                // Eavesdropper on the received signal.
-                gemv(&mut sc.innov, &m.c, xa, 0.0);
-                for (i, r_i) in r.iter().enumerate() {
-                    sc.innov[i] = r_i - sc.innov[i];
-                }
-                gemv(dxa, &m.a, xa, 0.0);
-                gemv(dxa, &m.b, u, 1.0);
-                gemv(dxa, &m.l_plain, &sc.innov, 1.0);
             },
             t,
-            dt,
-            &mut self.s,
+            maps.dt,
+            &mut self.s[oxi..oxa],
             &mut self.work,
         );
     }
+}
+
+/// Plant + plain estimator. State layout: `[x (nx), xhat (nx)]`.
+#[derive(Clone, Debug)]
+pub struct PlainLoop {
+    /// The state vector.
+    pub s: Vec<f64>,
+    /// Commanded input `-K xhat` held over the current step.
+    pub u: Vec<f64>,
+    inputs: Vec<f64>,
+    next: Vec<f64>,
 }
 
 impl PlainLoop {
@@ -191,17 +251,24 @@ impl PlainLoop {
         let nx = m.nx();
         let mut s = vec![0.0; 2 * nx];
         s[..nx].copy_from_slice(&m.x0);
-        Self { s, u: vec![0.0; m.nu()], work: Rk4Work::new(2 * nx), scratch: Scratch::new(m) }
+        Self { s, u: vec![0.0; m.nu()], inputs: vec![0.0; 2 * m.nu() + m.ny()], next: vec![0.0; 2 * nx] }
+    }
+
+    /// A copy at rest (all states zero), e.g. for the FDI attacker's model of the loop.
+    pub fn at_rest(m: &SimModel) -> Self {
+        let mut l = Self::new(m);
+        l.s.iter_mut().for_each(|v| *v = 0.0);
+        l
     }
 
     /// The transmitted signal `y = C x` now.
     pub fn transmitted(&self, m: &SimModel, out: &mut [f64]) {
-        gemv(out, &m.c, &self.s[..m.nx()], 0.0);
+        m.c.mv(&self.s[..m.nx()], out);
     }
 
     /// The innovation `r - C xhat`.
     pub fn innovation(&self, m: &SimModel, r: &[f64], out: &mut [f64]) {
-        gemv(out, &m.c, &self.s[m.nx()..], 0.0);
+        m.c.mv(&self.s[m.nx()..], out);
         for (o, ri) in out.iter_mut().zip(r) {
             *o = ri - *o;
         }
@@ -218,44 +285,34 @@ impl PlainLoop {
         &self.s[m.nx()..]
     }
 
+    /// The plant state `x`.
+    pub fn plant_state<'a>(&'a self, m: &SimModel) -> &'a [f64] {
+        &self.s[..m.nx()]
+    }
+
     /// Whether every state is finite and below [`DIVERGENCE_BOUND`].
     pub fn bounded(&self) -> bool {
         bounded(&self.s)
     }
 
-    /// One RK4 step with `r` received and `u_attack` at the actuator.
-    pub fn step(&mut self, m: &SimModel, t: f64, dt: f64, r: &[f64], u_attack: &[f64]) {
-        let nx = m.nx();
+    /// One step of `maps.dt` (RK4's exact map: the loop is linear) with `r` received and
+    /// `u_attack` at the actuator.
+    pub fn step(&mut self, m: &SimModel, maps: &StepMaps, r: &[f64], u_attack: &[f64]) {
+        let (nx, nu) = (m.nx(), m.nu());
         commanded(m, &self.s[nx..], &mut self.u);
-        let u = &self.u;
-        let sc = &mut self.scratch;
-        for (t_, (a, b)) in sc.u_total.iter_mut().zip(u.iter().zip(u_attack)) {
-            *t_ = a + b;
+        for j in 0..nu {
+            self.inputs[j] = self.u[j] + u_attack[j];
+            self.inputs[nu + j] = self.u[j];
         }
-        rk4_step(
-            |_, y, dy| {
-                let (x, xh) = y.split_at(nx);
-                let (dx, dxh) = dy.split_at_mut(nx);
-                gemv(dx, &m.a, x, 0.0);
-                gemv(dx, &m.b, &sc.u_total, 1.0);
-                gemv(&mut sc.innov, &m.c, xh, 0.0);
-                for (i, r_i) in r.iter().enumerate() {
-                    sc.innov[i] = r_i - sc.innov[i];
-                }
-                gemv(dxh, &m.a, xh, 0.0);
-                gemv(dxh, &m.b, u, 1.0);
-                gemv(dxh, &m.l_plain, &sc.innov, 1.0);
-            },
-            t,
-            dt,
-            &mut self.s,
-            &mut self.work,
-        );
+        self.inputs[2 * nu..].copy_from_slice(r);
+        maps.plain_phi.mv(&self.s, &mut self.next);
+        maps.plain_gamma.mv_add(&self.inputs, &mut self.next);
+        self.s.copy_from_slice(&self.next);
     }
 }
 
 /// The FDI attacker's copy of the unprotected estimator's deviation (design-notes.md §7): a
-/// copy of the unprotected loop started at zero and driven by the injection alone. With
+/// copy of the unprotected loop started at rest and driven by the injection alone. With
 /// `e = x - xhat` of the copy, `dx = -e` obeys `dx' = (A - L C) dx + L a`, and the injection
 /// `a = C dx + phi_a` makes the copy's innovation exactly `phi_a`. Simulated with the receiver's
 /// own sample-and-hold discretization, so that stealth against the unprotected estimator is
@@ -270,29 +327,25 @@ pub struct FdiFilter {
 impl FdiFilter {
     /// Starts at rest.
     pub fn new(m: &SimModel) -> Self {
-        let mut copy = PlainLoop::new(m);
-        copy.s.iter_mut().for_each(|v| *v = 0.0);
-        Self { copy, r: vec![0.0; m.ny()], zero_u: vec![0.0; m.nu()] }
+        Self { copy: PlainLoop::at_rest(m), r: vec![0.0; m.ny()], zero_u: vec![0.0; m.nu()] }
     }
 
-    /// The injection `a = C dx + phi_a = -(innovation of the copy without a) + phi_a`, i.e.
-    /// `C (xhat - x) + phi_a` of the copy now.
+    /// The injection `a = C (xhat - x) + phi_a` of the copy now.
     pub fn injection(&self, m: &SimModel, phi_a: &[f64], out: &mut [f64]) {
-        // innovation(r = C x) = C x - C xhat, so a = phi_a - that.
-        let nx = m.nx();
-        gemv(out, &m.c, &self.copy.s[nx..], 0.0);
-        gemv(out, &m.c, &self.copy.s[..nx], -1.0);
-        for (o, p) in out.iter_mut().zip(phi_a) {
-            *o = p - *o;
+        m.c.mv(self.copy.estimate(m), out);
+        let x = self.copy.plant_state(m);
+        for (i, o) in out.iter_mut().enumerate() {
+            let cx: f64 = (0..m.nx()).map(|j| m.c.at(i, j) * x[j]).sum();
+            *o += phi_a[i] - cx;
         }
     }
 
     /// Advances the copy over one step with the injection `a` received on top of its own output.
-    pub fn step(&mut self, m: &SimModel, t: f64, dt: f64, a: &[f64]) {
+    pub fn step(&mut self, m: &SimModel, maps: &StepMaps, a: &[f64]) {
         self.copy.transmitted(m, &mut self.r);
         for (r, a) in self.r.iter_mut().zip(a) {
             *r += a;
         }
-        self.copy.step(m, t, dt, &self.r, &self.zero_u);
+        self.copy.step(m, maps, &self.r, &self.zero_u);
     }
 }

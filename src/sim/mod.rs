@@ -288,11 +288,11 @@ pub fn simulate(design: &Design, report: &SynthReport, opts: &SimOptions, progre
     let fdi_window = fdi_attack
         .as_ref()
         .map(|(st, d, ..)| (steps_of(*st, s.dt), d.map_or(steps + 1, |d| steps_of(st + d, s.dt).min(steps + 1))));
-    let base = RunConfig { steps, dt: s.dt, plan: Plan::None, windows: Vec::new(), noise: None, threshold: s.threshold, trace: true, steady_from: None };
+    let base = RunConfig { steps, dt: s.dt, plan: Plan::None, windows: Vec::new(), noise: None, threshold: s.threshold, trace: true, steady_from: None, eavesdropper: false };
     let mut traces = SimTraces::default();
 
     progress.begin("simulation: attack-free run", 0);
-    let none = run(&model, &base);
+    let none = run(&model, &RunConfig { eavesdropper: true, ..base.clone() });
     check(&none, "attack-free")?;
     let no_attack = NoAttack { initial_error: none.error_initial, final_error: none.error_final, settle_time: none.settle_time };
     let eavesdrop = Eavesdrop {

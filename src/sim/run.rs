@@ -1,7 +1,7 @@
 //! One simulation run: the masked and the unprotected loop side by side under one attack plan,
 //! with optional sensor noise, window statistics for the detector and thinned traces.
 
-use super::engine::{FdiFilter, MaskedLoop, PlainLoop};
+use super::engine::{FdiFilter, MaskedLoop, PlainLoop, StepMaps};
 use super::model::SimModel;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -105,6 +105,8 @@ pub struct RunConfig {
     pub trace: bool,
     /// First step of the steady-state part of an FDI window (default: its second half).
     pub steady_from: Option<usize>,
+    /// Run the eavesdropper's estimator on the masked signal (the attack-free scenario).
+    pub eavesdropper: bool,
 }
 
 /// Detector statistics in one window, for the masked `[0]` and unprotected `[1]` loop.
@@ -183,7 +185,8 @@ pub struct RunOutput {
 pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
     let (ny, nu, nxi) = (m.ny(), m.nu(), m.nxi());
     let dt = cfg.dt;
-    let mut masked = MaskedLoop::new(m);
+    let maps = StepMaps::new(m, dt);
+    let mut masked = MaskedLoop::new(m, cfg.eavesdropper);
     let mut plain = PlainLoop::new(m);
     let fdi = matches!(cfg.plan, Plan::Fdi { .. });
     // Nominal copies for the innovation differences of an FDI run.
@@ -258,7 +261,7 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
         if e > settle_level {
             out.settle_time = Some(t);
         }
-        if k >= third {
+        if k >= third && cfg.eavesdropper {
             eav_ss[0] += masked.eavesdrop_error(m).powi(2);
             eav_ss[1] += plain.estimation_error(m).powi(2);
             eav_n += 1;
@@ -317,9 +320,8 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
         {
             tr.t.push(t);
             tr.error_masked.push(e);
+            tr.error_plant.push(masked.plant_error(m));
             let xh = masked.estimate(m);
-            let ep = (0..m.nx()).map(|i| (masked.s[i] - xh[nxi + i]).powi(2)).sum::<f64>().sqrt();
-            tr.error_plant.push(ep);
             tr.eavesdrop_masked.push(masked.eavesdrop_error(m));
             tr.eavesdrop_unmasked.push(plain.estimation_error(m));
             tr.innovation_masked.push(zm_norm);
@@ -334,23 +336,23 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
             break;
         }
         // Advance.
-        masked.step(m, t, dt, &rm, u_att);
-        plain.step(m, t, dt, &rp, u_att);
+        masked.step(m, &maps, t, &rm, u_att);
+        plain.step(m, &maps, &rp, u_att);
         if let (Some(mr), Some(pr)) = (masked_ref.as_mut(), plain_ref.as_mut()) {
             mr.transmitted(m, &mut nominal);
             for i in 0..ny {
                 nominal[i] += noise[i];
             }
-            mr.step(m, t, dt, &nominal, &zero_u);
+            mr.step(m, &maps, t, &nominal, &zero_u);
             pr.transmitted(m, &mut nominal);
             for i in 0..ny {
                 nominal[i] += noise[i];
             }
-            pr.step(m, t, dt, &nominal, &zero_u);
+            pr.step(m, &maps, &nominal, &zero_u);
         }
         if let Some(f) = filter.as_mut() {
             if attacking {
-                f.step(m, t, dt, &a);
+                f.step(m, &maps, &a);
             }
         }
         let bad = if !masked.bounded() {

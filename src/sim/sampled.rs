@@ -4,28 +4,17 @@
 //! measures, including the effect of the receiver's hold, which matters in the near-cancelling
 //! directions where `T(jw)` is small.
 //!
-//! For `s' = M s + N w` with `w` held, one RK4 step is exactly
-//! `s+ = Phi s + Gamma w`, `Phi = sum_{k<=4} (hM)^k / k!`, `Gamma = h sum_{k<=3} (hM)^k/(k+1)! N`.
+//! For `s' = M s + N w` with `w` held, one RK4 step is exactly `s+ = Phi s + Gamma w`
+//! ([`rk4_linear_maps`]).
 
 use super::model::SimModel;
+use crate::numerics::ode::rk4_linear_maps;
 use faer::prelude::*;
 use faer::{Mat, c64};
 
-fn to_faer(m: &nalgebra::DMatrix<f64>) -> Mat<f64> {
-    Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
-}
-
-/// The RK4 step maps `(Phi, Gamma)` of `s' = M s + N w`.
+/// The RK4 step maps `(Phi, Gamma)` of `s' = M s + N w` (see [`rk4_linear_maps`]).
 pub fn rk4_maps(m: &Mat<f64>, n: &Mat<f64>, h: f64) -> (Mat<f64>, Mat<f64>) {
-    let d = m.nrows();
-    let hm = m * h;
-    let id = Mat::<f64>::identity(d, d);
-    let hm2 = &hm * &hm;
-    let hm3 = &hm2 * &hm;
-    let hm4 = &hm3 * &hm;
-    let phi = &id + &hm + &hm2 * 0.5 + &hm3 * (1.0 / 6.0) + &hm4 * (1.0 / 24.0);
-    let psi = &id + &hm * 0.5 + &hm2 * (1.0 / 6.0) + &hm3 * (1.0 / 24.0);
-    (phi, &psi * n * h)
+    rk4_linear_maps(m, n, h)
 }
 
 fn put(dst: &mut Mat<f64>, r: usize, c: usize, src: &Mat<f64>, scale: f64) {
@@ -49,27 +38,28 @@ pub struct SampledT {
 impl SampledT {
     /// Builds the system for the model at step `h`.
     pub fn new(model: &SimModel, h: f64) -> Self {
-        let (a, b, c, k) = (to_faer(&model.a), to_faer(&model.b), to_faer(&model.c), to_faer(&model.k));
-        let (ab, bb, cb, lb, l) = (to_faer(&model.a_bar), to_faer(&model.b_bar), to_faer(&model.c_bar), to_faer(&model.l_bar), to_faer(&model.l_plain));
+        let mm = &model.mats;
+        let (a, b, c, k) = (&mm.a, &mm.b, &mm.c, &mm.k);
+        let (ab, bb, cb, lb, l) = (&mm.a_bar, &mm.b_bar, &mm.c_bar, &mm.l_bar, &mm.l_plain);
         let (nx, n, ny, nu, nxi) = (model.nx(), model.n(), model.ny(), model.nu(), model.nxi());
         // Attacker's copy: x' = A x + B u, xh' = A xh + B u + L (r - C xh); inputs (r, u).
         let mut ms = Mat::<f64>::zeros(2 * nx, 2 * nx);
         put(&mut ms, 0, 0, &a, 1.0);
-        put(&mut ms, nx, nx, &(&a - &l * &c), 1.0);
+        put(&mut ms, nx, nx, &(a - l * c), 1.0);
         let mut ns = Mat::<f64>::zeros(2 * nx, ny + nu);
         put(&mut ns, 0, ny, &b, 1.0);
         put(&mut ns, nx, 0, &l, 1.0);
         put(&mut ns, nx, ny, &b, 1.0);
         // Masked deviation: dx' = A dx + B du, dxh' = (Abar - Lbar Cbar) dxh + Bbar du + Lbar dr.
-        let mut mm = Mat::<f64>::zeros(nx + n, nx + n);
-        put(&mut mm, 0, 0, &a, 1.0);
-        put(&mut mm, nx, nx, &(&ab - &lb * &cb), 1.0);
+        let mut mmat = Mat::<f64>::zeros(nx + n, nx + n);
+        put(&mut mmat, 0, 0, a, 1.0);
+        put(&mut mmat, nx, nx, &(ab - lb * cb), 1.0);
         let mut nm = Mat::<f64>::zeros(nx + n, ny + nu);
         put(&mut nm, 0, ny, &b, 1.0);
         put(&mut nm, nx, 0, &lb, 1.0);
         put(&mut nm, nx, ny, &bb, 1.0);
         let (phs, gas) = rk4_maps(&ms, &ns, h);
-        let (phm, gam) = rk4_maps(&mm, &nm, h);
+        let (phm, gam) = rk4_maps(&mmat, &nm, h);
         // State X = [x_s, xh_s, dx, dxh]; held inputs as functions of X and phi:
         //   r_s = C xh_s + phi, u_s = -K xh_s,
         //   dr = C dx + C (xh_s - x_s) + phi, du = -K dxh_plant.

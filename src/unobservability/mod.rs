@@ -61,18 +61,22 @@ impl Default for UnobservabilitySettings {
 }
 
 /// Evaluates `s(w)` and the full singular values of `[j w I - A; C]` with a reused buffer.
+///
+/// The SVD is nalgebra's: for these small complex matrices it is faster than faer's (measured on
+/// the paper's 9 x 7 pencil: 4.0 us against 7.1 us), and `s(w)` is the hot path of the
+/// branch and bound, the sweeps and the level-set probes.
 pub struct SingularValueCurve {
     a: Mat<f64>,
     c: Mat<f64>,
     shift: f64,
-    m: Mat<c64>,
+    m: nalgebra::DMatrix<c64>,
 }
 
 impl SingularValueCurve {
     /// The curve of the pair `(A - shift I, C)` (`shift = 0` for the paper's quantity).
     pub fn new(a: MatRef<'_, f64>, c: MatRef<'_, f64>, shift: f64) -> Self {
         let (n, p) = (a.nrows(), c.nrows());
-        let mut m = Mat::<c64>::zeros(n + p, n);
+        let mut m = nalgebra::DMatrix::<c64>::zeros(n + p, n);
         for j in 0..n {
             for i in 0..n {
                 m[(i, j)] = c64::new(-a[(i, j)] + if i == j { shift } else { 0.0 }, 0.0);
@@ -90,7 +94,12 @@ impl SingularValueCurve {
         for i in 0..n {
             self.m[(i, i)] = c64::new(self.shift - self.a[(i, i)], w);
         }
-        self.m.singular_values().map_err(|_| NoConvergence("complex SVD"))
+        let mut sv: Vec<f64> = self.m.clone().singular_values().iter().copied().collect();
+        if sv.iter().any(|v| !v.is_finite()) {
+            return Err(NoConvergence("complex SVD"));
+        }
+        sv.sort_by(|a, b| b.total_cmp(a));
+        Ok(sv)
     }
 
     /// `s(w)`, the smallest singular value.
