@@ -12,16 +12,41 @@ pub const MAX_STATES: usize = 200;
 /// Largest number of fixed simulation steps `t_end / dt` accepted.
 pub const MAX_SIM_STEPS: f64 = 2e7;
 /// Largest attractor integration span `transient + horizon` (s).
-const MAX_ATTRACTOR_SPAN: f64 = 1e6;
+pub const MAX_ATTRACTOR_SPAN: f64 = 1e6;
+/// Largest number of integrator steps the attractor stage may need at its longest allowed step
+/// `max(horizon / 100, 1e-6)` s, i.e. the largest accepted `(transient + horizon) / h_max`.
+pub const MAX_ATTRACTOR_STEPS: f64 = 2e7;
+/// Largest replay recording, in stored values `ceil(duration / dt) * ny` per loop (two loops are
+/// recorded, 8 bytes per value: 64 MB per simulation run at the limit).
+pub const MAX_REPLAY_VALUES: f64 = 4e6;
+/// Deepest accepted nesting of tables, arrays and dotted keys in a design file (a value at
+/// `plant.A[i][j]` is at depth 4). Checked before the TOML parser runs, so that a small file of
+/// deeply nested inline tables cannot overflow the stack.
+pub const MAX_NESTING: usize = 32;
+/// Longest accepted mask state name, in bytes.
+pub const MAX_NAME_LENGTH: usize = 64;
 
 const ROOT_KEYS: &[&str] = &[
-    "name", "description", "plant", "mask", "attractor", "scaling", "lmi", "observer",
-    "eavesdropper", "simulation", "attack", "check",
+    "name",
+    "description",
+    "plant",
+    "mask",
+    "attractor",
+    "scaling",
+    "lmi",
+    "observer",
+    "eavesdropper",
+    "simulation",
+    "attack",
+    "check",
 ];
 
 /// Reads, parses and validates the design file at `path`.
 pub fn load(path: &Path) -> Result<Design, DesignError> {
-    let bytes = std::fs::read(path).map_err(|source| DesignError::Io { file: path.to_path_buf(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| DesignError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
     parse_design(&bytes, path)
 }
 
@@ -45,6 +70,17 @@ pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
             message: format!("not valid UTF-8 at line {line}, column {column}"),
         }
     })?;
+    if let Some(offset) = nesting_exceeded(text, MAX_NESTING) {
+        let (line, column) = line_col(text, offset);
+        return Err(DesignError::Syntax {
+            file: path.to_path_buf(),
+            line: Some(line),
+            column: Some(column),
+            message: format!(
+                "nesting of tables, arrays and dotted keys deeper than {MAX_NESTING} levels at line {line}, column {column}"
+            ),
+        });
+    }
     let root: toml::Table = text.parse().map_err(|e: toml::de::Error| {
         let (line, column) = e.span().map(|s| line_col(text, s.start)).unzip();
         let msg = e.message().trim().to_string();
@@ -52,12 +88,202 @@ pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
             (Some(l), Some(c)) => format!("malformed TOML at line {l}, column {c}: {msg}"),
             _ => format!("malformed TOML: {msg}"),
         };
-        DesignError::Syntax { file: path.to_path_buf(), line, column, message }
+        DesignError::Syntax {
+            file: path.to_path_buf(),
+            line,
+            column,
+            message,
+        }
     })?;
     let t = Table::root(path, &root);
-    let design = build(&t, Source { path: path.to_path_buf(), sha256 })?;
+    let design = build(
+        &t,
+        Source {
+            path: path.to_path_buf(),
+            sha256,
+        },
+    )?;
     t.finish(ROOT_KEYS)?;
     Ok(design)
+}
+
+/// Where a byte-level scan of TOML text first finds a value nested deeper than `limit` (tables,
+/// arrays, inline tables and dotted-key segments each count one level; a `[[a.b]]` header counts
+/// two per segment, since every segment may be an array of tables). The scan follows TOML's
+/// strings and comments, so it never counts what is inside them; on malformed text it may count
+/// too much or too little, which is harmless because the TOML parser then reports the error.
+fn nesting_exceeded(text: &str, limit: usize) -> Option<usize> {
+    #[derive(Clone, Copy, PartialEq)]
+    enum Ctx {
+        /// Reading a key (line start at top level, or after `{` / `,` in an inline table).
+        Key,
+        /// Reading a `[table]` or `[[array]]` header.
+        Header,
+        /// Reading or after a value.
+        Value,
+    }
+    /// An open array or inline table and the depth of the value it is.
+    #[derive(Clone, Copy)]
+    enum Open {
+        Array(usize),
+        Inline(usize),
+    }
+    let b = text.as_bytes();
+    let mut stack: Vec<Open> = Vec::new();
+    let mut ctx = Ctx::Key;
+    let mut base = 0; // depth of the current [table]
+    let mut segments = 1; // segments of the key being read
+    let mut value_depth = 0; // depth of the value being read
+    let mut header_array = false;
+    let container = |stack: &[Open], base: usize| match stack.last() {
+        Some(Open::Inline(d)) => *d,
+        Some(Open::Array(d)) => *d + 1,
+        None => base,
+    };
+    let mut i = 0;
+    while i < b.len() {
+        let c = b[i];
+        match c {
+            b'#' => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'"' | b'\'' => {
+                i = skip_string(b, i);
+                continue;
+            }
+            b'\n' if stack.is_empty() => {
+                ctx = Ctx::Key;
+                segments = 1;
+            }
+            _ => {}
+        }
+        match ctx {
+            Ctx::Key => match c {
+                b'.' => {
+                    segments += 1;
+                    if container(&stack, base) + segments > limit {
+                        return Some(i);
+                    }
+                }
+                b'=' => {
+                    value_depth = container(&stack, base) + segments;
+                    if value_depth > limit {
+                        return Some(i);
+                    }
+                    ctx = Ctx::Value;
+                }
+                b'[' if stack.is_empty() => {
+                    header_array = b.get(i + 1) == Some(&b'[');
+                    if header_array {
+                        i += 1;
+                    }
+                    ctx = Ctx::Header;
+                    segments = 1;
+                }
+                b'}' => {
+                    stack.pop();
+                    value_depth = container(&stack, base);
+                    ctx = Ctx::Value;
+                }
+                _ => {}
+            },
+            Ctx::Header => match c {
+                b'.' => {
+                    segments += 1;
+                    if 2 * segments > limit {
+                        return Some(i);
+                    }
+                }
+                b']' => {
+                    base = 2 * segments;
+                    if base > limit {
+                        return Some(i);
+                    }
+                    if header_array && b.get(i + 1) == Some(&b']') {
+                        i += 1;
+                    }
+                    ctx = Ctx::Value;
+                }
+                _ => {}
+            },
+            Ctx::Value => match c {
+                b'[' => {
+                    stack.push(Open::Array(value_depth));
+                    value_depth += 1;
+                    if value_depth > limit {
+                        return Some(i);
+                    }
+                }
+                b'{' => {
+                    stack.push(Open::Inline(value_depth));
+                    ctx = Ctx::Key;
+                    segments = 1;
+                }
+                b',' => match stack.last() {
+                    Some(Open::Array(d)) => value_depth = d + 1,
+                    Some(Open::Inline(_)) => {
+                        ctx = Ctx::Key;
+                        segments = 1;
+                    }
+                    None => {}
+                },
+                b']' | b'}' => {
+                    stack.pop();
+                    value_depth = container(&stack, base);
+                }
+                _ => {}
+            },
+        }
+        i += 1;
+    }
+    None
+}
+
+/// The offset just after the TOML string (basic, literal, or either multi-line form) that
+/// starts at `start`. A single-line string also ends at a line break, where TOML refuses it.
+fn skip_string(b: &[u8], start: usize) -> usize {
+    let q = b[start];
+    let basic = q == b'"';
+    if b.get(start + 1) == Some(&q) && b.get(start + 2) == Some(&q) {
+        // Multi-line: ends at the first run of three or more (at most five) quotes.
+        let mut i = start + 3;
+        while i < b.len() {
+            if basic && b[i] == b'\\' {
+                i += 2;
+                continue;
+            }
+            if b[i] == q && b.get(i + 1) == Some(&q) && b.get(i + 2) == Some(&q) {
+                let mut end = i + 3;
+                while end < b.len() && end < i + 5 && b[end] == q {
+                    end += 1;
+                }
+                return end;
+            }
+            i += 1;
+        }
+        return b.len();
+    }
+    let mut i = start + 1;
+    while i < b.len() {
+        match b[i] {
+            b'\\' if basic => i += 2,
+            b'\n' => return i,
+            c if c == q => return i + 1,
+            _ => i += 1,
+        }
+    }
+    b.len()
+}
+
+/// `s` for an error message: cut to `n` characters and with control characters escaped, so a
+/// message stays one short line whatever the file contains.
+fn shown(s: &str, n: usize) -> String {
+    let cut: String = s.chars().take(n).collect();
+    let more = if cut.len() < s.len() { "..." } else { "" };
+    format!("{}{more}", cut.escape_debug())
 }
 
 fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
@@ -72,14 +298,15 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         Some(i) => i.as_str()?.to_string(),
         None => String::new(),
     };
-    let plant_t = t.table("plant")?.ok_or_else(|| t.err("plant", "missing (required: the plant's A, C)"))?;
+    let plant_t = t
+        .table("plant")?
+        .ok_or_else(|| t.err("plant", "missing (required: the plant's A, C)"))?;
     let plant = plant(&plant_t)?;
-    let mask_t = t.table("mask")?.ok_or_else(|| t.err("mask", "missing (required: the chaotic mask)"))?;
-    let mask = mask(&mask_t, plant.ny())?;
+    let mask_t = t
+        .table("mask")?
+        .ok_or_else(|| t.err("mask", "missing (required: the chaotic mask)"))?;
+    let mask = mask(&mask_t, plant.nx(), plant.ny())?;
     let n = mask.nxi() + plant.nx();
-    if n > MAX_STATES {
-        return Err(t.err("mask", format!("nxi + nx = {n} exceeds the supported maximum of {MAX_STATES}")));
-    }
 
     let attractor = match t.table("attractor")? {
         Some(a) => attractor(&a)?,
@@ -145,7 +372,11 @@ fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
     let a = a_item.as_matrix()?;
     let nx = a.len();
     if a[0].len() != nx {
-        return Err(a_item.err(format!("expected a square matrix (nx x nx), found {} x {}", nx, a[0].len())));
+        return Err(a_item.err(format!(
+            "expected a square matrix (nx x nx), found {} x {}",
+            nx,
+            a[0].len()
+        )));
     }
     let c_item = t.req("C", "the output matrix, ny x nx")?;
     let c = c_item.as_matrix()?;
@@ -161,7 +392,9 @@ fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
     };
     let nu = b.ncols();
     let k = match t.get("K") {
-        Some(i) if nu == 0 => return Err(i.err("a feedback gain needs plant.B (the plant has no input)")),
+        Some(i) if nu == 0 => {
+            return Err(i.err("a feedback gain needs plant.B (the plant has no input)"));
+        }
         Some(i) => mat_from_rows(&i.as_matrix_dims(nu, nx, "nu x nx")?),
         None => faer::Mat::zeros(nu, nx),
     };
@@ -170,7 +403,13 @@ fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
         None => vec![0.0; nx],
     };
     t.finish(&["A", "B", "C", "K", "x0"])?;
-    Ok(Plant { a: mat_from_rows(&a), b, c: mat_from_rows(&c), k, x0 })
+    Ok(Plant {
+        a: mat_from_rows(&a),
+        b,
+        c: mat_from_rows(&c),
+        k,
+        x0,
+    })
 }
 
 fn is_identifier(s: &str) -> bool {
@@ -179,8 +418,11 @@ fn is_identifier(s: &str) -> bool {
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
-fn mask(t: &Table<'_>, ny: usize) -> Result<Mask, DesignError> {
-    let states_item = t.req("states", "the mask's state names, e.g. [\"xi1\", \"xi2\", \"xi3\"]")?;
+fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
+    let states_item = t.req(
+        "states",
+        "the mask's state names, e.g. [\"xi1\", \"xi2\", \"xi3\"]",
+    )?;
     let states = states_item.as_string_array()?;
     if states.is_empty() {
         return Err(states_item.err("empty array: the mask needs at least one state"));
@@ -188,30 +430,67 @@ fn mask(t: &Table<'_>, ny: usize) -> Result<Mask, DesignError> {
     if states.len() > MAX_MATRIX_DIM {
         return Err(states_item.err(format!("more than {MAX_MATRIX_DIM} states")));
     }
+    // Checked before the phi expressions are parsed, so no work is spent on a design that
+    // cannot be used.
+    if states.len() + nx > MAX_STATES {
+        return Err(states_item.err(format!(
+            "nxi + nx = {} + {nx} = {} exceeds the supported maximum of {MAX_STATES}",
+            states.len(),
+            states.len() + nx
+        )));
+    }
     for (i, s) in states.iter().enumerate() {
         if !is_identifier(s) {
-            return Err(states_item.err_at(i, format!("'{s}' is not a name (letters, digits, '_', not starting with a digit)")));
+            return Err(states_item.err_at(
+                i,
+                format!(
+                    "'{}' is not a name (letters, digits, '_', not starting with a digit)",
+                    shown(s, 40)
+                ),
+            ));
+        }
+        if s.len() > MAX_NAME_LENGTH {
+            return Err(states_item.err_at(
+                i,
+                format!(
+                    "'{}' is longer than {MAX_NAME_LENGTH} characters",
+                    shown(s, 40)
+                ),
+            ));
         }
         if let Some(j) = states[..i].iter().position(|p| p == s) {
-            return Err(states_item.err_at(i, format!("duplicate state name '{s}' (also entry {})", j + 1)));
+            return Err(states_item.err_at(
+                i,
+                format!("duplicate state name '{s}' (also entry {})", j + 1),
+            ));
         }
     }
     let nxi = states.len();
-    let phi_lin = t.req("Phi", "the linear part, nxi x nxi")?.as_matrix_dims(nxi, nxi, "nxi x nxi")?;
+    let phi_lin =
+        t.req("Phi", "the linear part, nxi x nxi")?
+            .as_matrix_dims(nxi, nxi, "nxi x nxi")?;
     let phi_item = t.req("phi", "one polynomial expression per state")?;
     let phi_source = phi_item.as_string_array()?;
     if phi_source.len() != nxi {
-        return Err(phi_item.err(format!("expected {nxi} expressions (one per state), found {}", phi_source.len())));
+        return Err(phi_item.err(format!(
+            "expected {nxi} expressions (one per state), found {}",
+            phi_source.len()
+        )));
     }
     let components = phi_source
         .iter()
         .enumerate()
         .map(|(i, src)| {
-            poly::parse(src, &states).map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", truncate(src, 80))))
+            poly::parse(src, &states)
+                .map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", shown(src, 80))))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
-    let xi0 = t.req("xi0", "the mask's initial state")?.as_vector_len(nxi, "nxi")?;
+    let lambda = t
+        .req("Lambda", "the mask's output matrix, ny x nxi")?
+        .as_matrix_dims(ny, nxi, "ny x nxi")?;
+    let xi0 = t
+        .req("xi0", "the mask's initial state")?
+        .as_vector_len(nxi, "nxi")?;
     t.finish(&["states", "Phi", "phi", "Lambda", "xi0"])?;
     Ok(Mask {
         states,
@@ -221,10 +500,6 @@ fn mask(t: &Table<'_>, ny: usize) -> Result<Mask, DesignError> {
         lambda: mat_from_rows(&lambda),
         xi0,
     })
-}
-
-fn truncate(s: &str, n: usize) -> String {
-    if s.chars().count() <= n { s.to_string() } else { format!("{}...", s.chars().take(n).collect::<String>()) }
 }
 
 fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
@@ -237,24 +512,50 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
         atol: t.num_or("atol", Num::Positive, d.atol)?,
         divergence_bound: t.num_or("divergence_bound", Num::Positive, d.divergence_bound)?,
     };
-    if s.transient + s.horizon > MAX_ATTRACTOR_SPAN {
-        return Err(t.err("horizon", format!("transient + horizon = {} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s", s.transient + s.horizon)));
+    let span = s.transient + s.horizon;
+    if span > MAX_ATTRACTOR_SPAN {
+        return Err(t.err("horizon", format!("transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s")));
+    }
+    // The integrator's step is capped at max(horizon / 100, 1e-6) s (attractor.rs), so this many
+    // steps are needed at the very least, whatever the tolerances.
+    let h_max = (s.horizon / 100.0).max(1e-6);
+    if span / h_max > MAX_ATTRACTOR_STEPS {
+        return Err(t.err("horizon", format!(
+            "transient + horizon = {span} s needs at least {:.3e} steps of at most {h_max:e} s (horizon / 100), more than the supported maximum of {MAX_ATTRACTOR_STEPS:.0e}; lengthen the horizon or shorten the transient",
+            span / h_max
+        )));
     }
     if s.rtol < 1e-14 || s.atol < 1e-14 {
         let key = if s.rtol < 1e-14 { "rtol" } else { "atol" };
         return Err(t.err(key, "below 1e-14: unreachable in double precision"));
     }
     if s.margin > 10.0 {
-        return Err(t.err("margin", format!("{} means inflating the box {}-fold; margin is relative (0.05 = 5 %)", s.margin, 1.0 + s.margin)));
+        return Err(t.err(
+            "margin",
+            format!(
+                "{} means inflating the box {}-fold; margin is relative (0.05 = 5 %)",
+                s.margin,
+                1.0 + s.margin
+            ),
+        ));
     }
-    t.finish(&["transient", "horizon", "margin", "rtol", "atol", "divergence_bound"])?;
+    t.finish(&[
+        "transient",
+        "horizon",
+        "margin",
+        "rtol",
+        "atol",
+        "divergence_bound",
+    ])?;
     Ok(s)
 }
 
 fn coordinate(item: &Item<'_>, nxi: usize) -> Result<usize, DesignError> {
     let c = item.as_usize()?;
     if c == 0 || c > nxi {
-        return Err(item.err(format!("must be a mask state index between 1 and {nxi}, found {c}")));
+        return Err(item.err(format!(
+            "must be a mask state index between 1 and {nxi}, found {c}"
+        )));
     }
     Ok(c - 1)
 }
@@ -263,15 +564,29 @@ const BETA_LIMIT: f64 = 1e8;
 
 fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
     let nxi = mask.nxi();
-    let given: Vec<&str> = ["S", "beta", "search"].into_iter().filter(|k| t.has(k)).collect();
+    let given: Vec<&str> = ["S", "beta", "search"]
+        .into_iter()
+        .filter(|k| t.has(k))
+        .collect();
     if given.len() > 1 {
-        return Err(t.err(given[1], format!("give only one of S, beta or search (found {})", given.join(" and "))));
+        return Err(t.err(
+            given[1],
+            format!(
+                "give only one of S, beta or search (found {})",
+                given.join(" and ")
+            ),
+        ));
     }
     let mode = match t.get("mode") {
         Some(i) => match i.as_str()? {
             "mask" => Some(ScalingMode::Mask),
             "coordinates" => Some(ScalingMode::Coordinates),
-            other => return Err(i.err(format!("expected \"mask\" or \"coordinates\", found \"{other}\""))),
+            other => {
+                return Err(i.err(format!(
+                    "expected \"mask\" or \"coordinates\", found \"{}\"",
+                    shown(other, 40)
+                )));
+            }
         },
         None => None,
     };
@@ -283,28 +598,49 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
     let spec = if let Some(i) = t.get("S") {
         let s = i.as_vector_len(nxi, "nxi")?;
         if let Some(k) = s.iter().position(|&v| v <= 0.0) {
-            return Err(i.err_at(k, format!("scaling entries must be positive, found {}", s[k])));
+            return Err(i.err_at(
+                k,
+                format!("scaling entries must be positive, found {}", s[k]),
+            ));
         }
-        if let Some(k) = s.iter().position(|&v| !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&v)) {
-            return Err(i.err_at(k, format!("{} is outside the supported range [1e-8, 1e8]", s[k])));
+        if let Some(k) = s
+            .iter()
+            .position(|&v| !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&v))
+        {
+            return Err(i.err_at(
+                k,
+                format!("{} is outside the supported range [1e-8, 1e8]", s[k]),
+            ));
         }
-        ScalingSpec::Fixed { s, mode: need_mode()? }
+        ScalingSpec::Fixed {
+            s,
+            mode: need_mode()?,
+        }
     } else if let Some(i) = t.get("beta") {
         let beta = i.as_positive()?;
         if !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&beta) {
             return Err(i.err(format!("{beta} is outside the supported range [1e-8, 1e8]")));
         }
         let c = t.req("coordinate", "the mask state (1-based) divided by beta")?;
-        ScalingSpec::Beta { coordinate: coordinate(&c, nxi)?, beta, mode: need_mode()? }
+        ScalingSpec::Beta {
+            coordinate: coordinate(&c, nxi)?,
+            beta,
+            mode: need_mode()?,
+        }
     } else if let Some(i) = t.get("search") {
         let s = i.as_table()?;
-        let c = coordinate(&s.req("coordinate", "the mask state (1-based) divided by beta")?, nxi)?;
+        let c = coordinate(
+            &s.req("coordinate", "the mask state (1-based) divided by beta")?,
+            nxi,
+        )?;
         let lo_item = s.req("beta_min", "the lower end of the beta search")?;
         let beta_min = lo_item.as_positive()?;
         let hi_item = s.req("beta_max", "the upper end of the beta search")?;
         let beta_max = hi_item.as_positive()?;
         if beta_min >= beta_max {
-            return Err(hi_item.err(format!("beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}")));
+            return Err(hi_item.err(format!(
+                "beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}"
+            )));
         }
         if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
             return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
@@ -320,15 +656,27 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
             None => 13,
         };
         s.finish(&["coordinate", "beta_min", "beta_max", "points"])?;
-        ScalingSpec::Search { coordinate: c, beta_min, beta_max, points, mode: need_mode()? }
+        ScalingSpec::Search {
+            coordinate: c,
+            beta_min,
+            beta_max,
+            points,
+            mode: need_mode()?,
+        }
     } else {
         if let Some(i) = t.get("coordinate") {
-            return Err(i.err("coordinate needs beta (or use search = { coordinate, beta_min, beta_max })"));
+            return Err(i.err(
+                "coordinate needs beta (or use search = { coordinate, beta_min, beta_max })",
+            ));
         }
         ScalingSpec::None
     };
-    if let (ScalingSpec::Fixed { .. } | ScalingSpec::Search { .. }, Some(i)) = (&spec, t.get("coordinate")) {
-        return Err(i.err("coordinate belongs with beta (for search it goes inside search = { .. })"));
+    if let (ScalingSpec::Fixed { .. } | ScalingSpec::Search { .. }, Some(i)) =
+        (&spec, t.get("coordinate"))
+    {
+        return Err(
+            i.err("coordinate belongs with beta (for search it goes inside search = { .. })")
+        );
     }
     t.finish(&["S", "beta", "coordinate", "search", "mode"])?;
     Ok(spec)
@@ -338,13 +686,21 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
     let d = LmiSettings::default();
     let eps = t.num_or("eps", Num::Positive, d.eps)?;
     if eps > 1.0 {
-        return Err(t.err("eps", format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)")));
+        return Err(t.err(
+            "eps",
+            format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)"),
+        ));
     }
     let form = match t.get("form") {
         Some(i) => match i.as_str()? {
             "paper" => LmiForm::Paper,
             "structured" => LmiForm::Structured,
-            other => return Err(i.err(format!("expected \"paper\" or \"structured\", found \"{other}\""))),
+            other => {
+                return Err(i.err(format!(
+                    "expected \"paper\" or \"structured\", found \"{}\"",
+                    shown(other, 40)
+                )));
+            }
         },
         None => d.form,
     };
@@ -352,13 +708,23 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
         Some(i) => match i.as_str()? {
             "feasibility" => Objective::Feasibility,
             "min-gain" => Objective::MinGain,
-            other => return Err(i.err(format!("expected \"feasibility\" or \"min-gain\", found \"{other}\""))),
+            other => {
+                return Err(i.err(format!(
+                    "expected \"feasibility\" or \"min-gain\", found \"{}\"",
+                    shown(other, 40)
+                )));
+            }
         },
         None => d.objective,
     };
     let decay_rate = t.num_or("decay_rate", Num::NonNegative, d.decay_rate)?;
     t.finish(&["eps", "form", "objective", "decay_rate"])?;
-    Ok(LmiSettings { eps, form, objective, decay_rate })
+    Ok(LmiSettings {
+        eps,
+        form,
+        objective,
+        decay_rate,
+    })
 }
 
 fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
@@ -366,10 +732,19 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     let t_end = t.num_or("t_end", Num::Positive, d.t_end)?;
     let dt = t.num_or("dt", Num::Positive, d.dt)?;
     if dt > t_end {
-        return Err(t.err("dt", format!("dt = {dt} s is larger than t_end = {t_end} s")));
+        return Err(t.err(
+            "dt",
+            format!("dt = {dt} s is larger than t_end = {t_end} s"),
+        ));
     }
     if t_end / dt > MAX_SIM_STEPS {
-        return Err(t.err("dt", format!("t_end / dt = {:.3e} steps exceeds the supported maximum of {MAX_SIM_STEPS:.0e}", t_end / dt)));
+        return Err(t.err(
+            "dt",
+            format!(
+                "t_end / dt = {:.3e} steps exceeds the supported maximum of {MAX_SIM_STEPS:.0e}",
+                t_end / dt
+            ),
+        ));
     }
     let noise_std = t.num_or("noise_std", Num::NonNegative, d.noise_std)?;
     let seed = match t.get("seed") {
@@ -388,14 +763,37 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     };
     let false_alarm = t.num_or("false_alarm", Num::Positive, d.false_alarm)?;
     if false_alarm >= 0.5 {
-        return Err(t.err("false_alarm", format!("{false_alarm} is not a small probability (use e.g. 0.01)")));
+        return Err(t.err(
+            "false_alarm",
+            format!("{false_alarm} is not a small probability (use e.g. 0.01)"),
+        ));
     }
     let threshold = t.num_or("threshold", Num::Positive, d.threshold)?;
-    t.finish(&["t_end", "dt", "noise_std", "seed", "runs", "false_alarm", "threshold"])?;
-    Ok(SimulationSettings { t_end, dt, noise_std, seed, runs, false_alarm, threshold })
+    t.finish(&[
+        "t_end",
+        "dt",
+        "noise_std",
+        "seed",
+        "runs",
+        "false_alarm",
+        "threshold",
+    ])?;
+    Ok(SimulationSettings {
+        t_end,
+        dt,
+        noise_std,
+        seed,
+        runs,
+        false_alarm,
+        threshold,
+    })
 }
 
-fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<Vec<Attack>, DesignError> {
+fn attacks(
+    item: &Item<'_>,
+    plant: &Plant,
+    sim: &SimulationSettings,
+) -> Result<Vec<Attack>, DesignError> {
     let mut out = Vec::new();
     for a in item.as_table_array()? {
         let kind_item = a.req("kind", "\"eavesdrop\", \"replay\" or \"fdi\"")?;
@@ -403,7 +801,13 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
         let start_in_run = |a: &Table<'_>, default: f64| -> Result<f64, DesignError> {
             let start = a.num_or("start", Num::NonNegative, default)?;
             if start >= sim.t_end {
-                return Err(a.err("start", format!("{start} s is not before the end of the run (simulation.t_end = {} s)", sim.t_end)));
+                return Err(a.err(
+                    "start",
+                    format!(
+                        "{start} s is not before the end of the run (simulation.t_end = {} s)",
+                        sim.t_end
+                    ),
+                ));
             }
             Ok(start)
         };
@@ -418,8 +822,18 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
                 if duration > start {
                     return Err(a.err("duration", format!("the recording [start - duration, start) would begin before t = 0 (start = {start} s, duration = {duration} s)")));
                 }
+                let values = (duration / sim.dt).ceil() * plant.ny() as f64;
+                if values > MAX_REPLAY_VALUES {
+                    return Err(a.err("duration", format!(
+                        "recording {duration} s at dt = {} s of {} outputs means {values:.3e} stored values, more than the supported maximum of {MAX_REPLAY_VALUES:.0e}",
+                        sim.dt,
+                        plant.ny()
+                    )));
+                }
                 let input = match a.get("input") {
-                    Some(i) if plant.nu() == 0 => return Err(i.err("the plant has no input (plant.B is absent)")),
+                    Some(i) if plant.nu() == 0 => {
+                        return Err(i.err("the plant has no input (plant.B is absent)"));
+                    }
                     Some(i) => i.as_vector_len(plant.nu(), "nu")?,
                     None => {
                         let mut v = vec![0.0; plant.nu()];
@@ -430,12 +844,18 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
                     }
                 };
                 a.finish(&["kind", "start", "duration", "input"])?;
-                Attack::Replay { start, duration, input }
+                Attack::Replay {
+                    start,
+                    duration,
+                    input,
+                }
             }
             "fdi" => {
                 let start = start_in_run(&a, 30.0)?;
                 let duration = a.get("duration").map(|i| i.as_positive()).transpose()?;
-                let m = a.req("M", "the stealth bound on ||phi_a||")?.as_positive()?;
+                let m = a
+                    .req("M", "the stealth bound on ||phi_a||")?
+                    .as_positive()?;
                 let direction = match a.get("direction") {
                     Some(i) => {
                         let d = i.as_vector_len(plant.ny(), "ny")?;
@@ -449,19 +869,47 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
                 };
                 let signal = match a.get("signal") {
                     Some(i) => match i.as_str()? {
-                        "sine" => FdiSignal::Sine { omega: a.num_or("omega", Num::Positive, 0.5)? },
+                        "sine" => FdiSignal::Sine {
+                            omega: a.num_or("omega", Num::Positive, 0.5)?,
+                        },
                         "constant" => FdiSignal::Constant,
-                        other => return Err(i.err(format!("expected \"sine\" or \"constant\", found \"{other}\""))),
+                        other => {
+                            return Err(i.err(format!(
+                                "expected \"sine\" or \"constant\", found \"{}\"",
+                                shown(other, 40)
+                            )));
+                        }
                     },
-                    None => FdiSignal::Sine { omega: a.num_or("omega", Num::Positive, 0.5)? },
+                    None => FdiSignal::Sine {
+                        omega: a.num_or("omega", Num::Positive, 0.5)?,
+                    },
                 };
                 if matches!(signal, FdiSignal::Constant) && a.has("omega") {
                     return Err(a.err("omega", "a constant signal has no frequency"));
                 }
-                a.finish(&["kind", "start", "duration", "M", "direction", "signal", "omega"])?;
-                Attack::Fdi { start, duration, m, direction, signal }
+                a.finish(&[
+                    "kind",
+                    "start",
+                    "duration",
+                    "M",
+                    "direction",
+                    "signal",
+                    "omega",
+                ])?;
+                Attack::Fdi {
+                    start,
+                    duration,
+                    m,
+                    direction,
+                    signal,
+                }
             }
-            other => return Err(kind_item.err(format!("expected \"eavesdrop\", \"replay\" or \"fdi\", found \"{other}\""))),
+            other => {
+                return Err(kind_item.err(format!(
+                    "expected \"eavesdrop\", \"replay\" or \"fdi\", found \"{}\"",
+                    shown(other, 40)
+                )));
+            }
         };
         out.push(attack);
     }
@@ -471,7 +919,10 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
 fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
     let d = CheckSpec::default();
     let min_margin = t.get("min_margin").map(|i| i.as_positive()).transpose()?;
-    let max_gain_norm = t.get("max_gain_norm").map(|i| i.as_positive()).transpose()?;
+    let max_gain_norm = t
+        .get("max_gain_norm")
+        .map(|i| i.as_positive())
+        .transpose()?;
     let require_verified = match t.get("require_verified") {
         Some(i) => i.as_bool()?,
         None => d.require_verified,
@@ -480,7 +931,12 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         Some(i) => match i.as_str()? {
             "feasible" => Expectation::Feasible,
             "infeasible" => Expectation::Infeasible,
-            other => return Err(i.err(format!("expected \"feasible\" or \"infeasible\", found \"{other}\""))),
+            other => {
+                return Err(i.err(format!(
+                    "expected \"feasible\" or \"infeasible\", found \"{}\"",
+                    shown(other, 40)
+                )));
+            }
         },
         None => d.expect,
     };
@@ -488,6 +944,18 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         Some(i) => i.as_bool()?,
         None => d.simulate,
     };
-    t.finish(&["min_margin", "max_gain_norm", "require_verified", "expect", "simulate"])?;
-    Ok(CheckSpec { min_margin, max_gain_norm, require_verified, expect, simulate })
+    t.finish(&[
+        "min_margin",
+        "max_gain_norm",
+        "require_verified",
+        "expect",
+        "simulate",
+    ])?;
+    Ok(CheckSpec {
+        min_margin,
+        max_gain_norm,
+        require_verified,
+        expect,
+        simulate,
+    })
 }

@@ -1,11 +1,34 @@
 //! The design file: a TOML description of the plant, the chaotic mask and every setting of the
 //! pipeline, loaded into a validated [`Design`]. Every key is documented in
 //! `docs/design-file.md`; unknown keys are errors.
+//!
+//! Any input, however malformed, gives a [`Design`] or a [`DesignError`] whose message starts
+//! with the file name and, for a refused value, names the key path (`plant.A[2][3]`; keys that
+//! are not plain TOML bare keys are quoted, e.g. `""`). The loader never panics and its stack,
+//! memory and time are bounded by these limits:
+//!
+//! - file structure: nesting of tables, arrays and dotted keys at most [`MAX_NESTING`] levels;
+//! - matrices and vectors: at most [`MAX_MATRIX_DIM`] rows and columns (entries); the extended
+//!   dimension `nxi + nx` at most [`MAX_STATES`]; mask state names at most [`MAX_NAME_LENGTH`]
+//!   bytes;
+//! - `phi` expressions: the bounds of [`crate::poly::parse`] (length [`crate::poly::MAX_LENGTH`],
+//!   nesting [`crate::poly::MAX_DEPTH`], degree [`crate::poly::MAX_DEGREE`], terms
+//!   [`crate::poly::MAX_TERMS`], and a cap on the expansion work);
+//! - attractor stage: `transient + horizon` at most [`MAX_ATTRACTOR_SPAN`] s and at most
+//!   [`MAX_ATTRACTOR_STEPS`] steps of the longest allowed step `max(horizon / 100, 1e-6)`;
+//! - simulation: `t_end / dt` at most [`MAX_SIM_STEPS`] steps; a replay recording at most
+//!   [`MAX_REPLAY_VALUES`] values;
+//! - scaling: `beta`, `S` entries and the search bounds within `[1e-8, 1e8]`;
+//! - every number finite (`nan`, `inf` are refused), `name` at most 200 bytes; the name is made
+//!   safe for paths by [`sanitize_name`].
 
 mod load;
 mod reader;
 
-pub use load::{load, parse_design, MAX_SIM_STEPS, MAX_STATES};
+pub use load::{
+    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES,
+    MAX_SIM_STEPS, MAX_STATES, load, parse_design,
+};
 pub use reader::MAX_MATRIX_DIM;
 
 use crate::poly::PolyMap;
@@ -49,7 +72,11 @@ pub enum DesignError {
 
 impl DesignError {
     pub(crate) fn invalid(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
-        Self::Invalid { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
+        Self::Invalid {
+            file: file.to_path_buf(),
+            key: key.into(),
+            reason: reason.into(),
+        }
     }
 
     /// The key path of an [`DesignError::Invalid`] error.
@@ -143,7 +170,14 @@ pub struct AttractorSettings {
 
 impl Default for AttractorSettings {
     fn default() -> Self {
-        Self { transient: 100.0, horizon: 2000.0, margin: 0.0, rtol: 1e-9, atol: 1e-9, divergence_bound: 1e6 }
+        Self {
+            transient: 100.0,
+            horizon: 2000.0,
+            margin: 0.0,
+            rtol: 1e-9,
+            atol: 1e-9,
+            divergence_bound: 1e6,
+        }
     }
 }
 
@@ -258,7 +292,12 @@ pub struct LmiSettings {
 
 impl Default for LmiSettings {
     fn default() -> Self {
-        Self { eps: 1e-6, form: LmiForm::Structured, objective: Objective::Feasibility, decay_rate: 0.0 }
+        Self {
+            eps: 1e-6,
+            form: LmiForm::Structured,
+            objective: Objective::Feasibility,
+            decay_rate: 0.0,
+        }
     }
 }
 
@@ -283,7 +322,15 @@ pub struct SimulationSettings {
 
 impl Default for SimulationSettings {
     fn default() -> Self {
-        Self { t_end: 60.0, dt: 1e-3, noise_std: 0.0, seed: 1, runs: 200, false_alarm: 0.01, threshold: 1e-4 }
+        Self {
+            t_end: 60.0,
+            dt: 1e-3,
+            noise_std: 0.0,
+            seed: 1,
+            runs: 200,
+            false_alarm: 0.01,
+            threshold: 1e-4,
+        }
     }
 }
 
@@ -346,7 +393,13 @@ pub struct CheckSpec {
 
 impl Default for CheckSpec {
     fn default() -> Self {
-        Self { min_margin: None, max_gain_norm: None, require_verified: true, expect: Expectation::Feasible, simulate: false }
+        Self {
+            min_margin: None,
+            max_gain_norm: None,
+            require_verified: true,
+            expect: Expectation::Feasible,
+            simulate: false,
+        }
     }
 }
 
@@ -408,11 +461,21 @@ impl Design {
 pub fn sanitize_name(name: &str) -> String {
     let mut s: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     while s.contains("..") {
         s = s.replace("..", "_");
     }
     let s = s.trim_matches('.').to_string();
-    if s.is_empty() { "design".to_string() } else { s.chars().take(100).collect() }
+    if s.is_empty() {
+        "design".to_string()
+    } else {
+        s.chars().take(100).collect()
+    }
 }

@@ -25,6 +25,24 @@ pub(crate) struct Item<'a> {
     value: &'a Value,
 }
 
+/// Longest key shown as written in a key path; longer (and non-bare) keys are quoted and cut.
+const MAX_SHOWN_KEY: usize = 64;
+
+/// A key as it appears in a key path: bare when it is a short TOML bare key (`plant`, `x0`),
+/// otherwise quoted with escapes (`""`, `"a.b"`) and shortened, so a path is never empty and
+/// never spans lines.
+fn key_segment(key: &str) -> String {
+    let bare = key
+        .bytes()
+        .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    if bare && !key.is_empty() && key.len() <= MAX_SHOWN_KEY {
+        return key.to_string();
+    }
+    let shown: String = key.chars().take(MAX_SHOWN_KEY / 2).collect();
+    let cut = if shown.len() < key.len() { "..." } else { "" };
+    format!("\"{}{cut}\"", shown.escape_debug())
+}
+
 fn type_name(v: &Value) -> &'static str {
     match v {
         Value::String(_) => "a string",
@@ -40,11 +58,21 @@ fn type_name(v: &Value) -> &'static str {
 impl<'a> Table<'a> {
     /// The root table of a file.
     pub(crate) fn root(file: &'a Path, table: &'a toml::Table) -> Self {
-        Self { file, path: String::new(), table, used: RefCell::new(BTreeSet::new()) }
+        Self {
+            file,
+            path: String::new(),
+            table,
+            used: RefCell::new(BTreeSet::new()),
+        }
     }
 
     fn child_path(&self, key: &str) -> String {
-        if self.path.is_empty() { key.to_string() } else { format!("{}.{key}", self.path) }
+        let key = key_segment(key);
+        if self.path.is_empty() {
+            key
+        } else {
+            format!("{}.{key}", self.path)
+        }
     }
 
     /// An error at `key` of this table.
@@ -55,14 +83,17 @@ impl<'a> Table<'a> {
     /// The value at `key`, if present.
     pub(crate) fn get(&self, key: &str) -> Option<Item<'a>> {
         self.used.borrow_mut().insert(key.to_string());
-        self.table
-            .get(key)
-            .map(|value| Item { file: self.file, path: self.child_path(key), value })
+        self.table.get(key).map(|value| Item {
+            file: self.file,
+            path: self.child_path(key),
+            value,
+        })
     }
 
     /// The value at `key`, or an error saying it is required.
     pub(crate) fn req(&self, key: &str, what: &str) -> Result<Item<'a>, DesignError> {
-        self.get(key).ok_or_else(|| self.err(key, format!("missing (required: {what})")))
+        self.get(key)
+            .ok_or_else(|| self.err(key, format!("missing (required: {what})")))
     }
 
     /// True when the key is present (marks it as known).
@@ -134,7 +165,9 @@ impl<'a> Item<'a> {
                     table: t,
                     used: RefCell::new(BTreeSet::new()),
                 }),
-                other => Err(self.err_at(i, format!("expected a table, found {}", type_name(other)))),
+                other => {
+                    Err(self.err_at(i, format!("expected a table, found {}", type_name(other))))
+                }
             })
             .collect()
     }
@@ -161,13 +194,21 @@ impl<'a> Item<'a> {
     /// A finite number that is strictly positive.
     pub(crate) fn as_positive(&self) -> Result<f64, DesignError> {
         let v = self.as_f64()?;
-        if v > 0.0 { Ok(v) } else { Err(self.err(format!("must be positive, found {v}"))) }
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(format!("must be positive, found {v}")))
+        }
     }
 
     /// A finite number that is zero or positive.
     pub(crate) fn as_non_negative(&self) -> Result<f64, DesignError> {
         let v = self.as_f64()?;
-        if v >= 0.0 { Ok(v) } else { Err(self.err(format!("must not be negative, found {v}"))) }
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(format!("must not be negative, found {v}")))
+        }
     }
 
     /// A number checked by `kind`.
@@ -190,14 +231,19 @@ impl<'a> Item<'a> {
     /// An array of strings.
     pub(crate) fn as_string_array(&self) -> Result<Vec<String>, DesignError> {
         let Value::Array(items) = self.value else {
-            return Err(self.err(format!("expected an array of strings, found {}", type_name(self.value))));
+            return Err(self.err(format!(
+                "expected an array of strings, found {}",
+                type_name(self.value)
+            )));
         };
         items
             .iter()
             .enumerate()
             .map(|(i, v)| match v {
                 Value::String(s) => Ok(s.clone()),
-                other => Err(self.err_at(i, format!("expected a string, found {}", type_name(other)))),
+                other => {
+                    Err(self.err_at(i, format!("expected a string, found {}", type_name(other))))
+                }
             })
             .collect()
     }
@@ -205,7 +251,10 @@ impl<'a> Item<'a> {
     /// A non-empty vector of finite numbers.
     pub(crate) fn as_vector(&self) -> Result<Vec<f64>, DesignError> {
         let Value::Array(items) = self.value else {
-            return Err(self.err(format!("expected an array of numbers, found {}", type_name(self.value))));
+            return Err(self.err(format!(
+                "expected an array of numbers, found {}",
+                type_name(self.value)
+            )));
         };
         if items.is_empty() {
             return Err(self.err("empty array"));
@@ -216,14 +265,21 @@ impl<'a> Item<'a> {
                 items.len()
             )));
         }
-        items.iter().enumerate().map(|(i, v)| number(v).map_err(|r| self.err_at(i, r))).collect()
+        items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| number(v).map_err(|r| self.err_at(i, r)))
+            .collect()
     }
 
     /// A vector of exactly `len` numbers; `what` names the expected length (e.g. "nx").
     pub(crate) fn as_vector_len(&self, len: usize, what: &str) -> Result<Vec<f64>, DesignError> {
         let v = self.as_vector()?;
         if v.len() != len {
-            return Err(self.err(format!("expected {len} entries ({what}), found {}", v.len())));
+            return Err(self.err(format!(
+                "expected {len} entries ({what}), found {}",
+                v.len()
+            )));
         }
         Ok(v)
     }
@@ -281,7 +337,11 @@ impl<'a> Item<'a> {
                 .enumerate()
                 .map(|(j, v)| {
                     number(v).map_err(|r| {
-                        DesignError::invalid(self.file, format!("{}[{}][{}]", self.path, i + 1, j + 1), r)
+                        DesignError::invalid(
+                            self.file,
+                            format!("{}[{}][{}]", self.path, i + 1, j + 1),
+                            r,
+                        )
                     })
                 })
                 .collect();
@@ -300,7 +360,9 @@ impl<'a> Item<'a> {
         let m = self.as_matrix()?;
         let (r, c) = (m.len(), m[0].len());
         if r != rows || c != cols {
-            return Err(self.err(format!("expected {rows} x {cols} ({shape}), found {r} x {c}")));
+            return Err(self.err(format!(
+                "expected {rows} x {cols} ({shape}), found {r} x {c}"
+            )));
         }
         Ok(m)
     }

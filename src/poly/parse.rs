@@ -4,9 +4,12 @@
 //! Division is accepted only by a non-zero constant (`xi2^2/2`); anything that is not a
 //! polynomial (a function call, a variable in a denominator, a fractional power) is an error
 //! with the 1-based column where it starts. Input is bounded so that hostile strings cannot
-//! exhaust the stack or memory: see [`MAX_LENGTH`], [`MAX_DEPTH`], [`MAX_DEGREE`], [`MAX_TERMS`].
+//! exhaust the stack, memory or time: see [`MAX_LENGTH`], [`MAX_DEPTH`], [`MAX_DEGREE`],
+//! [`MAX_TERMS`] and [`MAX_WORK`]. With these bounds the parser needs well under 64 KiB of stack
+//! (it is tested on a 256 KiB thread), and the most expensive accepted expression takes about
+//! 20 ms in 200 variables (release build).
 
-use super::Polynomial;
+use super::{Monomial, Polynomial};
 use std::fmt;
 
 /// Longest accepted expression, in bytes.
@@ -17,6 +20,11 @@ pub const MAX_DEPTH: usize = 64;
 pub const MAX_DEGREE: u32 = 16;
 /// Largest accepted number of terms of the expanded polynomial (at any intermediate step).
 pub const MAX_TERMS: usize = 4096;
+/// Largest accepted expansion work per expression, in monomial operations (one per term
+/// produced by a product, a sum or a scaling). Every polynomial of at most [`MAX_TERMS`] terms
+/// and degree [`MAX_DEGREE`] written sensibly needs far less; the bound stops expressions that
+/// repeat expensive steps (`(..)^7*1*1*1...`) from taking seconds each.
+pub const MAX_WORK: usize = 1 << 15;
 
 /// Why an expression is not an acceptable polynomial, and where (1-based byte column).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -60,7 +68,10 @@ impl fmt::Display for Tok {
 }
 
 fn err(column: usize, message: impl Into<String>) -> ParseError {
-    ParseError { column, message: message.into() }
+    ParseError {
+        column,
+        message: message.into(),
+    }
 }
 
 /// Splits the input into tokens with their 1-based columns.
@@ -111,9 +122,9 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
                 let text = &src[start..i];
                 let v: f64 = text
                     .parse()
-                    .map_err(|_| err(col, format!("malformed number '{text}'")))?;
+                    .map_err(|_| err(col, format!("malformed number '{}'", short(text))))?;
                 if !v.is_finite() {
-                    return Err(err(col, format!("number '{text}' is not finite")));
+                    return Err(err(col, format!("number '{}' is not finite", short(text))));
                 }
                 out.push((Tok::Num(v), col));
             }
@@ -126,7 +137,10 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
             }
             _ => {
                 let ch = src[i..].chars().next().unwrap_or('?');
-                return Err(err(col, format!("unexpected character '{ch}'")));
+                return Err(err(
+                    col,
+                    format!("unexpected character '{}'", ch.escape_debug()),
+                ));
             }
         }
     }
@@ -139,6 +153,7 @@ struct Parser<'a> {
     pos: usize,
     names: &'a [String],
     depth: usize,
+    work: usize,
 }
 
 impl Parser<'_> {
@@ -164,10 +179,16 @@ impl Parser<'_> {
 
     fn check_size(&self, p: &Polynomial, col: usize) -> Result<(), ParseError> {
         if p.terms().len() > MAX_TERMS {
-            return Err(err(col, format!("expansion has more than {MAX_TERMS} terms")));
+            return Err(err(
+                col,
+                format!("expansion has more than {MAX_TERMS} terms"),
+            ));
         }
         if p.degree() > MAX_DEGREE {
-            return Err(err(col, format!("degree exceeds the limit of {MAX_DEGREE}")));
+            return Err(err(
+                col,
+                format!("degree exceeds the limit of {MAX_DEGREE}"),
+            ));
         }
         if p.terms().iter().any(|t| !t.coef.is_finite()) {
             return Err(err(col, "a coefficient overflows to infinity"));
@@ -175,34 +196,95 @@ impl Parser<'_> {
         Ok(())
     }
 
+    /// Counts `ops` monomial operations against [`MAX_WORK`].
+    fn charge(&mut self, ops: usize, col: usize) -> Result<(), ParseError> {
+        self.work = self.work.saturating_add(ops);
+        if self.work > MAX_WORK {
+            return Err(err(
+                col,
+                format!(
+                    "expression too expensive to expand (more than {MAX_WORK} monomial operations)"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Refuses a product of `a` and `b` whose expansion would exceed the limits, before it is formed.
+    fn check_product(
+        &mut self,
+        a: &Polynomial,
+        b: &Polynomial,
+        col: usize,
+    ) -> Result<(), ParseError> {
+        let pairs = a.terms().len().saturating_mul(b.terms().len());
+        if pairs > MAX_TERMS * 4 {
+            return Err(err(
+                col,
+                format!("expansion has more than {MAX_TERMS} terms"),
+            ));
+        }
+        if a.degree() + b.degree() > MAX_DEGREE {
+            return Err(err(
+                col,
+                format!("degree exceeds the limit of {MAX_DEGREE}"),
+            ));
+        }
+        self.charge(pairs, col)
+    }
+
     fn enter(&mut self) -> Result<(), ParseError> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
-            return Err(err(self.col(), format!("nesting deeper than {MAX_DEPTH} levels")));
+            return Err(err(
+                self.col(),
+                format!("nesting deeper than {MAX_DEPTH} levels"),
+            ));
         }
         Ok(())
     }
 
     // expr := term (('+' | '-') term)*
+    //
+    // The terms of a sum are collected and merged once at the end (or whenever the collection
+    // grows past 4 * MAX_TERMS), so a long sum written out by hand costs linear, not quadratic, work.
     fn expr(&mut self) -> Result<Polynomial, ParseError> {
-        let mut acc = self.term()?;
+        let first = self.term()?;
+        let mut pending: Option<Vec<Monomial>> = None;
+        let mut last_col = self.col();
         loop {
             let col = self.col();
-            match self.peek() {
-                Tok::Plus => {
-                    self.bump();
-                    let rhs = self.term()?;
-                    acc = acc.add(&rhs);
-                }
-                Tok::Minus => {
-                    self.bump();
-                    let rhs = self.term()?;
-                    acc = acc.add(&rhs.scale(-1.0));
-                }
-                _ => return Ok(acc),
+            let sign = match self.peek() {
+                Tok::Plus => 1.0,
+                Tok::Minus => -1.0,
+                _ => break,
+            };
+            self.bump();
+            let rhs = self.term()?;
+            self.charge(rhs.terms().len(), col)?;
+            let terms = pending.get_or_insert_with(|| first.terms().to_vec());
+            terms.extend(rhs.terms().iter().map(|t| Monomial {
+                coef: sign * t.coef,
+                powers: t.powers.clone(),
+            }));
+            if terms.len() > 4 * MAX_TERMS {
+                let merged = self.merge(std::mem::take(terms), col)?;
+                *terms = merged.terms().to_vec();
             }
-            self.check_size(&acc, col)?;
+            last_col = col;
         }
+        match pending {
+            None => Ok(first),
+            Some(terms) => self.merge(terms, last_col),
+        }
+    }
+
+    /// The canonical sum of `terms`, checked against the limits.
+    fn merge(&mut self, terms: Vec<Monomial>, col: usize) -> Result<Polynomial, ParseError> {
+        self.charge(terms.len(), col)?;
+        let p = Polynomial::from_terms(self.nvars(), terms);
+        self.check_size(&p, col)?;
+        Ok(p)
     }
 
     // term := unary (('*' | '/') unary)*
@@ -214,12 +296,7 @@ impl Parser<'_> {
                 Tok::Star => {
                     self.bump();
                     let rhs = self.unary()?;
-                    if acc.terms().len().saturating_mul(rhs.terms().len()) > MAX_TERMS * 4 {
-                        return Err(err(col, format!("expansion has more than {MAX_TERMS} terms")));
-                    }
-                    if acc.degree() + rhs.degree() > MAX_DEGREE {
-                        return Err(err(col, format!("degree exceeds the limit of {MAX_DEGREE}")));
-                    }
+                    self.check_product(&acc, &rhs, col)?;
                     acc = acc.mul(&rhs);
                 }
                 Tok::Slash => {
@@ -227,7 +304,10 @@ impl Parser<'_> {
                     let rhs_col = self.col();
                     let rhs = self.unary()?;
                     match rhs.as_constant() {
-                        Some(c) if c != 0.0 => acc = acc.scale(1.0 / c),
+                        Some(c) if c != 0.0 => {
+                            self.charge(acc.terms().len(), col)?;
+                            acc = acc.scale(1.0 / c);
+                        }
                         Some(_) => return Err(err(rhs_col, "division by zero")),
                         None => {
                             return Err(err(
@@ -251,10 +331,11 @@ impl Parser<'_> {
         match self.peek() {
             Tok::Minus => {
                 self.enter()?;
-                self.bump();
-                let p = self.unary()?.scale(-1.0);
+                let (_, col) = self.bump();
+                let p = self.unary()?;
+                self.charge(p.terms().len(), col)?;
                 self.depth -= 1;
-                Ok(p)
+                Ok(p.scale(-1.0))
             }
             Tok::Plus => {
                 self.enter()?;
@@ -279,26 +360,44 @@ impl Parser<'_> {
         let e = match tok {
             Tok::Num(v) if v.fract() == 0.0 && v >= 0.0 => v,
             Tok::Num(v) => {
-                return Err(err(col, format!("not a polynomial: exponent {v} is not a non-negative integer")));
+                return Err(err(
+                    col,
+                    format!("not a polynomial: exponent {v} is not a non-negative integer"),
+                ));
             }
             Tok::Minus => return Err(err(col, "not a polynomial: negative exponent")),
             Tok::LParen => {
-                return Err(err(col, "the exponent must be a plain non-negative integer"));
+                return Err(err(
+                    col,
+                    "the exponent must be a plain non-negative integer",
+                ));
             }
-            other => return Err(err(col, format!("expected an integer exponent after '^', found {other}"))),
+            other => {
+                return Err(err(
+                    col,
+                    format!("expected an integer exponent after '^', found {other}"),
+                ));
+            }
         };
         if *self.peek() == Tok::Caret {
             return Err(err(self.col(), "chained '^' is ambiguous; use parentheses"));
         }
         if e > f64::from(MAX_DEGREE) {
-            return Err(err(col, format!("exponent {e} exceeds the limit of {MAX_DEGREE}")));
+            return Err(err(
+                col,
+                format!("exponent {e} exceeds the limit of {MAX_DEGREE}"),
+            ));
         }
         let e = e as u32;
         if base.degree().saturating_mul(e) > MAX_DEGREE {
-            return Err(err(caret_col, format!("degree exceeds the limit of {MAX_DEGREE}")));
+            return Err(err(
+                caret_col,
+                format!("degree exceeds the limit of {MAX_DEGREE}"),
+            ));
         }
         let mut acc = Polynomial::constant(self.nvars(), 1.0);
         for _ in 0..e {
+            self.check_product(&acc, &base, caret_col)?;
             acc = acc.mul(&base);
             self.check_size(&acc, caret_col)?;
         }
@@ -312,13 +411,20 @@ impl Parser<'_> {
             Tok::Num(v) => Ok(Polynomial::constant(self.nvars(), v)),
             Tok::Ident(name) => {
                 if *self.peek() == Tok::LParen {
-                    return Err(err(col, format!("not a polynomial: function call '{name}(...)'")));
+                    return Err(err(
+                        col,
+                        format!("not a polynomial: function call '{name}(...)'"),
+                    ));
                 }
                 match self.names.iter().position(|n| *n == name) {
                     Some(k) => Ok(Polynomial::variable(self.nvars(), k)),
                     None => Err(err(
                         col,
-                        format!("unknown state name '{name}' (states are {})", self.names.join(", ")),
+                        format!(
+                            "unknown state name '{}' (states are {})",
+                            short(&name),
+                            state_list(self.names)
+                        ),
                     )),
                 }
             }
@@ -327,26 +433,61 @@ impl Parser<'_> {
                 let inner = self.expr()?;
                 let (close, ccol) = self.bump();
                 if close != Tok::RParen {
-                    return Err(err(ccol, format!("expected ')' to close the '(' at column {col}, found {close}")));
+                    return Err(err(
+                        ccol,
+                        format!("expected ')' to close the '(' at column {col}, found {close}"),
+                    ));
                 }
                 self.depth -= 1;
                 Ok(inner)
             }
-            other => Err(err(col, format!("expected a number, a state name or '(', found {other}"))),
+            other => Err(err(
+                col,
+                format!("expected a number, a state name or '(', found {other}"),
+            )),
         }
+    }
+}
+
+/// `s` cut to 40 characters for a message.
+fn short(s: &str) -> String {
+    if s.chars().count() <= 40 {
+        s.to_string()
+    } else {
+        format!("{}...", s.chars().take(40).collect::<String>())
+    }
+}
+
+/// The state names for a message: all of them when there are few, else the first ones.
+fn state_list(names: &[String]) -> String {
+    const SHOWN: usize = 8;
+    let list: Vec<String> = names.iter().take(SHOWN).map(|n| short(n)).collect();
+    if names.len() > SHOWN {
+        format!("{}, ... ({} in all)", list.join(", "), names.len())
+    } else {
+        list.join(", ")
     }
 }
 
 /// Parses `src` into a canonical polynomial in the variables `names` (in that order).
 pub fn parse(src: &str, names: &[String]) -> Result<Polynomial, ParseError> {
     if src.len() > MAX_LENGTH {
-        return Err(err(MAX_LENGTH + 1, format!("expression longer than {MAX_LENGTH} bytes")));
+        return Err(err(
+            MAX_LENGTH + 1,
+            format!("expression longer than {MAX_LENGTH} bytes"),
+        ));
     }
     if src.trim().is_empty() {
         return Err(err(1, "empty expression (write 0 for a zero component)"));
     }
     let toks = tokenize(src)?;
-    let mut p = Parser { toks, pos: 0, names, depth: 0 };
+    let mut p = Parser {
+        toks,
+        pos: 0,
+        names,
+        depth: 0,
+        work: 0,
+    };
     let poly = p.expr()?;
     match p.peek() {
         Tok::End => Ok(poly),
@@ -401,6 +542,11 @@ mod tests {
         let e = parse(&deep, &xi()).unwrap_err();
         assert!(e.message.contains("nesting"), "{e}");
         let minus = format!("{}xi1", "-".repeat(500));
-        assert!(parse(&minus, &xi()).unwrap_err().message.contains("nesting"));
+        assert!(
+            parse(&minus, &xi())
+                .unwrap_err()
+                .message
+                .contains("nesting")
+        );
     }
 }
