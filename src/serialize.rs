@@ -18,3 +18,19 @@ pub fn opt_mat<S: Serializer>(m: &Option<Mat<f64>>, s: S) -> Result<S::Ok, S::Er
 pub fn complex_vec<S: Serializer>(v: &[c64], s: S) -> Result<S::Ok, S::Error> {
     v.iter().map(|z| [z.re, z.im]).collect::<Vec<_>>().serialize(s)
 }
+
+/// Keys that hold wall-clock timings.
+pub const TIMING_KEYS: [&str; 2] = ["seconds", "solve_time"];
+
+/// Removes every timing key ([`TIMING_KEYS`]) from a JSON tree, so that the same input gives
+/// byte-identical output.
+pub fn strip_timings(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(map) => {
+            map.retain(|k, _| !TIMING_KEYS.contains(&k.as_str()));
+            map.values_mut().for_each(strip_timings);
+        }
+        serde_json::Value::Array(items) => items.iter_mut().for_each(strip_timings),
+        _ => {}
+    }
+}

@@ -23,9 +23,15 @@ pub const EXIT_INPUT: u8 = 2;
 #[derive(Parser)]
 #[command(name = "chaosmask", version, about = "Design and verify observers that remove a chaotic mask from transmitted sensor data")]
 struct Cli {
+    /// Keep wall-clock timings ("seconds", "solve_time") in --json output. Without it the JSON
+    /// of the same input is byte-identical from run to run.
+    #[arg(long, global = true)]
+    timings: bool,
     #[command(subcommand)]
     command: Command,
 }
+
+static KEEP_TIMINGS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 #[derive(Subcommand)]
 enum Command {
@@ -242,6 +248,7 @@ pub fn run() -> ExitCode {
             return ExitCode::from(code);
         }
     };
+    KEEP_TIMINGS.store(cli.timings, std::sync::atomic::Ordering::Relaxed);
     let result = match cli.command {
         Command::Validate { designs, json } => validate::run(&designs, json),
         Command::Analyze { designs, json, method, tol } => {
@@ -279,7 +286,11 @@ pub fn load_design(path: &std::path::Path) -> Result<chaosmask::design::Design, 
 
 /// Prints a value as pretty JSON on stdout.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
-    let s = serde_json::to_string_pretty(value).map_err(Failure::failed)?;
+    let mut v = serde_json::to_value(value).map_err(Failure::failed)?;
+    if !KEEP_TIMINGS.load(std::sync::atomic::Ordering::Relaxed) {
+        chaosmask::serialize::strip_timings(&mut v);
+    }
+    let s = serde_json::to_string_pretty(&v).map_err(Failure::failed)?;
     println!("{s}");
     Ok(())
 }

@@ -47,6 +47,8 @@ pub struct Certificate {
 
 /// Checks `(P, N)` against `lmi` at `gamma`; `P` is symmetrised first.
 pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64) -> Result<Certificate, NoConvergence> {
+    // Without a gamma block (phi affine, ell = 0) gamma plays no part.
+    let gamma = if lmi.r() == 0 { 0.0 } else { gamma };
     let d = lmi.n();
     let p = Mat::from_fn(d, d, |i, j| 0.5 * (p[(i, j)] + p[(j, i)]));
     let finite = all_finite(p.as_ref()) && n.is_none_or(|n| all_finite(n.as_ref())) && gamma.is_finite();
