@@ -8,10 +8,7 @@ fn main() {
     let lock = std::fs::read_to_string("Cargo.lock").unwrap_or_default();
     for krate in ["faer", "clarabel", "nalgebra", "argmin", "plotters"] {
         let needle = format!("name = \"{krate}\"\nversion = \"");
-        let version = lock
-            .find(&needle)
-            .and_then(|i| lock[i + needle.len()..].split('"').next())
-            .unwrap_or("unknown");
+        let version = lock.find(&needle).and_then(|i| lock[i + needle.len()..].split('"').next()).unwrap_or("unknown");
         println!("cargo:rustc-env=CHAOSMASK_DEP_{}={version}", krate.to_uppercase());
     }
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());

@@ -20,7 +20,10 @@ use std::time::Duration;
 pub const SIZES: [usize; 5] = [4, 8, 16, 32, 64];
 
 fn rows(m: &[Vec<f64>]) -> String {
-    let r: Vec<String> = m.iter().map(|row| format!("[{}]", row.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(", "))).collect();
+    let r: Vec<String> = m
+        .iter()
+        .map(|row| format!("[{}]", row.iter().map(|v| format!("{v:e}")).collect::<Vec<_>>().join(", ")))
+        .collect();
     format!("[{}]", r.join(",\n  "))
 }
 
@@ -28,9 +31,11 @@ fn rows(m: &[Vec<f64>]) -> String {
 /// (observable with probability 1), the paper's Rossler mask with beta = 100 in "mask" mode.
 pub fn random_design(nx: usize, seed: u64) -> Design {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ nx as u64);
-    let r: Vec<Vec<f64>> = (0..nx).map(|_| (0..nx).map(|_| rng.random_range(-1.0..1.0) / (nx as f64).sqrt()).collect()).collect();
+    let r: Vec<Vec<f64>> =
+        (0..nx).map(|_| (0..nx).map(|_| rng.random_range(-1.0..1.0) / (nx as f64).sqrt()).collect()).collect();
     let shift = 1.6 + rng.random_range(0.0..0.2);
-    let a: Vec<Vec<f64>> = (0..nx).map(|i| (0..nx).map(|j| r[i][j] - if i == j { shift } else { 0.0 }).collect()).collect();
+    let a: Vec<Vec<f64>> =
+        (0..nx).map(|i| (0..nx).map(|j| r[i][j] - if i == j { shift } else { 0.0 }).collect()).collect();
     let b: Vec<Vec<f64>> = (0..nx).map(|_| vec![rng.random_range(-1.0..1.0)]).collect();
     let c: Vec<Vec<f64>> = (0..2).map(|_| (0..nx).map(|_| rng.random_range(-1.0..1.0)).collect()).collect();
     let text = format!(
@@ -77,22 +82,40 @@ fn scaling(c: &mut Criterion) {
             b.iter(|| analyze_with_box(&d, bx.clone(), Some(&sc), &settings).unwrap())
         });
         let st = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Structured, 0.0, 1e-6);
-        g.bench_with_input(BenchmarkId::new("structured feasibility", nx), &nx, |b, _| b.iter(|| solve_lmi(&st, ell.powi(-2), |_, _| {}).unwrap()));
-        g.bench_with_input(BenchmarkId::new("structured margin", nx), &nx, |b, _| b.iter(|| lipschitz_margin(&st, ell).unwrap()));
+        g.bench_with_input(BenchmarkId::new("structured feasibility", nx), &nx, |b, _| {
+            b.iter(|| solve_lmi(&st, ell.powi(-2), |_, _| {}).unwrap())
+        });
+        g.bench_with_input(BenchmarkId::new("structured margin", nx), &nx, |b, _| {
+            b.iter(|| lipschitz_margin(&st, ell).unwrap())
+        });
         if nx <= 32 {
             // The paper's form is a (2n x 2n) PSD cone: beyond n = 35 its dense KKT block alone
             // needs gigabytes (see BENCHMARKS.md).
             let pa = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Paper, 0.0, 1e-6);
-            g.bench_with_input(BenchmarkId::new("paper feasibility", nx), &nx, |b, _| b.iter(|| solve_lmi(&pa, ell.powi(-2), |_, _| {}).unwrap()));
+            g.bench_with_input(BenchmarkId::new("paper feasibility", nx), &nx, |b, _| {
+                b.iter(|| solve_lmi(&pa, ell.powi(-2), |_, _| {}).unwrap())
+            });
         }
         let r = synth(&d, &settings, &mut Quiet).unwrap();
         if let Some(gain) = r.synthesis.outcome.gain.as_ref() {
             let plain = chaosmask::sim::default_plain_gain(&d).unwrap();
             let m = SimModel::new(&d, &co.mask, &co.system, &co.attractor.sigma, &gain.l, &plain);
-            let cfg = RunConfig { steps: 60_000, dt: 1e-3, plan: Plan::None, windows: vec![], noise: None, threshold: 1e-4, trace: false, steady_from: None, eavesdropper: true };
+            let cfg = RunConfig {
+                steps: 60_000,
+                dt: 1e-3,
+                plan: Plan::None,
+                windows: vec![],
+                noise: None,
+                threshold: 1e-4,
+                trace: false,
+                steady_from: None,
+                eavesdropper: true,
+            };
             g.bench_with_input(BenchmarkId::new("simulation 60 s", nx), &nx, |b, _| b.iter(|| run(&m, &cfg)));
         }
-        g.bench_with_input(BenchmarkId::new("synth (all stages)", nx), &nx, |b, _| b.iter(|| synth(&d, &settings, &mut Quiet).unwrap()));
+        g.bench_with_input(BenchmarkId::new("synth (all stages)", nx), &nx, |b, _| {
+            b.iter(|| synth(&d, &settings, &mut Quiet).unwrap())
+        });
     }
     g.finish();
 }

@@ -30,14 +30,20 @@ fn analysis_stages(c: &mut Criterion) {
     let (a, cb) = (co.system.a_bar.as_ref(), co.system.c_bar.as_ref());
     let mut g = c.benchmark_group("analysis");
     let mut curve = SingularValueCurve::new(a, cb, 0.0);
-    g.bench_function("s(w) one evaluation (9x7 complex SVD)", |b| b.iter(|| black_box(curve.s(black_box(0.7)).unwrap())));
+    g.bench_function("s(w) one evaluation (9x7 complex SVD)", |b| {
+        b.iter(|| black_box(curve.s(black_box(0.7)).unwrap()))
+    });
     g.bench_function("delta_jw 1e-8 hamiltonian", |b| b.iter(|| delta_jw(a, cb, 1e-8, Method::Hamiltonian).unwrap()));
     g.sample_size(10);
-    g.bench_function("delta_jw 1e-8 branch-and-bound", |b| b.iter(|| delta_jw(a, cb, 1e-8, Method::BranchAndBound).unwrap()));
+    g.bench_function("delta_jw 1e-8 branch-and-bound", |b| {
+        b.iter(|| delta_jw(a, cb, 1e-8, Method::BranchAndBound).unwrap())
+    });
     g.bench_function("delta_c 1e-5", |b| b.iter(|| eising_distance(a, cb, 1e-5, 0.3).unwrap()));
     g.bench_function("attractor box 2000 s at 1e-9", |b| b.iter(|| measure_box(&d).unwrap()));
     let sigma = co.attractor.sigma.clone();
-    g.bench_function("certified Lipschitz bound", |b| b.iter(|| lipschitz_bound(&co.mask.phi, &sigma, &[], &LipschitzSettings::default()).unwrap()));
+    g.bench_function("certified Lipschitz bound", |b| {
+        b.iter(|| lipschitz_bound(&co.mask.phi, &sigma, &[], &LipschitzSettings::default()).unwrap())
+    });
     g.finish();
 }
 
@@ -48,7 +54,9 @@ fn lmi_stages(c: &mut Criterion) {
     let mut g = c.benchmark_group("lmi");
     for form in [LmiForm::Paper, LmiForm::Structured] {
         let lmi = ObserverLmi::new(&co.system, &co.mask.phi, form, 0.0, 1e-6);
-        g.bench_function(format!("{} feasibility", form.as_str()), |b| b.iter(|| solve_lmi(&lmi, ell.powi(-2), |_, _| {}).unwrap()));
+        g.bench_function(format!("{} feasibility", form.as_str()), |b| {
+            b.iter(|| solve_lmi(&lmi, ell.powi(-2), |_, _| {}).unwrap())
+        });
         g.bench_function(format!("{} margin", form.as_str()), |b| b.iter(|| lipschitz_margin(&lmi, ell).unwrap()));
     }
     g.sample_size(10);
@@ -67,8 +75,19 @@ fn simulation_stages(c: &mut Criterion) {
     let (d, r) = reference();
     let co = r.analysis.design_coordinates();
     let gain = r.synthesis.outcome.gain.as_ref().unwrap();
-    let model = SimModel::new(&d, &co.mask, &co.system, &co.attractor.sigma, &gain.l, d.eavesdropper_gain.as_ref().unwrap());
-    let cfg = RunConfig { steps: 60_000, dt: 1e-3, plan: Plan::None, windows: vec![], noise: None, threshold: 1e-4, trace: false, steady_from: None, eavesdropper: true };
+    let model =
+        SimModel::new(&d, &co.mask, &co.system, &co.attractor.sigma, &gain.l, d.eavesdropper_gain.as_ref().unwrap());
+    let cfg = RunConfig {
+        steps: 60_000,
+        dt: 1e-3,
+        plan: Plan::None,
+        windows: vec![],
+        noise: None,
+        threshold: 1e-4,
+        trace: false,
+        steady_from: None,
+        eavesdropper: true,
+    };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));
     let mut loop_only = chaosmask::sim::engine::MaskedLoop::new(&model, false);
@@ -98,12 +117,17 @@ fn processes(c: &mut Criterion) {
     let mut g = c.benchmark_group("process");
     g.sample_size(10);
     g.bench_function("chaosmask synth designs/b747-rossler.toml", |b| {
-        b.iter(|| assert!(Command::new(bin).args(["synth", "-q", "designs/b747-rossler.toml"]).output().unwrap().status.success()))
+        b.iter(|| {
+            assert!(
+                Command::new(bin).args(["synth", "-q", "designs/b747-rossler.toml"]).output().unwrap().status.success()
+            )
+        })
     });
     g.measurement_time(Duration::from_secs(30));
     g.bench_function("chaosmask report designs/b747-rossler.toml", |b| {
         b.iter(|| {
-            let out = Command::new(bin).args(["report", "-q", "designs/b747-rossler.toml", "-o"]).arg(&dir).output().unwrap();
+            let out =
+                Command::new(bin).args(["report", "-q", "designs/b747-rossler.toml", "-o"]).arg(&dir).output().unwrap();
             assert!(out.status.success());
         })
     });

@@ -27,7 +27,10 @@ fn main() -> anyhow::Result<()> {
     let lmi = chaosmask::lmi::ObserverLmi::new(&coords.system, &coords.mask.phi, syn.form, syn.decay_rate, syn.eps);
     let lmi = if syn.given_gain { lmi.for_gain(&syn.outcome.gain.as_ref().expect("given gain").l) } else { lmi };
     let again = verify(&lmi, &cert.p, cert.n.as_ref(), syn.gamma)?;
-    println!("independent check: max eig(LMI) = {:.3e}, min eig(P) = {:.3e}, passed = {}", again.max_eig_lmi, again.min_eig_p, again.passed);
+    println!(
+        "independent check: max eig(LMI) = {:.3e}, min eig(P) = {:.3e}, passed = {}",
+        again.max_eig_lmi, again.min_eig_p, again.passed
+    );
     let gain = syn.outcome.gain.as_ref().expect("a feasible outcome has a gain");
     println!("||L||_2 = {:.4}, slowest observer pole {:.4}", gain.norm, gain.slowest_pole);
     for i in 0..gain.l.nrows() {

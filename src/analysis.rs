@@ -137,7 +137,11 @@ pub fn measure_box(design: &Design) -> Result<AttractorBox, AttractorError> {
 }
 
 /// Runs stages 1-4, unscaled and with `scaling` (when it is not the identity).
-pub fn analyze(design: &Design, scaling: Option<&Scaling>, settings: &AnalysisSettings) -> Result<Analysis, AnalysisError> {
+pub fn analyze(
+    design: &Design,
+    scaling: Option<&Scaling>,
+    settings: &AnalysisSettings,
+) -> Result<Analysis, AnalysisError> {
     let bx = measure_box(design)?;
     analyze_with_box(design, bx, scaling, settings)
 }
@@ -163,7 +167,11 @@ pub fn analyze_with_box(
                 ..sc.clone()
             };
             let sys = ExtendedSystem::new(&design.plant, &scale_mask(&base, &other));
-            let quick = UnobservabilitySettings { eising_tol: None, sweep_points: settings.unobservability.sweep_points, ..settings.unobservability };
+            let quick = UnobservabilitySettings {
+                eising_tol: None,
+                sweep_points: settings.unobservability.sweep_points,
+                ..settings.unobservability
+            };
             let other_u = distance_to_unobservability(sys.a_bar.as_ref(), sys.c_bar.as_ref(), &quick)?;
             (Some(scaled), Some(other_u))
         }

@@ -199,11 +199,7 @@ pub fn attractor_box(
     if let Some(i) = sigma.iter().position(|&s| s == 0.0) {
         return Err(AttractorError::ZeroBox { state: names.get(i).cloned().unwrap_or_else(|| format!("xi{}", i + 1)) });
     }
-    let convergence = sigma
-        .iter()
-        .zip(&sigma_half)
-        .map(|(s, h)| (s - h) / s)
-        .fold(0.0, f64::max);
+    let convergence = sigma.iter().zip(&sigma_half).map(|(s, h)| (s - h) / s).fold(0.0, f64::max);
     let converged = convergence <= CONVERGENCE_WARNING;
     let mut warnings = Vec::new();
     if !converged {

@@ -145,5 +145,12 @@ pub fn beta_search(
         .max_by(|(ia, a), (ib, b)| score(a).total_cmp(&score(b)).then(ib.cmp(ia)))
         .map(|(_, p)| p.clone())
         .expect("points is not empty");
-    Ok(BetaSearch { coordinate, mode, points: pts, beta: best.beta, margin: best.margin, seconds: started.elapsed().as_secs_f64() })
+    Ok(BetaSearch {
+        coordinate,
+        mode,
+        points: pts,
+        beta: best.beta,
+        margin: best.margin,
+        seconds: started.elapsed().as_secs_f64(),
+    })
 }

@@ -81,7 +81,12 @@ pub fn check_design(design: &Design) -> CheckResult {
     let out = &report.synthesis.outcome;
     let margin = report.synthesis.margin().margin;
     let gain_norm = out.gain.as_ref().map(|g| g.norm);
-    let mut details = vec![format!("LMI ({} form, {}): {}", report.synthesis.form.as_str(), report.synthesis.objective.as_str(), out.message)];
+    let mut details = vec![format!(
+        "LMI ({} form, {}): {}",
+        report.synthesis.form.as_str(),
+        report.synthesis.objective.as_str(),
+        out.message
+    )];
     let mut failures = Vec::new();
     match spec.expect {
         Expectation::Infeasible => {
@@ -118,7 +123,10 @@ pub fn check_design(design: &Design) -> CheckResult {
                 match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {
                     Ok(s) => {
                         let ok = s.no_attack.final_error < SIMULATED_DECAY * s.no_attack.initial_error;
-                        details.push(format!("simulate: error {:.3e} -> {:.3e}", s.no_attack.initial_error, s.no_attack.final_error));
+                        details.push(format!(
+                            "simulate: error {:.3e} -> {:.3e}",
+                            s.no_attack.initial_error, s.no_attack.final_error
+                        ));
                         if !ok {
                             failures.push(format!(
                                 "simulated estimation error does not fall below {SIMULATED_DECAY} of its start ({:.3e} -> {:.3e})",

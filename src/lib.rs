@@ -10,22 +10,22 @@
 //! and independent verification ([`lmi`]) -> gain export ([`export`]) -> simulator, attacks and
 //! detector ([`sim`]) -> report ([`report`]) and the CI gate ([`check`]).
 
-pub mod design;
-pub mod numerics;
-pub mod poly;
-pub mod system;
-pub mod attractor;
-pub mod lipschitz;
-pub mod scaling;
-pub mod unobservability;
 pub mod analysis;
-pub mod pipeline;
-pub mod serialize;
-pub mod lmi;
+pub mod attractor;
 pub mod beta_search;
-pub mod output;
-pub mod export;
-pub mod summary;
-pub mod sim;
-pub mod report;
 pub mod check;
+pub mod design;
+pub mod export;
+pub mod lipschitz;
+pub mod lmi;
+pub mod numerics;
+pub mod output;
+pub mod pipeline;
+pub mod poly;
+pub mod report;
+pub mod scaling;
+pub mod serialize;
+pub mod sim;
+pub mod summary;
+pub mod system;
+pub mod unobservability;

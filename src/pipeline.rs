@@ -38,9 +38,10 @@ pub fn scaled_analysis(
     let (scaling, search) = match &design.scaling {
         ScalingSpec::Search { coordinate, beta_min, beta_max, points, mode } => {
             progress.begin("beta search", *points as u64);
-            let s = beta_search(design, &bx, *coordinate, *beta_min, *beta_max, *points, *mode, &design.lmi, |_, _| {
-                progress.advance(1)
-            })?;
+            let s =
+                beta_search(design, &bx, *coordinate, *beta_min, *beta_max, *points, *mode, &design.lmi, |_, _| {
+                    progress.advance(1)
+                })?;
             (Some(Scaling::beta(nxi, *coordinate, s.beta, *mode)), Some(s))
         }
         spec => (Scaling::from_spec(spec, nxi), None),
@@ -73,7 +74,11 @@ pub struct OtherMode {
 }
 
 /// Runs analysis and synthesis (or the given-gain check).
-pub fn synth(design: &Design, settings: &AnalysisSettings, progress: &mut dyn Progress) -> Result<SynthReport, AnalysisError> {
+pub fn synth(
+    design: &Design,
+    settings: &AnalysisSettings,
+    progress: &mut dyn Progress,
+) -> Result<SynthReport, AnalysisError> {
     let (analysis, beta_search) = scaled_analysis(design, settings, progress)?;
     progress.begin("LMI synthesis and verification", 0);
     let coords = analysis.design_coordinates();
@@ -106,19 +111,30 @@ pub struct FullRun {
     pub tradeoff: Vec<crate::lmi::tradeoff::TradeoffRow>,
 }
 
-/// Runs the whole pipeline for the report.
-pub fn full(design: &Design, settings: &AnalysisSettings, sim: &crate::sim::SimOptions, progress: &mut dyn Progress) -> Result<FullRun, AnalysisError> {
+/// Runs the whole pipeline for the report: synthesis, then the simulation and the decay-rate
+/// trade-off side by side (they are independent).
+pub fn full(
+    design: &Design,
+    settings: &AnalysisSettings,
+    sim: &crate::sim::SimOptions,
+    progress: &mut dyn Progress,
+) -> Result<FullRun, AnalysisError> {
     let synth_report = synth(design, settings, progress)?;
-    let sim_result = crate::sim::simulate(design, &synth_report, sim, progress);
-    let tradeoff = if synth_report.synthesis.given_gain {
-        Vec::new()
-    } else {
-        progress.begin("decay-rate trade-off", 0);
-        crate::lmi::tradeoff::decay_tradeoff(
-            synth_report.analysis.design_coordinates(),
-            &design.lmi,
-            &crate::lmi::tradeoff::DEFAULT_ALPHAS,
-        )?
-    };
-    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff })
+    progress.begin("simulation and decay-rate trade-off", 0);
+    let (sim_result, tradeoff) = std::thread::scope(|s| {
+        let tradeoff = s.spawn(|| {
+            if synth_report.synthesis.given_gain {
+                Ok(Vec::new())
+            } else {
+                crate::lmi::tradeoff::decay_tradeoff(
+                    synth_report.analysis.design_coordinates(),
+                    &design.lmi,
+                    &crate::lmi::tradeoff::DEFAULT_ALPHAS,
+                )
+            }
+        });
+        let sim_result = crate::sim::simulate(design, &synth_report, sim, &mut Quiet);
+        (sim_result, tradeoff.join().expect("the trade-off worker panicked"))
+    });
+    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff? })
 }

@@ -60,9 +60,7 @@ pub fn scale_mask(mask: &MaskModel, scaling: &Scaling) -> MaskModel {
     let phi_linear = Mat::from_fn(n, n, |i, j| s[i] * mask.phi_linear[(i, j)] / s[j]);
     let lambda = match scaling.mode {
         ScalingMode::Mask => mask.lambda.clone(),
-        ScalingMode::Coordinates => {
-            Mat::from_fn(mask.lambda.nrows(), n, |i, j| mask.lambda[(i, j)] / s[j])
-        }
+        ScalingMode::Coordinates => Mat::from_fn(mask.lambda.nrows(), n, |i, j| mask.lambda[(i, j)] / s[j]),
     };
     MaskModel {
         phi_linear,

@@ -144,13 +144,7 @@ pub fn summarize(design: &Design) -> Result<DesignSummary, NoConvergence> {
         eig_a_bk,
         observability_rank: rank,
         observable: rank == sys.n(),
-        phi: design
-            .mask
-            .phi
-            .components()
-            .iter()
-            .map(|p| p.display(&design.mask.states).to_string())
-            .collect(),
+        phi: design.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
         sha256: design.source.sha256.clone(),
     })
 }

@@ -231,11 +231,7 @@ fn closed_form_for_a_multiple_of_the_identity() {
 #[test]
 fn unobservable_by_construction_gives_zero() {
     // An oscillator (eigenvalues +-j) that C does not see: delta_jw = delta_c = 0 (at w = 1).
-    let a = mat_from_rows(&[
-        vec![-1.0, 0.0, 0.0],
-        vec![0.0, 0.0, 1.0],
-        vec![0.0, -1.0, 0.0],
-    ]);
+    let a = mat_from_rows(&[vec![-1.0, 0.0, 0.0], vec![0.0, 0.0, 1.0], vec![0.0, -1.0, 0.0]]);
     let c = mat_from_rows(&[vec![1.0, 0.0, 0.0]]);
     for method in [Method::Hamiltonian, Method::BranchAndBound] {
         let d = delta_jw(a.as_ref(), c.as_ref(), 1e-8, method).unwrap();
@@ -277,7 +273,12 @@ fn brackets_contain_the_brute_force_minimum_on_random_pairs() {
         // Eising's distance is never larger than the paper's quantity, and is below a
         // brute-force grid over the complex plane.
         let e = eising_distance(a.as_ref(), c.as_ref(), 1e-5, brackets[0].upper).unwrap();
-        assert!(e.upper <= brackets[0].upper + 1e-12, "case {case}: delta_c {} > delta_jw {}", e.upper, brackets[0].upper);
+        assert!(
+            e.upper <= brackets[0].upper + 1e-12,
+            "case {case}: delta_c {} > delta_jw {}",
+            e.upper,
+            brackets[0].upper
+        );
         let r = w_max;
         let mut grid_min = f64::INFINITY;
         for i in 0..=60 {

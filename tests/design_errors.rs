@@ -76,30 +76,25 @@ fn non_finite_numbers_are_refused_with_their_position() {
 
 #[test]
 fn string_where_a_matrix_belongs() {
-    let text = mutate(
-        "Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]",
-        "Lambda = \"[[1,0,0],[0,2,1]]\"",
-    );
+    let text = mutate("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = \"[[1,0,0],[0,2,1]]\"");
     assert_refused(&text, "mask.Lambda", &["expected a matrix", "found a string"]);
 }
 
 #[test]
 fn empty_matrices_and_rows() {
-    let text = mutate(
-        "Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]",
-        "Lambda = []",
-    );
+    let text = mutate("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = []");
     assert_refused(&text, "mask.Lambda", &["empty matrix"]);
-    let text = mutate(
-        "Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]",
-        "Lambda = [[], []]",
-    );
+    let text = mutate("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = [[], []]");
     assert_refused(&text, "mask.Lambda", &["row 1 is empty"]);
 }
 
 #[test]
 fn unknown_keys_at_every_level() {
-    assert_refused(&mutate("name = \"b747-rossler\"", "name = \"b747-rossler\"\ncolour = 3"), "colour", &["unknown key"]);
+    assert_refused(
+        &mutate("name = \"b747-rossler\"", "name = \"b747-rossler\"\ncolour = 3"),
+        "colour",
+        &["unknown key"],
+    );
     assert_refused(&mutate("margin = 0.0", "margin = 0.0\nmargn = 1"), "attractor.margn", &["unknown key"]);
     assert_refused(&mutate("start = 30.0\nM = 0.5", "start = 30.0\nM = 0.5\nm = 1"), "attack[3].m", &["unknown key"]);
 }
@@ -130,10 +125,8 @@ fn time_steps_must_be_positive_and_fit_the_run() {
 
 #[test]
 fn beta_bounds_out_of_order() {
-    let text = mutate(
-        "beta = 100.0\ncoordinate = 3",
-        "search = { coordinate = 3, beta_min = 1000.0, beta_max = 10.0 }",
-    );
+    let text =
+        mutate("beta = 100.0\ncoordinate = 3", "search = { coordinate = 3, beta_min = 1000.0, beta_max = 10.0 }");
     assert_refused(&text, "scaling.search.beta_max", &["out of order"]);
 }
 

@@ -85,7 +85,12 @@ fn noisy_design_detects_the_replay_only_with_the_mask() {
     assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible);
     let s = simulate(&d, &r, &SimOptions { runs: Some(30), ..SimOptions::default() }, &mut Quiet).unwrap();
     let replay = s.detection.unwrap().replay.unwrap();
-    assert!(replay.masked.rate >= 0.9 && replay.unmasked.rate <= 0.2, "{} vs {}", replay.masked.rate, replay.unmasked.rate);
+    assert!(
+        replay.masked.rate >= 0.9 && replay.unmasked.rate <= 0.2,
+        "{} vs {}",
+        replay.masked.rate,
+        replay.unmasked.rate
+    );
 }
 
 fn check(args: &[&str]) -> (i32, String) {
@@ -110,7 +115,8 @@ fn check_passes_every_shipped_design() {
 #[test]
 fn check_exits_1_on_an_impossible_margin_and_2_on_a_broken_file() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
+    let text =
+        std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
     let strict = dir.path().join("strict.toml");
     std::fs::write(&strict, &text).unwrap();
     let (code, out) = check(&[strict.to_str().unwrap()]);
@@ -127,7 +133,8 @@ fn check_exits_1_on_an_impossible_margin_and_2_on_a_broken_file() {
 #[test]
 fn junit_output_is_well_formed() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
+    let text =
+        std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
     let strict = dir.path().join("strict & <odd>.toml");
     std::fs::write(&strict, &text).unwrap();
     let (code, xml) = check(&["--format", "junit", "designs/b747-rossler.toml", strict.to_str().unwrap()]);
@@ -144,7 +151,9 @@ fn junit_output_is_well_formed() {
 #[test]
 fn a_design_kept_infeasible_fails_check_once_it_becomes_feasible() {
     // expect = "infeasible" on the feasible reference: check must fail it.
-    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "expect = \"infeasible\"");
+    let text = std::fs::read_to_string("designs/b747-rossler.toml")
+        .unwrap()
+        .replace("min_margin = 1.0", "expect = \"infeasible\"");
     let d = parse_design(text.as_bytes(), Path::new("flip.toml")).unwrap();
     let r = chaosmask::check::check_design(&d);
     assert_eq!(r.verdict, chaosmask::check::Verdict::Fail);

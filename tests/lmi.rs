@@ -179,7 +179,12 @@ fn min_gain_beats_feasibility() {
 fn decay_rate_is_certified() {
     let (_, scaled) = reference();
     let alpha = 0.2;
-    let s = synthesize(scaled, &LmiSettings { decay_rate: alpha, ..settings(LmiForm::Structured, Objective::MinGain) }, None).unwrap();
+    let s = synthesize(
+        scaled,
+        &LmiSettings { decay_rate: alpha, ..settings(LmiForm::Structured, Objective::MinGain) },
+        None,
+    )
+    .unwrap();
     assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
     let g = s.outcome.gain.unwrap();
     // V' <= -2 alpha V implies every pole has real part <= -alpha.
@@ -202,7 +207,11 @@ fn given_gain_margin_matches_the_bounded_real_lemma() {
         let e_in = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
         let h = hinf_norm(lmi.a_tilde.as_ref(), e_out.as_ref(), e_in.as_ref(), 1e-10).unwrap();
         let exact = 1.0 / h.upper;
-        assert!((m.ell_max_verified / exact - 1.0).abs() < 1e-3, "{form:?}: SDP {} vs bounded-real {exact}", m.ell_max_verified);
+        assert!(
+            (m.ell_max_verified / exact - 1.0).abs() < 1e-3,
+            "{form:?}: SDP {} vs bounded-real {exact}",
+            m.ell_max_verified
+        );
         assert!(m.ell_max_verified <= 1.0 / h.lower * (1.0 + 1e-9), "a verified ell cannot exceed 1/||H||");
     }
 }

@@ -36,8 +36,8 @@
 //! Failing cases are printed with their input and are not persisted to disk.
 
 use chaosmask::design::{
-    self, DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_MATRIX_DIM, MAX_NAME_LENGTH,
-    MAX_NESTING, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design, sanitize_name,
+    self, DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_MATRIX_DIM, MAX_NAME_LENGTH, MAX_NESTING,
+    MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design, sanitize_name,
 };
 use chaosmask::poly::{self, MAX_DEGREE, MAX_DEPTH, MAX_LENGTH, MAX_TERMS, ParseError, Polynomial};
 use proptest::prelude::*;
@@ -72,14 +72,9 @@ const PHI_CASES: u32 = 8192;
 
 /// The proptest configuration: `default_cases` unless `CHAOSMASK_PROPTEST_CASES` is set.
 fn config(default_cases: u32) -> ProptestConfig {
-    let cases = std::env::var("CHAOSMASK_PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.trim().parse().ok())
-        .unwrap_or(default_cases);
-    ProptestConfig {
-        failure_persistence: None,
-        ..ProptestConfig::with_cases(cases)
-    }
+    let cases =
+        std::env::var("CHAOSMASK_PROPTEST_CASES").ok().and_then(|v| v.trim().parse().ok()).unwrap_or(default_cases);
+    ProptestConfig { failure_persistence: None, ..ProptestConfig::with_cases(cases) }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -113,14 +108,9 @@ fn assert_safe_component(s: &str) -> Result<(), TestCaseError> {
     prop_assert!(!s.contains('/') && !s.contains('\\'), "separator in {s:?}");
     prop_assert!(!s.contains(".."), "'..' in {s:?}");
     prop_assert!(!s.starts_with('.'), "hidden or relative name {s:?}");
+    prop_assert!(s.chars().count() <= 100, "{} chars in {s:?}", s.chars().count());
     prop_assert!(
-        s.chars().count() <= 100,
-        "{} chars in {s:?}",
-        s.chars().count()
-    );
-    prop_assert!(
-        s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.'),
+        s.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.'),
         "unexpected character in {s:?}"
     );
     Ok(())
@@ -129,9 +119,7 @@ fn assert_safe_component(s: &str) -> Result<(), TestCaseError> {
 /// Loads `bytes` as `fuzz.toml` and checks the outcome is a design or a clean error.
 fn check_design(bytes: &[u8]) -> Result<Result<design::Design, DesignError>, TestCaseError> {
     let started = Instant::now();
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        parse_design(bytes, Path::new("fuzz.toml"))
-    }));
+    let result = catch_unwind(AssertUnwindSafe(|| parse_design(bytes, Path::new("fuzz.toml"))));
     let elapsed = started.elapsed();
     let outcome = match result {
         Ok(outcome) => outcome,
@@ -143,11 +131,7 @@ fn check_design(bytes: &[u8]) -> Result<Result<design::Design, DesignError>, Tes
             )));
         }
     };
-    prop_assert!(
-        elapsed < TIME_LIMIT,
-        "parse_design took {elapsed:?} on input {}",
-        show(bytes)
-    );
+    prop_assert!(elapsed < TIME_LIMIT, "parse_design took {elapsed:?} on input {}", show(bytes));
     match &outcome {
         Ok(d) => assert_safe_component(&d.file_stem())?,
         Err(e) => {
@@ -158,11 +142,7 @@ fn check_design(bytes: &[u8]) -> Result<Result<design::Design, DesignError>, Tes
                 show(bytes)
             );
             if let DesignError::Invalid { key, reason, .. } = e {
-                prop_assert!(
-                    !key.is_empty(),
-                    "empty key path in {msg:?}; input {}",
-                    show(bytes)
-                );
+                prop_assert!(!key.is_empty(), "empty key path in {msg:?}; input {}", show(bytes));
                 prop_assert_eq!(e.key(), Some(key.as_str()));
                 prop_assert!(!reason.is_empty(), "empty reason in {msg:?}");
                 prop_assert!(
@@ -182,16 +162,10 @@ fn on_stack<T: Send + 'static>(
     stack: usize,
     f: impl FnOnce() -> Result<T, TestCaseError> + Send + 'static,
 ) -> Result<T, TestCaseError> {
-    let handle = std::thread::Builder::new()
-        .stack_size(stack)
-        .spawn(f)
-        .expect("spawn a thread");
+    let handle = std::thread::Builder::new().stack_size(stack).spawn(f).expect("spawn a thread");
     match handle.join() {
         Ok(r) => r,
-        Err(p) => Err(TestCaseError::fail(format!(
-            "thread panicked: {}",
-            panic_message(p.as_ref())
-        ))),
+        Err(p) => Err(TestCaseError::fail(format!("thread panicked: {}", panic_message(p.as_ref())))),
     }
 }
 
@@ -220,20 +194,11 @@ fn check_phi(src: &str) -> Result<Result<Polynomial, ParseError>, TestCaseError>
             )));
         }
     };
-    prop_assert!(
-        elapsed < TIME_LIMIT,
-        "poly::parse took {elapsed:?} on {}",
-        show(src.as_bytes())
-    );
+    prop_assert!(elapsed < TIME_LIMIT, "poly::parse took {elapsed:?} on {}", show(src.as_bytes()));
     match &outcome {
         Ok(p) => {
             prop_assert_eq!(p.nvars(), 3);
-            prop_assert!(
-                p.terms()
-                    .iter()
-                    .all(|t| t.coef.is_finite() && t.coef != 0.0),
-                "bad coefficient in {p:?}"
-            );
+            prop_assert!(p.terms().iter().all(|t| t.coef.is_finite() && t.coef != 0.0), "bad coefficient in {p:?}");
             prop_assert!(p.degree() <= MAX_DEGREE);
             prop_assert!(p.terms().len() <= MAX_TERMS);
         }
@@ -246,11 +211,7 @@ fn check_phi(src: &str) -> Result<Result<Polynomial, ParseError>, TestCaseError>
                 show(src.as_bytes())
             );
             prop_assert!(!e.message.is_empty());
-            prop_assert!(
-                !e.message.contains('\n') && e.message.len() <= 500,
-                "unclean message {:?}",
-                e.message
-            );
+            prop_assert!(!e.message.contains('\n') && e.message.len() <= 500, "unclean message {:?}", e.message);
         }
     }
     Ok(outcome)
@@ -475,10 +436,7 @@ const BYTES: &[&[u8]] = &[
 
 /// Bytes to insert, random or from [`BYTES`].
 fn inserted_bytes() -> impl Strategy<Value = Vec<u8>> {
-    prop_oneof![
-        prop::collection::vec(any::<u8>(), 1..8),
-        select(BYTES).prop_map(<[u8]>::to_vec)
-    ]
+    prop_oneof![prop::collection::vec(any::<u8>(), 1..8), select(BYTES).prop_map(<[u8]>::to_vec)]
 }
 
 #[derive(Clone, Debug)]
@@ -512,10 +470,9 @@ fn number_spans(text: &[u8]) -> Vec<(usize, usize)> {
     let mut i = 0;
     while i < text.len() {
         let c = text[i];
-        let prev_is_word = i > 0
-            && (text[i - 1].is_ascii_alphanumeric() || text[i - 1] == b'_' || text[i - 1] == b'.');
-        let starts = c.is_ascii_digit()
-            || ((c == b'-' || c == b'+') && text.get(i + 1).is_some_and(u8::is_ascii_digit));
+        let prev_is_word = i > 0 && (text[i - 1].is_ascii_alphanumeric() || text[i - 1] == b'_' || text[i - 1] == b'.');
+        let starts =
+            c.is_ascii_digit() || ((c == b'-' || c == b'+') && text.get(i + 1).is_some_and(u8::is_ascii_digit));
         if starts && !prev_is_word {
             let mut j = i + 1;
             while j < text.len() && (text[j].is_ascii_digit() || b".eE+-_".contains(&text[j])) {
@@ -531,8 +488,7 @@ fn number_spans(text: &[u8]) -> Vec<(usize, usize)> {
 }
 
 fn apply(text: &mut Vec<u8>, edit: &Edit) {
-    let lines =
-        |t: &[u8]| -> Vec<Vec<u8>> { t.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect() };
+    let lines = |t: &[u8]| -> Vec<Vec<u8>> { t.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect() };
     let join = |ls: Vec<Vec<u8>>| -> Vec<u8> { ls.join(&b'\n') };
     match edit {
         Edit::Truncate(i) => {
@@ -660,33 +616,13 @@ fn value_at<'a>(v: &'a mut Value, path: &[Seg]) -> Option<&'a mut Value> {
 }
 
 fn key_name() -> impl Strategy<Value = String> {
-    prop_oneof![
-        select(KEYS).prop_map(|k| k.trim_matches(|c| c == '"' || c == '\'').to_string()),
-        "\\PC{0,12}",
-    ]
+    prop_oneof![select(KEYS).prop_map(|k| k.trim_matches(|c| c == '"' || c == '\'').to_string()), "\\PC{0,12}",]
 }
 
 fn leaf_value() -> impl Strategy<Value = Value> {
     prop_oneof![
         any::<i64>().prop_map(Value::Integer),
-        select(
-            &[
-                0i64,
-                1,
-                -1,
-                2,
-                3,
-                13,
-                200,
-                201,
-                256,
-                257,
-                100_000,
-                i64::MAX,
-                i64::MIN
-            ][..]
-        )
-        .prop_map(Value::Integer),
+        select(&[0i64, 1, -1, 2, 3, 13, 200, 201, 256, 257, 100_000, i64::MAX, i64::MIN][..]).prop_map(Value::Integer),
         any::<f64>().prop_map(Value::Float),
         select(
             &[
@@ -754,25 +690,17 @@ fn leaf_value() -> impl Strategy<Value = Value> {
 
 /// A matrix-shaped value (array of rows of numbers), possibly ragged.
 fn matrix_value() -> impl Strategy<Value = Value> {
-    (
-        1usize..7,
-        0usize..7,
-        any::<bool>(),
-        prop::collection::vec(-10.0f64..10.0, 49),
-    )
-        .prop_map(|(rows, cols, ragged, vals)| {
+    (1usize..7, 0usize..7, any::<bool>(), prop::collection::vec(-10.0f64..10.0, 49)).prop_map(
+        |(rows, cols, ragged, vals)| {
             let rows: Vec<Value> = (0..rows)
                 .map(|i| {
                     let c = if ragged && i == 1 { cols + 1 } else { cols };
-                    Value::Array(
-                        (0..c)
-                            .map(|j| Value::Float(vals[(i * 7 + j) % 49]))
-                            .collect(),
-                    )
+                    Value::Array((0..c).map(|j| Value::Float(vals[(i * 7 + j) % 49])).collect())
                 })
                 .collect();
             Value::Array(rows)
-        })
+        },
+    )
 }
 
 fn any_value() -> impl Strategy<Value = Value> {
@@ -805,11 +733,7 @@ fn change() -> impl Strategy<Value = Change> {
 }
 
 fn reference_value() -> Value {
-    Value::Table(
-        REFERENCE
-            .parse::<toml::Table>()
-            .expect("the reference design is TOML"),
-    )
+    Value::Table(REFERENCE.parse::<toml::Table>().expect("the reference design is TOML"))
 }
 
 fn apply_change(doc: &mut Value, c: &Change) {
@@ -853,9 +777,7 @@ fn apply_change(doc: &mut Value, c: &Change) {
 #[test]
 fn reference_design_round_trips_through_the_toml_serialiser() {
     // The structured property below relies on this: an unchanged document still loads.
-    let Value::Table(t) = reference_value() else {
-        unreachable!()
-    };
+    let Value::Table(t) = reference_value() else { unreachable!() };
     let text = toml::to_string(&t).unwrap();
     let d = parse_design(text.as_bytes(), Path::new("fuzz.toml")).unwrap();
     assert_eq!(d.attacks.len(), 3);
@@ -996,10 +918,7 @@ enum Expr {
 }
 
 fn expr_tree() -> impl Strategy<Value = Expr> {
-    let num = prop_oneof![
-        0.0f64..10.0,
-        select(&[0.0, 1.0, 2.0, 0.5, 0.25, 1e-3, 3.0, 7.0][..])
-    ];
+    let num = prop_oneof![0.0f64..10.0, select(&[0.0, 1.0, 2.0, 0.5, 0.25, 1e-3, 3.0, 7.0][..])];
     let leaf = prop_oneof![num.prop_map(Expr::Num), (0usize..3).prop_map(Expr::Var)];
     leaf.prop_recursive(4, 40, 2, |inner| {
         let divisor = prop_oneof![0.1f64..10.0, select(&[1.0, 2.0, 4.0, 0.5, 3.0][..])];
@@ -1064,11 +983,7 @@ fn prec(e: &Expr) -> u8 {
 }
 
 fn number(v: f64, exp_form: bool) -> String {
-    if exp_form {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
+    if exp_form { format!("{v:e}") } else { format!("{v}") }
 }
 
 /// Prints `e` in the parser's syntax, parenthesised where precedence requires.
@@ -1186,11 +1101,7 @@ fn nested(shape: Nest, d: usize) -> (String, usize, bool) {
         Nest::Parens => (format!("{}xi1{}", "(".repeat(d), ")".repeat(d)), d, true),
         Nest::Minus => (format!("{}xi1", "-".repeat(d)), d, true),
         Nest::Plus => (format!("{}xi2", "+".repeat(d)), d, true),
-        Nest::MinusParens => (
-            format!("{}xi3{}", "-(".repeat(d), ")".repeat(d)),
-            2 * d,
-            true,
-        ),
+        Nest::MinusParens => (format!("{}xi3{}", "-(".repeat(d), ")".repeat(d)), 2 * d, true),
         Nest::PowParens => (format!("{}xi1{}", "(".repeat(d), ")^1".repeat(d)), d, true),
         Nest::Unclosed => (format!("{}xi1", "(".repeat(d)), d, d == 0),
     }
@@ -1350,11 +1261,7 @@ proptest! {
 
 /// The reference design with `from` (which must occur exactly once) replaced by `to`.
 fn mutate(from: &str, to: &str) -> String {
-    assert_eq!(
-        REFERENCE.matches(from).count(),
-        1,
-        "pattern {from:?} must be unique"
-    );
+    assert_eq!(REFERENCE.matches(from).count(), 1, "pattern {from:?} must be unique");
     REFERENCE.replace(from, to)
 }
 
@@ -1397,12 +1304,7 @@ fn assert_refused(text: &str, key: &str, fragments: &[&str]) {
 #[track_caller]
 fn assert_syntax(text: &str, fragments: &[&str]) {
     match load(text) {
-        Err(DesignError::Syntax {
-            message,
-            line: Some(_),
-            column: Some(_),
-            ..
-        }) => {
+        Err(DesignError::Syntax { message, line: Some(_), column: Some(_), .. }) => {
             for f in fragments {
                 assert!(message.contains(f), "message {message:?} lacks {f:?}");
             }
@@ -1427,15 +1329,8 @@ fn design_of_size(nx: usize, nxi: usize) -> String {
     let c = matrix(2, nx, |i, j| if i == j % 2 { 1.0 } else { 0.0 });
     let states: Vec<String> = (1..=nxi).map(|i| format!("\"s{i}\"")).collect();
     let phi_lin = matrix(nxi, nxi, |i, j| if i == j { -0.5 } else { 0.0 });
-    let phi: Vec<String> = (0..nxi)
-        .map(|i| {
-            if i == 0 {
-                "\"-0.5*s1^2\"".to_string()
-            } else {
-                "\"0\"".to_string()
-            }
-        })
-        .collect();
+    let phi: Vec<String> =
+        (0..nxi).map(|i| if i == 0 { "\"-0.5*s1^2\"".to_string() } else { "\"0\"".to_string() }).collect();
     let lambda = matrix(2, nxi, |i, j| if i == j % 2 { 1.0 } else { 0.0 });
     let xi0 = format!("[{}]", vec!["0.1"; nxi].join(", "));
     format!(
@@ -1466,32 +1361,15 @@ fn matrix_of_300_by_300_is_refused() {
         "A = [\n  [-0.5717,  0.0,     1.005,  -0.0006],\n  [ 0.0,     0.0,     1.0,     0.0   ],\n  [-0.1049,  0.0,    -0.6803,  0.0002],\n  [-4.6726, -9.7942, -0.1463, -0.0062],\n]",
         &format!("A = {big}"),
     );
-    assert_refused(
-        &text,
-        "plant.A",
-        &["300 rows exceed the supported maximum of 256"],
-    );
+    assert_refused(&text, "plant.A", &["300 rows exceed the supported maximum of 256"]);
     assert!(started.elapsed() < TIME_LIMIT);
     // One row of 300 entries, a vector of 300 entries, 257 states.
     let wide = matrix(2, 300, |_, _| 1.0);
-    let text = mutate(
-        "C = [\n  [1.0, 0.0, 0.0, 1.0],\n  [0.0, 0.0, 1.0, 1.0],\n]",
-        &format!("C = {wide}"),
-    );
-    assert_refused(
-        &text,
-        "plant.C",
-        &["row 1 has 300 entries, more than the supported maximum of 256"],
-    );
+    let text = mutate("C = [\n  [1.0, 0.0, 0.0, 1.0],\n  [0.0, 0.0, 1.0, 1.0],\n]", &format!("C = {wide}"));
+    assert_refused(&text, "plant.C", &["row 1 has 300 entries, more than the supported maximum of 256"]);
     let long = format!("[{}]", vec!["0.0"; 300].join(", "));
-    assert_refused(
-        &with_value("plant", "x0", &long),
-        "plant.x0",
-        &["300 entries exceed the supported maximum of 256"],
-    );
-    let states: Vec<String> = (1..=MAX_MATRIX_DIM + 1)
-        .map(|i| format!("\"s{i}\""))
-        .collect();
+    assert_refused(&with_value("plant", "x0", &long), "plant.x0", &["300 entries exceed the supported maximum of 256"]);
+    let states: Vec<String> = (1..=MAX_MATRIX_DIM + 1).map(|i| format!("\"s{i}\"")).collect();
     let text = with_value("mask", "states", &format!("[{}]", states.join(", ")));
     assert_refused(&text, "mask.states", &["more than 256 states"]);
 }
@@ -1506,34 +1384,19 @@ fn long_state_names_are_refused() {
 #[test]
 fn attractor_span_and_step_count_are_bounded() {
     let set = |transient: &str, horizon: &str| {
-        with_value("attractor", "transient", transient).replacen(
-            "horizon = 2000.0",
-            &format!("horizon = {horizon}"),
-            1,
-        )
+        with_value("attractor", "transient", transient).replacen("horizon = 2000.0", &format!("horizon = {horizon}"), 1)
     };
-    assert_refused(
-        &set("100.0", "2e6"),
-        "attractor.horizon",
-        &["exceeds the supported maximum of 1000000 s"],
-    );
+    assert_refused(&set("100.0", "2e6"), "attractor.horizon", &["exceeds the supported maximum of 1000000 s"]);
     assert_eq!(MAX_ATTRACTOR_SPAN, 1e6);
     // Steps of at most horizon / 100: 1e5 / 0.01 = 1e7 steps is supported, 5e7 is not.
     load(&set("1e5", "1.0")).expect("1e7 attractor steps are supported");
     assert_refused(
         &set("5e5", "1.0"),
         "attractor.horizon",
-        &[
-            "needs at least 5.000e7 steps",
-            "more than the supported maximum of 2e7",
-        ],
+        &["needs at least 5.000e7 steps", "more than the supported maximum of 2e7"],
     );
     // A tiny horizon caps the step at 1e-6 s.
-    assert_refused(
-        &set("100.0", "1e-9"),
-        "attractor.horizon",
-        &["needs at least 1.000e8 steps"],
-    );
+    assert_refused(&set("100.0", "1e-9"), "attractor.horizon", &["needs at least 1.000e8 steps"]);
     assert_eq!(MAX_ATTRACTOR_STEPS, 2e7);
 }
 
@@ -1544,16 +1407,8 @@ fn simulation_step_count_is_bounded() {
     };
     // 19531.25 / 2^-10 is exactly 2e7.
     load(&set("19531.25", "0.0009765625")).expect("exactly MAX_SIM_STEPS steps are supported");
-    assert_refused(
-        &set("1e5", "1e-3"),
-        "simulation.dt",
-        &["1.000e8 steps exceeds the supported maximum of 2e7"],
-    );
-    assert_refused(
-        &set("60.0", "5e-324"),
-        "simulation.dt",
-        &["exceeds the supported maximum"],
-    );
+    assert_refused(&set("1e5", "1e-3"), "simulation.dt", &["1.000e8 steps exceeds the supported maximum of 2e7"]);
+    assert_refused(&set("60.0", "5e-324"), "simulation.dt", &["exceeds the supported maximum"]);
     assert_eq!(MAX_SIM_STEPS, 2e7);
 }
 
@@ -1565,14 +1420,7 @@ fn replay_recording_is_bounded() {
         "start = 6000.0\nduration = 5000.0",
         1,
     );
-    assert_refused(
-        &text,
-        "attack[2].duration",
-        &[
-            "1.000e7 stored values",
-            "more than the supported maximum of 4e6",
-        ],
-    );
+    assert_refused(&text, "attack[2].duration", &["1.000e7 stored values", "more than the supported maximum of 4e6"]);
     let text = with_value("simulation", "t_end", "1e4").replacen(
         "start = 40.0\nduration = 10.0",
         "start = 6000.0\nduration = 1000.0",
@@ -1587,24 +1435,12 @@ fn beta_bounds_are_enforced() {
     let beta = |v: &str| mutate("beta = 100.0", &format!("beta = {v}"));
     load(&beta("1e8")).expect("beta = 1e8 is supported");
     load(&beta("1e-8")).expect("beta = 1e-8 is supported");
-    assert_refused(
-        &beta("1e9"),
-        "scaling.beta",
-        &["outside the supported range [1e-8, 1e8]"],
-    );
-    assert_refused(
-        &beta("1e-9"),
-        "scaling.beta",
-        &["outside the supported range"],
-    );
+    assert_refused(&beta("1e9"), "scaling.beta", &["outside the supported range [1e-8, 1e8]"]);
+    assert_refused(&beta("1e-9"), "scaling.beta", &["outside the supported range"]);
     assert_refused(&beta("0.0"), "scaling.beta", &["must be positive"]);
     assert_refused(&beta("-0.0"), "scaling.beta", &["must be positive"]);
     assert_refused(&beta("nan"), "scaling.beta", &["not a finite number"]);
-    assert_refused(
-        &beta("1e308"),
-        "scaling.beta",
-        &["outside the supported range"],
-    );
+    assert_refused(&beta("1e308"), "scaling.beta", &["outside the supported range"]);
     let search = |lo: &str, hi: &str, points: &str| {
         mutate(
             "beta = 100.0\ncoordinate = 3",
@@ -1612,31 +1448,11 @@ fn beta_bounds_are_enforced() {
         )
     };
     load(&search("1e-8", "1e8", "")).expect("the widest search is supported");
-    assert_refused(
-        &search("1e-9", "10.0", ""),
-        "scaling.search.beta_max",
-        &["must lie in [1e-8, 1e8]"],
-    );
-    assert_refused(
-        &search("1.0", "1e9", ""),
-        "scaling.search.beta_max",
-        &["must lie in [1e-8, 1e8]"],
-    );
-    assert_refused(
-        &search("10.0", "1.0", ""),
-        "scaling.search.beta_max",
-        &["out of order"],
-    );
-    assert_refused(
-        &search("1.0", "10.0", ", points = 2"),
-        "scaling.search.points",
-        &["between 3 and 200"],
-    );
-    assert_refused(
-        &search("1.0", "10.0", ", points = 201"),
-        "scaling.search.points",
-        &["between 3 and 200"],
-    );
+    assert_refused(&search("1e-9", "10.0", ""), "scaling.search.beta_max", &["must lie in [1e-8, 1e8]"]);
+    assert_refused(&search("1.0", "1e9", ""), "scaling.search.beta_max", &["must lie in [1e-8, 1e8]"]);
+    assert_refused(&search("10.0", "1.0", ""), "scaling.search.beta_max", &["out of order"]);
+    assert_refused(&search("1.0", "10.0", ", points = 2"), "scaling.search.points", &["between 3 and 200"]);
+    assert_refused(&search("1.0", "10.0", ", points = 201"), "scaling.search.points", &["between 3 and 200"]);
 }
 
 #[test]
@@ -1650,16 +1466,8 @@ fn file_nesting_is_bounded_before_the_toml_parser_runs() {
     }
     let cases = vec![
         format!("{REFERENCE}\nzz = {v}\n"),
-        format!(
-            "{REFERENCE}\nzz = {}1{}\n",
-            "[".repeat(100_000),
-            "]".repeat(100_000)
-        ),
-        format!(
-            "{REFERENCE}\nzz = {}1{}\n",
-            "{ a = ".repeat(5000),
-            " }".repeat(5000)
-        ),
+        format!("{REFERENCE}\nzz = {}1{}\n", "[".repeat(100_000), "]".repeat(100_000)),
+        format!("{REFERENCE}\nzz = {}1{}\n", "{ a = ".repeat(5000), " }".repeat(5000)),
         format!("{REFERENCE}\n[{}]\n", vec!["a"; 5000].join(".")),
         format!("{REFERENCE}\n{} = 1\n", vec!["a"; 5000].join(".")),
         format!("{REFERENCE}\n[[{}]]\n", vec!["a"; 20].join(".")),
@@ -1674,10 +1482,7 @@ fn file_nesting_is_bounded_before_the_toml_parser_runs() {
         .unwrap();
         let msg = outcome.expect_err("too deep");
         assert!(msg.starts_with("limits.toml: "), "{msg}");
-        assert!(
-            msg.contains(&format!("deeper than {MAX_NESTING} levels")),
-            "{msg}"
-        );
+        assert!(msg.contains(&format!("deeper than {MAX_NESTING} levels")), "{msg}");
     }
     // Strings and comments do not count, and moderate nesting is left to the key checks.
     let text = format!(
@@ -1687,54 +1492,33 @@ fn file_nesting_is_bounded_before_the_toml_parser_runs() {
         "[".repeat(10),
         "]".repeat(10)
     );
-    assert_refused(
-        &text,
-        &format!("check.\"{}...\"", "[".repeat(32)),
-        &["unknown key"],
-    );
-    assert_syntax(
-        &format!("{REFERENCE}\nzz = {}\n", "{ a = ".repeat(40)),
-        &["deeper than 32 levels", "line "],
-    );
+    assert_refused(&text, &format!("check.\"{}...\"", "[".repeat(32)), &["unknown key"]);
+    assert_syntax(&format!("{REFERENCE}\nzz = {}\n", "{ a = ".repeat(40)), &["deeper than 32 levels", "line "]);
 }
 
 #[test]
 fn keys_that_are_not_bare_are_quoted_in_the_key_path() {
-    assert_refused(
-        &format!("\"\" = 1\n{REFERENCE}"),
-        "\"\"",
-        &["limits.toml: \"\": unknown key"],
-    );
+    assert_refused(&format!("\"\" = 1\n{REFERENCE}"), "\"\"", &["limits.toml: \"\": unknown key"]);
     assert_refused(
         &mutate("min_margin = 1.0", "min_margin = 1.0\n\"a.b\\nc\" = 1"),
         "check.\"a.b\\nc\"",
         &["unknown key"],
     );
     let long = "k".repeat(1000);
-    let e = load(&mutate(
-        "min_margin = 1.0",
-        &format!("min_margin = 1.0\n{long} = 1"),
-    ))
-    .unwrap_err();
+    let e = load(&mutate("min_margin = 1.0", &format!("min_margin = 1.0\n{long} = 1"))).unwrap_err();
     assert!(e.to_string().len() < 200, "{e}");
 }
 
 #[test]
 fn hostile_strings_are_shortened_in_messages() {
-    let text = mutate(
-        "mode = \"mask\"",
-        &format!("mode = \"{}\\n\"", "m".repeat(100_000)),
-    );
+    let text = mutate("mode = \"mask\"", &format!("mode = \"{}\\n\"", "m".repeat(100_000)));
     let e = load(&text).unwrap_err();
     let msg = e.to_string();
     assert_eq!(e.key(), Some("scaling.mode"));
     assert!(msg.len() < 300 && !msg.contains('\n'), "{msg}");
     let text = mutate("\"-0.5*xi2^2\"", "\"-0.5*xi2^2\\n+ y\"");
     let msg = load(&text).unwrap_err().to_string();
-    assert!(
-        !msg.contains('\n') && msg.contains("unexpected character '\\n'"),
-        "{msg}"
-    );
+    assert!(!msg.contains('\n') && msg.contains("unexpected character '\\n'"), "{msg}");
 }
 
 fn parse3(src: &str) -> Result<Polynomial, ParseError> {
@@ -1749,57 +1533,17 @@ fn expression_length_depth_and_degree_bounds_are_exact() {
     assert_eq!(e.column, MAX_LENGTH + 1);
     let deep = |d: usize| format!("{}xi1{}", "(".repeat(d), ")".repeat(d));
     assert!(parse3(&deep(MAX_DEPTH)).is_ok());
-    assert!(
-        parse3(&deep(MAX_DEPTH + 1))
-            .unwrap_err()
-            .message
-            .contains("nesting deeper than 64")
-    );
+    assert!(parse3(&deep(MAX_DEPTH + 1)).unwrap_err().message.contains("nesting deeper than 64"));
     assert!(parse3(&format!("{}xi1", "-".repeat(MAX_DEPTH))).is_ok());
     assert!(parse3(&format!("{}xi1", "-".repeat(MAX_DEPTH + 1))).is_err());
     assert_eq!(parse3("xi1^16").unwrap().degree(), MAX_DEGREE);
-    assert!(
-        parse3("xi1^17")
-            .unwrap_err()
-            .message
-            .contains("exceeds the limit of 16")
-    );
-    assert!(
-        parse3("(xi1^4)^5")
-            .unwrap_err()
-            .message
-            .contains("degree exceeds")
-    );
-    assert!(
-        parse3("xi1^8*xi2^9")
-            .unwrap_err()
-            .message
-            .contains("degree exceeds")
-    );
-    assert!(
-        parse3("xi1^99999999999999999999")
-            .unwrap_err()
-            .message
-            .contains("exceeds the limit")
-    );
-    assert!(
-        parse3("1e308*1e308*xi1")
-            .unwrap_err()
-            .message
-            .contains("overflows")
-    );
-    assert!(
-        parse3("xi1/1e-320")
-            .unwrap_err()
-            .message
-            .contains("overflows")
-    );
-    assert!(
-        parse3("1e308*xi1 + 1e308*xi1")
-            .unwrap_err()
-            .message
-            .contains("overflows")
-    );
+    assert!(parse3("xi1^17").unwrap_err().message.contains("exceeds the limit of 16"));
+    assert!(parse3("(xi1^4)^5").unwrap_err().message.contains("degree exceeds"));
+    assert!(parse3("xi1^8*xi2^9").unwrap_err().message.contains("degree exceeds"));
+    assert!(parse3("xi1^99999999999999999999").unwrap_err().message.contains("exceeds the limit"));
+    assert!(parse3("1e308*1e308*xi1").unwrap_err().message.contains("overflows"));
+    assert!(parse3("xi1/1e-320").unwrap_err().message.contains("overflows"));
+    assert!(parse3("1e308*xi1 + 1e308*xi1").unwrap_err().message.contains("overflows"));
 }
 
 /// `(a1 + .. + a8)^7` (3432 terms, 24024 monomial products) followed by this many `*1` (3432
@@ -1815,10 +1559,7 @@ fn expression_term_count_is_bounded() {
     // (a1 + .. + a8 + 1)^8 has C(16, 8) = 12870 terms.
     let src = format!("({} + 1)^8", names(8).join(" + "));
     let e = poly::parse(&src, &names(8)).unwrap_err();
-    assert!(
-        e.message.contains(&format!("more than {MAX_TERMS} terms")),
-        "{e}"
-    );
+    assert!(e.message.contains(&format!("more than {MAX_TERMS} terms")), "{e}");
     // (a1 + .. + a8)^7 has C(14, 7) = 3432 terms and is accepted.
     let p = poly::parse(&format!("({})^7", names(8).join("+")), &names(8)).unwrap();
     assert_eq!(p.terms().len(), 3432);
@@ -1837,25 +1578,15 @@ fn expensive_expansions_are_refused_quickly() {
         format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "*1".repeat(1900)),
         format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "/1".repeat(1900)),
         format!("{}(a1+a2+a3+a4+a5+a6+a7+a8)^7", "-".repeat(MAX_DEPTH - 1)),
-        format!(
-            "(a1+a2+a3+a4+a5+a6+a7+a8)^7{}",
-            "*1".repeat(EXPENSIVE_TAIL + 1)
-        ),
+        format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "*1".repeat(EXPENSIVE_TAIL + 1)),
     ];
     for src in &cases {
         assert!(src.len() <= MAX_LENGTH);
         let started = Instant::now();
         let e = poly::parse(src, &n64).unwrap_err();
         let elapsed = started.elapsed();
-        assert!(
-            elapsed < Duration::from_secs(1),
-            "{elapsed:?} for {:?}: {e}",
-            &src[..60]
-        );
-        assert!(
-            e.message.contains("terms") || e.message.contains("too expensive"),
-            "{e}"
-        );
+        assert!(elapsed < Duration::from_secs(1), "{elapsed:?} for {:?}: {e}", &src[..60]);
+        assert!(e.message.contains("terms") || e.message.contains("too expensive"), "{e}");
     }
     // Sums cost linear work, and the most expensive accepted expressions are still fast.
     let accepted = [
@@ -1867,11 +1598,7 @@ fn expensive_expansions_are_refused_quickly() {
         let started = Instant::now();
         let p = poly::parse(src, &n64).unwrap();
         let elapsed = started.elapsed();
-        assert!(
-            elapsed < Duration::from_secs(1),
-            "{elapsed:?} for {:?}",
-            &src[..60]
-        );
+        assert!(elapsed < Duration::from_secs(1), "{elapsed:?} for {:?}", &src[..60]);
         assert!(p.terms().len() >= 3432);
     }
     // A long sum written out by hand is accepted.
@@ -1892,10 +1619,7 @@ fn worst_case_design_load_time_is_bounded() {
     // 199 mask states each with the most expensive accepted kind of expression.
     let nxi = MAX_STATES - 1;
     let mut text = design_of_size(1, nxi);
-    let expensive = format!(
-        "\"(s1+s2+s3+s4+s5+s6+s7+s8)^7{}\"",
-        "*1".repeat(EXPENSIVE_TAIL)
-    );
+    let expensive = format!("\"(s1+s2+s3+s4+s5+s6+s7+s8)^7{}\"", "*1".repeat(EXPENSIVE_TAIL));
     let phi: Vec<String> = (0..nxi).map(|_| expensive.clone()).collect();
     let start = text.find("phi = [").unwrap();
     let end = start + text[start..].find('\n').unwrap();
@@ -1903,9 +1627,6 @@ fn worst_case_design_load_time_is_bounded() {
     let started = Instant::now();
     let outcome = load(&text);
     let elapsed = started.elapsed();
-    eprintln!(
-        "worst-case design: {:?} in {elapsed:?}",
-        outcome.as_ref().map(|_| ()).map_err(|e| e.to_string())
-    );
+    eprintln!("worst-case design: {:?} in {elapsed:?}", outcome.as_ref().map(|_| ()).map_err(|e| e.to_string()));
     assert!(elapsed < Duration::from_secs(60), "{elapsed:?}");
 }

@@ -11,7 +11,8 @@ use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
 
-const FIGURES: [&str; 7] = ["attractor.svg", "distance.svg", "no_attack.svg", "eavesdrop.svg", "replay.svg", "fdi.svg", "visibility.svg"];
+const FIGURES: [&str; 7] =
+    ["attractor.svg", "distance.svg", "no_attack.svg", "eavesdrop.svg", "replay.svg", "fdi.svg", "visibility.svg"];
 
 /// A minimal XML well-formedness check: balanced, properly nested elements with quoted
 /// attributes, one root element named `svg`.
@@ -88,7 +89,10 @@ fn expected_numbers() -> Vec<(String, String)> {
         ("ell unscaled".into(), fmt_num(a.unscaled.lipschitz.upper)),
         ("ell scaled".into(), fmt_num(a.scaled.as_ref().unwrap().lipschitz.upper)),
         ("delta lower".into(), chaosmask::report::fmt_precise(a.unscaled.unobservability.delta_jw.lower)),
-        ("delta scaled upper".into(), chaosmask::report::fmt_precise(a.scaled.as_ref().unwrap().unobservability.delta_jw.upper)),
+        (
+            "delta scaled upper".into(),
+            chaosmask::report::fmt_precise(a.scaled.as_ref().unwrap().unobservability.delta_jw.upper),
+        ),
         ("margin".into(), fmt_num(s.margin().margin)),
         ("ell_max".into(), fmt_num(s.margin().ell_max_verified)),
         ("||L||".into(), fmt_num(g.norm)),
@@ -130,7 +134,8 @@ fn report_regenerates_with_valid_figures_and_the_librarys_numbers() {
         assert!(md.contains(&format!("]({f})")), "report.md does not show {f}");
     }
     // gains.json carries exactly the library's gain.
-    let gains: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("gains.json")).unwrap()).unwrap();
+    let gains: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("gains.json")).unwrap()).unwrap();
     let g = reference().synth.synthesis.outcome.gain.as_ref().unwrap();
     for i in 0..g.l.nrows() {
         for j in 0..g.l.ncols() {
@@ -146,7 +151,10 @@ fn committed_report_is_current() {
     let dir = Path::new("reports/b747-rossler");
     let md = std::fs::read_to_string(dir.join("report.md")).expect("reports/b747-rossler/report.md is committed");
     for (what, num) in expected_numbers() {
-        assert!(md.contains(&num), "the committed report is stale: it lacks {what} = {num}; regenerate it with `cargo run --release -- report designs/b747-rossler.toml`");
+        assert!(
+            md.contains(&num),
+            "the committed report is stale: it lacks {what} = {num}; regenerate it with `cargo run --release -- report designs/b747-rossler.toml`"
+        );
     }
     for f in FIGURES {
         well_formed_svg(&std::fs::read_to_string(dir.join(f)).unwrap()).unwrap_or_else(|e| panic!("{f}: {e}"));

@@ -50,7 +50,9 @@ fn random_design(rng: &mut ChaCha8Rng) -> String {
     let mat = |rng: &mut ChaCha8Rng, r: usize, c: usize, diag: f64| -> String {
         let rows: Vec<String> = (0..r)
             .map(|i| {
-                let cells: Vec<String> = (0..c).map(|j| format!("{:e}", rng.random_range(-1.0..1.0) - if i == j { diag } else { 0.0 })).collect();
+                let cells: Vec<String> = (0..c)
+                    .map(|j| format!("{:e}", rng.random_range(-1.0..1.0) - if i == j { diag } else { 0.0 }))
+                    .collect();
                 format!("[{}]", cells.join(", "))
             })
             .collect();
@@ -94,11 +96,23 @@ fn random_systems_are_sound_structured_dominates_and_feasible_gains_converge() {
         let r = synth(&d, &AnalysisSettings::for_synthesis(), &mut Quiet).unwrap();
         let co = r.analysis.design_coordinates();
         assert_sound(&r.synthesis, co, &format!("case {case}"));
-        let (st, pa) = (r.synthesis.margin_of(LmiForm::Structured).unwrap(), r.synthesis.margin_of(LmiForm::Paper).unwrap());
-        assert!(st.ell_max_verified >= pa.ell_max_verified * (1.0 - 1e-6), "case {case}: structured {} < paper {}", st.ell_max_verified, pa.ell_max_verified);
+        let (st, pa) =
+            (r.synthesis.margin_of(LmiForm::Structured).unwrap(), r.synthesis.margin_of(LmiForm::Paper).unwrap());
+        assert!(
+            st.ell_max_verified >= pa.ell_max_verified * (1.0 - 1e-6),
+            "case {case}: structured {} < paper {}",
+            st.ell_max_verified,
+            pa.ell_max_verified
+        );
         if r.synthesis.outcome.status == LmiStatus::Feasible {
             feasible += 1;
-            let s = simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() }, &mut Quiet).unwrap();
+            let s = simulate(
+                &d,
+                &r,
+                &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() },
+                &mut Quiet,
+            )
+            .unwrap();
             assert!(s.no_attack.final_error < 1e-2 * s.no_attack.initial_error, "case {case}: error {:?}", s.no_attack);
         }
     }
@@ -172,7 +186,10 @@ fn almost_marginal_linear_mask_is_handled() {
     // A lightly damped oscillator as the "mask", phi = 0: ell = 0, the gamma block vanishes,
     // the margin is unbounded and the design is feasible with a verified certificate.
     let text = REFERENCE
-        .replace("Phi = [\n  [0.0, -1.0, -1.0],\n  [1.0,  0.0,  0.0],\n  [0.0,  0.5, -0.5],\n]", "Phi = [\n  [-1e-9, -1.0, 0.0],\n  [1.0, -1e-9, 0.0],\n  [0.0, 0.0, -0.5],\n]")
+        .replace(
+            "Phi = [\n  [0.0, -1.0, -1.0],\n  [1.0,  0.0,  0.0],\n  [0.0,  0.5, -0.5],\n]",
+            "Phi = [\n  [-1e-9, -1.0, 0.0],\n  [1.0, -1e-9, 0.0],\n  [0.0, 0.0, -0.5],\n]",
+        )
         .replace("phi = [\"0\", \"0\", \"-0.5*xi2^2\"]", "phi = [\"0\", \"0\", \"0\"]")
         .replace("xi0 = [0.1, 0.3, 0.0]", "xi0 = [0.1, 0.3, 0.2]");
     let d = design(&text);
@@ -188,7 +205,13 @@ fn diverging_mask_is_refused_with_exit_code_1() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("diverging.toml");
     std::fs::write(&p, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("synth").arg(&p).arg("-o").arg(dir.path().join("g.json")).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
+        .arg("synth")
+        .arg(&p)
+        .arg("-o")
+        .arg(dir.path().join("g.json"))
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("diverges"), "{err}");
@@ -227,7 +250,10 @@ fn false_alarm_rate_matches_the_calibrated_target() {
     // measurement adds binomial noise: a combined 99 % band).
     let runs = 200;
     let text = REFERENCE
-        .replace("t_end = 60.0", &format!("t_end = 24.0\nnoise_std = 0.05\nruns = {runs}\nseed = 99\nfalse_alarm = 0.05"))
+        .replace(
+            "t_end = 60.0",
+            &format!("t_end = 24.0\nnoise_std = 0.05\nruns = {runs}\nseed = 99\nfalse_alarm = 0.05"),
+        )
         .replace("start = 40.0\nduration = 10.0", "start = 16.0\nduration = 6.0")
         .replace("start = 30.0\nM = 0.5", "start = 12.0\nM = 0.5");
     let d = design(&text);
@@ -238,7 +264,11 @@ fn false_alarm_rate_matches_the_calibrated_target() {
     let sd = (2.0 * target * (1.0 - target) / runs as f64).sqrt();
     for (name, a) in [("replay", det.replay.unwrap()), ("fdi", det.fdi.unwrap())] {
         for (loop_name, l) in [("masked", &a.masked), ("unmasked", &a.unmasked)] {
-            assert!((l.false_alarm - target).abs() <= 2.58 * sd + 1.0 / runs as f64, "{name} {loop_name}: measured {} vs target {target}", l.false_alarm);
+            assert!(
+                (l.false_alarm - target).abs() <= 2.58 * sd + 1.0 / runs as f64,
+                "{name} {loop_name}: measured {} vs target {target}",
+                l.false_alarm
+            );
             assert!(l.false_alarm_ci[0] <= l.false_alarm && l.false_alarm <= l.false_alarm_ci[1]);
         }
     }

@@ -68,7 +68,13 @@ fn rk4_matches_the_matrix_exponential_to_fourth_order() {
         let mut w = Rk4Work::new(3);
         let steps = (t_end / h).round() as usize;
         for k in 0..steps {
-            rk4_step(|_, x, dx| (0..3).for_each(|i| dx[i] = (0..3).map(|j| a[(i, j)] * x[j]).sum()), k as f64 * h, h, &mut y, &mut w);
+            rk4_step(
+                |_, x, dx| (0..3).for_each(|i| dx[i] = (0..3).map(|j| a[(i, j)] * x[j]).sum()),
+                k as f64 * h,
+                h,
+                &mut y,
+                &mut w,
+            );
         }
         (0..3).map(|i| (y[i] - exact[(i, 0)]).powi(2)).sum::<f64>().sqrt()
     };
@@ -81,7 +87,10 @@ fn rk4_matches_the_matrix_exponential_to_fourth_order() {
     let h = 0.01;
     let (phi, _) = rk4_maps(&a, &Mat::zeros(3, 0), h);
     let e = expm(&(&a * h));
-    let diff = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| (phi[(i, j)] - e[(i, j)]).abs()).fold(0.0, f64::max);
+    let diff = (0..3)
+        .flat_map(|i| (0..3).map(move |j| (i, j)))
+        .map(|(i, j)| (phi[(i, j)] - e[(i, j)]).abs())
+        .fold(0.0, f64::max);
     assert!(diff < 1e-10 && diff > 0.0, "{diff}");
 }
 
@@ -100,7 +109,9 @@ fn residual_error_is_the_receivers_hold_and_halves_with_dt() {
     let (_, _, s) = reference();
     let fine = REFERENCE.replace("dt = 1e-3", "dt = 5e-4");
     let (d, r) = synthesised(&fine);
-    let sf = simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() }, &mut Quiet).unwrap();
+    let sf =
+        simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() }, &mut Quiet)
+            .unwrap();
     let ratio = s.no_attack.final_error / sf.no_attack.final_error;
     assert!((ratio - 2.0).abs() < 0.2, "ratio {ratio}");
 }
@@ -153,7 +164,12 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
         plan: Plan::Fdi {
             start,
             end: steps + 1,
-            phi_a: PhiA::Phasor { vr: v.iter().map(|z| z.re).collect(), vi: v.iter().map(|z| z.im).collect(), omega: w, scale: m / peak },
+            phi_a: PhiA::Phasor {
+                vr: v.iter().map(|z| z.re).collect(),
+                vi: v.iter().map(|z| z.im).collect(),
+                omega: w,
+                scale: m / peak,
+            },
         },
         windows: vec![],
         noise: None,
@@ -211,7 +227,10 @@ fn a_gain_that_does_not_stabilise_is_reported_as_diverging() {
 
 #[test]
 fn simulate_json_has_the_documented_keys() {
-    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).args(["simulate", "--json", "designs/b747-rossler.toml"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
+        .args(["simulate", "--json", "designs/b747-rossler.toml"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for key in [

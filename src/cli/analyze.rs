@@ -23,7 +23,13 @@ fn column(c: &CoordinateAnalysis) -> [String; 10] {
         format!("{:.6}", u.delta_jw.omega),
         u.delta_c.as_ref().map_or("-".into(), |e| format!("[{:.6}, {:.6}]", e.lower, e.upper)),
         match (&u.cross_check, u.methods_agree) {
-            (Some(x), Some(agree)) => format!("{} ({:?} [{:.9}, {:.9}])", if agree { "agree" } else { "DISAGREE" }, x.method, x.lower, x.upper),
+            (Some(x), Some(agree)) => format!(
+                "{} ({:?} [{:.9}, {:.9}])",
+                if agree { "agree" } else { "DISAGREE" },
+                x.method,
+                x.lower,
+                x.upper
+            ),
             _ => "-".into(),
         },
         format!("{} (ratio {:.3})", if c.screening.delta_exceeds_ell { "yes" } else { "no" }, c.screening.ratio),
@@ -81,7 +87,10 @@ fn print_text(name: &str, a: &Analysis) {
             chaosmask::design::ScalingMode::Mask => "coordinates",
             chaosmask::design::ScalingMode::Coordinates => "mask",
         };
-        println!("  same S in \"{other}\" mode: delta_jw in [{:.9}, {:.9}] at w* = {:.6}", o.delta_jw.lower, o.delta_jw.upper, o.delta_jw.omega);
+        println!(
+            "  same S in \"{other}\" mode: delta_jw in [{:.9}, {:.9}] at w* = {:.6}",
+            o.delta_jw.lower, o.delta_jw.upper, o.delta_jw.omega
+        );
     }
     for c in std::iter::once(&a.unscaled).chain(a.scaled.as_ref()) {
         for w in &c.unobservability.warnings {
@@ -99,7 +108,8 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     let mut all = Vec::new();
     for p in paths {
         let d = load_design(p)?;
-        let a = pipeline::analysis(&d, &settings).map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", p.display()))))?;
+        let a = pipeline::analysis(&d, &settings)
+            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", p.display()))))?;
         if !opts.json {
             print_text(&d.name, &a);
         }

@@ -21,7 +21,11 @@ pub const EXIT_FAILED: u8 = 1;
 pub const EXIT_INPUT: u8 = 2;
 
 #[derive(Parser)]
-#[command(name = "chaosmask", version, about = "Design and verify observers that remove a chaotic mask from transmitted sensor data")]
+#[command(
+    name = "chaosmask",
+    version,
+    about = "Design and verify observers that remove a chaotic mask from transmitted sensor data"
+)]
 struct Cli {
     /// Keep wall-clock timings ("seconds", "solve_time") in --json output. Without it the JSON
     /// of the same input is byte-identical from run to run.
@@ -265,7 +269,9 @@ pub fn run() -> ExitCode {
                 CheckFormatArg::Junit => check::Format::Junit,
             },
         ),
-        Command::Report { designs, output, json, quiet } => report::run(&designs, &report::Options { output, quiet, json }),
+        Command::Report { designs, output, json, quiet } => {
+            report::run(&designs, &report::Options { output, quiet, json })
+        }
         Command::Simulate { designs, scenario, runs, json, quiet } => {
             simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }

@@ -26,8 +26,11 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let d = load_design(p)?;
         let dir = opts.output.clone().unwrap_or_else(|| Path::new("reports").join(d.file_stem()));
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar)
-            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed; no report written", p.display()))))?;
+        let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar).map_err(|e| {
+            Failure::failed(
+                anyhow::Error::new(e).context(format!("{}: analysis failed; no report written", p.display())),
+            )
+        })?;
         bar.begin_stage("rendering the report");
         let inputs = ReportInputs {
             design: &d,
@@ -37,8 +40,11 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             tradeoff: &full.tradeoff,
             advice: advice(&d, &full.synth),
         };
-        let report = build(&inputs).map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", p.display()))))?;
-        let files = write(&report, &dir).map_err(|e| Failure::failed(anyhow::Error::new(e).context("report incomplete")))?;
+        let report = build(&inputs).map_err(|e| {
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", p.display())))
+        })?;
+        let files =
+            write(&report, &dir).map_err(|e| Failure::failed(anyhow::Error::new(e).context("report incomplete")))?;
         bar.finish();
         let verdict = full.synth.synthesis.outcome.status.as_str();
         if opts.json {

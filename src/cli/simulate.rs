@@ -20,35 +20,75 @@ fn opt(v: Option<f64>) -> String {
 }
 
 fn print_text(name: &str, s: &Simulation) {
-    println!("{name}: simulation over {} s at dt = {} s{}", s.t_end, s.dt, if s.plain_gain_designed { " (unprotected gain designed by chaosmask)" } else { "" });
+    println!(
+        "{name}: simulation over {} s at dt = {} s{}",
+        s.t_end,
+        s.dt,
+        if s.plain_gain_designed { " (unprotected gain designed by chaosmask)" } else { "" }
+    );
     let n = &s.no_attack;
-    println!("  no attack: ||xbar - xhat|| from {:.4} to {:.3e}; below 1e-3 of its start after {}", n.initial_error, n.final_error, opt(n.settle_time));
+    println!(
+        "  no attack: ||xbar - xhat|| from {:.4} to {:.3e}; below 1e-3 of its start after {}",
+        n.initial_error,
+        n.final_error,
+        opt(n.settle_time)
+    );
     let e = &s.eavesdrop;
-    println!("  eavesdropping: RMS error over the last third {:.4e} with the mask, {:.4e} without (ratio {:.3e})", e.rms_masked, e.rms_unmasked, e.ratio);
+    println!(
+        "  eavesdropping: RMS error over the last third {:.4e} with the mask, {:.4e} without (ratio {:.3e})",
+        e.rms_masked, e.rms_unmasked, e.ratio
+    );
     if let Some(r) = &s.replay {
         println!(
             "  replay over [{}, {}] s: max ||z|| {:.4e} with the mask, {:.4e} without; alarm (z'z > {:e}): {} with, {} without",
-            r.window[0], r.window[1], r.max_innovation_masked, r.max_innovation_unmasked, r.threshold, opt(r.alarm_time_masked), opt(r.alarm_time_unmasked)
+            r.window[0],
+            r.window[1],
+            r.max_innovation_masked,
+            r.max_innovation_unmasked,
+            r.threshold,
+            opt(r.alarm_time_masked),
+            opt(r.alarm_time_unmasked)
         );
     }
     if let Some(f) = &s.fdi {
         println!(
             "  FDI from {} s, M = {}: max ||dz|| {:.4} with the mask ({}), {:.4} without; attacker moves the unprotected estimate by up to {:.4}",
-            f.window[0], f.m, f.max_dz_masked, if f.exposed { "exceeds M: exposed" } else { "stays below M: stealthy" }, f.max_dz_unmasked, f.estimate_deviation
+            f.window[0],
+            f.m,
+            f.max_dz_masked,
+            if f.exposed { "exceeds M: exposed" } else { "stays below M: stealthy" },
+            f.max_dz_unmasked,
+            f.estimate_deviation
         );
         println!(
             "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), simulated {:.4e} against M = {}",
-            f.visibility, f.visibility_omega, f.worst_case_predicted, f.worst_case_predicted_sampled, f.worst_case_max_dz, f.m
+            f.visibility,
+            f.visibility_omega,
+            f.worst_case_predicted,
+            f.worst_case_predicted_sampled,
+            f.worst_case_max_dz,
+            f.m
         );
     }
     if let Some(d) = &s.detection {
-        println!("  detection under noise (std {}, {} runs per set, target false-alarm {}):", d.noise_std, d.runs, d.target_false_alarm);
+        println!(
+            "  detection under noise (std {}, {} runs per set, target false-alarm {}):",
+            d.noise_std, d.runs, d.target_false_alarm
+        );
         for (name, a) in [("replay", &d.replay), ("fdi", &d.fdi)] {
             if let Some(a) = a {
                 for (loop_name, l) in [("masked", &a.masked), ("unmasked", &a.unmasked)] {
                     println!(
                         "    {name:<6} {loop_name:<8} window [{:.1}, {:.1}] s: rate {:.3}, delay {}, AUC {:.3}, measured false alarm {:.3} [{:.3}, {:.3}], nu = {:.4e}",
-                        a.window[0], a.window[1], l.rate, opt(l.delay), l.roc.auc, l.false_alarm, l.false_alarm_ci[0], l.false_alarm_ci[1], l.threshold
+                        a.window[0],
+                        a.window[1],
+                        l.rate,
+                        opt(l.delay),
+                        l.roc.auc,
+                        l.false_alarm,
+                        l.false_alarm_ci[0],
+                        l.false_alarm_ci[1],
+                        l.threshold
                     );
                 }
             }
@@ -62,11 +102,13 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     for p in paths {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
-            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display()))))?;
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display())))
+        })?;
         let so = SimOptions { scenario: opts.scenario, runs: opts.runs, ..SimOptions::default() };
-        let s = simulate(&d, &report, &so, &mut bar)
-            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: simulation not completed", p.display()))))?;
+        let s = simulate(&d, &report, &so, &mut bar).map_err(|e| {
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: simulation not completed", p.display())))
+        })?;
         bar.finish();
         if !opts.json {
             print_text(&d.name, &s);

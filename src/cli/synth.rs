@@ -30,7 +30,12 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
         l.eps,
         l.decay_rate
     );
-    println!("  scaling S = {} ({} mode{})", fmt_vec(&s.scaling.s, 6), s.scaling.mode.as_str(), s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}")));
+    println!(
+        "  scaling S = {} ({} mode{})",
+        fmt_vec(&s.scaling.s, 6),
+        s.scaling.mode.as_str(),
+        s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}"))
+    );
     for m in &l.margins {
         let est = if m.ell_max_estimate.is_finite() { format!("{:.6}", m.ell_max_estimate) } else { "n/a".into() };
         println!(
@@ -42,12 +47,19 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
         );
     }
     if let Some(g) = &s.gain {
-        println!("  ||L||_2 = {:.6}; slowest observer pole {:.6}; tolerates ell < {:.6} (bounded-real test)", g.norm, g.slowest_pole, g.ell_tolerated);
+        println!(
+            "  ||L||_2 = {:.6}; slowest observer pole {:.6}; tolerates ell < {:.6} (bounded-real test)",
+            g.norm, g.slowest_pole, g.ell_tolerated
+        );
         println!("  L =");
         for row in &g.l {
             println!("    {}", fmt_vec(row, 6));
         }
-        let poles: Vec<String> = s.observer_poles.iter().map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") }).collect();
+        let poles: Vec<String> = s
+            .observer_poles
+            .iter()
+            .map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") })
+            .collect();
         println!("  observer poles: {}", poles.join(", "));
     }
     if let Some(o) = &s.other_mode {
@@ -61,7 +73,13 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
         );
     }
     if let Some(b) = &s.beta_search {
-        println!("  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s", b.beta, b.margin, b.points.len(), b.seconds);
+        println!(
+            "  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s",
+            b.beta,
+            b.margin,
+            b.points.len(),
+            b.seconds
+        );
     }
     for a in advice {
         println!("  hint: {a}");
@@ -76,7 +94,10 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     let format = match (&opts.output, opts.format) {
         (_, Some(f)) => Some(f),
         (Some(p), None) => Some(GainFormat::from_extension(p).ok_or_else(|| {
-            Failure::input(anyhow::anyhow!("{}: cannot tell the format from the extension; use .json, .toml or .h, or --format", p.display()))
+            Failure::input(anyhow::anyhow!(
+                "{}: cannot tell the format from the extension; use .json, .toml or .h, or --format",
+                p.display()
+            ))
         })?),
         (None, None) => None,
     };
@@ -85,8 +106,9 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     for p in paths {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
-            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display()))))?;
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display())))
+        })?;
         bar.finish();
         let s = synth_summary(&d, &report);
         let hints = advice(&d, &report);

@@ -1,6 +1,6 @@
 //! `chaosmask validate DESIGN...`
 
-use super::{Failure, EXIT_OK, load_design, print_json};
+use super::{EXIT_OK, Failure, load_design, print_json};
 use chaosmask::system::{DesignSummary, summarize};
 use std::path::PathBuf;
 
@@ -13,7 +13,14 @@ fn fmt_eigs(e: &[[f64; 2]]) -> String {
 
 fn print_text(s: &DesignSummary) {
     println!("{}: valid", s.name);
-    println!("  plant: nx = {}, nu = {}, ny = {}; mask: nxi = {}; extended n = {}", s.nx, s.nu, s.ny, s.nxi, s.nx + s.nxi);
+    println!(
+        "  plant: nx = {}, nu = {}, ny = {}; mask: nxi = {}; extended n = {}",
+        s.nx,
+        s.nu,
+        s.ny,
+        s.nxi,
+        s.nx + s.nxi
+    );
     println!("  eig(A)    = {}", fmt_eigs(&s.eig_a));
     println!("  eig(Phi)  = {}", fmt_eigs(&s.eig_phi));
     if let Some(e) = &s.eig_a_bk {

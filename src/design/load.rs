@@ -43,10 +43,7 @@ const ROOT_KEYS: &[&str] = &[
 
 /// Reads, parses and validates the design file at `path`.
 pub fn load(path: &Path) -> Result<Design, DesignError> {
-    let bytes = std::fs::read(path).map_err(|source| DesignError::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = std::fs::read(path).map_err(|source| DesignError::Io { file: path.to_path_buf(), source })?;
     parse_design(&bytes, path)
 }
 
@@ -88,21 +85,10 @@ pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
             (Some(l), Some(c)) => format!("malformed TOML at line {l}, column {c}: {msg}"),
             _ => format!("malformed TOML: {msg}"),
         };
-        DesignError::Syntax {
-            file: path.to_path_buf(),
-            line,
-            column,
-            message,
-        }
+        DesignError::Syntax { file: path.to_path_buf(), line, column, message }
     })?;
     let t = Table::root(path, &root);
-    let design = build(
-        &t,
-        Source {
-            path: path.to_path_buf(),
-            sha256,
-        },
-    )?;
+    let design = build(&t, Source { path: path.to_path_buf(), sha256 })?;
     t.finish(ROOT_KEYS)?;
     Ok(design)
 }
@@ -298,13 +284,9 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         Some(i) => i.as_str()?.to_string(),
         None => String::new(),
     };
-    let plant_t = t
-        .table("plant")?
-        .ok_or_else(|| t.err("plant", "missing (required: the plant's A, C)"))?;
+    let plant_t = t.table("plant")?.ok_or_else(|| t.err("plant", "missing (required: the plant's A, C)"))?;
     let plant = plant(&plant_t)?;
-    let mask_t = t
-        .table("mask")?
-        .ok_or_else(|| t.err("mask", "missing (required: the chaotic mask)"))?;
+    let mask_t = t.table("mask")?.ok_or_else(|| t.err("mask", "missing (required: the chaotic mask)"))?;
     let mask = mask(&mask_t, plant.nx(), plant.ny())?;
     let n = mask.nxi() + plant.nx();
 
@@ -372,11 +354,7 @@ fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
     let a = a_item.as_matrix()?;
     let nx = a.len();
     if a[0].len() != nx {
-        return Err(a_item.err(format!(
-            "expected a square matrix (nx x nx), found {} x {}",
-            nx,
-            a[0].len()
-        )));
+        return Err(a_item.err(format!("expected a square matrix (nx x nx), found {} x {}", nx, a[0].len())));
     }
     let c_item = t.req("C", "the output matrix, ny x nx")?;
     let c = c_item.as_matrix()?;
@@ -403,13 +381,7 @@ fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
         None => vec![0.0; nx],
     };
     t.finish(&["A", "B", "C", "K", "x0"])?;
-    Ok(Plant {
-        a: mat_from_rows(&a),
-        b,
-        c: mat_from_rows(&c),
-        k,
-        x0,
-    })
+    Ok(Plant { a: mat_from_rows(&a), b, c: mat_from_rows(&c), k, x0 })
 }
 
 fn is_identifier(s: &str) -> bool {
@@ -419,10 +391,7 @@ fn is_identifier(s: &str) -> bool {
 }
 
 fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
-    let states_item = t.req(
-        "states",
-        "the mask's state names, e.g. [\"xi1\", \"xi2\", \"xi3\"]",
-    )?;
+    let states_item = t.req("states", "the mask's state names, e.g. [\"xi1\", \"xi2\", \"xi3\"]")?;
     let states = states_item.as_string_array()?;
     if states.is_empty() {
         return Err(states_item.err("empty array: the mask needs at least one state"));
@@ -443,54 +412,34 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
         if !is_identifier(s) {
             return Err(states_item.err_at(
                 i,
-                format!(
-                    "'{}' is not a name (letters, digits, '_', not starting with a digit)",
-                    shown(s, 40)
-                ),
+                format!("'{}' is not a name (letters, digits, '_', not starting with a digit)", shown(s, 40)),
             ));
         }
         if s.len() > MAX_NAME_LENGTH {
-            return Err(states_item.err_at(
-                i,
-                format!(
-                    "'{}' is longer than {MAX_NAME_LENGTH} characters",
-                    shown(s, 40)
-                ),
-            ));
+            return Err(
+                states_item.err_at(i, format!("'{}' is longer than {MAX_NAME_LENGTH} characters", shown(s, 40)))
+            );
         }
         if let Some(j) = states[..i].iter().position(|p| p == s) {
-            return Err(states_item.err_at(
-                i,
-                format!("duplicate state name '{s}' (also entry {})", j + 1),
-            ));
+            return Err(states_item.err_at(i, format!("duplicate state name '{s}' (also entry {})", j + 1)));
         }
     }
     let nxi = states.len();
-    let phi_lin =
-        t.req("Phi", "the linear part, nxi x nxi")?
-            .as_matrix_dims(nxi, nxi, "nxi x nxi")?;
+    let phi_lin = t.req("Phi", "the linear part, nxi x nxi")?.as_matrix_dims(nxi, nxi, "nxi x nxi")?;
     let phi_item = t.req("phi", "one polynomial expression per state")?;
     let phi_source = phi_item.as_string_array()?;
     if phi_source.len() != nxi {
-        return Err(phi_item.err(format!(
-            "expected {nxi} expressions (one per state), found {}",
-            phi_source.len()
-        )));
+        return Err(phi_item.err(format!("expected {nxi} expressions (one per state), found {}", phi_source.len())));
     }
     let components = phi_source
         .iter()
         .enumerate()
         .map(|(i, src)| {
-            poly::parse(src, &states)
-                .map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", shown(src, 80))))
+            poly::parse(src, &states).map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", shown(src, 80))))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let lambda = t
-        .req("Lambda", "the mask's output matrix, ny x nxi")?
-        .as_matrix_dims(ny, nxi, "ny x nxi")?;
-    let xi0 = t
-        .req("xi0", "the mask's initial state")?
-        .as_vector_len(nxi, "nxi")?;
+    let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
+    let xi0 = t.req("xi0", "the mask's initial state")?.as_vector_len(nxi, "nxi")?;
     t.finish(&["states", "Phi", "phi", "Lambda", "xi0"])?;
     Ok(Mask {
         states,
@@ -514,7 +463,10 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
     };
     let span = s.transient + s.horizon;
     if span > MAX_ATTRACTOR_SPAN {
-        return Err(t.err("horizon", format!("transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s")));
+        return Err(t.err(
+            "horizon",
+            format!("transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s"),
+        ));
     }
     // The integrator's step is capped at max(horizon / 100, 1e-6) s (attractor.rs), so this many
     // steps are needed at the very least, whatever the tolerances.
@@ -532,30 +484,17 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
     if s.margin > 10.0 {
         return Err(t.err(
             "margin",
-            format!(
-                "{} means inflating the box {}-fold; margin is relative (0.05 = 5 %)",
-                s.margin,
-                1.0 + s.margin
-            ),
+            format!("{} means inflating the box {}-fold; margin is relative (0.05 = 5 %)", s.margin, 1.0 + s.margin),
         ));
     }
-    t.finish(&[
-        "transient",
-        "horizon",
-        "margin",
-        "rtol",
-        "atol",
-        "divergence_bound",
-    ])?;
+    t.finish(&["transient", "horizon", "margin", "rtol", "atol", "divergence_bound"])?;
     Ok(s)
 }
 
 fn coordinate(item: &Item<'_>, nxi: usize) -> Result<usize, DesignError> {
     let c = item.as_usize()?;
     if c == 0 || c > nxi {
-        return Err(item.err(format!(
-            "must be a mask state index between 1 and {nxi}, found {c}"
-        )));
+        return Err(item.err(format!("must be a mask state index between 1 and {nxi}, found {c}")));
     }
     Ok(c - 1)
 }
@@ -564,28 +503,16 @@ const BETA_LIMIT: f64 = 1e8;
 
 fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
     let nxi = mask.nxi();
-    let given: Vec<&str> = ["S", "beta", "search"]
-        .into_iter()
-        .filter(|k| t.has(k))
-        .collect();
+    let given: Vec<&str> = ["S", "beta", "search"].into_iter().filter(|k| t.has(k)).collect();
     if given.len() > 1 {
-        return Err(t.err(
-            given[1],
-            format!(
-                "give only one of S, beta or search (found {})",
-                given.join(" and ")
-            ),
-        ));
+        return Err(t.err(given[1], format!("give only one of S, beta or search (found {})", given.join(" and "))));
     }
     let mode = match t.get("mode") {
         Some(i) => match i.as_str()? {
             "mask" => Some(ScalingMode::Mask),
             "coordinates" => Some(ScalingMode::Coordinates),
             other => {
-                return Err(i.err(format!(
-                    "expected \"mask\" or \"coordinates\", found \"{}\"",
-                    shown(other, 40)
-                )));
+                return Err(i.err(format!("expected \"mask\" or \"coordinates\", found \"{}\"", shown(other, 40))));
             }
         },
         None => None,
@@ -598,49 +525,29 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
     let spec = if let Some(i) = t.get("S") {
         let s = i.as_vector_len(nxi, "nxi")?;
         if let Some(k) = s.iter().position(|&v| v <= 0.0) {
-            return Err(i.err_at(
-                k,
-                format!("scaling entries must be positive, found {}", s[k]),
-            ));
+            return Err(i.err_at(k, format!("scaling entries must be positive, found {}", s[k])));
         }
-        if let Some(k) = s
-            .iter()
-            .position(|&v| !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&v))
-        {
-            return Err(i.err_at(
-                k,
-                format!("{} is outside the supported range [1e-8, 1e8]", s[k]),
-            ));
+        if let Some(k) = s.iter().position(|&v| !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&v)) {
+            return Err(i.err_at(k, format!("{} is outside the supported range [1e-8, 1e8]", s[k])));
         }
-        ScalingSpec::Fixed {
-            s,
-            mode: need_mode()?,
-        }
+        ScalingSpec::Fixed { s, mode: need_mode()? }
     } else if let Some(i) = t.get("beta") {
         let beta = i.as_positive()?;
         if !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&beta) {
             return Err(i.err(format!("{beta} is outside the supported range [1e-8, 1e8]")));
         }
         let c = t.req("coordinate", "the mask state (1-based) divided by beta")?;
-        ScalingSpec::Beta {
-            coordinate: coordinate(&c, nxi)?,
-            beta,
-            mode: need_mode()?,
-        }
+        ScalingSpec::Beta { coordinate: coordinate(&c, nxi)?, beta, mode: need_mode()? }
     } else if let Some(i) = t.get("search") {
         let s = i.as_table()?;
-        let c = coordinate(
-            &s.req("coordinate", "the mask state (1-based) divided by beta")?,
-            nxi,
-        )?;
+        let c = coordinate(&s.req("coordinate", "the mask state (1-based) divided by beta")?, nxi)?;
         let lo_item = s.req("beta_min", "the lower end of the beta search")?;
         let beta_min = lo_item.as_positive()?;
         let hi_item = s.req("beta_max", "the upper end of the beta search")?;
         let beta_max = hi_item.as_positive()?;
         if beta_min >= beta_max {
-            return Err(hi_item.err(format!(
-                "beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}"
-            )));
+            return Err(hi_item
+                .err(format!("beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}")));
         }
         if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
             return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
@@ -656,27 +563,15 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
             None => 13,
         };
         s.finish(&["coordinate", "beta_min", "beta_max", "points"])?;
-        ScalingSpec::Search {
-            coordinate: c,
-            beta_min,
-            beta_max,
-            points,
-            mode: need_mode()?,
-        }
+        ScalingSpec::Search { coordinate: c, beta_min, beta_max, points, mode: need_mode()? }
     } else {
         if let Some(i) = t.get("coordinate") {
-            return Err(i.err(
-                "coordinate needs beta (or use search = { coordinate, beta_min, beta_max })",
-            ));
+            return Err(i.err("coordinate needs beta (or use search = { coordinate, beta_min, beta_max })"));
         }
         ScalingSpec::None
     };
-    if let (ScalingSpec::Fixed { .. } | ScalingSpec::Search { .. }, Some(i)) =
-        (&spec, t.get("coordinate"))
-    {
-        return Err(
-            i.err("coordinate belongs with beta (for search it goes inside search = { .. })")
-        );
+    if let (ScalingSpec::Fixed { .. } | ScalingSpec::Search { .. }, Some(i)) = (&spec, t.get("coordinate")) {
+        return Err(i.err("coordinate belongs with beta (for search it goes inside search = { .. })"));
     }
     t.finish(&["S", "beta", "coordinate", "search", "mode"])?;
     Ok(spec)
@@ -686,20 +581,14 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
     let d = LmiSettings::default();
     let eps = t.num_or("eps", Num::Positive, d.eps)?;
     if eps > 1.0 {
-        return Err(t.err(
-            "eps",
-            format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)"),
-        ));
+        return Err(t.err("eps", format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)")));
     }
     let form = match t.get("form") {
         Some(i) => match i.as_str()? {
             "paper" => LmiForm::Paper,
             "structured" => LmiForm::Structured,
             other => {
-                return Err(i.err(format!(
-                    "expected \"paper\" or \"structured\", found \"{}\"",
-                    shown(other, 40)
-                )));
+                return Err(i.err(format!("expected \"paper\" or \"structured\", found \"{}\"", shown(other, 40))));
             }
         },
         None => d.form,
@@ -709,22 +598,14 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
             "feasibility" => Objective::Feasibility,
             "min-gain" => Objective::MinGain,
             other => {
-                return Err(i.err(format!(
-                    "expected \"feasibility\" or \"min-gain\", found \"{}\"",
-                    shown(other, 40)
-                )));
+                return Err(i.err(format!("expected \"feasibility\" or \"min-gain\", found \"{}\"", shown(other, 40))));
             }
         },
         None => d.objective,
     };
     let decay_rate = t.num_or("decay_rate", Num::NonNegative, d.decay_rate)?;
     t.finish(&["eps", "form", "objective", "decay_rate"])?;
-    Ok(LmiSettings {
-        eps,
-        form,
-        objective,
-        decay_rate,
-    })
+    Ok(LmiSettings { eps, form, objective, decay_rate })
 }
 
 fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
@@ -732,18 +613,12 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     let t_end = t.num_or("t_end", Num::Positive, d.t_end)?;
     let dt = t.num_or("dt", Num::Positive, d.dt)?;
     if dt > t_end {
-        return Err(t.err(
-            "dt",
-            format!("dt = {dt} s is larger than t_end = {t_end} s"),
-        ));
+        return Err(t.err("dt", format!("dt = {dt} s is larger than t_end = {t_end} s")));
     }
     if t_end / dt > MAX_SIM_STEPS {
         return Err(t.err(
             "dt",
-            format!(
-                "t_end / dt = {:.3e} steps exceeds the supported maximum of {MAX_SIM_STEPS:.0e}",
-                t_end / dt
-            ),
+            format!("t_end / dt = {:.3e} steps exceeds the supported maximum of {MAX_SIM_STEPS:.0e}", t_end / dt),
         ));
     }
     let noise_std = t.num_or("noise_std", Num::NonNegative, d.noise_std)?;
@@ -763,37 +638,14 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     };
     let false_alarm = t.num_or("false_alarm", Num::Positive, d.false_alarm)?;
     if false_alarm >= 0.5 {
-        return Err(t.err(
-            "false_alarm",
-            format!("{false_alarm} is not a small probability (use e.g. 0.01)"),
-        ));
+        return Err(t.err("false_alarm", format!("{false_alarm} is not a small probability (use e.g. 0.01)")));
     }
     let threshold = t.num_or("threshold", Num::Positive, d.threshold)?;
-    t.finish(&[
-        "t_end",
-        "dt",
-        "noise_std",
-        "seed",
-        "runs",
-        "false_alarm",
-        "threshold",
-    ])?;
-    Ok(SimulationSettings {
-        t_end,
-        dt,
-        noise_std,
-        seed,
-        runs,
-        false_alarm,
-        threshold,
-    })
+    t.finish(&["t_end", "dt", "noise_std", "seed", "runs", "false_alarm", "threshold"])?;
+    Ok(SimulationSettings { t_end, dt, noise_std, seed, runs, false_alarm, threshold })
 }
 
-fn attacks(
-    item: &Item<'_>,
-    plant: &Plant,
-    sim: &SimulationSettings,
-) -> Result<Vec<Attack>, DesignError> {
+fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<Vec<Attack>, DesignError> {
     let mut out = Vec::new();
     for a in item.as_table_array()? {
         let kind_item = a.req("kind", "\"eavesdrop\", \"replay\" or \"fdi\"")?;
@@ -803,10 +655,7 @@ fn attacks(
             if start >= sim.t_end {
                 return Err(a.err(
                     "start",
-                    format!(
-                        "{start} s is not before the end of the run (simulation.t_end = {} s)",
-                        sim.t_end
-                    ),
+                    format!("{start} s is not before the end of the run (simulation.t_end = {} s)", sim.t_end),
                 ));
             }
             Ok(start)
@@ -844,18 +693,12 @@ fn attacks(
                     }
                 };
                 a.finish(&["kind", "start", "duration", "input"])?;
-                Attack::Replay {
-                    start,
-                    duration,
-                    input,
-                }
+                Attack::Replay { start, duration, input }
             }
             "fdi" => {
                 let start = start_in_run(&a, 30.0)?;
                 let duration = a.get("duration").map(|i| i.as_positive()).transpose()?;
-                let m = a
-                    .req("M", "the stealth bound on ||phi_a||")?
-                    .as_positive()?;
+                let m = a.req("M", "the stealth bound on ||phi_a||")?.as_positive()?;
                 let direction = match a.get("direction") {
                     Some(i) => {
                         let d = i.as_vector_len(plant.ny(), "ny")?;
@@ -869,46 +712,25 @@ fn attacks(
                 };
                 let signal = match a.get("signal") {
                     Some(i) => match i.as_str()? {
-                        "sine" => FdiSignal::Sine {
-                            omega: a.num_or("omega", Num::Positive, 0.5)?,
-                        },
+                        "sine" => FdiSignal::Sine { omega: a.num_or("omega", Num::Positive, 0.5)? },
                         "constant" => FdiSignal::Constant,
                         other => {
-                            return Err(i.err(format!(
-                                "expected \"sine\" or \"constant\", found \"{}\"",
-                                shown(other, 40)
-                            )));
+                            return Err(
+                                i.err(format!("expected \"sine\" or \"constant\", found \"{}\"", shown(other, 40)))
+                            );
                         }
                     },
-                    None => FdiSignal::Sine {
-                        omega: a.num_or("omega", Num::Positive, 0.5)?,
-                    },
+                    None => FdiSignal::Sine { omega: a.num_or("omega", Num::Positive, 0.5)? },
                 };
                 if matches!(signal, FdiSignal::Constant) && a.has("omega") {
                     return Err(a.err("omega", "a constant signal has no frequency"));
                 }
-                a.finish(&[
-                    "kind",
-                    "start",
-                    "duration",
-                    "M",
-                    "direction",
-                    "signal",
-                    "omega",
-                ])?;
-                Attack::Fdi {
-                    start,
-                    duration,
-                    m,
-                    direction,
-                    signal,
-                }
+                a.finish(&["kind", "start", "duration", "M", "direction", "signal", "omega"])?;
+                Attack::Fdi { start, duration, m, direction, signal }
             }
             other => {
-                return Err(kind_item.err(format!(
-                    "expected \"eavesdrop\", \"replay\" or \"fdi\", found \"{}\"",
-                    shown(other, 40)
-                )));
+                return Err(kind_item
+                    .err(format!("expected \"eavesdrop\", \"replay\" or \"fdi\", found \"{}\"", shown(other, 40))));
             }
         };
         out.push(attack);
@@ -919,10 +741,7 @@ fn attacks(
 fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
     let d = CheckSpec::default();
     let min_margin = t.get("min_margin").map(|i| i.as_positive()).transpose()?;
-    let max_gain_norm = t
-        .get("max_gain_norm")
-        .map(|i| i.as_positive())
-        .transpose()?;
+    let max_gain_norm = t.get("max_gain_norm").map(|i| i.as_positive()).transpose()?;
     let require_verified = match t.get("require_verified") {
         Some(i) => i.as_bool()?,
         None => d.require_verified,
@@ -932,10 +751,7 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
             "feasible" => Expectation::Feasible,
             "infeasible" => Expectation::Infeasible,
             other => {
-                return Err(i.err(format!(
-                    "expected \"feasible\" or \"infeasible\", found \"{}\"",
-                    shown(other, 40)
-                )));
+                return Err(i.err(format!("expected \"feasible\" or \"infeasible\", found \"{}\"", shown(other, 40))));
             }
         },
         None => d.expect,
@@ -944,18 +760,6 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         Some(i) => i.as_bool()?,
         None => d.simulate,
     };
-    t.finish(&[
-        "min_margin",
-        "max_gain_norm",
-        "require_verified",
-        "expect",
-        "simulate",
-    ])?;
-    Ok(CheckSpec {
-        min_margin,
-        max_gain_norm,
-        require_verified,
-        expect,
-        simulate,
-    })
+    t.finish(&["min_margin", "max_gain_norm", "require_verified", "expect", "simulate"])?;
+    Ok(CheckSpec { min_margin, max_gain_norm, require_verified, expect, simulate })
 }

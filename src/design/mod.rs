@@ -26,8 +26,8 @@ mod load;
 mod reader;
 
 pub use load::{
-    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES,
-    MAX_SIM_STEPS, MAX_STATES, load, parse_design,
+    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES, MAX_SIM_STEPS,
+    MAX_STATES, load, parse_design,
 };
 pub use reader::MAX_MATRIX_DIM;
 
@@ -72,11 +72,7 @@ pub enum DesignError {
 
 impl DesignError {
     pub(crate) fn invalid(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
-        Self::Invalid {
-            file: file.to_path_buf(),
-            key: key.into(),
-            reason: reason.into(),
-        }
+        Self::Invalid { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
     }
 
     /// The key path of an [`DesignError::Invalid`] error.
@@ -170,14 +166,7 @@ pub struct AttractorSettings {
 
 impl Default for AttractorSettings {
     fn default() -> Self {
-        Self {
-            transient: 100.0,
-            horizon: 2000.0,
-            margin: 0.0,
-            rtol: 1e-9,
-            atol: 1e-9,
-            divergence_bound: 1e6,
-        }
+        Self { transient: 100.0, horizon: 2000.0, margin: 0.0, rtol: 1e-9, atol: 1e-9, divergence_bound: 1e6 }
     }
 }
 
@@ -292,12 +281,7 @@ pub struct LmiSettings {
 
 impl Default for LmiSettings {
     fn default() -> Self {
-        Self {
-            eps: 1e-6,
-            form: LmiForm::Structured,
-            objective: Objective::Feasibility,
-            decay_rate: 0.0,
-        }
+        Self { eps: 1e-6, form: LmiForm::Structured, objective: Objective::Feasibility, decay_rate: 0.0 }
     }
 }
 
@@ -322,15 +306,7 @@ pub struct SimulationSettings {
 
 impl Default for SimulationSettings {
     fn default() -> Self {
-        Self {
-            t_end: 60.0,
-            dt: 1e-3,
-            noise_std: 0.0,
-            seed: 1,
-            runs: 200,
-            false_alarm: 0.01,
-            threshold: 1e-4,
-        }
+        Self { t_end: 60.0, dt: 1e-3, noise_std: 0.0, seed: 1, runs: 200, false_alarm: 0.01, threshold: 1e-4 }
     }
 }
 
@@ -461,21 +437,11 @@ impl Design {
 pub fn sanitize_name(name: &str) -> String {
     let mut s: String = name
         .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
-                c
-            } else {
-                '_'
-            }
-        })
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' { c } else { '_' })
         .collect();
     while s.contains("..") {
         s = s.replace("..", "_");
     }
     let s = s.trim_matches('.').to_string();
-    if s.is_empty() {
-        "design".to_string()
-    } else {
-        s.chars().take(100).collect()
-    }
+    if s.is_empty() { "design".to_string() } else { s.chars().take(100).collect() }
 }

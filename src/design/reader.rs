@@ -32,9 +32,7 @@ const MAX_SHOWN_KEY: usize = 64;
 /// otherwise quoted with escapes (`""`, `"a.b"`) and shortened, so a path is never empty and
 /// never spans lines.
 fn key_segment(key: &str) -> String {
-    let bare = key
-        .bytes()
-        .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
+    let bare = key.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-');
     if bare && !key.is_empty() && key.len() <= MAX_SHOWN_KEY {
         return key.to_string();
     }
@@ -58,21 +56,12 @@ fn type_name(v: &Value) -> &'static str {
 impl<'a> Table<'a> {
     /// The root table of a file.
     pub(crate) fn root(file: &'a Path, table: &'a toml::Table) -> Self {
-        Self {
-            file,
-            path: String::new(),
-            table,
-            used: RefCell::new(BTreeSet::new()),
-        }
+        Self { file, path: String::new(), table, used: RefCell::new(BTreeSet::new()) }
     }
 
     fn child_path(&self, key: &str) -> String {
         let key = key_segment(key);
-        if self.path.is_empty() {
-            key
-        } else {
-            format!("{}.{key}", self.path)
-        }
+        if self.path.is_empty() { key } else { format!("{}.{key}", self.path) }
     }
 
     /// An error at `key` of this table.
@@ -83,17 +72,12 @@ impl<'a> Table<'a> {
     /// The value at `key`, if present.
     pub(crate) fn get(&self, key: &str) -> Option<Item<'a>> {
         self.used.borrow_mut().insert(key.to_string());
-        self.table.get(key).map(|value| Item {
-            file: self.file,
-            path: self.child_path(key),
-            value,
-        })
+        self.table.get(key).map(|value| Item { file: self.file, path: self.child_path(key), value })
     }
 
     /// The value at `key`, or an error saying it is required.
     pub(crate) fn req(&self, key: &str, what: &str) -> Result<Item<'a>, DesignError> {
-        self.get(key)
-            .ok_or_else(|| self.err(key, format!("missing (required: {what})")))
+        self.get(key).ok_or_else(|| self.err(key, format!("missing (required: {what})")))
     }
 
     /// True when the key is present (marks it as known).
@@ -111,11 +95,8 @@ impl<'a> Table<'a> {
         let used = self.used.borrow();
         for key in self.table.keys() {
             if !used.contains(key) {
-                let hint = if known.is_empty() {
-                    String::new()
-                } else {
-                    format!(" (known keys: {})", known.join(", "))
-                };
+                let hint =
+                    if known.is_empty() { String::new() } else { format!(" (known keys: {})", known.join(", ")) };
                 return Err(self.err(key, format!("unknown key{hint}")));
             }
         }
@@ -136,12 +117,9 @@ impl<'a> Item<'a> {
 
     pub(crate) fn as_table(&self) -> Result<Table<'a>, DesignError> {
         match self.value {
-            Value::Table(t) => Ok(Table {
-                file: self.file,
-                path: self.path.clone(),
-                table: t,
-                used: RefCell::new(BTreeSet::new()),
-            }),
+            Value::Table(t) => {
+                Ok(Table { file: self.file, path: self.path.clone(), table: t, used: RefCell::new(BTreeSet::new()) })
+            }
             v => Err(self.err(format!("expected a table, found {}", type_name(v)))),
         }
     }
@@ -165,9 +143,7 @@ impl<'a> Item<'a> {
                     table: t,
                     used: RefCell::new(BTreeSet::new()),
                 }),
-                other => {
-                    Err(self.err_at(i, format!("expected a table, found {}", type_name(other))))
-                }
+                other => Err(self.err_at(i, format!("expected a table, found {}", type_name(other)))),
             })
             .collect()
     }
@@ -194,21 +170,13 @@ impl<'a> Item<'a> {
     /// A finite number that is strictly positive.
     pub(crate) fn as_positive(&self) -> Result<f64, DesignError> {
         let v = self.as_f64()?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(format!("must be positive, found {v}")))
-        }
+        if v > 0.0 { Ok(v) } else { Err(self.err(format!("must be positive, found {v}"))) }
     }
 
     /// A finite number that is zero or positive.
     pub(crate) fn as_non_negative(&self) -> Result<f64, DesignError> {
         let v = self.as_f64()?;
-        if v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(format!("must not be negative, found {v}")))
-        }
+        if v >= 0.0 { Ok(v) } else { Err(self.err(format!("must not be negative, found {v}"))) }
     }
 
     /// A number checked by `kind`.
@@ -231,19 +199,14 @@ impl<'a> Item<'a> {
     /// An array of strings.
     pub(crate) fn as_string_array(&self) -> Result<Vec<String>, DesignError> {
         let Value::Array(items) = self.value else {
-            return Err(self.err(format!(
-                "expected an array of strings, found {}",
-                type_name(self.value)
-            )));
+            return Err(self.err(format!("expected an array of strings, found {}", type_name(self.value))));
         };
         items
             .iter()
             .enumerate()
             .map(|(i, v)| match v {
                 Value::String(s) => Ok(s.clone()),
-                other => {
-                    Err(self.err_at(i, format!("expected a string, found {}", type_name(other))))
-                }
+                other => Err(self.err_at(i, format!("expected a string, found {}", type_name(other)))),
             })
             .collect()
     }
@@ -251,35 +214,22 @@ impl<'a> Item<'a> {
     /// A non-empty vector of finite numbers.
     pub(crate) fn as_vector(&self) -> Result<Vec<f64>, DesignError> {
         let Value::Array(items) = self.value else {
-            return Err(self.err(format!(
-                "expected an array of numbers, found {}",
-                type_name(self.value)
-            )));
+            return Err(self.err(format!("expected an array of numbers, found {}", type_name(self.value))));
         };
         if items.is_empty() {
             return Err(self.err("empty array"));
         }
         if items.len() > MAX_MATRIX_DIM {
-            return Err(self.err(format!(
-                "{} entries exceed the supported maximum of {MAX_MATRIX_DIM}",
-                items.len()
-            )));
+            return Err(self.err(format!("{} entries exceed the supported maximum of {MAX_MATRIX_DIM}", items.len())));
         }
-        items
-            .iter()
-            .enumerate()
-            .map(|(i, v)| number(v).map_err(|r| self.err_at(i, r)))
-            .collect()
+        items.iter().enumerate().map(|(i, v)| number(v).map_err(|r| self.err_at(i, r))).collect()
     }
 
     /// A vector of exactly `len` numbers; `what` names the expected length (e.g. "nx").
     pub(crate) fn as_vector_len(&self, len: usize, what: &str) -> Result<Vec<f64>, DesignError> {
         let v = self.as_vector()?;
         if v.len() != len {
-            return Err(self.err(format!(
-                "expected {len} entries ({what}), found {}",
-                v.len()
-            )));
+            return Err(self.err(format!("expected {len} entries ({what}), found {}", v.len())));
         }
         Ok(v)
     }
@@ -287,19 +237,13 @@ impl<'a> Item<'a> {
     /// A non-empty rectangular matrix written as an array of rows, of finite numbers.
     pub(crate) fn as_matrix(&self) -> Result<Vec<Vec<f64>>, DesignError> {
         let Value::Array(rows) = self.value else {
-            return Err(self.err(format!(
-                "expected a matrix (an array of rows), found {}",
-                type_name(self.value)
-            )));
+            return Err(self.err(format!("expected a matrix (an array of rows), found {}", type_name(self.value))));
         };
         if rows.is_empty() {
             return Err(self.err("empty matrix"));
         }
         if rows.len() > MAX_MATRIX_DIM {
-            return Err(self.err(format!(
-                "{} rows exceed the supported maximum of {MAX_MATRIX_DIM}",
-                rows.len()
-            )));
+            return Err(self.err(format!("{} rows exceed the supported maximum of {MAX_MATRIX_DIM}", rows.len())));
         }
         let mut out = Vec::with_capacity(rows.len());
         let mut width = None;
@@ -336,13 +280,8 @@ impl<'a> Item<'a> {
                 .iter()
                 .enumerate()
                 .map(|(j, v)| {
-                    number(v).map_err(|r| {
-                        DesignError::invalid(
-                            self.file,
-                            format!("{}[{}][{}]", self.path, i + 1, j + 1),
-                            r,
-                        )
-                    })
+                    number(v)
+                        .map_err(|r| DesignError::invalid(self.file, format!("{}[{}][{}]", self.path, i + 1, j + 1), r))
                 })
                 .collect();
             out.push(row?);
@@ -351,18 +290,11 @@ impl<'a> Item<'a> {
     }
 
     /// A matrix of the given shape; `shape` describes it for the message (e.g. "ny x nx").
-    pub(crate) fn as_matrix_dims(
-        &self,
-        rows: usize,
-        cols: usize,
-        shape: &str,
-    ) -> Result<Vec<Vec<f64>>, DesignError> {
+    pub(crate) fn as_matrix_dims(&self, rows: usize, cols: usize, shape: &str) -> Result<Vec<Vec<f64>>, DesignError> {
         let m = self.as_matrix()?;
         let (r, c) = (m.len(), m[0].len());
         if r != rows || c != cols {
-            return Err(self.err(format!(
-                "expected {rows} x {cols} ({shape}), found {r} x {c}"
-            )));
+            return Err(self.err(format!("expected {rows} x {cols} ({shape}), found {r} x {c}")));
         }
         Ok(m)
     }

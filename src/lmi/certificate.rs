@@ -8,9 +8,9 @@
 
 use super::observer_lmi::ObserverLmi;
 use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
+use faer::Mat;
 use faer::Side;
 use faer::linalg::solvers::Solve;
-use faer::Mat;
 use serde::Serialize;
 
 /// Safety factor on the rounding allowance.
@@ -58,7 +58,8 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     // Sum of the norms of the summands of M: 2||P At|| + 2||N C|| + ||E_in||^2 + 2||P E_out|| + gamma sqrt(r).
     let pa = frobenius((&p * &lmi.a_tilde).as_ref());
     let nc = n.map_or(0.0, |n| frobenius((n * &lmi.c_bar).as_ref()));
-    let scale = 2.0 * pa + 2.0 * nc + lmi.e_in.len() as f64 + 2.0 * frobenius(p.as_ref()) + gamma * (lmi.r() as f64).sqrt();
+    let scale =
+        2.0 * pa + 2.0 * nc + lmi.e_in.len() as f64 + 2.0 * frobenius(p.as_ref()) + gamma * (lmi.r() as f64).sqrt();
     let tol_lmi = ROUNDING_FACTOR * dim as f64 * u * scale;
     let tol_p = ROUNDING_FACTOR * d as f64 * u * frobenius(p.as_ref());
     if !finite {
@@ -82,7 +83,19 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     let min_eig_p = evp[0];
     let max_eig_p = *evp.last().expect("n >= 1");
     let passed = max_eig_lmi < -tol_lmi && min_eig_p > tol_p;
-    Ok(Certificate { p, n: n.cloned(), gamma, ell: gamma.powf(-0.5), max_eig_lmi, min_eig_p, max_eig_p, tol_lmi, tol_p, dim, passed })
+    Ok(Certificate {
+        p,
+        n: n.cloned(),
+        gamma,
+        ell: gamma.powf(-0.5),
+        max_eig_lmi,
+        min_eig_p,
+        max_eig_p,
+        tol_lmi,
+        tol_p,
+        dim,
+        passed,
+    })
 }
 
 /// The smallest `gamma` that a given `(P, N)` certifies: with `X` the upper-left block of the

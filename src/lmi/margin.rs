@@ -72,7 +72,10 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
     let mut solves = 1;
     let usable = matches!(
         sol.status,
-        SolverStatus::Solved | SolverStatus::AlmostSolved | SolverStatus::InsufficientProgress | SolverStatus::MaxIterations
+        SolverStatus::Solved
+            | SolverStatus::AlmostSolved
+            | SolverStatus::InsufficientProgress
+            | SolverStatus::MaxIterations
     ) && sol.x.iter().all(|v| v.is_finite());
     let gamma_min = if usable { sol.x[gv] } else { f64::NAN };
     let mut best: Option<Certificate> = None;

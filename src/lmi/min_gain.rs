@@ -38,7 +38,9 @@ fn mu_max(lmi: &ObserverLmi, gamma: f64) -> Option<f64> {
     prob.minimize_var(mu, -1.0);
     let sol = prob.solve(SdpProblem::default_settings());
     match sol.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved if sol.x[mu].is_finite() && sol.x[mu] > 0.0 => Some(sol.x[mu]),
+        SolverStatus::Solved | SolverStatus::AlmostSolved if sol.x[mu].is_finite() && sol.x[mu] > 0.0 => {
+            Some(sol.x[mu])
+        }
         _ => None,
     }
 }
@@ -98,16 +100,12 @@ pub fn min_gain(lmi: &ObserverLmi, gamma: f64) -> Result<Option<(SolveOutcome, M
         return Err(e);
     }
     let solves = evaluated.len() + 1;
-    let mut curve: Vec<[f64; 3]> = evaluated
-        .iter()
-        .filter_map(|(mu, b, o)| o.gain.as_ref().map(|g| [*mu, *b, g.norm]))
-        .collect();
+    let mut curve: Vec<[f64; 3]> =
+        evaluated.iter().filter_map(|(mu, b, o)| o.gain.as_ref().map(|g| [*mu, *b, g.norm])).collect();
     curve.sort_by(|a, b| a[0].total_cmp(&b[0]));
     // Keep the verified evaluation with the smallest actual ||Lbar||.
-    let best = evaluated
-        .into_iter()
-        .filter(|(_, _, o)| o.status == LmiStatus::Feasible && o.gain.is_some())
-        .min_by(|a, b| {
+    let best =
+        evaluated.into_iter().filter(|(_, _, o)| o.status == LmiStatus::Feasible && o.gain.is_some()).min_by(|a, b| {
             let na = a.2.gain.as_ref().map_or(f64::INFINITY, |g| g.norm);
             let nb = b.2.gain.as_ref().map_or(f64::INFINITY, |g| g.norm);
             na.total_cmp(&nb)

@@ -74,7 +74,10 @@ fn consistent(mut out: SolveOutcome, ell: f64) -> SolveOutcome {
     if let Some(g) = &out.gain {
         if !g.hurwitz {
             out.status = LmiStatus::Unverified;
-            out.message = format!("unverified: the certificate passed but Abar - L Cbar is not Hurwitz (slowest pole {:.3e})", g.slowest_pole);
+            out.message = format!(
+                "unverified: the certificate passed but Abar - L Cbar is not Hurwitz (slowest pole {:.3e})",
+                g.slowest_pole
+            );
         } else if g.hinf.lower * ell >= 1.0 {
             out.status = LmiStatus::Unverified;
             out.message = format!(
@@ -96,7 +99,11 @@ fn other(form: LmiForm) -> LmiForm {
 
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
 /// both forms.
-pub fn synthesize(coords: &CoordinateAnalysis, settings: &LmiSettings, given: Option<&Mat<f64>>) -> Result<Synthesis, NoConvergence> {
+pub fn synthesize(
+    coords: &CoordinateAnalysis,
+    settings: &LmiSettings,
+    given: Option<&Mat<f64>>,
+) -> Result<Synthesis, NoConvergence> {
     let started = Instant::now();
     let ell = coords.lipschitz.upper;
     let gamma = ell.powi(-2);

@@ -181,7 +181,16 @@ pub struct SolverReport {
 impl SolverReport {
     /// The report of a problem that needed no solve.
     pub fn not_run() -> Self {
-        Self { status: "not run".into(), iterations: 0, objective: f64::NAN, r_prim: f64::NAN, r_dual: f64::NAN, solve_time: 0.0, variables: 0, rows: 0 }
+        Self {
+            status: "not run".into(),
+            iterations: 0,
+            objective: f64::NAN,
+            r_prim: f64::NAN,
+            r_dual: f64::NAN,
+            solve_time: 0.0,
+            variables: 0,
+            rows: 0,
+        }
     }
 }
 
@@ -402,7 +411,8 @@ impl SdpProblem {
                     let Ok(eig) = block.self_adjoint_eigen(faer::Side::Lower) else { return invalid };
                     let (u, s) = (eig.U(), eig.S());
                     min_eig = min_eig.min((0..*d).map(|k| s[k]).fold(f64::INFINITY, f64::min));
-                    let clipped = Mat::from_fn(*d, *d, |i, j| (0..*d).map(|k| u[(i, k)] * s[k].max(0.0) * u[(j, k)]).sum());
+                    let clipped =
+                        Mat::from_fn(*d, *d, |i, j| (0..*d).map(|k| u[(i, k)] * s[k].max(0.0) * u[(j, k)]).sum());
                     zp[row..row + len].copy_from_slice(&svec(&clipped));
                     row += len;
                 }
@@ -427,11 +437,8 @@ impl SdpProblem {
             atz[c] += v * zp[r];
         }
         let residual = atz.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        let excluded_radius = if b_dot_z < 0.0 {
-            if residual > 0.0 { -b_dot_z / residual } else { f64::INFINITY }
-        } else {
-            0.0
-        };
+        let excluded_radius =
+            if b_dot_z < 0.0 { if residual > 0.0 { -b_dot_z / residual } else { f64::INFINITY } } else { 0.0 };
         InfeasibilityCertificate {
             b_dot_z,
             residual,

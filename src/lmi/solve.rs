@@ -102,7 +102,11 @@ pub struct SolveOutcome {
 
 /// Solves `lmi` at `gamma` after `extra` has added objective terms and constraints, then
 /// classifies the result. `extra` receives the problem and the LMI variables.
-pub fn solve_lmi<F>(lmi: &ObserverLmi, gamma: f64, extra: F) -> Result<(SolveOutcome, SdpSolution, LmiVars), NoConvergence>
+pub fn solve_lmi<F>(
+    lmi: &ObserverLmi,
+    gamma: f64,
+    extra: F,
+) -> Result<(SolveOutcome, SdpSolution, LmiVars), NoConvergence>
 where
     F: FnOnce(&mut SdpProblem, &LmiVars),
 {
@@ -169,13 +173,31 @@ pub fn classify(
     if claims_infeasible {
         let (cert, message) = infeasibility();
         let status = if cert.valid { LmiStatus::Infeasible } else { LmiStatus::Failed };
-        return Ok(SolveOutcome { status, solver: sol.report.clone(), certificate: None, infeasibility: Some(cert), gain: None, message });
+        return Ok(SolveOutcome {
+            status,
+            solver: sol.report.clone(),
+            certificate: None,
+            infeasibility: Some(cert),
+            gain: None,
+            message,
+        });
     }
     if !has_point(sol.status) || sol.x.iter().any(|v| !v.is_finite()) {
         let (cert, message) = infeasibility();
         let status = if cert.valid { LmiStatus::Infeasible } else { LmiStatus::Failed };
-        let message = if cert.valid { message } else { format!("Clarabel stopped with status {} and no usable point", sol.report.status) };
-        return Ok(SolveOutcome { status, solver: sol.report.clone(), certificate: None, infeasibility: Some(cert), gain: None, message });
+        let message = if cert.valid {
+            message
+        } else {
+            format!("Clarabel stopped with status {} and no usable point", sol.report.status)
+        };
+        return Ok(SolveOutcome {
+            status,
+            solver: sol.report.clone(),
+            certificate: None,
+            infeasibility: Some(cert),
+            gain: None,
+            message,
+        });
     }
     let p = vars.p.value(&sol.x);
     let n = vars.n.as_ref().map(|nv| nv.value(&sol.x));
@@ -189,22 +211,50 @@ pub fn classify(
             "feasible: max eig(LMI) = {:.3e} < 0 and min eig(P) = {:.3e} > 0 (Clarabel: {})",
             cert.max_eig_lmi, cert.min_eig_p, sol.report.status
         );
-        return Ok(SolveOutcome { status: LmiStatus::Feasible, solver: sol.report.clone(), certificate: Some(cert), infeasibility: None, gain, message });
+        return Ok(SolveOutcome {
+            status: LmiStatus::Feasible,
+            solver: sol.report.clone(),
+            certificate: Some(cert),
+            infeasibility: None,
+            gain,
+            message,
+        });
     }
     if solver_ok {
         let message = format!(
             "unverified: Clarabel reports {} but the independent check fails (max eig(LMI) = {:.3e}, allowed < {:.1e}; min eig(P) = {:.3e})",
             sol.report.status, cert.max_eig_lmi, -cert.tol_lmi, cert.min_eig_p
         );
-        return Ok(SolveOutcome { status: LmiStatus::Unverified, solver: sol.report.clone(), certificate: Some(cert), infeasibility: None, gain: None, message });
+        return Ok(SolveOutcome {
+            status: LmiStatus::Unverified,
+            solver: sol.report.clone(),
+            certificate: Some(cert),
+            infeasibility: None,
+            gain: None,
+            message,
+        });
     }
     let (icert, imessage) = infeasibility();
     if icert.valid {
-        return Ok(SolveOutcome { status: LmiStatus::Infeasible, solver: sol.report.clone(), certificate: Some(cert), infeasibility: Some(icert), gain: None, message: imessage });
+        return Ok(SolveOutcome {
+            status: LmiStatus::Infeasible,
+            solver: sol.report.clone(),
+            certificate: Some(cert),
+            infeasibility: Some(icert),
+            gain: None,
+            message: imessage,
+        });
     }
     let message = format!(
         "failed: Clarabel stopped with {} and its last point does not pass the check (max eig(LMI) = {:.3e})",
         sol.report.status, cert.max_eig_lmi
     );
-    Ok(SolveOutcome { status: LmiStatus::Failed, solver: sol.report.clone(), certificate: Some(cert), infeasibility: Some(icert), gain: None, message })
+    Ok(SolveOutcome {
+        status: LmiStatus::Failed,
+        solver: sol.report.clone(),
+        certificate: Some(cert),
+        infeasibility: Some(icert),
+        gain: None,
+        message,
+    })
 }

@@ -50,7 +50,11 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
 
 /// Computes the trade-off in the design's form for each alpha, the rows in parallel over the
 /// available cores (each row is an independent set of SDPs).
-pub fn decay_tradeoff(coords: &CoordinateAnalysis, settings: &LmiSettings, alphas: &[f64]) -> Result<Vec<TradeoffRow>, NoConvergence> {
+pub fn decay_tradeoff(
+    coords: &CoordinateAnalysis,
+    settings: &LmiSettings,
+    alphas: &[f64],
+) -> Result<Vec<TradeoffRow>, NoConvergence> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(alphas.len().max(1));
     let chunk = alphas.len().div_ceil(threads.max(1)).max(1);
     let parts: Vec<Result<Vec<TradeoffRow>, NoConvergence>> = std::thread::scope(|s| {

@@ -35,11 +35,7 @@ pub fn imaginary_axis_frequencies(h: MatRef<'_, f64>) -> Result<Vec<f64>, NoConv
         }
     }
     let tol = IMAG_CANDIDATE_TOL * (1.0 + scale);
-    let mut w: Vec<f64> = eigenvalues(h)?
-        .into_iter()
-        .filter(|z| z.re.abs() <= tol)
-        .map(|z| z.im.abs())
-        .collect();
+    let mut w: Vec<f64> = eigenvalues(h)?.into_iter().filter(|z| z.re.abs() <= tol).map(|z| z.im.abs()).collect();
     w.sort_by(f64::total_cmp);
     w.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * (1.0 + b.abs()));
     Ok(w)

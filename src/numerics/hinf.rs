@@ -34,7 +34,12 @@ pub fn gain_at(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>, w: f6
 }
 
 /// The H-infinity norm to relative bracket width `rel_tol`.
-pub fn hinf_norm(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>, rel_tol: f64) -> Result<HinfNorm, NoConvergence> {
+pub fn hinf_norm(
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    rel_tol: f64,
+) -> Result<HinfNorm, NoConvergence> {
     let poles = eigenvalues(a)?;
     let stable = poles.iter().all(|z| z.re < 0.0);
     if !stable {

@@ -103,12 +103,17 @@ where
         let top = heap.pop().expect("at least one interval");
         if upper.0 - top.bound <= tol || evals >= max_evals {
             let converged = upper.0 - top.bound <= tol;
-            return Ok(Bracket1d { lower: top.bound.min(upper.0), upper: upper.0, argmin: upper.1, evaluations: evals, converged });
+            return Ok(Bracket1d {
+                lower: top.bound.min(upper.0),
+                upper: upper.0,
+                argmin: upper.1,
+                evaluations: evals,
+                converged,
+            });
         }
         let w = top.x2 - top.x1;
         // The minimiser of the saw-tooth, kept away from the ends.
-        let x = (0.5 * (top.x1 + top.x2) + (top.lo1 - top.lo2) / (2.0 * l))
-            .clamp(top.x1 + 0.05 * w, top.x2 - 0.05 * w);
+        let x = (0.5 * (top.x1 + top.x2) + (top.lo1 - top.lo2) / (2.0 * l)).clamp(top.x1 + 0.05 * w, top.x2 - 0.05 * w);
         let (lo, hi) = f(x)?;
         evals += 1;
         if hi < upper.0 {

@@ -2,10 +2,10 @@
 //! Hamiltonian imaginary-axis test used by the distance to unobservability and the
 //! H-infinity norm. Every stage calls these instead of carrying its own copy.
 
+pub mod hamiltonian;
+pub mod hinf;
 pub mod interval;
 pub mod linalg;
-pub mod ode;
-pub mod hamiltonian;
 pub mod lipschitz1d;
+pub mod ode;
 pub mod optimize;
-pub mod hinf;

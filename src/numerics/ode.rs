@@ -201,21 +201,18 @@ where
         }
         f(t + C5 * h, &ytmp, k5);
         for i in 0..n {
-            ytmp[i] =
-                y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+            ytmp[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
         }
         f(t + h, &ytmp, k6);
         for i in 0..n {
-            ynew[i] =
-                y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+            ynew[i] = y[i] + h * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
         }
         f(t + h, &ynew, k7);
         stats.evaluations += 6;
 
         let mut err = 0.0;
         for i in 0..n {
-            let e = h
-                * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sk = settings.atol + settings.rtol * y[i].abs().max(ynew[i].abs());
             err += (e / sk).powi(2);
         }
@@ -239,9 +236,7 @@ where
                 rc[1][i] = dy;
                 rc[2][i] = bspl;
                 rc[3][i] = dy - h * k7[i] - bspl;
-                rc[4][i] = h
-                    * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i]
-                        + D7 * k7[i]);
+                rc[4][i] = h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
             }
             stats.accepted += 1;
             let t_new = if last { t_end } else { t + h };
@@ -302,15 +297,7 @@ where
         ytmp[i] = y[i] + h0 * f0[i];
     }
     f(t + h0, ytmp, f1);
-    let d2 = (f1
-        .iter()
-        .zip(f0)
-        .enumerate()
-        .map(|(i, (a, b))| ((a - b) / sk(i)).powi(2))
-        .sum::<f64>()
-        / n)
-        .sqrt()
-        / h0;
+    let d2 = (f1.iter().zip(f0).enumerate().map(|(i, (a, b))| ((a - b) / sk(i)).powi(2)).sum::<f64>() / n).sqrt() / h0;
     let dm = d1.max(d2);
     let h1 = if dm <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / dm).powf(0.2) };
     (100.0 * h0).min(h1).min(h_max)
@@ -384,7 +371,17 @@ mod tests {
         let mut y = [1.0, -0.5, 2.0];
         let y0 = y;
         let mut work = Rk4Work::new(3);
-        rk4_step(|_, x, dx| (0..3).for_each(|i| dx[i] = (0..3).map(|j| m[(i, j)] * x[j]).sum::<f64>() + n[(i, 0)] * w[0] + n[(i, 1)] * w[1]), 0.0, h, &mut y, &mut work);
+        rk4_step(
+            |_, x, dx| {
+                (0..3).for_each(|i| {
+                    dx[i] = (0..3).map(|j| m[(i, j)] * x[j]).sum::<f64>() + n[(i, 0)] * w[0] + n[(i, 1)] * w[1]
+                })
+            },
+            0.0,
+            h,
+            &mut y,
+            &mut work,
+        );
         let (phi, gamma) = rk4_linear_maps(&m, &n, h);
         for i in 0..3 {
             let v: f64 = (0..3).map(|j| phi[(i, j)] * y0[j]).sum::<f64>() + gamma[(i, 0)] * w[0] + gamma[(i, 1)] * w[1];

@@ -34,10 +34,7 @@ where
     }
     let cost = Cost { f: RefCell::new(&mut f) };
     let solver = BrentOpt::new(a, b).set_tolerance(1e-10, x_tol.max(1e-15));
-    let res = Executor::new(cost, solver)
-        .configure(|s| s.max_iters(max_iters))
-        .run()
-        .map_err(|e| e.to_string())?;
+    let res = Executor::new(cost, solver).configure(|s| s.max_iters(max_iters)).run().map_err(|e| e.to_string())?;
     let st = res.state();
     let x = *st.get_best_param().ok_or("Brent returned no point")?;
     Ok((x, st.get_best_cost()))

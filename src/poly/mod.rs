@@ -7,7 +7,7 @@
 
 mod parse;
 
-pub use parse::{ParseError, parse, MAX_DEGREE, MAX_DEPTH, MAX_LENGTH, MAX_TERMS};
+pub use parse::{MAX_DEGREE, MAX_DEPTH, MAX_LENGTH, MAX_TERMS, ParseError, parse};
 
 use crate::numerics::interval::Interval;
 use std::collections::BTreeMap;
@@ -83,11 +83,8 @@ impl Polynomial {
             debug_assert_eq!(t.powers.len(), nvars);
             *map.entry(t.powers).or_insert(0.0) += t.coef;
         }
-        let terms = map
-            .into_iter()
-            .filter(|(_, c)| *c != 0.0)
-            .map(|(powers, coef)| Monomial { coef, powers })
-            .collect();
+        let terms =
+            map.into_iter().filter(|(_, c)| *c != 0.0).map(|(powers, coef)| Monomial { coef, powers }).collect();
         Self { nvars, terms }
     }
 
@@ -122,9 +119,7 @@ impl Polynomial {
 
     /// Indices of the variables that occur with a non-zero exponent.
     pub fn variables_used(&self) -> Vec<usize> {
-        (0..self.nvars)
-            .filter(|&k| self.terms.iter().any(|t| t.powers[k] > 0))
-            .collect()
+        (0..self.nvars).filter(|&k| self.terms.iter().any(|t| t.powers[k] > 0)).collect()
     }
 
     /// Value at `x`.
@@ -134,9 +129,7 @@ impl Polynomial {
 
     /// A rigorous enclosure of the polynomial's range over the box `x`.
     pub fn eval_interval(&self, x: &[Interval]) -> Interval {
-        self.terms
-            .iter()
-            .fold(Interval::point(0.0), |acc, t| acc.add(t.eval_interval(x)))
+        self.terms.iter().fold(Interval::point(0.0), |acc, t| acc.add(t.eval_interval(x)))
     }
 
     /// The exact partial derivative with respect to variable `k`.
@@ -162,11 +155,7 @@ impl Polynomial {
 
     /// `self * c`.
     pub fn scale(&self, c: f64) -> Self {
-        let terms = self
-            .terms
-            .iter()
-            .map(|t| Monomial { coef: t.coef * c, powers: t.powers.clone() })
-            .collect();
+        let terms = self.terms.iter().map(|t| Monomial { coef: t.coef * c, powers: t.powers.clone() }).collect();
         Self::from_terms(self.nvars, terms)
     }
 
@@ -286,11 +275,7 @@ impl PolyMap {
     /// The exact Jacobian as an n x n array of polynomials (`[i][k] = d phi_i / d x_k`).
     pub fn jacobian(&self) -> Jacobian {
         let n = self.dim();
-        let entries = self
-            .components
-            .iter()
-            .map(|p| (0..n).map(|k| p.derivative(k)).collect())
-            .collect();
+        let entries = self.components.iter().map(|p| (0..n).map(|k| p.derivative(k)).collect()).collect();
         Jacobian { entries }
     }
 
@@ -313,12 +298,7 @@ impl PolyMap {
     /// `phi'(y) = S phi(S^-1 y)` for diagonal `S = diag(s)`: the mask nonlinearity in scaled
     /// coordinates `y = S x`, transformed exactly on the coefficients.
     pub fn scaled(&self, s: &[f64]) -> Self {
-        let components = self
-            .components
-            .iter()
-            .zip(s)
-            .map(|(p, &si)| p.substitute_scaled(s).scale(si))
-            .collect();
+        let components = self.components.iter().zip(s).map(|(p, &si)| p.substitute_scaled(s).scale(si)).collect();
         Self::new(components)
     }
 }

@@ -68,10 +68,7 @@ impl fmt::Display for Tok {
 }
 
 fn err(column: usize, message: impl Into<String>) -> ParseError {
-    ParseError {
-        column,
-        message: message.into(),
-    }
+    ParseError { column, message: message.into() }
 }
 
 /// Splits the input into tokens with their 1-based columns.
@@ -120,9 +117,7 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
                     }
                 }
                 let text = &src[start..i];
-                let v: f64 = text
-                    .parse()
-                    .map_err(|_| err(col, format!("malformed number '{}'", short(text))))?;
+                let v: f64 = text.parse().map_err(|_| err(col, format!("malformed number '{}'", short(text))))?;
                 if !v.is_finite() {
                     return Err(err(col, format!("number '{}' is not finite", short(text))));
                 }
@@ -137,10 +132,7 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
             }
             _ => {
                 let ch = src[i..].chars().next().unwrap_or('?');
-                return Err(err(
-                    col,
-                    format!("unexpected character '{}'", ch.escape_debug()),
-                ));
+                return Err(err(col, format!("unexpected character '{}'", ch.escape_debug())));
             }
         }
     }
@@ -179,16 +171,10 @@ impl Parser<'_> {
 
     fn check_size(&self, p: &Polynomial, col: usize) -> Result<(), ParseError> {
         if p.terms().len() > MAX_TERMS {
-            return Err(err(
-                col,
-                format!("expansion has more than {MAX_TERMS} terms"),
-            ));
+            return Err(err(col, format!("expansion has more than {MAX_TERMS} terms")));
         }
         if p.degree() > MAX_DEGREE {
-            return Err(err(
-                col,
-                format!("degree exceeds the limit of {MAX_DEGREE}"),
-            ));
+            return Err(err(col, format!("degree exceeds the limit of {MAX_DEGREE}")));
         }
         if p.terms().iter().any(|t| !t.coef.is_finite()) {
             return Err(err(col, "a coefficient overflows to infinity"));
@@ -202,33 +188,20 @@ impl Parser<'_> {
         if self.work > MAX_WORK {
             return Err(err(
                 col,
-                format!(
-                    "expression too expensive to expand (more than {MAX_WORK} monomial operations)"
-                ),
+                format!("expression too expensive to expand (more than {MAX_WORK} monomial operations)"),
             ));
         }
         Ok(())
     }
 
     /// Refuses a product of `a` and `b` whose expansion would exceed the limits, before it is formed.
-    fn check_product(
-        &mut self,
-        a: &Polynomial,
-        b: &Polynomial,
-        col: usize,
-    ) -> Result<(), ParseError> {
+    fn check_product(&mut self, a: &Polynomial, b: &Polynomial, col: usize) -> Result<(), ParseError> {
         let pairs = a.terms().len().saturating_mul(b.terms().len());
         if pairs > MAX_TERMS * 4 {
-            return Err(err(
-                col,
-                format!("expansion has more than {MAX_TERMS} terms"),
-            ));
+            return Err(err(col, format!("expansion has more than {MAX_TERMS} terms")));
         }
         if a.degree() + b.degree() > MAX_DEGREE {
-            return Err(err(
-                col,
-                format!("degree exceeds the limit of {MAX_DEGREE}"),
-            ));
+            return Err(err(col, format!("degree exceeds the limit of {MAX_DEGREE}")));
         }
         self.charge(pairs, col)
     }
@@ -236,10 +209,7 @@ impl Parser<'_> {
     fn enter(&mut self) -> Result<(), ParseError> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
-            return Err(err(
-                self.col(),
-                format!("nesting deeper than {MAX_DEPTH} levels"),
-            ));
+            return Err(err(self.col(), format!("nesting deeper than {MAX_DEPTH} levels")));
         }
         Ok(())
     }
@@ -263,10 +233,7 @@ impl Parser<'_> {
             let rhs = self.term()?;
             self.charge(rhs.terms().len(), col)?;
             let terms = pending.get_or_insert_with(|| first.terms().to_vec());
-            terms.extend(rhs.terms().iter().map(|t| Monomial {
-                coef: sign * t.coef,
-                powers: t.powers.clone(),
-            }));
+            terms.extend(rhs.terms().iter().map(|t| Monomial { coef: sign * t.coef, powers: t.powers.clone() }));
             if terms.len() > 4 * MAX_TERMS {
                 let merged = self.merge(std::mem::take(terms), col)?;
                 *terms = merged.terms().to_vec();
@@ -360,40 +327,25 @@ impl Parser<'_> {
         let e = match tok {
             Tok::Num(v) if v.fract() == 0.0 && v >= 0.0 => v,
             Tok::Num(v) => {
-                return Err(err(
-                    col,
-                    format!("not a polynomial: exponent {v} is not a non-negative integer"),
-                ));
+                return Err(err(col, format!("not a polynomial: exponent {v} is not a non-negative integer")));
             }
             Tok::Minus => return Err(err(col, "not a polynomial: negative exponent")),
             Tok::LParen => {
-                return Err(err(
-                    col,
-                    "the exponent must be a plain non-negative integer",
-                ));
+                return Err(err(col, "the exponent must be a plain non-negative integer"));
             }
             other => {
-                return Err(err(
-                    col,
-                    format!("expected an integer exponent after '^', found {other}"),
-                ));
+                return Err(err(col, format!("expected an integer exponent after '^', found {other}")));
             }
         };
         if *self.peek() == Tok::Caret {
             return Err(err(self.col(), "chained '^' is ambiguous; use parentheses"));
         }
         if e > f64::from(MAX_DEGREE) {
-            return Err(err(
-                col,
-                format!("exponent {e} exceeds the limit of {MAX_DEGREE}"),
-            ));
+            return Err(err(col, format!("exponent {e} exceeds the limit of {MAX_DEGREE}")));
         }
         let e = e as u32;
         if base.degree().saturating_mul(e) > MAX_DEGREE {
-            return Err(err(
-                caret_col,
-                format!("degree exceeds the limit of {MAX_DEGREE}"),
-            ));
+            return Err(err(caret_col, format!("degree exceeds the limit of {MAX_DEGREE}")));
         }
         let mut acc = Polynomial::constant(self.nvars(), 1.0);
         for _ in 0..e {
@@ -411,20 +363,13 @@ impl Parser<'_> {
             Tok::Num(v) => Ok(Polynomial::constant(self.nvars(), v)),
             Tok::Ident(name) => {
                 if *self.peek() == Tok::LParen {
-                    return Err(err(
-                        col,
-                        format!("not a polynomial: function call '{name}(...)'"),
-                    ));
+                    return Err(err(col, format!("not a polynomial: function call '{name}(...)'")));
                 }
                 match self.names.iter().position(|n| *n == name) {
                     Some(k) => Ok(Polynomial::variable(self.nvars(), k)),
                     None => Err(err(
                         col,
-                        format!(
-                            "unknown state name '{}' (states are {})",
-                            short(&name),
-                            state_list(self.names)
-                        ),
+                        format!("unknown state name '{}' (states are {})", short(&name), state_list(self.names)),
                     )),
                 }
             }
@@ -433,61 +378,38 @@ impl Parser<'_> {
                 let inner = self.expr()?;
                 let (close, ccol) = self.bump();
                 if close != Tok::RParen {
-                    return Err(err(
-                        ccol,
-                        format!("expected ')' to close the '(' at column {col}, found {close}"),
-                    ));
+                    return Err(err(ccol, format!("expected ')' to close the '(' at column {col}, found {close}")));
                 }
                 self.depth -= 1;
                 Ok(inner)
             }
-            other => Err(err(
-                col,
-                format!("expected a number, a state name or '(', found {other}"),
-            )),
+            other => Err(err(col, format!("expected a number, a state name or '(', found {other}"))),
         }
     }
 }
 
 /// `s` cut to 40 characters for a message.
 fn short(s: &str) -> String {
-    if s.chars().count() <= 40 {
-        s.to_string()
-    } else {
-        format!("{}...", s.chars().take(40).collect::<String>())
-    }
+    if s.chars().count() <= 40 { s.to_string() } else { format!("{}...", s.chars().take(40).collect::<String>()) }
 }
 
 /// The state names for a message: all of them when there are few, else the first ones.
 fn state_list(names: &[String]) -> String {
     const SHOWN: usize = 8;
     let list: Vec<String> = names.iter().take(SHOWN).map(|n| short(n)).collect();
-    if names.len() > SHOWN {
-        format!("{}, ... ({} in all)", list.join(", "), names.len())
-    } else {
-        list.join(", ")
-    }
+    if names.len() > SHOWN { format!("{}, ... ({} in all)", list.join(", "), names.len()) } else { list.join(", ") }
 }
 
 /// Parses `src` into a canonical polynomial in the variables `names` (in that order).
 pub fn parse(src: &str, names: &[String]) -> Result<Polynomial, ParseError> {
     if src.len() > MAX_LENGTH {
-        return Err(err(
-            MAX_LENGTH + 1,
-            format!("expression longer than {MAX_LENGTH} bytes"),
-        ));
+        return Err(err(MAX_LENGTH + 1, format!("expression longer than {MAX_LENGTH} bytes")));
     }
     if src.trim().is_empty() {
         return Err(err(1, "empty expression (write 0 for a zero component)"));
     }
     let toks = tokenize(src)?;
-    let mut p = Parser {
-        toks,
-        pos: 0,
-        names,
-        depth: 0,
-        work: 0,
-    };
+    let mut p = Parser { toks, pos: 0, names, depth: 0, work: 0 };
     let poly = p.expr()?;
     match p.peek() {
         Tok::End => Ok(poly),
@@ -542,11 +464,6 @@ mod tests {
         let e = parse(&deep, &xi()).unwrap_err();
         assert!(e.message.contains("nesting"), "{e}");
         let minus = format!("{}xi1", "-".repeat(500));
-        assert!(
-            parse(&minus, &xi())
-                .unwrap_err()
-                .message
-                .contains("nesting")
-        );
+        assert!(parse(&minus, &xi()).unwrap_err().message.contains("nesting"));
     }
 }

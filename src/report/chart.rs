@@ -101,11 +101,7 @@ fn tf(v: f64, log: bool) -> Option<f64> {
     if !v.is_finite() {
         return None;
     }
-    if log {
-        (v > 0.0).then(|| v.log10())
-    } else {
-        Some(v)
-    }
+    if log { (v > 0.0).then(|| v.log10()) } else { Some(v) }
 }
 
 fn range(vals: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
@@ -157,7 +153,10 @@ impl Chart {
         let (x0, x1) = range(xs, 0.0);
         let (y0, y1) = match self.y_range {
             Some((a, b)) => (tf(a, self.log_y).unwrap_or(0.0), tf(b, self.log_y).unwrap_or(1.0)),
-            None => range(data.iter().flatten().map(|p| p.1).chain(self.hlines.iter().filter_map(|l| tf(l.at, self.log_y))), 0.05),
+            None => range(
+                data.iter().flatten().map(|p| p.1).chain(self.hlines.iter().filter_map(|l| tf(l.at, self.log_y))),
+                0.05,
+            ),
         };
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, ("sans-serif", 17))
@@ -189,30 +188,52 @@ impl Chart {
                 chart.draw_series(LineSeries::new(d.iter().copied(), style)).map_err(err)?
             };
             let c = s.color;
-            anno.label(&s.name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], ShapeStyle::from(&c).stroke_width(2)));
+            anno.label(&s.name).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], ShapeStyle::from(&c).stroke_width(2))
+            });
         }
         for l in &self.hlines {
             if let Some(y) = tf(l.at, self.log_y) {
                 let c = l.color;
                 chart
-                    .draw_series(DashedLineSeries::new(vec![(x0, y), (x1, y)], 4, 4, ShapeStyle::from(&c).stroke_width(1)))
+                    .draw_series(DashedLineSeries::new(
+                        vec![(x0, y), (x1, y)],
+                        4,
+                        4,
+                        ShapeStyle::from(&c).stroke_width(1),
+                    ))
                     .map_err(err)?
                     .label(&l.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], ShapeStyle::from(&c).stroke_width(1)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], ShapeStyle::from(&c).stroke_width(1))
+                    });
             }
         }
         for l in &self.vlines {
             if let Some(x) = tf(l.at, self.log_x) {
                 let c = l.color;
                 chart
-                    .draw_series(DashedLineSeries::new(vec![(x, y0), (x, y1)], 4, 4, ShapeStyle::from(&c).stroke_width(1)))
+                    .draw_series(DashedLineSeries::new(
+                        vec![(x, y0), (x, y1)],
+                        4,
+                        4,
+                        ShapeStyle::from(&c).stroke_width(1),
+                    ))
                     .map_err(err)?
                     .label(&l.label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], ShapeStyle::from(&c).stroke_width(1)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 22, y)], ShapeStyle::from(&c).stroke_width(1))
+                    });
             }
         }
         if data.iter().all(Vec::is_empty) {
-            chart.draw_series(std::iter::once(Text::new("no data", ((x0 + x1) / 2.0, (y0 + y1) / 2.0), ("sans-serif", 16)))).map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    "no data",
+                    ((x0 + x1) / 2.0, (y0 + y1) / 2.0),
+                    ("sans-serif", 16),
+                )))
+                .map_err(err)?;
         }
         chart
             .configure_series_labels()

@@ -38,7 +38,13 @@ pub fn attractor(a: &Analysis, names: &[String]) -> Result<Figure, String> {
     let tr = &a.attractor.trajectory;
     let sig = &a.attractor.sigma;
     let n = sig.len();
-    let pairs: Vec<(usize, usize)> = if n >= 3 { vec![(0, 1), (1, 2)] } else if n == 2 { vec![(0, 1)] } else { vec![] };
+    let pairs: Vec<(usize, usize)> = if n >= 3 {
+        vec![(0, 1), (1, 2)]
+    } else if n == 2 {
+        vec![(0, 1)]
+    } else {
+        vec![]
+    };
     let charts: Vec<Chart> = pairs
         .iter()
         .map(|&(i, j)| {
@@ -63,21 +69,46 @@ pub fn attractor(a: &Analysis, names: &[String]) -> Result<Figure, String> {
             x_label: "t (s)".into(),
             y_label: format!("{} (state units)", names[0]),
             series: vec![Series::new(names[0].clone(), tr.t.clone(), col(&tr.xi, 0), PALETTE[0])],
-            hlines: vec![RefLine { at: sig[0], label: "+sigma".into(), color: PALETTE[1] }, RefLine { at: -sig[0], label: "-sigma".into(), color: PALETTE[1] }],
+            hlines: vec![
+                RefLine { at: sig[0], label: "+sigma".into(), color: PALETTE[1] },
+                RefLine { at: -sig[0], label: "-sigma".into(), color: PALETTE[1] },
+            ],
             ..Chart::default()
         };
         return fig("attractor.svg", "Mask trajectory and its box (paper Fig. 2)", svg(&c, W, H));
     }
-    fig("attractor.svg", "Attractor projections with the box the observer clips to (paper Fig. 2)", svg_row(&charts, W, H))
+    fig(
+        "attractor.svg",
+        "Attractor projections with the box the observer clips to (paper Fig. 2)",
+        svg_row(&charts, W, H),
+    )
 }
 
 /// Paper Fig. 3: s(w) unscaled and scaled with delta marked.
 pub fn distance(a: &Analysis) -> Result<Figure, String> {
-    let mut series = vec![Series::new("unscaled", a.unscaled.unobservability.sweep.omega.clone(), a.unscaled.unobservability.sweep.s.clone(), PALETTE[0])];
-    let mut hlines = vec![RefLine { at: a.unscaled.unobservability.delta_jw.upper, label: format!("delta_jw unscaled = {:.4}", a.unscaled.unobservability.delta_jw.upper), color: PALETTE[0] }];
+    let mut series = vec![Series::new(
+        "unscaled",
+        a.unscaled.unobservability.sweep.omega.clone(),
+        a.unscaled.unobservability.sweep.s.clone(),
+        PALETTE[0],
+    )];
+    let mut hlines = vec![RefLine {
+        at: a.unscaled.unobservability.delta_jw.upper,
+        label: format!("delta_jw unscaled = {:.4}", a.unscaled.unobservability.delta_jw.upper),
+        color: PALETTE[0],
+    }];
     if let Some(s) = &a.scaled {
-        series.push(Series::new(format!("scaled ({} mode)", s.scaling.mode.as_str()), s.unobservability.sweep.omega.clone(), s.unobservability.sweep.s.clone(), PALETTE[1]));
-        hlines.push(RefLine { at: s.unobservability.delta_jw.upper, label: format!("delta_jw scaled = {:.4}", s.unobservability.delta_jw.upper), color: PALETTE[1] });
+        series.push(Series::new(
+            format!("scaled ({} mode)", s.scaling.mode.as_str()),
+            s.unobservability.sweep.omega.clone(),
+            s.unobservability.sweep.s.clone(),
+            PALETTE[1],
+        ));
+        hlines.push(RefLine {
+            at: s.unobservability.delta_jw.upper,
+            label: format!("delta_jw scaled = {:.4}", s.unobservability.delta_jw.upper),
+            color: PALETTE[1],
+        });
     }
     let c = Chart {
         title: "s(w) = sigma_min([jwI - Abar; Cbar]): its minimum is the distance to unobservability".into(),
@@ -99,7 +130,12 @@ pub fn beta_search(b: &BetaSearch) -> Result<Figure, String> {
         title: "Lipschitz margin against beta: above 1 the LMI is feasible".into(),
         x_label: "beta".into(),
         y_label: "ell_max / ell".into(),
-        series: vec![Series::new("verified margin", beta.clone(), b.points.iter().map(|p| p.margin).collect(), PALETTE[0])],
+        series: vec![Series::new(
+            "verified margin",
+            beta.clone(),
+            b.points.iter().map(|p| p.margin).collect(),
+            PALETTE[0],
+        )],
         hlines: vec![RefLine { at: 1.0, label: "margin = 1".into(), color: BLACK }],
         vlines: vec![RefLine { at: b.beta, label: format!("chosen beta = {:.4}", b.beta), color: PALETTE[1] }],
         log_x: true,
@@ -127,7 +163,8 @@ pub fn no_attack(s: &Simulation, names: &[String]) -> Result<Figure, String> {
     let mut series = Vec::new();
     for i in 0..names.len().min(3) {
         series.push(Series::new(names[i].clone(), tr.t.clone(), col(&tr.xi, i), PALETTE[i]));
-        series.push(Series::new(format!("{} estimate", names[i]), tr.t.clone(), col(&tr.xi_hat, i), PALETTE[i]).dashed());
+        series
+            .push(Series::new(format!("{} estimate", names[i]), tr.t.clone(), col(&tr.xi_hat, i), PALETTE[i]).dashed());
     }
     let top = tr.xi.iter().flatten().fold(0.0_f64, |m, v| m.max(v.abs()));
     let states = Chart {
@@ -181,7 +218,11 @@ pub fn replay(s: &Simulation) -> Result<Option<Figure>, String> {
             Series::new("with the mask", tr.t.clone(), tr.innovation_masked.clone(), PALETTE[1]),
             Series::new("without the mask", tr.t.clone(), tr.innovation_unmasked.clone(), PALETTE[0]),
         ],
-        hlines: vec![RefLine { at: r.threshold.sqrt(), label: format!("detector sqrt(nu) = {:.3e}", r.threshold.sqrt()), color: BLACK }],
+        hlines: vec![RefLine {
+            at: r.threshold.sqrt(),
+            label: format!("detector sqrt(nu) = {:.3e}", r.threshold.sqrt()),
+            color: BLACK,
+        }],
         vlines: vec![
             RefLine { at: r.window[0], label: "replay starts".into(), color: PALETTE[5] },
             RefLine { at: r.window[1], label: "replay ends".into(), color: PALETTE[4] },
@@ -202,7 +243,15 @@ pub fn fdi(s: &Simulation) -> Result<Option<Figure>, String> {
     ];
     if let Some(w) = &s.traces.worst_case {
         let end = w.t.iter().position(|&t| t > s.t_end).unwrap_or(w.t.len());
-        series.push(Series::new("worst-case direction, with the mask", w.t[..end].to_vec(), w.dz_masked[..end].to_vec(), PALETTE[2]).dashed());
+        series.push(
+            Series::new(
+                "worst-case direction, with the mask",
+                w.t[..end].to_vec(),
+                w.dz_masked[..end].to_vec(),
+                PALETTE[2],
+            )
+            .dashed(),
+        );
     }
     let c = Chart {
         title: "Innovation difference under FDI: above M the attack is exposed".into(),
@@ -225,8 +274,19 @@ pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
     let k = v.curve_sigma.first().map_or(0, Vec::len);
     let series = (0..k)
         .map(|i| {
-            let name = if i == 0 { "sigma_max".to_string() } else if i + 1 == k { "sigma_min".to_string() } else { format!("sigma_{}", i + 1) };
-            Series::new(name, v.curve_omega[1..].to_vec(), v.curve_sigma[1..].iter().map(|s| s[i]).collect(), PALETTE[i % PALETTE.len()])
+            let name = if i == 0 {
+                "sigma_max".to_string()
+            } else if i + 1 == k {
+                "sigma_min".to_string()
+            } else {
+                format!("sigma_{}", i + 1)
+            };
+            Series::new(
+                name,
+                v.curve_omega[1..].to_vec(),
+                v.curve_sigma[1..].iter().map(|s| s[i]).collect(),
+                PALETTE[i % PALETTE.len()],
+            )
         })
         .collect();
     let c = Chart {
@@ -235,7 +295,11 @@ pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
         y_label: "singular values of T(jw)".into(),
         series,
         hlines: vec![RefLine { at: 1.0, label: "gain 1".into(), color: BLACK }],
-        vlines: vec![RefLine { at: f.visibility_omega.max(v.curve_omega.get(1).copied().unwrap_or(1e-6)), label: format!("w* = {:.4}", f.visibility_omega), color: PALETTE[3] }],
+        vlines: vec![RefLine {
+            at: f.visibility_omega.max(v.curve_omega.get(1).copied().unwrap_or(1e-6)),
+            label: format!("w* = {:.4}", f.visibility_omega),
+            color: PALETTE[3],
+        }],
         log_x: true,
         log_y: true,
         ..Chart::default()
@@ -249,8 +313,21 @@ pub fn roc(s: &Simulation) -> Result<Option<Figure>, String> {
     let mut series = Vec::new();
     let mut add = |name: &str, a: &Option<AttackDetection>, c: usize| {
         if let Some(a) = a {
-            series.push(Series::new(format!("{name}, with the mask (AUC {:.3})", a.masked.roc.auc), a.masked.roc.false_alarm.clone(), a.masked.roc.detection.clone(), PALETTE[c]));
-            series.push(Series::new(format!("{name}, without (AUC {:.3})", a.unmasked.roc.auc), a.unmasked.roc.false_alarm.clone(), a.unmasked.roc.detection.clone(), PALETTE[c]).dashed());
+            series.push(Series::new(
+                format!("{name}, with the mask (AUC {:.3})", a.masked.roc.auc),
+                a.masked.roc.false_alarm.clone(),
+                a.masked.roc.detection.clone(),
+                PALETTE[c],
+            ));
+            series.push(
+                Series::new(
+                    format!("{name}, without (AUC {:.3})", a.unmasked.roc.auc),
+                    a.unmasked.roc.false_alarm.clone(),
+                    a.unmasked.roc.detection.clone(),
+                    PALETTE[c],
+                )
+                .dashed(),
+            );
         }
     };
     add("replay", &d.replay, 1);

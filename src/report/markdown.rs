@@ -36,7 +36,11 @@ pub fn fmt_precise(v: f64) -> String {
 }
 
 fn complex_fmt(re: f64, im: f64) -> String {
-    if im == 0.0 { fmt_num(re) } else { format!("{} {} {}j", fmt_num(re), if im < 0.0 { "-" } else { "+" }, fmt_num(im.abs())) }
+    if im == 0.0 {
+        fmt_num(re)
+    } else {
+        format!("{} {} {}j", fmt_num(re), if im < 0.0 { "-" } else { "+" }, fmt_num(im.abs()))
+    }
 }
 
 fn vec_fmt(v: &[f64]) -> String {
@@ -77,8 +81,23 @@ fn coord_column(c: &CoordinateAnalysis) -> Vec<String> {
         format!("[{}, {}]", fmt_precise(u.delta_jw.lower), fmt_precise(u.delta_jw.upper)),
         fmt_num(u.delta_jw.omega),
         format!("{:?}", u.delta_jw.method),
-        u.cross_check.as_ref().map_or("-".into(), |x| format!("[{}, {}] ({:?}){}", fmt_precise(x.lower), fmt_precise(x.upper), x.method, if u.methods_agree == Some(true) { ", agree" } else { ", DISAGREE" })),
-        u.delta_c.as_ref().map_or("-".into(), |e| format!("[{}, {}] at lambda = {}", fmt_precise(e.lower), fmt_precise(e.upper), complex_fmt(e.lambda[0], e.lambda[1]))),
+        u.cross_check.as_ref().map_or("-".into(), |x| {
+            format!(
+                "[{}, {}] ({:?}){}",
+                fmt_precise(x.lower),
+                fmt_precise(x.upper),
+                x.method,
+                if u.methods_agree == Some(true) { ", agree" } else { ", DISAGREE" }
+            )
+        }),
+        u.delta_c.as_ref().map_or("-".into(), |e| {
+            format!(
+                "[{}, {}] at lambda = {}",
+                fmt_precise(e.lower),
+                fmt_precise(e.upper),
+                complex_fmt(e.lambda[0], e.lambda[1])
+            )
+        }),
         format!("{} (ratio {})", if c.screening.delta_exceeds_ell { "yes" } else { "no" }, fmt_num(c.screening.ratio)),
     ]
 }
@@ -92,7 +111,11 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     let mut o = String::new();
     let _ = writeln!(o, "# Design report: {}\n", d.name);
     let verdict = r.synthesis.outcome.status;
-    let _ = writeln!(o, "Contents: the design; attractor box; Lipschitz bound and distance to unobservability;{} observer LMI and its independent verification; verification by simulation; provenance.\n", if r.beta_search.is_some() { " beta search;" } else { "" });
+    let _ = writeln!(
+        o,
+        "Contents: the design; attractor box; Lipschitz bound and distance to unobservability;{} observer LMI and its independent verification; verification by simulation; provenance.\n",
+        if r.beta_search.is_some() { " beta search;" } else { "" }
+    );
     let _ = writeln!(o, "**Verdict ({}):** {}\n", verdict.as_str(), r.synthesis.outcome.message);
     if !d.description.trim().is_empty() {
         let _ = writeln!(o, "{}\n", d.description.trim());
@@ -104,20 +127,33 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
         &mut o,
         &["quantity", "value"],
         &[
-            vec!["plant states nx / inputs nu / outputs ny".into(), format!("{} / {} / {}", summary.nx, summary.nu, summary.ny)],
+            vec![
+                "plant states nx / inputs nu / outputs ny".into(),
+                format!("{} / {} / {}", summary.nx, summary.nu, summary.ny),
+            ],
             vec!["mask states nxi / extended n".into(), format!("{} / {}", summary.nxi, summary.nx + summary.nxi)],
             vec!["eig(A)".into(), eig_fmt(&summary.eig_a)],
             vec!["eig(Phi)".into(), eig_fmt(&summary.eig_phi)],
             vec!["eig(A - B K)".into(), summary.eig_a_bk.as_ref().map_or("-".into(), |e| eig_fmt(e))],
             vec!["phi (as parsed)".into(), summary.phi.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>().join(", ")],
-            vec!["observability rank of (Abar, Cbar)".into(), format!("{} of {}", summary.observability_rank, summary.nx + summary.nxi)],
+            vec![
+                "observability rank of (Abar, Cbar)".into(),
+                format!("{} of {}", summary.observability_rank, summary.nx + summary.nxi),
+            ],
         ],
     );
 
     // 2. Attractor.
     let b = &a.attractor;
     let _ = writeln!(o, "## Attractor box\n");
-    let _ = writeln!(o, "The mask is integrated with Dormand-Prince 5(4) (rtol {}, atol {}) over a transient of {} s and a horizon of {} s; sigma_i = max |xi_i| over the dense output (peaks between steps included), inflated by the margin.\n", fmt_num(d.attractor.rtol), fmt_num(d.attractor.atol), fmt_num(d.attractor.transient), fmt_num(d.attractor.horizon));
+    let _ = writeln!(
+        o,
+        "The mask is integrated with Dormand-Prince 5(4) (rtol {}, atol {}) over a transient of {} s and a horizon of {} s; sigma_i = max |xi_i| over the dense output (peaks between steps included), inflated by the margin.\n",
+        fmt_num(d.attractor.rtol),
+        fmt_num(d.attractor.atol),
+        fmt_num(d.attractor.transient),
+        fmt_num(d.attractor.horizon)
+    );
     table(
         &mut o,
         &["quantity", "value"],
@@ -125,7 +161,14 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             vec!["sigma (used, unscaled)".into(), vec_fmt(&b.sigma)],
             vec!["measured maxima".into(), vec_fmt(&b.sigma_measured)],
             vec!["maxima over the first half".into(), vec_fmt(&b.sigma_first_half)],
-            vec!["convergence (relative change, second half)".into(), format!("{} % ({})", fmt_num(100.0 * b.convergence), if b.converged { "converged" } else { "NOT converged: lengthen the horizon" })],
+            vec![
+                "convergence (relative change, second half)".into(),
+                format!(
+                    "{} % ({})",
+                    fmt_num(100.0 * b.convergence),
+                    if b.converged { "converged" } else { "NOT converged: lengthen the horizon" }
+                ),
+            ],
             vec!["margin".into(), fmt_num(b.margin)],
             vec!["accepted / rejected steps".into(), format!("{} / {}", b.steps.accepted, b.steps.rejected)],
         ],
@@ -137,12 +180,26 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
 
     // 3-4. Lipschitz bound and distance to unobservability.
     let _ = writeln!(o, "## Lipschitz bound and distance to unobservability\n");
-    let _ = writeln!(o, "ell is the certified upper bound of sup ||J_phi|| over the whole box (interval branch and bound on the exact polynomial Jacobian); the LMI always uses it. delta_jw is the paper's Lemma 1 quantity as a certified bracket, cross-checked by the other method; delta_c is Eising's distance over the complex plane. delta_jw > ell is a screening figure only: the LMI decides.\n");
-    let labels = ["sigma in these coordinates", "ell (certified upper, used)", "ell (lower, attained)", "delta_jw bracket", "w* (rad/s)", "delta_jw method", "cross-check", "delta_c (Eising)", "screening delta_jw > ell"];
+    let _ = writeln!(
+        o,
+        "ell is the certified upper bound of sup ||J_phi|| over the whole box (interval branch and bound on the exact polynomial Jacobian); the LMI always uses it. delta_jw is the paper's Lemma 1 quantity as a certified bracket, cross-checked by the other method; delta_c is Eising's distance over the complex plane. delta_jw > ell is a screening figure only: the LMI decides.\n"
+    );
+    let labels = [
+        "sigma in these coordinates",
+        "ell (certified upper, used)",
+        "ell (lower, attained)",
+        "delta_jw bracket",
+        "w* (rad/s)",
+        "delta_jw method",
+        "cross-check",
+        "delta_c (Eising)",
+        "screening delta_jw > ell",
+    ];
     let un = coord_column(&a.unscaled);
     let sc = a.scaled.as_ref().map(coord_column);
     let mut header = vec!["quantity", "unscaled"];
-    let sc_head = a.scaled.as_ref().map(|s| format!("scaled, S = {} ({} mode)", vec_fmt(&s.scaling.s), s.scaling.mode.as_str()));
+    let sc_head =
+        a.scaled.as_ref().map(|s| format!("scaled, S = {} ({} mode)", vec_fmt(&s.scaling.s), s.scaling.mode.as_str()));
     if let Some(h) = &sc_head {
         header.push(h);
     }
@@ -163,22 +220,48 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             crate::design::ScalingMode::Mask => "coordinates",
             crate::design::ScalingMode::Coordinates => "mask",
         };
-        let _ = writeln!(o, "With the same S in \"{mode}\" mode: delta_jw in [{}, {}] at w* = {}.\n", fmt_num(other.delta_jw.lower), fmt_num(other.delta_jw.upper), fmt_num(other.delta_jw.omega));
+        let _ = writeln!(
+            o,
+            "With the same S in \"{mode}\" mode: delta_jw in [{}, {}] at w* = {}.\n",
+            fmt_num(other.delta_jw.lower),
+            fmt_num(other.delta_jw.upper),
+            fmt_num(other.delta_jw.omega)
+        );
     }
     figure(&mut o, fig_of("distance.svg"));
 
     // Beta search.
     if let Some(bs) = &r.beta_search {
         let _ = writeln!(o, "## Beta search\n");
-        let _ = writeln!(o, "S = diag(1, .., 1/beta, .., 1) on {} ({} mode); margin and ell recomputed at each beta. Chosen beta = {} with margin {} ({} points, {} s).\n", d.mask.states[bs.coordinate], bs.mode.as_str(), fmt_num(bs.beta), fmt_num(bs.margin), bs.points.len(), fmt_num(bs.seconds));
+        let _ = writeln!(
+            o,
+            "S = diag(1, .., 1/beta, .., 1) on {} ({} mode); margin and ell recomputed at each beta. Chosen beta = {} with margin {} ({} points, {} s).\n",
+            d.mask.states[bs.coordinate],
+            bs.mode.as_str(),
+            fmt_num(bs.beta),
+            fmt_num(bs.margin),
+            bs.points.len(),
+            fmt_num(bs.seconds)
+        );
         let rows: Vec<Vec<String>> = bs
             .points
             .iter()
-            .map(|p| vec![fmt_num(p.beta), fmt_num(p.ell), format!("{}{}", fmt_num(p.margin), if p.limited_by_eps { " (>=)" } else { "" }), fmt_num(p.margin_estimate), fmt_num(p.delta_upper)])
+            .map(|p| {
+                vec![
+                    fmt_num(p.beta),
+                    fmt_num(p.ell),
+                    format!("{}{}", fmt_num(p.margin), if p.limited_by_eps { " (>=)" } else { "" }),
+                    fmt_num(p.margin_estimate),
+                    fmt_num(p.delta_upper),
+                ]
+            })
             .collect();
         table(&mut o, &["beta", "ell", "verified margin", "estimated margin", "delta_jw"], &rows);
         if bs.points.last().is_some_and(|p| p.beta == bs.beta) {
-            let _ = writeln!(o, "> The best margin sits at the upper end of the search: the margin is still growing there.\n");
+            let _ = writeln!(
+                o,
+                "> The best margin sits at the upper end of the search: the margin is still growing there.\n"
+            );
         }
         figure(&mut o, fig_of("beta_search.svg"));
     }
@@ -187,21 +270,53 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     let s = &r.synthesis;
     let out = &s.outcome;
     let _ = writeln!(o, "## Observer LMI and independent verification\n");
-    let _ = writeln!(o, "Form **{}**, objective **{}**{}; strictness eps = {}; certified decay rate alpha = {}; ell = {}.\n", s.form.as_str(), s.objective.as_str(), if s.given_gain { " (the design's given gain is checked, not synthesised)" } else { "" }, fmt_num(s.eps), fmt_num(s.decay_rate), fmt_num(s.ell));
+    let _ = writeln!(
+        o,
+        "Form **{}**, objective **{}**{}; strictness eps = {}; certified decay rate alpha = {}; ell = {}.\n",
+        s.form.as_str(),
+        s.objective.as_str(),
+        if s.given_gain { " (the design's given gain is checked, not synthesised)" } else { "" },
+        fmt_num(s.eps),
+        fmt_num(s.decay_rate),
+        fmt_num(s.ell)
+    );
     let cert = out.certificate.as_ref();
     table(
         &mut o,
         &["quantity", "value"],
         &[
             vec!["status".into(), format!("**{}**", out.status.as_str())],
-            vec!["Clarabel status / iterations / time".into(), format!("{} / {} / {} s", out.solver.status, out.solver.iterations, fmt_num(out.solver.solve_time))],
-            vec!["max eig(LMI), allowed below".into(), cert.map_or("-".into(), |c| format!("{} < {}", fmt_num(c.max_eig_lmi), fmt_num(-c.tol_lmi)))],
-            vec!["min eig(P), allowed above".into(), cert.map_or("-".into(), |c| format!("{} > {}", fmt_num(c.min_eig_p), fmt_num(c.tol_p)))],
+            vec![
+                "Clarabel status / iterations / time".into(),
+                format!("{} / {} / {} s", out.solver.status, out.solver.iterations, fmt_num(out.solver.solve_time)),
+            ],
+            vec![
+                "max eig(LMI), allowed below".into(),
+                cert.map_or("-".into(), |c| format!("{} < {}", fmt_num(c.max_eig_lmi), fmt_num(-c.tol_lmi))),
+            ],
+            vec![
+                "min eig(P), allowed above".into(),
+                cert.map_or("-".into(), |c| format!("{} > {}", fmt_num(c.min_eig_p), fmt_num(c.tol_p))),
+            ],
             vec!["cond(P)".into(), cert.map_or("-".into(), |c| fmt_num(c.max_eig_p / c.min_eig_p))],
-            vec!["infeasibility certificate".into(), out.infeasibility.as_ref().map_or("-".into(), |c| format!("b'z = {}, ||A'z|| = {}, excludes ||(P, N)||_1 < {} ({})", fmt_num(c.b_dot_z), fmt_num(c.residual), fmt_num(c.excluded_radius), if c.valid { "valid" } else { "not valid" }))],
+            vec![
+                "infeasibility certificate".into(),
+                out.infeasibility.as_ref().map_or("-".into(), |c| {
+                    format!(
+                        "b'z = {}, ||A'z|| = {}, excludes ||(P, N)||_1 < {} ({})",
+                        fmt_num(c.b_dot_z),
+                        fmt_num(c.residual),
+                        fmt_num(c.excluded_radius),
+                        if c.valid { "valid" } else { "not valid" }
+                    )
+                }),
+            ],
         ],
     );
-    let _ = writeln!(o, "Lipschitz margin of both forms (the largest ell each tolerates, verified lower bound and solver estimate):\n");
+    let _ = writeln!(
+        o,
+        "Lipschitz margin of both forms (the largest ell each tolerates, verified lower bound and solver estimate):\n"
+    );
     let rows: Vec<Vec<String>> = s
         .margins
         .iter()
@@ -217,33 +332,71 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
         .collect();
     table(&mut o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
     if let Some(g) = &out.gain {
-        let _ = writeln!(o, "Gain Lbar = P^-1 N (||Lbar||_2 = {}; bounded-real test: tolerates ell < {}; slowest observer pole {}):\n", fmt_num(g.norm), fmt_num(g.ell_tolerated), fmt_num(g.slowest_pole));
+        let _ = writeln!(
+            o,
+            "Gain Lbar = P^-1 N (||Lbar||_2 = {}; bounded-real test: tolerates ell < {}; slowest observer pole {}):\n",
+            fmt_num(g.norm),
+            fmt_num(g.ell_tolerated),
+            fmt_num(g.slowest_pole)
+        );
         let rows: Vec<Vec<String>> = (0..g.l.nrows())
             .map(|i| {
-                let mut row = vec![if i < d.mask.nxi() { d.mask.states[i].clone() } else { format!("x{}", i - d.mask.nxi() + 1) }];
+                let mut row = vec![if i < d.mask.nxi() {
+                    d.mask.states[i].clone()
+                } else {
+                    format!("x{}", i - d.mask.nxi() + 1)
+                }];
                 row.extend((0..g.l.ncols()).map(|j| fmt_num(g.l[(i, j)])));
                 row
             })
             .collect();
-        let heads: Vec<String> = std::iter::once("state".to_string()).chain((1..=g.l.ncols()).map(|j| format!("y{j}"))).collect();
+        let heads: Vec<String> =
+            std::iter::once("state".to_string()).chain((1..=g.l.ncols()).map(|j| format!("y{j}"))).collect();
         let heads: Vec<&str> = heads.iter().map(String::as_str).collect();
         table(&mut o, &heads, &rows);
         let poles: Vec<[f64; 2]> = g.poles.iter().map(|z| [z.re, z.im]).collect();
         let _ = writeln!(o, "Observer poles eig(Abar - Lbar Cbar): {}\n", eig_fmt(&poles));
     }
     if let Some(m) = &s.mu_search {
-        let _ = writeln!(o, "Min-gain mu search: mu_max = {}, chosen mu = {}, bound t/mu = {} ({} SDPs).\n", fmt_num(m.mu_max), fmt_num(m.mu), fmt_num(m.bound), m.solves);
+        let _ = writeln!(
+            o,
+            "Min-gain mu search: mu_max = {}, chosen mu = {}, bound t/mu = {} ({} SDPs).\n",
+            fmt_num(m.mu_max),
+            fmt_num(m.mu),
+            fmt_num(m.bound),
+            m.solves
+        );
     }
     if let Some(om) = &r.other_mode {
         let g = om.synthesis.outcome.gain.as_ref();
-        let _ = writeln!(o, "The same gain with the same S in \"{}\" mode: **{}**. {} (Hurwitz: {}, margin {}).\n", om.mode.as_str(), om.synthesis.outcome.status.as_str(), om.synthesis.outcome.message, g.map_or("-".into(), |g| g.hurwitz.to_string()), fmt_num(om.synthesis.margin().margin));
+        let _ = writeln!(
+            o,
+            "The same gain with the same S in \"{}\" mode: **{}**. {} (Hurwitz: {}, margin {}).\n",
+            om.mode.as_str(),
+            om.synthesis.outcome.status.as_str(),
+            om.synthesis.outcome.message,
+            g.map_or("-".into(), |g| g.hurwitz.to_string()),
+            fmt_num(om.synthesis.margin().margin)
+        );
     }
     if !i.tradeoff.is_empty() {
-        let _ = writeln!(o, "Decay-rate trade-off ({} form, min-gain objective at each certified alpha):\n", s.form.as_str());
+        let _ = writeln!(
+            o,
+            "Decay-rate trade-off ({} form, min-gain objective at each certified alpha):\n",
+            s.form.as_str()
+        );
         let rows: Vec<Vec<String>> = i
             .tradeoff
             .iter()
-            .map(|t| vec![fmt_num(t.alpha), t.status.as_str().into(), fmt_num(t.margin), t.gain_norm.map_or("-".into(), fmt_num), t.slowest_pole.map_or("-".into(), fmt_num)])
+            .map(|t| {
+                vec![
+                    fmt_num(t.alpha),
+                    t.status.as_str().into(),
+                    fmt_num(t.margin),
+                    t.gain_norm.map_or("-".into(), fmt_num),
+                    t.slowest_pole.map_or("-".into(), fmt_num),
+                ]
+            })
             .collect();
         table(&mut o, &["alpha", "status", "margin", "||Lbar||_2", "slowest pole"], &rows);
     }
@@ -255,23 +408,72 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     let _ = writeln!(o, "## Verification by simulation\n");
     match (i.sim, &i.sim_error) {
         (Some(sim), _) => {
-            let _ = writeln!(o, "Fixed-step RK4 at dt = {} s over {} s, received signal and input held over each step. The unprotected loop (plain estimator with gain L{}) runs beside the masked loop.\n", fmt_num(sim.dt), fmt_num(sim.t_end), if sim.plain_gain_designed { " designed by chaosmask, decay rate 0.5" } else { " of the design" });
+            let _ = writeln!(
+                o,
+                "Fixed-step RK4 at dt = {} s over {} s, received signal and input held over each step. The unprotected loop (plain estimator with gain L{}) runs beside the masked loop.\n",
+                fmt_num(sim.dt),
+                fmt_num(sim.t_end),
+                if sim.plain_gain_designed { " designed by chaosmask, decay rate 0.5" } else { " of the design" }
+            );
             let n = &sim.no_attack;
             let e = &sim.eavesdrop;
             let mut rows = vec![
-                vec!["no attack: ||xbar - xhat|| initial -> final".into(), format!("{} -> {}", fmt_num(n.initial_error), fmt_num(n.final_error))],
+                vec![
+                    "no attack: ||xbar - xhat|| initial -> final".into(),
+                    format!("{} -> {}", fmt_num(n.initial_error), fmt_num(n.final_error)),
+                ],
                 vec!["no attack: settle time (below 1e-3 of initial)".into(), opt_t(n.settle_time)],
-                vec!["eavesdropper RMS error, last third, with / without mask".into(), format!("{} / {} (ratio {})", fmt_num(e.rms_masked), fmt_num(e.rms_unmasked), fmt_num(e.ratio))],
+                vec![
+                    "eavesdropper RMS error, last third, with / without mask".into(),
+                    format!("{} / {} (ratio {})", fmt_num(e.rms_masked), fmt_num(e.rms_unmasked), fmt_num(e.ratio)),
+                ],
             ];
             if let Some(rp) = &sim.replay {
-                rows.push(vec![format!("replay over [{}, {}] s: max ||z|| with / without mask", fmt_num(rp.window[0]), fmt_num(rp.window[1])), format!("{} / {}", fmt_num(rp.max_innovation_masked), fmt_num(rp.max_innovation_unmasked))]);
-                rows.push(vec![format!("replay: first alarm z'z > {} with / without mask", fmt_num(rp.threshold)), format!("{} / {}", opt_t(rp.alarm_time_masked), opt_t(rp.alarm_time_unmasked))]);
+                rows.push(vec![
+                    format!(
+                        "replay over [{}, {}] s: max ||z|| with / without mask",
+                        fmt_num(rp.window[0]),
+                        fmt_num(rp.window[1])
+                    ),
+                    format!("{} / {}", fmt_num(rp.max_innovation_masked), fmt_num(rp.max_innovation_unmasked)),
+                ]);
+                rows.push(vec![
+                    format!("replay: first alarm z'z > {} with / without mask", fmt_num(rp.threshold)),
+                    format!("{} / {}", opt_t(rp.alarm_time_masked), opt_t(rp.alarm_time_unmasked)),
+                ]);
             }
             if let Some(f) = &sim.fdi {
-                rows.push(vec![format!("FDI from {} s ({}): max ||dz|| with / without mask, M = {}", fmt_num(f.window[0]), f.signal, fmt_num(f.m)), format!("{} / {} ({})", fmt_num(f.max_dz_masked), fmt_num(f.max_dz_unmasked), if f.exposed { "exposed" } else { "stealthy" })]);
-                rows.push(vec!["FDI: largest deviation of the unprotected estimate".into(), fmt_num(f.estimate_deviation)]);
-                rows.push(vec!["FDI visibility min_w sigma_min(T(jw)) at w*".into(), format!("{} at {} rad/s", fmt_num(f.visibility), fmt_num(f.visibility_omega))]);
-                rows.push(vec!["worst-case sinusoid: predicted T(jw) / sampled loop / simulated".into(), format!("{} / {} / {}", fmt_num(f.worst_case_predicted), fmt_num(f.worst_case_predicted_sampled), fmt_num(f.worst_case_max_dz))]);
+                rows.push(vec![
+                    format!(
+                        "FDI from {} s ({}): max ||dz|| with / without mask, M = {}",
+                        fmt_num(f.window[0]),
+                        f.signal,
+                        fmt_num(f.m)
+                    ),
+                    format!(
+                        "{} / {} ({})",
+                        fmt_num(f.max_dz_masked),
+                        fmt_num(f.max_dz_unmasked),
+                        if f.exposed { "exposed" } else { "stealthy" }
+                    ),
+                ]);
+                rows.push(vec![
+                    "FDI: largest deviation of the unprotected estimate".into(),
+                    fmt_num(f.estimate_deviation),
+                ]);
+                rows.push(vec![
+                    "FDI visibility min_w sigma_min(T(jw)) at w*".into(),
+                    format!("{} at {} rad/s", fmt_num(f.visibility), fmt_num(f.visibility_omega)),
+                ]);
+                rows.push(vec![
+                    "worst-case sinusoid: predicted T(jw) / sampled loop / simulated".into(),
+                    format!(
+                        "{} / {} / {}",
+                        fmt_num(f.worst_case_predicted),
+                        fmt_num(f.worst_case_predicted_sampled),
+                        fmt_num(f.worst_case_max_dz)
+                    ),
+                ]);
             }
             table(&mut o, &["quantity", "value"], &rows);
             figure(&mut o, fig_of("no_attack.svg"));
@@ -279,12 +481,23 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             figure(&mut o, fig_of("replay.svg"));
             figure(&mut o, fig_of("fdi.svg"));
             if let Some(f) = &sim.fdi {
-                let _ = writeln!(o, "An attacker who puts phi_a at w* = {} rad/s along the direction above is as stealthy as without the mask: the masked innovation difference is {} times the attack's size there. The mask exposes an FDI only in the frequencies and directions where sigma(T(jw)) > 1.\n", fmt_num(f.visibility_omega), fmt_num(f.visibility));
+                let _ = writeln!(
+                    o,
+                    "An attacker who puts phi_a at w* = {} rad/s along the direction above is as stealthy as without the mask: the masked innovation difference is {} times the attack's size there. The mask exposes an FDI only in the frequencies and directions where sigma(T(jw)) > 1.\n",
+                    fmt_num(f.visibility_omega),
+                    fmt_num(f.visibility)
+                );
             }
             figure(&mut o, fig_of("visibility.svg"));
             if let Some(det) = &sim.detection {
                 let _ = writeln!(o, "### Detection under sensor noise\n");
-                let _ = writeln!(o, "White Gaussian noise of std {} on the transmitted signal; {} runs per set; nu calibrated per loop for a false-alarm probability of {} per window on attack-free runs, measured on an independent set.\n", fmt_num(det.noise_std), det.runs, fmt_num(det.target_false_alarm));
+                let _ = writeln!(
+                    o,
+                    "White Gaussian noise of std {} on the transmitted signal; {} runs per set; nu calibrated per loop for a false-alarm probability of {} per window on attack-free runs, measured on an independent set.\n",
+                    fmt_num(det.noise_std),
+                    det.runs,
+                    fmt_num(det.target_false_alarm)
+                );
                 let mut rows = Vec::new();
                 for (name, ad) in [("replay", &det.replay), ("FDI", &det.fdi)] {
                     if let Some(ad) = ad {
@@ -296,12 +509,29 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                                 fmt_num(l.rate),
                                 opt_t(l.delay),
                                 fmt_num(l.roc.auc),
-                                format!("{} [{}, {}]", fmt_num(l.false_alarm), fmt_num(l.false_alarm_ci[0]), fmt_num(l.false_alarm_ci[1])),
+                                format!(
+                                    "{} [{}, {}]",
+                                    fmt_num(l.false_alarm),
+                                    fmt_num(l.false_alarm_ci[0]),
+                                    fmt_num(l.false_alarm_ci[1])
+                                ),
                             ]);
                         }
                     }
                 }
-                table(&mut o, &["attack, loop", "window", "nu", "detection rate", "mean delay", "AUC", "measured false alarm [95 % CI]"], &rows);
+                table(
+                    &mut o,
+                    &[
+                        "attack, loop",
+                        "window",
+                        "nu",
+                        "detection rate",
+                        "mean delay",
+                        "AUC",
+                        "measured false alarm [95 % CI]",
+                    ],
+                    &rows,
+                );
                 figure(&mut o, fig_of("roc.svg"));
             }
         }
@@ -322,7 +552,17 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             vec!["design file".into(), format!("`{}`", d.source.path.display())],
             vec!["design SHA-256".into(), format!("`{}`", d.source.sha256)],
             vec!["chaosmask".into(), env!("CARGO_PKG_VERSION").into()],
-            vec!["faer / clarabel / nalgebra / argmin / plotters".into(), format!("{} / {} / {} / {} / {}", env!("CHAOSMASK_DEP_FAER"), env!("CHAOSMASK_DEP_CLARABEL"), env!("CHAOSMASK_DEP_NALGEBRA"), env!("CHAOSMASK_DEP_ARGMIN"), env!("CHAOSMASK_DEP_PLOTTERS"))],
+            vec![
+                "faer / clarabel / nalgebra / argmin / plotters".into(),
+                format!(
+                    "{} / {} / {} / {} / {}",
+                    env!("CHAOSMASK_DEP_FAER"),
+                    env!("CHAOSMASK_DEP_CLARABEL"),
+                    env!("CHAOSMASK_DEP_NALGEBRA"),
+                    env!("CHAOSMASK_DEP_ARGMIN"),
+                    env!("CHAOSMASK_DEP_PLOTTERS")
+                ),
+            ],
             vec!["compiler".into(), env!("CHAOSMASK_RUSTC").into()],
         ],
     );

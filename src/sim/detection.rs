@@ -100,7 +100,13 @@ pub fn roc(free: &[f64], attack: &[f64]) -> Roc {
     let mut wins = 0.0;
     for &a in attack {
         for &f in free {
-            wins += if a > f { 1.0 } else if a == f { 0.5 } else { 0.0 };
+            wins += if a > f {
+                1.0
+            } else if a == f {
+                0.5
+            } else {
+                0.0
+            };
         }
     }
     Roc { false_alarm: far, detection: dr, auc: wins / (attack.len() * free.len()) as f64 }
@@ -136,7 +142,14 @@ pub fn run_parallel(m: &SimModel, configs: &[RunConfig], threads: usize, mut don
 }
 
 /// Detection figures for one window index `w` and loop `k` from the three sets of runs.
-pub fn loop_detection(calib: &[RunOutput], valid: &[RunOutput], attack: &[RunOutput], w: usize, k: usize, alpha: f64) -> LoopDetection {
+pub fn loop_detection(
+    calib: &[RunOutput],
+    valid: &[RunOutput],
+    attack: &[RunOutput],
+    w: usize,
+    k: usize,
+    alpha: f64,
+) -> LoopDetection {
     let maxima = |runs: &[RunOutput], w: usize| runs.iter().map(|r| r.windows[w].max_g[k]).collect::<Vec<f64>>();
     let c = maxima(calib, w);
     let v = maxima(valid, w);

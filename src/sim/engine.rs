@@ -73,7 +73,9 @@ impl StepMaps {
             }
         }
         let (lp, lg) = rk4_linear_maps(&big, &inp, dt);
-        let cols = |g: &Mat<f64>, from: usize, to: usize| Dense::from_mat(&Mat::from_fn(g.nrows(), to - from, |i, j| g[(i, from + j)]));
+        let cols = |g: &Mat<f64>, from: usize, to: usize| {
+            Dense::from_mat(&Mat::from_fn(g.nrows(), to - from, |i, j| g[(i, from + j)]))
+        };
         Self {
             dt,
             plant_phi: Dense::from_mat(&pp),

@@ -257,12 +257,19 @@ fn phi_a_of(m: f64, direction: &[f64], signal: &FdiSignal) -> (PhiA, String) {
             PhiA::Sine { m, direction: direction.to_vec(), omega: *omega },
             format!("M d sin({omega} (t - start)), d = {direction:.3?}"),
         ),
-        FdiSignal::Constant => (PhiA::Constant { m, direction: direction.to_vec() }, format!("M d, d = {direction:.3?}")),
+        FdiSignal::Constant => {
+            (PhiA::Constant { m, direction: direction.to_vec() }, format!("M d, d = {direction:.3?}"))
+        }
     }
 }
 
 /// Runs the simulation scenarios of `design` with the gain of `report`.
-pub fn simulate(design: &Design, report: &SynthReport, opts: &SimOptions, progress: &mut dyn Progress) -> Result<Simulation, SimError> {
+pub fn simulate(
+    design: &Design,
+    report: &SynthReport,
+    opts: &SimOptions,
+    progress: &mut dyn Progress,
+) -> Result<Simulation, SimError> {
     let started = Instant::now();
     let out = &report.synthesis.outcome;
     let gain = out.gain.as_ref().ok_or(SimError::NoGain(out.status.as_str()))?;
@@ -281,20 +288,34 @@ pub fn simulate(design: &Design, report: &SynthReport, opts: &SimOptions, progre
         _ => None,
     });
     let fdi_attack = design.attacks.iter().find_map(|a| match a {
-        Attack::Fdi { start, duration, m, direction, signal } => Some((*start, *duration, *m, direction.clone(), signal.clone())),
+        Attack::Fdi { start, duration, m, direction, signal } => {
+            Some((*start, *duration, *m, direction.clone(), signal.clone()))
+        }
         _ => None,
     });
-    let replay_window = replay_attack.as_ref().map(|(st, d, _)| (steps_of(*st, s.dt), steps_of(st + d, s.dt).min(steps + 1)));
+    let replay_window =
+        replay_attack.as_ref().map(|(st, d, _)| (steps_of(*st, s.dt), steps_of(st + d, s.dt).min(steps + 1)));
     let fdi_window = fdi_attack
         .as_ref()
         .map(|(st, d, ..)| (steps_of(*st, s.dt), d.map_or(steps + 1, |d| steps_of(st + d, s.dt).min(steps + 1))));
-    let base = RunConfig { steps, dt: s.dt, plan: Plan::None, windows: Vec::new(), noise: None, threshold: s.threshold, trace: true, steady_from: None, eavesdropper: false };
+    let base = RunConfig {
+        steps,
+        dt: s.dt,
+        plan: Plan::None,
+        windows: Vec::new(),
+        noise: None,
+        threshold: s.threshold,
+        trace: true,
+        steady_from: None,
+        eavesdropper: false,
+    };
     let mut traces = SimTraces::default();
 
     progress.begin("simulation: attack-free run", 0);
     let none = run(&model, &RunConfig { eavesdropper: true, ..base.clone() });
     check(&none, "attack-free")?;
-    let no_attack = NoAttack { initial_error: none.error_initial, final_error: none.error_final, settle_time: none.settle_time };
+    let no_attack =
+        NoAttack { initial_error: none.error_initial, final_error: none.error_final, settle_time: none.settle_time };
     let eavesdrop = Eavesdrop {
         rms_masked: none.eavesdrop_rms[0],
         rms_unmasked: none.eavesdrop_rms[1],
@@ -329,11 +350,21 @@ pub fn simulate(design: &Design, report: &SynthReport, opts: &SimOptions, progre
         (Some((start, _, m, direction, signal)), Some(w)) if want(Scenario::Fdi) => {
             progress.begin("simulation: FDI and its visibility", 0);
             let (phi_a, signal_text) = phi_a_of(*m, direction, signal);
-            let r = run(&model, &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() });
+            let r = run(
+                &model,
+                &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() },
+            );
             check(&r, "FDI")?;
             traces.fdi = r.traces.clone();
             // Visibility of T(jw) and the worst-case sinusoid through the nonlinear loop.
-            let t = TransferT::new(&coords.system.a_bar, &coords.system.c_bar, &gain.l, &design.plant.a, &design.plant.c, &plain_gain);
+            let t = TransferT::new(
+                &coords.system.a_bar,
+                &coords.system.c_bar,
+                &gain.l,
+                &design.plant.a,
+                &design.plant.c,
+                &plain_gain,
+            );
             let w_max = 10.0 * gain.poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
             let vis = visibility(&t, w_max, 400)?;
             let (dir, _) = t.worst_direction(vis.omega)?;
@@ -345,14 +376,19 @@ pub fn simulate(design: &Design, report: &SynthReport, opts: &SimOptions, progre
                 scale: m / peak,
             };
             let td = sampled::SampledT::new(&model, s.dt).at(vis.omega);
-            let tdv: Vec<faer::c64> = (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
+            let tdv: Vec<faer::c64> =
+                (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
             let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
             // Long enough for every transient to die out, then the peak over the last periods.
-            let decay = [&gain.poles, &linalg::eigenvalues((&design.plant.a - &design.plant.b * &design.plant.k).as_ref())?, &linalg::eigenvalues((&design.plant.a - &plain_gain * &design.plant.c).as_ref())?]
-                .iter()
-                .flat_map(|p| p.iter().map(|z| -z.re))
-                .fold(f64::INFINITY, f64::min)
-                .max(1e-3);
+            let decay = [
+                &gain.poles,
+                &linalg::eigenvalues((&design.plant.a - &design.plant.b * &design.plant.k).as_ref())?,
+                &linalg::eigenvalues((&design.plant.a - &plain_gain * &design.plant.c).as_ref())?,
+            ]
+            .iter()
+            .flat_map(|p| p.iter().map(|z| -z.re))
+            .fold(f64::INFINITY, f64::min)
+            .max(1e-3);
             let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
             let settle = (14.0 / decay).min(MAX_WORST_CASE_SECONDS);
             let span = settle + 5.0 * period;
@@ -430,7 +466,13 @@ fn detection_study(
     let windows: Vec<(usize, usize)> = replay_window.into_iter().chain(fdi_window).collect();
     let quiet = RunConfig { trace: false, ..base.clone() };
     let free = |set: u64| -> Vec<RunConfig> {
-        (0..runs).map(|i| RunConfig { windows: windows.clone(), noise: Some((s.noise_std, seed(s.seed, set, i))), ..quiet.clone() }).collect()
+        (0..runs)
+            .map(|i| RunConfig {
+                windows: windows.clone(),
+                noise: Some((s.noise_std, seed(s.seed, set, i))),
+                ..quiet.clone()
+            })
+            .collect()
     };
     let mut configs = free(0);
     configs.extend(free(1));

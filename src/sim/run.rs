@@ -208,7 +208,10 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
     let mut buf_m = vec![0.0; replay_len * ny];
     let mut buf_p = vec![0.0; replay_len * ny];
 
-    let mut out = RunOutput { windows: cfg.windows.iter().map(|&w| WindowStats { window: w, ..Default::default() }).collect(), ..Default::default() };
+    let mut out = RunOutput {
+        windows: cfg.windows.iter().map(|&w| WindowStats { window: w, ..Default::default() }).collect(),
+        ..Default::default()
+    };
     let stride = (cfg.steps / TRACE_POINTS).max(1);
     let mut tr = cfg.trace.then(Traces::default);
     let third = cfg.steps - cfg.steps / 3;
@@ -311,7 +314,8 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
                     out.dz_max_steady[0] = out.dz_max_steady[0].max(dzm);
                     out.dz_max_steady[1] = out.dz_max_steady[1].max(dzp);
                 }
-                let dev = plain.estimate(m).iter().zip(pr.estimate(m)).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                let dev =
+                    plain.estimate(m).iter().zip(pr.estimate(m)).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
                 out.estimate_deviation = out.estimate_deviation.max(dev);
             }
         }

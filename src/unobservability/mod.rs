@@ -147,7 +147,15 @@ pub struct DeltaBracket {
 
 impl DeltaBracket {
     fn from_1d(b: Bracket1d, method: Method, seconds: f64) -> Self {
-        Self { lower: b.lower.max(0.0), upper: b.upper, omega: b.argmin, method, converged: b.converged, evaluations: b.evaluations, seconds }
+        Self {
+            lower: b.lower.max(0.0),
+            upper: b.upper,
+            omega: b.argmin,
+            method,
+            converged: b.converged,
+            evaluations: b.evaluations,
+            seconds,
+        }
     }
 }
 
@@ -182,7 +190,12 @@ pub struct Unobservability {
 }
 
 /// `delta_jw` of `(A, C)` by one method, to the bracket width `tol`.
-pub fn delta_jw(a: MatRef<'_, f64>, c: MatRef<'_, f64>, tol: f64, method: Method) -> Result<DeltaBracket, NoConvergence> {
+pub fn delta_jw(
+    a: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    tol: f64,
+    method: Method,
+) -> Result<DeltaBracket, NoConvergence> {
     let started = Instant::now();
     let mut curve = SingularValueCurve::new(a, c, 0.0);
     match method {
