@@ -104,7 +104,7 @@ pub fn check_design(design: &Design) -> CheckResult {
             }
             if let Some(min) = spec.min_margin {
                 details.push(format!("min_margin = {min}: verified margin {margin:.6}"));
-                if !(margin >= min) {
+                if margin.is_nan() || margin < min {
                     failures.push(format!("margin {margin:.6} is below min_margin = {min}"));
                 }
             }

@@ -39,13 +39,8 @@ impl MaskModel {
     /// Writes `Phi xi + phi(xi)` into `out`.
     pub fn vector_field(&self, xi: &[f64], out: &mut [f64]) {
         self.phi.eval_into(xi, out);
-        let n = self.nxi();
-        for i in 0..n {
-            let mut acc = 0.0;
-            for k in 0..n {
-                acc += self.phi_linear[(i, k)] * xi[k];
-            }
-            out[i] += acc;
+        for (i, o) in out.iter_mut().enumerate().take(self.nxi()) {
+            *o += xi.iter().enumerate().map(|(k, x)| self.phi_linear[(i, k)] * x).sum::<f64>();
         }
     }
 }

@@ -427,7 +427,7 @@ impl SdpProblem {
             }
         }
         let norm = zp.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(norm > 0.0) {
+        if norm.is_nan() || norm <= 0.0 {
             return InfeasibilityCertificate { min_dual_eigenvalue: min_eig, ..invalid };
         }
         zp.iter_mut().for_each(|v| *v /= norm);

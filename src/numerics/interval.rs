@@ -49,26 +49,6 @@ impl Interval {
         self.lo.abs().max(self.hi.abs())
     }
 
-    /// Enclosure of the sum.
-    pub fn add(self, o: Self) -> Self {
-        let (lo, hi) = (self.lo + o.lo, self.hi + o.hi);
-        // Exact sums of zero-width operands need no widening only when exact; widen always.
-        Self { lo: down(lo), hi: up(hi) }
-    }
-
-    /// Enclosure of the difference.
-    pub fn sub(self, o: Self) -> Self {
-        self.add(Self { lo: -o.hi, hi: -o.lo })
-    }
-
-    /// Enclosure of the product.
-    pub fn mul(self, o: Self) -> Self {
-        let c = [self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi];
-        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Self { lo: down(lo), hi: up(hi) }
-    }
-
     /// Enclosure of `x^p` over the interval, exact in shape (even powers of an interval that
     /// contains 0 start at 0).
     pub fn powi(self, p: u32) -> Self {
@@ -77,7 +57,7 @@ impl Interval {
         }
         let mut r = self;
         for _ in 1..p {
-            r = r.mul(self);
+            r = r * self;
         }
         if p % 2 == 0 {
             let lo = if self.lo <= 0.0 && self.hi >= 0.0 { 0.0 } else { r.lo.max(0.0) };
@@ -85,6 +65,33 @@ impl Interval {
         } else {
             r
         }
+    }
+}
+
+impl std::ops::Add for Interval {
+    type Output = Self;
+    /// Enclosure of the sum (both bounds widened by one ulp).
+    fn add(self, o: Self) -> Self {
+        Self { lo: down(self.lo + o.lo), hi: up(self.hi + o.hi) }
+    }
+}
+
+impl std::ops::Sub for Interval {
+    type Output = Self;
+    /// Enclosure of the difference.
+    fn sub(self, o: Self) -> Self {
+        self + Self { lo: -o.hi, hi: -o.lo }
+    }
+}
+
+impl std::ops::Mul for Interval {
+    type Output = Self;
+    /// Enclosure of the product.
+    fn mul(self, o: Self) -> Self {
+        let c = [self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi];
+        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Self { lo: down(lo), hi: up(hi) }
     }
 }
 
@@ -104,7 +111,7 @@ mod tests {
     fn sum_encloses_inexact_result() {
         // 0.1 + 0.2 is not 0.3 in binary; the enclosure must contain the exact decimal sum of
         // the two doubles, which lies strictly between the neighbouring doubles.
-        let s = Interval::point(0.1).add(Interval::point(0.2));
+        let s = Interval::point(0.1) + Interval::point(0.2);
         assert!(s.lo < 0.1 + 0.2 && s.hi > 0.1 + 0.2);
     }
 }

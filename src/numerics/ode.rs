@@ -325,22 +325,21 @@ pub fn rk4_step<F>(mut f: F, t: f64, h: f64, y: &mut [f64], w: &mut Rk4Work)
 where
     F: FnMut(f64, &[f64], &mut [f64]),
 {
-    let n = y.len();
     f(t, y, &mut w.k1);
-    for i in 0..n {
-        w.tmp[i] = y[i] + 0.5 * h * w.k1[i];
+    for ((tmp, y), k) in w.tmp.iter_mut().zip(y.iter()).zip(&w.k1) {
+        *tmp = y + 0.5 * h * k;
     }
     f(t + 0.5 * h, &w.tmp, &mut w.k2);
-    for i in 0..n {
-        w.tmp[i] = y[i] + 0.5 * h * w.k2[i];
+    for ((tmp, y), k) in w.tmp.iter_mut().zip(y.iter()).zip(&w.k2) {
+        *tmp = y + 0.5 * h * k;
     }
     f(t + 0.5 * h, &w.tmp, &mut w.k3);
-    for i in 0..n {
-        w.tmp[i] = y[i] + h * w.k3[i];
+    for ((tmp, y), k) in w.tmp.iter_mut().zip(y.iter()).zip(&w.k3) {
+        *tmp = y + h * k;
     }
     f(t + h, &w.tmp, &mut w.k4);
-    for i in 0..n {
-        y[i] += h / 6.0 * (w.k1[i] + 2.0 * w.k2[i] + 2.0 * w.k3[i] + w.k4[i]);
+    for (i, y) in y.iter_mut().enumerate() {
+        *y += h / 6.0 * (w.k1[i] + 2.0 * w.k2[i] + 2.0 * w.k3[i] + w.k4[i]);
     }
 }
 

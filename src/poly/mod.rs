@@ -44,7 +44,7 @@ impl Monomial {
         let mut v = Interval::point(self.coef);
         for (&p, xi) in self.powers.iter().zip(x) {
             if p > 0 {
-                v = v.mul(xi.powi(p));
+                v = v * xi.powi(p);
             }
         }
         v
@@ -129,7 +129,7 @@ impl Polynomial {
 
     /// A rigorous enclosure of the polynomial's range over the box `x`.
     pub fn eval_interval(&self, x: &[Interval]) -> Interval {
-        self.terms.iter().fold(Interval::point(0.0), |acc, t| acc.add(t.eval_interval(x)))
+        self.terms.iter().fold(Interval::point(0.0), |acc, t| acc + t.eval_interval(x))
     }
 
     /// The exact partial derivative with respect to variable `k`.

@@ -302,9 +302,9 @@ impl PlainLoop {
     pub fn step(&mut self, m: &SimModel, maps: &StepMaps, r: &[f64], u_attack: &[f64]) {
         let (nx, nu) = (m.nx(), m.nu());
         commanded(m, &self.s[nx..], &mut self.u);
-        for j in 0..nu {
-            self.inputs[j] = self.u[j] + u_attack[j];
-            self.inputs[nu + j] = self.u[j];
+        for (j, (&u, &att)) in self.u.iter().zip(u_attack).enumerate() {
+            self.inputs[j] = u + att;
+            self.inputs[nu + j] = u;
         }
         self.inputs[2 * nu..].copy_from_slice(r);
         maps.plain_phi.mv(&self.s, &mut self.next);

@@ -237,7 +237,7 @@ pub fn default_plain_gain(design: &Design) -> Result<Mat<f64>, SimError> {
     lmi.e_out.clear();
     lmi.e_in.clear();
     let (out, _, _) = solve_lmi(&lmi, 1.0, |_, _| {})?;
-    out.gain.map(|g| g.l).ok_or_else(|| SimError::NoPlainGain(out.message))
+    out.gain.map(|g| g.l).ok_or(SimError::NoPlainGain(out.message))
 }
 
 fn steps_of(t: f64, dt: f64) -> usize {

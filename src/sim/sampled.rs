@@ -44,20 +44,20 @@ impl SampledT {
         let (nx, n, ny, nu, nxi) = (model.nx(), model.n(), model.ny(), model.nu(), model.nxi());
         // Attacker's copy: x' = A x + B u, xh' = A xh + B u + L (r - C xh); inputs (r, u).
         let mut ms = Mat::<f64>::zeros(2 * nx, 2 * nx);
-        put(&mut ms, 0, 0, &a, 1.0);
+        put(&mut ms, 0, 0, a, 1.0);
         put(&mut ms, nx, nx, &(a - l * c), 1.0);
         let mut ns = Mat::<f64>::zeros(2 * nx, ny + nu);
-        put(&mut ns, 0, ny, &b, 1.0);
-        put(&mut ns, nx, 0, &l, 1.0);
-        put(&mut ns, nx, ny, &b, 1.0);
+        put(&mut ns, 0, ny, b, 1.0);
+        put(&mut ns, nx, 0, l, 1.0);
+        put(&mut ns, nx, ny, b, 1.0);
         // Masked deviation: dx' = A dx + B du, dxh' = (Abar - Lbar Cbar) dxh + Bbar du + Lbar dr.
         let mut mmat = Mat::<f64>::zeros(nx + n, nx + n);
         put(&mut mmat, 0, 0, a, 1.0);
         put(&mut mmat, nx, nx, &(ab - lb * cb), 1.0);
         let mut nm = Mat::<f64>::zeros(nx + n, ny + nu);
-        put(&mut nm, 0, ny, &b, 1.0);
-        put(&mut nm, nx, 0, &lb, 1.0);
-        put(&mut nm, nx, ny, &bb, 1.0);
+        put(&mut nm, 0, ny, b, 1.0);
+        put(&mut nm, nx, 0, lb, 1.0);
+        put(&mut nm, nx, ny, bb, 1.0);
         let (phs, gas) = rk4_maps(&ms, &ns, h);
         let (phm, gam) = rk4_maps(&mmat, &nm, h);
         // State X = [x_s, xh_s, dx, dxh]; held inputs as functions of X and phi:
@@ -66,13 +66,13 @@ impl SampledT {
         let dim = 3 * nx + n;
         let (o_xs, o_xhs, o_dx, o_dxh) = (0, nx, 2 * nx, 3 * nx);
         let mut gs = Mat::<f64>::zeros(ny + nu, dim);
-        put(&mut gs, 0, o_xhs, &c, 1.0);
-        put(&mut gs, ny, o_xhs, &k, -1.0);
+        put(&mut gs, 0, o_xhs, c, 1.0);
+        put(&mut gs, ny, o_xhs, k, -1.0);
         let mut gm = Mat::<f64>::zeros(ny + nu, dim);
-        put(&mut gm, 0, o_dx, &c, 1.0);
-        put(&mut gm, 0, o_xhs, &c, 1.0);
-        put(&mut gm, 0, o_xs, &c, -1.0);
-        put(&mut gm, ny, o_dxh + nxi, &k, -1.0);
+        put(&mut gm, 0, o_dx, c, 1.0);
+        put(&mut gm, 0, o_xhs, c, 1.0);
+        put(&mut gm, 0, o_xs, c, -1.0);
+        put(&mut gm, ny, o_dxh + nxi, k, -1.0);
         let mut hphi = Mat::<f64>::zeros(ny + nu, ny);
         put(&mut hphi, 0, 0, &Mat::<f64>::identity(ny, ny), 1.0);
         let mut ad = Mat::<f64>::zeros(dim, dim);
@@ -85,10 +85,10 @@ impl SampledT {
         put(&mut bd, o_dx, 0, &(&gam * &hphi), 1.0);
         // dz = dr - Cbar dxh = C dx + C (xh_s - x_s) + phi - Cbar dxh.
         let mut cd = Mat::<f64>::zeros(ny, dim);
-        put(&mut cd, 0, o_dx, &c, 1.0);
-        put(&mut cd, 0, o_xhs, &c, 1.0);
-        put(&mut cd, 0, o_xs, &c, -1.0);
-        put(&mut cd, 0, o_dxh, &cb, -1.0);
+        put(&mut cd, 0, o_dx, c, 1.0);
+        put(&mut cd, 0, o_xhs, c, 1.0);
+        put(&mut cd, 0, o_xs, c, -1.0);
+        put(&mut cd, 0, o_dxh, cb, -1.0);
         Self { ad, bd, cd, h }
     }
 
