@@ -1,0 +1,203 @@
+//! Writes BENCHMARKS.md and benches/scaling.svg from criterion's results, with the machine's
+//! description, the targets and the scaling study's fitted exponents. The one command:
+//!
+//! ```text
+//! cargo bench && cargo run --release --example benchmarks
+//! ```
+//!
+//! It also measures the peak memory of `chaosmask synth` as a process (getrusage of the child).
+
+use chaosmask::report::chart::{Chart, PALETTE, Series, svg};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// (criterion id, target in ms, what a Python user would run, for comparison)
+const TARGETS: [(&str, f64, &str); 11] = [
+    ("analysis/delta_jw 1e-8 hamiltonian", 1.0, "8001-point numpy SVD sweep with refinement: about 140 ms"),
+    ("lmi/paper feasibility", 5.0, "the paper's LMI through cvxpy + Clarabel: about 13 ms"),
+    ("lmi/paper margin", 5.0, ""),
+    ("lmi/structured feasibility", 2.0, ""),
+    ("lmi/structured margin", 2.0, ""),
+    ("simulation/60 s at dt 1e-3, masked loop alone", 10.0, "RK4 in Python: about 7 s"),
+    ("simulation/60 s at dt 1e-3, masked and unprotected loops", f64::NAN, ""),
+    ("analysis/attractor box 2000 s at 1e-9", 20.0, "scipy solve_ivp: about 1.1 s"),
+    ("process/chaosmask synth designs/b747-rossler.toml", 300.0, ""),
+    ("process/chaosmask report designs/b747-rossler.toml", 3000.0, ""),
+    ("scaling/synth (all stages)/64", 10_000.0, ""),
+];
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            if p.file_name().is_some_and(|n| n == "new") && p.join("estimates.json").exists() {
+                out.push(p);
+            } else {
+                walk(&p, out);
+            }
+        }
+    }
+}
+
+/// Median times in ms by criterion id ("group/function" or "group/function/parameter").
+fn results(root: &Path) -> BTreeMap<String, (f64, f64, f64)> {
+    let mut dirs = Vec::new();
+    walk(root, &mut dirs);
+    let mut m = BTreeMap::new();
+    for d in dirs {
+        let read = |f: &str| -> Option<Value> { serde_json::from_str(&std::fs::read_to_string(d.join(f)).ok()?).ok() };
+        let (Some(b), Some(e)) = (read("benchmark.json"), read("estimates.json")) else { continue };
+        let id = b["full_id"].as_str().unwrap_or_default().to_string();
+        let med = &e["median"];
+        let ms = |v: &Value| v.as_f64().unwrap_or(f64::NAN) / 1e6;
+        m.insert(
+            id,
+            (
+                ms(&med["point_estimate"]),
+                ms(&med["confidence_interval"]["lower_bound"]),
+                ms(&med["confidence_interval"]["upper_bound"]),
+            ),
+        );
+    }
+    m
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mem = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| s.lines().next().map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<f64>().unwrap_or(0.0) / 1048576.0))
+        .unwrap_or(0.0);
+    format!("{cpu}, {cores} cores available, {mem:.0} GiB memory")
+}
+
+/// Peak resident memory (MiB) of `chaosmask synth` on the reference design.
+fn synth_peak_memory() -> Option<f64> {
+    let bin = Path::new("target/release/chaosmask");
+    if !bin.exists() {
+        return None;
+    }
+    let status = std::process::Command::new(bin).args(["synth", "-q", "designs/b747-rossler.toml"]).output().ok()?;
+    if !status.status.success() {
+        return None;
+    }
+    // SAFETY: getrusage writes into the zeroed struct we own.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru) };
+    (rc == 0).then(|| ru.ru_maxrss as f64 / 1024.0)
+}
+
+fn fmt_ms(v: f64) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else if v < 0.1 {
+        format!("{:.1} us", v * 1e3)
+    } else if v < 1000.0 {
+        format!("{v:.2} ms")
+    } else {
+        format!("{:.2} s", v / 1e3)
+    }
+}
+
+/// Least-squares slope of log(time) against log(n).
+fn exponent(points: &[(f64, f64)]) -> f64 {
+    let k = points.len() as f64;
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
+    let (mx, my) = (sx / k, sy / k);
+    let (num, den) = points.iter().fold((0.0, 0.0), |(n, d), (x, y)| (n + (x.ln() - mx) * (y.ln() - my), d + (x.ln() - mx).powi(2)));
+    num / den
+}
+
+fn main() -> anyhow::Result<()> {
+    let res = results(Path::new("target/criterion"));
+    if res.is_empty() {
+        anyhow::bail!("no criterion results under target/criterion: run `cargo bench` first");
+    }
+    let mut o = String::new();
+    writeln!(o, "# Benchmarks\n")?;
+    writeln!(o, "Measured on this machine: {}. Medians of criterion samples (release build), with the 95 % interval.", machine())?;
+    writeln!(o, "Regenerate with `cargo bench && cargo run --release --example benchmarks`.\n")?;
+    writeln!(o, "## Targets\n")?;
+    writeln!(o, "| benchmark | median | 95 % interval | target | met | a Python user's equivalent |")?;
+    writeln!(o, "|---|---|---|---|---|---|")?;
+    for (id, target, py) in TARGETS {
+        let (med, lo, hi) = res.get(id).copied().unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+        let met = if target.is_nan() || med.is_nan() { "-" } else if med <= target { "yes" } else { "**no**" };
+        writeln!(o, "| {id} | {} | [{}, {}] | {} | {met} | {py} |", fmt_ms(med), fmt_ms(lo), fmt_ms(hi), if target.is_nan() { "-".into() } else { fmt_ms(target) })?;
+    }
+    if let Some(mb) = synth_peak_memory() {
+        writeln!(o, "| peak memory of `chaosmask synth designs/b747-rossler.toml` | {mb:.1} MiB | | 50 MiB | {} | |", if mb <= 50.0 { "yes" } else { "**no**" })?;
+    }
+    writeln!(o, "\n## Every stage\n")?;
+    writeln!(o, "| benchmark | median | 95 % interval |")?;
+    writeln!(o, "|---|---|---|")?;
+    for (id, (med, lo, hi)) in res.iter().filter(|(id, _)| !id.starts_with("scaling/")) {
+        writeln!(o, "| {id} | {} | [{}, {}] |", fmt_ms(*med), fmt_ms(*lo), fmt_ms(*hi))?;
+    }
+    // Scaling study.
+    let mut stages: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+    for (id, (med, _, _)) in res.iter().filter(|(id, _)| id.starts_with("scaling/")) {
+        let parts: Vec<&str> = id.split('/').collect();
+        if let [_, stage, nx] = parts[..]
+            && let Ok(nx) = nx.parse::<f64>()
+        {
+            stages.entry(stage.to_string()).or_default().push((nx + 3.0, *med));
+        }
+    }
+    if !stages.is_empty() {
+        writeln!(o, "\n## Scaling study\n")?;
+        writeln!(o, "Seeded random stable, observable plants with nx = 4 .. 64, the Rossler mask (beta = 100, \"mask\" mode), ny = 2; n = nx + 3. The exponent is the least-squares slope of log time against log n.\n")?;
+        let sizes: Vec<f64> = {
+            let mut s: Vec<f64> = stages.values().flatten().map(|p| p.0).collect();
+            s.sort_by(f64::total_cmp);
+            s.dedup();
+            s
+        };
+        write!(o, "| stage |")?;
+        for n in &sizes {
+            write!(o, " n = {n} |")?;
+        }
+        writeln!(o, " exponent |")?;
+        writeln!(o, "|---|{}---|", "---|".repeat(sizes.len()))?;
+        for (stage, pts) in &stages {
+            write!(o, "| {stage} |")?;
+            for n in &sizes {
+                match pts.iter().find(|p| p.0 == *n) {
+                    Some(p) => write!(o, " {} |", fmt_ms(p.1))?,
+                    None => write!(o, " - |")?,
+                }
+            }
+            writeln!(o, " {:.2} |", if pts.len() >= 2 { exponent(pts) } else { f64::NAN })?;
+        }
+        let chart = Chart {
+            title: "Time per stage against the extended dimension n (log-log)".into(),
+            x_label: "n = nx + 3".into(),
+            y_label: "median time (ms)".into(),
+            series: stages
+                .iter()
+                .enumerate()
+                .map(|(k, (name, pts))| Series::new(name.clone(), pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect(), PALETTE[k % PALETTE.len()]))
+                .collect(),
+            log_x: true,
+            log_y: true,
+            legend: chaosmask::report::chart::Legend::UpperLeft,
+            ..Chart::default()
+        };
+        std::fs::write("benches/scaling.svg", svg(&chart, 1000, 560).map_err(anyhow::Error::msg)?)?;
+        writeln!(o, "\n![Scaling study](benches/scaling.svg)\n")?;
+    }
+    let notes = Path::new("benches/NOTES.md");
+    if let Ok(n) = std::fs::read_to_string(notes) {
+        writeln!(o, "\n{}", n.trim())?;
+    }
+    std::fs::write("BENCHMARKS.md", o)?;
+    println!("wrote BENCHMARKS.md and benches/scaling.svg ({} results)", res.len());
+    Ok(())
+}
