@@ -168,3 +168,36 @@ fn the_svg_checker_rejects_broken_documents() {
     assert!(well_formed_svg("<svg/><svg/>").is_err());
     assert!(well_formed_svg("<?xml version=\"1.0\"?><svg><!-- x --><g/></svg>").is_ok());
 }
+
+#[test]
+fn a_report_that_cannot_be_written_fails_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = dir.path().join("blocker");
+    std::fs::write(&blocker, "a file where the report folder's parent should be").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
+        .args(["report", "designs/b747-rossler-unscaled.toml", "-q", "-o"])
+        .arg(blocker.join("report"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not written"), "{err}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing but the blocker may exist");
+}
+
+#[test]
+fn an_infeasible_design_gets_a_report_without_a_gain_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("r");
+    std::fs::create_dir(&target).unwrap();
+    std::fs::write(target.join("gains.json"), "{\"stale\": true}").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
+        .args(["report", "designs/b747-rossler-unscaled.toml", "-q", "-o"])
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!target.join("gains.json").exists(), "a stale gain file survived beside an infeasible report");
+    let md = std::fs::read_to_string(target.join("report.md")).unwrap();
+    assert!(md.contains("Verdict (infeasible)") && md.contains("No simulation"), "{}", &md[..400.min(md.len())]);
+}

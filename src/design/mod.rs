@@ -23,6 +23,7 @@
 //!   safe for paths by [`sanitize_name`].
 
 mod load;
+mod nesting;
 mod reader;
 
 pub use load::{

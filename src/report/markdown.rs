@@ -103,11 +103,23 @@ fn coord_column(c: &CoordinateAnalysis) -> Vec<String> {
 }
 
 /// Renders the report.
+/// What every section reads.
+struct Ctx<'a> {
+    i: &'a ReportInputs<'a>,
+    summary: &'a DesignSummary,
+    figs: &'a [Figure],
+}
+
+impl Ctx<'_> {
+    fn figure(&self, name: &str) -> Option<&Figure> {
+        self.figs.iter().find(|f| f.file == name)
+    }
+}
+
+/// Renders the report.
 pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) -> String {
-    let d = i.design;
-    let r = i.synth;
-    let a = &r.analysis;
-    let fig_of = |name: &str| figs.iter().find(|f| f.file == name);
+    let c = Ctx { i, summary, figs };
+    let (d, r) = (i.design, i.synth);
     let mut o = String::new();
     let _ = writeln!(o, "# Design report: {}\n", d.name);
     let verdict = r.synthesis.outcome.status;
@@ -120,11 +132,27 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     if !d.description.trim().is_empty() {
         let _ = writeln!(o, "{}\n", d.description.trim());
     }
+    let sections: [fn(&mut String, &Ctx<'_>); 7] = [
+        design_section,
+        attractor_section,
+        analysis_section,
+        beta_search_section,
+        lmi_section,
+        simulation_section,
+        provenance_section,
+    ];
+    for section in sections {
+        section(&mut o, &c);
+    }
+    o
+}
 
-    // 1. Design.
+/// The design: dimensions, spectra, phi, observability.
+fn design_section(o: &mut String, c: &Ctx<'_>) {
+    let summary = c.summary;
     let _ = writeln!(o, "## The design\n");
     table(
-        &mut o,
+        o,
         &["quantity", "value"],
         &[
             vec![
@@ -142,8 +170,12 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             ],
         ],
     );
+}
 
-    // 2. Attractor.
+/// The attractor box and its evidence.
+fn attractor_section(o: &mut String, c: &Ctx<'_>) {
+    let (d, a) = (c.i.design, &c.i.synth.analysis);
+    let fig_of = |name: &str| c.figure(name);
     let b = &a.attractor;
     let _ = writeln!(o, "## Attractor box\n");
     let _ = writeln!(
@@ -155,7 +187,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
         fmt_num(d.attractor.horizon)
     );
     table(
-        &mut o,
+        o,
         &["quantity", "value"],
         &[
             vec!["sigma (used, unscaled)".into(), vec_fmt(&b.sigma)],
@@ -176,9 +208,13 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     for w in &b.warnings {
         let _ = writeln!(o, "> warning: {w}\n");
     }
-    figure(&mut o, fig_of("attractor.svg"));
+    figure(o, fig_of("attractor.svg"));
+}
 
-    // 3-4. Lipschitz bound and distance to unobservability.
+/// The Lipschitz bound and the distance to unobservability, unscaled and scaled.
+fn analysis_section(o: &mut String, c: &Ctx<'_>) {
+    let a = &c.i.synth.analysis;
+    let fig_of = |name: &str| c.figure(name);
     let _ = writeln!(o, "## Lipschitz bound and distance to unobservability\n");
     let _ = writeln!(
         o,
@@ -214,7 +250,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             row
         })
         .collect();
-    table(&mut o, &header, &rows);
+    table(o, &header, &rows);
     if let (Some(s), Some(other)) = (&a.scaled, &a.scaled_other_mode) {
         let mode = match s.scaling.mode {
             crate::design::ScalingMode::Mask => "coordinates",
@@ -228,9 +264,13 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             fmt_num(other.delta_jw.omega)
         );
     }
-    figure(&mut o, fig_of("distance.svg"));
+    figure(o, fig_of("distance.svg"));
+}
 
-    // Beta search.
+/// The beta search, when one ran.
+fn beta_search_section(o: &mut String, c: &Ctx<'_>) {
+    let (d, r) = (c.i.design, c.i.synth);
+    let fig_of = |name: &str| c.figure(name);
     if let Some(bs) = &r.beta_search {
         let _ = writeln!(o, "## Beta search\n");
         let _ = writeln!(
@@ -256,17 +296,20 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                 ]
             })
             .collect();
-        table(&mut o, &["beta", "ell", "verified margin", "estimated margin", "delta_jw"], &rows);
+        table(o, &["beta", "ell", "verified margin", "estimated margin", "delta_jw"], &rows);
         if bs.points.last().is_some_and(|p| p.beta == bs.beta) {
             let _ = writeln!(
                 o,
                 "> The best margin sits at the upper end of the search: the margin is still growing there.\n"
             );
         }
-        figure(&mut o, fig_of("beta_search.svg"));
+        figure(o, fig_of("beta_search.svg"));
     }
+}
 
-    // 5. LMI.
+/// The LMI verdict, its certificate, the margins, the gain and the trade-off.
+fn lmi_section(o: &mut String, c: &Ctx<'_>) {
+    let (i, d, r) = (c.i, c.i.design, c.i.synth);
     let s = &r.synthesis;
     let out = &s.outcome;
     let _ = writeln!(o, "## Observer LMI and independent verification\n");
@@ -282,7 +325,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     );
     let cert = out.certificate.as_ref();
     table(
-        &mut o,
+        o,
         &["quantity", "value"],
         &[
             vec!["status".into(), format!("**{}**", out.status.as_str())],
@@ -330,7 +373,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             ]
         })
         .collect();
-    table(&mut o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
+    table(o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
     if let Some(g) = &out.gain {
         let _ = writeln!(
             o,
@@ -353,7 +396,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
         let heads: Vec<String> =
             std::iter::once("state".to_string()).chain((1..=g.l.ncols()).map(|j| format!("y{j}"))).collect();
         let heads: Vec<&str> = heads.iter().map(String::as_str).collect();
-        table(&mut o, &heads, &rows);
+        table(o, &heads, &rows);
         let poles: Vec<[f64; 2]> = g.poles.iter().map(|z| [z.re, z.im]).collect();
         let _ = writeln!(o, "Observer poles eig(Abar - Lbar Cbar): {}\n", eig_fmt(&poles));
     }
@@ -398,13 +441,17 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                 ]
             })
             .collect();
-        table(&mut o, &["alpha", "status", "margin", "||Lbar||_2", "slowest pole"], &rows);
+        table(o, &["alpha", "status", "margin", "||Lbar||_2", "slowest pole"], &rows);
     }
     for h in &i.advice {
         let _ = writeln!(o, "> hint: {h}\n");
     }
+}
 
-    // 6. Simulation.
+/// The simulation, the attacks and the detection study.
+fn simulation_section(o: &mut String, c: &Ctx<'_>) {
+    let i = c.i;
+    let fig_of = |name: &str| c.figure(name);
     let _ = writeln!(o, "## Verification by simulation\n");
     match (i.sim, &i.sim_error) {
         (Some(sim), _) => {
@@ -475,11 +522,11 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                     ),
                 ]);
             }
-            table(&mut o, &["quantity", "value"], &rows);
-            figure(&mut o, fig_of("no_attack.svg"));
-            figure(&mut o, fig_of("eavesdrop.svg"));
-            figure(&mut o, fig_of("replay.svg"));
-            figure(&mut o, fig_of("fdi.svg"));
+            table(o, &["quantity", "value"], &rows);
+            figure(o, fig_of("no_attack.svg"));
+            figure(o, fig_of("eavesdrop.svg"));
+            figure(o, fig_of("replay.svg"));
+            figure(o, fig_of("fdi.svg"));
             if let Some(f) = &sim.fdi {
                 let _ = writeln!(
                     o,
@@ -488,7 +535,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                     fmt_num(f.visibility)
                 );
             }
-            figure(&mut o, fig_of("visibility.svg"));
+            figure(o, fig_of("visibility.svg"));
             if let Some(det) = &sim.detection {
                 let _ = writeln!(o, "### Detection under sensor noise\n");
                 let _ = writeln!(
@@ -520,7 +567,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                     }
                 }
                 table(
-                    &mut o,
+                    o,
                     &[
                         "attack, loop",
                         "window",
@@ -532,7 +579,7 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
                     ],
                     &rows,
                 );
-                figure(&mut o, fig_of("roc.svg"));
+                figure(o, fig_of("roc.svg"));
             }
         }
         (None, Some(e)) => {
@@ -542,11 +589,14 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             let _ = writeln!(o, "No simulation was run.\n");
         }
     }
+}
 
-    // Provenance.
+/// Provenance: file, hash, versions.
+fn provenance_section(o: &mut String, c: &Ctx<'_>) {
+    let d = c.i.design;
     let _ = writeln!(o, "## Provenance\n");
     table(
-        &mut o,
+        o,
         &["item", "value"],
         &[
             vec!["design file".into(), format!("`{}`", d.source.path.display())],
@@ -566,5 +616,4 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
             vec!["compiler".into(), env!("CHAOSMASK_RUSTC").into()],
         ],
     );
-    o
 }

@@ -82,29 +82,51 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
     Ok(Report { markdown, figures: figs, gains_json })
 }
 
-/// Writes the report into `dir`; returns the files written.
+/// Writes the report into `dir`; returns the files written. Everything goes to a sibling
+/// temporary folder first, which then replaces `dir` in two renames: a failure leaves the old
+/// report (or nothing) in place, never a mix of old and new files or a partial one.
 pub fn write(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, WriteError> {
-    let mut written = Vec::new();
-    for f in &report.figures {
-        let p = dir.join(&f.file);
-        write_atomic(&p, f.svg.as_bytes())?;
-        written.push(p);
-    }
-    let gains = dir.join("gains.json");
-    match &report.gains_json {
-        Some(g) => {
-            write_atomic(&gains, g.as_bytes())?;
-            written.push(gains);
+    let err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| WriteError { path: path.clone(), source }
+    };
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "report".into());
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(err(&parent))?;
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+    let result = (|| {
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(err(&tmp))?;
         }
-        // A stale gain file from an earlier feasible run must not survive beside this report.
-        None => {
-            if gains.exists() {
-                std::fs::remove_file(&gains).map_err(|source| WriteError { path: gains.clone(), source })?;
-            }
+        std::fs::create_dir(&tmp).map_err(err(&tmp))?;
+        let mut names = Vec::new();
+        for f in &report.figures {
+            write_atomic(&tmp.join(&f.file), f.svg.as_bytes())?;
+            names.push(f.file.clone());
         }
+        if let Some(g) = &report.gains_json {
+            write_atomic(&tmp.join("gains.json"), g.as_bytes())?;
+            names.push("gains.json".into());
+        }
+        write_atomic(&tmp.join("report.md"), report.markdown.as_bytes())?;
+        names.push("report.md".into());
+        if dir.exists() {
+            std::fs::rename(dir, &old).map_err(err(dir))?;
+        }
+        if let Err(source) = std::fs::rename(&tmp, dir) {
+            // Put the old report back.
+            let _ = std::fs::rename(&old, dir);
+            return Err(WriteError { path: dir.to_path_buf(), source });
+        }
+        let _ = std::fs::remove_dir_all(&old);
+        Ok(names.into_iter().map(|n| dir.join(n)).collect())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
     }
-    let md = dir.join("report.md");
-    write_atomic(&md, report.markdown.as_bytes())?;
-    written.push(md);
-    Ok(written)
+    result
 }

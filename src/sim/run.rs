@@ -156,6 +156,26 @@ pub struct Traces {
     pub xi_hat: Vec<Vec<f64>>,
 }
 
+impl Traces {
+    /// Empty traces with room for `n` samples each (so the time loop never reallocates).
+    pub fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Self {
+            t: v(),
+            error_masked: v(),
+            error_plant: v(),
+            eavesdrop_masked: v(),
+            eavesdrop_unmasked: v(),
+            innovation_masked: v(),
+            innovation_unmasked: v(),
+            dz_masked: v(),
+            dz_unmasked: v(),
+            xi: Vec::with_capacity(n),
+            xi_hat: Vec::with_capacity(n),
+        }
+    }
+}
+
 /// What one run measured.
 #[derive(Clone, Debug, Default)]
 pub struct RunOutput {
@@ -213,7 +233,7 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
         ..Default::default()
     };
     let stride = (cfg.steps / TRACE_POINTS).max(1);
-    let mut tr = cfg.trace.then(Traces::default);
+    let mut tr = cfg.trace.then(|| Traces::with_capacity(cfg.steps / stride + 2));
     let third = cfg.steps - cfg.steps / 3;
     let mut eav_ss = [0.0_f64; 2];
     let mut eav_n = 0usize;
