@@ -67,7 +67,7 @@ form = "structured"
 fn scaling(c: &mut Criterion) {
     let mut g = c.benchmark_group("scaling");
     g.sample_size(10).measurement_time(Duration::from_secs(4)).warm_up_time(Duration::from_secs(1));
-    let settings = AnalysisSettings::default();
+    let settings = AnalysisSettings::for_synthesis();
     for nx in SIZES {
         let d = random_design(nx, 42);
         let bx = measure_box(&d).unwrap();
@@ -75,6 +75,13 @@ fn scaling(c: &mut Criterion) {
         let a = analyze_with_box(&d, bx.clone(), Some(&sc), &settings).unwrap();
         let co = a.design_coordinates();
         let ell = co.lipschitz.upper;
+        if nx == 64 {
+            // One solve takes seconds here: only the whole synth is sampled (see BENCHMARKS.md).
+            g.bench_with_input(BenchmarkId::new("synth (all stages)", nx), &nx, |b, _| {
+                b.iter(|| synth(&d, &settings, &mut Quiet).unwrap())
+            });
+            continue;
+        }
         g.bench_with_input(BenchmarkId::new("delta_jw 1e-8 hamiltonian", nx), &nx, |b, _| {
             b.iter(|| delta_jw(co.system.a_bar.as_ref(), co.system.c_bar.as_ref(), 1e-8, Method::Hamiltonian).unwrap())
         });
@@ -88,9 +95,9 @@ fn scaling(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("structured margin", nx), &nx, |b, _| {
             b.iter(|| lipschitz_margin(&st, ell).unwrap())
         });
-        if nx <= 32 {
-            // The paper's form is a (2n x 2n) PSD cone: beyond n = 35 its dense KKT block alone
-            // needs gigabytes (see BENCHMARKS.md).
+        if nx <= 16 {
+            // The paper's form is a (2n x 2n) PSD cone: from nx = 32 on one solve takes tens of
+            // seconds (see BENCHMARKS.md), and synth skips its side-by-side margin there.
             let pa = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Paper, 0.0, 1e-6);
             g.bench_with_input(BenchmarkId::new("paper feasibility", nx), &nx, |b, _| {
                 b.iter(|| solve_lmi(&pa, ell.powi(-2), |_, _| {}).unwrap())

@@ -68,12 +68,20 @@ fn results(root: &Path) -> BTreeMap<String, (f64, f64, f64)> {
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mem = std::fs::read_to_string("/proc/meminfo")
         .ok()
-        .and_then(|s| s.lines().next().map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<f64>().unwrap_or(0.0) / 1048576.0))
+        .and_then(|s| {
+            s.lines()
+                .next()
+                .map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<f64>().unwrap_or(0.0) / 1048576.0)
+        })
         .unwrap_or(0.0);
     format!("{cpu}, {cores} cores available, {mem:.0} GiB memory")
 }
@@ -111,7 +119,8 @@ fn exponent(points: &[(f64, f64)]) -> f64 {
     let k = points.len() as f64;
     let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x.ln(), b + y.ln()));
     let (mx, my) = (sx / k, sy / k);
-    let (num, den) = points.iter().fold((0.0, 0.0), |(n, d), (x, y)| (n + (x.ln() - mx) * (y.ln() - my), d + (x.ln() - mx).powi(2)));
+    let (num, den) =
+        points.iter().fold((0.0, 0.0), |(n, d), (x, y)| (n + (x.ln() - mx) * (y.ln() - my), d + (x.ln() - mx).powi(2)));
     num / den
 }
 
@@ -122,18 +131,39 @@ fn main() -> anyhow::Result<()> {
     }
     let mut o = String::new();
     writeln!(o, "# Benchmarks\n")?;
-    writeln!(o, "Measured on this machine: {}. Medians of criterion samples (release build), with the 95 % interval.", machine())?;
+    writeln!(
+        o,
+        "Measured on this machine: {}. Medians of criterion samples (release build), with the 95 % interval.",
+        machine()
+    )?;
     writeln!(o, "Regenerate with `cargo bench && cargo run --release --example benchmarks`.\n")?;
     writeln!(o, "## Targets\n")?;
     writeln!(o, "| benchmark | median | 95 % interval | target | met | a Python user's equivalent |")?;
     writeln!(o, "|---|---|---|---|---|---|")?;
     for (id, target, py) in TARGETS {
         let (med, lo, hi) = res.get(id).copied().unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-        let met = if target.is_nan() || med.is_nan() { "-" } else if med <= target { "yes" } else { "**no**" };
-        writeln!(o, "| {id} | {} | [{}, {}] | {} | {met} | {py} |", fmt_ms(med), fmt_ms(lo), fmt_ms(hi), if target.is_nan() { "-".into() } else { fmt_ms(target) })?;
+        let met = if target.is_nan() || med.is_nan() {
+            "-"
+        } else if med <= target {
+            "yes"
+        } else {
+            "**no**"
+        };
+        writeln!(
+            o,
+            "| {id} | {} | [{}, {}] | {} | {met} | {py} |",
+            fmt_ms(med),
+            fmt_ms(lo),
+            fmt_ms(hi),
+            if target.is_nan() { "-".into() } else { fmt_ms(target) }
+        )?;
     }
     if let Some(mb) = synth_peak_memory() {
-        writeln!(o, "| peak memory of `chaosmask synth designs/b747-rossler.toml` | {mb:.1} MiB | | 50 MiB | {} | |", if mb <= 50.0 { "yes" } else { "**no**" })?;
+        writeln!(
+            o,
+            "| peak memory of `chaosmask synth designs/b747-rossler.toml` | {mb:.1} MiB | | 50 MiB | {} | |",
+            if mb <= 50.0 { "yes" } else { "**no**" }
+        )?;
     }
     writeln!(o, "\n## Every stage\n")?;
     writeln!(o, "| benchmark | median | 95 % interval |")?;
@@ -153,7 +183,10 @@ fn main() -> anyhow::Result<()> {
     }
     if !stages.is_empty() {
         writeln!(o, "\n## Scaling study\n")?;
-        writeln!(o, "Seeded random stable, observable plants with nx = 4 .. 64, the Rossler mask (beta = 100, \"mask\" mode), ny = 2; n = nx + 3. The exponent is the least-squares slope of log time against log n.\n")?;
+        writeln!(
+            o,
+            "Seeded random stable, observable plants with nx = 4 .. 64, the Rossler mask (beta = 100, \"mask\" mode), ny = 2; n = nx + 3. The exponent is the least-squares slope of log time against log n.\n"
+        )?;
         let sizes: Vec<f64> = {
             let mut s: Vec<f64> = stages.values().flatten().map(|p| p.0).collect();
             s.sort_by(f64::total_cmp);
@@ -183,7 +216,14 @@ fn main() -> anyhow::Result<()> {
             series: stages
                 .iter()
                 .enumerate()
-                .map(|(k, (name, pts))| Series::new(name.clone(), pts.iter().map(|p| p.0).collect(), pts.iter().map(|p| p.1).collect(), PALETTE[k % PALETTE.len()]))
+                .map(|(k, (name, pts))| {
+                    Series::new(
+                        name.clone(),
+                        pts.iter().map(|p| p.0).collect(),
+                        pts.iter().map(|p| p.1).collect(),
+                        PALETTE[k % PALETTE.len()],
+                    )
+                })
                 .collect(),
             log_x: true,
             log_y: true,

@@ -59,6 +59,8 @@ pub struct LmiSummary {
     pub margin: f64,
     /// Both forms, the design's first.
     pub margins: Vec<MarginSummary>,
+    /// Why the other form's margin was not computed, when it was not.
+    pub other_form_skipped: Option<String>,
     /// Clarabel's report of the design's solve.
     pub solver: SolverReport,
     /// The checked infeasibility certificate, when there is one.
@@ -177,6 +179,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             ell_max_estimate: m.ell_max_estimate,
             margin: m.margin,
             margins: margins(s),
+            other_form_skipped: s.skipped.clone(),
             solver: out.solver.clone(),
             infeasibility: out.infeasibility.clone(),
             mu_search: s.mu_search.clone(),

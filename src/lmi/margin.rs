@@ -68,7 +68,9 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
     let vars = lmi.add_to(&mut prob, Gamma::Variable);
     let gv = vars.gamma.expect("gamma is a variable");
     prob.minimize_var(gv, 1.0);
-    let sol = prob.solve(SdpProblem::default_settings());
+    // The verified bound comes from the certificate the solver's point gives, so the search
+    // tolerances suffice for the estimate (fewer interior-point iterations).
+    let sol = prob.solve(SdpProblem::search_settings());
     let mut solves = 1;
     let usable = matches!(
         sol.status,

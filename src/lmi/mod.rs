@@ -25,6 +25,10 @@ use faer::Mat;
 use serde::Serialize;
 use std::time::Instant;
 
+/// Largest LMI dimension for which the other form's margin (the side-by-side comparison) is
+/// still computed.
+pub const OTHER_FORM_MAX_DIM: usize = 64;
+
 /// The synthesis (or given-gain check) with its evidence.
 #[derive(Clone, Debug, Serialize)]
 pub struct Synthesis {
@@ -46,8 +50,10 @@ pub struct Synthesis {
     pub outcome: SolveOutcome,
     /// The mu search of the min-gain objective.
     pub mu_search: Option<MuSearch>,
-    /// Lipschitz margins: the design's form first, then the other form.
+    /// Lipschitz margins: the design's form first, then the other form (unless skipped).
     pub margins: Vec<Margin>,
+    /// Why the other form's margin was not computed, when it was not.
+    pub skipped: Option<String>,
     /// Wall time (s).
     pub seconds: f64,
 }
@@ -119,12 +125,21 @@ pub fn synthesize(
     let mut margins = Vec::with_capacity(2);
     let mut outcome = None;
     let mut mu_search = None;
+    let mut skipped = None;
     for (k, &form) in forms.iter().enumerate() {
         let base = lmi_of(form);
         let lmi = match given {
             Some(l) => base.for_gain(l),
             None => base.clone(),
         };
+        let dim = lmi.n() + lmi.r();
+        if k > 0 && dim > OTHER_FORM_MAX_DIM {
+            skipped = Some(format!(
+                "the {} form's margin is not computed: its LMI is {dim} x {dim} (more than {OTHER_FORM_MAX_DIM}), which the dense SDP path would take minutes for; the design's own form is solved",
+                form.as_str()
+            ));
+            continue;
+        }
         margins.push(lipschitz_margin(&lmi, ell)?);
         if k > 0 {
             continue;
@@ -167,6 +182,7 @@ pub fn synthesize(
         outcome: outcome.expect("the design's form is solved"),
         mu_search,
         margins,
+        skipped,
         seconds: started.elapsed().as_secs_f64(),
     })
 }

@@ -26,6 +26,9 @@ fn single_threaded_blas() {
     ONCE.call_once(|| unsafe { openblas_set_num_threads(1) });
 }
 
+/// Number of scalar variables from which the faer LDL replaces QDLDL.
+pub const FAER_LDL_FROM: usize = 150;
+
 /// Index of entry `(i, j)`, `i <= j`, in the upper-triangle column-major stacking.
 pub fn svec_index(i: usize, j: usize) -> usize {
     debug_assert!(i <= j);
@@ -328,6 +331,7 @@ impl SdpProblem {
             .verbose(false)
             .max_iter(200)
             .chordal_decomposition_enable(false)
+            .direct_solve_method("qdldl".into())
             .build()
             .expect("valid Clarabel settings")
     }
@@ -344,9 +348,14 @@ impl SdpProblem {
         s
     }
 
-    /// Solves with Clarabel.
-    pub fn solve(&self, settings: DefaultSettings<f64>) -> SdpSolution {
+    /// Solves with Clarabel. Problems with at least [`FAER_LDL_FROM`] variables use Clarabel's
+    /// faer (supernodal) LDL instead of QDLDL: on the structured observer LMI it is 5x faster at
+    /// nx = 32 (3.2 s -> 0.66 s) and slightly slower below about 150 variables.
+    pub fn solve(&self, mut settings: DefaultSettings<f64>) -> SdpSolution {
         single_threaded_blas();
+        if self.nvars >= FAER_LDL_FROM && settings.direct_solve_method == "qdldl" {
+            settings.direct_solve_method = "faer".into();
+        }
         let p = CscMatrix::zeros((self.nvars, self.nvars));
         let a = self.a_matrix();
         match DefaultSolver::new(&p, &self.objective, &a, &self.rows_b, &self.cones, settings) {

@@ -374,6 +374,9 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         })
         .collect();
     table(o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
+    if let Some(note) = &s.skipped {
+        let _ = writeln!(o, "> {note}\n");
+    }
     if let Some(g) = &out.gain {
         let _ = writeln!(
             o,
