@@ -3,10 +3,11 @@
 //! coordinates, the verification numbers, and the design's name and hash. Formats: JSON, TOML
 //! and a C header (static const double arrays and the polynomial `phi` as a function).
 
-use crate::design::{Design, LmiForm, Objective, ScalingMode};
+use crate::design::{Design, LmiForm, Objective};
 use crate::lmi::LmiStatus;
 use crate::numerics::linalg::mat_to_rows;
 use crate::pipeline::SynthReport;
+use crate::summary::ScalingSummary;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -68,20 +69,6 @@ pub struct Verification {
     pub passed: bool,
 }
 
-/// The scaling as exported.
-#[derive(Clone, Debug, Serialize)]
-pub struct ScalingExport {
-    /// Diagonal of S (`xi' = S xi`).
-    #[serde(rename = "S")]
-    pub s: Vec<f64>,
-    /// The beta of `S = diag(1, .., 1/beta, .., 1)`, when it has that form.
-    pub beta: Option<f64>,
-    /// 1-based coordinate divided by beta.
-    pub coordinate: Option<usize>,
-    /// "mask" or "coordinates".
-    pub mode: ScalingMode,
-}
-
 /// The gain file.
 #[derive(Clone, Debug, Serialize)]
 pub struct GainFile {
@@ -122,7 +109,7 @@ pub struct GainFile {
     /// Verification numbers.
     pub verification: Verification,
     /// Scaling.
-    pub scaling: ScalingExport,
+    pub scaling: ScalingSummary,
     /// The observer model.
     pub model: ObserverModel,
 }
@@ -168,12 +155,7 @@ pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotF
             tol_p: cert.tol_p,
             passed: cert.passed,
         },
-        scaling: ScalingExport {
-            s: coords.scaling.s.clone(),
-            beta: coords.scaling.beta,
-            coordinate: coords.scaling.coordinate.map(|c| c + 1),
-            mode: coords.scaling.mode,
-        },
+        scaling: ScalingSummary::from(&coords.scaling),
         model: ObserverModel {
             states: design.mask.states.clone(),
             a_bar: mat_to_rows(sys.a_bar.as_ref()),

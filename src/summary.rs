@@ -99,6 +99,12 @@ pub struct ScalingSummary {
     pub mode: ScalingMode,
 }
 
+impl From<&crate::scaling::Scaling> for ScalingSummary {
+    fn from(sc: &crate::scaling::Scaling) -> Self {
+        Self { s: sc.s.clone(), beta: sc.beta, coordinate: sc.coordinate.map(|c| c + 1), mode: sc.mode }
+    }
+}
+
 /// A given gain in the other scaling mode.
 #[derive(Clone, Debug, Serialize)]
 pub struct OtherModeSummary {
@@ -192,12 +198,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             ell_tolerated: g.ell_tolerated,
         }),
         observer_poles: out.gain.as_ref().map_or(Vec::new(), |g| g.poles.iter().map(|z| [z.re, z.im]).collect()),
-        scaling: ScalingSummary {
-            s: coords.scaling.s.clone(),
-            beta: coords.scaling.beta,
-            coordinate: coords.scaling.coordinate.map(|c| c + 1),
-            mode: coords.scaling.mode,
-        },
+        scaling: ScalingSummary::from(&coords.scaling),
         beta_search: r.beta_search.clone(),
         other_mode: r.other_mode.as_ref().map(|o| OtherModeSummary {
             mode: o.mode,

@@ -290,6 +290,15 @@ pub fn load_design(path: &std::path::Path) -> Result<chaosmask::design::Design, 
     chaosmask::design::load(path).map_err(Failure::input)
 }
 
+/// Prints the results of the designs on the command line as JSON: the object itself for one
+/// design, an array for several.
+pub fn print_json_results<T: serde::Serialize>(items: &[T]) -> Result<(), Failure> {
+    match items {
+        [one] => print_json(one),
+        many => print_json(&many),
+    }
+}
+
 /// Prints a value as pretty JSON on stdout.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
     let mut v = serde_json::to_value(value).map_err(Failure::failed)?;

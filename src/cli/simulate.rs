@@ -1,7 +1,7 @@
 //! `chaosmask simulate DESIGN [--scenario ..] [--runs N] [--json]`
 
 use super::progress::Bar;
-use super::{EXIT_OK, Failure, load_design, print_json};
+use super::{EXIT_OK, Failure, load_design, print_json_results};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::pipeline;
 use chaosmask::sim::{Scenario, SimOptions, Simulation, simulate};
@@ -116,11 +116,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         all.push(s);
     }
     if opts.json {
-        if all.len() == 1 {
-            print_json(&all[0])?;
-        } else {
-            print_json(&all)?;
-        }
+        print_json_results(&all)?;
     }
     Ok(EXIT_OK)
 }

@@ -1,7 +1,7 @@
 //! `chaosmask synth DESIGN [-o FILE] [--format json|toml|c] [--json]`
 
 use super::progress::Bar;
-use super::{EXIT_FAILED, EXIT_OK, Failure, fmt_vec, load_design, print_json};
+use super::{EXIT_FAILED, EXIT_OK, Failure, fmt_vec, load_design, print_json_results};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::export::{GainFormat, gain_file, render};
 use chaosmask::lmi::LmiStatus;
@@ -131,11 +131,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         summaries.push(s);
     }
     if opts.json {
-        if summaries.len() == 1 {
-            print_json(&summaries[0])?;
-        } else {
-            print_json(&summaries)?;
-        }
+        print_json_results(&summaries)?;
     }
     Ok(code)
 }

@@ -1,6 +1,6 @@
 //! `chaosmask validate DESIGN...`
 
-use super::{EXIT_OK, Failure, load_design, print_json};
+use super::{EXIT_OK, Failure, load_design, print_json_results};
 use chaosmask::system::{DesignSummary, summarize};
 use std::path::PathBuf;
 
@@ -50,7 +50,7 @@ pub fn run(paths: &[PathBuf], json: bool) -> Result<u8, Failure> {
         summaries.push(s);
     }
     if json {
-        print_json(&summaries)?;
+        print_json_results(&summaries)?;
     }
     Ok(EXIT_OK)
 }

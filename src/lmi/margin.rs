@@ -70,7 +70,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
     prob.minimize_var(gv, 1.0);
     // The verified bound comes from the certificate the solver's point gives, so the search
     // tolerances suffice for the estimate (fewer interior-point iterations).
-    let sol = prob.solve(SdpProblem::search_settings());
+    let sol = prob.solve(SdpProblem::fast_settings());
     let mut solves = 1;
     let usable = matches!(
         sol.status,

@@ -48,7 +48,7 @@ fn mu_max(lmi: &ObserverLmi, gamma: f64) -> Option<f64> {
 /// Solves the min-gain problem at one `mu`: returns the outcome and the bound `t / (eps + mu)`.
 fn at_mu(lmi: &ObserverLmi, gamma: f64, mu: f64) -> Result<(SolveOutcome, f64), NoConvergence> {
     let mut t_var = None;
-    let (out, sol, _) = solve_lmi_with(lmi, gamma, SdpProblem::search_settings(), |prob, vars| {
+    let (out, sol, _) = solve_lmi_with(lmi, gamma, SdpProblem::fast_settings(), |prob, vars| {
         let t = prob.scalar();
         let nv = vars.n.as_ref().expect("min-gain needs N");
         prob.psd(&norm_bound(nv, lmi.n(), lmi.ny(), t));

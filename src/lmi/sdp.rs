@@ -336,15 +336,18 @@ impl SdpProblem {
             .expect("valid Clarabel settings")
     }
 
-    /// Settings for the many solves of a 1-D search (the mu search of min-gain): tolerances
-    /// 1e-6 instead of 1e-8. The verdict still comes from the independent check, so a looser
-    /// solve can cost optimality in the last digits, never correctness.
-    pub fn search_settings() -> DefaultSettings<f64> {
+    /// Fast settings: tolerances 1e-6 instead of 1e-8 and no iterative refinement of the KKT
+    /// solves (the paper's LMI: 9.7 ms -> 5.1 ms; its margin SDP 30 -> 15 ms). The verdict
+    /// still comes from the independent check, so a looser solve can cost optimality in the
+    /// last digits, never correctness; [`crate::lmi::solve_lmi`] falls back to the accurate
+    /// settings when a fast solve does not verify.
+    pub fn fast_settings() -> DefaultSettings<f64> {
         let mut s = Self::default_settings();
         s.tol_gap_abs = 1e-6;
         s.tol_gap_rel = 1e-6;
         s.tol_feas = 1e-7;
         s.tol_ktratio = 1e-5;
+        s.iterative_refinement_enable = false;
         s
     }
 

@@ -102,14 +102,21 @@ pub struct SolveOutcome {
 
 /// Solves `lmi` at `gamma` after `extra` has added objective terms and constraints, then
 /// classifies the result. `extra` receives the problem and the LMI variables.
+///
+/// The problem is solved with [`SdpProblem::fast_settings`] first; when that answer is neither
+/// verified feasible nor certified infeasible, it is solved again with the accurate defaults.
 pub fn solve_lmi<F>(
     lmi: &ObserverLmi,
     gamma: f64,
     extra: F,
 ) -> Result<(SolveOutcome, SdpSolution, LmiVars), NoConvergence>
 where
-    F: FnOnce(&mut SdpProblem, &LmiVars),
+    F: Fn(&mut SdpProblem, &LmiVars),
 {
+    let fast = solve_lmi_with(lmi, gamma, SdpProblem::fast_settings(), &extra)?;
+    if matches!(fast.0.status, LmiStatus::Feasible | LmiStatus::Infeasible) {
+        return Ok(fast);
+    }
     solve_lmi_with(lmi, gamma, SdpProblem::default_settings(), extra)
 }
 
@@ -170,22 +177,11 @@ pub fn classify(
         };
         (cert, message)
     };
-    if claims_infeasible {
+    let no_point = !has_point(sol.status) || sol.x.iter().any(|v| !v.is_finite());
+    if claims_infeasible || no_point {
         let (cert, message) = infeasibility();
         let status = if cert.valid { LmiStatus::Infeasible } else { LmiStatus::Failed };
-        return Ok(SolveOutcome {
-            status,
-            solver: sol.report.clone(),
-            certificate: None,
-            infeasibility: Some(cert),
-            gain: None,
-            message,
-        });
-    }
-    if !has_point(sol.status) || sol.x.iter().any(|v| !v.is_finite()) {
-        let (cert, message) = infeasibility();
-        let status = if cert.valid { LmiStatus::Infeasible } else { LmiStatus::Failed };
-        let message = if cert.valid {
+        let message = if cert.valid || claims_infeasible {
             message
         } else {
             format!("Clarabel stopped with status {} and no usable point", sol.report.status)

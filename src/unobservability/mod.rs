@@ -189,6 +189,15 @@ pub struct Unobservability {
     pub warnings: Vec<String>,
 }
 
+/// The certified minimum of `s` by level sets, or by the branch and bound when the level-set
+/// test cannot be resolved numerically; with the method that produced it.
+fn certified_minimum(curve: &mut SingularValueCurve, tol: f64) -> Result<(Bracket1d, Method), NoConvergence> {
+    match level_set::minimize_s(curve, tol)? {
+        Some(b) => Ok((b, Method::Hamiltonian)),
+        None => Ok((bnb::minimize_s(curve, tol)?, Method::BranchAndBound)),
+    }
+}
+
 /// `delta_jw` of `(A, C)` by one method, to the bracket width `tol`.
 pub fn delta_jw(
     a: MatRef<'_, f64>,
@@ -204,16 +213,8 @@ pub fn delta_jw(
             Ok(DeltaBracket::from_1d(b, method, started.elapsed().as_secs_f64()))
         }
         Method::Hamiltonian => {
-            let b = level_set::minimize_s(&mut curve, tol)?;
-            match b {
-                Some(b) => Ok(DeltaBracket::from_1d(b, method, started.elapsed().as_secs_f64())),
-                // The level-set test could not be resolved numerically: fall back to the
-                // certified branch and bound, and say so.
-                None => {
-                    let b = bnb::minimize_s(&mut curve, tol)?;
-                    Ok(DeltaBracket::from_1d(b, Method::BranchAndBound, started.elapsed().as_secs_f64()))
-                }
-            }
+            let (b, used) = certified_minimum(&mut curve, tol)?;
+            Ok(DeltaBracket::from_1d(b, used, started.elapsed().as_secs_f64()))
         }
     }
 }
