@@ -86,20 +86,24 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores available, {mem:.0} GiB memory")
 }
 
-/// Peak resident memory (MiB) of `chaosmask synth` on the reference design.
+/// Peak resident memory (MiB) of `chaosmask synth` on the reference design, from `wait4` on
+/// that child alone (getrusage of all children would count what `cargo run` ran before).
 fn synth_peak_memory() -> Option<f64> {
     let bin = Path::new("target/release/chaosmask");
     if !bin.exists() {
         return None;
     }
-    let status = std::process::Command::new(bin).args(["synth", "-q", "designs/b747-rossler.toml"]).output().ok()?;
-    if !status.status.success() {
-        return None;
-    }
-    // SAFETY: getrusage writes into the zeroed struct we own.
+    let child = std::process::Command::new(bin)
+        .args(["synth", "-q", "designs/b747-rossler.toml"])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .ok()?;
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    // SAFETY: wait4 on our own child; it writes into the zeroed struct we own.
     let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
-    let rc = unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru) };
-    (rc == 0).then(|| ru.ru_maxrss as f64 / 1024.0)
+    let rc = unsafe { libc::wait4(pid, &mut status, 0, &mut ru) };
+    (rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0).then(|| ru.ru_maxrss as f64 / 1024.0)
 }
 
 fn fmt_ms(v: f64) -> String {
@@ -180,6 +184,9 @@ fn main() -> anyhow::Result<()> {
         {
             stages.entry(stage.to_string()).or_default().push((nx + 3.0, *med));
         }
+    }
+    for pts in stages.values_mut() {
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
     if !stages.is_empty() {
         writeln!(o, "\n## Scaling study\n")?;

@@ -10,13 +10,15 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 /// Colours used for series, in order (the matplotlib "tab10" start, readable on white).
-pub const PALETTE: [RGBColor; 6] = [
+pub const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(255, 127, 14),
     RGBColor(148, 103, 189),
     RGBColor(127, 127, 127),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
 ];
 
 /// A line series.

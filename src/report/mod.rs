@@ -1,5 +1,5 @@
 //! Stage 8: the design report (Markdown with inline SVG figures, and gains.json) a reviewer can
-//! check. [`build`] renders results already computed; [`write`] puts the files in place only
+//! check. [`build`] renders results already computed; [`write()`] puts the files in place only
 //! after every one of them has been rendered, each by an atomic rename.
 
 pub mod chart;
