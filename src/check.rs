@@ -154,7 +154,8 @@ pub fn check_design(design: &Design) -> CheckResult {
 }
 
 /// Loads and checks every file, `threads` at a time; results keep the order of `paths`.
-pub fn check_all(paths: &[PathBuf], threads: usize) -> Vec<CheckResult> {
+/// `on_done` is called (from a worker thread) as each design's result is ready.
+pub fn check_all(paths: &[PathBuf], threads: usize, on_done: &(dyn Fn(&CheckResult) + Sync)) -> Vec<CheckResult> {
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<CheckResult>>> = Mutex::new(vec![None; paths.len()]);
     std::thread::scope(|s| {
@@ -170,6 +171,7 @@ pub fn check_all(paths: &[PathBuf], threads: usize) -> Vec<CheckResult> {
                         Ok(d) => check_design(&d),
                         Err(e) => invalid(&paths[i], e.to_string(), started.elapsed().as_secs_f64()),
                     };
+                    on_done(&r);
                     results.lock().expect("no worker panics while holding the lock")[i] = Some(r);
                 }
             });

@@ -159,3 +159,28 @@ fn a_design_kept_infeasible_fails_check_once_it_becomes_feasible() {
     assert_eq!(r.verdict, chaosmask::check::Verdict::Fail);
     assert!(r.failures[0].contains("expected infeasible"));
 }
+
+#[test]
+fn quiet_is_accepted_by_every_command_and_changes_no_output() {
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        out.stdout
+    };
+    let d = "designs/b747-rossler.toml";
+    for cmd in [
+        &["validate", d][..],
+        &["analyze", "--json", d][..],
+        &["synth", "--json", d][..],
+        &["check", "--format", "json", d][..],
+        &["simulate", "--json", "--scenario", "none", d][..],
+    ] {
+        let loud = run(cmd);
+        let mut quiet = cmd.to_vec();
+        quiet.insert(1, "-q");
+        assert_eq!(run(&quiet), loud, "{cmd:?}: -q changed stdout");
+        let mut long = cmd.to_vec();
+        long.push("--quiet");
+        assert_eq!(run(&long), loud, "{cmd:?}: --quiet changed stdout");
+    }
+}

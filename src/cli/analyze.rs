@@ -1,5 +1,6 @@
 //! `chaosmask analyze DESIGN...`: stages 1-4, unscaled and scaled.
 
+use super::progress::Bar;
 use super::{EXIT_OK, Failure, fmt_vec, load_design, print_json};
 use chaosmask::analysis::{Analysis, AnalysisSettings, CoordinateAnalysis};
 use chaosmask::pipeline;
@@ -11,6 +12,7 @@ pub struct Options {
     pub json: bool,
     pub method: Method,
     pub tol: f64,
+    pub quiet: bool,
 }
 
 fn column(c: &CoordinateAnalysis) -> [String; 10] {
@@ -108,8 +110,11 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     let mut all = Vec::new();
     for p in paths {
         let d = load_design(p)?;
-        let a = pipeline::analysis(&d, &settings)
-            .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", p.display()))))?;
+        let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
+        let a = pipeline::scaled_analysis(&d, &settings, &mut bar);
+        bar.finish();
+        let (a, _) =
+            a.map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", p.display()))))?;
         if !opts.json {
             print_text(&d.name, &a);
         }

@@ -1,5 +1,6 @@
 //! `chaosmask check DESIGN... [--format text|json|junit]`: the CI gate.
 
+use super::progress::Bar;
 use super::{Failure, print_json};
 use chaosmask::check::{CheckResult, Verdict, check_all, exit_code, junit};
 use std::path::PathBuf;
@@ -28,9 +29,11 @@ fn line(r: &CheckResult) -> String {
 }
 
 /// Checks the designs; the exit code is 0 (all pass), 1 (a failure) or 2 (an invalid file).
-pub fn run(paths: &[PathBuf], format: Format) -> Result<u8, Failure> {
+pub fn run(paths: &[PathBuf], format: Format, quiet: bool) -> Result<u8, Failure> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let results = check_all(paths, threads);
+    let bar = Bar::counter(quiet, "check", paths.len() as u64);
+    let results = check_all(paths, threads, &|r: &CheckResult| bar.done_one(&r.design));
+    bar.finish();
     match format {
         Format::Text => {
             for r in &results {

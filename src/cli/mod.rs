@@ -31,6 +31,9 @@ struct Cli {
     /// of the same input is byte-identical from run to run.
     #[arg(long, global = true)]
     timings: bool,
+    /// No progress bar (there is none anyway when stderr is not a terminal or with --json).
+    #[arg(long, short, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -78,9 +81,6 @@ enum Command {
         /// Print machine-readable JSON on stdout.
         #[arg(long)]
         json: bool,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
     },
     /// The CI gate: analysis and synthesis of each design against its [check] requirements.
     /// Exit code 0 when all pass, 1 when any fails, 2 when any file is invalid.
@@ -103,9 +103,6 @@ enum Command {
         /// List the files written as JSON on stdout.
         #[arg(long)]
         json: bool,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
     },
     /// The verification simulator: attack-free loop, eavesdropping, replay, FDI and its
     /// visibility, and the detection study when the design has sensor noise.
@@ -122,9 +119,6 @@ enum Command {
         /// Print machine-readable JSON on stdout.
         #[arg(long)]
         json: bool,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
     },
 }
 
@@ -253,12 +247,13 @@ pub fn run() -> ExitCode {
         }
     };
     KEEP_TIMINGS.store(cli.timings, std::sync::atomic::Ordering::Relaxed);
+    let quiet = cli.quiet;
     let result = match cli.command {
         Command::Validate { designs, json } => validate::run(&designs, json),
         Command::Analyze { designs, json, method, tol } => {
-            analyze::run(&designs, &analyze::Options { json, method: method.into(), tol })
+            analyze::run(&designs, &analyze::Options { json, method: method.into(), tol, quiet })
         }
-        Command::Synth { designs, output, format, json, quiet } => {
+        Command::Synth { designs, output, format, json } => {
             synth::run(&designs, &synth::Options { output, format: format.map(Into::into), json, quiet })
         }
         Command::Check { designs, format } => check::run(
@@ -268,11 +263,10 @@ pub fn run() -> ExitCode {
                 CheckFormatArg::Json => check::Format::Json,
                 CheckFormatArg::Junit => check::Format::Junit,
             },
+            quiet,
         ),
-        Command::Report { designs, output, json, quiet } => {
-            report::run(&designs, &report::Options { output, quiet, json })
-        }
-        Command::Simulate { designs, scenario, runs, json, quiet } => {
+        Command::Report { designs, output, json } => report::run(&designs, &report::Options { output, quiet, json }),
+        Command::Simulate { designs, scenario, runs, json } => {
             simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }
     };

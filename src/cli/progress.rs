@@ -27,6 +27,21 @@ impl Bar {
         Self { bar, name: name.to_string() }
     }
 
+    /// A bar counting `len` items (e.g. the designs of `check`); hidden like [`Bar::new`].
+    pub fn counter(quiet: bool, label: &str, len: u64) -> Self {
+        let mut b = Self::new(quiet, label);
+        chaosmask::pipeline::Progress::begin(&mut b, "designs", len);
+        b
+    }
+
+    /// One more item done, named `what` (callable from several threads).
+    pub fn done_one(&self, what: &str) {
+        if let Some(b) = &self.bar {
+            b.set_message(format!("{}: {what} done", self.name));
+            b.inc(1);
+        }
+    }
+
     /// Shows a stage of the command itself (outside the library's stages).
     pub fn begin_stage(&mut self, stage: &str) {
         chaosmask::pipeline::Progress::begin(self, stage, 0);
