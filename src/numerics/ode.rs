@@ -321,6 +321,7 @@ impl Rk4Work {
 }
 
 /// One classical Runge-Kutta step of size `h` in place: `y <- y(t + h)` to 4th order.
+#[inline]
 pub fn rk4_step<F>(mut f: F, t: f64, h: f64, y: &mut [f64], w: &mut Rk4Work)
 where
     F: FnMut(f64, &[f64], &mut [f64]),
@@ -338,8 +339,9 @@ where
         *tmp = y + h * k;
     }
     f(t + h, &w.tmp, &mut w.k4);
-    for (i, y) in y.iter_mut().enumerate() {
-        *y += h / 6.0 * (w.k1[i] + 2.0 * w.k2[i] + 2.0 * w.k3[i] + w.k4[i]);
+    let h6 = h / 6.0;
+    for ((((y, k1), k2), k3), k4) in y.iter_mut().zip(&w.k1).zip(&w.k2).zip(&w.k3).zip(&w.k4) {
+        *y += h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
     }
 }
 

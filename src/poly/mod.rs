@@ -334,6 +334,12 @@ impl CompiledPolyMap {
     #[inline]
     pub fn eval_into(&self, x: &[f64], out: &mut [f64]) {
         out[..self.dim].iter_mut().for_each(|o| *o = 0.0);
+        self.eval_add(x, out);
+    }
+
+    /// Adds `phi(x)` to `out` (the time loop's form: no zeroing pass, no temporary).
+    #[inline]
+    pub fn eval_add(&self, x: &[f64], out: &mut [f64]) {
         for &(i, coef, a, b) in &self.terms {
             let mut v = coef;
             for &(k, e) in &self.factors[a..b] {
@@ -406,6 +412,26 @@ mod tests {
 
     fn names(n: usize) -> Vec<String> {
         (1..=n).map(|i| format!("x{i}")).collect()
+    }
+
+    #[test]
+    fn compiled_map_evaluates_as_written() {
+        // phi = (3 x1^2 x2 - x2^3 + 7, -0.5 x3^5 x1, 0): by hand at x = (2, -1, 0.5),
+        // phi1 = 3*4*(-1) - (-1) + 7 = -4, phi2 = -0.5 * (1/32) * 2 = -1/32, phi3 = 0.
+        let n = names(3);
+        let phi = PolyMap::new(vec![
+            parse("3*x1^2*x2 - x2^3 + 7", &n).unwrap(),
+            parse("-0.5*x3^5*x1", &n).unwrap(),
+            parse("0", &n).unwrap(),
+        ]);
+        let c = CompiledPolyMap::new(&phi);
+        let x = [2.0, -1.0, 0.5];
+        let mut out = [f64::NAN; 3];
+        c.eval_into(&x, &mut out);
+        assert_eq!(out, [-4.0, -1.0 / 32.0, 0.0]);
+        let mut acc = [1.0, 2.0, 3.0];
+        c.eval_add(&x, &mut acc);
+        assert_eq!(acc, [-3.0, 2.0 - 1.0 / 32.0, 3.0]);
     }
 
     #[test]

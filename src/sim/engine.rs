@@ -28,6 +28,7 @@ fn bounded(s: &[f64]) -> bool {
 }
 
 /// `u = -K xhat_plant`.
+#[inline]
 fn commanded(m: &SimModel, xhat_plant: &[f64], u: &mut [f64]) {
     m.k.mv(xhat_plant, u);
     u.iter_mut().for_each(|v| *v = -*v);
@@ -100,9 +101,8 @@ pub struct MaskedLoop {
     eavesdropper: bool,
     forcing: Vec<f64>,
     u_total: Vec<f64>,
-    next: Vec<f64>,
+    scratch: Vec<f64>,
     sat: Vec<f64>,
-    phi: Vec<f64>,
     work: Rk4Work,
 }
 
@@ -121,9 +121,8 @@ impl MaskedLoop {
             eavesdropper,
             forcing: vec![0.0; n],
             u_total: vec![0.0; m.nu()],
-            next: vec![0.0; nx],
+            scratch: vec![0.0; nx],
             sat: vec![0.0; nxi],
-            phi: vec![0.0; nxi],
             work: Rk4Work::new(nxi + n),
         }
     }
@@ -193,40 +192,30 @@ impl MaskedLoop {
             *t_ = a + b;
         }
         // Plant: RK4's exact map.
-        maps.plant_phi.mv(&self.s[..nx], &mut self.next);
-        maps.plant_gamma.mv_add(&self.u_total, &mut self.next);
-        self.s[..nx].copy_from_slice(&self.next);
+        maps.plant_phi.mv_in_place(&mut self.s[..nx], &mut self.scratch);
+        maps.plant_gamma.mv_add(&self.u_total, &mut self.s[..nx]);
         // Eavesdropper: RK4's exact map.
         if self.eavesdropper {
-            maps.eav_phi.mv(&self.s[oxa..], &mut self.next);
-            maps.eav_gamma_u.mv_add(&self.u, &mut self.next);
-            maps.eav_gamma_r.mv_add(r, &mut self.next);
-            self.s[oxa..].copy_from_slice(&self.next);
+            maps.eav_phi.mv_in_place(&mut self.s[oxa..], &mut self.scratch);
+            maps.eav_gamma_u.mv_add(&self.u, &mut self.s[oxa..]);
+            maps.eav_gamma_r.mv_add(r, &mut self.s[oxa..]);
         }
         // Mask and extended observer: RK4 stages, the observer's forcing held.
         m.b_bar.mv(&self.u, &mut self.forcing);
         m.l_bar.mv_add(r, &mut self.forcing);
-        let (forcing, sat, phi) = (&self.forcing, &mut self.sat, &mut self.phi);
+        let (forcing, sat) = (&self.forcing, &mut self.sat);
         rk4_step(
             |_, y, dy| {
                 let (xi, xh) = y.split_at(nxi);
                 let (dxi, dxh) = dy.split_at_mut(nxi);
                 m.phi_linear.mv(xi, dxi);
-                m.phi_compiled.eval_into(xi, phi);
-                for (d, p) in dxi.iter_mut().zip(phi.iter()) {
-                    *d += p;
+                m.phi_compiled.eval_add(xi, dxi);
+                m.a_cl_bar.mv_offset(xh, forcing, dxh);
+                for ((s, x), bound) in sat.iter_mut().zip(xh).zip(&m.sigma) {
+                    *s = x.clamp(-bound, *bound);
                 }
-                m.a_cl_bar.mv(xh, dxh);
-                for (d, f) in dxh.iter_mut().zip(forcing) {
-                    *d += f;
-                }
-                for i in 0..nxi {
-                    sat[i] = xh[i].clamp(-m.sigma[i], m.sigma[i]);
-                }
-                m.phi_compiled.eval_into(sat, phi);
-                for (d, p) in dxh.iter_mut().zip(phi.iter()) {
-                    *d += p;
-                }
+                // G(sat(xihat)) = col(phi(sat(xihat)), 0): phi adds to the xihat rows only.
+                m.phi_compiled.eval_add(sat, &mut dxh[..nxi]);
             },
             t,
             maps.dt,
@@ -244,7 +233,7 @@ pub struct PlainLoop {
     /// Commanded input `-K xhat` held over the current step.
     pub u: Vec<f64>,
     inputs: Vec<f64>,
-    next: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl PlainLoop {
@@ -253,7 +242,7 @@ impl PlainLoop {
         let nx = m.nx();
         let mut s = vec![0.0; 2 * nx];
         s[..nx].copy_from_slice(&m.x0);
-        Self { s, u: vec![0.0; m.nu()], inputs: vec![0.0; 2 * m.nu() + m.ny()], next: vec![0.0; 2 * nx] }
+        Self { s, u: vec![0.0; m.nu()], inputs: vec![0.0; 2 * m.nu() + m.ny()], scratch: vec![0.0; 2 * nx] }
     }
 
     /// A copy at rest (all states zero), e.g. for the FDI attacker's model of the loop.
@@ -307,9 +296,8 @@ impl PlainLoop {
             self.inputs[nu + j] = u;
         }
         self.inputs[2 * nu..].copy_from_slice(r);
-        maps.plain_phi.mv(&self.s, &mut self.next);
-        maps.plain_gamma.mv_add(&self.inputs, &mut self.next);
-        self.s.copy_from_slice(&self.next);
+        maps.plain_phi.mv_in_place(&mut self.s, &mut self.scratch);
+        maps.plain_gamma.mv_add(&self.inputs, &mut self.s);
     }
 }
 

@@ -16,6 +16,34 @@ pub struct Dense {
     data: Vec<f64>,
 }
 
+/// Runs `$body` with the const `$R` equal to `$rows` for 1..=16 rows (kernels whose column
+/// accumulator stays in registers, row loop unrolled), `$generic` with `$r = $rows` otherwise.
+#[rustfmt::skip]
+macro_rules! specialised {
+    ($rows:expr, $R:ident => $body:expr, $r:ident => $generic:expr) => {
+        match $rows {
+            0 => {}
+            1 => { const $R: usize = 1; $body }
+            2 => { const $R: usize = 2; $body }
+            3 => { const $R: usize = 3; $body }
+            4 => { const $R: usize = 4; $body }
+            5 => { const $R: usize = 5; $body }
+            6 => { const $R: usize = 6; $body }
+            7 => { const $R: usize = 7; $body }
+            8 => { const $R: usize = 8; $body }
+            9 => { const $R: usize = 9; $body }
+            10 => { const $R: usize = 10; $body }
+            11 => { const $R: usize = 11; $body }
+            12 => { const $R: usize = 12; $body }
+            13 => { const $R: usize = 13; $body }
+            14 => { const $R: usize = 14; $body }
+            15 => { const $R: usize = 15; $body }
+            16 => { const $R: usize = 16; $body }
+            $r => $generic,
+        }
+    };
+}
+
 impl Dense {
     /// From a faer matrix.
     pub fn from_mat(m: &Mat<f64>) -> Self {
@@ -40,61 +68,79 @@ impl Dense {
     }
 
     /// `out = M x`.
-    #[inline]
+    #[inline(always)]
     pub fn mv(&self, x: &[f64], out: &mut [f64]) {
-        for o in &mut out[..self.rows] {
-            *o = 0.0;
-        }
-        self.mv_add(x, out);
+        let (d, x) = (&self.data, &x[..self.cols]);
+        specialised!(self.rows, R => {
+            let out: &mut [f64; R] = (&mut out[..R]).try_into().expect("R rows");
+            *out = kernel::<R>(d, x, [0.0; R]);
+        }, r => {
+            out[..r].fill(0.0);
+            generic_add(d, x, &mut out[..r]);
+        });
     }
 
-    /// `out += M x`. Matrices of up to 16 rows use a kernel specialised to their row count,
-    /// which keeps the column accumulator in registers and unrolls the row loop.
-    #[inline]
+    /// `out += M x`.
+    #[inline(always)]
     pub fn mv_add(&self, x: &[f64], out: &mut [f64]) {
         let (d, x) = (&self.data, &x[..self.cols]);
-        match self.rows {
-            0 => {}
-            1 => kernel::<1>(d, x, out),
-            2 => kernel::<2>(d, x, out),
-            3 => kernel::<3>(d, x, out),
-            4 => kernel::<4>(d, x, out),
-            5 => kernel::<5>(d, x, out),
-            6 => kernel::<6>(d, x, out),
-            7 => kernel::<7>(d, x, out),
-            8 => kernel::<8>(d, x, out),
-            9 => kernel::<9>(d, x, out),
-            10 => kernel::<10>(d, x, out),
-            11 => kernel::<11>(d, x, out),
-            12 => kernel::<12>(d, x, out),
-            13 => kernel::<13>(d, x, out),
-            14 => kernel::<14>(d, x, out),
-            15 => kernel::<15>(d, x, out),
-            16 => kernel::<16>(d, x, out),
-            r => {
-                let out = &mut out[..r];
-                for (col, &xj) in d.chunks_exact(r).zip(x) {
-                    for (o, a) in out.iter_mut().zip(col) {
-                        *o += a * xj;
-                    }
-                }
-            }
-        }
+        specialised!(self.rows, R => {
+            let out: &mut [f64; R] = (&mut out[..R]).try_into().expect("R rows");
+            *out = kernel::<R>(d, x, *out);
+        }, r => generic_add(d, x, &mut out[..r]));
+    }
+
+    /// `out = offset + M x` (the sum starts from `offset`: no separate pass to add it).
+    #[inline(always)]
+    pub fn mv_offset(&self, x: &[f64], offset: &[f64], out: &mut [f64]) {
+        let (d, x) = (&self.data, &x[..self.cols]);
+        specialised!(self.rows, R => {
+            let init: [f64; R] = offset[..R].try_into().expect("R rows");
+            let out: &mut [f64; R] = (&mut out[..R]).try_into().expect("R rows");
+            *out = kernel::<R>(d, x, init);
+        }, r => {
+            out[..r].copy_from_slice(&offset[..r]);
+            generic_add(d, x, &mut out[..r]);
+        });
+    }
+
+    /// `y = M y` for a square `M`, without a memory round trip for up to 16 rows; larger
+    /// matrices copy `y` to `scratch` (at least as long as `y`) first.
+    #[inline(always)]
+    pub fn mv_in_place(&self, y: &mut [f64], scratch: &mut [f64]) {
+        debug_assert_eq!(self.rows, self.cols, "mv_in_place needs a square matrix");
+        let d = &self.data;
+        specialised!(self.rows, R => {
+            let y: &mut [f64; R] = (&mut y[..R]).try_into().expect("R rows");
+            let x = *y;
+            *y = kernel::<R>(d, &x, [0.0; R]);
+        }, r => {
+            scratch[..r].copy_from_slice(&y[..r]);
+            y[..r].fill(0.0);
+            generic_add(d, &scratch[..r], &mut y[..r]);
+        });
     }
 }
 
-/// `out[..R] += M x` for a column-major `M` with `R` rows.
+/// `acc + M x` for a column-major `M` with `R` rows, as column updates `acc += a_j x_j`.
 #[inline(always)]
-fn kernel<const R: usize>(data: &[f64], x: &[f64], out: &mut [f64]) {
-    let out: &mut [f64; R] = (&mut out[..R]).try_into().expect("R rows");
-    let mut acc = *out;
+fn kernel<const R: usize>(data: &[f64], x: &[f64], mut acc: [f64; R]) -> [f64; R] {
     for (col, &xj) in data.chunks_exact(R).zip(x) {
         let col: &[f64; R] = col.try_into().expect("R rows");
         for i in 0..R {
             acc[i] += col[i] * xj;
         }
     }
-    *out = acc;
+    acc
+}
+
+/// `out += M x` for any row count.
+fn generic_add(data: &[f64], x: &[f64], out: &mut [f64]) {
+    for (col, &xj) in data.chunks_exact(out.len()).zip(x) {
+        for (o, a) in out.iter_mut().zip(col) {
+            *o += a * xj;
+        }
+    }
 }
 
 /// Everything the time loop needs.
@@ -226,5 +272,46 @@ impl SimModel {
     /// Extended dimension.
     pub fn n(&self) -> usize {
         self.nx() + self.nxi()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reference(m: &Mat<f64>, x: &[f64]) -> Vec<f64> {
+        (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)] * x[j]).sum()).collect()
+    }
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(p, q)| (p - q).abs() <= 1e-13 * (1.0 + q.abs()))
+    }
+
+    #[test]
+    fn products_match_the_definition_for_specialised_and_generic_sizes() {
+        // Row counts on both sides of the 16-row specialisation, square and not.
+        for (r, c) in [(1, 1), (3, 3), (7, 7), (4, 3), (2, 7), (16, 16), (17, 17), (20, 5), (25, 25)] {
+            let m = Mat::from_fn(r, c, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0 + 0.25 * j as f64);
+            let x: Vec<f64> = (0..c).map(|j| 0.5 - 0.3 * j as f64).collect();
+            let d = Dense::from_mat(&m);
+            let want = reference(&m, &x);
+            let mut out = vec![f64::NAN; r];
+            d.mv(&x, &mut out);
+            assert!(close(&out, &want), "mv {r}x{c}");
+            let mut acc: Vec<f64> = (0..r).map(|i| i as f64).collect();
+            d.mv_add(&x, &mut acc);
+            let shifted: Vec<f64> = want.iter().enumerate().map(|(i, w)| w + i as f64).collect();
+            assert!(close(&acc, &shifted), "mv_add {r}x{c}");
+            let offset: Vec<f64> = (0..r).map(|i| 2.0 - i as f64).collect();
+            d.mv_offset(&x, &offset, &mut out);
+            let with_offset: Vec<f64> = want.iter().zip(&offset).map(|(w, o)| w + o).collect();
+            assert!(close(&out, &with_offset), "mv_offset {r}x{c}");
+            if r == c {
+                let mut y = x.clone();
+                let mut scratch = vec![0.0; r];
+                d.mv_in_place(&mut y, &mut scratch);
+                assert!(close(&y, &want), "mv_in_place {r}x{c}");
+            }
+        }
     }
 }
