@@ -5,7 +5,7 @@
 //! cargo bench && cargo run --release --example benchmarks
 //! ```
 //!
-//! It also measures the peak memory of `chaosmask synth` as a process (getrusage of the child).
+//! It also measures the peak memory of `chaosmask synth` as a process (`wait4` on the child).
 
 use chaosmask::report::chart::{Chart, PALETTE, Series, svg};
 use serde_json::Value;
