@@ -164,6 +164,25 @@ fn structured_form_is_never_more_conservative() {
 }
 
 #[test]
+fn a_small_gamma_is_resolved_to_the_eps_floor() {
+    // The structured form tolerates any ell this LMI can express on the reference pair: the
+    // floor -gamma I <= -eps I caps it at eps^-1/2 = 1000 for eps = 1e-6. A second algorithm,
+    // a plain feasibility solve at ell = 990 checked independently, shows that the cap is
+    // reached, so the margin SDP must report a bracket at the floor, flagged as a lower bound.
+    let (unscaled, scaled) = reference();
+    for c in [unscaled, scaled] {
+        let lmi = ObserverLmi::new(&c.system, &c.mask.phi, LmiForm::Structured, 0.0, 1e-6);
+        let (at_990, _, _) = solve_lmi(&lmi, 990.0_f64.powi(-2), |_, _| {}).unwrap();
+        assert_eq!(at_990.status, LmiStatus::Feasible, "{}", at_990.message);
+        let m = lipschitz_margin(&lmi, c.lipschitz.upper).unwrap();
+        assert!(m.limited_by_eps, "gamma_min = {:e} is not flagged", m.gamma_min);
+        // (The floor binds the SDP, not the check: the solver's point may verify slightly
+        // beyond 1000, so only the lower side is asserted.)
+        assert!(m.ell_max_verified >= 990.0, "{}", m.ell_max_verified);
+    }
+}
+
+#[test]
 fn min_gain_beats_feasibility() {
     let (_, scaled) = reference();
     let f = synthesize(scaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();

@@ -1,13 +1,14 @@
 //! The Lipschitz margin: the largest `ell` a design (or a given gain) tolerates, as a bracket.
 //!
-//! The LMI is linear in `gamma = ell^-2`, so one SDP minimising `gamma` estimates
+//! The LMI is linear in `gamma = ell^-2`, so one SDP minimising `gamma` (solved again with a
+//! rescaled objective when `gamma` is small, see [`margin_sdp`]) estimates
 //! `ell_max = gamma_min^-1/2`. For synthesis the infimum is approached only as the gain grows
 //! without bound, so the solver's point sits on the boundary; the verified lower bound is a
 //! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
 
 use super::certificate::{Certificate, best_gamma, verify};
-use super::observer_lmi::{Gamma, ObserverLmi};
-use super::sdp::{SdpProblem, SolverReport};
+use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
+use super::sdp::{SdpProblem, SdpSolution, SolverReport};
 use super::solve::{LmiStatus, solve_lmi};
 use crate::design::LmiForm;
 use crate::numerics::linalg::NoConvergence;
@@ -64,21 +65,9 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
             solves: 0,
         });
     }
-    let mut prob = SdpProblem::new();
-    let vars = lmi.add_to(&mut prob, Gamma::Variable);
+    let (vars, sol, mut solves) = margin_sdp(lmi);
     let gv = vars.gamma.expect("gamma is a variable");
-    prob.minimize_var(gv, 1.0);
-    // The verified bound comes from the certificate the solver's point gives, so the search
-    // tolerances suffice for the estimate (fewer interior-point iterations).
-    let sol = prob.solve(SdpProblem::fast_settings());
-    let mut solves = 1;
-    let usable = matches!(
-        sol.status,
-        SolverStatus::Solved
-            | SolverStatus::AlmostSolved
-            | SolverStatus::InsufficientProgress
-            | SolverStatus::MaxIterations
-    ) && sol.x.iter().all(|v| v.is_finite());
+    let usable = usable(&sol);
     let gamma_min = if usable { sol.x[gv] } else { f64::NAN };
     let mut best: Option<Certificate> = None;
     if usable && gamma_min > 0.0 {
@@ -132,6 +121,53 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         certificate: best,
         solves,
     })
+}
+
+/// Whether a margin SDP's answer has a finite point to read `gamma` from.
+fn usable(sol: &SdpSolution) -> bool {
+    matches!(
+        sol.status,
+        SolverStatus::Solved
+            | SolverStatus::AlmostSolved
+            | SolverStatus::InsufficientProgress
+            | SolverStatus::MaxIterations
+    ) && sol.x.iter().all(|v| v.is_finite())
+}
+
+/// The SDP minimising `gamma`, with the search tolerances (the verified bound comes from the
+/// certificate the solver's point gives). Clarabel's relative gap is normalised by
+/// `max(1, |objective|)`, so below 1 its tolerance is absolute (1e-6), too coarse for the tiny
+/// `gamma` of a large margin (measured on the reference design's structured form: `ell_max`
+/// 252 instead of the eps floor's 1000). The SDP is then solved again with the objective
+/// scaled by `1 / gamma`, at most twice. Returns the last problem's variables, its solution
+/// and the number of solves.
+fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize) {
+    let solve = |scale: f64| {
+        let mut prob = SdpProblem::new();
+        let vars = lmi.add_to(&mut prob, Gamma::Variable);
+        prob.minimize_var(vars.gamma.expect("gamma is a variable"), scale);
+        let sol = prob.solve(SdpProblem::fast_settings());
+        (vars, sol)
+    };
+    let converged = |sol: &SdpSolution| matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+    let gamma_of = |(vars, sol): &(LmiVars, SdpSolution)| sol.x[vars.gamma.expect("gamma is a variable")];
+    let mut best = solve(1.0);
+    let mut solves = 1;
+    while solves < 3 && converged(&best.1) && usable(&best.1) {
+        let gamma = gamma_of(&best);
+        if !(gamma > 0.0 && gamma < 0.1) {
+            break;
+        }
+        // Scaled by 1 / gamma the objective is about 1 at the last point.
+        let next = solve(1.0 / gamma);
+        solves += 1;
+        // A re-solve that does not converge to a smaller positive gamma leaves the last one.
+        if !(converged(&next.1) && usable(&next.1) && gamma_of(&next) > 0.0 && gamma_of(&next) < gamma) {
+            break;
+        }
+        best = next;
+    }
+    (best.0, best.1, solves)
 }
 
 /// Fallback when the margin SDP gives no usable `gamma`: bisection on `log gamma` with
