@@ -138,8 +138,8 @@ fn usable(sol: &SdpSolution) -> bool {
 /// certificate the solver's point gives). Clarabel's relative gap is normalised by
 /// `max(1, |objective|)`, so below 1 its tolerance is absolute (1e-6), too coarse for the tiny
 /// `gamma` of a large margin (measured on the reference design's structured form: `ell_max`
-/// 252 instead of the eps floor's 1000). The SDP is then solved again with the objective
-/// scaled by `1 / gamma`, at most twice. Returns the last problem's variables, its solution
+/// 252 instead of the eps floor's 1000). While the scaled objective is below 1e-2 the SDP is
+/// solved again with the objective scaled by `1 / gamma`, at most twice. Returns the last problem's variables, its solution
 /// and the number of solves.
 fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize) {
     let solve = |scale: f64| {
@@ -151,15 +151,19 @@ fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize) {
     };
     let converged = |sol: &SdpSolution| matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
     let gamma_of = |(vars, sol): &(LmiVars, SdpSolution)| sol.x[vars.gamma.expect("gamma is a variable")];
-    let mut best = solve(1.0);
+    let mut scale = 1.0;
+    let mut best = solve(scale);
     let mut solves = 1;
     while solves < 3 && converged(&best.1) && usable(&best.1) {
         let gamma = gamma_of(&best);
-        if !(gamma > 0.0 && gamma < 0.1) {
+        // Done once the scaled objective is at least 1e-2: its absolute accuracy (1e-6) is
+        // then at most 1e-4 of gamma.
+        if !(gamma > 0.0 && gamma * scale < 1e-2) {
             break;
         }
         // Scaled by 1 / gamma the objective is about 1 at the last point.
-        let next = solve(1.0 / gamma);
+        scale = 1.0 / gamma;
+        let next = solve(scale);
         solves += 1;
         // A re-solve that does not converge to a smaller positive gamma leaves the last one.
         if !(converged(&next.1) && usable(&next.1) && gamma_of(&next) > 0.0 && gamma_of(&next) < gamma) {
