@@ -22,7 +22,7 @@ pub struct MarginSummary {
     pub margin: f64,
     /// `ell_max_estimate / ell`.
     pub margin_estimate: f64,
-    /// The bracket is a lower bound only (gamma at the eps floor).
+    /// The bracket is a lower bound only (gamma at the eps floor or below the solver's resolution).
     pub limited_by_eps: bool,
 }
 

@@ -43,7 +43,11 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
             m.form.as_str(),
             m.ell_max,
             m.margin,
-            if m.limited_by_eps { "  (lower bound: gamma at the eps floor)" } else { "" }
+            if m.limited_by_eps {
+                "  (lower bound only: gamma at the eps floor or below the solver's resolution)"
+            } else {
+                ""
+            }
         );
     }
     if let Some(g) = &s.gain {

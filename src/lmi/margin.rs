@@ -1,7 +1,7 @@
 //! The Lipschitz margin: the largest `ell` a design (or a given gain) tolerates, as a bracket.
 //!
 //! The LMI is linear in `gamma = ell^-2`, so one SDP minimising `gamma` (solved again with a
-//! rescaled objective when `gamma` is small, see [`margin_sdp`]) estimates
+//! rescaled objective when `gamma` is small, see `margin_sdp`) estimates
 //! `ell_max = gamma_min^-1/2`. For synthesis the infimum is approached only as the gain grows
 //! without bound, so the solver's point sits on the boundary; the verified lower bound is a
 //! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
@@ -14,6 +14,10 @@ use crate::design::LmiForm;
 use crate::numerics::linalg::NoConvergence;
 use clarabel::solver::SolverStatus;
 use serde::Serialize;
+
+/// Largest LMI dimension whose margin SDP is solved again when its `gamma` is small; above it a
+/// second solve costs tens of seconds, and the bracket is reported as a lower bound only.
+pub const RESOLVE_MAX_DIM: usize = 64;
 
 /// Relative increases of `gamma_min` tried, in order, for the verified lower bound.
 const LADDER: [f64; 13] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0];
@@ -35,8 +39,10 @@ pub struct Margin {
     pub margin: f64,
     /// `ell_max_estimate / ell`.
     pub margin_estimate: f64,
-    /// True when `gamma_min` sits at the floor `eps` that `-gamma I <= -eps I` imposes: the
-    /// true `ell_max` may be larger (even unbounded); the bracket is then a lower bound only.
+    /// True when the bracket is a lower bound only: `gamma_min` sits at the floor `eps` that
+    /// `-gamma I <= -eps I` imposes, or it was too small for the solver's tolerance and the LMI
+    /// too large (above [`RESOLVE_MAX_DIM`]) to solve again. The true `ell_max` may be larger
+    /// (even unbounded).
     pub limited_by_eps: bool,
     /// Clarabel's report of the margin SDP.
     pub solver: SolverReport,
@@ -65,7 +71,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
             solves: 0,
         });
     }
-    let (vars, sol, mut solves) = margin_sdp(lmi);
+    let (vars, sol, mut solves, unresolved) = margin_sdp(lmi);
     let gv = vars.gamma.expect("gamma is a variable");
     let usable = usable(&sol);
     let gamma_min = if usable { sol.x[gv] } else { f64::NAN };
@@ -116,7 +122,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         ell_max_verified,
         margin: ell_max_verified / ell,
         margin_estimate: ell_max_estimate / ell,
-        limited_by_eps: gamma_min <= lmi.eps * 1.1,
+        limited_by_eps: unresolved || gamma_min <= lmi.eps * 1.1,
         solver: sol.report,
         certificate: best,
         solves,
@@ -139,9 +145,15 @@ fn usable(sol: &SdpSolution) -> bool {
 /// `max(1, |objective|)`, so below 1 its tolerance is absolute (1e-6), too coarse for the tiny
 /// `gamma` of a large margin (measured on the reference design's structured form: `ell_max`
 /// 252 instead of the eps floor's 1000). While the scaled objective is below 1e-2 the SDP is
-/// solved again with the objective scaled by `1 / gamma`, at most twice. Returns the last problem's variables, its solution
-/// and the number of solves.
-fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize) {
+/// solved again with the objective scaled by `1 / gamma`, at most twice, for LMIs up to
+/// [`RESOLVE_MAX_DIM`]. Returns the last variables and solution, the number of solves, and
+/// whether a small `gamma` was left unresolved (a larger LMI).
+fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize, bool) {
+    margin_sdp_up_to(lmi, RESOLVE_MAX_DIM)
+}
+
+/// [`margin_sdp`] with the largest LMI dimension that is solved again as a parameter.
+fn margin_sdp_up_to(lmi: &ObserverLmi, max_dim: usize) -> (LmiVars, SdpSolution, usize, bool) {
     let solve = |scale: f64| {
         let mut prob = SdpProblem::new();
         let vars = lmi.add_to(&mut prob, Gamma::Variable);
@@ -161,6 +173,9 @@ fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize) {
         if !(gamma > 0.0 && gamma * scale < 1e-2) {
             break;
         }
+        if lmi.dim() > max_dim {
+            return (best.0, best.1, solves, true);
+        }
         // Scaled by 1 / gamma the objective is about 1 at the last point.
         scale = 1.0 / gamma;
         let next = solve(scale);
@@ -171,7 +186,7 @@ fn margin_sdp(lmi: &ObserverLmi) -> (LmiVars, SdpSolution, usize) {
         }
         best = next;
     }
-    (best.0, best.1, solves)
+    (best.0, best.1, solves, false)
 }
 
 /// Fallback when the margin SDP gives no usable `gamma`: bisection on `log gamma` with
@@ -201,4 +216,28 @@ fn bisect_verified(lmi: &ObserverLmi) -> Result<(Option<Certificate>, usize), No
         }
     }
     Ok((best, solves))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::{AnalysisSettings, analyze};
+    use crate::design::{ScalingMode, load};
+    use crate::scaling::Scaling;
+
+    #[test]
+    fn a_small_gamma_is_solved_again_only_up_to_the_size_limit() {
+        // The reference design's structured form at beta = 100: gamma about 1e-5 on the first
+        // solve, the eps floor 1e-6 after the rescaled one (tests/lmi.rs checks the value).
+        let d = load(std::path::Path::new("designs/b747-rossler.toml")).unwrap();
+        let sc = Scaling::beta(3, 2, 100.0, ScalingMode::Mask);
+        let a = analyze(&d, Some(&sc), &AnalysisSettings::for_synthesis()).unwrap();
+        let c = a.scaled.as_ref().unwrap();
+        let lmi = ObserverLmi::new(&c.system, &c.mask.phi, LmiForm::Structured, 0.0, 1e-6);
+        let (_, _, solves, unresolved) = margin_sdp_up_to(&lmi, lmi.dim());
+        assert!(solves >= 2 && !unresolved, "{solves} solves");
+        // One dimension below this LMI's size: no second solve, and the result says so.
+        let (_, _, solves, unresolved) = margin_sdp_up_to(&lmi, lmi.dim() - 1);
+        assert!(solves == 1 && unresolved, "{solves} solves");
+    }
 }

@@ -132,7 +132,7 @@ pub fn synthesize(
             Some(l) => base.for_gain(l),
             None => base.clone(),
         };
-        let dim = lmi.n() + lmi.r();
+        let dim = lmi.dim();
         if k > 0 && dim > OTHER_FORM_MAX_DIM {
             skipped = Some(format!(
                 "the {} form's margin is not computed: its LMI is {dim} x {dim} (more than {OTHER_FORM_MAX_DIM}), which the dense SDP path would take minutes for; the design's own form is solved",

@@ -83,6 +83,11 @@ impl ObserverLmi {
         self.a_tilde.nrows()
     }
 
+    /// Dimension of the LMI's main block: `2n` in the paper's form, `n + r` in the structured.
+    pub fn dim(&self) -> usize {
+        self.n() + self.r()
+    }
+
     /// Number of outputs (0 for a given gain).
     pub fn ny(&self) -> usize {
         self.c_bar.nrows()

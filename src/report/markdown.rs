@@ -368,7 +368,11 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
                 m.form.as_str().into(),
                 format!("[{}, {}]", fmt_num(m.ell_max_verified), fmt_num(m.ell_max_estimate)),
                 fmt_num(m.margin),
-                if m.limited_by_eps { "lower bound only (gamma at the eps floor)".into() } else { "-".into() },
+                if m.limited_by_eps {
+                    "lower bound only (gamma at the eps floor or below the solver's resolution)".into()
+                } else {
+                    "-".into()
+                },
                 m.solver.status.clone(),
             ]
         })
