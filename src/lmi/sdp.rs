@@ -169,9 +169,6 @@ pub struct SolverReport {
     pub iterations: u32,
     /// Primal objective.
     pub objective: f64,
-    /// Dual objective: for a minimisation solved to tolerance, a bound from below on the
-    /// optimal value (up to the dual residual).
-    pub objective_dual: f64,
     /// Primal residual.
     pub r_prim: f64,
     /// Dual residual.
@@ -191,7 +188,6 @@ impl SolverReport {
             status: "not run".into(),
             iterations: 0,
             objective: f64::NAN,
-            objective_dual: f64::NAN,
             r_prim: f64::NAN,
             r_dual: f64::NAN,
             solve_time: 0.0,
@@ -377,7 +373,6 @@ impl SdpProblem {
                         status: format!("{:?}", s.status),
                         iterations: s.iterations,
                         objective: s.obj_val,
-                        objective_dual: s.obj_val_dual,
                         r_prim: s.r_prim,
                         r_dual: s.r_dual,
                         solve_time: s.solve_time,
@@ -392,14 +387,9 @@ impl SdpProblem {
                 z: Vec::new(),
                 report: SolverReport {
                     status: format!("setup failed: {e}"),
-                    iterations: 0,
-                    objective: f64::NAN,
-                    objective_dual: f64::NAN,
-                    r_prim: f64::NAN,
-                    r_dual: f64::NAN,
-                    solve_time: 0.0,
                     variables: self.nvars,
                     rows: self.rows_b.len(),
+                    ..SolverReport::not_run()
                 },
             },
         }

@@ -116,8 +116,7 @@ impl Dense {
             *y = kernel::<R>(d, &x, [0.0; R]);
         }, r => {
             scratch[..r].copy_from_slice(&y[..r]);
-            y[..r].fill(0.0);
-            generic_add(d, &scratch[..r], &mut y[..r]);
+            self.mv(&scratch[..r], y);
         });
     }
 }
