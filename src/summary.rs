@@ -4,7 +4,7 @@
 use crate::beta_search::BetaSearch;
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
-use crate::lmi::{LmiStatus, MuSearch, Synthesis};
+use crate::lmi::{LmiStatus, MuSearch, RiccatiEvidence, Synthesis};
 use crate::numerics::linalg::mat_to_rows;
 use crate::pipeline::SynthReport;
 use serde::Serialize;
@@ -24,6 +24,9 @@ pub struct MarginSummary {
     pub margin_estimate: f64,
     /// The bracket is a lower bound only (gamma at the eps floor or below the solver's resolution).
     pub limited_by_eps: bool,
+    /// How the bracket was found: "sdp" (Clarabel) or "riccati" (the eps floor certified by the
+    /// Riccati route, no SDP).
+    pub method: &'static str,
 }
 
 /// The LMI part.
@@ -63,6 +66,8 @@ pub struct LmiSummary {
     pub other_form_skipped: Option<String>,
     /// Clarabel's report of the design's solve.
     pub solver: SolverReport,
+    /// The Riccati route's evidence when it found the certificate (then no SDP was solved).
+    pub riccati: Option<RiccatiEvidence>,
     /// The checked infeasibility certificate, when there is one.
     pub infeasibility: Option<InfeasibilityCertificate>,
     /// The mu search of the min-gain objective.
@@ -155,6 +160,7 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
             margin: m.margin,
             margin_estimate: m.margin_estimate,
             limited_by_eps: m.limited_by_eps,
+            method: if m.riccati.is_some() { "riccati" } else { "sdp" },
         })
         .collect()
 }
@@ -187,6 +193,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             margins: margins(s),
             other_form_skipped: s.skipped.clone(),
             solver: out.solver.clone(),
+            riccati: out.riccati.clone(),
             infeasibility: out.infeasibility.clone(),
             mu_search: s.mu_search.clone(),
         },

@@ -8,16 +8,22 @@
 
 use super::certificate::{Certificate, best_gamma, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
+use super::riccati::{RICCATI_ABOVE_DIM, RiccatiEvidence, not_needed, riccati_certificate};
 use super::sdp::{SdpProblem, SdpSolution, SolverReport};
 use super::solve::{LmiStatus, solve_lmi};
 use crate::design::LmiForm;
+use crate::numerics::hinf::hinf_norm;
 use crate::numerics::linalg::NoConvergence;
 use clarabel::solver::SolverStatus;
+use faer::Mat;
 use serde::Serialize;
 
 /// Largest LMI dimension whose margin SDP is solved again when its `gamma` is small; above it a
 /// second solve costs tens of seconds, and the bracket is reported as a lower bound only.
 pub const RESOLVE_MAX_DIM: usize = 64;
+
+/// Relative distance above the eps floor at which the Riccati route tests it.
+const FLOOR_SLACK: f64 = 1e-3;
 
 /// Relative increases of `gamma_min` tried, in order, for the verified lower bound.
 const LADDER: [f64; 13] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0];
@@ -29,7 +35,8 @@ pub struct Margin {
     pub form: LmiForm,
     /// The design's `ell` (certified upper bound on the Lipschitz constant).
     pub ell: f64,
-    /// The solver's `gamma_min` (NaN when the margin SDP gave none).
+    /// The solver's `gamma_min` (NaN when the margin SDP gave none; `eps` when the Riccati
+    /// route certified the eps floor).
     pub gamma_min: f64,
     /// `gamma_min^-1/2`: the solver's estimate of `ell_max` (not verified).
     pub ell_max_estimate: f64,
@@ -51,6 +58,8 @@ pub struct Margin {
     pub certificate: Option<Certificate>,
     /// SDPs solved for this bracket.
     pub solves: usize,
+    /// How the Riccati route certified the eps floor, when it did (then no SDP was solved).
+    pub riccati: Option<RiccatiEvidence>,
 }
 
 /// The margin of `lmi` relative to the design's `ell`.
@@ -69,7 +78,15 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
             solver: SolverReport::not_run(),
             certificate: None,
             solves: 0,
+            riccati: None,
         });
+    }
+    if lmi.dim() > RICCATI_ABOVE_DIM {
+        let found =
+            if lmi.has_gain_variable() { floor_by_riccati(lmi, ell)? } else { given_gain_by_riccati(lmi, ell)? };
+        if let Some(m) = found {
+            return Ok(m);
+        }
     }
     let (vars, sol, mut solves, unresolved) = margin_sdp(lmi);
     let gv = vars.gamma.expect("gamma is a variable");
@@ -126,7 +143,62 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         solver: sol.report,
         certificate: best,
         solves,
+        riccati: None,
     })
+}
+
+/// For a large LMI with a given gain: the bounded-real lemma makes `ell_max` exactly
+/// `1 / ||E_in' (sI - At)^-1 E_out||_inf`, whose level-set bracket gives the estimate; the
+/// verified end is a Riccati-route certificate just above the norm's upper bound.
+fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, NoConvergence> {
+    let n = lmi.n();
+    let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
+    let e_in_t = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
+    let h = hinf_norm(lmi.a_tilde.as_ref(), e_out.as_ref(), e_in_t.as_ref(), 1e-9)?;
+    if !(h.stable && h.upper.is_finite() && h.lower > 0.0) {
+        return Ok(None);
+    }
+    for slack in [1e-3, 1e-2, 1e-1] {
+        let Some((cert, ev)) = riccati_certificate(lmi, (h.upper * (1.0 + slack)).powi(2))? else { continue };
+        let ell_max_estimate = 1.0 / h.lower;
+        return Ok(Some(Margin {
+            form: lmi.form,
+            ell,
+            gamma_min: h.lower * h.lower,
+            ell_max_estimate,
+            ell_max_verified: cert.ell,
+            margin: cert.ell / ell,
+            margin_estimate: ell_max_estimate / ell,
+            limited_by_eps: false,
+            solver: not_needed(),
+            certificate: Some(cert),
+            solves: 0,
+            riccati: Some(ev),
+        }));
+    }
+    Ok(None)
+}
+
+/// For a large LMI, the eps floor first: `gamma >= eps` is built into the LMI, so a verified
+/// certificate at `eps (1 + FLOOR_SLACK)` brackets `ell_max` within the LMI's own limit
+/// `eps^-1/2` without an SDP (a lower bound only on the true margin, like any eps-floor result).
+fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, NoConvergence> {
+    let Some((cert, ev)) = riccati_certificate(lmi, lmi.eps * (1.0 + FLOOR_SLACK))? else { return Ok(None) };
+    let ell_max_estimate = lmi.eps.powf(-0.5);
+    Ok(Some(Margin {
+        form: lmi.form,
+        ell,
+        gamma_min: lmi.eps,
+        ell_max_estimate,
+        ell_max_verified: cert.ell,
+        margin: cert.ell / ell,
+        margin_estimate: ell_max_estimate / ell,
+        limited_by_eps: true,
+        solver: not_needed(),
+        certificate: Some(cert),
+        solves: 0,
+        riccati: Some(ev),
+    }))
 }
 
 /// Whether a margin SDP's answer has a finite point to read `gamma` from.

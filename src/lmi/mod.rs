@@ -8,6 +8,7 @@ pub mod certificate;
 pub mod margin;
 pub mod min_gain;
 pub mod observer_lmi;
+pub mod riccati;
 pub mod sdp;
 pub mod solve;
 pub mod tradeoff;
@@ -16,6 +17,7 @@ pub use certificate::{Certificate, verify};
 pub use margin::{Margin, lipschitz_margin};
 pub use min_gain::{MuSearch, min_gain};
 pub use observer_lmi::{Gamma, ObserverLmi};
+pub use riccati::{RICCATI_ABOVE_DIM, RiccatiEvidence, riccati_certificate, riccati_outcome};
 pub use solve::{Gain, LmiStatus, SolveOutcome, gain_figures, solve_lmi};
 
 use crate::analysis::CoordinateAnalysis;
@@ -103,6 +105,12 @@ fn other(form: LmiForm) -> LmiForm {
     }
 }
 
+/// The Riccati route's verified outcome for an LMI above [`RICCATI_ABOVE_DIM`] (where an SDP
+/// costs seconds to minutes), `None` for smaller LMIs or when the route finds nothing.
+fn riccati_first(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutcome>, NoConvergence> {
+    if lmi.dim() > RICCATI_ABOVE_DIM { riccati_outcome(lmi, gamma) } else { Ok(None) }
+}
+
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
 /// both forms.
 pub fn synthesize(
@@ -146,7 +154,10 @@ pub fn synthesize(
         }
         let out = match (given, settings.objective) {
             (Some(l), _) => {
-                let (mut out, _, _) = solve_lmi(&lmi, gamma, |_, _| {})?;
+                let mut out = match riccati_first(&lmi, gamma)? {
+                    Some(out) => out,
+                    None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+                };
                 // The user's gain: its figures are always shown, verified or not.
                 let figures = gain_figures(&base, l.clone())?;
                 if !figures.hurwitz && out.status != LmiStatus::Feasible {
@@ -167,7 +178,10 @@ pub fn synthesize(
                 }
                 None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
             },
-            (None, Objective::Feasibility) => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+            (None, Objective::Feasibility) => match riccati_first(&lmi, gamma)? {
+                Some(out) => out,
+                None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+            },
         };
         outcome = Some(consistent(out, ell));
     }

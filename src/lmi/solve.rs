@@ -5,6 +5,7 @@
 
 use super::certificate::{Certificate, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
+use super::riccati::RiccatiEvidence;
 use super::sdp::{InfeasibilityCertificate, SdpProblem, SdpSolution, SolverReport};
 use crate::numerics::hinf::{HinfNorm, hinf_norm};
 use crate::numerics::linalg::{self, NoConvergence, spectral_norm};
@@ -98,6 +99,8 @@ pub struct SolveOutcome {
     pub gain: Option<Gain>,
     /// One sentence on what happened.
     pub message: String,
+    /// How the Riccati route found the certificate, when it did (no SDP was solved then).
+    pub riccati: Option<RiccatiEvidence>,
 }
 
 /// Solves `lmi` at `gamma` after `extra` has added objective terms and constraints, then
@@ -193,6 +196,7 @@ pub fn classify(
             infeasibility: Some(cert),
             gain: None,
             message,
+            riccati: None,
         });
     }
     let p = vars.p.value(&sol.x);
@@ -214,6 +218,7 @@ pub fn classify(
             infeasibility: None,
             gain,
             message,
+            riccati: None,
         });
     }
     if solver_ok {
@@ -228,6 +233,7 @@ pub fn classify(
             infeasibility: None,
             gain: None,
             message,
+            riccati: None,
         });
     }
     let (icert, imessage) = infeasibility();
@@ -239,6 +245,7 @@ pub fn classify(
             infeasibility: Some(icert),
             gain: None,
             message: imessage,
+            riccati: None,
         });
     }
     let message = format!(
@@ -252,5 +259,6 @@ pub fn classify(
         infeasibility: Some(icert),
         gain: None,
         message,
+        riccati: None,
     })
 }

@@ -9,3 +9,4 @@ pub mod linalg;
 pub mod lipschitz1d;
 pub mod ode;
 pub mod optimize;
+pub mod riccati;

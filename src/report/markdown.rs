@@ -329,10 +329,16 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         &["quantity", "value"],
         &[
             vec!["status".into(), format!("**{}**", out.status.as_str())],
-            vec![
-                "Clarabel status / iterations / time".into(),
-                format!("{} / {} / {} s", out.solver.status, out.solver.iterations, fmt_num(out.solver.solve_time)),
-            ],
+            match &out.riccati {
+                None => vec![
+                    "Clarabel status / iterations / time".into(),
+                    format!("{} / {} / {} s", out.solver.status, out.solver.iterations, fmt_num(out.solver.solve_time)),
+                ],
+                Some(r) => vec![
+                    "Riccati route: rho / kappa / equations / time".into(),
+                    format!("{} / {} / {} / {} s", fmt_num(r.rho), fmt_num(r.kappa), r.equations, fmt_num(r.seconds)),
+                ],
+            },
             vec![
                 "max eig(LMI), allowed below".into(),
                 cert.map_or("-".into(), |c| format!("{} < {}", fmt_num(c.max_eig_lmi), fmt_num(-c.tol_lmi))),

@@ -1,0 +1,173 @@
+//! The observer LMI's certificate from a Riccati equation instead of an SDP, for LMIs too large
+//! for the interior-point path (above [`RICCATI_ABOVE_DIM`]). With `N = (rho / 2) Cbar'`,
+//! `P = Q^-1` and the stabilising solution `Q > 0` of
+//!
+//! ```text
+//!   At Q + Q At' + Q (E_in E_in' + kappa I - rho Cbar' Cbar) Q + E_out E_out' / gamma + delta I = 0,
+//! ```
+//!
+//! the Schur complement of the LMI matrix is `-kappa I - delta P^2`, so `(P, N)` is a certificate and
+//! `L = (rho / 2) Q Cbar'` is the central H-infinity observer gain. By Finsler's lemma the LMI
+//! is feasible iff some `rho` works, and a larger `rho` never hurts the inequality, so `rho` is
+//! raised by decades; `kappa` (the strictness) is tried at a few sizes. Nothing here is reported
+//! feasible unless [`super::certificate::verify`] passes, and a failure proves nothing: the SDP
+//! decides then. One equation costs a few `2n x 2n` inversions, against an interior-point SDP
+//! whose KKT system has `n^2` rows (at n = 67: 0.2 s against 10 s).
+
+use super::certificate::{Certificate, verify};
+use super::observer_lmi::ObserverLmi;
+use super::sdp::SolverReport;
+use super::solve::{LmiStatus, SolveOutcome, gain_figures};
+use crate::numerics::linalg::{self, NoConvergence, frobenius};
+use crate::numerics::riccati::care_stabilizing;
+use faer::linalg::solvers::DenseSolveCore;
+use faer::{Mat, Side};
+use serde::Serialize;
+use std::time::Instant;
+
+/// LMIs larger than this (`dim x dim`) try the Riccati route before an SDP.
+pub const RICCATI_ABOVE_DIM: usize = 64;
+
+/// Decades of `rho` tried from `rho_0 = 1 / ||Cbar||_F^2`.
+const RHO_DECADES: i32 = 13;
+
+/// Strictness values `kappa` tried, largest first (the LMI's entries are scaled so that
+/// `E_in E_in'` has unit entries).
+const KAPPAS: [f64; 3] = [1e-2, 1e-4, 1e-6];
+
+/// `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)`: keeps `Q` definite.
+const DELTA: f64 = 1e-6;
+
+/// How a Riccati-route certificate was found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RiccatiEvidence {
+    /// `rho` of the gain `N = (rho / 2) Cbar'` (0 for a given gain).
+    pub rho: f64,
+    /// Strictness `kappa` (the Schur complement is at most `-kappa I`).
+    pub kappa: f64,
+    /// `delta` of the equation.
+    pub delta: f64,
+    /// Relative residual of the Riccati equation.
+    pub relative_residual: f64,
+    /// Riccati equations solved, failures included.
+    pub equations: usize,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Tries the Riccati route for `lmi` at `gamma`: the first `(kappa, rho)` whose certificate
+/// passes the independent check, or `None`.
+pub fn riccati_certificate(
+    lmi: &ObserverLmi,
+    gamma: f64,
+) -> Result<Option<(Certificate, RiccatiEvidence)>, NoConvergence> {
+    let started = Instant::now();
+    let rhos: Vec<f64> = if lmi.has_gain_variable() {
+        let c2 = frobenius(lmi.c_bar.as_ref()).powi(2).max(f64::MIN_POSITIVE);
+        (0..RHO_DECADES).map(|k| 10f64.powi(k) / c2).collect()
+    } else {
+        vec![0.0]
+    };
+    let mut equations = 0;
+    for kappa in KAPPAS {
+        for &rho in &rhos {
+            equations += 1;
+            if let Some((cert, delta, relative_residual)) = at(lmi, gamma, rho, kappa)? {
+                let seconds = started.elapsed().as_secs_f64();
+                return Ok(Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds })));
+            }
+        }
+    }
+    Ok(None)
+}
+
+/// The report of a problem the Riccati route settled (no SDP was solved).
+pub fn not_needed() -> SolverReport {
+    SolverReport { status: "not needed (Riccati route)".into(), ..SolverReport::not_run() }
+}
+
+/// A verified feasible outcome by the Riccati route, or `None` (then an SDP must decide).
+pub fn riccati_outcome(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutcome>, NoConvergence> {
+    let Some((cert, ev)) = riccati_certificate(lmi, gamma)? else { return Ok(None) };
+    let gain = match &cert.n {
+        Some(n) => Some(gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref()))?),
+        None => None,
+    };
+    let message = format!(
+        "feasible: max eig(LMI) = {:.3e} < 0 and min eig(P) = {:.3e} > 0 (Riccati route, rho = {:.3e}, kappa = {:.0e}; no SDP needed)",
+        cert.max_eig_lmi, cert.min_eig_p, ev.rho, ev.kappa
+    );
+    Ok(Some(SolveOutcome {
+        status: LmiStatus::Feasible,
+        solver: not_needed(),
+        certificate: Some(cert),
+        infeasibility: None,
+        gain,
+        message,
+        riccati: Some(ev),
+    }))
+}
+
+/// One equation, and the check of the `(P, N)` it gives: the passing certificate, `delta` and
+/// the residual.
+fn at(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64) -> Result<Option<(Certificate, f64, f64)>, NoConvergence> {
+    let n = lmi.n();
+    let c = &lmi.c_bar;
+    let mut s = -rho * (c.transpose() * c);
+    for &k in &lmi.e_in {
+        s[(k, k)] += 1.0;
+    }
+    let mut r = Mat::<f64>::zeros(n, n);
+    if lmi.r() > 0 {
+        for &k in &lmi.e_out {
+            r[(k, k)] += 1.0 / gamma;
+        }
+    }
+    let delta = DELTA * (1.0 + frobenius(r.as_ref()) / (n as f64).sqrt());
+    for k in 0..n {
+        s[(k, k)] += kappa;
+        r[(k, k)] += delta;
+    }
+    // At Q + Q At' = F' Q + Q F with F = At'.
+    let Some(sol) = care_stabilizing(lmi.a_tilde.transpose(), s.as_ref(), r.as_ref()) else { return Ok(None) };
+    let Ok(llt) = sol.x.llt(Side::Lower) else { return Ok(None) };
+    let p = llt.inverse();
+    let n_mat = lmi.has_gain_variable().then(|| Mat::from_fn(n, lmi.ny(), |i, j| 0.5 * rho * c[(j, i)]));
+    let cert = verify(lmi, &p, n_mat.as_ref(), gamma)?;
+    Ok(cert.passed.then_some((cert, delta, sol.relative_residual)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::LmiForm;
+
+    /// `x' = -a x` with the nonlinearity on its only state: the LMI `-2 a P + 1 + P^2 / gamma < 0`
+    /// has a solution `P > 0` iff its discriminant `4 a^2 - 4 / gamma` is positive, i.e. iff
+    /// `gamma > 1 / a^2` (the H-infinity norm of `1 / (s + a)` is `1 / a`).
+    fn scalar(a: f64) -> ObserverLmi {
+        ObserverLmi {
+            form: LmiForm::Structured,
+            a_tilde: Mat::from_fn(1, 1, |_, _| -a),
+            c_bar: Mat::zeros(0, 1),
+            e_out: vec![0],
+            e_in: vec![0],
+            decay_rate: 0.0,
+            eps: 1e-6,
+        }
+    }
+
+    #[test]
+    fn scalar_lmi_is_certified_exactly_where_its_discriminant_is_positive() {
+        let a = 2.0;
+        let lmi = scalar(a);
+        let (cert, ev) = riccati_certificate(&lmi, 1.1 / (a * a)).unwrap().expect("feasible above 1/a^2");
+        assert!(cert.passed);
+        assert_eq!(ev.rho, 0.0);
+        // The certificate's P lies strictly between the roots of P^2 / gamma - 2 a P + 1.
+        let g = 1.1 / (a * a);
+        let (lo, hi) = (g * (a - (a * a - 1.0 / g).sqrt()), g * (a + (a * a - 1.0 / g).sqrt()));
+        assert!(cert.p[(0, 0)] > lo && cert.p[(0, 0)] < hi, "P = {} not in ({lo}, {hi})", cert.p[(0, 0)]);
+        assert!(riccati_certificate(&lmi, 0.9 / (a * a)).unwrap().is_none());
+    }
+}
