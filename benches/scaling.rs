@@ -4,7 +4,7 @@
 
 use chaosmask::analysis::{AnalysisSettings, analyze_with_box, measure_box};
 use chaosmask::design::{Design, LmiForm, parse_design};
-use chaosmask::lmi::{ObserverLmi, lipschitz_margin, solve_lmi};
+use chaosmask::lmi::{ObserverLmi, RICCATI_ABOVE_DIM, lipschitz_margin, riccati_certificate, solve_lmi};
 use chaosmask::pipeline::{Quiet, synth};
 use chaosmask::scaling::Scaling;
 use chaosmask::sim::model::SimModel;
@@ -75,13 +75,6 @@ fn scaling(c: &mut Criterion) {
         let a = analyze_with_box(&d, bx.clone(), Some(&sc), &settings).unwrap();
         let co = a.design_coordinates();
         let ell = co.lipschitz.upper;
-        if nx == 64 {
-            // One solve takes seconds here: only the whole synth is sampled (see BENCHMARKS.md).
-            g.bench_with_input(BenchmarkId::new("synth (all stages)", nx), &nx, |b, _| {
-                b.iter(|| synth(&d, &settings, &mut Quiet).unwrap())
-            });
-            continue;
-        }
         g.bench_with_input(BenchmarkId::new("delta_jw 1e-8 hamiltonian", nx), &nx, |b, _| {
             b.iter(|| delta_jw(co.system.a_bar.as_ref(), co.system.c_bar.as_ref(), 1e-8, Method::Hamiltonian).unwrap())
         });
@@ -89,12 +82,19 @@ fn scaling(c: &mut Criterion) {
             b.iter(|| analyze_with_box(&d, bx.clone(), Some(&sc), &settings).unwrap())
         });
         let st = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Structured, 0.0, 1e-6);
-        g.bench_with_input(BenchmarkId::new("structured feasibility", nx), &nx, |b, _| {
-            b.iter(|| solve_lmi(&st, ell.powi(-2), |_, _| {}).unwrap())
+        g.bench_with_input(BenchmarkId::new("riccati feasibility", nx), &nx, |b, _| {
+            b.iter(|| riccati_certificate(&st, ell.powi(-2)).unwrap().expect("the route certifies these designs"))
         });
-        g.bench_with_input(BenchmarkId::new("structured margin", nx), &nx, |b, _| {
-            b.iter(|| lipschitz_margin(&st, ell).unwrap())
-        });
+        if st.dim() <= RICCATI_ABOVE_DIM {
+            // The SDP path; above this size synth takes the Riccati route, and one SDP solve
+            // takes 10 to 17 s (see BENCHMARKS.md).
+            g.bench_with_input(BenchmarkId::new("structured feasibility", nx), &nx, |b, _| {
+                b.iter(|| solve_lmi(&st, ell.powi(-2), |_, _| {}).unwrap())
+            });
+            g.bench_with_input(BenchmarkId::new("structured margin", nx), &nx, |b, _| {
+                b.iter(|| lipschitz_margin(&st, ell).unwrap())
+            });
+        }
         if nx <= 16 {
             // The paper's form is a (2n x 2n) PSD cone: from nx = 32 on one solve takes tens of
             // seconds (see BENCHMARKS.md), and synth skips its side-by-side margin there.

@@ -5,6 +5,8 @@
 //! `ell_max = gamma_min^-1/2`. For synthesis the infimum is approached only as the gain grows
 //! without bound, so the solver's point sits on the boundary; the verified lower bound is a
 //! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
+//! An LMI above [`RICCATI_ABOVE_DIM`] first tries, without an SDP, a Riccati-route certificate
+//! at the eps floor (for a given gain: just above its bounded-real norm).
 
 use super::certificate::{Certificate, best_gamma, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};

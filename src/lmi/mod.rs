@@ -2,7 +2,9 @@
 //! independent verification of every answer.
 //!
 //! [`synthesize`] solves the design's form with the design's objective at the design's `ell`
-//! (or checks a given gain), and always computes the Lipschitz margin of both forms.
+//! (or checks a given gain), and always computes the Lipschitz margin of both forms. LMIs above
+//! [`RICCATI_ABOVE_DIM`] try the Riccati route ([`riccati`]) before an SDP: the same independent
+//! check decides, and the SDP still settles whatever the route does not find.
 
 pub mod certificate;
 pub mod margin;
