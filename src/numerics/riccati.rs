@@ -8,8 +8,9 @@ use super::linalg::{all_finite, frobenius};
 use faer::linalg::solvers::{DenseSolveCore, SolveLstsq};
 use faer::{Mat, MatRef};
 
-/// Most Newton steps of the sign iteration.
-const MAX_STEPS: usize = 100;
+/// Most Newton steps of the sign iteration (with determinant scaling a well-separated spectrum
+/// converges in about 10 to 20; a failing equation costs this many inversions).
+const MAX_STEPS: usize = 40;
 
 /// A stabilising solution and how well it solves the equation.
 #[derive(Clone, Debug)]
