@@ -4,6 +4,7 @@
 
 use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
 use chaosmask::design::{LmiForm, LmiSettings, ScalingMode, load, parse_design};
+use chaosmask::lmi::tradeoff::decay_tradeoff;
 use chaosmask::lmi::{
     LmiStatus, ObserverLmi, RICCATI_ABOVE_DIM, gain_figures, riccati_certificate, solve_lmi, synthesize,
 };
@@ -154,4 +155,19 @@ fn a_64_state_design_is_synthesised_by_the_riccati_route_and_checked_independent
     assert!(gm.riccati.is_some() && gm.solves == 0 && !gm.limited_by_eps);
     assert!(gm.ell_max_verified <= 1.0 / lower && gm.ell_max_verified >= 1.0 / (upper * 1.1), "{gm:?}");
     assert!((gm.ell_max_estimate * lower - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_decay_rate_tradeoff_of_a_64_state_design_uses_the_route_and_each_row_is_checked() {
+    let d = parse_design(plant_64().as_bytes(), Path::new("plant-64.toml")).unwrap();
+    let r = synth(&d, &AnalysisSettings::for_synthesis(), &mut Quiet).unwrap();
+    let coords = r.analysis.design_coordinates();
+    let alphas = [0.0, 0.2];
+    let rows = decay_tradeoff(coords, &LmiSettings::default(), &alphas).unwrap();
+    for (row, alpha) in rows.iter().zip(alphas) {
+        assert!(row.by_riccati && row.status == LmiStatus::Feasible, "{row:?}");
+        // The certified decay rate: every observer pole left of -alpha.
+        assert!(row.slowest_pole.unwrap() < -alpha, "{row:?}");
+        assert!(row.margin > 1.0);
+    }
 }

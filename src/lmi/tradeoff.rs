@@ -2,6 +2,7 @@
 //! the smallest gain (min-gain objective) and the slowest observer pole, side by side.
 
 use super::observer_lmi::ObserverLmi;
+use super::riccati::{RICCATI_ABOVE_DIM, riccati_outcome};
 use super::{LmiStatus, lipschitz_margin, min_gain, solve_lmi};
 use crate::analysis::CoordinateAnalysis;
 use crate::design::LmiSettings;
@@ -17,10 +18,13 @@ pub struct TradeoffRow {
     pub status: LmiStatus,
     /// Verified Lipschitz margin at this alpha.
     pub margin: f64,
-    /// `||Lbar||_2` of the min-gain solution.
+    /// `||Lbar||_2` of the min-gain solution (or of the Riccati route's gain, see `by_riccati`).
     pub gain_norm: Option<f64>,
     /// Slowest observer pole of that solution.
     pub slowest_pole: Option<f64>,
+    /// True when the gain is the Riccati route's central gain, not the min-gain solution (an
+    /// LMI above [`RICCATI_ABOVE_DIM`]).
+    pub by_riccati: bool,
 }
 
 /// The default decay rates of the trade-off table.
@@ -35,9 +39,16 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
         lmi.e_out.clear();
     }
     let margin = lipschitz_margin(&lmi, ell)?.margin;
-    let out = match min_gain(&lmi, gamma)? {
-        Some((out, _)) => out,
-        None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+    // Above RICCATI_ABOVE_DIM a min-gain search is a dozen SDPs of seconds each: the row shows
+    // the Riccati route's central gain instead (and says so).
+    let riccati = if lmi.dim() > RICCATI_ABOVE_DIM { riccati_outcome(&lmi, gamma)? } else { None };
+    let by_riccati = riccati.is_some();
+    let out = match riccati {
+        Some(out) => out,
+        None => match min_gain(&lmi, gamma)? {
+            Some((out, _)) => out,
+            None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+        },
     };
     Ok(TradeoffRow {
         alpha,
@@ -45,6 +56,7 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
         margin,
         gain_norm: out.gain.as_ref().map(|g| g.norm),
         slowest_pole: out.gain.as_ref().map(|g| g.slowest_pole),
+        by_riccati,
     })
 }
 

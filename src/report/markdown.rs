@@ -438,8 +438,13 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
     if !i.tradeoff.is_empty() {
         let _ = writeln!(
             o,
-            "Decay-rate trade-off ({} form, min-gain objective at each certified alpha):\n",
-            s.form.as_str()
+            "Decay-rate trade-off ({} form, {} at each certified alpha):\n",
+            s.form.as_str(),
+            if i.tradeoff.iter().any(|t| t.by_riccati) {
+                "the Riccati route's central gain (above a 64 x 64 LMI a min-gain search would take a dozen SDPs of seconds each)"
+            } else {
+                "min-gain objective"
+            }
         );
         let rows: Vec<Vec<String>> = i
             .tradeoff
