@@ -171,3 +171,22 @@ fn the_decay_rate_tradeoff_of_a_64_state_design_uses_the_route_and_each_row_is_c
         assert!(row.margin > 1.0);
     }
 }
+
+#[test]
+fn synth_and_check_on_a_64_state_design_file_name_the_route() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("plant-64.toml");
+    std::fs::write(&path, plant_64()).unwrap();
+    let bin = env!("CARGO_BIN_EXE_chaosmask");
+    let out = std::process::Command::new(bin).args(["synth", "--json"]).arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = if v.is_array() { v[0].clone() } else { v };
+    assert_eq!(v["lmi"]["status"], "feasible");
+    assert_eq!(v["lmi"]["solver"]["status"], "not needed (Riccati route)");
+    assert!(v["lmi"]["riccati"]["rho"].as_f64().unwrap() > 0.0, "{}", v["lmi"]);
+    assert_eq!(v["lmi"]["margins"][0]["method"], "riccati");
+    assert!(v["lmi"]["max_eig_lmi"].as_f64().unwrap() < 0.0);
+    let out = std::process::Command::new(bin).args(["check", "-q"]).arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stdout));
+}
