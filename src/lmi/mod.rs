@@ -113,6 +113,16 @@ fn riccati_first(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutcome>, 
     if lmi.dim() > RICCATI_ABOVE_DIM { riccati_outcome(lmi, gamma) } else { Ok(None) }
 }
 
+/// The feasibility verdict of `lmi` at `gamma`: the Riccati route first above
+/// [`RICCATI_ABOVE_DIM`], the SDP ([`solve_lmi`]) otherwise or when the route finds nothing.
+/// "Feasible" always means the independent check passed.
+pub fn solve_feasibility(lmi: &ObserverLmi, gamma: f64) -> Result<SolveOutcome, NoConvergence> {
+    match riccati_first(lmi, gamma)? {
+        Some(out) => Ok(out),
+        None => Ok(solve_lmi(lmi, gamma, |_, _| {})?.0),
+    }
+}
+
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
 /// both forms.
 pub fn synthesize(
@@ -156,10 +166,7 @@ pub fn synthesize(
         }
         let out = match (given, settings.objective) {
             (Some(l), _) => {
-                let mut out = match riccati_first(&lmi, gamma)? {
-                    Some(out) => out,
-                    None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
-                };
+                let mut out = solve_feasibility(&lmi, gamma)?;
                 // The user's gain: its figures are always shown, verified or not.
                 let figures = gain_figures(&base, l.clone())?;
                 if !figures.hurwitz && out.status != LmiStatus::Feasible {
@@ -180,10 +187,7 @@ pub fn synthesize(
                 }
                 None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
             },
-            (None, Objective::Feasibility) => match riccati_first(&lmi, gamma)? {
-                Some(out) => out,
-                None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
-            },
+            (None, Objective::Feasibility) => solve_feasibility(&lmi, gamma)?,
         };
         outcome = Some(consistent(out, ell));
     }

@@ -15,7 +15,7 @@ pub mod sampled;
 pub mod visibility;
 
 use crate::design::{Attack, Design, FdiSignal, LmiForm};
-use crate::lmi::{ObserverLmi, solve_lmi};
+use crate::lmi::{ObserverLmi, solve_feasibility};
 use crate::numerics::linalg::{self, NoConvergence};
 use crate::pipeline::{Progress, SynthReport};
 use crate::system::ExtendedSystem;
@@ -236,7 +236,7 @@ pub fn default_plain_gain(design: &Design) -> Result<Mat<f64>, SimError> {
     let mut lmi = ObserverLmi::new(&sys, &crate::poly::PolyMap::new(Vec::new()), LmiForm::Structured, 0.5, 1e-6);
     lmi.e_out.clear();
     lmi.e_in.clear();
-    let (out, _, _) = solve_lmi(&lmi, 1.0, |_, _| {})?;
+    let out = solve_feasibility(&lmi, 1.0)?;
     out.gain.map(|g| g.l).ok_or(SimError::NoPlainGain(out.message))
 }
 
