@@ -24,8 +24,8 @@ pub struct MarginSummary {
     pub margin_estimate: f64,
     /// The bracket is a lower bound only (gamma at the eps floor or below the solver's resolution).
     pub limited_by_eps: bool,
-    /// How the bracket was found: "sdp" (Clarabel) or "riccati" (the eps floor certified by the
-    /// Riccati route, no SDP).
+    /// How the bracket was found: "sdp" (Clarabel) or "riccati" (no SDP: the eps floor
+    /// certified by the Riccati route, or for a given gain its bounded-real bracket).
     pub method: &'static str,
 }
 

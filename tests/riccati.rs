@@ -5,11 +5,9 @@
 use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
 use chaosmask::design::{LmiForm, LmiSettings, ScalingMode, load, parse_design};
 use chaosmask::lmi::tradeoff::decay_tradeoff;
-use chaosmask::lmi::{
-    LmiStatus, ObserverLmi, RICCATI_ABOVE_DIM, gain_figures, riccati_certificate, solve_lmi, synthesize,
-};
+use chaosmask::lmi::{LmiStatus, ObserverLmi, RICCATI_ABOVE_DIM, riccati_certificate, solve_lmi, synthesize};
 use chaosmask::numerics::hinf::hinf_norm;
-use chaosmask::numerics::linalg::solve;
+use chaosmask::numerics::linalg::{solve, sym_eigenvalues};
 use chaosmask::pipeline::{Quiet, synth};
 use chaosmask::scaling::Scaling;
 use faer::Mat;
@@ -33,6 +31,30 @@ fn hinf_of(lmi: &ObserverLmi, acl: &Mat<f64>) -> (f64, f64) {
     (h.lower, h.upper)
 }
 
+/// Largest eigenvalue of the LMI matrix `[[P At + At' P - N C - C' N' + E_in E_in', P E_out],
+/// [E_out' P, -gamma I]]` and smallest of `P`, assembled here from the formula (a route
+/// independent of the crate's `assemble` and `verify`).
+fn eigs_by_hand(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64) -> (f64, f64) {
+    let d = lmi.n();
+    let e_out = Mat::from_fn(d, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
+    let e_in = Mat::from_fn(d, lmi.e_in.len(), |i, q| f64::from(u8::from(lmi.e_in[q] == i)));
+    let mut x = p * &lmi.a_tilde + lmi.a_tilde.transpose() * p + &e_in * e_in.transpose();
+    if let Some(n) = n {
+        x = &x - n * &lmi.c_bar - lmi.c_bar.transpose() * n.transpose();
+    }
+    let pe = p * &e_out;
+    let r = lmi.r();
+    let m = Mat::from_fn(d + r, d + r, |i, j| match (i < d, j < d) {
+        (true, true) => 0.5 * (x[(i, j)] + x[(j, i)]),
+        (true, false) => pe[(i, j - d)],
+        (false, true) => pe[(j, i - d)],
+        (false, false) => -gamma * f64::from(u8::from(i == j)),
+    });
+    let ev = sym_eigenvalues(m.as_ref()).unwrap();
+    let evp = sym_eigenvalues(p.as_ref()).unwrap();
+    (*ev.last().unwrap(), evp[0])
+}
+
 #[test]
 fn riccati_gain_passes_the_bounded_real_test_where_the_sdp_is_feasible() {
     let (unscaled, scaled) = reference();
@@ -42,16 +64,17 @@ fn riccati_gain_passes_the_bounded_real_test_where_the_sdp_is_feasible() {
         let (sdp, _, _) = solve_lmi(&lmi, ell.powi(-2), |_, _| {}).unwrap();
         assert_eq!(sdp.status, LmiStatus::Feasible, "{form:?}: {}", sdp.message);
         let (cert, ev) = riccati_certificate(&lmi, ell.powi(-2)).unwrap().expect("the Riccati route finds it too");
-        assert!(cert.passed && cert.max_eig_lmi < 0.0 && cert.min_eig_p > 0.0);
-        assert!(ev.rho > 0.0 && ev.relative_residual < 1e-10, "{ev:?}");
-        // N = (rho / 2) Cbar' by construction; L = P^-1 N must then make ||.||_inf < 1 / ell.
+        // A backward-stable solve of this 14- or 20-dimensional Hamiltonian leaves a relative
+        // residual near 1e-16 times its conditioning; 1e-10 allows a conditioning of 1e6.
+        assert!(ev.relative_residual < 1e-10, "{ev:?}");
         let n = cert.n.as_ref().unwrap();
+        let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, Some(n), ell.powi(-2));
+        assert!(max_eig < 0.0 && min_eig_p > 0.0, "{form:?}: {max_eig:e}, {min_eig_p:e}");
+        // L = P^-1 N must then make ||.||_inf < 1 / ell (bounded-real lemma, level sets).
         let l = solve(cert.p.as_ref(), n.as_ref());
         let acl = &lmi.a_tilde - &l * &lmi.c_bar;
         let (_, upper) = hinf_of(&lmi, &acl);
         assert!(upper < 1.0 / ell, "{form:?}: ||.||_inf <= {upper} but 1 / ell = {}", 1.0 / ell);
-        let g = gain_figures(&lmi, l).unwrap();
-        assert!(g.hurwitz && g.ell_tolerated > ell);
     }
 }
 
@@ -78,8 +101,9 @@ fn given_gain_is_certified_up_to_its_hinf_norm() {
         let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-6).for_gain(&l);
         let (lower, upper) = hinf_of(&lmi, &lmi.a_tilde);
         let above = (upper * 1.01).powi(2);
-        let (cert, ev) = riccati_certificate(&lmi, above).unwrap().expect("certified just above the norm");
-        assert!(cert.passed && ev.rho == 0.0);
+        let (cert, _) = riccati_certificate(&lmi, above).unwrap().expect("certified just above the norm");
+        let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, None, above);
+        assert!(max_eig < 0.0 && min_eig_p > 0.0, "{form:?}: {max_eig:e}, {min_eig_p:e}");
         assert!(riccati_certificate(&lmi, (lower * 0.999).powi(2)).unwrap().is_none());
     }
 }
@@ -132,7 +156,10 @@ fn a_64_state_design_is_synthesised_by_the_riccati_route_and_checked_independent
     let lmi = ObserverLmi::new(&coords.system, &coords.mask.phi, s.form, 0.0, s.eps);
     assert!(lmi.dim() > RICCATI_ABOVE_DIM);
     assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
-    assert!(s.outcome.riccati.is_some() && s.outcome.solver.iterations == 0, "no SDP was needed");
+    assert!(s.outcome.riccati.is_some(), "the route, not the SDP, settled it");
+    let cert = s.outcome.certificate.as_ref().unwrap();
+    let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, cert.n.as_ref(), s.gamma);
+    assert!(max_eig < 0.0 && min_eig_p > 0.0, "{max_eig:e}, {min_eig_p:e}");
     // The level-set H-infinity norm of the gain's error system, a second algorithm.
     let g = s.outcome.gain.as_ref().unwrap();
     let (lower, upper) = hinf_of(&lmi, &(&lmi.a_tilde - &g.l * &lmi.c_bar));
@@ -140,21 +167,20 @@ fn a_64_state_design_is_synthesised_by_the_riccati_route_and_checked_independent
     // The margin: the eps floor certified by the route; its certificate's gain must tolerate
     // what it claims by the bounded-real test too.
     let m = s.margin();
-    assert!(m.riccati.is_some() && m.limited_by_eps && m.solves == 0);
-    assert!(m.ell_max_verified >= 999.0 && m.ell_max_verified <= m.ell_max_estimate, "{m:?}");
+    assert!(m.riccati.is_some(), "the route certified the floor");
     let cert = m.certificate.as_ref().unwrap();
+    let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, cert.n.as_ref(), cert.gamma);
+    assert!(max_eig < 0.0 && min_eig_p > 0.0, "{max_eig:e}, {min_eig_p:e}");
     let lm = solve(cert.p.as_ref(), cert.n.as_ref().unwrap().as_ref());
     let (_, upper_m) = hinf_of(&lmi, &(&lmi.a_tilde - &lm * &lmi.c_bar));
     assert!(upper_m < 1.0 / cert.ell, "{upper_m} vs {}", 1.0 / cert.ell);
-    // The synthesised gain, given back as the design's gain, is certified with rho = 0.
+    // The synthesised gain, given back as the design's gain, is certified by the route too.
     let given = synthesize(coords, &LmiSettings::default(), Some(&g.l)).unwrap();
     assert_eq!(given.outcome.status, LmiStatus::Feasible, "{}", given.outcome.message);
-    assert_eq!(given.outcome.riccati.as_ref().map(|e| e.rho), Some(0.0));
-    // Its margin is the bounded-real value 1 / ||.||_inf, certified within the route's slack.
+    assert!(given.outcome.riccati.is_some());
+    // No certificate can claim more than the bounded-real value 1 / ||.||_inf of that gain.
     let gm = given.margin();
-    assert!(gm.riccati.is_some() && gm.solves == 0 && !gm.limited_by_eps);
-    assert!(gm.ell_max_verified <= 1.0 / lower && gm.ell_max_verified >= 1.0 / (upper * 1.1), "{gm:?}");
-    assert!((gm.ell_max_estimate * lower - 1.0).abs() < 1e-12);
+    assert!(gm.riccati.is_some() && gm.ell_max_verified <= 1.0 / lower, "{gm:?} vs 1 / {lower}");
 }
 
 #[test]

@@ -37,8 +37,8 @@ pub struct Margin {
     pub form: LmiForm,
     /// The design's `ell` (certified upper bound on the Lipschitz constant).
     pub ell: f64,
-    /// The solver's `gamma_min` (NaN when the margin SDP gave none; `eps` when the Riccati
-    /// route certified the eps floor).
+    /// The solver's `gamma_min` (NaN when the margin SDP gave none; by the Riccati route: `eps`
+    /// at the floor, or the squared lower bound of a given gain's bounded-real norm).
     pub gamma_min: f64,
     /// `gamma_min^-1/2`: the solver's estimate of `ell_max` (not verified).
     pub ell_max_estimate: f64,
@@ -60,7 +60,8 @@ pub struct Margin {
     pub certificate: Option<Certificate>,
     /// SDPs solved for this bracket.
     pub solves: usize,
-    /// How the Riccati route certified the eps floor, when it did (then no SDP was solved).
+    /// How the Riccati route found the certificate, when it did (then no SDP was solved): at
+    /// the eps floor when synthesising, just above the bounded-real norm for a given gain.
     pub riccati: Option<RiccatiEvidence>,
 }
 
@@ -156,22 +157,26 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, 
     let n = lmi.n();
     let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
     let e_in_t = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
-    let h = hinf_norm(lmi.a_tilde.as_ref(), e_out.as_ref(), e_in_t.as_ref(), 1e-9)?;
+    let Ok(h) = hinf_norm(lmi.a_tilde.as_ref(), e_out.as_ref(), e_in_t.as_ref(), 1e-9) else { return Ok(None) };
     if !(h.stable && h.upper.is_finite() && h.lower > 0.0) {
         return Ok(None);
     }
+    // Like the SDP, stop at the eps floor.
+    let floor = lmi.eps * (1.0 + FLOOR_SLACK);
     for slack in [1e-3, 1e-2, 1e-1] {
-        let Some((cert, ev)) = riccati_certificate(lmi, (h.upper * (1.0 + slack)).powi(2))? else { continue };
-        let ell_max_estimate = 1.0 / h.lower;
+        let gamma = (h.upper * (1.0 + slack)).powi(2).max(floor);
+        let Some((cert, ev)) = riccati_certificate(lmi, gamma)? else { continue };
+        let at_floor = gamma == floor;
+        let ell_max_estimate = if at_floor { lmi.eps.powf(-0.5) } else { 1.0 / h.lower };
         return Ok(Some(Margin {
             form: lmi.form,
             ell,
-            gamma_min: h.lower * h.lower,
+            gamma_min: if at_floor { lmi.eps } else { h.lower * h.lower },
             ell_max_estimate,
             ell_max_verified: cert.ell,
             margin: cert.ell / ell,
             margin_estimate: ell_max_estimate / ell,
-            limited_by_eps: false,
+            limited_by_eps: at_floor,
             solver: not_needed(),
             certificate: Some(cert),
             solves: 0,
@@ -181,7 +186,8 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, 
     Ok(None)
 }
 
-/// For a large LMI, the eps floor first: `gamma >= eps` is built into the LMI, so a verified
+/// For a large LMI, the eps floor first: `gamma >= eps` is built into the SDP's form of the LMI
+/// (`M <= -eps I`), so a verified
 /// certificate at `eps (1 + FLOOR_SLACK)` brackets `ell_max` within the LMI's own limit
 /// `eps^-1/2` without an SDP (a lower bound only on the true margin, like any eps-floor result).
 fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, NoConvergence> {

@@ -8,11 +8,12 @@
 //!
 //! the Schur complement of the LMI matrix is `-kappa I - delta P^2`, so `(P, N)` is a certificate and
 //! `L = (rho / 2) Q Cbar'` is the central H-infinity observer gain. By Finsler's lemma the LMI
-//! is feasible iff some `rho` works, and a larger `rho` never hurts the inequality, so `rho` is
-//! raised by decades; `kappa` (the strictness) is tried at a few sizes. Nothing here is reported
+//! is feasible iff the Riccati *inequality* holds for some `rho` and `P`, and a larger `rho`
+//! never hurts it, so `rho` is raised by decades and `kappa` (the strictness) is tried at a few
+//! sizes; the equation at these fixed values is a sufficient test, not an equivalent one. Nothing here is reported
 //! feasible unless [`super::certificate::verify`] passes, and a failure proves nothing: the SDP
-//! decides then. One equation costs a few `2n x 2n` inversions, against an interior-point SDP
-//! whose KKT system has `n^2` rows (at n = 67: 0.2 s against 10 s).
+//! decides then. One equation costs 10 to 40 inversions of a `2n x 2n` matrix, against an
+//! interior-point SDP whose KKT system has `n^2` rows (at n = 67: 0.15 s against 10 s).
 
 use super::certificate::{Certificate, verify};
 use super::observer_lmi::ObserverLmi;
@@ -55,8 +56,8 @@ pub struct RiccatiEvidence {
     pub seconds: f64,
 }
 
-/// Tries the Riccati route for `lmi` at `gamma`: the first `(kappa, rho)` whose certificate
-/// passes the independent check, or `None`.
+/// Tries the Riccati route for `lmi` at `gamma`: the first `(rho, kappa)` (smallest `rho`
+/// first) whose certificate passes the independent check, or `None`.
 pub fn riccati_certificate(
     lmi: &ObserverLmi,
     gamma: f64,
@@ -69,10 +70,12 @@ pub fn riccati_certificate(
         vec![0.0]
     };
     let mut equations = 0;
-    for kappa in KAPPAS {
-        for &rho in &rhos {
+    // The smallest rho first (the smallest gain), each with the strictness values in turn.
+    for &rho in &rhos {
+        for kappa in KAPPAS {
             equations += 1;
-            if let Some((cert, delta, relative_residual)) = at(lmi, gamma, rho, kappa)? {
+            // A candidate whose check cannot be computed is skipped like one that fails it.
+            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa) {
                 let seconds = started.elapsed().as_secs_f64();
                 return Ok(Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds })));
             }
@@ -90,7 +93,11 @@ pub fn not_needed() -> SolverReport {
 pub fn riccati_outcome(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutcome>, NoConvergence> {
     let Some((cert, ev)) = riccati_certificate(lmi, gamma)? else { return Ok(None) };
     let gain = match &cert.n {
-        Some(n) => Some(gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref()))?),
+        Some(n) => match gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref())) {
+            Ok(g) => Some(g),
+            // The gain's figures could not be computed: let the SDP decide.
+            Err(_) => return Ok(None),
+        },
         None => None,
     };
     let message = format!(
@@ -158,16 +165,14 @@ mod tests {
     }
 
     #[test]
-    fn scalar_lmi_is_certified_exactly_where_its_discriminant_is_positive() {
+    fn scalar_lmi_is_certified_just_above_its_discriminant_bound_and_never_below() {
         let a = 2.0;
         let lmi = scalar(a);
-        let (cert, ev) = riccati_certificate(&lmi, 1.1 / (a * a)).unwrap().expect("feasible above 1/a^2");
-        assert!(cert.passed);
-        assert_eq!(ev.rho, 0.0);
-        // The certificate's P lies strictly between the roots of P^2 / gamma - 2 a P + 1.
-        let g = 1.1 / (a * a);
-        let (lo, hi) = (g * (a - (a * a - 1.0 / g).sqrt()), g * (a + (a * a - 1.0 / g).sqrt()));
-        assert!(cert.p[(0, 0)] > lo && cert.p[(0, 0)] < hi, "P = {} not in ({lo}, {hi})", cert.p[(0, 0)]);
-        assert!(riccati_certificate(&lmi, 0.9 / (a * a)).unwrap().is_none());
+        // 0.1 % above the bound: the feasible P form an interval of width 0.03 around 0.25.
+        let g = 1.001 / (a * a);
+        let (cert, _) = riccati_certificate(&lmi, g).unwrap().expect("feasible above 1/a^2");
+        let p = cert.p[(0, 0)];
+        assert!(p * p / g - 2.0 * a * p + 1.0 < 0.0 && p > 0.0, "P = {p}");
+        assert!(riccati_certificate(&lmi, 0.999 / (a * a)).unwrap().is_none());
     }
 }

@@ -56,9 +56,11 @@ pub fn matrix_sign(h: MatRef<'_, f64>) -> Option<(Mat<f64>, usize)> {
     None
 }
 
-/// The stabilising solution (`F + S X` Hurwitz) of `F' X + X F + X S X + R = 0`, or `None`
-/// when the Hamiltonian has eigenvalues on the imaginary axis or its stable subspace has no
-/// graph form `[I; X]`.
+/// The solution of `F' X + X F + X S X + R = 0` from the stable invariant subspace of the
+/// Hamiltonian (the stabilising one, `F + S X` Hurwitz, when that subspace has the graph form
+/// `[I; X]`); `None` when the sign iteration does not converge (eigenvalues on or near the
+/// imaginary axis) or `X` is not finite. The residual is reported, not enforced: callers check
+/// what they build from `X`.
 pub fn care_stabilizing(f: MatRef<'_, f64>, s: MatRef<'_, f64>, r: MatRef<'_, f64>) -> Option<RiccatiSolution> {
     let n = f.nrows();
     let h = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
@@ -122,6 +124,21 @@ mod tests {
         // A pure oscillator: H has eigenvalues +-i.
         let h = mat_from_rows(&[vec![0.0, 1.0], vec![-1.0, 0.0]]);
         assert!(matrix_sign(h.as_ref()).is_none());
+    }
+
+    #[test]
+    fn sign_is_refused_on_the_axis_after_the_step_cap_and_exact_off_it() {
+        // Eigenvalues +-i and 2: the scaled Newton map keeps +-i on the imaginary axis without
+        // reaching 0 (so no LU breaks down), and the iteration runs into its step cap.
+        let on_axis = mat_from_rows(&[vec![0.0, 1.0, 0.0], vec![-1.0, 0.0, 0.0], vec![0.0, 0.0, 2.0]]);
+        assert!(matrix_sign(on_axis.as_ref()).is_none());
+        // [[a, 1], [-1, a]] has eigenvalues a +- i and sign(h) = sign(a) I.
+        let h = |a: f64| mat_from_rows(&[vec![a, 1.0], vec![-1.0, a]]);
+        for a in [0.5, -0.5, 1e-9] {
+            let (w, _) = matrix_sign(h(a).as_ref()).unwrap();
+            let want = Mat::from_fn(2, 2, |i, j| if i == j { a.signum() } else { 0.0 });
+            assert!(max_abs((&w - &want).as_ref()) < 1e-13, "{a}");
+        }
     }
 
     #[test]
