@@ -83,7 +83,7 @@ fn scaling(c: &mut Criterion) {
         });
         let st = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Structured, 0.0, 1e-6);
         g.bench_with_input(BenchmarkId::new("riccati feasibility", nx), &nx, |b, _| {
-            b.iter(|| riccati_certificate(&st, ell.powi(-2)).unwrap().expect("the route certifies these designs"))
+            b.iter(|| riccati_certificate(&st, ell.powi(-2)).expect("the route certifies these designs"))
         });
         if st.dim() <= RICCATI_ABOVE_DIM {
             // The SDP path; above this size synth takes the Riccati route, and one SDP solve

@@ -63,7 +63,7 @@ fn riccati_gain_passes_the_bounded_real_test_where_the_sdp_is_feasible() {
         let ell = c.lipschitz.upper;
         let (sdp, _, _) = solve_lmi(&lmi, ell.powi(-2), |_, _| {}).unwrap();
         assert_eq!(sdp.status, LmiStatus::Feasible, "{form:?}: {}", sdp.message);
-        let (cert, ev) = riccati_certificate(&lmi, ell.powi(-2)).unwrap().expect("the Riccati route finds it too");
+        let (cert, ev) = riccati_certificate(&lmi, ell.powi(-2)).expect("the Riccati route finds it too");
         // A backward-stable solve of this 14- or 20-dimensional Hamiltonian leaves a relative
         // residual near 1e-16 times its conditioning; 1e-10 allows a conditioning of 1e6.
         assert!(ev.relative_residual < 1e-10, "{ev:?}");
@@ -86,7 +86,7 @@ fn riccati_route_never_certifies_what_the_sdp_proves_infeasible() {
     let gamma = unscaled.lipschitz.upper.powi(-2);
     let (sdp, _, _) = solve_lmi(&lmi, gamma, |_, _| {}).unwrap();
     assert_eq!(sdp.status, LmiStatus::Infeasible, "{}", sdp.message);
-    assert!(riccati_certificate(&lmi, gamma).unwrap().is_none());
+    assert!(riccati_certificate(&lmi, gamma).is_none());
 }
 
 #[test]
@@ -101,10 +101,10 @@ fn given_gain_is_certified_up_to_its_hinf_norm() {
         let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-6).for_gain(&l);
         let (lower, upper) = hinf_of(&lmi, &lmi.a_tilde);
         let above = (upper * 1.01).powi(2);
-        let (cert, _) = riccati_certificate(&lmi, above).unwrap().expect("certified just above the norm");
+        let (cert, _) = riccati_certificate(&lmi, above).expect("certified just above the norm");
         let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, None, above);
         assert!(max_eig < 0.0 && min_eig_p > 0.0, "{form:?}: {max_eig:e}, {min_eig_p:e}");
-        assert!(riccati_certificate(&lmi, (lower * 0.999).powi(2)).unwrap().is_none());
+        assert!(riccati_certificate(&lmi, (lower * 0.999).powi(2)).is_none());
     }
 }
 

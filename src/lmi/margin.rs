@@ -14,10 +14,8 @@ use super::riccati::{RICCATI_ABOVE_DIM, RiccatiEvidence, not_needed, riccati_cer
 use super::sdp::{SdpProblem, SdpSolution, SolverReport};
 use super::solve::{LmiStatus, solve_lmi};
 use crate::design::LmiForm;
-use crate::numerics::hinf::hinf_norm;
 use crate::numerics::linalg::NoConvergence;
 use clarabel::solver::SolverStatus;
-use faer::Mat;
 use serde::Serialize;
 
 /// Largest LMI dimension whose margin SDP is solved again when its `gamma` is small; above it a
@@ -85,8 +83,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         });
     }
     if lmi.dim() > RICCATI_ABOVE_DIM {
-        let found =
-            if lmi.has_gain_variable() { floor_by_riccati(lmi, ell)? } else { given_gain_by_riccati(lmi, ell)? };
+        let found = if lmi.has_gain_variable() { floor_by_riccati(lmi, ell) } else { given_gain_by_riccati(lmi, ell) };
         if let Some(m) = found {
             return Ok(m);
         }
@@ -153,22 +150,19 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
 /// For a large LMI with a given gain: the bounded-real lemma makes `ell_max` exactly
 /// `1 / ||E_in' (sI - At)^-1 E_out||_inf`, whose level-set bracket gives the estimate; the
 /// verified end is a Riccati-route certificate just above the norm's upper bound.
-fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, NoConvergence> {
-    let n = lmi.n();
-    let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
-    let e_in_t = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
-    let Ok(h) = hinf_norm(lmi.a_tilde.as_ref(), e_out.as_ref(), e_in_t.as_ref(), 1e-9) else { return Ok(None) };
+fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
+    let h = lmi.bounded_real_norm(lmi.a_tilde.as_ref(), 1e-9).ok()?;
     if !(h.stable && h.upper.is_finite() && h.lower > 0.0) {
-        return Ok(None);
+        return None;
     }
     // Like the SDP, stop at the eps floor.
     let floor = lmi.eps * (1.0 + FLOOR_SLACK);
     for slack in [1e-3, 1e-2, 1e-1] {
         let gamma = (h.upper * (1.0 + slack)).powi(2).max(floor);
-        let Some((cert, ev)) = riccati_certificate(lmi, gamma)? else { continue };
+        let Some((cert, ev)) = riccati_certificate(lmi, gamma) else { continue };
         let at_floor = gamma == floor;
         let ell_max_estimate = if at_floor { lmi.eps.powf(-0.5) } else { 1.0 / h.lower };
-        return Ok(Some(Margin {
+        return Some(Margin {
             form: lmi.form,
             ell,
             gamma_min: if at_floor { lmi.eps } else { h.lower * h.lower },
@@ -181,19 +175,19 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, 
             certificate: Some(cert),
             solves: 0,
             riccati: Some(ev),
-        }));
+        });
     }
-    Ok(None)
+    None
 }
 
 /// For a large LMI, the eps floor first: `gamma >= eps` is built into the SDP's form of the LMI
 /// (`M <= -eps I`), so a verified
 /// certificate at `eps (1 + FLOOR_SLACK)` brackets `ell_max` within the LMI's own limit
 /// `eps^-1/2` without an SDP (a lower bound only on the true margin, like any eps-floor result).
-fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, NoConvergence> {
-    let Some((cert, ev)) = riccati_certificate(lmi, lmi.eps * (1.0 + FLOOR_SLACK))? else { return Ok(None) };
+fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
+    let (cert, ev) = riccati_certificate(lmi, lmi.eps * (1.0 + FLOOR_SLACK))?;
     let ell_max_estimate = lmi.eps.powf(-0.5);
-    Ok(Some(Margin {
+    Some(Margin {
         form: lmi.form,
         ell,
         gamma_min: lmi.eps,
@@ -206,7 +200,7 @@ fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Result<Option<Margin>, NoCon
         certificate: Some(cert),
         solves: 0,
         riccati: Some(ev),
-    }))
+    })
 }
 
 /// Whether a margin SDP's answer has a finite point to read `gamma` from.

@@ -109,15 +109,15 @@ fn other(form: LmiForm) -> LmiForm {
 
 /// The Riccati route's verified outcome for an LMI above [`RICCATI_ABOVE_DIM`] (where an SDP
 /// costs seconds to minutes), `None` for smaller LMIs or when the route finds nothing.
-fn riccati_first(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutcome>, NoConvergence> {
-    if lmi.dim() > RICCATI_ABOVE_DIM { riccati_outcome(lmi, gamma) } else { Ok(None) }
+pub(crate) fn riccati_first(lmi: &ObserverLmi, gamma: f64) -> Option<SolveOutcome> {
+    if lmi.dim() > RICCATI_ABOVE_DIM { riccati_outcome(lmi, gamma) } else { None }
 }
 
 /// The feasibility verdict of `lmi` at `gamma`: the Riccati route first above
 /// [`RICCATI_ABOVE_DIM`], the SDP ([`solve_lmi`]) otherwise or when the route finds nothing.
 /// "Feasible" always means the independent check passed.
 pub fn solve_feasibility(lmi: &ObserverLmi, gamma: f64) -> Result<SolveOutcome, NoConvergence> {
-    match riccati_first(lmi, gamma)? {
+    match riccati_first(lmi, gamma) {
         Some(out) => Ok(out),
         None => Ok(solve_lmi(lmi, gamma, |_, _| {})?.0),
     }

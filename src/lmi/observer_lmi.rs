@@ -15,9 +15,11 @@
 
 use super::sdp::{AffineSym, MatVar, SdpProblem, SymVar};
 use crate::design::LmiForm;
+use crate::numerics::hinf::{HinfNorm, hinf_norm};
+use crate::numerics::linalg::NoConvergence;
 use crate::poly::PolyMap;
 use crate::system::ExtendedSystem;
-use faer::Mat;
+use faer::{Mat, MatRef};
 
 /// The data of one observer LMI.
 #[derive(Clone, Debug, PartialEq)]
@@ -86,6 +88,15 @@ impl ObserverLmi {
     /// Dimension of the LMI's main block: `2n` in the paper's form, `n + r` in the structured.
     pub fn dim(&self) -> usize {
         self.n() + self.r()
+    }
+
+    /// `||E_in' (sI - a_cl)^-1 E_out||_inf` in this LMI's structure (bounded-real lemma: a
+    /// closed loop `a_cl` tolerates any `ell < 1 / upper`), bracketed to `rel_tol`.
+    pub fn bounded_real_norm(&self, a_cl: MatRef<'_, f64>, rel_tol: f64) -> Result<HinfNorm, NoConvergence> {
+        let n = self.n();
+        let e_out = Mat::from_fn(n, self.r(), |i, q| f64::from(u8::from(self.e_out[q] == i)));
+        let e_in_t = Mat::from_fn(self.e_in.len(), n, |q, i| f64::from(u8::from(self.e_in[q] == i)));
+        hinf_norm(a_cl, e_out.as_ref(), e_in_t.as_ref(), rel_tol)
     }
 
     /// Number of outputs (0 for a given gain).

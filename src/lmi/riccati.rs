@@ -57,11 +57,9 @@ pub struct RiccatiEvidence {
 }
 
 /// Tries the Riccati route for `lmi` at `gamma`: the first `(rho, kappa)` (smallest `rho`
-/// first) whose certificate passes the independent check, or `None`.
-pub fn riccati_certificate(
-    lmi: &ObserverLmi,
-    gamma: f64,
-) -> Result<Option<(Certificate, RiccatiEvidence)>, NoConvergence> {
+/// first) whose certificate passes the independent check, or `None` (a candidate whose check
+/// cannot be computed counts as failing).
+pub fn riccati_certificate(lmi: &ObserverLmi, gamma: f64) -> Option<(Certificate, RiccatiEvidence)> {
     let started = Instant::now();
     let rhos: Vec<f64> = if lmi.has_gain_variable() {
         let c2 = frobenius(lmi.c_bar.as_ref()).powi(2).max(f64::MIN_POSITIVE);
@@ -74,14 +72,13 @@ pub fn riccati_certificate(
     for &rho in &rhos {
         for kappa in KAPPAS {
             equations += 1;
-            // A candidate whose check cannot be computed is skipped like one that fails it.
             if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa) {
                 let seconds = started.elapsed().as_secs_f64();
-                return Ok(Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds })));
+                return Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds }));
             }
         }
     }
-    Ok(None)
+    None
 }
 
 /// The report of a problem the Riccati route settled (no SDP was solved).
@@ -89,22 +86,19 @@ pub fn not_needed() -> SolverReport {
     SolverReport { status: "not needed (Riccati route)".into(), ..SolverReport::not_run() }
 }
 
-/// A verified feasible outcome by the Riccati route, or `None` (then an SDP must decide).
-pub fn riccati_outcome(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutcome>, NoConvergence> {
-    let Some((cert, ev)) = riccati_certificate(lmi, gamma)? else { return Ok(None) };
+/// A verified feasible outcome by the Riccati route, or `None` (then an SDP must decide, also
+/// when the gain's figures cannot be computed).
+pub fn riccati_outcome(lmi: &ObserverLmi, gamma: f64) -> Option<SolveOutcome> {
+    let (cert, ev) = riccati_certificate(lmi, gamma)?;
     let gain = match &cert.n {
-        Some(n) => match gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref())) {
-            Ok(g) => Some(g),
-            // The gain's figures could not be computed: let the SDP decide.
-            Err(_) => return Ok(None),
-        },
+        Some(n) => Some(gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref())).ok()?),
         None => None,
     };
     let message = format!(
         "feasible: max eig(LMI) = {:.3e} < 0 and min eig(P) = {:.3e} > 0 (Riccati route, rho = {:.3e}, kappa = {:.0e}; no SDP needed)",
         cert.max_eig_lmi, cert.min_eig_p, ev.rho, ev.kappa
     );
-    Ok(Some(SolveOutcome {
+    Some(SolveOutcome {
         status: LmiStatus::Feasible,
         solver: not_needed(),
         certificate: Some(cert),
@@ -112,7 +106,7 @@ pub fn riccati_outcome(lmi: &ObserverLmi, gamma: f64) -> Result<Option<SolveOutc
         gain,
         message,
         riccati: Some(ev),
-    }))
+    })
 }
 
 /// One equation, and the check of the `(P, N)` it gives: the passing certificate, `delta` and
@@ -170,9 +164,9 @@ mod tests {
         let lmi = scalar(a);
         // 0.1 % above the bound: the feasible P form an interval of width 0.03 around 0.25.
         let g = 1.001 / (a * a);
-        let (cert, _) = riccati_certificate(&lmi, g).unwrap().expect("feasible above 1/a^2");
+        let (cert, _) = riccati_certificate(&lmi, g).expect("feasible above 1/a^2");
         let p = cert.p[(0, 0)];
         assert!(p * p / g - 2.0 * a * p + 1.0 < 0.0 && p > 0.0, "P = {p}");
-        assert!(riccati_certificate(&lmi, 0.999 / (a * a)).unwrap().is_none());
+        assert!(riccati_certificate(&lmi, 0.999 / (a * a)).is_none());
     }
 }

@@ -7,7 +7,7 @@ use super::certificate::{Certificate, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
 use super::riccati::RiccatiEvidence;
 use super::sdp::{InfeasibilityCertificate, SdpProblem, SdpSolution, SolverReport};
-use crate::numerics::hinf::{HinfNorm, hinf_norm};
+use crate::numerics::hinf::HinfNorm;
 use crate::numerics::linalg::{self, NoConvergence, spectral_norm};
 use clarabel::solver::SolverStatus;
 use faer::{Mat, c64};
@@ -70,9 +70,7 @@ pub fn gain_figures(lmi: &ObserverLmi, l: Mat<f64>) -> Result<Gain, NoConvergenc
     let plain = Mat::from_fn(n, n, |i, j| a_cl[(i, j)] - if i == j { alpha } else { 0.0 });
     let poles = linalg::eigenvalues(plain.as_ref())?;
     let slowest_pole = poles.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
-    let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
-    let e_in_t = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
-    let hinf = hinf_norm(a_cl.as_ref(), e_out.as_ref(), e_in_t.as_ref(), 1e-9)?;
+    let hinf = lmi.bounded_real_norm(a_cl.as_ref(), 1e-9)?;
     Ok(Gain {
         norm: spectral_norm(l.as_ref())?,
         l,

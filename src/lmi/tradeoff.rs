@@ -2,8 +2,7 @@
 //! the smallest gain (min-gain objective) and the slowest observer pole, side by side.
 
 use super::observer_lmi::ObserverLmi;
-use super::riccati::{RICCATI_ABOVE_DIM, riccati_outcome};
-use super::{LmiStatus, lipschitz_margin, min_gain, solve_lmi};
+use super::{LmiStatus, lipschitz_margin, min_gain, riccati_first, solve_lmi};
 use crate::analysis::CoordinateAnalysis;
 use crate::design::LmiSettings;
 use crate::numerics::linalg::NoConvergence;
@@ -23,7 +22,7 @@ pub struct TradeoffRow {
     /// Slowest observer pole of that solution.
     pub slowest_pole: Option<f64>,
     /// True when the gain is the Riccati route's central gain, not the min-gain solution (an
-    /// LMI above [`RICCATI_ABOVE_DIM`]).
+    /// LMI above [`super::RICCATI_ABOVE_DIM`]).
     pub by_riccati: bool,
 }
 
@@ -41,7 +40,7 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
     let margin = lipschitz_margin(&lmi, ell)?.margin;
     // Above RICCATI_ABOVE_DIM a min-gain search is a dozen SDPs of seconds each: the row shows
     // the Riccati route's central gain instead (and says so).
-    let riccati = if lmi.dim() > RICCATI_ABOVE_DIM { riccati_outcome(&lmi, gamma)? } else { None };
+    let riccati = riccati_first(&lmi, gamma);
     let by_riccati = riccati.is_some();
     let out = match riccati {
         Some(out) => out,
