@@ -24,8 +24,10 @@ pub struct MarginSummary {
     pub margin_estimate: f64,
     /// The bracket is a lower bound only (gamma at the eps floor or below the solver's resolution).
     pub limited_by_eps: bool,
-    /// How the bracket was found: "sdp" (Clarabel) or "riccati" (no SDP: the eps floor
-    /// certified by the Riccati route, or for a given gain its bounded-real bracket).
+    /// How the bracket was found: "projected-sdp" (Clarabel on the LMI with `N` eliminated, the
+    /// certificate's `N` built from `P`), "sdp" (Clarabel with `N` a variable, or a given gain)
+    /// or "riccati" (no SDP: the eps floor certified by the Riccati route, or for a given gain
+    /// its bounded-real bracket).
     pub method: &'static str,
 }
 
@@ -160,7 +162,13 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
             margin: m.margin,
             margin_estimate: m.margin_estimate,
             limited_by_eps: m.limited_by_eps,
-            method: if m.riccati.is_some() { "riccati" } else { "sdp" },
+            method: if m.riccati.is_some() {
+                "riccati"
+            } else if m.n_eliminated {
+                "projected-sdp"
+            } else {
+                "sdp"
+            },
         })
         .collect()
 }

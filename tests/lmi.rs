@@ -272,3 +272,76 @@ fn paper_gain_verdict_in_both_scaling_modes() {
     assert_eq!(other.synthesis.outcome.status, LmiStatus::Infeasible);
     assert!(!other.synthesis.outcome.gain.unwrap().hurwitz);
 }
+
+/// The largest eigenvalue of `M(P, N, gamma)` (paper's block layout), assembled here.
+fn max_eig_by_hand(lmi: &ObserverLmi, p: &Mat<f64>, n: &Mat<f64>, gamma: f64) -> f64 {
+    let d = lmi.n();
+    let r = lmi.r();
+    let a = &lmi.a_tilde;
+    let c = &lmi.c_bar;
+    let mut x = p * a + a.transpose() * p - n * c - c.transpose() * n.transpose();
+    for &k in &lmi.e_in {
+        x[(k, k)] += 1.0;
+    }
+    let m = Mat::from_fn(d + r, d + r, |i, j| match (i < d, j < d) {
+        (true, true) => 0.5 * (x[(i, j)] + x[(j, i)]),
+        (true, false) => p[(i, lmi.e_out[j - d])],
+        (false, true) => p[(lmi.e_out[i - d], j)],
+        (false, false) => -gamma * f64::from(u8::from(i == j)),
+    });
+    *sym_eigenvalues(m.as_ref()).unwrap().last().unwrap()
+}
+
+#[test]
+fn margin_with_n_eliminated_matches_a_closed_form() {
+    // x1' = -x1 + 0.5 x2 + phi, x2' = 2 x1 - 3 x2, y = x2, E_out = I, E_in = e1. By the
+    // projection lemma on ker C = span{e1}, some N exists iff 2 (P A)_11 + 1 + (P^2)_11 / gamma
+    // < 0, i.e. 2 b.v + 1 + |v|^2 / gamma < 0 for v = (p11, p12) and b = (a11, a21) = (-1, 2).
+    // Its minimum over v (at v = -gamma b, where p11 = gamma > 0) is 1 - gamma |b|^2, so the
+    // margin is ell_max = |b| = sqrt 5, a supremum no certificate reaches.
+    let lmi = ObserverLmi {
+        form: LmiForm::Paper,
+        a_tilde: Mat::from_fn(2, 2, |i, j| [[-1.0, 0.5], [2.0, -3.0]][i][j]),
+        c_bar: Mat::from_fn(1, 2, |_, j| [0.0, 1.0][j]),
+        e_out: vec![0, 1],
+        e_in: vec![0],
+        decay_rate: 0.0,
+        eps: 1e-9,
+    };
+    let exact = 5.0_f64.sqrt();
+    let m = lipschitz_margin(&lmi, 1.0).unwrap();
+    assert!(m.n_eliminated, "the SDP with N eliminated settles it");
+    assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
+    // The SDP's gap tolerance (1e-6 relative on gamma = 0.2) and eps = 1e-9 move ell by about
+    // 5e-7 relative; 1e-5 leaves a factor 20.
+    assert!((m.ell_max_verified / exact - 1.0).abs() < 1e-5, "verified {} vs {exact}", m.ell_max_verified);
+    assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
+    let c = m.certificate.as_ref().unwrap();
+    assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
+}
+
+#[test]
+fn margin_certificates_pass_the_bounded_real_test() {
+    // A certificate (P, N) at gamma makes L = P^-1 N tolerate ell = gamma^-1/2: by the
+    // bounded-real lemma ||E_in' (sI - (A - L C))^-1 E_out||_inf < 1 / ell, which the
+    // Hamiltonian level-set method checks without the LMI.
+    let (unscaled, scaled) = reference();
+    for (c, form) in [(scaled, LmiForm::Paper), (scaled, LmiForm::Structured), (unscaled, LmiForm::Paper)] {
+        let lmi = ObserverLmi::new(&c.system, &c.mask.phi, form, 0.0, 1e-6);
+        let m = lipschitz_margin(&lmi, c.lipschitz.upper).unwrap();
+        let cert = m.certificate.as_ref().expect("a verified end");
+        let l = chaosmask::numerics::linalg::solve(cert.p.as_ref(), cert.n.as_ref().unwrap().as_ref());
+        let a_cl = &lmi.a_tilde - &l * &lmi.c_bar;
+        let n = lmi.n();
+        let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
+        let e_in = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
+        let h = hinf_norm(a_cl.as_ref(), e_out.as_ref(), e_in.as_ref(), 1e-9).unwrap();
+        assert!(h.stable, "{form:?}: the margin's gain is not stabilising");
+        assert!(
+            h.lower * m.ell_max_verified < 1.0 + 1e-9,
+            "{form:?}: ||H|| >= {} but the certificate claims ell {}",
+            h.lower,
+            m.ell_max_verified
+        );
+    }
+}

@@ -10,6 +10,7 @@ pub mod certificate;
 pub mod margin;
 pub mod min_gain;
 pub mod observer_lmi;
+pub mod projected;
 pub mod riccati;
 pub mod sdp;
 pub mod solve;

@@ -130,6 +130,43 @@ pub fn frobenius(m: MatRef<'_, f64>) -> f64 {
     m.norm_l2()
 }
 
+/// `C = U diag(s) V1'` for a full-row-rank `C` (ny x n, ny <= n), with `V = [V1 W]` orthogonal:
+/// the first `ny` columns of `V` span the row space of `C`, the rest its kernel.
+#[derive(Clone, Debug)]
+pub struct RowSpaceSplit {
+    /// `U` (ny x ny, orthogonal).
+    pub u: Mat<f64>,
+    /// The singular values of `C` (all positive).
+    pub s: Vec<f64>,
+    /// `V` (n x n, orthogonal).
+    pub v: Mat<f64>,
+}
+
+impl RowSpaceSplit {
+    /// The orthonormal kernel basis `W` (n x (n - ny)).
+    pub fn kernel(&self) -> MatRef<'_, f64> {
+        let ny = self.s.len();
+        self.v.as_ref().subcols(ny, self.v.ncols() - ny)
+    }
+}
+
+/// The split of `c` by its full SVD, or `None` when `c` is empty, has more rows than columns or
+/// is rank-deficient (a singular value at most `n * eps * sigma_max`).
+pub fn row_space_split(c: MatRef<'_, f64>) -> Result<Option<RowSpaceSplit>, NoConvergence> {
+    let (ny, n) = (c.nrows(), c.ncols());
+    if ny == 0 || ny > n {
+        return Ok(None);
+    }
+    let svd = c.svd().map_err(|_| NoConvergence("SVD"))?;
+    let sv = svd.S().column_vector();
+    let s: Vec<f64> = (0..ny).map(|i| sv[i]).collect();
+    let smax = s.iter().copied().fold(0.0, f64::max);
+    if !s.iter().all(|&v| v > n as f64 * f64::EPSILON * smax) {
+        return Ok(None);
+    }
+    Ok(Some(RowSpaceSplit { u: svd.U().to_owned(), s, v: svd.V().to_owned() }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

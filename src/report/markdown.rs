@@ -384,6 +384,12 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         })
         .collect();
     table(o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
+    if s.margins.iter().any(|m| m.n_eliminated) {
+        let _ = writeln!(
+            o,
+            "The margin SDPs have N eliminated (projection lemma on ker Cbar): Clarabel minimises gamma over P alone, and the certificate's N is built from P in closed form, then checked like any other.\n"
+        );
+    }
     if let Some(note) = &s.skipped {
         let _ = writeln!(o, "> {note}\n");
     }

@@ -1,0 +1,215 @@
+//! The margin SDP with `N` eliminated by the projection lemma (Gahinet & Apkarian, 1994).
+//!
+//! With `W` an orthonormal basis of `ker Cbar` and `U = diag(W, I_r)`, some `N` gives
+//! `M(P, N, gamma) + delta I < 0` if and only if `U' (M(P, 0, gamma) + delta I) U < 0`: the
+//! `N C + C' N'` term spans exactly the directions that `U` removes. The SDP in `P` and `gamma`
+//! alone has no `N` variable and an `(n - ny + r)`-square cone instead of an `(n + r)`-square
+//! one (the paper's form on the reference design: 29 variables and a 12 x 12 cone instead of 43
+//! and 14 x 14). Its answer is `P`; the certificate's `N` is built from `P` in closed form
+//! ([`ProjectedLmi::gain_for`]) and the pair is checked by the same independent [`verify`].
+
+use super::certificate::{Certificate, verify};
+use super::observer_lmi::{ObserverLmi, p_minus};
+use super::sdp::{AffineSym, SdpProblem, SymVar};
+use crate::numerics::linalg::{NoConvergence, RowSpaceSplit, row_space_split, sym_eigenvalues};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+
+/// Margins `delta` tried for a certificate before giving up.
+const MAX_TRIES: usize = 8;
+
+/// Relative step above the smallest `gamma` a `P` allows, so its kernel block is strictly negative.
+const GAMMA_SLACK: f64 = 1e-6;
+
+/// The observer LMI with `N` eliminated: the LMI's data and the split of `R^n` by `Cbar`.
+#[derive(Clone, Debug)]
+pub struct ProjectedLmi<'a> {
+    lmi: &'a ObserverLmi,
+    split: RowSpaceSplit,
+}
+
+impl<'a> ProjectedLmi<'a> {
+    /// The projected form of `lmi`, or `None` when it has no gain variable, `Cbar` is
+    /// rank-deficient, or `Cbar` has no kernel (nothing to project on).
+    pub fn new(lmi: &'a ObserverLmi) -> Result<Option<Self>, NoConvergence> {
+        if !lmi.has_gain_variable() || lmi.ny() >= lmi.n() {
+            return Ok(None);
+        }
+        Ok(row_space_split(lmi.c_bar.as_ref())?.map(|split| Self { lmi, split }))
+    }
+
+    /// Dimension `n - ny + r` of the projected LMI.
+    pub fn dim(&self) -> usize {
+        self.lmi.n() - self.lmi.ny() + self.lmi.r()
+    }
+
+    /// Adds `P` and a variable `gamma` to `prob` and imposes `U' M(P, 0, gamma) U <= -eps I`
+    /// and `P >= eps I`; returns `P` and the index of `gamma`.
+    pub fn add_to(&self, prob: &mut SdpProblem) -> (SymVar, usize) {
+        let lmi = self.lmi;
+        let n = lmi.n();
+        let w = self.split.kernel();
+        let q = w.ncols();
+        let aw = &lmi.a_tilde * w;
+        let p = prob.sym(n);
+        let gamma = prob.scalar();
+        let mut m = AffineSym::zeros(q + lmi.r());
+        for j in 0..q {
+            for i in 0..=j {
+                // (W' P At W)_ij + (W' P At W)_ji = sum_kl P_kl (W_ki (At W)_lj + W_kj (At W)_li)
+                for k in 0..n {
+                    for l in 0..n {
+                        let c = w[(k, i)] * aw[(l, j)] + w[(k, j)] * aw[(l, i)];
+                        if c != 0.0 {
+                            m.add_var(i, j, p.at(k, l), c);
+                        }
+                    }
+                }
+                let e_in: f64 = lmi.e_in.iter().map(|&k| w[(k, i)] * w[(k, j)]).sum();
+                m.add_const(i, j, e_in);
+            }
+        }
+        for (col, &k) in lmi.e_out.iter().enumerate() {
+            // (W' P E_out)_i,col = sum_l W_li P_lk
+            for i in 0..q {
+                for l in 0..n {
+                    if w[(l, i)] != 0.0 {
+                        m.add_var(i, q + col, p.at(l, k), w[(l, i)]);
+                    }
+                }
+            }
+            m.add_var(q + col, q + col, gamma, -1.0);
+        }
+        let mut f = m.negated();
+        for i in 0..q + lmi.r() {
+            f.add_const(i, i, -lmi.eps);
+        }
+        prob.psd(&f);
+        prob.psd(&p_minus(&p, lmi.eps, None));
+        (p, gamma)
+    }
+
+    /// `X(P) + delta I = P At + At' P + E_in E_in' + delta I` (without the `N` term).
+    fn x_plus(&self, p: &Mat<f64>, delta: f64) -> Mat<f64> {
+        let pa = p * &self.lmi.a_tilde;
+        let mut x = &pa + pa.transpose();
+        for &k in &self.lmi.e_in {
+            x[(k, k)] += 1.0;
+        }
+        for i in 0..x.nrows() {
+            x[(i, i)] += delta;
+        }
+        x
+    }
+
+    /// The `N` that makes `M(P, N, gamma) <= -delta I` whenever the kernel block
+    /// `W' Y W` of `Y = X(P) + delta I + P E_out E_out' P / (gamma - delta)` is negative
+    /// semidefinite (`gamma > delta`). In the basis `V = [V1 W]`, with `Cbar = U S V1'`,
+    /// `N = V [K1; K2] S^-1 U'` where `K1 = (V1' Y V1 + delta I) / 2` and `K2 = W' Y V1` turn
+    /// the Schur complement `Y - N Cbar - Cbar' N'` into `diag(-delta I, W' Y W)`.
+    pub fn gain_for(&self, p: &Mat<f64>, gamma: f64, delta: f64) -> Mat<f64> {
+        let lmi = self.lmi;
+        let (n, ny) = (lmi.n(), lmi.ny());
+        let mut y = self.x_plus(p, delta);
+        let pe = Mat::from_fn(n, lmi.r(), |i, col| p[(i, lmi.e_out[col])]);
+        y += (&pe * pe.transpose()) * faer::Scale(1.0 / (gamma - delta));
+        let v = &self.split.v;
+        let yv = v.transpose() * &y * v;
+        let k = Mat::from_fn(n, ny, |i, j| {
+            if i < ny { 0.5 * (0.5 * (yv[(i, j)] + yv[(j, i)]) + if i == j { delta } else { 0.0 }) } else { yv[(i, j)] }
+        });
+        let vk = v * &k;
+        let vks = Mat::from_fn(n, ny, |i, j| vk[(i, j)] / self.split.s[j]);
+        vks * self.split.u.transpose()
+    }
+
+    /// The smallest `gamma` (not below `eps`, the LMI's own floor) that `P` certifies, as a
+    /// certificate that passed [`verify`]. The margin `delta` built into `N` starts at `eps / 2`
+    /// and grows (to twice the check's rounding allowance, at least 4x) while the check fails
+    /// on that margin alone. `None` when `P` is not positive definite to the check, the kernel
+    /// block `W' X(P) W` is not negative definite, or [`MAX_TRIES`] margins fail.
+    pub fn certify(&self, p: &Mat<f64>) -> Result<Option<Certificate>, NoConvergence> {
+        let lmi = self.lmi;
+        let w = self.split.kernel();
+        let pe = Mat::from_fn(lmi.n(), lmi.r(), |i, col| p[(i, lmi.e_out[col])]);
+        let b = w.transpose() * &pe;
+        let mut delta = 0.5 * lmi.eps;
+        for _ in 0..MAX_TRIES {
+            // The smallest gamma with W'(X + delta I)W + B B' / (gamma - delta) < 0 is
+            // delta + lambda_max(B' (-W'(X + delta I)W)^-1 B) (Schur complement).
+            let x = self.x_plus(p, delta);
+            let neg_g = -(w.transpose() * &x * w);
+            let Ok(llt) = neg_g.llt(Side::Lower) else { return Ok(None) };
+            let h = sym_eigenvalues((b.transpose() * llt.solve(&b)).as_ref())?.last().copied().unwrap_or(0.0);
+            let gamma = (delta + (h * (1.0 + GAMMA_SLACK)).max(1e-3 * delta)).max(lmi.eps);
+            let n = self.gain_for(p, gamma, delta);
+            let cert = verify(lmi, p, Some(&n), gamma)?;
+            if cert.passed {
+                return Ok(Some(cert));
+            }
+            if cert.min_eig_p.is_nan() || cert.min_eig_p <= cert.tol_p {
+                return Ok(None);
+            }
+            delta = (2.0 * cert.tol_lmi).max(4.0 * delta);
+        }
+        Ok(None)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::design::LmiForm;
+    use crate::numerics::linalg::mat_from_rows;
+
+    /// A 3-state LMI with one output (kernel of dimension 2).
+    fn lmi3() -> ObserverLmi {
+        ObserverLmi {
+            form: LmiForm::Paper,
+            a_tilde: mat_from_rows(&[vec![-1.0, 2.0, 0.0], vec![0.0, -0.5, 1.0], vec![1.0, 0.0, -2.0]]),
+            c_bar: mat_from_rows(&[vec![1.0, 1.0, 0.0]]),
+            e_out: vec![0, 1, 2],
+            e_in: vec![0],
+            decay_rate: 0.0,
+            eps: 1e-6,
+        }
+    }
+
+    #[test]
+    fn the_built_gain_turns_the_schur_complement_into_the_kernel_block() {
+        // For any P, gamma and delta, Y - N C - C'N' (Y as in gain_for) has the kernel block
+        // W'YW in the W directions and -delta I in the row space, so its eigenvalues are those
+        // of W'YW together with -delta. Y is rebuilt here from its definition.
+        let lmi = lmi3();
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let p = mat_from_rows(&[vec![2.0, 0.3, -0.1], vec![0.3, 1.0, 0.2], vec![-0.1, 0.2, 0.5]]);
+        let (gamma, delta) = (4.0, 1e-3);
+        let n = proj.gain_for(&p, gamma, delta);
+        let a = &lmi.a_tilde;
+        let c = &lmi.c_bar;
+        let mut y = &p * a + a.transpose() * &p + (&p * &p) * faer::Scale(1.0 / (gamma - delta));
+        y[(0, 0)] += 1.0 + delta;
+        y[(1, 1)] += delta;
+        y[(2, 2)] += delta;
+        let schur = &y - &n * c - c.transpose() * n.transpose();
+        // ker C = span{(1, -1, 0)/sqrt2, (0, 0, 1)}, written by hand.
+        let s = 0.5_f64.sqrt();
+        let w = mat_from_rows(&[vec![s, 0.0], vec![-s, 0.0], vec![0.0, 1.0]]);
+        let mut expected = sym_eigenvalues((w.transpose() * &y * &w).as_ref()).unwrap();
+        expected.push(-delta);
+        expected.sort_by(f64::total_cmp);
+        let got = sym_eigenvalues(schur.as_ref()).unwrap();
+        for (g, e) in got.iter().zip(&expected) {
+            assert!((g - e).abs() < 1e-12 * (1.0 + e.abs()), "{got:?} vs {expected:?}");
+        }
+    }
+
+    #[test]
+    fn a_rank_deficient_output_matrix_is_not_projected() {
+        let mut lmi = lmi3();
+        lmi.c_bar = mat_from_rows(&[vec![1.0, 1.0, 0.0], vec![2.0, 2.0, 0.0]]);
+        assert!(ProjectedLmi::new(&lmi).unwrap().is_none());
+        let given = lmi3().for_gain(&mat_from_rows(&[vec![1.0], vec![0.0], vec![0.0]]));
+        assert!(ProjectedLmi::new(&given).unwrap().is_none());
+    }
+}
