@@ -5,9 +5,10 @@
 //! `ell_max = gamma_min^-1/2`. For synthesis the infimum is approached only as the gain grows
 //! without bound, so the solver's point sits on the boundary; the verified lower bound is a
 //! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
-//! When synthesising, the SDP has `N` eliminated first ([`ProjectedLmi`]: fewer variables and a
-//! smaller cone; measured on the paper's design, 14 ms -> 9 ms for the paper's form); the SDP
-//! with `N` as a variable is the fallback when that gives no certificate.
+//! When synthesising an LMI up to [`ELIMINATE_MAX_DIM`], the SDP has `N` eliminated first
+//! ([`ProjectedLmi`]: fewer variables and a smaller cone; measured on the paper's design,
+//! 14 ms -> 9 ms for the paper's form); the SDP with `N` as a variable is the fallback when that
+//! gives no certificate, and the only SDP above that size.
 //! An LMI above [`RICCATI_ABOVE_DIM`] first tries, without an SDP, a Riccati-route certificate
 //! at the eps floor (for a given gain: just above its bounded-real norm).
 
@@ -25,6 +26,12 @@ use serde::Serialize;
 /// Largest LMI dimension whose margin SDP is solved again when its `gamma` is small; above it a
 /// second solve costs tens of seconds, and the bracket is reported as a lower bound only.
 pub const RESOLVE_MAX_DIM: usize = 64;
+
+/// Largest LMI dimension whose margin SDP has `N` eliminated first. Every entry of the
+/// projected block involves all of `P`, so its data are dense and larger problems factor more
+/// slowly than the full form's: on the scaling study's structured margin, 155 ms against
+/// 226 ms at a 20 x 20 LMI (nx = 16) but 3.1 s against 1.76 s at 36 x 36 (nx = 32).
+pub const ELIMINATE_MAX_DIM: usize = 32;
 
 /// Relative distance above the eps floor at which the Riccati route tests it.
 const FLOOR_SLACK: f64 = 1e-3;
@@ -97,7 +104,8 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         }
     }
     let mut solves = 0;
-    if let Some(proj) = ProjectedLmi::new(lmi)? {
+    let proj = if lmi.dim() <= ELIMINATE_MAX_DIM { ProjectedLmi::new(lmi)? } else { None };
+    if let Some(proj) = proj {
         let (found, n) = eliminated_margin(lmi, &proj, ell)?;
         if let Some(m) = found {
             return Ok(m);
