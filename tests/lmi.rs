@@ -179,6 +179,9 @@ fn a_small_gamma_is_resolved_to_the_eps_floor() {
         // (The floor binds the SDP, not the check: the solver's point may verify slightly
         // beyond 1000, so only the lower side is asserted.)
         assert!(m.ell_max_verified >= 990.0, "{}", m.ell_max_verified);
+        let c = m.certificate.as_ref().unwrap();
+        assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
+        assert!(sym_eigenvalues(c.p.as_ref()).unwrap()[0] > 0.0);
     }
 }
 

@@ -33,6 +33,10 @@ pub const RESOLVE_MAX_DIM: usize = 64;
 /// 226 ms at a 20 x 20 LMI (nx = 16) but 3.1 s against 1.76 s at 36 x 36 (nx = 32).
 pub const ELIMINATE_MAX_DIM: usize = 32;
 
+/// Factors `s` by which an eps-floor `P` has its output coupling `P E_out` scaled
+/// ([`ProjectedLmi::with_output_coupling_scaled`]) before the full-form floor solve is needed.
+const COUPLING_SCALES: [f64; 4] = [1e-1, 1e-2, 1e-3, 1e-4];
+
 /// Relative distance above the eps floor at which the Riccati route tests it.
 const FLOOR_SLACK: f64 = 1e-3;
 
@@ -329,7 +333,19 @@ fn eliminated_margin(
     let mut cert = None;
     if at_floor {
         // The solver's P would need an N of order |P E_out|^2 / eps, beyond the check's rounding
-        // allowance; a full-form solve at the floor gives a moderate N. It brackets the
+        // allowance; the same P with its output coupling scaled down needs s^2 of that.
+        let p = p_var.value(&sol.x);
+        for s in COUPLING_SCALES {
+            let Some(shrunk) = proj.with_output_coupling_scaled(&p, s) else { break };
+            cert = proj.certify(&shrunk)?.filter(|c| c.gamma <= lmi.eps * (1.0 + FLOOR_SLACK));
+            if cert.is_some() {
+                gamma_min = lmi.eps;
+                break;
+            }
+        }
+    }
+    if at_floor && cert.is_none() {
+        // A full-form solve at the floor gives a moderate N. Either certificate brackets the
         // infimum within [eps, eps (1 + FLOOR_SLACK)], since M <= -eps I forces gamma >= eps.
         let (out, _, _) = solve_lmi(lmi, lmi.eps * (1.0 + FLOOR_SLACK), |_, _| {})?;
         solves += 1;

@@ -123,6 +123,21 @@ impl<'a> ProjectedLmi<'a> {
         vks * self.split.u.transpose()
     }
 
+    /// `P - (1 - s) P E_out (E_out' P E_out)^-1 E_out' P`: positive definite for `0 < s <= 1`
+    /// (its eigenvalues relative to `P` are 1 and `s`), with `P E_out` scaled by `s` and
+    /// `W' X(P) W` changed only by terms in `W' P E_out`. At the eps floor the SDP drives
+    /// `W' P E_out` to zero but not the rest of `P E_out`, which the closed-form `N` must cancel
+    /// at a cost of order `|P E_out|^2 / eps`; this `P` needs `s^2` of it. `None` when
+    /// `E_out' P E_out` is not positive definite.
+    pub fn with_output_coupling_scaled(&self, p: &Mat<f64>, s: f64) -> Option<Mat<f64>> {
+        let lmi = self.lmi;
+        let pe = Mat::from_fn(lmi.n(), lmi.r(), |i, col| p[(i, lmi.e_out[col])]);
+        let epe = Mat::from_fn(lmi.r(), lmi.r(), |a, b| pe[(lmi.e_out[a], b)]);
+        let llt = epe.llt(Side::Lower).ok()?;
+        let down = &pe * llt.solve(pe.transpose());
+        Some(p - down * faer::Scale(1.0 - s))
+    }
+
     /// The smallest `gamma` (not below `eps`, the LMI's own floor) that `P` certifies, as a
     /// certificate that passed [`verify`]. The margin `delta` built into `N` starts at `eps / 2`
     /// and grows (to twice the check's rounding allowance, at least 4x) while the check fails
@@ -201,6 +216,28 @@ mod tests {
         let got = sym_eigenvalues(schur.as_ref()).unwrap();
         for (g, e) in got.iter().zip(&expected) {
             assert!((g - e).abs() < 1e-12 * (1.0 + e.abs()), "{got:?} vs {expected:?}");
+        }
+    }
+
+    #[test]
+    fn scaling_the_output_coupling_keeps_p_definite() {
+        // E_out = (e0, e2) here. P' = P - (1 - s) P E (E'PE)^-1 E'P has P'E = s PE, and the
+        // eigenvalues of P^-1 P' are 1 (once, n - r = 1) and s (r = 2 times).
+        let mut lmi = lmi3();
+        lmi.e_out = vec![0, 2];
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let p = mat_from_rows(&[vec![2.0, 0.3, -0.1], vec![0.3, 1.0, 0.2], vec![-0.1, 0.2, 0.5]]);
+        let s = 1e-3;
+        let q = proj.with_output_coupling_scaled(&p, s).unwrap();
+        for col in [0, 2] {
+            for i in 0..3 {
+                assert!((q[(i, col)] - s * p[(i, col)]).abs() < 1e-15, "({i}, {col})");
+            }
+        }
+        let mut rel = crate::numerics::linalg::eigenvalues((p.partial_piv_lu().solve(&q)).as_ref()).unwrap();
+        rel.sort_by(|a, b| a.re.total_cmp(&b.re));
+        for (z, want) in rel.iter().zip([s, s, 1.0]) {
+            assert!((z.re - want).abs() < 1e-12 && z.im.abs() < 1e-12, "{rel:?}");
         }
     }
 
