@@ -3,6 +3,7 @@
 
 use crate::beta_search::BetaSearch;
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
+use crate::lmi::margin::CertificateOrigin;
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
 use crate::lmi::{LmiStatus, MuSearch, RiccatiEvidence, Synthesis};
 use crate::numerics::linalg::mat_to_rows;
@@ -29,6 +30,8 @@ pub struct MarginSummary {
     /// or "riccati" (no SDP: the eps floor certified by the Riccati route, or for a given gain
     /// its bounded-real bracket).
     pub method: &'static str,
+    /// Where the certificate behind `ell_max` came from.
+    pub certificate: CertificateOrigin,
 }
 
 /// The LMI part.
@@ -162,6 +165,7 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
             margin: m.margin,
             margin_estimate: m.margin_estimate,
             limited_by_eps: m.limited_by_eps,
+            certificate: m.certificate_origin,
             method: if m.riccati.is_some() {
                 "riccati"
             } else if m.n_eliminated {

@@ -182,6 +182,8 @@ fn a_small_gamma_is_resolved_to_the_eps_floor() {
         let c = m.certificate.as_ref().unwrap();
         assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
         assert!(sym_eigenvalues(c.p.as_ref()).unwrap()[0] > 0.0);
+        // Settled by the N-eliminated SDP, with its certificate at the floor itself.
+        assert!(m.n_eliminated && c.gamma <= 1e-6 * (1.0 + 1e-3), "{:?} at gamma {:e}", m.certificate_origin, c.gamma);
     }
 }
 
@@ -315,8 +317,8 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
     let m = lipschitz_margin(&lmi, 1.0).unwrap();
     assert!(m.n_eliminated, "the SDP with N eliminated settles it");
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
-    // The SDP's gap tolerance (1e-6 relative on gamma = 0.2) and eps = 1e-9 move ell by about
-    // 5e-7 relative; 1e-5 leaves a factor 20.
+    // The SDP's gap tolerance is absolute below an objective of 1: 1e-6 on gamma = 0.2 is
+    // 5e-6 relative, 2.5e-6 on ell (eps = 1e-9 adds far less); 1e-5 leaves a factor 4.
     assert!((m.ell_max_verified / exact - 1.0).abs() < 1e-5, "verified {} vs {exact}", m.ell_max_verified);
     assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
     let c = m.certificate.as_ref().unwrap();

@@ -7,14 +7,16 @@
 //! certificate found at a slightly larger `gamma` (or the solver's own point, if it passes).
 //! When synthesising an LMI up to [`ELIMINATE_MAX_DIM`], the SDP has `N` eliminated first
 //! ([`ProjectedLmi`]: fewer variables and a smaller cone; measured on the paper's design,
-//! 14 ms -> 9 ms for the paper's form); the SDP with `N` as a variable is the fallback when that
-//! gives no certificate, and the only SDP above that size.
+//! 14 ms -> 8.2 ms for the paper's form), with its own certificates (see
+//! [`CertificateOrigin`]); the SDP with `N` as a variable also runs when that gives no
+//! certificate or a verified end more than 1 % below its estimate, and is the only SDP above
+//! that size.
 //! An LMI above [`RICCATI_ABOVE_DIM`] first tries, without an SDP, a Riccati-route certificate
 //! at the eps floor (for a given gain: just above its bounded-real norm).
 
 use super::certificate::{Certificate, best_gamma, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
-use super::projected::ProjectedLmi;
+use super::projected::{ProjectedLmi, eliminated_margin};
 use super::riccati::{RICCATI_ABOVE_DIM, RiccatiEvidence, not_needed, riccati_certificate};
 use super::sdp::{SdpProblem, SdpSolution, SolverReport};
 use super::solve::{LmiStatus, solve_lmi};
@@ -29,19 +31,55 @@ pub const RESOLVE_MAX_DIM: usize = 64;
 
 /// Largest LMI dimension whose margin SDP has `N` eliminated first. Every entry of the
 /// projected block involves all of `P`, so its data are dense and larger problems factor more
-/// slowly than the full form's: on the scaling study's structured margin, 155 ms against
+/// slowly than the full form's: on the scaling study's structured margin, 153 ms against
 /// 226 ms at a 20 x 20 LMI (nx = 16) but 3.1 s against 1.76 s at 36 x 36 (nx = 32).
 pub const ELIMINATE_MAX_DIM: usize = 32;
 
-/// Factors `s` by which an eps-floor `P` has its output coupling `P E_out` scaled
-/// ([`ProjectedLmi::with_output_coupling_scaled`]) before the full-form floor solve is needed.
-const COUPLING_SCALES: [f64; 4] = [1e-1, 1e-2, 1e-3, 1e-4];
+/// Relative distance above the eps floor at which a certificate counts as the floor's (the
+/// Riccati route's test point, and the eliminated SDP's acceptance bound there).
+pub(super) const FLOOR_SLACK: f64 = 1e-3;
 
-/// Relative distance above the eps floor at which the Riccati route tests it.
-const FLOOR_SLACK: f64 = 1e-3;
+/// A solver's `gamma_min` at most this multiple of `eps` sits at the eps floor.
+pub(super) const NEAR_FLOOR: f64 = 1.1;
 
 /// Relative increases of `gamma_min` tried, in order, for the verified lower bound.
 const LADDER: [f64; 13] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0];
+
+/// Where the certificate behind a margin's verified end came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CertificateOrigin {
+    /// No certificate: nothing verified, or `phi` affine (no Lipschitz term to tolerate).
+    None,
+    /// The margin SDP's own `(P, N)`, at the smallest gamma it certifies.
+    SolverPoint,
+    /// A feasibility solve at a slightly larger gamma, or the bisection fallback.
+    FeasibilitySolve,
+    /// The `N`-eliminated SDP's `P` with `N` built in closed form.
+    ClosedFormN,
+    /// At the eps floor: that `P` with its output coupling `P E_out` scaled down, `N` in
+    /// closed form.
+    ScaledCoupling,
+    /// At the eps floor: a feasibility solve of the full form at `eps (1 + FLOOR_SLACK)`.
+    FloorSolve,
+    /// The Riccati route (no SDP).
+    Riccati,
+}
+
+impl CertificateOrigin {
+    /// The kebab-case name used in JSON and reports.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::SolverPoint => "solver-point",
+            Self::FeasibilitySolve => "feasibility-solve",
+            Self::ClosedFormN => "closed-form-n",
+            Self::ScaledCoupling => "scaled-coupling",
+            Self::FloorSolve => "floor-solve",
+            Self::Riccati => "riccati",
+        }
+    }
+}
 
 /// The margin bracket and its evidence.
 #[derive(Clone, Debug, Serialize)]
@@ -76,9 +114,10 @@ pub struct Margin {
     /// How the Riccati route found the certificate, when it did (then no SDP was solved): at
     /// the eps floor when synthesising, just above the bounded-real norm for a given gain.
     pub riccati: Option<RiccatiEvidence>,
-    /// True when the bracket came from the SDP with `N` eliminated ([`ProjectedLmi`]): the
-    /// certificate's `N` was then built from the solver's `P` in closed form.
+    /// True when `gamma_min` came from the SDP with `N` eliminated ([`ProjectedLmi`]).
     pub n_eliminated: bool,
+    /// Where the certificate behind `ell_max_verified` came from.
+    pub certificate_origin: CertificateOrigin,
 }
 
 /// The margin of `lmi` relative to the design's `ell`.
@@ -99,6 +138,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
             solves: 0,
             riccati: None,
             n_eliminated: false,
+            certificate_origin: CertificateOrigin::None,
         });
     }
     if lmi.dim() > RICCATI_ABOVE_DIM {
@@ -108,16 +148,29 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         }
     }
     let mut solves = 0;
+    let mut weak = None;
     let proj = if lmi.dim() <= ELIMINATE_MAX_DIM { ProjectedLmi::new(lmi)? } else { None };
     if let Some(proj) = proj {
-        let (found, n) = eliminated_margin(lmi, &proj, ell)?;
-        if let Some(m) = found {
-            return Ok(m);
+        let found = eliminated_margin(lmi, &proj, ell)?;
+        solves += found.solves;
+        match found.margin {
+            Some(m) if found.accepted => return Ok(m),
+            other => weak = other,
         }
-        solves += n;
     }
+    // The full form; a weaker bracket from the eliminated SDP is kept if it verifies more.
+    let full = full_form_margin(lmi, ell, solves)?;
+    Ok(match weak {
+        Some(w) if w.ell_max_verified > full.ell_max_verified => Margin { solves: full.solves, ..w },
+        _ => full,
+    })
+}
+
+/// The margin from the SDP with `N` a variable, `solves` SDPs having been spent already.
+fn full_form_margin(lmi: &ObserverLmi, ell: f64, mut solves: usize) -> Result<Margin, NoConvergence> {
     let (vars, sol, n, unresolved) = margin_sdp(lmi);
     solves += n;
+    let mut origin = CertificateOrigin::SolverPoint;
     let gv = vars.gamma.expect("gamma is a variable");
     let usable = usable(&sol);
     let gamma_min = if usable { sol.x[gv] } else { f64::NAN };
@@ -146,6 +199,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
                 solves += 1;
                 if out.status == LmiStatus::Feasible {
                     best = out.certificate;
+                    origin = CertificateOrigin::FeasibilitySolve;
                     break;
                 }
             }
@@ -155,6 +209,10 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         let (cert, n) = bisect_verified(lmi)?;
         best = cert;
         solves += n;
+        origin = CertificateOrigin::FeasibilitySolve;
+    }
+    if best.is_none() {
+        origin = CertificateOrigin::None;
     }
     let ell_max_verified = best.as_ref().map_or(0.0, |c| c.ell);
     // The solver's gamma carries the eps slack, so its point may certify a slightly larger ell
@@ -168,12 +226,13 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         ell_max_verified,
         margin: ell_max_verified / ell,
         margin_estimate: ell_max_estimate / ell,
-        limited_by_eps: unresolved || gamma_min <= lmi.eps * 1.1,
+        limited_by_eps: unresolved || gamma_min <= lmi.eps * NEAR_FLOOR,
         solver: sol.report,
         certificate: best,
         solves,
         riccati: None,
         n_eliminated: false,
+        certificate_origin: origin,
     })
 }
 
@@ -206,6 +265,7 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
             solves: 0,
             riccati: Some(ev),
             n_eliminated: false,
+            certificate_origin: CertificateOrigin::Riccati,
         });
     }
     None
@@ -232,11 +292,12 @@ fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
         solves: 0,
         riccati: Some(ev),
         n_eliminated: false,
+        certificate_origin: CertificateOrigin::Riccati,
     })
 }
 
 /// Whether a margin SDP's answer has a finite point to read `gamma` from.
-fn usable(sol: &SdpSolution) -> bool {
+pub(super) fn usable(sol: &SdpSolution) -> bool {
     matches!(
         sol.status,
         SolverStatus::Solved
@@ -272,7 +333,7 @@ fn margin_sdp_up_to(lmi: &ObserverLmi, max_dim: usize) -> (LmiVars, SdpSolution,
 /// scaled by `1 / gamma` while the scaled objective is below 1e-2 and `gamma` above `settled`
 /// (at most three solves; none again when `dim > max_dim`, which is then returned as
 /// unresolved). `build` returns its variables and the index of `gamma`.
-fn rescaled_min<V>(
+pub(super) fn rescaled_min<V>(
     dim: usize,
     max_dim: usize,
     settled: f64,
@@ -311,70 +372,6 @@ fn rescaled_min<V>(
         best = next;
     }
     (best.0, best.1, solves, false)
-}
-
-/// The margin from the SDP with `N` eliminated: the solver's `gamma` is the estimate, and the
-/// verified end is the smallest `gamma` its `P` certifies with an `N` built in closed form.
-/// `None` (with the solves spent) when the solver gives no usable point or no certificate.
-fn eliminated_margin(
-    lmi: &ObserverLmi,
-    proj: &ProjectedLmi<'_>,
-    ell: f64,
-) -> Result<(Option<Margin>, usize), NoConvergence> {
-    // Near the floor the absolute accuracy suffices: the floor's own test settles it below.
-    let near_floor = lmi.eps * 1.1;
-    let ((p_var, gv), sol, mut solves, unresolved) =
-        rescaled_min(lmi.dim(), RESOLVE_MAX_DIM, near_floor, |prob| proj.add_to(prob));
-    let mut gamma_min = sol.x[gv];
-    if !(usable(&sol) && gamma_min > 0.0) {
-        return Ok((None, solves));
-    }
-    let at_floor = gamma_min <= near_floor;
-    let mut cert = None;
-    if at_floor {
-        // The solver's P would need an N of order |P E_out|^2 / eps, beyond the check's rounding
-        // allowance; the same P with its output coupling scaled down needs s^2 of that.
-        let p = p_var.value(&sol.x);
-        for s in COUPLING_SCALES {
-            let Some(shrunk) = proj.with_output_coupling_scaled(&p, s) else { break };
-            cert = proj.certify(&shrunk)?.filter(|c| c.gamma <= lmi.eps * (1.0 + FLOOR_SLACK));
-            if cert.is_some() {
-                gamma_min = lmi.eps;
-                break;
-            }
-        }
-    }
-    if at_floor && cert.is_none() {
-        // A full-form solve at the floor gives a moderate N. Either certificate brackets the
-        // infimum within [eps, eps (1 + FLOOR_SLACK)], since M <= -eps I forces gamma >= eps.
-        let (out, _, _) = solve_lmi(lmi, lmi.eps * (1.0 + FLOOR_SLACK), |_, _| {})?;
-        solves += 1;
-        if out.status == LmiStatus::Feasible {
-            cert = out.certificate;
-            gamma_min = lmi.eps;
-        }
-    }
-    if cert.is_none() {
-        cert = proj.certify(&p_var.value(&sol.x))?;
-    }
-    let Some(cert) = cert else { return Ok((None, solves)) };
-    let ell_max_estimate = gamma_min.powf(-0.5).max(cert.ell);
-    let margin = Margin {
-        form: lmi.form,
-        ell,
-        gamma_min,
-        ell_max_estimate,
-        ell_max_verified: cert.ell,
-        margin: cert.ell / ell,
-        margin_estimate: ell_max_estimate / ell,
-        limited_by_eps: unresolved || at_floor,
-        solver: sol.report,
-        certificate: Some(cert),
-        solves,
-        riccati: None,
-        n_eliminated: true,
-    };
-    Ok((Some(margin), solves))
 }
 
 /// Fallback when the margin SDP gives no usable `gamma`: bisection on `log gamma` with
@@ -433,7 +430,8 @@ mod tests {
     fn eliminating_n_keeps_the_margin_sdp_s_answer() {
         // The unscaled reference pair in the paper's form, where the SDP with N as a variable
         // converges (ell_max about 0.7476): the two SDPs describe the same set of gamma
-        // (projection lemma), so their optima agree to the solver's tolerance (1e-6 on gamma).
+        // (projection lemma), so their optima agree to the solver's tolerance (a gap of 1e-6 on
+        // gamma about 1.8, 1e-5 leaves a factor 18).
         let d = load(std::path::Path::new("designs/b747-rossler.toml")).unwrap();
         let a = analyze(&d, None, &AnalysisSettings::for_synthesis()).unwrap();
         let c = &a.unscaled;
@@ -441,9 +439,11 @@ mod tests {
         let (vars, sol, _, _) = margin_sdp_up_to(&lmi, lmi.dim());
         let full = sol.x[vars.gamma.unwrap()];
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
-        let (m, _) = eliminated_margin(&lmi, &proj, c.lipschitz.upper).unwrap();
-        let m = m.expect("the eliminated SDP settles it");
+        let found = eliminated_margin(&lmi, &proj, c.lipschitz.upper).unwrap();
+        let m = found.margin.expect("the eliminated SDP settles it");
+        assert!(found.accepted && m.certificate_origin == CertificateOrigin::ClosedFormN);
         assert!((m.gamma_min / full - 1.0).abs() < 1e-5, "eliminated {} vs full {full}", m.gamma_min);
-        assert!(m.ell_max_verified <= m.ell_max_estimate && m.ell_max_verified > 0.999 * m.ell_max_estimate);
+        // Its certificate is within the acceptance ratio of the full SDP's estimate.
+        assert!(m.ell_max_verified > 0.999 * full.powf(-0.5), "{} vs {}", m.ell_max_verified, full.powf(-0.5));
     }
 }

@@ -6,12 +6,19 @@
 //! alone has no `N` variable and an `(n - ny + r)`-square cone instead of an `(n + r)`-square
 //! one (the paper's form on the reference design: 29 variables and a 12 x 12 cone instead of 43
 //! and 14 x 14). Its answer is `P`; the certificate's `N` is built from `P` in closed form
-//! ([`ProjectedLmi::gain_for`]) and the pair is checked by the same independent [`verify`].
+//! ([`ProjectedLmi::multiplier_for`]) and the pair is checked by the same independent [`verify`].
+//! At the eps floor `P` first has its output coupling scaled down
+//! ([`ProjectedLmi::with_output_coupling_scaled`]), and failing that the full form is solved at
+//! the floor. These certificates satisfy the strict LMI (`M < 0`, `P > 0`), not necessarily
+//! the SDP's `M <= -eps I`, `P >= eps I`.
 
 use super::certificate::{Certificate, verify};
+use super::margin::{CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, rescaled_min};
 use super::observer_lmi::{ObserverLmi, p_minus};
 use super::sdp::{AffineSym, SdpProblem, SymVar};
+use super::solve::{LmiStatus, solve_lmi};
 use crate::numerics::linalg::{NoConvergence, RowSpaceSplit, row_space_split, sym_eigenvalues};
+use clarabel::solver::SolverStatus;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
@@ -20,6 +27,14 @@ const MAX_TRIES: usize = 8;
 
 /// Relative step above the smallest `gamma` a `P` allows, so its kernel block is strictly negative.
 const GAMMA_SLACK: f64 = 1e-6;
+
+/// Away from the eps floor, the eliminated SDP's bracket stands alone when its verified end is
+/// at least this fraction of its estimate; otherwise the SDP with `N` a variable runs too.
+const ACCEPT_RATIO: f64 = 0.99;
+
+/// Factors `s` by which an eps-floor `P` has its output coupling `P E_out` scaled
+/// ([`ProjectedLmi::with_output_coupling_scaled`]) before the full-form floor solve is needed.
+const COUPLING_SCALES: [f64; 4] = [1e-1, 1e-2, 1e-3, 1e-4];
 
 /// The observer LMI with `N` eliminated: the LMI's data and the split of `R^n` by `Cbar`.
 #[derive(Clone, Debug)]
@@ -107,7 +122,8 @@ impl<'a> ProjectedLmi<'a> {
     /// semidefinite (`gamma > delta`). In the basis `V = [V1 W]`, with `Cbar = U S V1'`,
     /// `N = V [K1; K2] S^-1 U'` where `K1 = (V1' Y V1 + delta I) / 2` and `K2 = W' Y V1` turn
     /// the Schur complement `Y - N Cbar - Cbar' N'` into `diag(-delta I, W' Y W)`.
-    pub fn gain_for(&self, p: &Mat<f64>, gamma: f64, delta: f64) -> Mat<f64> {
+    pub fn multiplier_for(&self, p: &Mat<f64>, gamma: f64, delta: f64) -> Mat<f64> {
+        debug_assert!(gamma > delta, "gamma {gamma} must exceed delta {delta}");
         let lmi = self.lmi;
         let (n, ny) = (lmi.n(), lmi.ny());
         let mut y = self.x_plus(p, delta);
@@ -135,14 +151,15 @@ impl<'a> ProjectedLmi<'a> {
         let epe = Mat::from_fn(lmi.r(), lmi.r(), |a, b| pe[(lmi.e_out[a], b)]);
         let llt = epe.llt(Side::Lower).ok()?;
         let down = &pe * llt.solve(pe.transpose());
-        Some(p - down * faer::Scale(1.0 - s))
+        let q = p - down * faer::Scale(1.0 - s);
+        Some(Mat::from_fn(q.nrows(), q.ncols(), |i, j| 0.5 * (q[(i, j)] + q[(j, i)])))
     }
 
     /// The smallest `gamma` (not below `eps`, the LMI's own floor) that `P` certifies, as a
     /// certificate that passed [`verify`]. The margin `delta` built into `N` starts at `eps / 2`
     /// and grows (to twice the check's rounding allowance, at least 4x) while the check fails
     /// on that margin alone. `None` when `P` is not positive definite to the check, the kernel
-    /// block `W' X(P) W` is not negative definite, or [`MAX_TRIES`] margins fail.
+    /// block `W' X(P) W` is not negative definite, or `MAX_TRIES` margins fail.
     pub fn certify(&self, p: &Mat<f64>) -> Result<Option<Certificate>, NoConvergence> {
         let lmi = self.lmi;
         let w = self.split.kernel();
@@ -157,8 +174,8 @@ impl<'a> ProjectedLmi<'a> {
             let Ok(llt) = neg_g.llt(Side::Lower) else { return Ok(None) };
             let h = sym_eigenvalues((b.transpose() * llt.solve(&b)).as_ref())?.last().copied().unwrap_or(0.0);
             let gamma = (delta + (h * (1.0 + GAMMA_SLACK)).max(1e-3 * delta)).max(lmi.eps);
-            let n = self.gain_for(p, gamma, delta);
-            let cert = verify(lmi, p, Some(&n), gamma)?;
+            let n_mat = self.multiplier_for(p, gamma, delta);
+            let cert = verify(lmi, p, Some(&n_mat), gamma)?;
             if cert.passed {
                 return Ok(Some(cert));
             }
@@ -171,11 +188,98 @@ impl<'a> ProjectedLmi<'a> {
     }
 }
 
+/// The eliminated SDP's bracket, whether it stands alone, and the SDPs solved for it.
+pub(super) struct Eliminated {
+    /// The bracket, when the solver converged and a certificate passed.
+    pub margin: Option<Margin>,
+    /// Whether the bracket is tight enough not to run the SDP with `N` a variable: at the eps
+    /// floor a certificate within `FLOOR_SLACK` of it, elsewhere a verified end at least
+    /// [`ACCEPT_RATIO`] of the estimate.
+    pub accepted: bool,
+    /// SDPs solved.
+    pub solves: usize,
+}
+
+/// The margin from the SDP with `N` eliminated: the solver's `gamma` is the estimate, and the
+/// verified end is the smallest `gamma` its `P` certifies with `N` in closed form (at the eps
+/// floor, from `P` with its output coupling scaled down, or else a full-form floor solve).
+pub(super) fn eliminated_margin(
+    lmi: &ObserverLmi,
+    proj: &ProjectedLmi<'_>,
+    ell: f64,
+) -> Result<Eliminated, NoConvergence> {
+    // Near the floor the first solve's absolute accuracy suffices: the floor's test settles it.
+    let near_floor = lmi.eps * NEAR_FLOOR;
+    let ((p_var, gv), sol, mut solves, unresolved) =
+        rescaled_min(lmi.dim(), RESOLVE_MAX_DIM, near_floor, |prob| proj.add_to(prob));
+    let gamma_min = sol.x[gv];
+    let converged = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+    if !(converged && sol.x.iter().all(|v| v.is_finite()) && gamma_min > 0.0) {
+        return Ok(Eliminated { margin: None, accepted: false, solves });
+    }
+    let p = p_var.value(&sol.x);
+    let floor = lmi.eps * (1.0 + FLOOR_SLACK);
+    let at_floor = gamma_min <= near_floor;
+    let found = if at_floor {
+        // The solver's P would need an N of order |P E_out|^2 / eps, beyond the check's
+        // rounding allowance; the same P with its output coupling scaled by s needs s^2 of it.
+        let mut best: Option<Certificate> = None;
+        for s in COUPLING_SCALES {
+            let Some(shrunk) = proj.with_output_coupling_scaled(&p, s) else { break };
+            let Some(c) = proj.certify(&shrunk)? else { continue };
+            let done = c.gamma <= floor;
+            if best.as_ref().is_none_or(|b| c.gamma < b.gamma) {
+                best = Some(c);
+            }
+            if done {
+                break;
+            }
+        }
+        match best {
+            Some(c) if c.gamma <= floor => Some((c, CertificateOrigin::ScaledCoupling)),
+            best => {
+                let (out, _, _) = solve_lmi(lmi, floor, |_, _| {})?;
+                solves += 1;
+                match out.certificate {
+                    Some(c) if out.status == LmiStatus::Feasible => Some((c, CertificateOrigin::FloorSolve)),
+                    _ => best.map(|c| (c, CertificateOrigin::ScaledCoupling)),
+                }
+            }
+        }
+    } else {
+        proj.certify(&p)?.map(|c| (c, CertificateOrigin::ClosedFormN))
+    };
+    let Some((cert, origin)) = found else { return Ok(Eliminated { margin: None, accepted: false, solves }) };
+    let estimate = gamma_min.powf(-0.5);
+    let accepted = if at_floor { cert.gamma <= floor } else { cert.ell >= ACCEPT_RATIO * estimate };
+    // A certificate of the strict LMI may reach beyond the SDP's estimate (which carries the
+    // eps margins): the bracket's upper end is then the verified value.
+    let ell_max_estimate = estimate.max(cert.ell);
+    let margin = Margin {
+        form: lmi.form,
+        ell,
+        gamma_min,
+        ell_max_estimate,
+        ell_max_verified: cert.ell,
+        margin: cert.ell / ell,
+        margin_estimate: ell_max_estimate / ell,
+        limited_by_eps: unresolved || at_floor || cert.gamma <= floor,
+        solver: sol.report,
+        certificate: Some(cert),
+        solves,
+        riccati: None,
+        n_eliminated: true,
+        certificate_origin: origin,
+    };
+    Ok(Eliminated { margin: Some(margin), accepted, solves })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::design::LmiForm;
     use crate::numerics::linalg::mat_from_rows;
+    use faer::Mat;
 
     /// A 3-state LMI with one output (kernel of dimension 2).
     fn lmi3() -> ObserverLmi {
@@ -192,14 +296,14 @@ mod tests {
 
     #[test]
     fn the_built_gain_turns_the_schur_complement_into_the_kernel_block() {
-        // For any P, gamma and delta, Y - N C - C'N' (Y as in gain_for) has the kernel block
+        // For any P, gamma and delta, Y - N C - C'N' (Y as in multiplier_for) has the kernel block
         // W'YW in the W directions and -delta I in the row space, so its eigenvalues are those
         // of W'YW together with -delta. Y is rebuilt here from its definition.
         let lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
         let p = mat_from_rows(&[vec![2.0, 0.3, -0.1], vec![0.3, 1.0, 0.2], vec![-0.1, 0.2, 0.5]]);
         let (gamma, delta) = (4.0, 1e-3);
-        let n = proj.gain_for(&p, gamma, delta);
+        let n = proj.multiplier_for(&p, gamma, delta);
         let a = &lmi.a_tilde;
         let c = &lmi.c_bar;
         let mut y = &p * a + a.transpose() * &p + (&p * &p) * faer::Scale(1.0 / (gamma - delta));
@@ -239,6 +343,107 @@ mod tests {
         for (z, want) in rel.iter().zip([s, s, 1.0]) {
             assert!((z.re - want).abs() < 1e-12 && z.im.abs() < 1e-12, "{rel:?}");
         }
+    }
+
+    #[test]
+    fn the_multiplier_splits_the_schur_complement_with_two_outputs() {
+        // ny = 2 with a non-trivial U: in the basis V of the SVD, V'(Y - N C - C'N')V must be
+        // diag(-delta I_2, W'YW) block by block (Y rebuilt here from its definition).
+        let mut lmi = lmi3();
+        lmi.c_bar = mat_from_rows(&[vec![1.0, 2.0, 0.0], vec![0.5, -1.0, 1.0]]);
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let p = mat_from_rows(&[vec![2.0, 0.3, -0.1], vec![0.3, 1.0, 0.2], vec![-0.1, 0.2, 0.5]]);
+        let (gamma, delta) = (3.0, 1e-2);
+        let n = proj.multiplier_for(&p, gamma, delta);
+        let (a, c) = (&lmi.a_tilde, &lmi.c_bar);
+        let mut y = &p * a + a.transpose() * &p + (&p * &p) * faer::Scale(1.0 / (gamma - delta));
+        y[(0, 0)] += 1.0;
+        for i in 0..3 {
+            y[(i, i)] += delta;
+        }
+        let schur = &y - &n * c - c.transpose() * n.transpose();
+        let v = &proj.split.v;
+        let sv = v.transpose() * &schur * v;
+        let yv = v.transpose() * &y * v;
+        for i in 0..3 {
+            for j in 0..3 {
+                let want = match (i < 2, j < 2) {
+                    (true, true) => -delta * f64::from(u8::from(i == j)),
+                    (false, false) => yv[(i, j)],
+                    _ => 0.0,
+                };
+                assert!((sv[(i, j)] - want).abs() < 1e-12 * (1.0 + want.abs()), "({i}, {j}): {} vs {want}", sv[(i, j)]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_projected_sdp_data_are_the_projected_lmi() {
+        // The cone slack at a point (P, gamma) must be svec(-U'(M(P, 0, gamma) + eps I)U) with
+        // U = diag(W, I) and M from the independent assembly.
+        let lmi = lmi3();
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let mut prob = SdpProblem::new();
+        let (pv, gv) = proj.add_to(&mut prob);
+        let p = mat_from_rows(&[vec![2.0, 0.3, -0.1], vec![0.3, 1.0, 0.2], vec![-0.1, 0.2, 0.5]]);
+        let gamma = 0.7;
+        let mut x = vec![0.0; prob.nvars()];
+        for j in 0..3 {
+            for i in 0..=j {
+                x[pv.at(i, j)] = p[(i, j)];
+            }
+        }
+        x[gv] = gamma;
+        let slack = prob.slack(&x);
+        let w = proj.split.kernel();
+        let (q, r) = (w.ncols(), lmi.r());
+        let mut u = Mat::<f64>::zeros(3 + r, q + r);
+        for i in 0..3 {
+            for j in 0..q {
+                u[(i, j)] = w[(i, j)];
+            }
+        }
+        for k in 0..r {
+            u[(3 + k, q + k)] = 1.0;
+        }
+        let mut m = u.transpose() * lmi.assemble(&p, None, gamma) * &u;
+        for i in 0..q + r {
+            m[(i, i)] += lmi.eps;
+        }
+        let want = crate::lmi::sdp::svec(&(-m));
+        for (k, (got, want)) in slack.iter().zip(&want).enumerate() {
+            assert!((got - want).abs() < 1e-12 * (1.0 + want.abs()), "entry {k}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn certify_reaches_the_smallest_gamma_its_p_allows() {
+        // For a P whose kernel block is negative definite, the certificate's gamma is within
+        // the margins (delta, GAMMA_SLACK) of the smallest gamma the projected Schur complement
+        // allows; that gamma is recomputed here by bisection on the projected matrix.
+        let lmi = lmi3();
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let p = mat_from_rows(&[vec![1.5, 0.4, 0.2], vec![0.4, 1.2, 0.3], vec![0.2, 0.3, 0.8]]);
+        let cert = proj.certify(&p).unwrap().expect("this P certifies some gamma");
+        let w = proj.split.kernel();
+        let negative = |g: f64| {
+            let m = lmi.assemble(&p, None, g);
+            let mut u = Mat::<f64>::zeros(6, w.ncols() + 3);
+            for i in 0..3 {
+                for j in 0..w.ncols() {
+                    u[(i, j)] = w[(i, j)];
+                }
+                u[(3 + i, w.ncols() + i)] = 1.0;
+            }
+            *sym_eigenvalues((u.transpose() * m * &u).as_ref()).unwrap().last().unwrap() < 0.0
+        };
+        let (mut lo, mut hi) = (1e-9_f64, 1e9_f64);
+        for _ in 0..200 {
+            let mid = (lo * hi).sqrt();
+            if negative(mid) { hi = mid } else { lo = mid }
+        }
+        assert!(cert.passed && cert.gamma >= lo * (1.0 - 1e-9), "{} below {lo}", cert.gamma);
+        assert!(cert.gamma <= hi * (1.0 + 1e-5) + 1e-5, "{} far above {hi}", cert.gamma);
     }
 
     #[test]

@@ -182,6 +182,23 @@ mod tests {
     }
 
     #[test]
+    fn row_space_split_factors_the_matrix() {
+        // C = [[1, 0, 0, 0, 1], [0, 2, 1, 0, 0]]: singular values sqrt5 and sqrt2, kernel of
+        // dimension 3; C = U S V1', V orthogonal, C W = 0; a rank-deficient C gives None.
+        let c = mat_from_rows(&[vec![1.0, 0.0, 0.0, 0.0, 1.0], vec![0.0, 2.0, 1.0, 0.0, 0.0]]);
+        let split = row_space_split(c.as_ref()).unwrap().unwrap();
+        assert!((split.s[0] - 5.0_f64.sqrt()).abs() < 1e-14 && (split.s[1] - 2.0_f64.sqrt()).abs() < 1e-14);
+        let v1 = split.v.as_ref().subcols(0, 2);
+        let us = Mat::from_fn(2, 2, |i, j| split.u[(i, j)] * split.s[j]);
+        assert!(max_abs((&c - &us * v1.transpose()).as_ref()) < 1e-14);
+        assert!(max_abs((split.v.transpose() * &split.v - Mat::<f64>::identity(5, 5)).as_ref()) < 1e-14);
+        assert_eq!(split.kernel().ncols(), 3);
+        assert!(max_abs((&c * split.kernel()).as_ref()) < 1e-15);
+        let deficient = mat_from_rows(&[vec![1.0, 1.0, 0.0], vec![2.0, 2.0, 0.0]]);
+        assert!(row_space_split(deficient.as_ref()).unwrap().is_none());
+    }
+
+    #[test]
     fn eigenvalues_of_rotation() {
         let a = mat_from_rows(&[vec![-1.0, 2.0], vec![-2.0, -1.0]]);
         let ev = eigenvalues(a.as_ref()).unwrap();

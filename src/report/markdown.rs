@@ -374,11 +374,15 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
                 m.form.as_str().into(),
                 format!("[{}, {}]", fmt_num(m.ell_max_verified), fmt_num(m.ell_max_estimate)),
                 fmt_num(m.margin),
-                if m.limited_by_eps {
-                    "lower bound only (gamma at the eps floor or below the solver's resolution)".into()
-                } else {
-                    "-".into()
-                },
+                format!(
+                    "certificate: {}{}",
+                    m.certificate_origin.as_str(),
+                    if m.limited_by_eps {
+                        "; lower bound only (gamma at the eps floor or below the solver's resolution)"
+                    } else {
+                        ""
+                    }
+                ),
                 m.solver.status.clone(),
             ]
         })
@@ -387,7 +391,7 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
     if s.margins.iter().any(|m| m.n_eliminated) {
         let _ = writeln!(
             o,
-            "The margin SDPs have N eliminated (projection lemma on ker Cbar): Clarabel minimises gamma over P alone, and the certificate's N is built from P in closed form, then checked like any other.\n"
+            "Margin SDPs marked closed-form-n or scaled-coupling had N eliminated (projection lemma on ker Cbar): Clarabel minimises gamma over P alone, and the certificate's N is built from P in closed form (at the eps floor from P with its output coupling P E_out scaled down), then checked like any other; these certificates satisfy the strict LMI, not necessarily the SDP's eps margins.\n"
         );
     }
     if let Some(note) = &s.skipped {
