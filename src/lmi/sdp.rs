@@ -308,6 +308,11 @@ impl SdpProblem {
         s
     }
 
+    /// Whether the objective is identically zero (a pure feasibility problem).
+    pub fn is_feasibility(&self) -> bool {
+        self.objective.iter().all(|&c| c == 0.0)
+    }
+
     /// Number of scalar variables.
     pub fn nvars(&self) -> usize {
         self.nvars

@@ -13,6 +13,11 @@ use clarabel::solver::SolverStatus;
 use faer::{Mat, c64};
 use serde::Serialize;
 
+/// Clarabel's gap tolerances for a problem with no objective: the returned point moves only in
+/// its last digits (the reference design's paper-form gain: ||L|| = 109.856 either way), and
+/// the paper's LMI takes 7 iterations instead of 8 (5.1 -> 4.5 ms).
+pub const FEASIBILITY_GAP_TOL: f64 = 1e-3;
+
 /// The outcome of an LMI.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -134,6 +139,13 @@ where
     let mut prob = SdpProblem::new();
     let vars = lmi.add_to(&mut prob, Gamma::Fixed(gamma));
     extra(&mut prob, &vars);
+    let mut settings = settings;
+    if prob.is_feasibility() {
+        // With no objective the duality gap measures only the dual's convergence, not the
+        // point's: any point that passes the check will do.
+        settings.tol_gap_abs = settings.tol_gap_abs.max(FEASIBILITY_GAP_TOL);
+        settings.tol_gap_rel = settings.tol_gap_rel.max(FEASIBILITY_GAP_TOL);
+    }
     let sol = prob.solve(settings);
     let outcome = classify(lmi, &prob, &sol, &vars, gamma)?;
     Ok((outcome, sol, vars))
