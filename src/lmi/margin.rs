@@ -49,11 +49,12 @@ const LADDER: [f64; 13] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CertificateOrigin {
-    /// No certificate: nothing verified, or `phi` affine (no Lipschitz term to tolerate).
+    /// No certificate: nothing verified.
     None,
     /// The margin SDP's own `(P, N)`, at the smallest gamma it certifies.
     SolverPoint,
-    /// A feasibility solve at a slightly larger gamma, or the bisection fallback.
+    /// A feasibility solve at a slightly larger gamma, the bisection fallback, or (with `phi`
+    /// affine, no gamma block) the LMI itself.
     FeasibilitySolve,
     /// The `N`-eliminated SDP's `P` with `N` built in closed form.
     ClosedFormN,
@@ -123,22 +124,26 @@ pub struct Margin {
 /// The margin of `lmi` relative to the design's `ell`.
 pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConvergence> {
     if lmi.r() == 0 {
-        // phi is affine (ell = 0): no Lipschitz term, any ell the same LMI tolerates is moot.
+        // phi is affine: no Lipschitz term, so the LMI does not depend on ell. It tolerates
+        // every ell when it is feasible (a checked certificate), none otherwise.
+        let (out, _, _) = solve_lmi(lmi, 0.0, |_, _| {})?;
+        let feasible = out.status == LmiStatus::Feasible;
+        let ell_max = if feasible { f64::INFINITY } else { 0.0 };
         return Ok(Margin {
             form: lmi.form,
             ell,
             gamma_min: 0.0,
-            ell_max_estimate: f64::INFINITY,
-            ell_max_verified: f64::INFINITY,
-            margin: f64::INFINITY,
-            margin_estimate: f64::INFINITY,
+            ell_max_estimate: ell_max,
+            ell_max_verified: ell_max,
+            margin: ell_max,
+            margin_estimate: ell_max,
             limited_by_eps: false,
-            solver: SolverReport::not_run(),
-            certificate: None,
-            solves: 0,
+            solver: out.solver,
+            certificate: if feasible { out.certificate } else { None },
+            solves: 1,
             riccati: None,
             n_eliminated: false,
-            certificate_origin: CertificateOrigin::None,
+            certificate_origin: if feasible { CertificateOrigin::FeasibilitySolve } else { CertificateOrigin::None },
         });
     }
     if lmi.dim() > RICCATI_ABOVE_DIM {
@@ -409,6 +414,7 @@ mod tests {
     use crate::analysis::{AnalysisSettings, analyze};
     use crate::design::{ScalingMode, load};
     use crate::scaling::Scaling;
+    use faer::Mat;
 
     #[test]
     fn a_small_gamma_is_solved_again_only_up_to_the_size_limit() {
@@ -424,6 +430,36 @@ mod tests {
         // One dimension below this LMI's size: no second solve, and the result says so.
         let (_, _, solves, unresolved) = margin_sdp_up_to(&lmi, lmi.dim() - 1);
         assert!(solves == 1 && unresolved, "{solves} solves");
+    }
+
+    #[test]
+    fn an_affine_phi_tolerates_every_ell_only_when_the_lmi_is_feasible() {
+        // No gamma block (E_out empty): x' = A x with y = x2. With A = diag(-1, -2) any gain
+        // works (ell_max infinite, with a certificate); with A = diag(1, -2) the mode x1 is
+        // unstable and unobservable, so (P A + A'P)_11 = 2 p11 > 0 whatever N is: none.
+        let lmi = |a11: f64| ObserverLmi {
+            form: LmiForm::Structured,
+            a_tilde: Mat::from_fn(2, 2, |i, j| {
+                if i != j {
+                    0.0
+                } else if i == 0 {
+                    a11
+                } else {
+                    -2.0
+                }
+            }),
+            c_bar: Mat::from_fn(1, 2, |_, j| f64::from(u8::from(j == 1))),
+            e_out: vec![],
+            e_in: vec![0],
+            decay_rate: 0.0,
+            eps: 1e-6,
+        };
+        let good = lipschitz_margin(&lmi(-1.0), 1.0).unwrap();
+        assert!(good.ell_max_verified.is_infinite());
+        assert!(good.certificate.as_ref().is_some_and(|c| c.passed && c.max_eig_lmi < 0.0));
+        let bad = lipschitz_margin(&lmi(1.0), 1.0).unwrap();
+        assert_eq!(bad.ell_max_verified, 0.0);
+        assert!(bad.certificate.is_none() && bad.certificate_origin == CertificateOrigin::None);
     }
 
     #[test]
