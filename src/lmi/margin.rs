@@ -255,23 +255,9 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
         let gamma = (h.upper * (1.0 + slack)).powi(2).max(floor);
         let Some((cert, ev)) = riccati_certificate(lmi, gamma) else { continue };
         let at_floor = gamma == floor;
-        let ell_max_estimate = if at_floor { lmi.eps.powf(-0.5) } else { 1.0 / h.lower };
-        return Some(Margin {
-            form: lmi.form,
-            ell,
-            gamma_min: if at_floor { lmi.eps } else { h.lower * h.lower },
-            ell_max_estimate,
-            ell_max_verified: cert.ell,
-            margin: cert.ell / ell,
-            margin_estimate: ell_max_estimate / ell,
-            limited_by_eps: at_floor,
-            solver: not_needed(),
-            certificate: Some(cert),
-            solves: 0,
-            riccati: Some(ev),
-            n_eliminated: false,
-            certificate_origin: CertificateOrigin::Riccati,
-        });
+        let (gamma_min, ell_max_estimate) =
+            if at_floor { (lmi.eps, lmi.eps.powf(-0.5)) } else { (h.lower * h.lower, 1.0 / h.lower) };
+        return Some(riccati_margin(lmi, ell, cert, ev, gamma_min, ell_max_estimate, at_floor));
     }
     None
 }
@@ -282,23 +268,36 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
 /// `eps^-1/2` without an SDP (a lower bound only on the true margin, like any eps-floor result).
 fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
     let (cert, ev) = riccati_certificate(lmi, lmi.eps * (1.0 + FLOOR_SLACK))?;
-    let ell_max_estimate = lmi.eps.powf(-0.5);
-    Some(Margin {
+    Some(riccati_margin(lmi, ell, cert, ev, lmi.eps, lmi.eps.powf(-0.5), true))
+}
+
+/// The bracket of a Riccati-route certificate (no SDP solved): `gamma_min` and the estimate
+/// as the caller derived them, the verified end from `cert`.
+fn riccati_margin(
+    lmi: &ObserverLmi,
+    ell: f64,
+    cert: Certificate,
+    ev: RiccatiEvidence,
+    gamma_min: f64,
+    ell_max_estimate: f64,
+    limited_by_eps: bool,
+) -> Margin {
+    Margin {
         form: lmi.form,
         ell,
-        gamma_min: lmi.eps,
+        gamma_min,
         ell_max_estimate,
         ell_max_verified: cert.ell,
         margin: cert.ell / ell,
         margin_estimate: ell_max_estimate / ell,
-        limited_by_eps: true,
+        limited_by_eps,
         solver: not_needed(),
         certificate: Some(cert),
         solves: 0,
         riccati: Some(ev),
         n_eliminated: false,
         certificate_origin: CertificateOrigin::Riccati,
-    })
+    }
 }
 
 /// Whether a margin SDP's answer has a finite point to read `gamma` from.

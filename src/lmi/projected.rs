@@ -104,6 +104,12 @@ impl<'a> ProjectedLmi<'a> {
         (p, gamma)
     }
 
+    /// `P E_out` (n x r): the columns of `P` that the gamma block couples to.
+    fn output_coupling(&self, p: &Mat<f64>) -> Mat<f64> {
+        let lmi = self.lmi;
+        Mat::from_fn(lmi.n(), lmi.r(), |i, col| p[(i, lmi.e_out[col])])
+    }
+
     /// `X(P) + delta I = P At + At' P + E_in E_in' + delta I` (without the `N` term).
     fn x_plus(&self, p: &Mat<f64>, delta: f64) -> Mat<f64> {
         let pa = p * &self.lmi.a_tilde;
@@ -127,7 +133,7 @@ impl<'a> ProjectedLmi<'a> {
         let lmi = self.lmi;
         let (n, ny) = (lmi.n(), lmi.ny());
         let mut y = self.x_plus(p, delta);
-        let pe = Mat::from_fn(n, lmi.r(), |i, col| p[(i, lmi.e_out[col])]);
+        let pe = self.output_coupling(p);
         y += (&pe * pe.transpose()) * faer::Scale(1.0 / (gamma - delta));
         let v = &self.split.v;
         let yv = v.transpose() * &y * v;
@@ -147,7 +153,7 @@ impl<'a> ProjectedLmi<'a> {
     /// `E_out' P E_out` is not positive definite.
     pub fn with_output_coupling_scaled(&self, p: &Mat<f64>, s: f64) -> Option<Mat<f64>> {
         let lmi = self.lmi;
-        let pe = Mat::from_fn(lmi.n(), lmi.r(), |i, col| p[(i, lmi.e_out[col])]);
+        let pe = self.output_coupling(p);
         let epe = Mat::from_fn(lmi.r(), lmi.r(), |a, b| pe[(lmi.e_out[a], b)]);
         let llt = epe.llt(Side::Lower).ok()?;
         let down = &pe * llt.solve(pe.transpose());
@@ -163,8 +169,7 @@ impl<'a> ProjectedLmi<'a> {
     pub fn certify(&self, p: &Mat<f64>) -> Result<Option<Certificate>, NoConvergence> {
         let lmi = self.lmi;
         let w = self.split.kernel();
-        let pe = Mat::from_fn(lmi.n(), lmi.r(), |i, col| p[(i, lmi.e_out[col])]);
-        let b = w.transpose() * &pe;
+        let b = w.transpose() * self.output_coupling(p);
         let mut delta = 0.5 * lmi.eps;
         for _ in 0..MAX_TRIES {
             // The smallest gamma with W'(X + delta I)W + B B' / (gamma - delta) < 0 is
