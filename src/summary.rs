@@ -25,7 +25,9 @@ pub struct MarginSummary {
     pub margin_estimate: f64,
     /// The bracket is a lower bound only (gamma at the eps floor or below the solver's resolution).
     pub limited_by_eps: bool,
-    /// How the bracket was found: "projected-sdp" (Clarabel on the LMI with `N` eliminated, the
+    /// How the bracket was found: "reduced-sdp" (the paper's form: Clarabel on the LMI with
+    /// `N`, `P11` and `P21` eliminated, the certificate's `P` from a Riccati equation on
+    /// `ker Cbar`), "projected-sdp" (Clarabel on the LMI with `N` eliminated, the
     /// certificate's `N` built from `P`), "sdp" (Clarabel with `N` a variable, or a given gain)
     /// or "riccati" (no SDP: the eps floor certified by the Riccati route, or for a given gain
     /// its bounded-real bracket).
@@ -168,6 +170,8 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
             certificate: m.certificate_origin,
             method: if m.riccati.is_some() {
                 "riccati"
+            } else if m.reduced {
+                "reduced-sdp"
             } else if m.n_eliminated {
                 "projected-sdp"
             } else {

@@ -315,7 +315,7 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
     };
     let exact = 5.0_f64.sqrt();
     let m = lipschitz_margin(&lmi, 1.0).unwrap();
-    assert!(m.n_eliminated, "the SDP with N eliminated settles it");
+    assert!(m.n_eliminated && m.reduced, "the reduced SDP settles it: {:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
     // The SDP's gap tolerance is absolute below an objective of 1: 1e-6 on gamma = 0.2 is
     // 5e-6 relative, 2.5e-6 on ell (eps = 1e-9 adds far less); 1e-5 leaves a factor 4.
@@ -323,6 +323,34 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
     assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
     let c = m.certificate.as_ref().unwrap();
     assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
+}
+
+#[test]
+fn margin_at_a_singular_supremum_matches_a_closed_form() {
+    // As above with a11 = +1 (the kernel's own dynamics unstable): 2 (p11 + 2 p12) + 1
+    // + (p11^2 + p12^2) / gamma < 0. At p12 = -2 gamma it is 2 p11 + p11^2 / gamma + 1 - 4 gamma,
+    // increasing in p11 > 0, so gamma > 1/4 and ell_max = 2, approached only as p11 -> 0 (and
+    // p22 > p12^2 / p11 grows without bound): the supremum sits where P turns singular.
+    let lmi = ObserverLmi {
+        form: LmiForm::Paper,
+        a_tilde: Mat::from_fn(2, 2, |i, j| [[1.0, 0.5], [2.0, -3.0]][i][j]),
+        c_bar: Mat::from_fn(1, 2, |_, j| [0.0, 1.0][j]),
+        e_out: vec![0, 1],
+        e_in: vec![0],
+        decay_rate: 0.0,
+        eps: 1e-9,
+    };
+    let exact = 2.0;
+    let m = lipschitz_margin(&lmi, 1.0).unwrap();
+    assert!(m.reduced, "{:?}", m.certificate_origin);
+    assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
+    // The estimate: a gap of 1e-6 absolute on gamma = 1/4 is 4e-6 relative, 2e-6 on ell.
+    assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
+    // The certificate is built at most 1e-2 above the solver's gamma ((1 + 1e-2)^-1/2 > 0.995).
+    assert!(m.ell_max_verified > 0.995 * exact, "verified {} vs {exact}", m.ell_max_verified);
+    let c = m.certificate.as_ref().unwrap();
+    assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
+    assert!(sym_eigenvalues(c.p.as_ref()).unwrap()[0] > 0.0);
 }
 
 #[test]

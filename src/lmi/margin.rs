@@ -10,13 +10,17 @@
 //! 14 ms -> 8.2 ms for the paper's form), with its own certificates (see
 //! [`CertificateOrigin`]); the SDP with `N` as a variable also runs when that gives no
 //! certificate or a verified end more than 1 % below its estimate, and is the only SDP above
-//! that size.
+//! that size. In the paper's form (`E_out = I`) a smaller SDP runs before that one, with `P11`
+//! and `P21` eliminated as well ([`ReducedLmi`]), whose certificate comes from the maximal
+//! solution of a Riccati equation on `ker Cbar` (the paper's form on the reference design:
+//! 8.9 ms -> 3.8 ms).
 //! An LMI above [`RICCATI_ABOVE_DIM`] first tries, without an SDP, a Riccati-route certificate
 //! at the eps floor (for a given gain: just above its bounded-real norm).
 
 use super::certificate::{Certificate, best_gamma, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
 use super::projected::{ProjectedLmi, eliminated_margin};
+use super::reduced::{ReducedLmi, reduced_margin};
 use super::riccati::{RICCATI_ABOVE_DIM, RiccatiEvidence, not_needed, riccati_certificate};
 use super::sdp::{SdpProblem, SdpSolution, SolverReport};
 use super::solve::{LmiStatus, solve_lmi};
@@ -65,6 +69,9 @@ pub enum CertificateOrigin {
     FloorSolve,
     /// The Riccati route (no SDP).
     Riccati,
+    /// The reduced SDP's estimate, the certificate's `P` lifted from the maximal solution of
+    /// the reduced Riccati equation just above it, `N` in closed form ([`ReducedLmi`]).
+    MaximalRiccati,
 }
 
 impl CertificateOrigin {
@@ -78,6 +85,7 @@ impl CertificateOrigin {
             Self::ScaledCoupling => "scaled-coupling",
             Self::FloorSolve => "floor-solve",
             Self::Riccati => "riccati",
+            Self::MaximalRiccati => "maximal-riccati",
         }
     }
 }
@@ -115,10 +123,48 @@ pub struct Margin {
     /// How the Riccati route found the certificate, when it did (then no SDP was solved): at
     /// the eps floor when synthesising, just above the bounded-real norm for a given gain.
     pub riccati: Option<RiccatiEvidence>,
-    /// True when `gamma_min` came from the SDP with `N` eliminated ([`ProjectedLmi`]).
+    /// True when `gamma_min` came from an SDP with `N` eliminated ([`ProjectedLmi`], or
+    /// [`ReducedLmi`]).
     pub n_eliminated: bool,
+    /// True when `gamma_min` came from the reduced SDP ([`ReducedLmi`]: the paper's form with
+    /// `N`, `P11` and `P21` eliminated).
+    pub reduced: bool,
     /// Where the certificate behind `ell_max_verified` came from.
     pub certificate_origin: CertificateOrigin,
+}
+
+impl Margin {
+    /// The bracket `[cert.ell, gamma_min^-1/2]` (its upper end raised to `cert.ell` when the
+    /// certificate, of the strict LMI, reaches beyond an estimate that carries the SDP's eps
+    /// margins); `solves` is 1 and the route flags are unset, for the caller to change.
+    pub(super) fn from_certificate(
+        lmi: &ObserverLmi,
+        ell: f64,
+        gamma_min: f64,
+        cert: Certificate,
+        solver: SolverReport,
+        limited_by_eps: bool,
+        certificate_origin: CertificateOrigin,
+    ) -> Self {
+        let ell_max_estimate = gamma_min.powf(-0.5).max(cert.ell);
+        Self {
+            form: lmi.form,
+            ell,
+            gamma_min,
+            ell_max_estimate,
+            ell_max_verified: cert.ell,
+            margin: cert.ell / ell,
+            margin_estimate: ell_max_estimate / ell,
+            limited_by_eps,
+            solver,
+            certificate: Some(cert),
+            solves: 1,
+            riccati: None,
+            n_eliminated: false,
+            reduced: false,
+            certificate_origin,
+        }
+    }
 }
 
 /// The margin of `lmi` relative to the design's `ell`.
@@ -143,6 +189,7 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
             solves: 1,
             riccati: None,
             n_eliminated: false,
+            reduced: false,
             certificate_origin: if feasible { CertificateOrigin::FeasibilitySolve } else { CertificateOrigin::None },
         });
     }
@@ -153,22 +200,39 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
         }
     }
     let mut solves = 0;
-    let mut weak = None;
+    // The best bracket so far that did not stand alone.
+    let mut weak: Option<Margin> = None;
     let proj = if lmi.dim() <= ELIMINATE_MAX_DIM { ProjectedLmi::new(lmi)? } else { None };
     if let Some(proj) = proj {
+        if let Some(red) = ReducedLmi::new(&proj) {
+            let found = reduced_margin(lmi, &red, ell)?;
+            solves += found.solves;
+            match found.margin {
+                Some(m) if found.accepted => return Ok(m),
+                other => weak = stronger(weak, other),
+            }
+        }
         let found = eliminated_margin(lmi, &proj, ell)?;
         solves += found.solves;
         match found.margin {
-            Some(m) if found.accepted => return Ok(m),
-            other => weak = other,
+            Some(m) if found.accepted => return Ok(Margin { solves, ..m }),
+            other => weak = stronger(weak, other),
         }
     }
-    // The full form; a weaker bracket from the eliminated SDP is kept if it verifies more.
+    // The full form; a weaker bracket from an eliminated SDP is kept if it verifies more.
     let full = full_form_margin(lmi, ell, solves)?;
     Ok(match weak {
         Some(w) if w.ell_max_verified > full.ell_max_verified => Margin { solves: full.solves, ..w },
         _ => full,
     })
+}
+
+/// Whichever of two brackets verifies the larger `ell`.
+fn stronger(a: Option<Margin>, b: Option<Margin>) -> Option<Margin> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(if b.ell_max_verified > a.ell_max_verified { b } else { a }),
+        (a, b) => a.or(b),
+    }
 }
 
 /// The margin from the SDP with `N` a variable, `solves` SDPs having been spent already.
@@ -237,6 +301,7 @@ fn full_form_margin(lmi: &ObserverLmi, ell: f64, mut solves: usize) -> Result<Ma
         solves,
         riccati: None,
         n_eliminated: false,
+        reduced: false,
         certificate_origin: origin,
     })
 }
@@ -255,9 +320,8 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
         let gamma = (h.upper * (1.0 + slack)).powi(2).max(floor);
         let Some((cert, ev)) = riccati_certificate(lmi, gamma) else { continue };
         let at_floor = gamma == floor;
-        let (gamma_min, ell_max_estimate) =
-            if at_floor { (lmi.eps, lmi.eps.powf(-0.5)) } else { (h.lower * h.lower, 1.0 / h.lower) };
-        return Some(riccati_margin(lmi, ell, cert, ev, gamma_min, ell_max_estimate, at_floor));
+        let gamma_min = if at_floor { lmi.eps } else { h.lower * h.lower };
+        return Some(riccati_margin(lmi, ell, cert, ev, gamma_min, at_floor));
     }
     None
 }
@@ -268,36 +332,22 @@ fn given_gain_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
 /// `eps^-1/2` without an SDP (a lower bound only on the true margin, like any eps-floor result).
 fn floor_by_riccati(lmi: &ObserverLmi, ell: f64) -> Option<Margin> {
     let (cert, ev) = riccati_certificate(lmi, lmi.eps * (1.0 + FLOOR_SLACK))?;
-    Some(riccati_margin(lmi, ell, cert, ev, lmi.eps, lmi.eps.powf(-0.5), true))
+    Some(riccati_margin(lmi, ell, cert, ev, lmi.eps, true))
 }
 
-/// The bracket of a Riccati-route certificate (no SDP solved): `gamma_min` and the estimate
-/// as the caller derived them, the verified end from `cert`.
+/// The bracket of a Riccati-route certificate (no SDP solved), `gamma_min` as the caller
+/// derived it.
 fn riccati_margin(
     lmi: &ObserverLmi,
     ell: f64,
     cert: Certificate,
     ev: RiccatiEvidence,
     gamma_min: f64,
-    ell_max_estimate: f64,
     limited_by_eps: bool,
 ) -> Margin {
-    Margin {
-        form: lmi.form,
-        ell,
-        gamma_min,
-        ell_max_estimate,
-        ell_max_verified: cert.ell,
-        margin: cert.ell / ell,
-        margin_estimate: ell_max_estimate / ell,
-        limited_by_eps,
-        solver: not_needed(),
-        certificate: Some(cert),
-        solves: 0,
-        riccati: Some(ev),
-        n_eliminated: false,
-        certificate_origin: CertificateOrigin::Riccati,
-    }
+    let m =
+        Margin::from_certificate(lmi, ell, gamma_min, cert, not_needed(), limited_by_eps, CertificateOrigin::Riccati);
+    Margin { solves: 0, riccati: Some(ev), ..m }
 }
 
 /// Whether a margin SDP's answer has a finite point to read `gamma` from.

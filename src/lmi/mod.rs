@@ -11,6 +11,7 @@ pub mod margin;
 pub mod min_gain;
 pub mod observer_lmi;
 pub mod projected;
+pub mod reduced;
 pub mod riccati;
 pub mod sdp;
 pub mod solve;

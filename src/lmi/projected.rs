@@ -53,6 +53,16 @@ impl<'a> ProjectedLmi<'a> {
         Ok(row_space_split(lmi.c_bar.as_ref())?.map(|split| Self { lmi, split }))
     }
 
+    /// The LMI this projects.
+    pub fn lmi(&self) -> &'a ObserverLmi {
+        self.lmi
+    }
+
+    /// The split of `R^n` by `Cbar` (its SVD), whose `V` holds the kernel basis `W`.
+    pub fn split(&self) -> &RowSpaceSplit {
+        &self.split
+    }
+
     /// Dimension `n - ny + r` of the projected LMI.
     pub fn dim(&self) -> usize {
         self.lmi.n() - self.lmi.ny() + self.lmi.r()
@@ -255,39 +265,22 @@ pub(super) fn eliminated_margin(
         proj.certify(&p)?.map(|c| (c, CertificateOrigin::ClosedFormN))
     };
     let Some((cert, origin)) = found else { return Ok(Eliminated { margin: None, accepted: false, solves }) };
-    let estimate = gamma_min.powf(-0.5);
-    let accepted = if at_floor { cert.gamma <= floor } else { cert.ell >= ACCEPT_RATIO * estimate };
-    // A certificate of the strict LMI may reach beyond the SDP's estimate (which carries the
-    // eps margins): the bracket's upper end is then the verified value.
-    let ell_max_estimate = estimate.max(cert.ell);
-    let margin = Margin {
-        form: lmi.form,
-        ell,
-        gamma_min,
-        ell_max_estimate,
-        ell_max_verified: cert.ell,
-        margin: cert.ell / ell,
-        margin_estimate: ell_max_estimate / ell,
-        limited_by_eps: unresolved || at_floor || cert.gamma <= floor,
-        solver: sol.report,
-        certificate: Some(cert),
-        solves,
-        riccati: None,
-        n_eliminated: true,
-        certificate_origin: origin,
-    };
+    let accepted = if at_floor { cert.gamma <= floor } else { cert.ell >= ACCEPT_RATIO * gamma_min.powf(-0.5) };
+    let limited_by_eps = unresolved || at_floor || cert.gamma <= floor;
+    let margin = Margin::from_certificate(lmi, ell, gamma_min, cert, sol.report, limited_by_eps, origin);
+    let margin = Margin { solves, n_eliminated: true, ..margin };
     Ok(Eliminated { margin: Some(margin), accepted, solves })
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::design::LmiForm;
     use crate::numerics::linalg::mat_from_rows;
     use faer::Mat;
 
     /// A 3-state LMI with one output (kernel of dimension 2).
-    fn lmi3() -> ObserverLmi {
+    pub(in crate::lmi) fn lmi3() -> ObserverLmi {
         ObserverLmi {
             form: LmiForm::Paper,
             a_tilde: mat_from_rows(&[vec![-1.0, 2.0, 0.0], vec![0.0, -0.5, 1.0], vec![1.0, 0.0, -2.0]]),

@@ -1,0 +1,341 @@
+//! The paper form's margin SDP reduced to the kernel of `Cbar`: `N`, `P11` and `P21` eliminated.
+//!
+//! In the basis `V = [V1 W]` of [`ProjectedLmi`] (`W` spans `ker Cbar`), write
+//! `P = V [[P11, P21'], [P21, P22]] V'`, `Abar12 = V1' At W`, `Abar22 = W' At W` and
+//! `S = W' E_in E_in' W`. With `E_out = I` (the paper's form) the projected LMI's Schur
+//! complement is
+//!
+//! ```text
+//!   P21 Abar12 + P22 Abar22 + (..)' + S + (P21 P21' + P22^2) / gamma
+//!     = (P21 + gamma Abar12')(..)' / gamma + P22 Abar22 + Abar22' P22 + P22^2 / gamma + S - gamma Abar12' Abar12,
+//! ```
+//!
+//! whose first term is positive semidefinite and vanishes at `P21 = -gamma Abar12'`; `P11`
+//! appears only in `P > 0`, which some `P11` satisfies iff `P22 > 0`. So the margin SDP is
+//! equivalent to
+//!
+//! ```text
+//!   min gamma  s.t.  [[P22 Abar22 + Abar22' P22 + S - gamma Abar12' Abar12, P22], [P22, -gamma I]] < 0,  P22 > 0,
+//! ```
+//!
+//! a `2 (n - ny)`-square cone and `(n - ny)(n - ny + 1) / 2 + 1` variables (the reference
+//! design: 16 variables and a 10 x 10 cone, against 29 and 12 x 12 with `N` eliminated).
+//!
+//! Its infimum is not attained: it is approached as `P22` turns singular and `P11` grows
+//! without bound, so the solver's own point makes a poor certificate. In `X = P22 / gamma`,
+//! `t = 1 / gamma` the Schur complement is the Riccati inequality
+//! `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 < 0`, whose solutions all lie below the
+//! maximal solution of the equation (Willems, 1971: the LQ form in `-Abar22`, with `B = I`).
+//! The certificate is built from that maximal solution ([`ReducedLmi::maximal_solution`]) at
+//! a `gamma` slightly above the solver's, the best-conditioned `P22` there, and it is checked
+//! by the same independent [`super::certificate::verify`] as every other.
+
+use super::certificate::Certificate;
+use super::margin::{CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, rescaled_min};
+use super::observer_lmi::{ObserverLmi, p_minus};
+use super::projected::{Eliminated, ProjectedLmi};
+use super::sdp::{AffineSym, SdpProblem, SymVar};
+use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
+use crate::numerics::riccati::care_stabilizing;
+use clarabel::solver::SolverStatus;
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+
+/// Relative increases of the solver's `gamma` at which a certificate is built, smallest first.
+const BACK_OFF: [f64; 7] = [1e-6, 1e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2];
+
+/// Strictness `kappa` of the Riccati equation, relative to `1 + |Abar12' Abar12| + |Abar22|^2`.
+const KAPPAS: [f64; 2] = [1e-10, 1e-8];
+
+/// Largest relative residual of an accepted Riccati solution (see [`care_stabilizing`]).
+const MAX_RESIDUAL: f64 = 1e-8;
+
+/// `P11 = P21' P22^-1 P21 + c I` with `c` this fraction of `max(|P21' P22^-1 P21|, |P22|)`.
+const P11_SLACK: f64 = 1e-3;
+
+/// The bracket stands alone when its verified end is at least this fraction of its estimate.
+const ACCEPT_RATIO: f64 = 0.99;
+
+/// The paper form's LMI reduced to `ker Cbar`: its data in the basis of [`ProjectedLmi`].
+#[derive(Clone, Debug)]
+pub struct ReducedLmi<'a> {
+    proj: &'a ProjectedLmi<'a>,
+    /// `V1' At W` (ny x q).
+    a12: Mat<f64>,
+    /// `W' At W` (q x q).
+    a22: Mat<f64>,
+    /// `W' E_in E_in' W` (q x q).
+    s: Mat<f64>,
+    /// `Abar12' Abar12` (q x q).
+    q0: Mat<f64>,
+}
+
+impl<'a> ReducedLmi<'a> {
+    /// The reduction of `proj`, or `None` unless `E_out = I` (the paper's form): only then do
+    /// `P21` and `P11` drop out.
+    pub fn new(proj: &'a ProjectedLmi<'a>) -> Option<Self> {
+        let lmi = proj.lmi();
+        let n = lmi.n();
+        let mut covered = vec![false; n];
+        lmi.e_out.iter().for_each(|&k| covered[k] = true);
+        if lmi.e_out.len() != n || !covered.iter().all(|&c| c) {
+            return None;
+        }
+        let split = proj.split();
+        let ny = split.s.len();
+        let w = split.kernel();
+        let v1 = split.v.subcols(0, ny);
+        let aw = &lmi.a_tilde * w;
+        let a12 = v1.transpose() * &aw;
+        let a22 = w.transpose() * &aw;
+        let s = Mat::from_fn(w.ncols(), w.ncols(), |i, j| lmi.e_in.iter().map(|&k| w[(k, i)] * w[(k, j)]).sum());
+        let q0 = a12.transpose() * &a12;
+        Some(Self { proj, a12, a22, s, q0 })
+    }
+
+    /// Dimension `2 (n - ny)` of the reduced LMI.
+    pub fn dim(&self) -> usize {
+        2 * self.a22.nrows()
+    }
+
+    /// Adds `P22` and a variable `gamma` to `prob` and imposes the reduced LMI with the SDP's
+    /// margins (`<= -eps I`, `P22 >= eps I`); returns `P22` and the index of `gamma`.
+    pub fn add_to(&self, prob: &mut SdpProblem) -> (SymVar, usize) {
+        let q = self.a22.nrows();
+        let eps = self.proj.lmi().eps;
+        let p22 = prob.sym(q);
+        let gamma = prob.scalar();
+        let mut m = AffineSym::zeros(2 * q);
+        for j in 0..q {
+            for i in 0..=j {
+                // (P22 Abar22)_ij + (P22 Abar22)_ji
+                for k in 0..q {
+                    m.add_var(i, j, p22.at(i, k), self.a22[(k, j)]);
+                    m.add_var(i, j, p22.at(j, k), self.a22[(k, i)]);
+                }
+                m.add_const(i, j, self.s[(i, j)]);
+                m.add_var(i, j, gamma, -self.q0[(i, j)]);
+            }
+            for i in 0..q {
+                m.add_var(i, q + j, p22.at(i, j), 1.0);
+            }
+            m.add_var(q + j, q + j, gamma, -1.0);
+        }
+        let mut f = m.negated();
+        for i in 0..2 * q {
+            f.add_const(i, i, -eps);
+        }
+        prob.psd(&f);
+        prob.psd(&p_minus(&p22, eps, None));
+        (p22, gamma)
+    }
+
+    /// The maximal solution `X` of `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 + kappa I = 0`
+    /// (`Abar22 + X` anti-stable), which bounds every solution of the inequality from above;
+    /// `None` when the Hamiltonian has eigenvalues on or near the imaginary axis or the
+    /// relative residual exceeds 1e-8.
+    pub fn maximal_solution(&self, t: f64, kappa: f64) -> Option<Mat<f64>> {
+        let q = self.a22.nrows();
+        // With Y = -X: (-Abar22)' Y + Y (-Abar22) + Y Y + R = 0, stabilising iff -Abar22 + Y is.
+        let f = Mat::from_fn(q, q, |i, j| -self.a22[(i, j)]);
+        let r = Mat::from_fn(q, q, |i, j| t * self.s[(i, j)] - self.q0[(i, j)] + if i == j { kappa } else { 0.0 });
+        let sol = care_stabilizing(f.as_ref(), Mat::<f64>::identity(q, q).as_ref(), r.as_ref())?;
+        // Far past the boundary, rounding can split eigenvalues on the axis: the iteration then
+        // converges to a subspace that solves nothing.
+        if sol.relative_residual.is_nan() || sol.relative_residual > MAX_RESIDUAL {
+            return None;
+        }
+        Some(Mat::from_fn(q, q, |i, j| -sol.x[(i, j)]))
+    }
+
+    /// The full `P` for `P22 = gamma X`: `P21 = -gamma Abar12'` and
+    /// `P11 = P21' P22^-1 P21 + c I`; `None` unless `X` is positive definite.
+    pub fn lift(&self, x: &Mat<f64>, gamma: f64) -> Option<Mat<f64>> {
+        let split = self.proj.split();
+        let (ny, q) = (split.s.len(), x.nrows());
+        let p22 = x * faer::Scale(gamma);
+        let llt = p22.llt(Side::Lower).ok()?;
+        let p21 = self.a12.transpose() * faer::Scale(-gamma);
+        let schur = p21.transpose() * llt.solve(&p21);
+        let c = P11_SLACK * frobenius(schur.as_ref()).max(frobenius(p22.as_ref()));
+        let inner = Mat::from_fn(ny + q, ny + q, |i, j| match (i < ny, j < ny) {
+            (true, true) => schur[(i, j)] + if i == j { c } else { 0.0 },
+            (true, false) => p21[(j - ny, i)],
+            (false, true) => p21[(i - ny, j)],
+            (false, false) => p22[(i - ny, j - ny)],
+        });
+        let p = &split.v * inner * split.v.transpose();
+        let p = Mat::from_fn(p.nrows(), p.ncols(), |i, j| 0.5 * (p[(i, j)] + p[(j, i)]));
+        all_finite(p.as_ref()).then_some(p)
+    }
+
+    /// The largest verified `ell` among certificates built from the maximal solution at
+    /// `gamma (1 + rho)`, `rho` from 1e-6 to 1e-2; stops once no larger `rho` can do better.
+    pub fn certify_near(&self, gamma: f64) -> Result<Option<Certificate>, NoConvergence> {
+        let scale = 1.0 + frobenius(self.q0.as_ref()) + frobenius(self.a22.as_ref()).powi(2);
+        let mut best: Option<Certificate> = None;
+        for (i, rho) in BACK_OFF.iter().enumerate() {
+            let g = gamma * (1.0 + rho);
+            for kappa in KAPPAS {
+                let Some(x) = self.maximal_solution(1.0 / g, kappa * scale) else { continue };
+                if sym_eigenvalues(x.as_ref())?.first().is_none_or(|&l| l <= 0.0) {
+                    continue;
+                }
+                let Some(p) = self.lift(&x, g) else { continue };
+                if let Some(c) = self.proj.certify(&p)? {
+                    if best.as_ref().is_none_or(|b| c.ell > b.ell) {
+                        best = Some(c);
+                    }
+                    break;
+                }
+            }
+            // A certificate built at gamma (1 + rho') verifies about (gamma (1 + rho'))^-1/2.
+            let next = BACK_OFF.get(i + 1).map_or(f64::INFINITY, |r| (gamma * (1.0 + r)).powf(-0.5));
+            if best.as_ref().is_some_and(|b| b.ell >= next) {
+                break;
+            }
+        }
+        Ok(best)
+    }
+}
+
+/// The margin from the reduced SDP: the solver's `gamma` is the estimate, the verified end a
+/// certificate from the maximal Riccati solution just above it. At the eps floor it gives no
+/// bracket (the SDP with `N` eliminated has the floor's certificates).
+pub(super) fn reduced_margin(lmi: &ObserverLmi, red: &ReducedLmi<'_>, ell: f64) -> Result<Eliminated, NoConvergence> {
+    let near_floor = lmi.eps * NEAR_FLOOR;
+    let ((_, gv), sol, solves, unresolved) =
+        rescaled_min(red.dim(), RESOLVE_MAX_DIM, near_floor, |prob| red.add_to(prob));
+    let none = Eliminated { margin: None, accepted: false, solves };
+    let gamma_min = sol.x[gv];
+    let converged = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+    if !(converged && sol.x.iter().all(|v| v.is_finite()) && gamma_min > near_floor) {
+        return Ok(none);
+    }
+    let Some(cert) = red.certify_near(gamma_min)? else { return Ok(none) };
+    let accepted = cert.ell >= ACCEPT_RATIO * gamma_min.powf(-0.5);
+    let limited_by_eps = unresolved || cert.gamma <= lmi.eps * (1.0 + FLOOR_SLACK);
+    let margin = Margin::from_certificate(
+        lmi,
+        ell,
+        gamma_min,
+        cert,
+        sol.report,
+        limited_by_eps,
+        CertificateOrigin::MaximalRiccati,
+    );
+    Ok(Eliminated { margin: Some(Margin { solves, n_eliminated: true, reduced: true, ..margin }), accepted, solves })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::projected::eliminated_margin;
+    use super::super::projected::tests::lmi3;
+    use super::*;
+    use crate::design::LmiForm;
+    use crate::numerics::linalg::{mat_from_rows, max_abs};
+
+    /// x1' = a11 x1 + 0.5 x2 + phi, x2' = 2 x1 - 3 x2, y = x2: `ker Cbar = span{e1}`, so
+    /// `Abar22 = a11`, `Abar12 = +-2`, `S = 1`.
+    fn lmi2(a11: f64) -> ObserverLmi {
+        ObserverLmi {
+            form: LmiForm::Paper,
+            a_tilde: mat_from_rows(&[vec![a11, 0.5], vec![2.0, -3.0]]),
+            c_bar: mat_from_rows(&[vec![0.0, 1.0]]),
+            e_out: vec![0, 1],
+            e_in: vec![0],
+            decay_rate: 0.0,
+            eps: 1e-9,
+        }
+    }
+
+    #[test]
+    fn only_the_paper_form_is_reduced() {
+        let mut lmi = lmi3();
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        assert_eq!(ReducedLmi::new(&proj).unwrap().dim(), 4);
+        lmi.e_out = vec![0, 2];
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        assert!(ReducedLmi::new(&proj).is_none());
+    }
+
+    #[test]
+    fn the_maximal_solution_is_the_larger_root_in_one_dimension() {
+        // 2 a X + X^2 + t - 4 + kappa = 0 has the roots -a +- sqrt(a^2 + 4 - t - kappa); the
+        // maximal one (a + X anti-stable, i.e. a + X > 0) takes the + sign.
+        for a in [-1.0, 1.0] {
+            let lmi = lmi2(a);
+            let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+            let red = ReducedLmi::new(&proj).unwrap();
+            for (t, kappa) in [(1.0, 0.0), (3.0, 1e-3), (4.5, 0.0)] {
+                let x = red.maximal_solution(t, kappa).unwrap();
+                let want = -a + (a * a + 4.0 - t - kappa).sqrt();
+                assert!((x[(0, 0)] - want).abs() < 1e-12 * (1.0 + want.abs()), "a {a} t {t}: {} vs {want}", x[(0, 0)]);
+            }
+            // Past a^2 + 4 - t = 0 the Hamiltonian's eigenvalues are on the imaginary axis.
+            assert!(red.maximal_solution(a * a + 4.5, 0.0).is_none());
+        }
+    }
+
+    #[test]
+    fn the_lifted_p_turns_the_kernel_block_into_the_riccati_expression() {
+        // For P lifted from X at gamma, with W and V1 taken from the split and everything else
+        // assembled here from P: W'PW = gamma X, W'P V1 = -gamma Abar12', P > 0, and
+        // W'(P A + A'P + E_in E_in')W + W'P P W / gamma = gamma (X Abar22 + Abar22' X + X^2
+        // + S / gamma - Abar12' Abar12), the completed square having vanished.
+        let lmi = lmi3();
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let red = ReducedLmi::new(&proj).unwrap();
+        let split = proj.split();
+        let (w, v1) = (split.kernel().to_owned(), split.v.subcols(0, 1).to_owned());
+        let x = mat_from_rows(&[vec![0.7, 0.1], vec![0.1, 0.4]]);
+        let gamma = 2.5;
+        let p = red.lift(&x, gamma).unwrap();
+        assert!(sym_eigenvalues(p.as_ref()).unwrap()[0] > 0.0);
+        let a = &lmi.a_tilde;
+        let a12 = v1.transpose() * a * &w;
+        let a22 = w.transpose() * a * &w;
+        assert!(max_abs((w.transpose() * &p * &w - &x * faer::Scale(gamma)).as_ref()) < 1e-12);
+        assert!(max_abs((w.transpose() * &p * &v1 + a12.transpose() * faer::Scale(gamma)).as_ref()) < 1e-12);
+        let mut xp = &p * a + a.transpose() * &p;
+        xp[(0, 0)] += 1.0;
+        let lhs = w.transpose() * (&xp + (&p * &p) * faer::Scale(1.0 / gamma)) * &w;
+        let s = Mat::from_fn(2, 2, |i, j| w[(0, i)] * w[(0, j)]);
+        let riccati =
+            &x * &a22 + a22.transpose() * &x + &x * &x + s * faer::Scale(1.0 / gamma) - a12.transpose() * &a12;
+        let rhs = riccati * faer::Scale(gamma);
+        assert!(max_abs((&lhs - &rhs).as_ref()) < 1e-10 * (1.0 + max_abs(rhs.as_ref())), "{lhs:?} vs {rhs:?}");
+    }
+
+    #[test]
+    fn the_reduced_sdp_keeps_the_margin_sdp_s_answer() {
+        // Three answers to one question: the reduced SDP, the SDP with only N eliminated, and a
+        // bisection on t for a positive definite maximal Riccati solution (no SDP; the
+        // inequality's solutions lie below it, and it decreases as t grows).
+        let lmi = lmi3();
+        let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
+        let red = ReducedLmi::new(&proj).unwrap();
+        let feasible = |t: f64| {
+            red.maximal_solution(t, 0.0)
+                .is_some_and(|x| sym_eigenvalues(x.as_ref()).unwrap().first().is_some_and(|&l| l > 0.0))
+        };
+        let (mut lo, mut hi) = (1e-6, 1e6);
+        assert!(feasible(lo) && !feasible(hi));
+        for _ in 0..200 {
+            let mid = (lo * hi).sqrt();
+            if feasible(mid) { lo = mid } else { hi = mid }
+        }
+        let exact = lo.sqrt();
+        let reduced = reduced_margin(&lmi, &red, 1.0).unwrap();
+        let m = reduced.margin.unwrap();
+        assert!(reduced.accepted && m.reduced && m.certificate_origin == CertificateOrigin::MaximalRiccati);
+        let eliminated = eliminated_margin(&lmi, &proj, 1.0).unwrap().margin.unwrap();
+        // Both SDPs stop at a gap of 1e-6 (absolute below an objective of 1) and carry the
+        // eps = 1e-6 margins: 1e-5 on ell leaves room for both.
+        for (name, est) in [("reduced", m.ell_max_estimate), ("eliminated", eliminated.ell_max_estimate)] {
+            assert!((est / exact - 1.0).abs() < 1e-5, "{name} estimate {est} vs {exact}");
+        }
+        assert!(m.ell_max_verified < exact && m.ell_max_verified > 0.999 * exact, "{} vs {exact}", m.ell_max_verified);
+        assert!(m.certificate.as_ref().unwrap().passed);
+    }
+}
