@@ -10,8 +10,8 @@
 //! 14 ms -> 8.2 ms for the paper's form), with its own certificates (see
 //! [`CertificateOrigin`]); the SDP with `N` as a variable also runs when that gives no
 //! certificate or a verified end more than 1 % below its estimate, and is the only SDP above
-//! that size. In the paper's form (`E_out = I`) a smaller SDP runs before that one, with `P11`
-//! and `P21` eliminated as well ([`ReducedLmi`]), whose certificate comes from the maximal
+//! that size. In the paper's form (`E_out = I`, up to [`REDUCE_MAX_DIM`]) a smaller SDP runs
+//! before that one, with `P11` and `P21` eliminated as well ([`ReducedLmi`]), whose certificate comes from the maximal
 //! solution of a Riccati equation on `ker Cbar` (the paper's form on the reference design:
 //! 8.9 ms -> 3.8 ms).
 //! An LMI above [`RICCATI_ABOVE_DIM`] first tries, without an SDP, a Riccati-route certificate
@@ -38,6 +38,12 @@ pub const RESOLVE_MAX_DIM: usize = 64;
 /// slowly than the full form's: on the scaling study's structured margin, 153 ms against
 /// 226 ms at a 20 x 20 LMI (nx = 16) but 3.1 s against 1.76 s at 36 x 36 (nx = 32).
 pub const ELIMINATE_MAX_DIM: usize = 32;
+
+/// Largest LMI dimension whose margin tries the reduced SDP first (the paper's form only, see
+/// [`ReducedLmi`]). Each entry of its block involves two rows of `P22`, not all of `P`: on the
+/// scaling study's paper form at a 38 x 38 LMI (nx = 16) it took 0.17 s against 0.26 s for
+/// the full form.
+pub const REDUCE_MAX_DIM: usize = 64;
 
 /// Relative distance above the eps floor at which a certificate counts as the floor's (the
 /// Riccati route's test point, and the eliminated SDP's acceptance bound there).
@@ -202,9 +208,9 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
     let mut solves = 0;
     // The best bracket so far that did not stand alone.
     let mut weak: Option<Margin> = None;
-    let proj = if lmi.dim() <= ELIMINATE_MAX_DIM { ProjectedLmi::new(lmi)? } else { None };
+    let proj = if lmi.dim() <= REDUCE_MAX_DIM.max(ELIMINATE_MAX_DIM) { ProjectedLmi::new(lmi)? } else { None };
     if let Some(proj) = proj {
-        if let Some(red) = ReducedLmi::new(&proj) {
+        if let Some(red) = ReducedLmi::new(&proj).filter(|_| lmi.dim() <= REDUCE_MAX_DIM) {
             let found = reduced_margin(lmi, &red, ell)?;
             solves += found.solves;
             match found.margin {
@@ -212,11 +218,13 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
                 other => weak = stronger(weak, other),
             }
         }
-        let found = eliminated_margin(lmi, &proj, ell)?;
-        solves += found.solves;
-        match found.margin {
-            Some(m) if found.accepted => return Ok(Margin { solves, ..m }),
-            other => weak = stronger(weak, other),
+        if lmi.dim() <= ELIMINATE_MAX_DIM {
+            let found = eliminated_margin(lmi, &proj, ell)?;
+            solves += found.solves;
+            match found.margin {
+                Some(m) if found.accepted => return Ok(Margin { solves, ..m }),
+                other => weak = stronger(weak, other),
+            }
         }
     }
     // The full form; a weaker bracket from an eliminated SDP is kept if it verifies more.
