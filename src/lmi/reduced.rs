@@ -170,7 +170,8 @@ impl<'a> ReducedLmi<'a> {
     }
 
     /// The largest verified `ell` among certificates built from the maximal solution at
-    /// `gamma (1 + rho)`, `rho` from 1e-6 to 1e-2; stops once no larger `rho` can do better.
+    /// `gamma (1 + rho)`, `rho` from 1e-6 to 1e-2, each `kappa` in turn until one verifies
+    /// within `2 rho` of `gamma`; stops once no larger `rho` can do better.
     pub fn certify_near(&self, gamma: f64) -> Result<Option<Certificate>, NoConvergence> {
         let scale = 1.0 + frobenius(self.q0.as_ref()) + frobenius(self.a22.as_ref()).powi(2);
         let mut best: Option<Certificate> = None;
@@ -183,10 +184,16 @@ impl<'a> ReducedLmi<'a> {
                 }
                 let Some(p) = self.lift(&x, g) else { continue };
                 if let Some(c) = self.proj.certify(&p)? {
+                    // At most 2 rho above the solver's gamma is all this back-off can give; a
+                    // certificate further off (its N's margin swamped the strictness) lets the
+                    // next kappa try.
+                    let enough = c.gamma <= gamma * (1.0 + 2.0 * rho);
                     if best.as_ref().is_none_or(|b| c.ell > b.ell) {
                         best = Some(c);
                     }
-                    break;
+                    if enough {
+                        break;
+                    }
                 }
             }
             // A certificate built at gamma (1 + rho') verifies about (gamma (1 + rho'))^-1/2.
@@ -309,9 +316,10 @@ mod tests {
 
     #[test]
     fn the_reduced_sdp_keeps_the_margin_sdp_s_answer() {
-        // Three answers to one question: the reduced SDP, the SDP with only N eliminated, and a
-        // bisection on t for a positive definite maximal Riccati solution (no SDP; the
-        // inequality's solutions lie below it, and it decreases as t grows).
+        // Three answers to one question: the reduced SDP, the SDP with only N eliminated (an
+        // independent formulation), and a bisection on t for a positive definite maximal
+        // Riccati solution (no SDP, but the same `maximal_solution` that builds the
+        // certificates; the inequality's solutions lie below it, and it decreases as t grows).
         let lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
         let red = ReducedLmi::new(&proj).unwrap();

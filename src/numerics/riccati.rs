@@ -24,11 +24,15 @@ pub struct RiccatiSolution {
 }
 
 /// `sign(h)` by the scaled Newton iteration `Z <- (c Z + (c Z)^-1) / 2`, `c = |det Z|^(-1/m)`;
-/// `None` when it does not converge (an eigenvalue of `h` on or near the imaginary axis).
+/// `None` when it does not converge (an eigenvalue of `h` on or near the imaginary axis). It
+/// stops when a step changes `Z` by at most `1e-13 m |Z|`, or, past the scaled phase, when the
+/// change is at most `1e-8 |Z|` and no longer halves (rounding, amplified by eigenvalues close
+/// to the axis, has become the floor).
 pub fn matrix_sign(h: MatRef<'_, f64>) -> Option<(Mat<f64>, usize)> {
     let m = h.nrows();
     let mut z = h.to_owned();
     let mut scaling = true;
+    let mut last_change = f64::INFINITY;
     for step in 1..=MAX_STEPS {
         let lu = z.partial_piv_lu();
         let u = lu.U();
@@ -45,13 +49,17 @@ pub fn matrix_sign(h: MatRef<'_, f64>) -> Option<(Mat<f64>, usize)> {
         if !size.is_finite() {
             return None;
         }
+        if change <= 1e-13 * m as f64 * size {
+            return Some((z, step));
+        }
+        if !scaling && change <= 1e-8 * size && change > 0.5 * last_change {
+            return Some((z, step));
+        }
         // Scaling only helps far from convergence; near it, it would slow the quadratic phase.
         if change <= 1e-2 * size {
             scaling = false;
         }
-        if change <= 1e-13 * m as f64 * size {
-            return Some((z, step));
-        }
+        last_change = change;
     }
     None
 }
@@ -139,6 +147,19 @@ mod tests {
             let want = Mat::from_fn(2, 2, |i, j| if i == j { a.signum() } else { 0.0 });
             assert!(max_abs((&w - &want).as_ref()) < 1e-13, "{a}");
         }
+    }
+
+    #[test]
+    fn sign_near_the_axis_stops_at_the_rounding_floor() {
+        // h = [[1, 1], [-(1 - e), -1]] has h^2 = e I, so sign(h) = h / sqrt e, with eigenvalues
+        // +-sqrt e next to the axis. At e = 1e-8 the steps stall near 5e-9 of |Z|, above the
+        // 1e-13 m test; the answer is still right to the rounding of 1 - e (1e-16 / e = 1e-8,
+        // halved by the square root), and 1e-7 leaves a factor 20.
+        let e = 1e-8;
+        let h = mat_from_rows(&[vec![1.0, 1.0], vec![-(1.0 - e), -1.0]]);
+        let (w, steps) = matrix_sign(h.as_ref()).expect("converged to the rounding floor");
+        let want = Mat::from_fn(2, 2, |i, j| h[(i, j)] / e.sqrt());
+        assert!(max_abs((&w - &want).as_ref()) <= 1e-7 * max_abs(want.as_ref()), "{w:?} after {steps} steps");
     }
 
     #[test]
