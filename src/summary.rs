@@ -170,7 +170,7 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
             certificate: m.certificate_origin,
             method: if m.riccati.is_some() {
                 "riccati"
-            } else if m.reduced {
+            } else if m.reduced() {
                 "reduced-sdp"
             } else if m.n_eliminated {
                 "projected-sdp"

@@ -315,7 +315,7 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
     };
     let exact = 5.0_f64.sqrt();
     let m = lipschitz_margin(&lmi, 1.0).unwrap();
-    assert!(m.n_eliminated && m.reduced, "the reduced SDP settles it: {:?}", m.certificate_origin);
+    assert!(m.n_eliminated && m.reduced(), "the reduced SDP settles it: {:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
     // The SDP's gap tolerance is absolute below an objective of 1: 1e-6 on gamma = 0.2 is
     // 5e-6 relative, 2.5e-6 on ell (eps = 1e-9 adds far less); 1e-5 leaves a factor 4.
@@ -346,7 +346,7 @@ fn margin_at_a_singular_supremum_matches_a_closed_form() {
     };
     let exact = 2.0;
     let m = lipschitz_margin(&lmi, 1.0).unwrap();
-    assert!(m.reduced, "{:?}", m.certificate_origin);
+    assert!(m.reduced(), "{:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
     // The estimate: a gap of 1e-6 absolute on gamma = 1/4 is 4e-6 relative, 2e-6 on ell.
     assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);

@@ -132,17 +132,20 @@ pub struct Margin {
     /// True when `gamma_min` came from an SDP with `N` eliminated ([`ProjectedLmi`], or
     /// [`ReducedLmi`]).
     pub n_eliminated: bool,
-    /// True when `gamma_min` came from the reduced SDP ([`ReducedLmi`]: the paper's form with
-    /// `N`, `P11` and `P21` eliminated).
-    pub reduced: bool,
     /// Where the certificate behind `ell_max_verified` came from.
     pub certificate_origin: CertificateOrigin,
 }
 
 impl Margin {
+    /// True when `gamma_min` came from the reduced SDP ([`ReducedLmi`]: the paper's form with
+    /// `N`, `P11` and `P21` eliminated), the only source of a maximal-Riccati certificate.
+    pub fn reduced(&self) -> bool {
+        self.certificate_origin == CertificateOrigin::MaximalRiccati
+    }
+
     /// The bracket `[cert.ell, gamma_min^-1/2]` (its upper end raised to `cert.ell` when the
     /// certificate, of the strict LMI, reaches beyond an estimate that carries the SDP's eps
-    /// margins); `solves` is 1 and the route flags are unset, for the caller to change.
+    /// margins); `solves` is 1 and `n_eliminated` unset, for the caller to change.
     pub(super) fn from_certificate(
         lmi: &ObserverLmi,
         ell: f64,
@@ -167,7 +170,6 @@ impl Margin {
             solves: 1,
             riccati: None,
             n_eliminated: false,
-            reduced: false,
             certificate_origin,
         }
     }
@@ -195,7 +197,6 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
             solves: 1,
             riccati: None,
             n_eliminated: false,
-            reduced: false,
             certificate_origin: if feasible { CertificateOrigin::FeasibilitySolve } else { CertificateOrigin::None },
         });
     }
@@ -309,7 +310,6 @@ fn full_form_margin(lmi: &ObserverLmi, ell: f64, mut solves: usize) -> Result<Ma
         solves,
         riccati: None,
         n_eliminated: false,
-        reduced: false,
         certificate_origin: origin,
     })
 }

@@ -231,7 +231,7 @@ pub(super) fn reduced_margin(lmi: &ObserverLmi, red: &ReducedLmi<'_>, ell: f64) 
         limited_by_eps,
         CertificateOrigin::MaximalRiccati,
     );
-    Ok(Eliminated { margin: Some(Margin { solves, n_eliminated: true, reduced: true, ..margin }), accepted, solves })
+    Ok(Eliminated { margin: Some(Margin { solves, n_eliminated: true, ..margin }), accepted, solves })
 }
 
 #[cfg(test)]
@@ -336,7 +336,12 @@ mod tests {
         let exact = lo.sqrt();
         let reduced = reduced_margin(&lmi, &red, 1.0).unwrap();
         let m = reduced.margin.unwrap();
-        assert!(reduced.accepted && m.reduced && m.certificate_origin == CertificateOrigin::MaximalRiccati);
+        assert!(
+            reduced.accepted
+                && m.reduced()
+                && m.n_eliminated
+                && m.certificate_origin == CertificateOrigin::MaximalRiccati
+        );
         let eliminated = eliminated_margin(&lmi, &proj, 1.0).unwrap().margin.unwrap();
         // Both SDPs stop at a gap of 1e-6 (absolute below an objective of 1) and carry the
         // eps = 1e-6 margins: 1e-5 on ell leaves room for both.

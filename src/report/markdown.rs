@@ -388,13 +388,13 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         })
         .collect();
     table(o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
-    if s.margins.iter().any(|m| m.reduced) {
+    if s.margins.iter().any(|m| m.reduced()) {
         let _ = writeln!(
             o,
             "Margin SDPs marked maximal-riccati were reduced to ker Cbar (the paper's form, E_out = I): with N eliminated, P21 = -gamma Abar12' completes a square and P11 drops out, so Clarabel minimises gamma over P22 alone; the certificate's P is lifted from the maximal solution of the Riccati equation X Abar22 + Abar22' X + X^2 + S / gamma - Abar12' Abar12 + kappa I = 0 just above the solver's gamma, N is built in closed form, and the pair is checked like any other.\n"
         );
     }
-    if s.margins.iter().any(|m| m.n_eliminated && !m.reduced) {
+    if s.margins.iter().any(|m| m.n_eliminated && !m.reduced()) {
         let _ = writeln!(
             o,
             "Margin SDPs marked closed-form-n or scaled-coupling had N eliminated (projection lemma on ker Cbar): Clarabel minimises gamma over P alone, and the certificate's N is built from P in closed form (at the eps floor from P with its output coupling P E_out scaled down), then checked like any other; these certificates satisfy the strict LMI, not necessarily the SDP's eps margins.\n"
