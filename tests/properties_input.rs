@@ -33,6 +33,14 @@
 //! CHAOSMASK_PROPTEST_CASES=50000 cargo test --release --test properties_input
 //! ```
 //!
+//! Seed: the cases come from the fixed seed [`SEED`], so a run of the test suite (and CI) is
+//! reproducible; a failure found there fails again on every machine. To explore other cases, set
+//! `CHAOSMASK_PROPTEST_SEED` to another integer, or to `random`:
+//!
+//! ```text
+//! CHAOSMASK_PROPTEST_SEED=random CHAOSMASK_PROPTEST_CASES=50000 cargo test --release --test properties_input
+//! ```
+//!
 //! Failing cases are printed with their input and are not persisted to disk.
 
 use chaosmask::design::{
@@ -42,7 +50,7 @@ use chaosmask::design::{
 use chaosmask::poly::{self, MAX_DEGREE, MAX_DEPTH, MAX_LENGTH, MAX_TERMS, ParseError, Polynomial};
 use proptest::prelude::*;
 use proptest::sample::{Index, select};
-use proptest::test_runner::TestCaseError;
+use proptest::test_runner::{RngSeed, TestCaseError};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -70,11 +78,22 @@ const STRUCTURED_CASES: u32 = 768;
 /// Default cases of each expression property.
 const PHI_CASES: u32 = 8192;
 
-/// The proptest configuration: `default_cases` unless `CHAOSMASK_PROPTEST_CASES` is set.
+/// The seed of every property unless `CHAOSMASK_PROPTEST_SEED` says otherwise.
+const SEED: u64 = 0x00C4_A05A_5C00;
+
+/// The proptest configuration: `default_cases` unless `CHAOSMASK_PROPTEST_CASES` is set, and
+/// the seed [`SEED`] unless `CHAOSMASK_PROPTEST_SEED` is set (`random` draws a fresh one).
 fn config(default_cases: u32) -> ProptestConfig {
     let cases =
         std::env::var("CHAOSMASK_PROPTEST_CASES").ok().and_then(|v| v.trim().parse().ok()).unwrap_or(default_cases);
-    ProptestConfig { failure_persistence: None, ..ProptestConfig::with_cases(cases) }
+    let rng_seed = match std::env::var("CHAOSMASK_PROPTEST_SEED") {
+        Ok(v) if v.trim() == "random" => RngSeed::Random,
+        Ok(v) => RngSeed::Fixed(
+            v.trim().parse().unwrap_or_else(|_| panic!("CHAOSMASK_PROPTEST_SEED={v:?} is not an integer or `random`")),
+        ),
+        Err(_) => RngSeed::Fixed(SEED),
+    };
+    ProptestConfig { failure_persistence: None, rng_seed, ..ProptestConfig::with_cases(cases) }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -945,6 +964,18 @@ fn degree_bound(e: &Expr) -> u32 {
     }
 }
 
+/// An upper bound on the degree of every intermediate polynomial the parser forms for `e`
+/// (the parser refuses an intermediate degree above [`MAX_DEGREE`], so `(((xi1^3)^3)^2)^0` is
+/// refused although it denotes 1; `a^k` peaks at `k deg a`).
+fn peak_degree(e: &Expr) -> u32 {
+    let own = degree_bound(e);
+    match e {
+        Expr::Num(_) | Expr::Var(_) => own,
+        Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) => own.max(peak_degree(a)).max(peak_degree(b)),
+        Expr::Div(a, _) | Expr::Neg(a) | Expr::Pow(a, _) => own.max(peak_degree(a)),
+    }
+}
+
 fn eval(e: &Expr, x: &[f64]) -> f64 {
     match e {
         Expr::Num(v) => *v,
@@ -1232,7 +1263,7 @@ proptest! {
     /// expression tree at random points.
     #[test]
     fn phi_parsed_polynomial_matches_the_expression_tree(
-        e in expr_tree().prop_filter("degree at most 8", |e| degree_bound(e) <= 8),
+        e in expr_tree().prop_filter("degree at most 8 at every step", |e| peak_degree(e) <= 8),
         spaced in any::<bool>(),
         points in prop::collection::vec(prop::collection::vec(-3.0f64..3.0, 3), 1..5),
     ) {
@@ -1540,6 +1571,11 @@ fn expression_length_depth_and_degree_bounds_are_exact() {
     assert!(parse3("xi1^17").unwrap_err().message.contains("exceeds the limit of 16"));
     assert!(parse3("(xi1^4)^5").unwrap_err().message.contains("degree exceeds"));
     assert!(parse3("xi1^8*xi2^9").unwrap_err().message.contains("degree exceeds"));
+    // The limit holds at every step: degree 16 on the way to 1 is accepted, 18 is not.
+    let one = parse3("((xi1^4)^4)^0").unwrap();
+    assert_eq!((one.degree(), one.eval(&[3.0, 0.0, 0.0])), (0, 1.0));
+    let e = parse3("(((xi1^3)^3)^2)^0").unwrap_err();
+    assert!(e.message.contains("degree exceeds") && e.column == 13, "{e}");
     assert!(parse3("xi1^99999999999999999999").unwrap_err().message.contains("exceeds the limit"));
     assert!(parse3("1e308*1e308*xi1").unwrap_err().message.contains("overflows"));
     assert!(parse3("xi1/1e-320").unwrap_err().message.contains("overflows"));

@@ -16,7 +16,8 @@ use std::fmt;
 pub const MAX_LENGTH: usize = 4096;
 /// Deepest accepted nesting of parentheses and unary signs.
 pub const MAX_DEPTH: usize = 64;
-/// Highest accepted total degree of the expanded polynomial (and of any exponent).
+/// Highest accepted total degree of the expanded polynomial at any intermediate step (and of any
+/// exponent): `((xi1^9)^2)^0` is refused although it denotes 1.
 pub const MAX_DEGREE: u32 = 16;
 /// Largest accepted number of terms of the expanded polynomial (at any intermediate step).
 pub const MAX_TERMS: usize = 4096;
