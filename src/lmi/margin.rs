@@ -52,6 +52,11 @@ pub(super) const FLOOR_SLACK: f64 = 1e-3;
 /// A solver's `gamma_min` at most this multiple of `eps` sits at the eps floor.
 pub(super) const NEAR_FLOOR: f64 = 1.1;
 
+/// Away from the eps floor, an eliminated SDP's bracket (N eliminated, or the reduced SDP)
+/// stands alone when its verified end is at least this fraction of its estimate; otherwise the
+/// next SDP runs too.
+pub(super) const ACCEPT_RATIO: f64 = 0.99;
+
 /// Relative increases of `gamma_min` tried, in order, for the verified lower bound.
 const LADDER: [f64; 13] = [1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0];
 
@@ -211,7 +216,8 @@ pub fn lipschitz_margin(lmi: &ObserverLmi, ell: f64) -> Result<Margin, NoConverg
     let mut weak: Option<Margin> = None;
     let proj = if lmi.dim() <= REDUCE_MAX_DIM.max(ELIMINATE_MAX_DIM) { ProjectedLmi::new(lmi)? } else { None };
     if let Some(proj) = proj {
-        if let Some(red) = ReducedLmi::new(&proj).filter(|_| lmi.dim() <= REDUCE_MAX_DIM) {
+        let red = if lmi.dim() <= REDUCE_MAX_DIM { ReducedLmi::new(&proj) } else { None };
+        if let Some(red) = red {
             let found = reduced_margin(lmi, &red, ell)?;
             solves += found.solves;
             match found.margin {
@@ -359,7 +365,7 @@ fn riccati_margin(
 }
 
 /// Whether a margin SDP's answer has a finite point to read `gamma` from.
-pub(super) fn usable(sol: &SdpSolution) -> bool {
+fn usable(sol: &SdpSolution) -> bool {
     matches!(
         sol.status,
         SolverStatus::Solved
@@ -367,6 +373,11 @@ pub(super) fn usable(sol: &SdpSolution) -> bool {
             | SolverStatus::InsufficientProgress
             | SolverStatus::MaxIterations
     ) && sol.x.iter().all(|v| v.is_finite())
+}
+
+/// Whether an SDP converged (solved or almost) to a finite point.
+pub(super) fn converged(sol: &SdpSolution) -> bool {
+    matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) && sol.x.iter().all(|v| v.is_finite())
 }
 
 /// The SDP minimising `gamma`, with the search tolerances (the verified bound comes from the
@@ -408,12 +419,11 @@ pub(super) fn rescaled_min<V>(
         let sol = prob.solve(SdpProblem::fast_settings());
         (vars, sol)
     };
-    let converged = |sol: &SdpSolution| matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
     let gamma_of = |(vars, sol): &((V, usize), SdpSolution)| sol.x[vars.1];
     let mut scale = 1.0;
     let mut best = solve(scale);
     let mut solves = 1;
-    while solves < 3 && converged(&best.1) && usable(&best.1) {
+    while solves < 3 && converged(&best.1) {
         let gamma = gamma_of(&best);
         // Done once the scaled objective is at least 1e-2: its absolute accuracy (1e-6) is
         // then at most 1e-4 of gamma.
@@ -428,7 +438,7 @@ pub(super) fn rescaled_min<V>(
         let next = solve(scale);
         solves += 1;
         // A re-solve that does not converge to a smaller positive gamma leaves the last one.
-        if !(converged(&next.1) && usable(&next.1) && gamma_of(&next) > 0.0 && gamma_of(&next) < gamma) {
+        if !(converged(&next.1) && gamma_of(&next) > 0.0 && gamma_of(&next) < gamma) {
             break;
         }
         best = next;

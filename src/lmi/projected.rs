@@ -13,12 +13,13 @@
 //! the SDP's `M <= -eps I`, `P >= eps I`.
 
 use super::certificate::{Certificate, verify};
-use super::margin::{CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, rescaled_min};
+use super::margin::{
+    ACCEPT_RATIO, CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, converged, rescaled_min,
+};
 use super::observer_lmi::{ObserverLmi, p_minus};
 use super::sdp::{AffineSym, SdpProblem, SymVar};
 use super::solve::{LmiStatus, solve_lmi};
 use crate::numerics::linalg::{NoConvergence, RowSpaceSplit, row_space_split, sym_eigenvalues};
-use clarabel::solver::SolverStatus;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
@@ -27,10 +28,6 @@ const MAX_TRIES: usize = 8;
 
 /// Relative step above the smallest `gamma` a `P` allows, so its kernel block is strictly negative.
 const GAMMA_SLACK: f64 = 1e-6;
-
-/// Away from the eps floor, the eliminated SDP's bracket stands alone when its verified end is
-/// at least this fraction of its estimate; otherwise the SDP with `N` a variable runs too.
-const ACCEPT_RATIO: f64 = 0.99;
 
 /// Factors `s` by which an eps-floor `P` has its output coupling `P E_out` scaled
 /// ([`ProjectedLmi::with_output_coupling_scaled`]) before the full-form floor solve is needed.
@@ -228,8 +225,7 @@ pub(super) fn eliminated_margin(
     let ((p_var, gv), sol, mut solves, unresolved) =
         rescaled_min(lmi.dim(), RESOLVE_MAX_DIM, near_floor, |prob| proj.add_to(prob));
     let gamma_min = sol.x[gv];
-    let converged = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
-    if !(converged && sol.x.iter().all(|v| v.is_finite()) && gamma_min > 0.0) {
+    if !(converged(&sol) && gamma_min > 0.0) {
         return Ok(Eliminated { margin: None, accepted: false, solves });
     }
     let p = p_var.value(&sol.x);
@@ -375,6 +371,17 @@ pub(super) mod tests {
         }
     }
 
+    /// `U = diag(W, I_r)`, which maps the projected LMI's space into the full LMI's.
+    fn kernel_embedding(proj: &ProjectedLmi<'_>) -> Mat<f64> {
+        let w = proj.split.kernel();
+        let (n, q, r) = (w.nrows(), w.ncols(), proj.lmi.r());
+        Mat::from_fn(n + r, q + r, |i, j| match (i < n, j < q) {
+            (true, true) => w[(i, j)],
+            (false, false) => f64::from(u8::from(i - n == j - q)),
+            _ => 0.0,
+        })
+    }
+
     #[test]
     fn the_projected_sdp_data_are_the_projected_lmi() {
         // The cone slack at a point (P, gamma) must be svec(-U'(M(P, 0, gamma) + eps I)U) with
@@ -393,19 +400,9 @@ pub(super) mod tests {
         }
         x[gv] = gamma;
         let slack = prob.slack(&x);
-        let w = proj.split.kernel();
-        let (q, r) = (w.ncols(), lmi.r());
-        let mut u = Mat::<f64>::zeros(3 + r, q + r);
-        for i in 0..3 {
-            for j in 0..q {
-                u[(i, j)] = w[(i, j)];
-            }
-        }
-        for k in 0..r {
-            u[(3 + k, q + k)] = 1.0;
-        }
+        let u = kernel_embedding(&proj);
         let mut m = u.transpose() * lmi.assemble(&p, None, gamma) * &u;
-        for i in 0..q + r {
+        for i in 0..u.ncols() {
             m[(i, i)] += lmi.eps;
         }
         let want = crate::lmi::sdp::svec(&(-m));
@@ -423,16 +420,9 @@ pub(super) mod tests {
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
         let p = mat_from_rows(&[vec![1.5, 0.4, 0.2], vec![0.4, 1.2, 0.3], vec![0.2, 0.3, 0.8]]);
         let cert = proj.certify(&p).unwrap().expect("this P certifies some gamma");
-        let w = proj.split.kernel();
+        let u = kernel_embedding(&proj);
         let negative = |g: f64| {
             let m = lmi.assemble(&p, None, g);
-            let mut u = Mat::<f64>::zeros(6, w.ncols() + 3);
-            for i in 0..3 {
-                for j in 0..w.ncols() {
-                    u[(i, j)] = w[(i, j)];
-                }
-                u[(3 + i, w.ncols() + i)] = 1.0;
-            }
             *sym_eigenvalues((u.transpose() * m * &u).as_ref()).unwrap().last().unwrap() < 0.0
         };
         let (mut lo, mut hi) = (1e-9_f64, 1e9_f64);

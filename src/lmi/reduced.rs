@@ -31,13 +31,14 @@
 //! by the same independent [`super::certificate::verify`] as every other.
 
 use super::certificate::Certificate;
-use super::margin::{CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, rescaled_min};
+use super::margin::{
+    ACCEPT_RATIO, CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, converged, rescaled_min,
+};
 use super::observer_lmi::{ObserverLmi, p_minus};
 use super::projected::{Eliminated, ProjectedLmi};
 use super::sdp::{AffineSym, SdpProblem, SymVar};
 use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
 use crate::numerics::riccati::care_stabilizing;
-use clarabel::solver::SolverStatus;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
@@ -52,9 +53,6 @@ const MAX_RESIDUAL: f64 = 1e-8;
 
 /// `P11 = P21' P22^-1 P21 + c I` with `c` this fraction of `max(|P21' P22^-1 P21|, |P22|)`.
 const P11_SLACK: f64 = 1e-3;
-
-/// The bracket stands alone when its verified end is at least this fraction of its estimate.
-const ACCEPT_RATIO: f64 = 0.99;
 
 /// The paper form's LMI reduced to `ker Cbar`: its data in the basis of [`ProjectedLmi`].
 #[derive(Clone, Debug)]
@@ -215,8 +213,7 @@ pub(super) fn reduced_margin(lmi: &ObserverLmi, red: &ReducedLmi<'_>, ell: f64) 
         rescaled_min(red.dim(), RESOLVE_MAX_DIM, near_floor, |prob| red.add_to(prob));
     let none = Eliminated { margin: None, accepted: false, solves };
     let gamma_min = sol.x[gv];
-    let converged = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
-    if !(converged && sol.x.iter().all(|v| v.is_finite()) && gamma_min > near_floor) {
+    if !(converged(&sol) && gamma_min > near_floor) {
         return Ok(none);
     }
     let Some(cert) = red.certify_near(gamma_min)? else { return Ok(none) };
