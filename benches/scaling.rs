@@ -2,12 +2,12 @@
 //! Rossler prototype-4 mask (beta = 100, "mask" mode) and ny = 2, through every stage.
 //! `cargo bench --bench scaling`; BENCHMARKS.md fits the exponents.
 
+use chaosmask::Quiet;
 use chaosmask::analysis::{AnalysisSettings, analyze_with_box, measure_box};
 use chaosmask::design::{Design, LmiForm, parse_design};
 use chaosmask::lmi::{ObserverLmi, RICCATI_ABOVE_DIM, lipschitz_margin, riccati_certificate, solve_lmi};
-use chaosmask::pipeline::{Quiet, synth};
+use chaosmask::pipeline::synth;
 use chaosmask::scaling::Scaling;
-use chaosmask::sim::model::SimModel;
 use chaosmask::sim::run::{Plan, RunConfig, run};
 use chaosmask::unobservability::{Method, delta_jw};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
@@ -104,9 +104,8 @@ fn scaling(c: &mut Criterion) {
             });
         }
         let r = synth(&d, &settings, &mut Quiet).unwrap();
-        if let Some(gain) = r.synthesis.outcome.gain.as_ref() {
-            let plain = chaosmask::sim::default_plain_gain(&d).unwrap();
-            let m = SimModel::new(&d, &co.mask, &co.system, &co.attractor.sigma, &gain.l, &plain);
+        if r.synthesis.outcome.gain.is_some() {
+            let m = chaosmask::pipeline::simulation_model(&d, &r).unwrap();
             let cfg = RunConfig {
                 steps: 60_000,
                 dt: 1e-3,

@@ -7,11 +7,12 @@ use chaosmask::beta_search::beta_search;
 use chaosmask::design::{Design, LmiForm, ScalingMode, load};
 use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound};
 use chaosmask::lmi::{ObserverLmi, lipschitz_margin, min_gain, solve_lmi};
-use chaosmask::pipeline::{Quiet, SynthReport, synth};
-use chaosmask::sim::model::SimModel;
+use chaosmask::pipeline::synth;
+use chaosmask::pipeline::{simulate, simulation_model};
+use chaosmask::sim::SimOptions;
 use chaosmask::sim::run::{Plan, RunConfig, run};
-use chaosmask::sim::{SimOptions, simulate};
 use chaosmask::unobservability::{Method, SingularValueCurve, delta_jw, eising_distance};
+use chaosmask::{Quiet, SynthReport};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
@@ -73,10 +74,7 @@ fn lmi_stages(c: &mut Criterion) {
 
 fn simulation_stages(c: &mut Criterion) {
     let (d, r) = reference();
-    let co = r.analysis.design_coordinates();
-    let gain = r.synthesis.outcome.gain.as_ref().unwrap();
-    let model =
-        SimModel::new(&d, &co.mask, &co.system, &co.attractor.sigma, &gain.l, d.eavesdropper_gain.as_ref().unwrap());
+    let model = simulation_model(&d, &r).unwrap();
     let cfg = RunConfig {
         steps: 60_000,
         dt: 1e-3,

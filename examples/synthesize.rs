@@ -5,10 +5,11 @@
 //! cargo run --release --example synthesize -- designs/b747-rossler.toml
 //! ```
 
+use chaosmask::Quiet;
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::load;
 use chaosmask::lmi::{LmiStatus, verify};
-use chaosmask::pipeline::{Quiet, synth};
+use chaosmask::pipeline::synth;
 use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {

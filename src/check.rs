@@ -5,8 +5,9 @@
 use crate::analysis::AnalysisSettings;
 use crate::design::{Design, Expectation, load};
 use crate::lmi::LmiStatus;
-use crate::pipeline::{Quiet, synth};
-use crate::sim::{SimOptions, simulate};
+use crate::pipeline::{simulate, synth};
+use crate::progress::Quiet;
+use crate::sim::SimOptions;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;

@@ -6,7 +6,7 @@
 use crate::design::{Design, LmiForm, Objective};
 use crate::lmi::LmiStatus;
 use crate::numerics::linalg::mat_to_rows;
-use crate::pipeline::SynthReport;
+use crate::record::SynthReport;
 use crate::summary::ScalingSummary;
 use serde::Serialize;
 use std::fmt::Write as _;

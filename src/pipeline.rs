@@ -1,25 +1,17 @@
-//! The stages wired together as the commands use them. Each function returns the typed results
-//! of its stages; nothing here formats or prints. Long-running work reports to a [`Progress`].
+//! Driver: the stages wired together as the commands use them. Each function returns the typed
+//! results of its stages ([`crate::record`]); nothing here formats or prints. Long-running work
+//! reports to a [`Progress`].
 
-use crate::analysis::{Analysis, AnalysisError, AnalysisSettings, analyze_with_box, measure_box};
+use crate::analysis::{Analysis, AnalysisError, AnalysisSettings, analyze_coordinates, analyze_with_box, measure_box};
 use crate::beta_search::{BetaSearch, beta_search};
 use crate::design::{Design, ScalingMode, ScalingSpec};
-use crate::lmi::{Synthesis, synthesize};
+use crate::lmi::{synthesize, unprotected_gain};
+use crate::progress::{Progress, Quiet};
+use crate::record::{FullRun, OtherMode, SynthReport};
 use crate::scaling::{Scaling, scale_mask};
-use crate::system::{ExtendedSystem, MaskModel};
-use serde::Serialize;
-
-/// Receives progress from long-running work (the CLI draws a bar; the library stays silent).
-pub trait Progress {
-    /// A stage begins, with the number of steps it will report (0 when unknown).
-    fn begin(&mut self, _stage: &str, _steps: u64) {}
-    /// `n` more steps of the current stage are done.
-    fn advance(&mut self, _n: u64) {}
-}
-
-/// A progress sink that ignores everything.
-pub struct Quiet;
-impl Progress for Quiet {}
+use crate::sim::{LoopGains, SimError, SimModel, SimOptions, Simulation};
+use crate::system::MaskModel;
+use faer::Mat;
 
 /// Stages 1-4 at the design's scaling; for a beta search, at the beta the search chooses.
 pub fn analysis(design: &Design, settings: &AnalysisSettings) -> Result<Analysis, AnalysisError> {
@@ -51,28 +43,6 @@ pub fn scaled_analysis(
     Ok((a, search))
 }
 
-/// What `synth` produces.
-#[derive(Clone, Debug, Serialize)]
-pub struct SynthReport {
-    /// Stages 1-4.
-    pub analysis: Analysis,
-    /// The beta search, when the design asked for one.
-    pub beta_search: Option<BetaSearch>,
-    /// The synthesis (or given-gain check) in the design's coordinates.
-    pub synthesis: Synthesis,
-    /// A given gain checked with the same S in the other scaling mode (design-notes.md §4).
-    pub other_mode: Option<OtherMode>,
-}
-
-/// A given gain checked in the scaling mode the design does not use.
-#[derive(Clone, Debug, Serialize)]
-pub struct OtherMode {
-    /// That mode.
-    pub mode: ScalingMode,
-    /// The check.
-    pub synthesis: Synthesis,
-}
-
 /// Runs analysis and synthesis (or the given-gain check).
 pub fn synth(
     design: &Design,
@@ -89,11 +59,10 @@ pub fn synth(
                 ScalingMode::Mask => ScalingMode::Coordinates,
                 ScalingMode::Coordinates => ScalingMode::Mask,
             };
+            // The other mode's evidence is built anew for its own mask and system.
             let sc = Scaling { mode, ..scaled.scaling.clone() };
-            let mut other = scaled.clone();
-            other.mask = scale_mask(&MaskModel::from_mask(&design.mask), &sc);
-            other.system = ExtendedSystem::new(&design.plant, &other.mask);
-            other.scaling = sc;
+            let mask = scale_mask(&MaskModel::from_mask(&design.mask), &sc);
+            let other = analyze_coordinates(design, mask, sc, &analysis.attractor, settings)?;
             Some(OtherMode { mode, synthesis: synthesize(&other, &design.lmi, Some(l))? })
         }
         _ => None,
@@ -101,14 +70,41 @@ pub fn synth(
     Ok(SynthReport { analysis, beta_search, synthesis, other_mode })
 }
 
-/// Everything the report shows: synthesis, simulation (or why there is none), trade-off.
-pub struct FullRun {
-    /// Analysis and synthesis.
-    pub synth: SynthReport,
-    /// The simulation, or the reason it could not run.
-    pub sim: Result<crate::sim::Simulation, crate::sim::SimError>,
-    /// The decay-rate trade-off (empty for a given gain).
-    pub tradeoff: Vec<crate::lmi::tradeoff::TradeoffRow>,
+/// The unprotected estimator's gain: the design's, or one the LMI stage designs; and whether it
+/// was designed.
+pub fn plain_gain(design: &Design) -> Result<(Mat<f64>, bool), SimError> {
+    match &design.eavesdropper_gain {
+        Some(l) => Ok((l.clone(), false)),
+        None => {
+            let out = unprotected_gain(&design.plant)?;
+            match out.gain {
+                Some(g) => Ok((g.l, true)),
+                None => Err(SimError::NoPlainGain(out.message)),
+            }
+        }
+    }
+}
+
+/// The simulated loops of a synthesis: its gain, the unprotected gain and the mask in the
+/// observer's coordinates.
+pub fn simulation_model(design: &Design, report: &SynthReport) -> Result<SimModel, SimError> {
+    let out = &report.synthesis.outcome;
+    let gain = out.gain.as_ref().ok_or(SimError::NoGain(out.status.as_str()))?;
+    let coords = report.analysis.design_coordinates();
+    let (plain, plain_designed) = plain_gain(design)?;
+    let gains = LoopGains { observer: &gain.l, observer_poles: &gain.poles, plain: &plain, plain_designed };
+    Ok(SimModel::new(design, &coords.mask, &coords.system, &coords.attractor.sigma, gains))
+}
+
+/// Runs the simulation scenarios of `design` with the gain of `report`.
+pub fn simulate(
+    design: &Design,
+    report: &SynthReport,
+    opts: &SimOptions,
+    progress: &mut dyn Progress,
+) -> Result<Simulation, SimError> {
+    let model = simulation_model(design, report)?;
+    crate::sim::simulate(design, &model, opts, progress)
 }
 
 /// Runs the whole pipeline for the report: synthesis, then the simulation and the decay-rate
@@ -116,7 +112,7 @@ pub struct FullRun {
 pub fn full(
     design: &Design,
     settings: &AnalysisSettings,
-    sim: &crate::sim::SimOptions,
+    sim: &SimOptions,
     progress: &mut dyn Progress,
 ) -> Result<FullRun, AnalysisError> {
     let synth_report = synth(design, settings, progress)?;
@@ -133,7 +129,7 @@ pub fn full(
                 )
             }
         });
-        let sim_result = crate::sim::simulate(design, &synth_report, sim, &mut Quiet);
+        let sim_result = simulate(design, &synth_report, sim, &mut Quiet);
         (sim_result, tradeoff.join().expect("the trade-off worker panicked"))
     });
     Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff? })

@@ -7,7 +7,7 @@ use crate::lmi::margin::CertificateOrigin;
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
 use crate::lmi::{LmiStatus, MuSearch, RiccatiEvidence, Synthesis};
 use crate::numerics::linalg::mat_to_rows;
-use crate::pipeline::SynthReport;
+use crate::record::SynthReport;
 use serde::Serialize;
 
 /// One form's margin.

@@ -5,10 +5,12 @@ use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::{Design, LmiForm, load, parse_design};
 use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound};
 use chaosmask::lmi::LmiStatus;
-use chaosmask::pipeline::{Quiet, SynthReport, synth};
+use chaosmask::pipeline::simulate;
+use chaosmask::pipeline::synth;
 use chaosmask::scaling::{Scaling, scale_mask};
-use chaosmask::sim::{SimOptions, simulate};
+use chaosmask::sim::SimOptions;
 use chaosmask::system::MaskModel;
+use chaosmask::{Quiet, SynthReport};
 use std::path::Path;
 use std::process::Command;
 

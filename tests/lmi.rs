@@ -270,7 +270,7 @@ fn paper_gain_verdict_in_both_scaling_modes() {
     // design-notes.md §4: the printed gain fits "mask" mode; in "coordinates" mode it does not
     // make Abar - L Cbar Hurwitz.
     let d = load(Path::new("designs/b747-rossler-paper-gain.toml")).unwrap();
-    let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::default(), &mut chaosmask::pipeline::Quiet).unwrap();
+    let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::default(), &mut chaosmask::Quiet).unwrap();
     assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
     let other = r.other_mode.unwrap();
     assert_eq!(other.mode, ScalingMode::Coordinates);

@@ -4,9 +4,10 @@
 
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::load;
-use chaosmask::pipeline::{FullRun, Quiet, full};
+use chaosmask::pipeline::full;
 use chaosmask::report::fmt_num;
 use chaosmask::sim::SimOptions;
+use chaosmask::{FullRun, Quiet};
 use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
@@ -76,38 +77,65 @@ fn reference() -> &'static FullRun {
     })
 }
 
+/// How closely a committed report must quote a figure.
+#[derive(Clone, Copy)]
+enum Match {
+    /// Exactly as the report formats it: the figure is the same on every machine.
+    Exact,
+    /// Within this relative tolerance. The decay-rate trade-off's margins come from interior-point
+    /// solves whose last digits depend on the machine's BLAS kernels (measured: 6.94189 on one
+    /// machine against 6.94192 on another, 4e-6 relative); 1e-4 is well above that spread and
+    /// far below any change of the design.
+    Within(f64),
+}
+
 /// The library's figures that report.md must quote, formatted as the report formats them.
-fn expected_numbers() -> Vec<(String, String)> {
+fn expected_numbers() -> Vec<(String, f64, String, Match)> {
     let f = reference();
     let a = &f.synth.analysis;
     let s = &f.synth.synthesis;
     let g = s.outcome.gain.as_ref().unwrap();
     let sim = f.sim.as_ref().unwrap();
     let fdi = sim.fdi.as_ref().unwrap();
+    let num = |what: &str, v: f64| (what.to_string(), v, fmt_num(v), Match::Exact);
+    let precise = |what: &str, v: f64| (what.to_string(), v, chaosmask::report::fmt_precise(v), Match::Exact);
     let mut v = vec![
-        ("sigma_2".into(), fmt_num(a.attractor.sigma[1])),
-        ("ell unscaled".into(), fmt_num(a.unscaled.lipschitz.upper)),
-        ("ell scaled".into(), fmt_num(a.scaled.as_ref().unwrap().lipschitz.upper)),
-        ("delta lower".into(), chaosmask::report::fmt_precise(a.unscaled.unobservability.delta_jw.lower)),
-        (
-            "delta scaled upper".into(),
-            chaosmask::report::fmt_precise(a.scaled.as_ref().unwrap().unobservability.delta_jw.upper),
-        ),
-        ("margin".into(), fmt_num(s.margin().margin)),
-        ("ell_max".into(), fmt_num(s.margin().ell_max_verified)),
-        ("||L||".into(), fmt_num(g.norm)),
-        ("L[0][0]".into(), fmt_num(g.l[(0, 0)])),
-        ("max eig".into(), fmt_num(s.outcome.certificate.as_ref().unwrap().max_eig_lmi)),
-        ("final error".into(), fmt_num(sim.no_attack.final_error)),
-        ("eavesdrop masked".into(), fmt_num(sim.eavesdrop.rms_masked)),
-        ("replay masked".into(), fmt_num(sim.replay.as_ref().unwrap().max_innovation_masked)),
-        ("fdi masked".into(), fmt_num(fdi.max_dz_masked)),
-        ("visibility".into(), fmt_num(fdi.visibility)),
+        num("sigma_2", a.attractor.sigma[1]),
+        num("ell unscaled", a.unscaled.lipschitz.upper),
+        num("ell scaled", a.scaled.as_ref().unwrap().lipschitz.upper),
+        precise("delta lower", a.unscaled.unobservability.delta_jw.lower),
+        precise("delta scaled upper", a.scaled.as_ref().unwrap().unobservability.delta_jw.upper),
+        num("margin", s.margin().margin),
+        num("ell_max", s.margin().ell_max_verified),
+        num("||L||", g.norm),
+        num("L[0][0]", g.l[(0, 0)]),
+        num("max eig", s.outcome.certificate.as_ref().unwrap().max_eig_lmi),
+        num("final error", sim.no_attack.final_error),
+        num("eavesdrop masked", sim.eavesdrop.rms_masked),
+        num("replay masked", sim.replay.as_ref().unwrap().max_innovation_masked),
+        num("fdi masked", fdi.max_dz_masked),
+        num("visibility", fdi.visibility),
     ];
     for row in &f.tradeoff {
-        v.push((format!("trade-off margin at alpha {}", row.alpha), fmt_num(row.margin)));
+        v.push((
+            format!("trade-off margin at alpha {}", row.alpha),
+            row.margin,
+            fmt_num(row.margin),
+            Match::Within(1e-4),
+        ));
     }
     v
+}
+
+/// Whether `md` quotes `value` as `m` asks.
+fn quotes(md: &str, value: f64, formatted: &str, m: Match) -> bool {
+    match m {
+        Match::Exact => md.contains(formatted),
+        Match::Within(tol) => md
+            .split(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | 'e' | '+')))
+            .filter_map(|t| t.parse::<f64>().ok())
+            .any(|t| (t - value).abs() <= tol * value.abs()),
+    }
 }
 
 #[test]
@@ -127,8 +155,8 @@ fn report_regenerates_with_valid_figures_and_the_librarys_numbers() {
         assert!(svg.contains("<polyline") || svg.contains("<path"), "{f} draws nothing");
     }
     let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-    for (what, num) in expected_numbers() {
-        assert!(md.contains(&num), "report.md lacks {what} = {num}");
+    for (what, value, num, m) in expected_numbers() {
+        assert!(quotes(&md, value, &num, m), "report.md lacks {what} = {num}");
     }
     for f in FIGURES {
         assert!(md.contains(&format!("]({f})")), "report.md does not show {f}");
@@ -150,9 +178,9 @@ fn report_regenerates_with_valid_figures_and_the_librarys_numbers() {
 fn committed_report_is_current() {
     let dir = Path::new("reports/b747-rossler");
     let md = std::fs::read_to_string(dir.join("report.md")).expect("reports/b747-rossler/report.md is committed");
-    for (what, num) in expected_numbers() {
+    for (what, value, num, m) in expected_numbers() {
         assert!(
-            md.contains(&num),
+            quotes(&md, value, &num, m),
             "the committed report is stale: it lacks {what} = {num}; regenerate it with `cargo run --release -- report designs/b747-rossler.toml`"
         );
     }

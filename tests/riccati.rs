@@ -2,13 +2,14 @@
 //! LMI, and the Hamiltonian level-set H-infinity norm (the bounded-real lemma), on the reference
 //! design and on a 64-state plant where it replaces the SDP.
 
+use chaosmask::Quiet;
 use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
 use chaosmask::design::{LmiForm, LmiSettings, ScalingMode, load, parse_design};
 use chaosmask::lmi::tradeoff::decay_tradeoff;
 use chaosmask::lmi::{LmiStatus, ObserverLmi, RICCATI_ABOVE_DIM, riccati_certificate, solve_lmi, synthesize};
 use chaosmask::numerics::hinf::hinf_norm;
 use chaosmask::numerics::linalg::{solve, sym_eigenvalues};
-use chaosmask::pipeline::{Quiet, synth};
+use chaosmask::pipeline::synth;
 use chaosmask::scaling::Scaling;
 use faer::Mat;
 use rand::{Rng, SeedableRng};

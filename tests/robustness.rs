@@ -4,14 +4,16 @@
 //!
 //! The random-system properties use `CHAOSMASK_PROPTEST_CASES` systems (default 8).
 
+use chaosmask::Quiet;
 use chaosmask::analysis::{AnalysisSettings, analyze};
 use chaosmask::design::{Design, LmiForm, LmiSettings, Objective, parse_design};
 use chaosmask::lmi::sdp::SdpProblem;
 use chaosmask::lmi::solve::classify;
 use chaosmask::lmi::{Gamma, LmiStatus, ObserverLmi, Synthesis, synthesize, verify};
-use chaosmask::pipeline::{Quiet, synth};
+use chaosmask::pipeline::simulate;
+use chaosmask::pipeline::synth;
 use chaosmask::scaling::Scaling;
-use chaosmask::sim::{SimOptions, simulate};
+use chaosmask::sim::SimOptions;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;

@@ -6,12 +6,14 @@ use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::{Design, parse_design};
 use chaosmask::numerics::linalg::mat_from_rows;
 use chaosmask::numerics::ode::{Rk4Work, rk4_step};
-use chaosmask::pipeline::{Quiet, SynthReport, synth};
+use chaosmask::pipeline::synth;
+use chaosmask::pipeline::{simulate, simulation_model};
 use chaosmask::sim::model::SimModel;
 use chaosmask::sim::run::{PhiA, Plan, RunConfig, run};
 use chaosmask::sim::sampled::{SampledT, rk4_maps};
 use chaosmask::sim::visibility::phasor_peak;
-use chaosmask::sim::{SimError, SimOptions, Simulation, simulate};
+use chaosmask::sim::{SimError, SimOptions, Simulation};
+use chaosmask::{Quiet, SynthReport};
 use faer::{Mat, c64};
 use std::path::Path;
 use std::process::Command;
@@ -187,9 +189,7 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
 #[test]
 fn linear_prediction_agrees_with_the_nonlinear_simulation() {
     let (d, r, s) = reference();
-    let c = r.analysis.design_coordinates();
-    let g = r.synthesis.outcome.gain.as_ref().unwrap();
-    let model = SimModel::new(d, &c.mask, &c.system, &c.attractor.sigma, &g.l, d.eavesdropper_gain.as_ref().unwrap());
+    let model = simulation_model(d, r).unwrap();
     let m = 0.5;
     for (w, dir) in [(0.5, [0.6, 0.8]), (3.0, [1.0, 0.0])] {
         let v: Vec<c64> = dir.iter().map(|&x| c64::new(x, 0.0)).collect();

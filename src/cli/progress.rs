@@ -1,6 +1,6 @@
 //! A progress bar on stderr, shown only when stderr is a terminal and not silenced.
 
-use chaosmask::pipeline::Progress;
+use chaosmask::progress::Progress;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 
@@ -30,7 +30,7 @@ impl Bar {
     /// A bar counting `len` items (e.g. the designs of `check`); hidden like [`Bar::new`].
     pub fn counter(quiet: bool, label: &str, len: u64) -> Self {
         let mut b = Self::new(quiet, label);
-        chaosmask::pipeline::Progress::begin(&mut b, "designs", len);
+        chaosmask::progress::Progress::begin(&mut b, "designs", len);
         b
     }
 
@@ -44,7 +44,7 @@ impl Bar {
 
     /// Shows a stage of the command itself (outside the library's stages).
     pub fn begin_stage(&mut self, stage: &str) {
-        chaosmask::pipeline::Progress::begin(self, stage, 0);
+        chaosmask::progress::Progress::begin(self, stage, 0);
     }
 
     /// Removes the bar.

@@ -4,7 +4,7 @@ use super::progress::Bar;
 use super::{EXIT_OK, Failure, load_design, print_json_results};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::pipeline;
-use chaosmask::sim::{Scenario, SimOptions, Simulation, simulate};
+use chaosmask::sim::{Scenario, SimOptions, Simulation};
 use std::path::PathBuf;
 
 /// Options of `simulate`.
@@ -106,7 +106,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display())))
         })?;
         let so = SimOptions { scenario: opts.scenario, runs: opts.runs, ..SimOptions::default() };
-        let s = simulate(&d, &report, &so, &mut bar).map_err(|e| {
+        let s = pipeline::simulate(&d, &report, &so, &mut bar).map_err(|e| {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: simulation not completed", p.display())))
         })?;
         bar.finish();

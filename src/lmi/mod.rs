@@ -16,6 +16,7 @@ pub mod riccati;
 pub mod sdp;
 pub mod solve;
 pub mod tradeoff;
+pub mod unprotected;
 
 pub use certificate::{Certificate, verify};
 pub use margin::{Margin, lipschitz_margin};
@@ -23,6 +24,7 @@ pub use min_gain::{MuSearch, min_gain};
 pub use observer_lmi::{Gamma, ObserverLmi};
 pub use riccati::{RICCATI_ABOVE_DIM, RiccatiEvidence, riccati_certificate, riccati_outcome};
 pub use solve::{Gain, LmiStatus, SolveOutcome, gain_figures, solve_lmi};
+pub use unprotected::unprotected_gain;
 
 use crate::analysis::CoordinateAnalysis;
 use crate::design::{LmiForm, LmiSettings, Objective};

@@ -12,7 +12,7 @@ use crate::design::Design;
 use crate::export::{GainFormat, gain_file, render};
 use crate::lmi::tradeoff::TradeoffRow;
 use crate::output::{WriteError, write_atomic};
-use crate::pipeline::SynthReport;
+use crate::record::SynthReport;
 use crate::sim::Simulation;
 use crate::system::summarize;
 use figures::Figure;

@@ -14,14 +14,12 @@ pub mod run;
 pub mod sampled;
 pub mod visibility;
 
-use crate::design::{Attack, Design, FdiSignal, LmiForm};
-use crate::lmi::{ObserverLmi, solve_feasibility};
+use crate::design::{Attack, Design, FdiSignal};
 use crate::numerics::linalg::{self, NoConvergence};
-use crate::pipeline::{Progress, SynthReport};
-use crate::system::ExtendedSystem;
+use crate::progress::Progress;
 use detection::{AttackDetection, loop_detection, run_parallel};
 use faer::Mat;
-use model::SimModel;
+pub use model::{LoopGains, SimModel};
 use run::{PhiA, Plan, RunConfig, RunOutput, Traces, run};
 use serde::Serialize;
 use std::time::Instant;
@@ -228,18 +226,6 @@ impl Default for SimOptions {
     }
 }
 
-/// A stabilising unprotected gain when the design gives none: the LMI
-/// `P (A + 0.5 I) + (..)' P - N C - C' N' <= -eps I`, `L = P^-1 N` (decay rate 0.5).
-pub fn default_plain_gain(design: &Design) -> Result<Mat<f64>, SimError> {
-    let p = &design.plant;
-    let sys = ExtendedSystem { a_bar: p.a.clone(), b_bar: p.b.clone(), c_bar: p.c.clone(), nxi: 0 };
-    let mut lmi = ObserverLmi::new(&sys, &crate::poly::PolyMap::new(Vec::new()), LmiForm::Structured, 0.5, 1e-6);
-    lmi.e_out.clear();
-    lmi.e_in.clear();
-    let out = solve_feasibility(&lmi, 1.0)?;
-    out.gain.map(|g| g.l).ok_or(SimError::NoPlainGain(out.message))
-}
-
 fn steps_of(t: f64, dt: f64) -> usize {
     (t / dt).round() as usize
 }
@@ -263,41 +249,65 @@ fn phi_a_of(m: f64, direction: &[f64], signal: &FdiSignal) -> (PhiA, String) {
     }
 }
 
-/// Runs the simulation scenarios of `design` with the gain of `report`.
+/// A detection window `[k0, k1)` in steps.
+type Window = (usize, usize);
+
+/// The replay attack the design lists, with its window in steps.
+struct ReplayPlan {
+    start: f64,
+    duration: f64,
+    input: Vec<f64>,
+    window: Window,
+}
+
+/// The FDI attack the design lists, with its window in steps.
+struct FdiPlan {
+    start: f64,
+    m: f64,
+    direction: Vec<f64>,
+    signal: FdiSignal,
+    window: Window,
+}
+
+/// The attacks of `design`, their windows clipped to `steps + 1`.
+fn attack_plans(design: &Design, steps: usize) -> (Option<ReplayPlan>, Option<FdiPlan>) {
+    let dt = design.simulation.dt;
+    let replay = design.attacks.iter().find_map(|a| match a {
+        Attack::Replay { start, duration, input } => Some(ReplayPlan {
+            start: *start,
+            duration: *duration,
+            input: input.clone(),
+            window: (steps_of(*start, dt), steps_of(start + duration, dt).min(steps + 1)),
+        }),
+        _ => None,
+    });
+    let fdi = design.attacks.iter().find_map(|a| match a {
+        Attack::Fdi { start, duration, m, direction, signal } => Some(FdiPlan {
+            start: *start,
+            m: *m,
+            direction: direction.clone(),
+            signal: signal.clone(),
+            window: (steps_of(*start, dt), duration.map_or(steps + 1, |d| steps_of(start + d, dt).min(steps + 1))),
+        }),
+        _ => None,
+    });
+    (replay, fdi)
+}
+
+/// Runs the simulation scenarios of `design` on the loops of `model` (the observer's gain, the
+/// unprotected gain and the mask in the observer's coordinates).
 pub fn simulate(
     design: &Design,
-    report: &SynthReport,
+    model: &SimModel,
     opts: &SimOptions,
     progress: &mut dyn Progress,
 ) -> Result<Simulation, SimError> {
     let started = Instant::now();
-    let out = &report.synthesis.outcome;
-    let gain = out.gain.as_ref().ok_or(SimError::NoGain(out.status.as_str()))?;
-    let coords = report.analysis.design_coordinates();
-    let (plain_gain, designed) = match &design.eavesdropper_gain {
-        Some(l) => (l.clone(), false),
-        None => (default_plain_gain(design)?, true),
-    };
-    let model = SimModel::new(design, &coords.mask, &coords.system, &coords.attractor.sigma, &gain.l, &plain_gain);
     let s = &design.simulation;
     let steps = steps_of(s.t_end, s.dt);
     let sel = opts.scenario;
     let want = |which: Scenario| sel == Scenario::All || sel == which;
-    let replay_attack = design.attacks.iter().find_map(|a| match a {
-        Attack::Replay { start, duration, input } => Some((*start, *duration, input.clone())),
-        _ => None,
-    });
-    let fdi_attack = design.attacks.iter().find_map(|a| match a {
-        Attack::Fdi { start, duration, m, direction, signal } => {
-            Some((*start, *duration, *m, direction.clone(), signal.clone()))
-        }
-        _ => None,
-    });
-    let replay_window =
-        replay_attack.as_ref().map(|(st, d, _)| (steps_of(*st, s.dt), steps_of(st + d, s.dt).min(steps + 1)));
-    let fdi_window = fdi_attack
-        .as_ref()
-        .map(|(st, d, ..)| (steps_of(*st, s.dt), d.map_or(steps + 1, |d| steps_of(st + d, s.dt).min(steps + 1))));
+    let (replay_plan, fdi_plan) = attack_plans(design, steps);
     let base = RunConfig {
         steps,
         dt: s.dt,
@@ -312,7 +322,45 @@ pub fn simulate(
     let mut traces = SimTraces::default();
 
     progress.begin("simulation: attack-free run", 0);
-    let none = run(&model, &RunConfig { eavesdropper: true, ..base.clone() });
+    let (no_attack, eavesdrop) = attack_free(model, &base, &mut traces)?;
+    let replay = match &replay_plan {
+        Some(plan) if want(Scenario::Replay) => {
+            progress.begin("simulation: replay", 0);
+            Some(replay_run(model, &base, plan, s.threshold, &mut traces)?)
+        }
+        _ => None,
+    };
+    let fdi = match &fdi_plan {
+        Some(plan) if want(Scenario::Fdi) => {
+            progress.begin("simulation: FDI and its visibility", 0);
+            Some(fdi_run(design, model, &base, plan, &mut traces)?)
+        }
+        _ => None,
+    };
+    let detection = if s.noise_std > 0.0 && sel == Scenario::All {
+        let windows = (replay_plan.as_ref().map(|p| p.window), fdi_plan.as_ref().map(|p| p.window));
+        Some(detection_study(model, design, opts, &base, windows, progress)?)
+    } else {
+        None
+    };
+    Ok(Simulation {
+        t_end: s.t_end,
+        dt: s.dt,
+        plain_gain: model.mats.l_plain.clone(),
+        plain_gain_designed: model.plain_gain_designed,
+        no_attack,
+        eavesdrop,
+        replay,
+        fdi,
+        detection,
+        traces,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The attack-free run, which carries the eavesdropper.
+fn attack_free(model: &SimModel, base: &RunConfig, traces: &mut SimTraces) -> Result<(NoAttack, Eavesdrop), SimError> {
+    let none = run(model, &RunConfig { eavesdropper: true, ..base.clone() });
     check(&none, "attack-free")?;
     let no_attack =
         NoAttack { initial_error: none.error_initial, final_error: none.error_final, settle_time: none.settle_time };
@@ -322,124 +370,105 @@ pub fn simulate(
         ratio: none.eavesdrop_rms[0] / none.eavesdrop_rms[1],
     };
     traces.no_attack = none.traces;
+    Ok((no_attack, eavesdrop))
+}
 
-    let replay = match (&replay_attack, replay_window) {
-        (Some((start, duration, input)), Some(w)) if want(Scenario::Replay) => {
-            progress.begin("simulation: replay", 0);
-            let plan = Plan::Replay { start: w.0, len: w.1 - w.0, input: input.clone() };
-            let r = run(&model, &RunConfig { plan, windows: vec![w], ..base.clone() });
-            check(&r, "replay")?;
-            let ws = &r.windows[0];
-            traces.replay = r.traces.clone();
-            Some(Replay {
-                window: [*start, start + duration],
-                input: input.clone(),
-                threshold: s.threshold,
-                max_innovation_masked: ws.max_g[0].sqrt(),
-                max_innovation_unmasked: ws.max_g[1].sqrt(),
-                detected_masked: ws.first_alarm[0].is_some(),
-                detected_unmasked: ws.first_alarm[1].is_some(),
-                alarm_time_masked: ws.first_alarm[0],
-                alarm_time_unmasked: ws.first_alarm[1],
-            })
-        }
-        _ => None,
-    };
+/// The replay run and its noise-free detector figures.
+fn replay_run(
+    model: &SimModel,
+    base: &RunConfig,
+    plan: &ReplayPlan,
+    threshold: f64,
+    traces: &mut SimTraces,
+) -> Result<Replay, SimError> {
+    let w = plan.window;
+    let run_plan = Plan::Replay { start: w.0, len: w.1 - w.0, input: plan.input.clone() };
+    let r = run(model, &RunConfig { plan: run_plan, windows: vec![w], ..base.clone() });
+    check(&r, "replay")?;
+    let ws = &r.windows[0];
+    traces.replay = r.traces.clone();
+    Ok(Replay {
+        window: [plan.start, plan.start + plan.duration],
+        input: plan.input.clone(),
+        threshold,
+        max_innovation_masked: ws.max_g[0].sqrt(),
+        max_innovation_unmasked: ws.max_g[1].sqrt(),
+        detected_masked: ws.first_alarm[0].is_some(),
+        detected_unmasked: ws.first_alarm[1].is_some(),
+        alarm_time_masked: ws.first_alarm[0],
+        alarm_time_unmasked: ws.first_alarm[1],
+    })
+}
 
-    let fdi = match (&fdi_attack, fdi_window) {
-        (Some((start, _, m, direction, signal)), Some(w)) if want(Scenario::Fdi) => {
-            progress.begin("simulation: FDI and its visibility", 0);
-            let (phi_a, signal_text) = phi_a_of(*m, direction, signal);
-            let r = run(
-                &model,
-                &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() },
-            );
-            check(&r, "FDI")?;
-            traces.fdi = r.traces.clone();
-            // Visibility of T(jw) and the worst-case sinusoid through the nonlinear loop.
-            let t = TransferT::new(
-                &coords.system.a_bar,
-                &coords.system.c_bar,
-                &gain.l,
-                &design.plant.a,
-                &design.plant.c,
-                &plain_gain,
-            );
-            let w_max = 10.0 * gain.poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
-            let vis = visibility(&t, w_max, 400)?;
-            let (dir, _) = t.worst_direction(vis.omega)?;
-            let peak = visibility::phasor_peak(&dir, vis.omega);
-            let worst = PhiA::Phasor {
-                vr: dir.iter().map(|z| z.re).collect(),
-                vi: dir.iter().map(|z| z.im).collect(),
-                omega: vis.omega,
-                scale: m / peak,
-            };
-            let td = sampled::SampledT::new(&model, s.dt).at(vis.omega);
-            let tdv: Vec<faer::c64> =
-                (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
-            let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
-            // Long enough for every transient to die out, then the peak over the last periods.
-            let decay = [
-                &gain.poles,
-                &linalg::eigenvalues((&design.plant.a - &design.plant.b * &design.plant.k).as_ref())?,
-                &linalg::eigenvalues((&design.plant.a - &plain_gain * &design.plant.c).as_ref())?,
-            ]
-            .iter()
-            .flat_map(|p| p.iter().map(|z| -z.re))
-            .fold(f64::INFINITY, f64::min)
-            .max(1e-3);
-            let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
-            let settle = (14.0 / decay).min(MAX_WORST_CASE_SECONDS);
-            let span = settle + 5.0 * period;
-            let wsteps = w.0 + steps_of(span, s.dt);
-            let wcfg = RunConfig {
-                steps: wsteps,
-                plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: worst },
-                windows: vec![(w.0, wsteps + 1)],
-                steady_from: Some(w.0 + steps_of(settle, s.dt)),
-                ..base.clone()
-            };
-            let wr = run(&model, &wcfg);
-            check(&wr, "worst-case FDI")?;
-            traces.worst_case = wr.traces.clone();
-            Some(Fdi {
-                window: [*start, w.1 as f64 * s.dt],
-                m: *m,
-                signal: signal_text,
-                max_dz_masked: r.dz_max[0],
-                max_dz_unmasked: r.dz_max[1],
-                exposed: r.dz_max[0] > *m,
-                estimate_deviation: r.estimate_deviation,
-                visibility: vis.min_sigma,
-                visibility_omega: vis.omega,
-                visibility_direction: vis.direction.clone(),
-                worst_case_predicted: m * vis.predicted_ratio,
-                worst_case_predicted_sampled: m * sampled_ratio,
-                worst_case_max_dz: wr.dz_max_steady[0],
-                analysis: vis,
-            })
-        }
-        _ => None,
+/// The FDI run, the visibility of `T(jw)` and the worst-case sinusoid through the nonlinear loop.
+fn fdi_run(
+    design: &Design,
+    model: &SimModel,
+    base: &RunConfig,
+    plan: &FdiPlan,
+    traces: &mut SimTraces,
+) -> Result<Fdi, SimError> {
+    let (w, m, dt) = (plan.window, plan.m, base.dt);
+    let (phi_a, signal_text) = phi_a_of(m, &plan.direction, &plan.signal);
+    let r =
+        run(model, &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() });
+    check(&r, "FDI")?;
+    traces.fdi = r.traces.clone();
+    let mm = &model.mats;
+    let t = TransferT::new(&mm.a_bar, &mm.c_bar, &mm.l_bar, &design.plant.a, &design.plant.c, &mm.l_plain);
+    let w_max = 10.0 * model.observer_poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
+    let vis = visibility(&t, w_max, 400)?;
+    let (dir, _) = t.worst_direction(vis.omega)?;
+    let peak = visibility::phasor_peak(&dir, vis.omega);
+    let worst = PhiA::Phasor {
+        vr: dir.iter().map(|z| z.re).collect(),
+        vi: dir.iter().map(|z| z.im).collect(),
+        omega: vis.omega,
+        scale: m / peak,
     };
-
-    let detection = if s.noise_std > 0.0 && sel == Scenario::All {
-        Some(detection_study(&model, design, opts, &base, replay_window, fdi_window, progress)?)
-    } else {
-        None
+    let td = sampled::SampledT::new(model, dt).at(vis.omega);
+    let tdv: Vec<faer::c64> = (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
+    let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
+    // Long enough for every transient to die out, then the peak over the last periods.
+    let plant = &design.plant;
+    let decay = [
+        &model.observer_poles,
+        &linalg::eigenvalues((&plant.a - &plant.b * &plant.k).as_ref())?,
+        &linalg::eigenvalues((&plant.a - &mm.l_plain * &plant.c).as_ref())?,
+    ]
+    .iter()
+    .flat_map(|p| p.iter().map(|z| -z.re))
+    .fold(f64::INFINITY, f64::min)
+    .max(1e-3);
+    let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
+    let settle = (14.0 / decay).min(MAX_WORST_CASE_SECONDS);
+    let span = settle + 5.0 * period;
+    let wsteps = w.0 + steps_of(span, dt);
+    let wcfg = RunConfig {
+        steps: wsteps,
+        plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: worst },
+        windows: vec![(w.0, wsteps + 1)],
+        steady_from: Some(w.0 + steps_of(settle, dt)),
+        ..base.clone()
     };
-    Ok(Simulation {
-        t_end: s.t_end,
-        dt: s.dt,
-        plain_gain,
-        plain_gain_designed: designed,
-        no_attack,
-        eavesdrop,
-        replay,
-        fdi,
-        detection,
-        traces,
-        seconds: started.elapsed().as_secs_f64(),
+    let wr = run(model, &wcfg);
+    check(&wr, "worst-case FDI")?;
+    traces.worst_case = wr.traces.clone();
+    Ok(Fdi {
+        window: [plan.start, w.1 as f64 * dt],
+        m,
+        signal: signal_text,
+        max_dz_masked: r.dz_max[0],
+        max_dz_unmasked: r.dz_max[1],
+        exposed: r.dz_max[0] > m,
+        estimate_deviation: r.estimate_deviation,
+        visibility: vis.min_sigma,
+        visibility_omega: vis.omega,
+        visibility_direction: vis.direction.clone(),
+        worst_case_predicted: m * vis.predicted_ratio,
+        worst_case_predicted_sampled: m * sampled_ratio,
+        worst_case_max_dz: wr.dz_max_steady[0],
+        analysis: vis,
     })
 }
 
@@ -457,8 +486,7 @@ fn detection_study(
     design: &Design,
     opts: &SimOptions,
     base: &RunConfig,
-    replay_window: Option<(usize, usize)>,
-    fdi_window: Option<(usize, usize)>,
+    (replay_window, fdi_window): (Option<Window>, Option<Window>),
     progress: &mut dyn Progress,
 ) -> Result<DetectionStudy, SimError> {
     let s = &design.simulation;

@@ -5,7 +5,7 @@
 use crate::design::Design;
 use crate::poly::{CompiledPolyMap, PolyMap};
 use crate::system::{ExtendedSystem, MaskModel};
-use faer::Mat;
+use faer::{Mat, c64};
 
 /// A small dense matrix, column-major, with products written as column updates
 /// (`out += a_j x_j`), which the compiler vectorises without reassociating sums.
@@ -181,6 +181,23 @@ pub struct SimModel {
     pub x0: Vec<f64>,
     /// The same matrices as faer matrices, for the linear analyses of the simulated loop.
     pub mats: ModelMats,
+    /// Eigenvalues of `Abar - Lbar Cbar` (the observer poles, as the synthesis computed them).
+    pub observer_poles: Vec<c64>,
+    /// Whether the unprotected gain was designed by the toolkit (the design gave none).
+    pub plain_gain_designed: bool,
+}
+
+/// The gains the simulated loops run with.
+#[derive(Clone, Copy, Debug)]
+pub struct LoopGains<'a> {
+    /// The extended observer's gain `Lbar` (n x ny).
+    pub observer: &'a Mat<f64>,
+    /// Its poles, eigenvalues of `Abar - Lbar Cbar`.
+    pub observer_poles: &'a [c64],
+    /// The unprotected estimator's (and the eavesdropper's) gain `L` (nx x ny).
+    pub plain: &'a Mat<f64>,
+    /// Whether `plain` was designed by the toolkit (the design gave none).
+    pub plain_designed: bool,
 }
 
 /// The model's matrices in faer form.
@@ -208,15 +225,9 @@ pub struct ModelMats {
 
 impl SimModel {
     /// Builds the model from the design, the mask and system in the observer's coordinates,
-    /// the box there, the extended gain and the unprotected gain.
-    pub fn new(
-        design: &Design,
-        mask: &MaskModel,
-        sys: &ExtendedSystem,
-        sigma: &[f64],
-        l_bar: &Mat<f64>,
-        l_plain: &Mat<f64>,
-    ) -> Self {
+    /// the box there, and the gains.
+    pub fn new(design: &Design, mask: &MaskModel, sys: &ExtendedSystem, sigma: &[f64], gains: LoopGains<'_>) -> Self {
+        let (l_bar, l_plain) = (gains.observer, gains.plain);
         let p = &design.plant;
         let a_cl_bar = &sys.a_bar - l_bar * &sys.c_bar;
         let a_cl = &p.a - l_plain * &p.c;
@@ -249,6 +260,8 @@ impl SimModel {
                 l_bar: l_bar.clone(),
                 l_plain: l_plain.clone(),
             },
+            observer_poles: gains.observer_poles.to_vec(),
+            plain_gain_designed: gains.plain_designed,
         }
     }
 

@@ -1,0 +1,43 @@
+//! The synthesis record: what the drivers produce and the presentation renders (analysis, beta
+//! search, synthesis, the given gain in the other scaling mode, and for the report the
+//! simulation and the decay-rate trade-off). It holds stage results and calls no stage.
+
+use crate::analysis::Analysis;
+use crate::beta_search::BetaSearch;
+use crate::design::ScalingMode;
+use crate::lmi::Synthesis;
+use crate::lmi::tradeoff::TradeoffRow;
+use crate::sim::{SimError, Simulation};
+use serde::Serialize;
+
+/// What `synth` produces.
+#[derive(Clone, Debug, Serialize)]
+pub struct SynthReport {
+    /// Stages 1-4.
+    pub analysis: Analysis,
+    /// The beta search, when the design asked for one.
+    pub beta_search: Option<BetaSearch>,
+    /// The synthesis (or given-gain check) in the design's coordinates.
+    pub synthesis: Synthesis,
+    /// A given gain checked with the same S in the other scaling mode (docs/method.md §4).
+    pub other_mode: Option<OtherMode>,
+}
+
+/// A given gain checked in the scaling mode the design does not use.
+#[derive(Clone, Debug, Serialize)]
+pub struct OtherMode {
+    /// That mode.
+    pub mode: ScalingMode,
+    /// The check.
+    pub synthesis: Synthesis,
+}
+
+/// Everything the report shows: synthesis, simulation (or why there is none), trade-off.
+pub struct FullRun {
+    /// Analysis and synthesis.
+    pub synth: SynthReport,
+    /// The simulation, or the reason it could not run.
+    pub sim: Result<Simulation, SimError>,
+    /// The decay-rate trade-off (empty for a given gain).
+    pub tradeoff: Vec<TradeoffRow>,
+}
