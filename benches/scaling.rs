@@ -5,7 +5,9 @@
 use chaosmask::Quiet;
 use chaosmask::analysis::{AnalysisSettings, analyze_with_box, measure_box};
 use chaosmask::design::{Design, LmiForm, parse_design};
-use chaosmask::lmi::{ObserverLmi, RICCATI_ABOVE_DIM, lipschitz_margin, riccati_certificate, solve_lmi};
+use chaosmask::lmi::feasibility::sdp;
+use chaosmask::lmi::riccati::riccati_certificate;
+use chaosmask::lmi::{LmiSettings, ObserverLmi, lipschitz_margin};
 use chaosmask::pipeline::synth;
 use chaosmask::scaling::Scaling;
 use chaosmask::sim::run::{Plan, RunConfig, run};
@@ -75,6 +77,7 @@ fn scaling(c: &mut Criterion) {
         let a = analyze_with_box(&d, bx.clone(), Some(&sc), &settings).unwrap();
         let co = a.design_coordinates();
         let ell = co.lipschitz.upper;
+        let ls = LmiSettings::default();
         g.bench_with_input(BenchmarkId::new("delta_jw 1e-8 hamiltonian", nx), &nx, |b, _| {
             b.iter(|| delta_jw(co.system.a_bar.as_ref(), co.system.c_bar.as_ref(), 1e-8, Method::Hamiltonian).unwrap())
         });
@@ -83,16 +86,16 @@ fn scaling(c: &mut Criterion) {
         });
         let st = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Structured, 0.0, 1e-6);
         g.bench_with_input(BenchmarkId::new("riccati feasibility", nx), &nx, |b, _| {
-            b.iter(|| riccati_certificate(&st, ell.powi(-2)).expect("the route certifies these designs"))
+            b.iter(|| riccati_certificate(&st, ell.powi(-2), &ls.riccati).expect("the route certifies these designs"))
         });
-        if st.dim() <= RICCATI_ABOVE_DIM {
+        if st.dim() <= ls.plan.riccati_above_dim {
             // The SDP path; above this size synth takes the Riccati route, and one SDP solve
             // takes 10 to 17 s (see BENCHMARKS.md).
             g.bench_with_input(BenchmarkId::new("structured feasibility", nx), &nx, |b, _| {
-                b.iter(|| solve_lmi(&st, ell.powi(-2), |_, _| {}).unwrap())
+                b.iter(|| sdp(&st, ell.powi(-2), &ls).unwrap())
             });
             g.bench_with_input(BenchmarkId::new("structured margin", nx), &nx, |b, _| {
-                b.iter(|| lipschitz_margin(&st, ell).unwrap())
+                b.iter(|| lipschitz_margin(&st, ell, &ls).unwrap())
             });
         }
         if nx <= 16 {
@@ -100,11 +103,11 @@ fn scaling(c: &mut Criterion) {
             // seconds (see BENCHMARKS.md), and synth skips its side-by-side margin there.
             let pa = ObserverLmi::new(&co.system, &co.mask.phi, LmiForm::Paper, 0.0, 1e-6);
             g.bench_with_input(BenchmarkId::new("paper feasibility", nx), &nx, |b, _| {
-                b.iter(|| solve_lmi(&pa, ell.powi(-2), |_, _| {}).unwrap())
+                b.iter(|| sdp(&pa, ell.powi(-2), &ls).unwrap())
             });
         }
         let r = synth(&d, &settings, &mut Quiet).unwrap();
-        if r.synthesis.outcome.gain.is_some() {
+        if r.synthesis.gain().is_some() {
             let m = chaosmask::pipeline::simulation_model(&d, &r).unwrap();
             let cfg = RunConfig {
                 steps: 60_000,

@@ -6,7 +6,9 @@ use chaosmask::analysis::{AnalysisSettings, measure_box};
 use chaosmask::beta_search::beta_search;
 use chaosmask::design::{Design, LmiForm, ScalingMode, load};
 use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound};
-use chaosmask::lmi::{ObserverLmi, lipschitz_margin, min_gain, solve_lmi};
+use chaosmask::lmi::feasibility::sdp;
+use chaosmask::lmi::min_gain::min_gain;
+use chaosmask::lmi::{LmiSettings, ObserverLmi, lipschitz_margin};
 use chaosmask::pipeline::synth;
 use chaosmask::pipeline::{simulate, simulation_model};
 use chaosmask::sim::SimOptions;
@@ -53,17 +55,20 @@ fn lmi_stages(c: &mut Criterion) {
     let co = r.analysis.design_coordinates();
     let ell = co.lipschitz.upper;
     let mut g = c.benchmark_group("lmi");
+    let ls = LmiSettings::default();
     for form in [LmiForm::Paper, LmiForm::Structured] {
         let lmi = ObserverLmi::new(&co.system, &co.mask.phi, form, 0.0, 1e-6);
         g.bench_function(format!("{} feasibility", form.as_str()), |b| {
-            b.iter(|| solve_lmi(&lmi, ell.powi(-2), |_, _| {}).unwrap())
+            b.iter(|| sdp(&lmi, ell.powi(-2), &ls).unwrap())
         });
-        g.bench_function(format!("{} margin", form.as_str()), |b| b.iter(|| lipschitz_margin(&lmi, ell).unwrap()));
+        g.bench_function(format!("{} margin", form.as_str()), |b| b.iter(|| lipschitz_margin(&lmi, ell, &ls).unwrap()));
     }
     g.sample_size(10);
     for form in [LmiForm::Paper, LmiForm::Structured] {
         let lmi = ObserverLmi::new(&co.system, &co.mask.phi, form, 0.0, 1e-6);
-        g.bench_function(format!("{} min-gain", form.as_str()), |b| b.iter(|| min_gain(&lmi, ell.powi(-2)).unwrap()));
+        g.bench_function(format!("{} min-gain", form.as_str()), |b| {
+            b.iter(|| min_gain(&lmi, ell.powi(-2), &ls).unwrap())
+        });
     }
     let bx = measure_box(&d).unwrap();
     g.bench_function("beta search 9 points", |b| {

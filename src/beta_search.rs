@@ -70,7 +70,7 @@ pub fn beta_point(
     if ell == 0.0 {
         obs.e_out.clear();
     }
-    let m = lipschitz_margin(&obs, ell)?;
+    let m = lipschitz_margin(&obs, ell, lmi)?;
     let d = delta_jw(sys.a_bar.as_ref(), sys.c_bar.as_ref(), 1e-6, Method::Hamiltonian)?;
     Ok(BetaPoint {
         beta,

@@ -81,26 +81,26 @@ pub fn check_design(design: &Design) -> CheckResult {
     let spec = &design.check;
     let out = &report.synthesis.outcome;
     let margin = report.synthesis.margin().margin;
-    let gain_norm = out.gain.as_ref().map(|g| g.norm);
+    let gain_norm = report.synthesis.gain().map(|g| g.norm);
     let mut details = vec![format!(
         "LMI ({} form, {}): {}",
         report.synthesis.form.as_str(),
         report.synthesis.objective.as_str(),
-        out.message
+        out
     )];
     let mut failures = Vec::new();
     match spec.expect {
         Expectation::Infeasible => {
             details.push("expect = \"infeasible\": no verified gain may be found".into());
-            if out.status == LmiStatus::Feasible {
+            if out.status() == LmiStatus::Feasible {
                 failures.push(format!("expected infeasible, but a verified gain was found (margin {margin:.4})"));
             }
         }
         Expectation::Feasible => {
             if spec.require_verified {
                 details.push("require_verified: the independent eigenvalue check must pass".into());
-                if out.status != LmiStatus::Feasible {
-                    failures.push(format!("not verified: {}", out.message));
+                if out.status() != LmiStatus::Feasible {
+                    failures.push(format!("not verified: {out}"));
                 }
             }
             if let Some(min) = spec.min_margin {
@@ -144,7 +144,7 @@ pub fn check_design(design: &Design) -> CheckResult {
         path: path.clone(),
         design: design.name.clone(),
         verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
-        lmi_status: Some(out.status),
+        lmi_status: Some(out.status()),
         margin: Some(margin),
         gain_norm,
         expect: Some(spec.expect),

@@ -126,8 +126,8 @@ pub struct NotFeasible {
 pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotFeasible> {
     let syn = &report.synthesis;
     let out = &syn.outcome;
-    let (Some(cert), Some(gain), LmiStatus::Feasible) = (&out.certificate, &out.gain, out.status) else {
-        return Err(NotFeasible { status: out.status.as_str() });
+    let Some((cert, gain)) = out.feasible() else {
+        return Err(NotFeasible { status: out.status().as_str() });
     };
     let coords = report.analysis.design_coordinates();
     let sys = &coords.system;
@@ -136,7 +136,7 @@ pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotF
         chaosmask_version: env!("CARGO_PKG_VERSION").to_string(),
         design: design.name.clone(),
         design_sha256: design.source.sha256.clone(),
-        status: out.status,
+        status: out.status(),
         form: syn.form,
         objective: syn.objective,
         decay_rate: syn.decay_rate,

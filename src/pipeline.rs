@@ -5,7 +5,7 @@
 use crate::analysis::{Analysis, AnalysisError, AnalysisSettings, analyze_coordinates, analyze_with_box, measure_box};
 use crate::beta_search::{BetaSearch, beta_search};
 use crate::design::{Design, ScalingMode, ScalingSpec};
-use crate::lmi::{synthesize, unprotected_gain};
+use crate::lmi::{hints, synthesize, unprotected_gain};
 use crate::progress::{Progress, Quiet};
 use crate::record::{FullRun, OtherMode, SynthReport};
 use crate::scaling::{Scaling, scale_mask};
@@ -53,6 +53,7 @@ pub fn synth(
     progress.begin("LMI synthesis and verification", 0);
     let coords = analysis.design_coordinates();
     let synthesis = synthesize(coords, &design.lmi, design.observer_gain.as_ref())?;
+    let hints = hints(&synthesis, analysis.scaled.is_some(), &design.mask.phi.active_rows(), &design.mask.states);
     let other_mode = match (&design.observer_gain, &analysis.scaled) {
         (Some(l), Some(scaled)) => {
             let mode = match scaled.scaling.mode {
@@ -67,7 +68,7 @@ pub fn synth(
         }
         _ => None,
     };
-    Ok(SynthReport { analysis, beta_search, synthesis, other_mode })
+    Ok(SynthReport { analysis, beta_search, synthesis, other_mode, hints })
 }
 
 /// The unprotected estimator's gain: the design's, or one the LMI stage designs; and whether it
@@ -75,21 +76,18 @@ pub fn synth(
 pub fn plain_gain(design: &Design) -> Result<(Mat<f64>, bool), SimError> {
     match &design.eavesdropper_gain {
         Some(l) => Ok((l.clone(), false)),
-        None => {
-            let out = unprotected_gain(&design.plant)?;
-            match out.gain {
-                Some(g) => Ok((g.l, true)),
-                None => Err(SimError::NoPlainGain(out.message)),
-            }
-        }
+        None => match unprotected_gain(&design.plant, &design.lmi)? {
+            Ok(l) => Ok((l, true)),
+            Err(solved) => Err(SimError::NoPlainGain(solved.to_string())),
+        },
     }
 }
 
 /// The simulated loops of a synthesis: its gain, the unprotected gain and the mask in the
 /// observer's coordinates.
 pub fn simulation_model(design: &Design, report: &SynthReport) -> Result<SimModel, SimError> {
-    let out = &report.synthesis.outcome;
-    let gain = out.gain.as_ref().ok_or(SimError::NoGain(out.status.as_str()))?;
+    let s = &report.synthesis;
+    let gain = s.gain().ok_or(SimError::NoGain(s.outcome.status().as_str()))?;
     let coords = report.analysis.design_coordinates();
     let (plain, plain_designed) = plain_gain(design)?;
     let gains = LoopGains { observer: &gain.l, observer_poles: &gain.poles, plain: &plain, plain_designed };

@@ -5,8 +5,8 @@
 use crate::analysis::Analysis;
 use crate::beta_search::BetaSearch;
 use crate::design::ScalingMode;
-use crate::lmi::Synthesis;
 use crate::lmi::tradeoff::TradeoffRow;
+use crate::lmi::{Hint, Synthesis};
 use crate::sim::{SimError, Simulation};
 use serde::Serialize;
 
@@ -21,6 +21,8 @@ pub struct SynthReport {
     pub synthesis: Synthesis,
     /// A given gain checked with the same S in the other scaling mode (docs/method.md §4).
     pub other_mode: Option<OtherMode>,
+    /// What to change when the design is not feasible.
+    pub hints: Vec<Hint>,
 }
 
 /// A given gain checked in the scaling mode the design does not use.

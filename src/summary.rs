@@ -3,9 +3,8 @@
 
 use crate::beta_search::BetaSearch;
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
-use crate::lmi::margin::CertificateOrigin;
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
-use crate::lmi::{LmiStatus, MuSearch, RiccatiEvidence, Synthesis};
+use crate::lmi::{CertificateOrigin, LmiStatus, MuSearch, RiccatiEvidence, Synthesis};
 use crate::numerics::linalg::mat_to_rows;
 use crate::record::SynthReport;
 use serde::Serialize;
@@ -71,8 +70,8 @@ pub struct LmiSummary {
     pub margins: Vec<MarginSummary>,
     /// Why the other form's margin was not computed, when it was not.
     pub other_form_skipped: Option<String>,
-    /// Clarabel's report of the design's solve.
-    pub solver: SolverReport,
+    /// Clarabel's report of the design's solve (null when the Riccati route settled it).
+    pub solver: Option<SolverReport>,
     /// The Riccati route's evidence when it found the certificate (then no SDP was solved).
     pub riccati: Option<RiccatiEvidence>,
     /// The checked infeasibility certificate, when there is one.
@@ -168,15 +167,7 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
             margin_estimate: m.margin_estimate,
             limited_by_eps: m.limited_by_eps,
             certificate: m.certificate_origin,
-            method: if m.riccati.is_some() {
-                "riccati"
-            } else if m.reduced() {
-                "reduced-sdp"
-            } else if m.n_eliminated {
-                "projected-sdp"
-            } else {
-                "sdp"
-            },
+            method: m.route.as_str(),
         })
         .collect()
 }
@@ -185,15 +176,15 @@ fn margins(s: &Synthesis) -> Vec<MarginSummary> {
 pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
     let s = &r.synthesis;
     let out = &s.outcome;
-    let cert = out.certificate.as_ref();
+    let cert = out.checked_point();
     let m = s.margin();
     let coords = r.analysis.design_coordinates();
     SynthSummary {
         design: design.name.clone(),
         design_sha256: design.source.sha256.clone(),
         lmi: LmiSummary {
-            status: out.status,
-            message: out.message.clone(),
+            status: out.status(),
+            message: out.to_string(),
             form: s.form,
             objective: s.objective,
             given_gain: s.given_gain,
@@ -207,72 +198,30 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             ell_max_estimate: m.ell_max_estimate,
             margin: m.margin,
             margins: margins(s),
-            other_form_skipped: s.skipped.clone(),
-            solver: out.solver.clone(),
-            riccati: out.riccati.clone(),
-            infeasibility: out.infeasibility.clone(),
+            other_form_skipped: s.skipped.map(|k| k.to_string()),
+            solver: out.solver().cloned(),
+            riccati: out.route.riccati().cloned(),
+            infeasibility: out.dual().cloned(),
             mu_search: s.mu_search.clone(),
         },
-        gain: out.gain.as_ref().map(|g| GainSummary {
+        gain: s.gain().map(|g| GainSummary {
             l: mat_to_rows(g.l.as_ref()),
             norm: g.norm,
             slowest_pole: g.slowest_pole,
             hurwitz: g.hurwitz,
             ell_tolerated: g.ell_tolerated,
         }),
-        observer_poles: out.gain.as_ref().map_or(Vec::new(), |g| g.poles.iter().map(|z| [z.re, z.im]).collect()),
+        observer_poles: s.gain().map_or(Vec::new(), |g| g.poles.iter().map(|z| [z.re, z.im]).collect()),
         scaling: ScalingSummary::from(&coords.scaling),
         beta_search: r.beta_search.clone(),
         other_mode: r.other_mode.as_ref().map(|o| OtherModeSummary {
             mode: o.mode,
-            status: o.synthesis.outcome.status,
-            message: o.synthesis.outcome.message.clone(),
-            hurwitz: o.synthesis.outcome.gain.as_ref().map(|g| g.hurwitz),
-            slowest_pole: o.synthesis.outcome.gain.as_ref().map(|g| g.slowest_pole),
+            status: o.synthesis.outcome.status(),
+            message: o.synthesis.outcome.to_string(),
+            hurwitz: o.synthesis.gain().map(|g| g.hurwitz),
+            slowest_pole: o.synthesis.gain().map(|g| g.slowest_pole),
             margin: o.synthesis.margin().margin,
         }),
         seconds: s.seconds,
     }
-}
-
-/// What to change when a design is not feasible: concrete suggestions drawn from the results
-/// (the other form's margin, the scaling, the decay rate).
-pub fn advice(design: &Design, r: &SynthReport) -> Vec<String> {
-    let s = &r.synthesis;
-    let mut out = Vec::new();
-    if s.outcome.status == LmiStatus::Feasible {
-        return out;
-    }
-    let m = s.margin();
-    out.push(format!(
-        "the {} form tolerates ell up to {:.4} (verified) but the mask needs ell = {:.4}: margin {:.3} < 1",
-        m.form.as_str(),
-        m.ell_max_verified,
-        s.ell,
-        m.margin
-    ));
-    if let Some(other) = s.margins.get(1).filter(|o| o.margin > 1.0) {
-        out.push(format!(
-            "the {} form has margin {:.3}{}: set [lmi] form = \"{}\"",
-            other.form.as_str(),
-            other.margin,
-            if other.limited_by_eps { " (a lower bound)" } else { "" },
-            other.form.as_str()
-        ));
-    }
-    if r.analysis.scaled.is_none() {
-        let rows = design.mask.phi.active_rows();
-        let names: Vec<&str> = rows.iter().map(|&i| design.mask.states[i].as_str()).collect();
-        if let Some(&k) = rows.first() {
-            out.push(format!(
-                "try a coordinate scaling of the state(s) whose equations carry phi ({}): [scaling] search = {{ coordinate = {}, beta_min = 1.0, beta_max = 1000.0 }} with mode = \"mask\" or \"coordinates\"",
-                names.join(", "),
-                k + 1
-            ));
-        }
-    }
-    if s.decay_rate > 0.0 {
-        out.push(format!("lower [lmi] decay_rate (now {}): a smaller certified decay leaves more room", s.decay_rate));
-    }
-    out
 }

@@ -23,7 +23,7 @@ fn run(name: &str) -> (Design, SynthReport) {
 #[test]
 fn reference_design_is_feasible_with_beta_100() {
     let (_, r) = run("b747-rossler.toml");
-    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible);
+    assert_eq!(r.synthesis.outcome.status(), LmiStatus::Feasible);
     assert_eq!(r.analysis.design_coordinates().scaling.beta, Some(100.0));
     assert!(r.synthesis.margin().margin > 1.0);
 }
@@ -32,8 +32,8 @@ fn reference_design_is_feasible_with_beta_100() {
 fn unscaled_design_is_infeasible_on_purpose() {
     let (_, r) = run("b747-rossler-unscaled.toml");
     let s = &r.synthesis;
-    assert_eq!(s.outcome.status, LmiStatus::Infeasible, "{}", s.outcome.message);
-    assert!(s.outcome.infeasibility.as_ref().unwrap().valid);
+    assert_eq!(s.outcome.status(), LmiStatus::Infeasible, "{}", s.outcome);
+    assert!(s.outcome.dual().unwrap().valid);
     assert!((0.30..0.32).contains(&s.margin().margin), "{}", s.margin().margin);
 }
 
@@ -44,7 +44,7 @@ fn beta_search_turns_an_infeasible_design_feasible() {
     let first = &b.points[0];
     assert_eq!(first.beta, 1.0);
     assert!(first.margin < 1.0, "unscaled margin {}", first.margin);
-    assert!(b.margin > 1.0 && r.synthesis.outcome.status == LmiStatus::Feasible);
+    assert!(b.margin > 1.0 && r.synthesis.outcome.status() == LmiStatus::Feasible);
     // The margin grows with beta: the search ends at its upper bound.
     assert!((b.beta / 1000.0 - 1.0).abs() < 0.05, "chosen beta {}", b.beta);
     let ms: Vec<f64> = b.points.iter().filter(|p| p.beta <= 500.0).map(|p| p.margin).collect();
@@ -54,7 +54,7 @@ fn beta_search_turns_an_infeasible_design_feasible() {
 #[test]
 fn lorenz_is_infeasible_and_no_diagonal_scaling_helps() {
     let (d, r) = run("lorenz-b747.toml");
-    assert_ne!(r.synthesis.outcome.status, LmiStatus::Feasible);
+    assert_ne!(r.synthesis.outcome.status(), LmiStatus::Feasible);
     for m in &r.synthesis.margins {
         assert!(m.margin < 1.0, "{:?} margin {}", m.form, m.margin);
     }
@@ -72,11 +72,11 @@ fn lorenz_is_infeasible_and_no_diagonal_scaling_helps() {
 #[test]
 fn sprott_f_needs_the_structured_form() {
     let (d, r) = run("sprott-f-dcmotor.toml");
-    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
+    assert_eq!(r.synthesis.outcome.status(), LmiStatus::Feasible, "{}", r.synthesis.outcome);
     assert!(r.synthesis.margin_of(LmiForm::Paper).unwrap().margin < 1.0);
     assert!(r.synthesis.margin_of(LmiForm::Structured).unwrap().margin > 1.0);
     assert!(r.beta_search.as_ref().unwrap().points[0].margin > 1.0, "structured is feasible unscaled");
-    assert!(r.synthesis.outcome.gain.as_ref().unwrap().norm < 50.0);
+    assert!(r.synthesis.gain().unwrap().norm < 50.0);
     let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
     assert!(s.no_attack.final_error < 1e-2 * s.no_attack.initial_error, "{:?}", s.no_attack);
 }
@@ -84,7 +84,7 @@ fn sprott_f_needs_the_structured_form() {
 #[test]
 fn noisy_design_detects_the_replay_only_with_the_mask() {
     let (d, r) = run("b747-rossler-noisy.toml");
-    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible);
+    assert_eq!(r.synthesis.outcome.status(), LmiStatus::Feasible);
     let s = simulate(&d, &r, &SimOptions { runs: Some(30), ..SimOptions::default() }, &mut Quiet).unwrap();
     let replay = s.detection.unwrap().replay.unwrap();
     assert!(

@@ -3,9 +3,12 @@
 
 use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
 use chaosmask::design::{LmiForm, LmiSettings, Objective, ScalingMode, load};
+use chaosmask::lmi::feasibility::sdp;
 use chaosmask::lmi::sdp::{AffineSym, SdpProblem, smat, svec};
+use chaosmask::lmi::settings::{Profile, SolverSettings};
 use chaosmask::lmi::solve::classify;
-use chaosmask::lmi::{Gamma, LmiStatus, ObserverLmi, lipschitz_margin, solve_lmi, synthesize, verify};
+use chaosmask::lmi::solve::solve_lmi;
+use chaosmask::lmi::{Found, Gamma, LmiStatus, ObserverLmi, Route, lipschitz_margin, synthesize, verify};
 use chaosmask::numerics::hinf::hinf_norm;
 use chaosmask::numerics::linalg::sym_eigenvalues;
 use chaosmask::scaling::Scaling;
@@ -71,7 +74,7 @@ fn closed_form_sdp_sum_of_negative_eigenvalues() {
     }
     prob.psd(&lower);
     prob.psd(&upper);
-    let sol = prob.solve(SdpProblem::default_settings());
+    let sol = prob.solve(&SolverSettings::default(), Profile::Accurate);
     let exact: f64 = sym_eigenvalues(c.as_ref()).unwrap().into_iter().filter(|&v| v < 0.0).sum();
     assert_eq!(sol.report.status, "Solved");
     assert!((sol.report.objective - exact).abs() < 1e-6, "{} vs {exact}", sol.report.objective);
@@ -94,7 +97,7 @@ fn closed_form_sdp_largest_eigenvalue() {
     }
     prob.psd(&f);
     prob.minimize_var(t, 1.0);
-    let sol = prob.solve(SdpProblem::default_settings());
+    let sol = prob.solve(&SolverSettings::default(), Profile::Accurate);
     let exact = *sym_eigenvalues(c.as_ref()).unwrap().last().unwrap();
     assert!((sol.x[t] - exact).abs() < 1e-7, "{} vs {exact}", sol.x[t]);
 }
@@ -130,8 +133,8 @@ fn clarabel_data_of_the_observer_lmi_matches_the_independent_assembly() {
 fn unscaled_paper_form_is_infeasible_with_a_checked_certificate() {
     let (unscaled, _) = reference();
     let s = synthesize(unscaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();
-    assert_eq!(s.outcome.status, LmiStatus::Infeasible, "{}", s.outcome.message);
-    let cert = s.outcome.infeasibility.as_ref().unwrap();
+    assert_eq!(s.outcome.status(), LmiStatus::Infeasible, "{}", s.outcome);
+    let cert = s.outcome.dual().unwrap();
     assert!(cert.valid && cert.b_dot_z < 0.0 && cert.excluded_radius >= 1e4, "{cert:?}");
     // design-notes.md erratum 6: the unscaled pair tolerates a Lipschitz constant of about 0.75.
     let m = s.margin_of(LmiForm::Paper).unwrap();
@@ -143,10 +146,10 @@ fn unscaled_paper_form_is_infeasible_with_a_checked_certificate() {
 fn scaled_reference_design_is_feasible_and_verified() {
     let (_, scaled) = reference();
     let s = synthesize(scaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();
-    assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
-    let c = s.outcome.certificate.as_ref().unwrap();
+    assert_eq!(s.outcome.status(), LmiStatus::Feasible, "{}", s.outcome);
+    let c = s.outcome.checked_point().unwrap();
     assert!(c.passed && c.max_eig_lmi < 0.0 && c.min_eig_p > 0.0);
-    let g = s.outcome.gain.as_ref().unwrap();
+    let g = s.gain().unwrap();
     assert!(g.hurwitz && g.ell_tolerated > s.ell, "bounded-real test must agree: {} vs {}", g.ell_tolerated, s.ell);
     assert!(s.margin().margin > 1.0);
 }
@@ -159,7 +162,7 @@ fn structured_form_is_never_more_conservative() {
         let (st, pa) = (s.margin_of(LmiForm::Structured).unwrap(), s.margin_of(LmiForm::Paper).unwrap());
         assert!(st.ell_max_verified >= pa.ell_max_verified, "{} < {}", st.ell_max_verified, pa.ell_max_verified);
         // design-notes.md §2: structured is feasible on this design even unscaled.
-        assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
+        assert_eq!(s.outcome.status(), LmiStatus::Feasible, "{}", s.outcome);
     }
 }
 
@@ -172,9 +175,9 @@ fn a_small_gamma_is_resolved_to_the_eps_floor() {
     let (unscaled, scaled) = reference();
     for c in [unscaled, scaled] {
         let lmi = ObserverLmi::new(&c.system, &c.mask.phi, LmiForm::Structured, 0.0, 1e-6);
-        let (at_990, _, _) = solve_lmi(&lmi, 990.0_f64.powi(-2), |_, _| {}).unwrap();
-        assert_eq!(at_990.status, LmiStatus::Feasible, "{}", at_990.message);
-        let m = lipschitz_margin(&lmi, c.lipschitz.upper).unwrap();
+        let at_990 = sdp(&lmi, 990.0_f64.powi(-2), &LmiSettings::default()).unwrap();
+        assert_eq!(at_990.found.status(), LmiStatus::Feasible, "{at_990}");
+        let m = lipschitz_margin(&lmi, c.lipschitz.upper, &LmiSettings::default()).unwrap();
         assert!(m.limited_by_eps, "gamma_min = {:e} is not flagged", m.gamma_min);
         // (The floor binds the SDP, not the check: the solver's point may verify slightly
         // beyond 1000, so only the lower side is asserted.)
@@ -183,7 +186,12 @@ fn a_small_gamma_is_resolved_to_the_eps_floor() {
         assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
         assert!(sym_eigenvalues(c.p.as_ref()).unwrap()[0] > 0.0);
         // Settled by the N-eliminated SDP, with its certificate at the floor itself.
-        assert!(m.n_eliminated && c.gamma <= 1e-6 * (1.0 + 1e-3), "{:?} at gamma {:e}", m.certificate_origin, c.gamma);
+        assert!(
+            m.route == Route::ProjectedSdp && c.gamma <= 1e-6 * (1.0 + 1e-3),
+            "{:?} at gamma {:e}",
+            m.certificate_origin,
+            c.gamma
+        );
     }
 }
 
@@ -192,8 +200,8 @@ fn min_gain_beats_feasibility() {
     let (_, scaled) = reference();
     let f = synthesize(scaled, &settings(LmiForm::Paper, Objective::Feasibility), None).unwrap();
     let m = synthesize(scaled, &settings(LmiForm::Paper, Objective::MinGain), None).unwrap();
-    let (nf, nm) = (f.outcome.gain.unwrap().norm, m.outcome.gain.unwrap().norm);
-    assert_eq!(m.outcome.status, LmiStatus::Feasible);
+    let (nf, nm) = (f.gain().unwrap().norm, m.gain().unwrap().norm);
+    assert_eq!(m.outcome.status(), LmiStatus::Feasible);
     assert!(nm < nf, "min-gain ||L|| = {nm} must be below feasibility's {nf}");
     let search = m.mu_search.unwrap();
     assert!(search.mu > 0.0 && search.mu < search.mu_max && nm <= search.bound * (1.0 + 1e-6));
@@ -209,8 +217,8 @@ fn decay_rate_is_certified() {
         None,
     )
     .unwrap();
-    assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
-    let g = s.outcome.gain.unwrap();
+    assert_eq!(s.outcome.status(), LmiStatus::Feasible, "{}", s.outcome);
+    let g = s.gain().unwrap();
     // V' <= -2 alpha V implies every pole has real part <= -alpha.
     assert!(g.slowest_pole <= -alpha + 1e-9, "slowest pole {}", g.slowest_pole);
 }
@@ -225,7 +233,7 @@ fn given_gain_margin_matches_the_bounded_real_lemma() {
     for form in [LmiForm::Paper, LmiForm::Structured] {
         let base = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-9);
         let lmi = base.for_gain(&l);
-        let m = lipschitz_margin(&lmi, scaled.lipschitz.upper).unwrap();
+        let m = lipschitz_margin(&lmi, scaled.lipschitz.upper, &LmiSettings::default()).unwrap();
         let n = lmi.n();
         let e_out = Mat::from_fn(n, lmi.r(), |i, q| f64::from(u8::from(lmi.e_out[q] == i)));
         let e_in = Mat::from_fn(lmi.e_in.len(), n, |q, i| f64::from(u8::from(lmi.e_in[q] == i)));
@@ -245,8 +253,8 @@ fn feasible_is_never_reported_without_the_check() {
     let (_, scaled) = reference();
     let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, LmiForm::Paper, 0.0, 1e-6);
     let gamma = scaled.lipschitz.upper.powi(-2);
-    let (good, mut sol, vars) = solve_lmi(&lmi, gamma, |_, _| {}).unwrap();
-    assert_eq!(good.status, LmiStatus::Feasible);
+    let (good, mut sol, vars) = solve_lmi(&lmi, gamma, &SolverSettings::default(), |_, _| {}).unwrap();
+    assert_eq!(good.status(), LmiStatus::Feasible);
     // Doctor the solver's answer: negate P. The solver status still says "Solved".
     let mut prob = SdpProblem::new();
     let _ = lmi.add_to(&mut prob, Gamma::Fixed(gamma));
@@ -257,12 +265,11 @@ fn feasible_is_never_reported_without_the_check() {
         }
     }
     let bad = classify(&lmi, &prob, &sol, &vars, gamma).unwrap();
-    assert_eq!(bad.status, LmiStatus::Unverified, "{}", bad.message);
-    assert!(bad.gain.is_none());
+    assert!(matches!(bad, Found::Unverified(_)), "{bad:?}");
     // And the check itself rejects P = -I outright.
     let n = lmi.n();
     let neg = Mat::from_fn(n, n, |i, j| if i == j { -1.0 } else { 0.0 });
-    assert!(!verify(&lmi, &neg, None, gamma).unwrap().passed);
+    assert!(!verify(&lmi, &neg, None, gamma).unwrap().is_passed());
 }
 
 #[test]
@@ -271,11 +278,11 @@ fn paper_gain_verdict_in_both_scaling_modes() {
     // make Abar - L Cbar Hurwitz.
     let d = load(Path::new("designs/b747-rossler-paper-gain.toml")).unwrap();
     let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::default(), &mut chaosmask::Quiet).unwrap();
-    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
+    assert_eq!(r.synthesis.outcome.status(), LmiStatus::Feasible, "{}", r.synthesis.outcome);
     let other = r.other_mode.unwrap();
     assert_eq!(other.mode, ScalingMode::Coordinates);
-    assert_eq!(other.synthesis.outcome.status, LmiStatus::Infeasible);
-    assert!(!other.synthesis.outcome.gain.unwrap().hurwitz);
+    assert_eq!(other.synthesis.outcome.status(), LmiStatus::Infeasible);
+    assert!(!other.synthesis.gain().unwrap().hurwitz);
 }
 
 /// The largest eigenvalue of `M(P, N, gamma)` (paper's block layout), assembled here.
@@ -314,8 +321,8 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
         eps: 1e-9,
     };
     let exact = 5.0_f64.sqrt();
-    let m = lipschitz_margin(&lmi, 1.0).unwrap();
-    assert!(m.n_eliminated && m.reduced(), "the reduced SDP settles it: {:?}", m.certificate_origin);
+    let m = lipschitz_margin(&lmi, 1.0, &LmiSettings::default()).unwrap();
+    assert!(m.route == Route::ReducedSdp, "the reduced SDP settles it: {:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
     // The SDP's gap tolerance is absolute below an objective of 1: 1e-6 on gamma = 0.2 is
     // 5e-6 relative, 2.5e-6 on ell (eps = 1e-9 adds far less); 1e-5 leaves a factor 4.
@@ -345,8 +352,8 @@ fn margin_at_a_singular_supremum_matches_a_closed_form() {
         eps: 1e-9,
     };
     let exact = 2.0;
-    let m = lipschitz_margin(&lmi, 1.0).unwrap();
-    assert!(m.reduced(), "{:?}", m.certificate_origin);
+    let m = lipschitz_margin(&lmi, 1.0, &LmiSettings::default()).unwrap();
+    assert!(m.route == Route::ReducedSdp, "{:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
     // The estimate: a gap of 1e-6 absolute on gamma = 1/4 is 4e-6 relative, 2e-6 on ell.
     assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
@@ -367,7 +374,7 @@ fn margin_certificates_pass_the_bounded_real_test() {
     let (unscaled, scaled) = reference();
     for (c, form) in [(scaled, LmiForm::Paper), (scaled, LmiForm::Structured), (unscaled, LmiForm::Paper)] {
         let lmi = ObserverLmi::new(&c.system, &c.mask.phi, form, 0.0, 1e-6);
-        let m = lipschitz_margin(&lmi, c.lipschitz.upper).unwrap();
+        let m = lipschitz_margin(&lmi, c.lipschitz.upper, &LmiSettings::default()).unwrap();
         let cert = m.certificate.as_ref().expect("a verified end");
         let l = chaosmask::numerics::linalg::solve(cert.p.as_ref(), cert.n.as_ref().unwrap().as_ref());
         let a_cl = &lmi.a_tilde - &l * &lmi.c_bar;

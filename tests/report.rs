@@ -94,7 +94,7 @@ fn expected_numbers() -> Vec<(String, f64, String, Match)> {
     let f = reference();
     let a = &f.synth.analysis;
     let s = &f.synth.synthesis;
-    let g = s.outcome.gain.as_ref().unwrap();
+    let g = s.gain().unwrap();
     let sim = f.sim.as_ref().unwrap();
     let fdi = sim.fdi.as_ref().unwrap();
     let num = |what: &str, v: f64| (what.to_string(), v, fmt_num(v), Match::Exact);
@@ -109,7 +109,7 @@ fn expected_numbers() -> Vec<(String, f64, String, Match)> {
         num("ell_max", s.margin().ell_max_verified),
         num("||L||", g.norm),
         num("L[0][0]", g.l[(0, 0)]),
-        num("max eig", s.outcome.certificate.as_ref().unwrap().max_eig_lmi),
+        num("max eig", s.outcome.checked_point().unwrap().max_eig_lmi),
         num("final error", sim.no_attack.final_error),
         num("eavesdrop masked", sim.eavesdrop.rms_masked),
         num("replay masked", sim.replay.as_ref().unwrap().max_innovation_masked),
@@ -164,7 +164,7 @@ fn report_regenerates_with_valid_figures_and_the_librarys_numbers() {
     // gains.json carries exactly the library's gain.
     let gains: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("gains.json")).unwrap()).unwrap();
-    let g = reference().synth.synthesis.outcome.gain.as_ref().unwrap();
+    let g = reference().synth.synthesis.gain().unwrap();
     for i in 0..g.l.nrows() {
         for j in 0..g.l.ncols() {
             assert_eq!(gains["L"][i][j].as_f64().unwrap(), g.l[(i, j)]);

@@ -5,8 +5,10 @@
 use chaosmask::Quiet;
 use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
 use chaosmask::design::{LmiForm, LmiSettings, ScalingMode, load, parse_design};
+use chaosmask::lmi::feasibility::sdp;
+use chaosmask::lmi::riccati::riccati_certificate;
 use chaosmask::lmi::tradeoff::decay_tradeoff;
-use chaosmask::lmi::{LmiStatus, ObserverLmi, RICCATI_ABOVE_DIM, riccati_certificate, solve_lmi, synthesize};
+use chaosmask::lmi::{LmiStatus, ObserverLmi, Route, synthesize};
 use chaosmask::numerics::hinf::hinf_norm;
 use chaosmask::numerics::linalg::{solve, sym_eigenvalues};
 use chaosmask::pipeline::synth;
@@ -62,9 +64,10 @@ fn riccati_gain_passes_the_bounded_real_test_where_the_sdp_is_feasible() {
     for (c, form) in [(&scaled, LmiForm::Paper), (&scaled, LmiForm::Structured), (&unscaled, LmiForm::Structured)] {
         let lmi = ObserverLmi::new(&c.system, &c.mask.phi, form, 0.0, 1e-6);
         let ell = c.lipschitz.upper;
-        let (sdp, _, _) = solve_lmi(&lmi, ell.powi(-2), |_, _| {}).unwrap();
-        assert_eq!(sdp.status, LmiStatus::Feasible, "{form:?}: {}", sdp.message);
-        let (cert, ev) = riccati_certificate(&lmi, ell.powi(-2)).expect("the Riccati route finds it too");
+        let s = LmiSettings::default();
+        let by_sdp = sdp(&lmi, ell.powi(-2), &s).unwrap();
+        assert_eq!(by_sdp.found.status(), LmiStatus::Feasible, "{form:?}: {by_sdp}");
+        let (cert, ev) = riccati_certificate(&lmi, ell.powi(-2), &s.riccati).expect("the Riccati route finds it too");
         // A backward-stable solve of this 14- or 20-dimensional Hamiltonian leaves a relative
         // residual near 1e-16 times its conditioning; 1e-10 allows a conditioning of 1e6.
         assert!(ev.relative_residual < 1e-10, "{ev:?}");
@@ -85,9 +88,10 @@ fn riccati_route_never_certifies_what_the_sdp_proves_infeasible() {
     let (unscaled, _) = reference();
     let lmi = ObserverLmi::new(&unscaled.system, &unscaled.mask.phi, LmiForm::Paper, 0.0, 1e-6);
     let gamma = unscaled.lipschitz.upper.powi(-2);
-    let (sdp, _, _) = solve_lmi(&lmi, gamma, |_, _| {}).unwrap();
-    assert_eq!(sdp.status, LmiStatus::Infeasible, "{}", sdp.message);
-    assert!(riccati_certificate(&lmi, gamma).is_none());
+    let s = LmiSettings::default();
+    let by_sdp = sdp(&lmi, gamma, &s).unwrap();
+    assert_eq!(by_sdp.found.status(), LmiStatus::Infeasible, "{by_sdp}");
+    assert!(riccati_certificate(&lmi, gamma, &s.riccati).is_none());
 }
 
 #[test]
@@ -98,14 +102,15 @@ fn given_gain_is_certified_up_to_its_hinf_norm() {
     let (_, scaled) = reference();
     let d = load(Path::new("designs/b747-rossler-paper-gain.toml")).unwrap();
     let l = d.observer_gain.unwrap();
+    let s = LmiSettings::default();
     for form in [LmiForm::Paper, LmiForm::Structured] {
         let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-6).for_gain(&l);
         let (lower, upper) = hinf_of(&lmi, &lmi.a_tilde);
         let above = (upper * 1.01).powi(2);
-        let (cert, _) = riccati_certificate(&lmi, above).expect("certified just above the norm");
+        let (cert, _) = riccati_certificate(&lmi, above, &s.riccati).expect("certified just above the norm");
         let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, None, above);
         assert!(max_eig < 0.0 && min_eig_p > 0.0, "{form:?}: {max_eig:e}, {min_eig_p:e}");
-        assert!(riccati_certificate(&lmi, (lower * 0.999).powi(2)).is_none());
+        assert!(riccati_certificate(&lmi, (lower * 0.999).powi(2), &s.riccati).is_none());
     }
 }
 
@@ -155,20 +160,20 @@ fn a_64_state_design_is_synthesised_by_the_riccati_route_and_checked_independent
     let s = &r.synthesis;
     let coords = r.analysis.design_coordinates();
     let lmi = ObserverLmi::new(&coords.system, &coords.mask.phi, s.form, 0.0, s.eps);
-    assert!(lmi.dim() > RICCATI_ABOVE_DIM);
-    assert_eq!(s.outcome.status, LmiStatus::Feasible, "{}", s.outcome.message);
-    assert!(s.outcome.riccati.is_some(), "the route, not the SDP, settled it");
-    let cert = s.outcome.certificate.as_ref().unwrap();
+    assert!(lmi.dim() > LmiSettings::default().plan.riccati_above_dim);
+    assert_eq!(s.outcome.status(), LmiStatus::Feasible, "{}", s.outcome);
+    assert!(s.outcome.route.riccati().is_some(), "the route, not the SDP, settled it");
+    let cert = s.outcome.checked_point().unwrap();
     let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, cert.n.as_ref(), s.gamma);
     assert!(max_eig < 0.0 && min_eig_p > 0.0, "{max_eig:e}, {min_eig_p:e}");
     // The level-set H-infinity norm of the gain's error system, a second algorithm.
-    let g = s.outcome.gain.as_ref().unwrap();
+    let g = s.gain().unwrap();
     let (lower, upper) = hinf_of(&lmi, &(&lmi.a_tilde - &g.l * &lmi.c_bar));
     assert!(upper < 1.0 / s.ell, "||.||_inf <= {upper}, 1 / ell = {}", 1.0 / s.ell);
     // The margin: the eps floor certified by the route; its certificate's gain must tolerate
     // what it claims by the bounded-real test too.
     let m = s.margin();
-    assert!(m.riccati.is_some(), "the route certified the floor");
+    assert!(m.route == Route::Riccati, "the route certified the floor");
     let cert = m.certificate.as_ref().unwrap();
     let (max_eig, min_eig_p) = eigs_by_hand(&lmi, &cert.p, cert.n.as_ref(), cert.gamma);
     assert!(max_eig < 0.0 && min_eig_p > 0.0, "{max_eig:e}, {min_eig_p:e}");
@@ -177,11 +182,11 @@ fn a_64_state_design_is_synthesised_by_the_riccati_route_and_checked_independent
     assert!(upper_m < 1.0 / cert.ell, "{upper_m} vs {}", 1.0 / cert.ell);
     // The synthesised gain, given back as the design's gain, is certified by the route too.
     let given = synthesize(coords, &LmiSettings::default(), Some(&g.l)).unwrap();
-    assert_eq!(given.outcome.status, LmiStatus::Feasible, "{}", given.outcome.message);
-    assert!(given.outcome.riccati.is_some());
+    assert_eq!(given.outcome.status(), LmiStatus::Feasible, "{}", given.outcome);
+    assert!(given.outcome.route.riccati().is_some());
     // No certificate can claim more than the bounded-real value 1 / ||.||_inf of that gain.
     let gm = given.margin();
-    assert!(gm.riccati.is_some() && gm.ell_max_verified <= 1.0 / lower, "{gm:?} vs 1 / {lower}");
+    assert!(gm.route == Route::Riccati && gm.ell_max_verified <= 1.0 / lower, "{gm:?} vs 1 / {lower}");
 }
 
 #[test]
@@ -210,7 +215,8 @@ fn synth_and_check_on_a_64_state_design_file_name_the_route() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let v = if v.is_array() { v[0].clone() } else { v };
     assert_eq!(v["lmi"]["status"], "feasible");
-    assert_eq!(v["lmi"]["solver"]["status"], "not needed (Riccati route)");
+    // No SDP was solved, so there is no solver report (not a placeholder one).
+    assert!(v["lmi"]["solver"].is_null(), "{}", v["lmi"]["solver"]);
     assert!(v["lmi"]["riccati"]["rho"].as_f64().unwrap() > 0.0, "{}", v["lmi"]);
     assert_eq!(v["lmi"]["margins"][0]["method"], "riccati");
     assert!(v["lmi"]["max_eig_lmi"].as_f64().unwrap() < 0.0);

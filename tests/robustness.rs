@@ -8,8 +8,9 @@ use chaosmask::Quiet;
 use chaosmask::analysis::{AnalysisSettings, analyze};
 use chaosmask::design::{Design, LmiForm, LmiSettings, Objective, parse_design};
 use chaosmask::lmi::sdp::SdpProblem;
+use chaosmask::lmi::settings::{Profile, SolverSettings};
 use chaosmask::lmi::solve::classify;
-use chaosmask::lmi::{Gamma, LmiStatus, ObserverLmi, Synthesis, synthesize, verify};
+use chaosmask::lmi::{Found, Gamma, LmiStatus, ObserverLmi, SolveRoute, Solved, Synthesis, synthesize, verify};
 use chaosmask::pipeline::simulate;
 use chaosmask::pipeline::synth;
 use chaosmask::scaling::Scaling;
@@ -31,16 +32,16 @@ fn design(text: &str) -> Design {
 
 /// Every feasible verdict must carry a passing certificate that a fresh check confirms.
 fn assert_sound(s: &Synthesis, coords: &chaosmask::analysis::CoordinateAnalysis, what: &str) {
-    if s.outcome.status != LmiStatus::Feasible {
-        assert!(s.outcome.gain.is_none() || s.given_gain, "{what}: a gain without a feasible verdict");
+    if s.outcome.status() != LmiStatus::Feasible {
+        assert!(s.gain().is_none() || s.given_gain, "{what}: a gain without a feasible verdict");
         return;
     }
-    let cert = s.outcome.certificate.as_ref().unwrap_or_else(|| panic!("{what}: feasible without a certificate"));
+    let cert = s.outcome.checked_point().unwrap_or_else(|| panic!("{what}: feasible without a certificate"));
     assert!(cert.passed && cert.max_eig_lmi < 0.0 && cert.min_eig_p > 0.0, "{what}: {cert:?}");
     let lmi = ObserverLmi::new(&coords.system, &coords.mask.phi, s.form, s.decay_rate, s.eps);
     let again = verify(&lmi, &cert.p, cert.n.as_ref(), s.gamma).unwrap();
-    assert!(again.passed, "{what}: the certificate does not pass a fresh check");
-    let g = s.outcome.gain.as_ref().unwrap();
+    assert!(again.is_passed(), "{what}: the certificate does not pass a fresh check");
+    let g = s.gain().unwrap();
     assert!(g.hurwitz && g.hinf.lower * s.ell < 1.0, "{what}: bounded-real test contradicts the certificate");
 }
 
@@ -106,7 +107,7 @@ fn random_systems_are_sound_structured_dominates_and_feasible_gains_converge() {
             st.ell_max_verified,
             pa.ell_max_verified
         );
-        if r.synthesis.outcome.status == LmiStatus::Feasible {
+        if r.synthesis.outcome.status() == LmiStatus::Feasible {
             feasible += 1;
             let s = simulate(
                 &d,
@@ -131,7 +132,7 @@ fn identity_scaling_changes_nothing() {
     let lmi = LmiSettings { form: LmiForm::Structured, objective: Objective::Feasibility, ..LmiSettings::default() };
     let a = synthesize(&plain.unscaled, &lmi, None).unwrap();
     let b = synthesize(&with_i.unscaled, &lmi, None).unwrap();
-    assert_eq!(a.outcome.gain.unwrap().l, b.outcome.gain.unwrap().l);
+    assert_eq!(a.gain().unwrap().l, b.gain().unwrap().l);
     let sc = chaosmask::scaling::scale_mask(&chaosmask::system::MaskModel::from_mask(&d.mask), &Scaling::identity(3));
     assert_eq!(sc, chaosmask::system::MaskModel::from_mask(&d.mask));
 }
@@ -164,7 +165,7 @@ fn unobservable_marginal_mode_is_never_feasible() {
     let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
     let u = &r.analysis.design_coordinates().unobservability;
     assert!(u.delta_jw.upper < 1e-6, "delta_jw {:?}", u.delta_jw);
-    assert_ne!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
+    assert_ne!(r.synthesis.outcome.status(), LmiStatus::Feasible, "{}", r.synthesis.outcome);
     for m in &r.synthesis.margins {
         assert_eq!(m.ell_max_verified, 0.0, "{:?}: a margin without any stabilising gain", m.form);
     }
@@ -180,7 +181,7 @@ fn badly_scaled_plant_gets_a_precise_verdict() {
     let d = design(&text);
     let r = synth(&d, &AnalysisSettings::for_synthesis(), &mut Quiet).unwrap();
     assert_sound(&r.synthesis, r.analysis.design_coordinates(), "badly scaled");
-    assert!(!r.synthesis.outcome.message.is_empty());
+    assert!(!r.synthesis.outcome.to_string().is_empty());
 }
 
 #[test]
@@ -197,7 +198,7 @@ fn almost_marginal_linear_mask_is_handled() {
     let d = design(&text);
     let r = synth(&d, &AnalysisSettings::for_synthesis(), &mut Quiet).unwrap();
     assert_eq!(r.analysis.design_coordinates().lipschitz.upper, 0.0);
-    assert_eq!(r.synthesis.outcome.status, LmiStatus::Feasible, "{}", r.synthesis.outcome.message);
+    assert_eq!(r.synthesis.outcome.status(), LmiStatus::Feasible, "{}", r.synthesis.outcome);
     assert!(r.synthesis.margin().margin.is_infinite());
 }
 
@@ -230,17 +231,18 @@ fn iteration_limit_is_never_feasible_without_the_check() {
     for iters in [1, 2, 3, 5] {
         let mut prob = SdpProblem::new();
         let vars = lmi.add_to(&mut prob, Gamma::Fixed(gamma));
-        let mut st = SdpProblem::default_settings();
-        st.max_iter = iters;
-        let sol = prob.solve(st);
+        let st = SolverSettings { max_iter: iters, ..SolverSettings::default() };
+        let sol = prob.solve(&st, Profile::Accurate);
         assert_eq!(sol.report.status, "MaxIterations");
-        let out = classify(&lmi, &prob, &sol, &vars, gamma).unwrap();
-        match out.status {
-            LmiStatus::Feasible => assert!(out.certificate.as_ref().unwrap().passed),
-            LmiStatus::Failed | LmiStatus::Unverified => assert!(out.gain.is_none()),
-            LmiStatus::Infeasible => panic!("a feasible problem cannot have a valid infeasibility certificate"),
+        let found = classify(&lmi, &prob, &sol, &vars, gamma).unwrap();
+        match &found {
+            Found::Certificate(c) => assert!(c.max_eig_lmi < -c.tol_lmi && c.min_eig_p > c.tol_p),
+            Found::Failed(_) | Found::Unverified(_) => {}
+            Found::Infeasible { .. } => panic!("a feasible problem cannot have a valid infeasibility certificate"),
         }
-        assert!(out.message.contains("MaxIterations") || out.status == LmiStatus::Feasible, "{}", out.message);
+        let solved = Solved { found, route: SolveRoute::Sdp(sol.report.clone()) };
+        let message = solved.to_string();
+        assert!(message.contains("MaxIterations") || solved.found.status() == LmiStatus::Feasible, "{message}");
     }
 }
 

@@ -6,7 +6,6 @@ use chaosmask::analysis::AnalysisSettings;
 use chaosmask::pipeline;
 use chaosmask::report::{ReportInputs, build, write};
 use chaosmask::sim::SimOptions;
-use chaosmask::summary::advice;
 use std::path::{Path, PathBuf};
 
 /// Options of `report`.
@@ -38,7 +37,6 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             sim: full.sim.as_ref().ok(),
             sim_error: full.sim.as_ref().err().map(ToString::to_string),
             tradeoff: &full.tradeoff,
-            advice: advice(&d, &full.synth),
         };
         let report = build(&inputs).map_err(|e| {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", p.display())))
@@ -46,7 +44,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let files =
             write(&report, &dir).map_err(|e| Failure::failed(anyhow::Error::new(e).context("report incomplete")))?;
         bar.finish();
-        let verdict = full.synth.synthesis.outcome.status.as_str();
+        let verdict = full.synth.synthesis.outcome.status().as_str();
         if opts.json {
             listing.push(serde_json::json!({ "design": d.name, "status": verdict, "directory": dir, "files": files }));
         } else {

@@ -6,7 +6,7 @@ use chaosmask::analysis::AnalysisSettings;
 use chaosmask::export::{GainFormat, gain_file, render};
 use chaosmask::lmi::LmiStatus;
 use chaosmask::pipeline;
-use chaosmask::summary::{SynthSummary, advice, synth_summary};
+use chaosmask::summary::{SynthSummary, synth_summary};
 use std::path::PathBuf;
 
 /// Options of `synth`.
@@ -115,7 +115,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         })?;
         bar.finish();
         let s = synth_summary(&d, &report);
-        let hints = advice(&d, &report);
+        let hints: Vec<String> = report.hints.iter().map(ToString::to_string).collect();
         if !opts.json {
             print_text(&s, &hints);
         }

@@ -434,7 +434,7 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
     };
     let decay_rate = t.num_or("decay_rate", Num::NonNegative, d.decay_rate)?;
     t.finish(&["eps", "form", "objective", "decay_rate"])?;
-    Ok(LmiSettings { eps, form, objective, decay_rate })
+    Ok(LmiSettings { eps, form, objective, decay_rate, ..d })
 }
 
 fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {

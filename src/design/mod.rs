@@ -32,6 +32,7 @@ pub use load::{
 };
 pub use reader::MAX_MATRIX_DIM;
 
+pub use crate::lmi::settings::{LmiForm, LmiSettings, Objective};
 use crate::poly::PolyMap;
 use faer::Mat;
 use std::path::{Path, PathBuf};
@@ -225,65 +226,6 @@ pub enum ScalingSpec {
         /// The meaning of the scaled output matrix.
         mode: ScalingMode,
     },
-}
-
-/// Which form of the observer LMI to solve (design-notes.md §2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LmiForm {
-    /// Proposition 1 as printed: the 2n x 2n block matrix.
-    Paper,
-    /// The structured form of size n + r with `E_out`, `E_in` (never more conservative).
-    Structured,
-}
-
-impl LmiForm {
-    /// The key value used in design files.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Self::Paper => "paper",
-            Self::Structured => "structured",
-        }
-    }
-}
-
-/// What the synthesis optimises.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Objective {
-    /// Any strictly feasible (P, N).
-    Feasibility,
-    /// The smallest bound on `||Lbar||` found by the mu search.
-    MinGain,
-}
-
-impl Objective {
-    /// The key value used in design files.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Self::Feasibility => "feasibility",
-            Self::MinGain => "min-gain",
-        }
-    }
-}
-
-/// Settings of the LMI synthesis.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LmiSettings {
-    /// Strictness margin: the LMI is imposed as `<= -eps I` and `P >= eps I`.
-    pub eps: f64,
-    /// Form of the LMI the gain comes from.
-    pub form: LmiForm,
-    /// What the synthesis optimises.
-    pub objective: Objective,
-    /// Certified decay rate alpha (`Abar + alpha I` in place of `Abar`).
-    pub decay_rate: f64,
-}
-
-impl Default for LmiSettings {
-    fn default() -> Self {
-        Self { eps: 1e-6, form: LmiForm::Structured, objective: Objective::Feasibility, decay_rate: 0.0 }
-    }
 }
 
 /// Settings of the verification simulator.

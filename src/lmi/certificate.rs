@@ -5,6 +5,9 @@
 //! Pass means `max eig(M) < -tol_M` and `min eig(P) > tol_P`, where the tolerances bound the
 //! rounding of the assembly and of a backward-stable eigensolver (a multiple of
 //! `dim * u * ||summands||_F`), so a pass holds for the exact matrix built from these `P, N`.
+//!
+//! Only [`verify`] builds a [`Verified`] certificate (its field is private to this file), and
+//! every feasible verdict holds one: "one verifier decides" is enforced by the compiler.
 
 use super::observer_lmi::ObserverLmi;
 use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
@@ -13,7 +16,8 @@ use faer::Side;
 use faer::linalg::solvers::Solve;
 use serde::Serialize;
 
-/// Safety factor on the rounding allowance.
+/// Safety factor on the rounding allowance. Part of the check's definition, not a tunable: a
+/// smaller factor would let rounding decide a verdict.
 const ROUNDING_FACTOR: f64 = 16.0;
 
 /// The evidence of one check.
@@ -45,8 +49,64 @@ pub struct Certificate {
     pub passed: bool,
 }
 
+/// A certificate that passed the independent check; only [`verify`] constructs one.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct Verified(Certificate);
+
+impl Verified {
+    /// The evidence.
+    pub fn certificate(&self) -> &Certificate {
+        &self.0
+    }
+
+    /// The evidence, giving up the guarantee.
+    pub fn into_certificate(self) -> Certificate {
+        self.0
+    }
+}
+
+impl std::ops::Deref for Verified {
+    type Target = Certificate;
+    fn deref(&self) -> &Certificate {
+        &self.0
+    }
+}
+
+/// The result of one check: a verified certificate, or the evidence of its failure.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Check {
+    /// Both eigenvalue conditions hold.
+    Passed(Verified),
+    /// At least one fails (or the data are not finite).
+    Failed(Certificate),
+}
+
+impl Check {
+    /// The verified certificate, if the check passed.
+    pub fn passed(self) -> Option<Verified> {
+        match self {
+            Self::Passed(v) => Some(v),
+            Self::Failed(_) => None,
+        }
+    }
+
+    /// The evidence, passed or not.
+    pub fn evidence(&self) -> &Certificate {
+        match self {
+            Self::Passed(v) => v.certificate(),
+            Self::Failed(c) => c,
+        }
+    }
+
+    /// Whether the check passed.
+    pub fn is_passed(&self) -> bool {
+        matches!(self, Self::Passed(_))
+    }
+}
+
 /// Checks `(P, N)` against `lmi` at `gamma`; `P` is symmetrised first.
-pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64) -> Result<Certificate, NoConvergence> {
+pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64) -> Result<Check, NoConvergence> {
     // Without a gamma block (phi affine, ell = 0) gamma plays no part.
     let gamma = if lmi.r() == 0 { 0.0 } else { gamma };
     let d = lmi.n();
@@ -63,7 +123,7 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     let tol_lmi = ROUNDING_FACTOR * dim as f64 * u * scale;
     let tol_p = ROUNDING_FACTOR * d as f64 * u * frobenius(p.as_ref());
     if !finite {
-        return Ok(Certificate {
+        return Ok(Check::Failed(Certificate {
             p,
             n: n.cloned(),
             gamma,
@@ -75,7 +135,7 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
             tol_p,
             dim,
             passed: false,
-        });
+        }));
     }
     let ev = sym_eigenvalues(m.as_ref())?;
     let evp = sym_eigenvalues(p.as_ref())?;
@@ -83,7 +143,7 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     let min_eig_p = evp[0];
     let max_eig_p = *evp.last().expect("n >= 1");
     let passed = max_eig_lmi < -tol_lmi && min_eig_p > tol_p;
-    Ok(Certificate {
+    let cert = Certificate {
         p,
         n: n.cloned(),
         gamma,
@@ -95,7 +155,8 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
         tol_p,
         dim,
         passed,
-    })
+    };
+    Ok(if passed { Check::Passed(Verified(cert)) } else { Check::Failed(cert) })
 }
 
 /// The smallest `gamma` that a given `(P, N)` certifies: with `X` the upper-left block of the

@@ -14,7 +14,7 @@
 //! `phi` (`E_in`). For a given gain `L` the same LMI in `P` alone uses `At - L Cbar` and no `N`.
 
 use super::sdp::{AffineSym, MatVar, SdpProblem, SymVar};
-use crate::design::LmiForm;
+use crate::lmi::settings::LmiForm;
 use crate::numerics::hinf::{HinfNorm, hinf_norm};
 use crate::numerics::linalg::NoConvergence;
 use crate::poly::PolyMap;

@@ -15,29 +15,15 @@
 //! decides then. One equation costs 10 to 40 inversions of a `2n x 2n` matrix, against an
 //! interior-point SDP whose KKT system has `n^2` rows (at n = 67: 0.15 s against 10 s).
 
-use super::certificate::{Certificate, verify};
+use super::certificate::{Verified, verify};
 use super::observer_lmi::ObserverLmi;
-use super::sdp::SolverReport;
-use super::solve::{LmiStatus, SolveOutcome, gain_figures};
-use crate::numerics::linalg::{self, NoConvergence, frobenius};
+use super::settings::RiccatiSettings;
+use crate::numerics::linalg::{NoConvergence, frobenius};
 use crate::numerics::riccati::care_stabilizing;
 use faer::linalg::solvers::DenseSolveCore;
 use faer::{Mat, Side};
 use serde::Serialize;
 use std::time::Instant;
-
-/// LMIs larger than this (`dim x dim`) try the Riccati route before an SDP.
-pub const RICCATI_ABOVE_DIM: usize = 64;
-
-/// Decades of `rho` tried from `rho_0 = 1 / ||Cbar||_F^2`.
-const RHO_DECADES: i32 = 13;
-
-/// Strictness values `kappa` tried, largest first (the LMI's entries are scaled so that
-/// `E_in E_in'` has unit entries).
-const KAPPAS: [f64; 3] = [1e-2, 1e-4, 1e-6];
-
-/// `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)`: keeps `Q` definite.
-const DELTA: f64 = 1e-6;
 
 /// How a Riccati-route certificate was found.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -57,22 +43,27 @@ pub struct RiccatiEvidence {
 }
 
 /// Tries the Riccati route for `lmi` at `gamma`: the first `(rho, kappa)` (smallest `rho`
-/// first) whose certificate passes the independent check, or `None` (a candidate whose check
-/// cannot be computed counts as failing).
-pub fn riccati_certificate(lmi: &ObserverLmi, gamma: f64) -> Option<(Certificate, RiccatiEvidence)> {
+/// first; `kappa` from `settings.kappas` in turn, relative to `E_in E_in'`'s unit entries) whose
+/// certificate passes the independent check, or `None` (a candidate whose check cannot be
+/// computed counts as failing).
+pub fn riccati_certificate(
+    lmi: &ObserverLmi,
+    gamma: f64,
+    settings: &RiccatiSettings,
+) -> Option<(Verified, RiccatiEvidence)> {
     let started = Instant::now();
     let rhos: Vec<f64> = if lmi.has_gain_variable() {
         let c2 = frobenius(lmi.c_bar.as_ref()).powi(2).max(f64::MIN_POSITIVE);
-        (0..RHO_DECADES).map(|k| 10f64.powi(k) / c2).collect()
+        (0..settings.rho_decades).map(|k| 10f64.powi(k) / c2).collect()
     } else {
         vec![0.0]
     };
     let mut equations = 0;
     // The smallest rho first (the smallest gain), each with the strictness values in turn.
     for &rho in &rhos {
-        for kappa in KAPPAS {
+        for &kappa in &settings.kappas {
             equations += 1;
-            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa) {
+            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa, settings.delta) {
                 let seconds = started.elapsed().as_secs_f64();
                 return Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds }));
             }
@@ -81,37 +72,17 @@ pub fn riccati_certificate(lmi: &ObserverLmi, gamma: f64) -> Option<(Certificate
     None
 }
 
-/// The report of a problem the Riccati route settled (no SDP was solved).
-pub fn not_needed() -> SolverReport {
-    SolverReport { status: "not needed (Riccati route)".into(), ..SolverReport::not_run() }
-}
-
-/// A verified feasible outcome by the Riccati route, or `None` (then an SDP must decide, also
-/// when the gain's figures cannot be computed).
-pub fn riccati_outcome(lmi: &ObserverLmi, gamma: f64) -> Option<SolveOutcome> {
-    let (cert, ev) = riccati_certificate(lmi, gamma)?;
-    let gain = match &cert.n {
-        Some(n) => Some(gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref())).ok()?),
-        None => None,
-    };
-    let message = format!(
-        "feasible: max eig(LMI) = {:.3e} < 0 and min eig(P) = {:.3e} > 0 (Riccati route, rho = {:.3e}, kappa = {:.0e}; no SDP needed)",
-        cert.max_eig_lmi, cert.min_eig_p, ev.rho, ev.kappa
-    );
-    Some(SolveOutcome {
-        status: LmiStatus::Feasible,
-        solver: not_needed(),
-        certificate: Some(cert),
-        infeasibility: None,
-        gain,
-        message,
-        riccati: Some(ev),
-    })
-}
-
 /// One equation, and the check of the `(P, N)` it gives: the passing certificate, `delta` and
 /// the residual.
-fn at(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64) -> Result<Option<(Certificate, f64, f64)>, NoConvergence> {
+/// `delta_rel` is `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)` (it keeps `Q`
+/// definite).
+fn at(
+    lmi: &ObserverLmi,
+    gamma: f64,
+    rho: f64,
+    kappa: f64,
+    delta_rel: f64,
+) -> Result<Option<(Verified, f64, f64)>, NoConvergence> {
     let n = lmi.n();
     let c = &lmi.c_bar;
     let mut s = -rho * (c.transpose() * c);
@@ -124,7 +95,7 @@ fn at(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64) -> Result<Option<(Cer
             r[(k, k)] += 1.0 / gamma;
         }
     }
-    let delta = DELTA * (1.0 + frobenius(r.as_ref()) / (n as f64).sqrt());
+    let delta = delta_rel * (1.0 + frobenius(r.as_ref()) / (n as f64).sqrt());
     for k in 0..n {
         s[(k, k)] += kappa;
         r[(k, k)] += delta;
@@ -134,14 +105,14 @@ fn at(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64) -> Result<Option<(Cer
     let Ok(llt) = sol.x.llt(Side::Lower) else { return Ok(None) };
     let p = llt.inverse();
     let n_mat = lmi.has_gain_variable().then(|| Mat::from_fn(n, lmi.ny(), |i, j| 0.5 * rho * c[(j, i)]));
-    let cert = verify(lmi, &p, n_mat.as_ref(), gamma)?;
-    Ok(cert.passed.then_some((cert, delta, sol.relative_residual)))
+    let check = verify(lmi, &p, n_mat.as_ref(), gamma)?;
+    Ok(check.passed().map(|cert| (cert, delta, sol.relative_residual)))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::design::LmiForm;
+    use crate::lmi::settings::LmiForm;
 
     /// `x' = -a x` with the nonlinearity on its only state: the LMI `-2 a P + 1 + P^2 / gamma < 0`
     /// has a solution `P > 0` iff its discriminant `4 a^2 - 4 / gamma` is positive, i.e. iff
@@ -164,9 +135,10 @@ mod tests {
         let lmi = scalar(a);
         // 0.1 % above the bound: the feasible P form an interval of width 0.03 around 0.25.
         let g = 1.001 / (a * a);
-        let (cert, _) = riccati_certificate(&lmi, g).expect("feasible above 1/a^2");
+        let s = RiccatiSettings::default();
+        let (cert, _) = riccati_certificate(&lmi, g, &s).expect("feasible above 1/a^2");
         let p = cert.p[(0, 0)];
         assert!(p * p / g - 2.0 * a * p + 1.0 < 0.0 && p > 0.0, "P = {p}");
-        assert!(riccati_certificate(&lmi, 0.999 / (a * a)).is_none());
+        assert!(riccati_certificate(&lmi, 0.999 / (a * a), &s).is_none());
     }
 }

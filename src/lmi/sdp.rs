@@ -7,10 +7,9 @@
 //! column, `(0,0), (0,1), (1,1), (0,2), (1,2), (2,2), ...`, off-diagonal entries times sqrt(2)
 //! (so that `svec(X)'svec(Y) = trace(XY)`).
 
+use super::settings::{Profile, SolverSettings};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use faer::Mat;
 use serde::Serialize;
 
@@ -25,9 +24,6 @@ fn single_threaded_blas() {
     // SAFETY: a plain setter in the linked OpenBLAS, called once before any BLAS work of ours.
     ONCE.call_once(|| unsafe { openblas_set_num_threads(1) });
 }
-
-/// Number of scalar variables from which the faer LDL replaces QDLDL.
-pub const FAER_LDL_FROM: usize = 150;
 
 /// Index of entry `(i, j)`, `i <= j`, in the upper-triangle column-major stacking.
 pub fn svec_index(i: usize, j: usize) -> usize {
@@ -181,22 +177,6 @@ pub struct SolverReport {
     pub rows: usize,
 }
 
-impl SolverReport {
-    /// The report of a problem that needed no solve.
-    pub fn not_run() -> Self {
-        Self {
-            status: "not run".into(),
-            iterations: 0,
-            objective: f64::NAN,
-            r_prim: f64::NAN,
-            r_dual: f64::NAN,
-            solve_time: 0.0,
-            variables: 0,
-            rows: 0,
-        }
-    }
-}
-
 /// Clarabel's answer.
 #[derive(Clone, Debug)]
 pub struct SdpSolution {
@@ -208,6 +188,55 @@ pub struct SdpSolution {
     pub z: Vec<f64>,
     /// The report.
     pub report: SolverReport,
+}
+
+/// The one place where Clarabel's statuses are read (as Clarabel's own `SolverStatus` methods
+/// do): what each question about an answer accepts.
+impl SdpSolution {
+    /// Clarabel converged: solved or almost solved (the status alone).
+    pub fn converged_status(&self) -> bool {
+        matches!(self.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+    }
+
+    /// Clarabel converged to a finite point.
+    pub fn converged(&self) -> bool {
+        self.converged_status() && self.finite()
+    }
+
+    /// Clarabel claims primal infeasibility (its dual is then a candidate certificate).
+    pub fn claims_infeasible(&self) -> bool {
+        matches!(self.status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible)
+    }
+
+    /// Clarabel stopped with a finite point worth checking: converged, or stopped early by an
+    /// iteration or time limit, insufficient progress or a numerical error.
+    pub fn has_point(&self) -> bool {
+        matches!(
+            self.status,
+            SolverStatus::Solved
+                | SolverStatus::AlmostSolved
+                | SolverStatus::MaxIterations
+                | SolverStatus::MaxTime
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::NumericalError
+        ) && self.finite()
+    }
+
+    /// A margin SDP's point to read `gamma` from: converged, or stopped by the iteration limit or
+    /// insufficient progress (a numerical error or a time limit leaves no usable estimate).
+    pub fn has_estimate(&self) -> bool {
+        matches!(
+            self.status,
+            SolverStatus::Solved
+                | SolverStatus::AlmostSolved
+                | SolverStatus::InsufficientProgress
+                | SolverStatus::MaxIterations
+        ) && self.finite()
+    }
+
+    fn finite(&self) -> bool {
+        self.x.iter().all(|v| v.is_finite())
+    }
 }
 
 /// Smallest radius an infeasibility certificate must exclude to count (see
@@ -328,44 +357,23 @@ impl SdpProblem {
         )
     }
 
-    /// Default Clarabel settings used by the toolkit: quiet, 200 iterations, and no chordal
-    /// decomposition (these LMIs are small and dense: decomposing the 2n x 2n cone of the
-    /// paper's form costs more than it saves, measured 10.5 ms -> 7.2 ms on the paper's design).
-    pub fn default_settings() -> DefaultSettings<f64> {
-        DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(200)
-            .chordal_decomposition_enable(false)
-            .direct_solve_method("qdldl".into())
-            .build()
-            .expect("valid Clarabel settings")
-    }
-
-    /// Fast settings: tolerances 1e-6 instead of 1e-8 and no iterative refinement of the KKT
-    /// solves (the paper's LMI: 9.7 ms -> 5.1 ms; its margin SDP 30 -> 15 ms). The verdict
-    /// still comes from the independent check, so a looser solve can cost optimality in the
-    /// last digits, never correctness; [`crate::lmi::solve_lmi`] falls back to the accurate
-    /// settings when a fast solve does not verify.
-    pub fn fast_settings() -> DefaultSettings<f64> {
-        let mut s = Self::default_settings();
-        s.tol_gap_abs = 1e-6;
-        s.tol_gap_rel = 1e-6;
-        s.tol_feas = 1e-7;
-        s.tol_ktratio = 1e-5;
-        s.iterative_refinement_enable = false;
-        s
-    }
-
-    /// Solves with Clarabel. Problems with at least [`FAER_LDL_FROM`] variables use Clarabel's
-    /// faer (supernodal) LDL instead of QDLDL: on the structured observer LMI it is 5x faster at
-    /// nx = 32 (3.2 s -> 0.66 s) and slightly slower below about 150 variables.
-    pub fn solve(&self, mut settings: DefaultSettings<f64>) -> SdpSolution {
+    /// Solves with Clarabel in the given accuracy profile ([`SolverSettings::clarabel`]: the
+    /// settings follow from the profile, whether the problem has an objective, and its size).
+    pub fn solve(&self, settings: &SolverSettings, profile: Profile) -> SdpSolution {
         single_threaded_blas();
-        if self.nvars >= FAER_LDL_FROM && settings.direct_solve_method == "qdldl" {
-            settings.direct_solve_method = "faer".into();
-        }
+        let settings = settings.clarabel(profile, self.is_feasibility(), self.nvars);
         let p = CscMatrix::zeros((self.nvars, self.nvars));
         let a = self.a_matrix();
+        let report = |status: String, iterations, objective, r_prim, r_dual, solve_time| SolverReport {
+            status,
+            iterations,
+            objective,
+            r_prim,
+            r_dual,
+            solve_time,
+            variables: self.nvars,
+            rows: self.rows_b.len(),
+        };
         match DefaultSolver::new(&p, &self.objective, &a, &self.rows_b, &self.cones, settings) {
             Ok(mut solver) => {
                 solver.solve();
@@ -374,28 +382,21 @@ impl SdpProblem {
                     status: s.status,
                     x: s.x.clone(),
                     z: s.z.clone(),
-                    report: SolverReport {
-                        status: format!("{:?}", s.status),
-                        iterations: s.iterations,
-                        objective: s.obj_val,
-                        r_prim: s.r_prim,
-                        r_dual: s.r_dual,
-                        solve_time: s.solve_time,
-                        variables: self.nvars,
-                        rows: self.rows_b.len(),
-                    },
+                    report: report(
+                        format!("{:?}", s.status),
+                        s.iterations,
+                        s.obj_val,
+                        s.r_prim,
+                        s.r_dual,
+                        s.solve_time,
+                    ),
                 }
             }
             Err(e) => SdpSolution {
                 status: SolverStatus::NumericalError,
                 x: vec![f64::NAN; self.nvars],
                 z: Vec::new(),
-                report: SolverReport {
-                    status: format!("setup failed: {e}"),
-                    variables: self.nvars,
-                    rows: self.rows_b.len(),
-                    ..SolverReport::not_run()
-                },
+                report: report(format!("setup failed: {e}"), 0, f64::NAN, f64::NAN, f64::NAN, 0.0),
             },
         }
     }

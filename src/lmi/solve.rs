@@ -1,32 +1,25 @@
-//! One solve of an observer LMI and its classification. The status is decided by the
-//! independent check, never by the solver alone: "feasible" needs a passing certificate,
-//! "infeasible" needs the solver's infeasibility certificate, and anything else is
-//! "unverified" (solver satisfied, check failed) or "failed".
+//! One SDP solve of an observer LMI and its classification. What was found is decided by the
+//! independent check, never by the solver alone: a certificate needs a passing check, an
+//! infeasibility claim needs the solver's dual to check as a Farkas certificate, and anything
+//! else is "unverified" (solver satisfied, check failed) or a failure.
 
-use super::certificate::{Certificate, verify};
+use super::certificate::{Certificate, Check, Verified, verify};
 use super::observer_lmi::{Gamma, LmiVars, ObserverLmi};
-use super::riccati::RiccatiEvidence;
-use super::sdp::{InfeasibilityCertificate, SdpProblem, SdpSolution, SolverReport};
-use crate::numerics::hinf::HinfNorm;
-use crate::numerics::linalg::{self, NoConvergence, spectral_norm};
-use clarabel::solver::SolverStatus;
-use faer::{Mat, c64};
+use super::sdp::{InfeasibilityCertificate, SdpProblem, SdpSolution};
+use super::settings::{Profile, SolverSettings};
+use crate::numerics::linalg::NoConvergence;
 use serde::Serialize;
 
-/// Clarabel's gap tolerances for a problem with no objective: the returned point moves only in
-/// its last digits (the reference design's paper-form gain: ||L|| = 109.856 either way), and
-/// the paper's LMI takes 7 iterations instead of 8 (5.1 -> 4.5 ms).
-pub const FEASIBILITY_GAP_TOL: f64 = 1e-3;
-
-/// The outcome of an LMI.
+/// The classification of an answer, as JSON and reports name it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LmiStatus {
-    /// The returned `(P, N)` passed the independent eigenvalue check.
+    /// A certificate passed the independent eigenvalue check.
     Feasible,
-    /// The solver returned an infeasibility certificate.
+    /// Infeasibility is proved (a checked dual certificate, or a closed loop that is not
+    /// Hurwitz for a given gain).
     Infeasible,
-    /// The solver reported a solution but the check failed.
+    /// The solver reported a solution but the verification failed.
     Unverified,
     /// The solver stopped without a solution or certificate (iteration limit, numerical error).
     Failed,
@@ -44,123 +37,113 @@ impl LmiStatus {
     }
 }
 
-/// An observer gain with the figures a user judges it by.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Gain {
-    /// `Lbar` (n x ny), from `P Lbar = N` by an LU solve.
-    #[serde(rename = "L", serialize_with = "crate::serialize::mat")]
-    pub l: Mat<f64>,
-    /// `||Lbar||_2`.
-    pub norm: f64,
-    /// Eigenvalues of `Abar - Lbar Cbar` (the observer poles).
-    #[serde(serialize_with = "crate::serialize::complex_vec")]
-    pub poles: Vec<c64>,
-    /// Largest real part of the poles (the slowest mode; negative when stable).
-    pub slowest_pole: f64,
-    /// Whether every pole has negative real part.
-    pub hurwitz: bool,
-    /// Bounded-real check: `||E_in' (sI - (Abar + alpha I - Lbar Cbar))^-1 E_out||_inf` in the
-    /// form's structure; the gain tolerates any `ell < 1 / upper`.
-    pub hinf: HinfNorm,
-    /// The largest Lipschitz constant this gain is proved to tolerate, `1 / hinf.upper`.
-    pub ell_tolerated: f64,
+/// What a solve found, as the independent checks decide it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Found {
+    /// The returned point passed the independent eigenvalue check.
+    Certificate(Verified),
+    /// The solver's dual is an independently checked infeasibility certificate.
+    Infeasible {
+        /// The checked dual.
+        dual: InfeasibilityCertificate,
+        /// The solver's last point, when it returned one (it failed the check).
+        last_point: Option<Certificate>,
+    },
+    /// The solver reports a solution but the check fails.
+    Unverified(Certificate),
+    /// Neither a certificate nor a checked infeasibility.
+    Failed(Failure),
 }
 
-/// Figures of a gain `l` for the LMI data `lmi` (which supplies `Abar + alpha I`, `Cbar`,
-/// `E_out`, `E_in`).
-pub fn gain_figures(lmi: &ObserverLmi, l: Mat<f64>) -> Result<Gain, NoConvergence> {
-    let n = lmi.n();
-    let a_cl = &lmi.a_tilde - &l * &lmi.c_bar;
-    let alpha = lmi.decay_rate;
-    let plain = Mat::from_fn(n, n, |i, j| a_cl[(i, j)] - if i == j { alpha } else { 0.0 });
-    let poles = linalg::eigenvalues(plain.as_ref())?;
-    let slowest_pole = poles.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
-    let hinf = lmi.bounded_real_norm(a_cl.as_ref(), 1e-9)?;
-    Ok(Gain {
-        norm: spectral_norm(l.as_ref())?,
-        l,
-        poles,
-        slowest_pole,
-        hurwitz: slowest_pole < 0.0,
-        ell_tolerated: if hinf.upper > 0.0 { 1.0 / hinf.upper } else { f64::INFINITY },
-        hinf,
-    })
+/// Why a solve gave neither a certificate nor a checked infeasibility.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FailureKind {
+    /// Clarabel stopped with no usable point and did not claim infeasibility.
+    NoPoint,
+    /// Clarabel claims infeasibility but its dual does not check.
+    InvalidInfeasibilityClaim,
+    /// Clarabel stopped early and its last point does not pass the check.
+    LastPointFails,
 }
 
-/// One solve with its classification and evidence.
-#[derive(Clone, Debug, Serialize)]
-pub struct SolveOutcome {
-    /// The verdict.
-    pub status: LmiStatus,
-    /// What Clarabel reported.
-    pub solver: SolverReport,
-    /// The independent check of the returned point (when the solver returned one).
-    pub certificate: Option<Certificate>,
-    /// The independent check of the solver's infeasibility certificate.
-    pub infeasibility: Option<InfeasibilityCertificate>,
-    /// The gain, when the certificate passed.
-    pub gain: Option<Gain>,
-    /// One sentence on what happened.
-    pub message: String,
-    /// How the Riccati route found the certificate, when it did (no SDP was solved then).
-    pub riccati: Option<RiccatiEvidence>,
+/// A failed solve with what evidence it left.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    /// What went wrong.
+    pub kind: FailureKind,
+    /// The last point's check, when there was a point.
+    pub last_point: Option<Certificate>,
+    /// The check of the solver's dual (not valid).
+    pub dual: Option<InfeasibilityCertificate>,
+}
+
+impl Found {
+    /// The classification.
+    pub fn status(&self) -> LmiStatus {
+        match self {
+            Self::Certificate(_) => LmiStatus::Feasible,
+            Self::Infeasible { .. } => LmiStatus::Infeasible,
+            Self::Unverified(_) => LmiStatus::Unverified,
+            Self::Failed(_) => LmiStatus::Failed,
+        }
+    }
+
+    /// The verified certificate, when one was found.
+    pub fn verified(&self) -> Option<&Verified> {
+        match self {
+            Self::Certificate(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// The verified certificate, when one was found.
+    pub fn into_verified(self) -> Option<Verified> {
+        match self {
+            Self::Certificate(v) => Some(v),
+            _ => None,
+        }
+    }
 }
 
 /// Solves `lmi` at `gamma` after `extra` has added objective terms and constraints, then
 /// classifies the result. `extra` receives the problem and the LMI variables.
 ///
-/// The problem is solved with [`SdpProblem::fast_settings`] first; when that answer is neither
-/// verified feasible nor certified infeasible, it is solved again with the accurate defaults.
+/// The problem is solved with the fast profile first; when that answer is neither a certificate
+/// nor a checked infeasibility, it is solved again with the accurate profile.
 pub fn solve_lmi<F>(
     lmi: &ObserverLmi,
     gamma: f64,
+    settings: &SolverSettings,
     extra: F,
-) -> Result<(SolveOutcome, SdpSolution, LmiVars), NoConvergence>
+) -> Result<(Found, SdpSolution, LmiVars), NoConvergence>
 where
     F: Fn(&mut SdpProblem, &LmiVars),
 {
-    let fast = solve_lmi_with(lmi, gamma, SdpProblem::fast_settings(), &extra)?;
-    if matches!(fast.0.status, LmiStatus::Feasible | LmiStatus::Infeasible) {
+    let fast = solve_lmi_with(lmi, gamma, settings, Profile::Fast, &extra)?;
+    if matches!(fast.0, Found::Certificate(_) | Found::Infeasible { .. }) {
         return Ok(fast);
     }
-    solve_lmi_with(lmi, gamma, SdpProblem::default_settings(), extra)
+    solve_lmi_with(lmi, gamma, settings, Profile::Accurate, extra)
 }
 
-/// [`solve_lmi`] with explicit Clarabel settings.
+/// [`solve_lmi`] in one accuracy profile.
 pub fn solve_lmi_with<F>(
     lmi: &ObserverLmi,
     gamma: f64,
-    settings: clarabel::solver::DefaultSettings<f64>,
+    settings: &SolverSettings,
+    profile: Profile,
     extra: F,
-) -> Result<(SolveOutcome, SdpSolution, LmiVars), NoConvergence>
+) -> Result<(Found, SdpSolution, LmiVars), NoConvergence>
 where
     F: FnOnce(&mut SdpProblem, &LmiVars),
 {
     let mut prob = SdpProblem::new();
     let vars = lmi.add_to(&mut prob, Gamma::Fixed(gamma));
     extra(&mut prob, &vars);
-    let mut settings = settings;
-    if prob.is_feasibility() {
-        // With no objective the duality gap measures only the dual's convergence, not the
-        // point's: any point that passes the check will do.
-        settings.tol_gap_abs = settings.tol_gap_abs.max(FEASIBILITY_GAP_TOL);
-        settings.tol_gap_rel = settings.tol_gap_rel.max(FEASIBILITY_GAP_TOL);
-    }
-    let sol = prob.solve(settings);
-    let outcome = classify(lmi, &prob, &sol, &vars, gamma)?;
-    Ok((outcome, sol, vars))
-}
-
-fn has_point(status: SolverStatus) -> bool {
-    matches!(
-        status,
-        SolverStatus::Solved
-            | SolverStatus::AlmostSolved
-            | SolverStatus::MaxIterations
-            | SolverStatus::MaxTime
-            | SolverStatus::InsufficientProgress
-            | SolverStatus::NumericalError
-    )
+    let sol = prob.solve(settings, profile);
+    let found = classify(lmi, &prob, &sol, &vars, gamma)?;
+    Ok((found, sol, vars))
 }
 
 /// Classifies a solver answer for the LMI at `gamma` (see the module documentation).
@@ -170,105 +153,29 @@ pub fn classify(
     sol: &SdpSolution,
     vars: &LmiVars,
     gamma: f64,
-) -> Result<SolveOutcome, NoConvergence> {
-    let solver_ok = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
-    let claims_infeasible = matches!(sol.status, SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible);
+) -> Result<Found, NoConvergence> {
     // An infeasibility claim, or a stop without a solution: the dual iterate may be a
     // certificate of infeasibility, which is checked independently.
-    let infeasibility = || {
-        let cert = prob.check_infeasibility(&sol.z);
-        let message = if cert.valid {
-            format!(
-                "infeasible: Clarabel's dual (status {}) is an infeasibility certificate that checks independently: no (P, N) with ||(P, N)||_1 < {:.1e} satisfies the LMI (b'z = {:.3e}, ||A'z|| = {:.1e})",
-                sol.report.status, cert.excluded_radius, cert.b_dot_z, cert.residual
-            )
-        } else {
-            format!(
-                "Clarabel reports {} and its dual is not a valid infeasibility certificate (b'z = {:.3e}, ||A'z|| = {:.1e})",
-                sol.report.status, cert.b_dot_z, cert.residual
-            )
-        };
-        (cert, message)
-    };
-    let no_point = !has_point(sol.status) || sol.x.iter().any(|v| !v.is_finite());
-    if claims_infeasible || no_point {
-        let (cert, message) = infeasibility();
-        let status = if cert.valid { LmiStatus::Infeasible } else { LmiStatus::Failed };
-        let message = if cert.valid || claims_infeasible {
-            message
-        } else {
-            format!("Clarabel stopped with status {} and no usable point", sol.report.status)
-        };
-        return Ok(SolveOutcome {
-            status,
-            solver: sol.report.clone(),
-            certificate: None,
-            infeasibility: Some(cert),
-            gain: None,
-            message,
-            riccati: None,
-        });
+    if sol.claims_infeasible() || !sol.has_point() {
+        let dual = prob.check_infeasibility(&sol.z);
+        if dual.valid {
+            return Ok(Found::Infeasible { dual, last_point: None });
+        }
+        let kind = if sol.claims_infeasible() { FailureKind::InvalidInfeasibilityClaim } else { FailureKind::NoPoint };
+        return Ok(Found::Failed(Failure { kind, last_point: None, dual: Some(dual) }));
     }
     let p = vars.p.value(&sol.x);
     let n = vars.n.as_ref().map(|nv| nv.value(&sol.x));
-    let cert = verify(lmi, &p, n.as_ref(), gamma)?;
-    if cert.passed {
-        let gain = match &n {
-            Some(n) => Some(gain_figures(lmi, linalg::solve(cert.p.as_ref(), n.as_ref()))?),
-            None => None,
-        };
-        let message = format!(
-            "feasible: max eig(LMI) = {:.3e} < 0 and min eig(P) = {:.3e} > 0 (Clarabel: {})",
-            cert.max_eig_lmi, cert.min_eig_p, sol.report.status
-        );
-        return Ok(SolveOutcome {
-            status: LmiStatus::Feasible,
-            solver: sol.report.clone(),
-            certificate: Some(cert),
-            infeasibility: None,
-            gain,
-            message,
-            riccati: None,
-        });
+    let point = match verify(lmi, &p, n.as_ref(), gamma)? {
+        Check::Passed(v) => return Ok(Found::Certificate(v)),
+        Check::Failed(point) => point,
+    };
+    if sol.converged_status() {
+        return Ok(Found::Unverified(point));
     }
-    if solver_ok {
-        let message = format!(
-            "unverified: Clarabel reports {} but the independent check fails (max eig(LMI) = {:.3e}, allowed < {:.1e}; min eig(P) = {:.3e})",
-            sol.report.status, cert.max_eig_lmi, -cert.tol_lmi, cert.min_eig_p
-        );
-        return Ok(SolveOutcome {
-            status: LmiStatus::Unverified,
-            solver: sol.report.clone(),
-            certificate: Some(cert),
-            infeasibility: None,
-            gain: None,
-            message,
-            riccati: None,
-        });
+    let dual = prob.check_infeasibility(&sol.z);
+    if dual.valid {
+        return Ok(Found::Infeasible { dual, last_point: Some(point) });
     }
-    let (icert, imessage) = infeasibility();
-    if icert.valid {
-        return Ok(SolveOutcome {
-            status: LmiStatus::Infeasible,
-            solver: sol.report.clone(),
-            certificate: Some(cert),
-            infeasibility: Some(icert),
-            gain: None,
-            message: imessage,
-            riccati: None,
-        });
-    }
-    let message = format!(
-        "failed: Clarabel stopped with {} and its last point does not pass the check (max eig(LMI) = {:.3e})",
-        sol.report.status, cert.max_eig_lmi
-    );
-    Ok(SolveOutcome {
-        status: LmiStatus::Failed,
-        solver: sol.report.clone(),
-        certificate: Some(cert),
-        infeasibility: Some(icert),
-        gain: None,
-        message,
-        riccati: None,
-    })
+    Ok(Found::Failed(Failure { kind: FailureKind::LastPointFails, last_point: Some(point), dual: Some(dual) }))
 }

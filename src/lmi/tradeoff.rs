@@ -1,10 +1,16 @@
 //! The decay-rate trade-off: for several certified decay rates alpha, the Lipschitz margin,
 //! the smallest gain (min-gain objective) and the slowest observer pole, side by side.
 
+use super::feasibility::sdp;
+use super::margin::lipschitz_margin;
+use super::min_gain::min_gain;
 use super::observer_lmi::ObserverLmi;
-use super::{LmiStatus, lipschitz_margin, min_gain, riccati_first, solve_lmi};
+use super::plan::{Purpose, Route, plan};
+use super::riccati::riccati_certificate;
+use super::settings::LmiSettings;
+use super::solve::{Found, LmiStatus};
+use super::verdict::{gain_figures, gain_of};
 use crate::analysis::CoordinateAnalysis;
-use crate::design::LmiSettings;
 use crate::numerics::linalg::NoConvergence;
 use serde::Serialize;
 
@@ -21,8 +27,8 @@ pub struct TradeoffRow {
     pub gain_norm: Option<f64>,
     /// Slowest observer pole of that solution.
     pub slowest_pole: Option<f64>,
-    /// True when the gain is the Riccati route's central gain, not the min-gain solution (an
-    /// LMI above [`super::RICCATI_ABOVE_DIM`]).
+    /// True when the gain is the Riccati route's central gain, not the min-gain solution (the
+    /// planner puts the Riccati route first for this LMI's size).
     pub by_riccati: bool,
 }
 
@@ -37,24 +43,31 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
     if ell == 0.0 {
         lmi.e_out.clear();
     }
-    let margin = lipschitz_margin(&lmi, ell)?.margin;
-    // Above RICCATI_ABOVE_DIM a min-gain search is a dozen SDPs of seconds each: the row shows
-    // the Riccati route's central gain instead (and says so).
-    let riccati = riccati_first(&lmi, gamma);
+    let margin = lipschitz_margin(&lmi, ell, settings)?.margin;
+    // Where the planner puts the Riccati route first, a min-gain search is a dozen SDPs of
+    // seconds each: the row shows the Riccati route's central gain instead (and says so).
+    let riccati = match plan(&lmi, Purpose::Feasibility, &settings.plan).routes.first() {
+        Some(Route::Riccati) => riccati_certificate(&lmi, gamma, &settings.riccati),
+        _ => None,
+    };
     let by_riccati = riccati.is_some();
-    let out = match riccati {
-        Some(out) => out,
-        None => match min_gain(&lmi, gamma)? {
-            Some((out, _)) => out,
-            None => solve_lmi(&lmi, gamma, |_, _| {})?.0,
+    let found = match riccati {
+        Some((cert, _)) => Found::Certificate(cert),
+        None => match min_gain(&lmi, gamma, settings)? {
+            Some((cert, _, _)) => Found::Certificate(cert),
+            None => sdp(&lmi, gamma, settings)?.found,
         },
+    };
+    let gain = match found.verified().and_then(gain_of) {
+        Some(l) => Some(gain_figures(&lmi, l, settings.bounded_real_tol)?),
+        None => None,
     };
     Ok(TradeoffRow {
         alpha,
-        status: out.status,
+        status: found.status(),
         margin,
-        gain_norm: out.gain.as_ref().map(|g| g.norm),
-        slowest_pole: out.gain.as_ref().map(|g| g.slowest_pole),
+        gain_norm: gain.as_ref().map(|g| g.norm),
+        slowest_pole: gain.as_ref().map(|g| g.slowest_pole),
         by_riccati,
     })
 }

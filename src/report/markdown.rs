@@ -4,6 +4,7 @@
 use super::ReportInputs;
 use super::figures::Figure;
 use crate::analysis::CoordinateAnalysis;
+use crate::lmi::{Route, SolveRoute};
 use crate::system::DesignSummary;
 use std::fmt::Write as _;
 
@@ -122,13 +123,13 @@ pub fn render(i: &ReportInputs<'_>, summary: &DesignSummary, figs: &[Figure]) ->
     let (d, r) = (i.design, i.synth);
     let mut o = String::new();
     let _ = writeln!(o, "# Design report: {}\n", d.name);
-    let verdict = r.synthesis.outcome.status;
+    let verdict = r.synthesis.outcome.status();
     let _ = writeln!(
         o,
         "Contents: the design; attractor box; Lipschitz bound and distance to unobservability;{} observer LMI and its independent verification; verification by simulation; provenance.\n",
         if r.beta_search.is_some() { " beta search;" } else { "" }
     );
-    let _ = writeln!(o, "**Verdict ({}):** {}\n", verdict.as_str(), r.synthesis.outcome.message);
+    let _ = writeln!(o, "**Verdict ({}):** {}\n", verdict.as_str(), r.synthesis.outcome);
     if !d.description.trim().is_empty() {
         let _ = writeln!(o, "{}\n", d.description.trim());
     }
@@ -323,18 +324,18 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         fmt_num(s.decay_rate),
         fmt_num(s.ell)
     );
-    let cert = out.certificate.as_ref();
+    let cert = out.checked_point();
     table(
         o,
         &["quantity", "value"],
         &[
-            vec!["status".into(), format!("**{}**", out.status.as_str())],
-            match &out.riccati {
-                None => vec![
+            vec!["status".into(), format!("**{}**", out.status().as_str())],
+            match &out.route {
+                SolveRoute::Sdp(solver) => vec![
                     "Clarabel status / iterations / time".into(),
-                    format!("{} / {} / {} s", out.solver.status, out.solver.iterations, fmt_num(out.solver.solve_time)),
+                    format!("{} / {} / {} s", solver.status, solver.iterations, fmt_num(solver.solve_time)),
                 ],
-                Some(r) => vec![
+                SolveRoute::Riccati(r) => vec![
                     "Riccati route: rho / kappa / equations / time".into(),
                     format!("{} / {} / {} / {} s", fmt_num(r.rho), fmt_num(r.kappa), r.equations, fmt_num(r.seconds)),
                 ],
@@ -350,7 +351,7 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
             vec!["cond(P)".into(), cert.map_or("-".into(), |c| fmt_num(c.max_eig_p / c.min_eig_p))],
             vec![
                 "infeasibility certificate".into(),
-                out.infeasibility.as_ref().map_or("-".into(), |c| {
+                out.dual().map_or("-".into(), |c| {
                     format!(
                         "b'z = {}, ||A'z|| = {}, excludes ||(P, N)||_1 < {} ({})",
                         fmt_num(c.b_dot_z),
@@ -383,18 +384,21 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
                         ""
                     }
                 ),
-                m.solver.status.clone(),
+                match &m.evidence {
+                    SolveRoute::Sdp(solver) => solver.status.clone(),
+                    SolveRoute::Riccati(_) => "not needed (Riccati route)".into(),
+                },
             ]
         })
         .collect();
     table(o, &["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"], &rows);
-    if s.margins.iter().any(|m| m.reduced()) {
+    if s.margins.iter().any(|m| m.route == Route::ReducedSdp) {
         let _ = writeln!(
             o,
             "Margin SDPs marked maximal-riccati were reduced to ker Cbar (the paper's form, E_out = I): with N eliminated, P21 = -gamma Abar12' completes a square and P11 drops out, so Clarabel minimises gamma over P22 alone; the certificate's P is lifted from the maximal solution of the Riccati equation X Abar22 + Abar22' X + X^2 + S / gamma - Abar12' Abar12 + kappa I = 0 just above the solver's gamma, N is built in closed form, and the pair is checked like any other.\n"
         );
     }
-    if s.margins.iter().any(|m| m.n_eliminated && !m.reduced()) {
+    if s.margins.iter().any(|m| m.route == Route::ProjectedSdp) {
         let _ = writeln!(
             o,
             "Margin SDPs marked closed-form-n or scaled-coupling had N eliminated (projection lemma on ker Cbar): Clarabel minimises gamma over P alone, and the certificate's N is built from P in closed form (at the eps floor from P with its output coupling P E_out scaled down), then checked like any other; these certificates satisfy the strict LMI, not necessarily the SDP's eps margins.\n"
@@ -403,7 +407,7 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
     if let Some(note) = &s.skipped {
         let _ = writeln!(o, "> {note}\n");
     }
-    if let Some(g) = &out.gain {
+    if let Some(g) = s.gain() {
         let _ = writeln!(
             o,
             "Gain Lbar = P^-1 N (||Lbar||_2 = {}; bounded-real test: tolerates ell < {}; slowest observer pole {}):\n",
@@ -440,13 +444,13 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         );
     }
     if let Some(om) = &r.other_mode {
-        let g = om.synthesis.outcome.gain.as_ref();
+        let g = om.synthesis.gain();
         let _ = writeln!(
             o,
             "The same gain with the same S in \"{}\" mode: **{}**. {} (Hurwitz: {}, margin {}).\n",
             om.mode.as_str(),
-            om.synthesis.outcome.status.as_str(),
-            om.synthesis.outcome.message,
+            om.synthesis.outcome.status().as_str(),
+            om.synthesis.outcome,
             g.map_or("-".into(), |g| g.hurwitz.to_string()),
             fmt_num(om.synthesis.margin().margin)
         );
@@ -477,7 +481,7 @@ fn lmi_section(o: &mut String, c: &Ctx<'_>) {
             .collect();
         table(o, &["alpha", "status", "margin", "||Lbar||_2", "slowest pole"], &rows);
     }
-    for h in &i.advice {
+    for h in &r.hints {
         let _ = writeln!(o, "> hint: {h}\n");
     }
 }

@@ -30,8 +30,6 @@ pub struct ReportInputs<'a> {
     pub sim_error: Option<String>,
     /// The decay-rate trade-off table.
     pub tradeoff: &'a [TradeoffRow],
-    /// Hints for an infeasible design.
-    pub advice: Vec<String>,
 }
 
 /// The rendered report.

@@ -12,26 +12,16 @@
 //! the floor. These certificates satisfy the strict LMI (`M < 0`, `P > 0`), not necessarily
 //! the SDP's `M <= -eps I`, `P >= eps I`.
 
-use super::certificate::{Certificate, verify};
-use super::margin::{
-    ACCEPT_RATIO, CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, converged, rescaled_min,
-};
-use super::observer_lmi::{ObserverLmi, p_minus};
-use super::sdp::{AffineSym, SdpProblem, SymVar};
-use super::solve::{LmiStatus, solve_lmi};
+use super::candidate::{Candidate, CertificateOrigin, RouteRun, sdp_evidence};
+use super::minimize::rescaled_min;
+use crate::lmi::certificate::{Check, Verified, verify};
+use crate::lmi::feasibility::sdp;
+use crate::lmi::observer_lmi::{ObserverLmi, p_minus};
+use crate::lmi::sdp::{AffineSym, SdpProblem, SymVar};
+use crate::lmi::settings::{LmiSettings, ProjectedSettings};
 use crate::numerics::linalg::{NoConvergence, RowSpaceSplit, row_space_split, sym_eigenvalues};
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
-
-/// Margins `delta` tried for a certificate before giving up.
-const MAX_TRIES: usize = 8;
-
-/// Relative step above the smallest `gamma` a `P` allows, so its kernel block is strictly negative.
-const GAMMA_SLACK: f64 = 1e-6;
-
-/// Factors `s` by which an eps-floor `P` has its output coupling `P E_out` scaled
-/// ([`ProjectedLmi::with_output_coupling_scaled`]) before the full-form floor solve is needed.
-const COUPLING_SCALES: [f64; 4] = [1e-1, 1e-2, 1e-3, 1e-4];
 
 /// The observer LMI with `N` eliminated: the LMI's data and the split of `R^n` by `Cbar`.
 #[derive(Clone, Debug)]
@@ -169,75 +159,62 @@ impl<'a> ProjectedLmi<'a> {
     }
 
     /// The smallest `gamma` (not below `eps`, the LMI's own floor) that `P` certifies, as a
-    /// certificate that passed [`verify`]. The margin `delta` built into `N` starts at `eps / 2`
-    /// and grows (to twice the check's rounding allowance, at least 4x) while the check fails
-    /// on that margin alone. `None` when `P` is not positive definite to the check, the kernel
-    /// block `W' X(P) W` is not negative definite, or `MAX_TRIES` margins fail.
-    pub fn certify(&self, p: &Mat<f64>) -> Result<Option<Certificate>, NoConvergence> {
+    /// certificate that passed [`verify`]. The margin `delta` built into `N` starts at
+    /// `s.first_delta eps` and grows (to `s.rounding_multiple` times the check's rounding
+    /// allowance, at least `s.delta_growth`-fold) while the check fails on that margin alone.
+    /// `None` when `P` is not positive definite to the check, the kernel block `W' X(P) W` is not
+    /// negative definite, or `s.max_tries` margins fail.
+    pub fn certify(&self, p: &Mat<f64>, s: &ProjectedSettings) -> Result<Option<Verified>, NoConvergence> {
         let lmi = self.lmi;
         let w = self.split.kernel();
         let b = w.transpose() * self.output_coupling(p);
-        let mut delta = 0.5 * lmi.eps;
-        for _ in 0..MAX_TRIES {
+        let mut delta = s.first_delta * lmi.eps;
+        for _ in 0..s.max_tries {
             // The smallest gamma with W'(X + delta I)W + B B' / (gamma - delta) < 0 is
             // delta + lambda_max(B' (-W'(X + delta I)W)^-1 B) (Schur complement).
             let x = self.x_plus(p, delta);
             let neg_g = -(w.transpose() * &x * w);
             let Ok(llt) = neg_g.llt(Side::Lower) else { return Ok(None) };
             let h = sym_eigenvalues((b.transpose() * llt.solve(&b)).as_ref())?.last().copied().unwrap_or(0.0);
-            let gamma = (delta + (h * (1.0 + GAMMA_SLACK)).max(1e-3 * delta)).max(lmi.eps);
+            let gamma = (delta + (h * (1.0 + s.gamma_slack)).max(s.min_gamma_over_delta * delta)).max(lmi.eps);
             let n_mat = self.multiplier_for(p, gamma, delta);
-            let cert = verify(lmi, p, Some(&n_mat), gamma)?;
-            if cert.passed {
-                return Ok(Some(cert));
-            }
+            let cert = match verify(lmi, p, Some(&n_mat), gamma)? {
+                Check::Passed(v) => return Ok(Some(v)),
+                Check::Failed(cert) => cert,
+            };
             if cert.min_eig_p.is_nan() || cert.min_eig_p <= cert.tol_p {
                 return Ok(None);
             }
-            delta = (2.0 * cert.tol_lmi).max(4.0 * delta);
+            delta = (s.rounding_multiple * cert.tol_lmi).max(s.delta_growth * delta);
         }
         Ok(None)
     }
 }
 
-/// The eliminated SDP's bracket, whether it stands alone, and the SDPs solved for it.
-pub(super) struct Eliminated {
-    /// The bracket, when the solver converged and a certificate passed.
-    pub margin: Option<Margin>,
-    /// Whether the bracket is tight enough not to run the SDP with `N` a variable: at the eps
-    /// floor a certificate within `FLOOR_SLACK` of it, elsewhere a verified end at least
-    /// [`ACCEPT_RATIO`] of the estimate.
-    pub accepted: bool,
-    /// SDPs solved.
-    pub solves: usize,
-}
-
 /// The margin from the SDP with `N` eliminated: the solver's `gamma` is the estimate, and the
 /// verified end is the smallest `gamma` its `P` certifies with `N` in closed form (at the eps
 /// floor, from `P` with its output coupling scaled down, or else a full-form floor solve).
-pub(super) fn eliminated_margin(
-    lmi: &ObserverLmi,
-    proj: &ProjectedLmi<'_>,
-    ell: f64,
-) -> Result<Eliminated, NoConvergence> {
+/// Nothing when `Cbar` cannot be projected, the SDP does not converge or no certificate passes.
+pub fn margin(lmi: &ObserverLmi, resolve: bool, settings: &LmiSettings) -> Result<RouteRun, NoConvergence> {
+    let Some(proj) = ProjectedLmi::new(lmi)? else { return Ok(RouteRun::nothing(0)) };
+    let m = &settings.margin;
     // Near the floor the first solve's absolute accuracy suffices: the floor's test settles it.
-    let near_floor = lmi.eps * NEAR_FLOOR;
-    let ((p_var, gv), sol, mut solves, unresolved) =
-        rescaled_min(lmi.dim(), RESOLVE_MAX_DIM, near_floor, |prob| proj.add_to(prob));
-    let gamma_min = sol.x[gv];
-    if !(converged(&sol) && gamma_min > 0.0) {
-        return Ok(Eliminated { margin: None, accepted: false, solves });
+    let near_floor = lmi.eps * m.near_floor;
+    let min = rescaled_min(settings, resolve, near_floor, |prob| proj.add_to(prob));
+    let mut solves = min.solves;
+    let gamma_min = min.gamma_min();
+    if !(min.sol.converged() && gamma_min > 0.0) {
+        return Ok(RouteRun::nothing(solves));
     }
-    let p = p_var.value(&sol.x);
-    let floor = lmi.eps * (1.0 + FLOOR_SLACK);
-    let at_floor = gamma_min <= near_floor;
-    let found = if at_floor {
+    let p = min.vars.value(&min.sol.x);
+    let floor = lmi.eps * (1.0 + m.floor_slack);
+    let found = if gamma_min <= near_floor {
         // The solver's P would need an N of order |P E_out|^2 / eps, beyond the check's
         // rounding allowance; the same P with its output coupling scaled by s needs s^2 of it.
-        let mut best: Option<Certificate> = None;
-        for s in COUPLING_SCALES {
+        let mut best: Option<Verified> = None;
+        for &s in &m.projected.coupling_scales {
             let Some(shrunk) = proj.with_output_coupling_scaled(&p, s) else { break };
-            let Some(c) = proj.certify(&shrunk)? else { continue };
+            let Some(c) = proj.certify(&shrunk, &m.projected)? else { continue };
             let done = c.gamma <= floor;
             if best.as_ref().is_none_or(|b| c.gamma < b.gamma) {
                 best = Some(c);
@@ -249,29 +226,34 @@ pub(super) fn eliminated_margin(
         match best {
             Some(c) if c.gamma <= floor => Some((c, CertificateOrigin::ScaledCoupling)),
             best => {
-                let (out, _, _) = solve_lmi(lmi, floor, |_, _| {})?;
+                let solved = sdp(lmi, floor, settings)?;
                 solves += 1;
-                match out.certificate {
-                    Some(c) if out.status == LmiStatus::Feasible => Some((c, CertificateOrigin::FloorSolve)),
-                    _ => best.map(|c| (c, CertificateOrigin::ScaledCoupling)),
+                match solved.found.into_verified() {
+                    Some(c) => Some((c, CertificateOrigin::FloorSolve)),
+                    None => best.map(|c| (c, CertificateOrigin::ScaledCoupling)),
                 }
             }
         }
     } else {
-        proj.certify(&p)?.map(|c| (c, CertificateOrigin::ClosedFormN))
+        proj.certify(&p, &m.projected)?.map(|c| (c, CertificateOrigin::ClosedFormN))
     };
-    let Some((cert, origin)) = found else { return Ok(Eliminated { margin: None, accepted: false, solves }) };
-    let accepted = if at_floor { cert.gamma <= floor } else { cert.ell >= ACCEPT_RATIO * gamma_min.powf(-0.5) };
-    let limited_by_eps = unresolved || at_floor || cert.gamma <= floor;
-    let margin = Margin::from_certificate(lmi, ell, gamma_min, cert, sol.report, limited_by_eps, origin);
-    let margin = Margin { solves, n_eliminated: true, ..margin };
-    Ok(Eliminated { margin: Some(margin), accepted, solves })
+    let Some((cert, origin)) = found else { return Ok(RouteRun::nothing(solves)) };
+    let limited_by_eps = min.unresolved || gamma_min <= near_floor || cert.gamma <= floor;
+    let candidate = Candidate {
+        gamma_min,
+        ell_max_estimate: gamma_min.powf(-0.5),
+        certificate: Some(cert),
+        origin,
+        limited_by_eps,
+        evidence: sdp_evidence(&min.sol),
+    };
+    Ok(RouteRun { candidate: Some(candidate), solves })
 }
 
 #[cfg(test)]
-pub(super) mod tests {
+pub(in crate::lmi) mod tests {
     use super::*;
-    use crate::design::LmiForm;
+    use crate::lmi::settings::LmiForm;
     use crate::numerics::linalg::mat_from_rows;
     use faer::Mat;
 
@@ -419,7 +401,7 @@ pub(super) mod tests {
         let lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
         let p = mat_from_rows(&[vec![1.5, 0.4, 0.2], vec![0.4, 1.2, 0.3], vec![0.2, 0.3, 0.8]]);
-        let cert = proj.certify(&p).unwrap().expect("this P certifies some gamma");
+        let cert = proj.certify(&p, &ProjectedSettings::default()).unwrap().expect("this P certifies some gamma");
         let u = kernel_embedding(&proj);
         let negative = |g: f64| {
             let m = lmi.assemble(&p, None, g);
@@ -430,7 +412,7 @@ pub(super) mod tests {
             let mid = (lo * hi).sqrt();
             if negative(mid) { hi = mid } else { lo = mid }
         }
-        assert!(cert.passed && cert.gamma >= lo * (1.0 - 1e-9), "{} below {lo}", cert.gamma);
+        assert!(cert.gamma >= lo * (1.0 - 1e-9), "{} below {lo}", cert.gamma);
         assert!(cert.gamma <= hi * (1.0 + 1e-5) + 1e-5, "{} far above {hi}", cert.gamma);
     }
 

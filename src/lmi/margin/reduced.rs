@@ -30,34 +30,24 @@
 //! a `gamma` slightly above the solver's, the best-conditioned `P22` there, and it is checked
 //! by the same independent [`super::certificate::verify`] as every other.
 
-use super::certificate::Certificate;
-use super::margin::{
-    ACCEPT_RATIO, CertificateOrigin, FLOOR_SLACK, Margin, NEAR_FLOOR, RESOLVE_MAX_DIM, converged, rescaled_min,
-};
-use super::observer_lmi::{ObserverLmi, p_minus};
-use super::projected::{Eliminated, ProjectedLmi};
-use super::sdp::{AffineSym, SdpProblem, SymVar};
+use super::candidate::{Candidate, CertificateOrigin, RouteRun, sdp_evidence};
+use super::minimize::rescaled_min;
+use super::projected::ProjectedLmi;
+use crate::lmi::certificate::Verified;
+use crate::lmi::observer_lmi::{ObserverLmi, p_minus};
+use crate::lmi::sdp::{AffineSym, SdpProblem, SymVar};
+use crate::lmi::settings::{LmiSettings, ProjectedSettings, ReducedSettings};
 use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
 use crate::numerics::riccati::care_stabilizing;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
-/// Relative increases of the solver's `gamma` at which a certificate is built, smallest first.
-const BACK_OFF: [f64; 7] = [1e-6, 1e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2];
-
-/// Strictness `kappa` of the Riccati equation, relative to `1 + |Abar12' Abar12| + |Abar22|^2`.
-const KAPPAS: [f64; 2] = [1e-10, 1e-8];
-
-/// Largest relative residual of an accepted Riccati solution (see [`care_stabilizing`]).
-const MAX_RESIDUAL: f64 = 1e-8;
-
-/// `P11 = P21' P22^-1 P21 + c I` with `c` this fraction of `max(|P21' P22^-1 P21|, |P22|)`.
-const P11_SLACK: f64 = 1e-3;
-
 /// The paper form's LMI reduced to `ker Cbar`: its data in the basis of [`ProjectedLmi`].
 #[derive(Clone, Debug)]
 pub struct ReducedLmi<'a> {
     proj: &'a ProjectedLmi<'a>,
+    /// The certificate's settings.
+    settings: ReducedSettings,
     /// `V1' At W` (ny x q).
     a12: Mat<f64>,
     /// `W' At W` (q x q).
@@ -71,7 +61,7 @@ pub struct ReducedLmi<'a> {
 impl<'a> ReducedLmi<'a> {
     /// The reduction of `proj`, or `None` unless `E_out = I` (the paper's form): only then do
     /// `P21` and `P11` drop out.
-    pub fn new(proj: &'a ProjectedLmi<'a>) -> Option<Self> {
+    pub fn new(proj: &'a ProjectedLmi<'a>, settings: &ReducedSettings) -> Option<Self> {
         let lmi = proj.lmi();
         let n = lmi.n();
         let mut covered = vec![false; n];
@@ -88,7 +78,7 @@ impl<'a> ReducedLmi<'a> {
         let a22 = w.transpose() * &aw;
         let s = Mat::from_fn(w.ncols(), w.ncols(), |i, j| lmi.e_in.iter().map(|&k| w[(k, i)] * w[(k, j)]).sum());
         let q0 = a12.transpose() * &a12;
-        Some(Self { proj, a12, a22, s, q0 })
+        Some(Self { proj, settings: settings.clone(), a12, a22, s, q0 })
     }
 
     /// Dimension `2 (n - ny)` of the reduced LMI.
@@ -131,7 +121,8 @@ impl<'a> ReducedLmi<'a> {
     /// The maximal solution `X` of `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 + kappa I = 0`
     /// (`Abar22 + X` anti-stable), which bounds every solution of the inequality from above;
     /// `None` when the Hamiltonian has eigenvalues on or near the imaginary axis or the
-    /// relative residual exceeds 1e-8.
+    /// relative residual exceeds `max_residual` (far past the boundary, rounding can split
+    /// eigenvalues on the axis: the iteration then converges to a subspace that solves nothing).
     pub fn maximal_solution(&self, t: f64, kappa: f64) -> Option<Mat<f64>> {
         let q = self.a22.nrows();
         // With Y = -X: (-Abar22)' Y + Y (-Abar22) + Y Y + R = 0, stabilising iff -Abar22 + Y is.
@@ -140,14 +131,15 @@ impl<'a> ReducedLmi<'a> {
         let sol = care_stabilizing(f.as_ref(), Mat::<f64>::identity(q, q).as_ref(), r.as_ref())?;
         // Far past the boundary, rounding can split eigenvalues on the axis: the iteration then
         // converges to a subspace that solves nothing.
-        if sol.relative_residual.is_nan() || sol.relative_residual > MAX_RESIDUAL {
+        if sol.relative_residual.is_nan() || sol.relative_residual > self.settings.max_residual {
             return None;
         }
         Some(Mat::from_fn(q, q, |i, j| -sol.x[(i, j)]))
     }
 
     /// The full `P` for `P22 = gamma X`: `P21 = -gamma Abar12'` and
-    /// `P11 = P21' P22^-1 P21 + c I`; `None` unless `X` is positive definite.
+    /// `P11 = P21' P22^-1 P21 + c I` with `c` the fraction `p11_slack` of
+    /// `max(|P21' P22^-1 P21|, |P22|)`; `None` unless `X` is positive definite.
     pub fn lift(&self, x: &Mat<f64>, gamma: f64) -> Option<Mat<f64>> {
         let split = self.proj.split();
         let (ny, q) = (split.s.len(), x.nrows());
@@ -155,7 +147,7 @@ impl<'a> ReducedLmi<'a> {
         let llt = p22.llt(Side::Lower).ok()?;
         let p21 = self.a12.transpose() * faer::Scale(-gamma);
         let schur = p21.transpose() * llt.solve(&p21);
-        let c = P11_SLACK * frobenius(schur.as_ref()).max(frobenius(p22.as_ref()));
+        let c = self.settings.p11_slack * frobenius(schur.as_ref()).max(frobenius(p22.as_ref()));
         let inner = Mat::from_fn(ny + q, ny + q, |i, j| match (i < ny, j < ny) {
             (true, true) => schur[(i, j)] + if i == j { c } else { 0.0 },
             (true, false) => p21[(j - ny, i)],
@@ -168,20 +160,22 @@ impl<'a> ReducedLmi<'a> {
     }
 
     /// The largest verified `ell` among certificates built from the maximal solution at
-    /// `gamma (1 + rho)`, `rho` from 1e-6 to 1e-2, each `kappa` in turn until one verifies
-    /// within `2 rho` of `gamma`; stops once no larger `rho` can do better.
-    pub fn certify_near(&self, gamma: f64) -> Result<Option<Certificate>, NoConvergence> {
+    /// `gamma (1 + rho)`, `rho` along `back_off`, each `kappa` in turn (relative to
+    /// `1 + |Abar12' Abar12| + |Abar22|^2`) until one verifies within `2 rho` of `gamma`; stops
+    /// once no larger `rho` can do better. `N` comes from `projected`'s closed form.
+    pub fn certify_near(&self, gamma: f64, projected: &ProjectedSettings) -> Result<Option<Verified>, NoConvergence> {
         let scale = 1.0 + frobenius(self.q0.as_ref()) + frobenius(self.a22.as_ref()).powi(2);
-        let mut best: Option<Certificate> = None;
-        for (i, rho) in BACK_OFF.iter().enumerate() {
+        let back_off = &self.settings.back_off;
+        let mut best: Option<Verified> = None;
+        for (i, rho) in back_off.iter().enumerate() {
             let g = gamma * (1.0 + rho);
-            for kappa in KAPPAS {
+            for &kappa in &self.settings.kappas {
                 let Some(x) = self.maximal_solution(1.0 / g, kappa * scale) else { continue };
                 if sym_eigenvalues(x.as_ref())?.first().is_none_or(|&l| l <= 0.0) {
                     continue;
                 }
                 let Some(p) = self.lift(&x, g) else { continue };
-                if let Some(c) = self.proj.certify(&p)? {
+                if let Some(c) = self.proj.certify(&p, projected)? {
                     // At most 2 rho above the solver's gamma is all this back-off can give; a
                     // certificate further off (its N's margin swamped the strictness) lets the
                     // next kappa try.
@@ -195,7 +189,7 @@ impl<'a> ReducedLmi<'a> {
                 }
             }
             // A certificate built at gamma (1 + rho') verifies about (gamma (1 + rho'))^-1/2.
-            let next = BACK_OFF.get(i + 1).map_or(f64::INFINITY, |r| (gamma * (1.0 + r)).powf(-0.5));
+            let next = back_off.get(i + 1).map_or(f64::INFINITY, |r| (gamma * (1.0 + r)).powf(-0.5));
             if best.as_ref().is_some_and(|b| b.ell >= next) {
                 break;
             }
@@ -205,38 +199,39 @@ impl<'a> ReducedLmi<'a> {
 }
 
 /// The margin from the reduced SDP: the solver's `gamma` is the estimate, the verified end a
-/// certificate from the maximal Riccati solution just above it. At the eps floor it gives no
-/// bracket (the SDP with `N` eliminated has the floor's certificates).
-pub(super) fn reduced_margin(lmi: &ObserverLmi, red: &ReducedLmi<'_>, ell: f64) -> Result<Eliminated, NoConvergence> {
-    let near_floor = lmi.eps * NEAR_FLOOR;
-    let ((_, gv), sol, solves, unresolved) =
-        rescaled_min(red.dim(), RESOLVE_MAX_DIM, near_floor, |prob| red.add_to(prob));
-    let none = Eliminated { margin: None, accepted: false, solves };
-    let gamma_min = sol.x[gv];
-    if !(converged(&sol) && gamma_min > near_floor) {
-        return Ok(none);
+/// certificate from the maximal Riccati solution just above it. Nothing when `Cbar` cannot be
+/// projected, the form is not the paper's, the SDP does not converge, or it sits at the eps
+/// floor (the SDP with `N` eliminated has the floor's certificates).
+pub fn margin(lmi: &ObserverLmi, resolve: bool, settings: &LmiSettings) -> Result<RouteRun, NoConvergence> {
+    let Some(proj) = ProjectedLmi::new(lmi)? else { return Ok(RouteRun::nothing(0)) };
+    let m = &settings.margin;
+    let Some(red) = ReducedLmi::new(&proj, &m.reduced) else { return Ok(RouteRun::nothing(0)) };
+    let near_floor = lmi.eps * m.near_floor;
+    let min = rescaled_min(settings, resolve, near_floor, |prob| red.add_to(prob));
+    let gamma_min = min.gamma_min();
+    if !(min.sol.converged() && gamma_min > near_floor) {
+        return Ok(RouteRun::nothing(min.solves));
     }
-    let Some(cert) = red.certify_near(gamma_min)? else { return Ok(none) };
-    let accepted = cert.ell >= ACCEPT_RATIO * gamma_min.powf(-0.5);
-    let limited_by_eps = unresolved || cert.gamma <= lmi.eps * (1.0 + FLOOR_SLACK);
-    let margin = Margin::from_certificate(
-        lmi,
-        ell,
+    let Some(cert) = red.certify_near(gamma_min, &m.projected)? else { return Ok(RouteRun::nothing(min.solves)) };
+    let limited_by_eps = min.unresolved || cert.gamma <= lmi.eps * (1.0 + m.floor_slack);
+    let candidate = Candidate {
         gamma_min,
-        cert,
-        sol.report,
+        ell_max_estimate: gamma_min.powf(-0.5),
+        certificate: Some(cert),
+        origin: CertificateOrigin::MaximalRiccati,
         limited_by_eps,
-        CertificateOrigin::MaximalRiccati,
-    );
-    Ok(Eliminated { margin: Some(Margin { solves, n_eliminated: true, ..margin }), accepted, solves })
+        evidence: sdp_evidence(&min.sol),
+    };
+    Ok(RouteRun { candidate: Some(candidate), solves: min.solves })
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::projected::eliminated_margin;
     use super::super::projected::tests::lmi3;
+    use super::super::{Margin, accepted};
     use super::*;
-    use crate::design::LmiForm;
+    use crate::lmi::plan::Route;
+    use crate::lmi::settings::LmiForm;
     use crate::numerics::linalg::{mat_from_rows, max_abs};
 
     /// x1' = a11 x1 + 0.5 x2 + phi, x2' = 2 x1 - 3 x2, y = x2: `ker Cbar = span{e1}`, so
@@ -257,10 +252,10 @@ mod tests {
     fn only_the_paper_form_is_reduced() {
         let mut lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
-        assert_eq!(ReducedLmi::new(&proj).unwrap().dim(), 4);
+        assert_eq!(ReducedLmi::new(&proj, &ReducedSettings::default()).unwrap().dim(), 4);
         lmi.e_out = vec![0, 2];
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
-        assert!(ReducedLmi::new(&proj).is_none());
+        assert!(ReducedLmi::new(&proj, &ReducedSettings::default()).is_none());
     }
 
     #[test]
@@ -270,7 +265,7 @@ mod tests {
         for a in [-1.0, 1.0] {
             let lmi = lmi2(a);
             let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
-            let red = ReducedLmi::new(&proj).unwrap();
+            let red = ReducedLmi::new(&proj, &ReducedSettings::default()).unwrap();
             for (t, kappa) in [(1.0, 0.0), (3.0, 1e-3), (4.5, 0.0)] {
                 let x = red.maximal_solution(t, kappa).unwrap();
                 let want = -a + (a * a + 4.0 - t - kappa).sqrt();
@@ -289,7 +284,7 @@ mod tests {
         // + S / gamma - Abar12' Abar12), the completed square having vanished.
         let lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
-        let red = ReducedLmi::new(&proj).unwrap();
+        let red = ReducedLmi::new(&proj, &ReducedSettings::default()).unwrap();
         let split = proj.split();
         let (w, v1) = (split.kernel().to_owned(), split.v.subcols(0, 1).to_owned());
         let x = mat_from_rows(&[vec![0.7, 0.1], vec![0.1, 0.4]]);
@@ -319,7 +314,7 @@ mod tests {
         // certificates; the inequality's solutions lie below it, and it decreases as t grows).
         let lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
-        let red = ReducedLmi::new(&proj).unwrap();
+        let red = ReducedLmi::new(&proj, &ReducedSettings::default()).unwrap();
         let feasible = |t: f64| {
             red.maximal_solution(t, 0.0)
                 .is_some_and(|x| sym_eigenvalues(x.as_ref()).unwrap().first().is_some_and(|&l| l > 0.0))
@@ -331,21 +326,18 @@ mod tests {
             if feasible(mid) { lo = mid } else { hi = mid }
         }
         let exact = lo.sqrt();
-        let reduced = reduced_margin(&lmi, &red, 1.0).unwrap();
-        let m = reduced.margin.unwrap();
-        assert!(
-            reduced.accepted
-                && m.reduced()
-                && m.n_eliminated
-                && m.certificate_origin == CertificateOrigin::MaximalRiccati
-        );
-        let eliminated = eliminated_margin(&lmi, &proj, 1.0).unwrap().margin.unwrap();
+        let s = LmiSettings::default();
+        let c = margin(&lmi, true, &s).unwrap().candidate.unwrap();
+        assert!(accepted(Route::ReducedSdp, &c, lmi.eps, &s) && c.origin == CertificateOrigin::MaximalRiccati);
+        let m = Margin::from_candidate(&lmi, 1.0, Route::ReducedSdp, c, 0);
+        let e = super::super::projected::margin(&lmi, true, &s).unwrap().candidate.unwrap();
+        let eliminated = Margin::from_candidate(&lmi, 1.0, Route::ProjectedSdp, e, 0);
         // Both SDPs stop at a gap of 1e-6 (absolute below an objective of 1) and carry the
         // eps = 1e-6 margins: 1e-5 on ell leaves room for both.
         for (name, est) in [("reduced", m.ell_max_estimate), ("eliminated", eliminated.ell_max_estimate)] {
             assert!((est / exact - 1.0).abs() < 1e-5, "{name} estimate {est} vs {exact}");
         }
         assert!(m.ell_max_verified < exact && m.ell_max_verified > 0.999 * exact, "{} vs {exact}", m.ell_max_verified);
-        assert!(m.certificate.as_ref().unwrap().passed);
+        assert!(m.certificate.is_some());
     }
 }

@@ -1,0 +1,95 @@
+//! What to change when a design is not feasible: hints drawn from the synthesis (the margin, the
+//! other form's margin, the scaling, the decay rate). The reasoning is here, with the stage that
+//! owns it; `Display` words each hint for every output.
+
+use super::settings::LmiForm;
+use super::synthesis::Synthesis;
+use serde::Serialize;
+use std::fmt;
+
+/// One hint.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "hint", rename_all = "kebab-case")]
+pub enum Hint {
+    /// The design's form tolerates less than the mask needs.
+    MarginBelowOne {
+        /// The form.
+        form: LmiForm,
+        /// Its verified `ell_max`.
+        ell_max: f64,
+        /// The mask's certified `ell`.
+        ell: f64,
+        /// `ell_max / ell`.
+        margin: f64,
+    },
+    /// The other form has a margin above 1.
+    OtherForm {
+        /// The form.
+        form: LmiForm,
+        /// Its verified margin.
+        margin: f64,
+        /// The margin is a lower bound only.
+        lower_bound: bool,
+    },
+    /// No scaling is used: scale the states whose equations carry `phi`.
+    TryScaling {
+        /// Their names.
+        states: Vec<String>,
+        /// The first one, 1-based.
+        coordinate: usize,
+    },
+    /// A certified decay rate takes room from the Lipschitz margin.
+    LowerDecayRate {
+        /// The design's decay rate.
+        decay_rate: f64,
+    },
+}
+
+/// Hints for `s` (none when it is feasible). `scaled` says whether the design uses a scaling;
+/// `phi_rows` are the mask states whose equations carry `phi` (0-based), named by `states`.
+pub fn hints(s: &Synthesis, scaled: bool, phi_rows: &[usize], states: &[String]) -> Vec<Hint> {
+    let mut out = Vec::new();
+    if s.outcome.feasible().is_some() {
+        return out;
+    }
+    let m = s.margin();
+    out.push(Hint::MarginBelowOne { form: m.form, ell_max: m.ell_max_verified, ell: s.ell, margin: m.margin });
+    if let Some(other) = s.margins.get(1).filter(|o| o.margin > 1.0) {
+        out.push(Hint::OtherForm { form: other.form, margin: other.margin, lower_bound: other.limited_by_eps });
+    }
+    if !scaled && let Some(&k) = phi_rows.first() {
+        let names = phi_rows.iter().map(|&i| states[i].clone()).collect();
+        out.push(Hint::TryScaling { states: names, coordinate: k + 1 });
+    }
+    if s.decay_rate > 0.0 {
+        out.push(Hint::LowerDecayRate { decay_rate: s.decay_rate });
+    }
+    out
+}
+
+impl fmt::Display for Hint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::MarginBelowOne { form, ell_max, ell, margin } => write!(
+                f,
+                "the {} form tolerates ell up to {ell_max:.4} (verified) but the mask needs ell = {ell:.4}: margin {margin:.3} < 1",
+                form.as_str()
+            ),
+            Self::OtherForm { form, margin, lower_bound } => write!(
+                f,
+                "the {} form has margin {margin:.3}{}: set [lmi] form = \"{}\"",
+                form.as_str(),
+                if *lower_bound { " (a lower bound)" } else { "" },
+                form.as_str()
+            ),
+            Self::TryScaling { states, coordinate } => write!(
+                f,
+                "try a coordinate scaling of the state(s) whose equations carry phi ({}): [scaling] search = {{ coordinate = {coordinate}, beta_min = 1.0, beta_max = 1000.0 }} with mode = \"mask\" or \"coordinates\"",
+                states.join(", ")
+            ),
+            Self::LowerDecayRate { decay_rate } => {
+                write!(f, "lower [lmi] decay_rate (now {decay_rate}): a smaller certified decay leaves more room")
+            }
+        }
+    }
+}

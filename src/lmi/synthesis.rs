@@ -1,0 +1,206 @@
+//! Stage 5's main function: the synthesis at the design's `ell` in the design's form and
+//! objective (or the check of a given gain), with the Lipschitz margins of both forms.
+
+use super::certificate::Verified;
+use super::feasibility::{Solved, sdp, solve_feasibility};
+use super::margin::{Margin, lipschitz_margin, margin_by_plan};
+use super::min_gain::{MuSearch, min_gain};
+use super::observer_lmi::ObserverLmi;
+use super::plan::{Purpose, plan};
+use super::settings::{LmiForm, LmiSettings, Objective};
+use super::solve::Found;
+use super::verdict::{Gain, Infeasibility, Outcome, Unverified, Verdict, gain_figures, gain_of};
+use crate::analysis::CoordinateAnalysis;
+use crate::numerics::linalg::NoConvergence;
+use faer::Mat;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The other form's margin, when it was not computed: its LMI is above the comparison's size
+/// limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct SkippedForm {
+    /// The form.
+    pub form: LmiForm,
+    /// Its LMI's dimension.
+    pub dim: usize,
+    /// The largest dimension compared.
+    pub max_dim: usize,
+}
+
+/// The synthesis (or given-gain check) with its evidence.
+#[derive(Clone, Debug, Serialize)]
+pub struct Synthesis {
+    /// The certified Lipschitz bound used, in the design's coordinates.
+    pub ell: f64,
+    /// `gamma = ell^-2`.
+    pub gamma: f64,
+    /// The form the gain comes from.
+    pub form: LmiForm,
+    /// The objective used.
+    pub objective: Objective,
+    /// Certified decay rate alpha.
+    pub decay_rate: f64,
+    /// Strictness margin eps.
+    pub eps: f64,
+    /// True when the design gave the gain (`[observer] L`) and it was checked, not synthesised.
+    pub given_gain: bool,
+    /// The verdict and the route that settled it.
+    #[serde(skip)]
+    pub outcome: Outcome,
+    /// The figures of a given gain, verified or not.
+    pub given: Option<Gain>,
+    /// The mu search of the min-gain objective.
+    pub mu_search: Option<MuSearch>,
+    /// Lipschitz margins: the design's form first, then the other form (unless skipped).
+    pub margins: Vec<Margin>,
+    /// The other form's margin, when it was not computed.
+    pub skipped: Option<SkippedForm>,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+impl Synthesis {
+    /// The margin of the design's form.
+    pub fn margin(&self) -> &Margin {
+        &self.margins[0]
+    }
+
+    /// The margin of a given form.
+    pub fn margin_of(&self, form: LmiForm) -> Option<&Margin> {
+        self.margins.iter().find(|m| m.form == form)
+    }
+
+    /// The gain the verdict is about (verified or contradicted), or a given gain's figures.
+    pub fn gain(&self) -> Option<&Gain> {
+        self.outcome.gain().or(self.given.as_ref())
+    }
+}
+
+/// The verdict of a synthesis answer: a certificate gives its gain `P^-1 N`.
+fn synthesised(lmi: &ObserverLmi, solved: Solved, settings: &LmiSettings) -> Result<Outcome, NoConvergence> {
+    let verdict = match solved.found {
+        Found::Certificate(cert) => feasible(lmi, cert, settings)?,
+        other => unproved(other),
+    };
+    Ok(Outcome { verdict, route: solved.route })
+}
+
+fn feasible(lmi: &ObserverLmi, cert: Verified, settings: &LmiSettings) -> Result<Verdict, NoConvergence> {
+    let l = gain_of(&cert).expect("a synthesis certificate has N");
+    let gain = gain_figures(lmi, l, settings.bounded_real_tol)?;
+    Ok(Verdict::Feasible { certificate: cert, gain })
+}
+
+/// The verdict of an answer without a certificate.
+fn unproved(found: Found) -> Verdict {
+    match found {
+        Found::Certificate(_) => unreachable!("certificates are handled by the caller"),
+        Found::Infeasible { dual, last_point } => Verdict::Infeasible(Infeasibility::Dual { dual, last_point }),
+        Found::Unverified(point) => Verdict::Unverified(Unverified::CheckFailed(point)),
+        Found::Failed(f) => Verdict::Failed(f),
+    }
+}
+
+/// The check of a given gain `l`: feasible with its own figures, or, without a certificate and
+/// with a closed loop that is not Hurwitz, infeasible by Lyapunov.
+fn given_gain(solved: Solved, figures: &Gain) -> Outcome {
+    let verdict = match solved.found {
+        Found::Certificate(cert) => Verdict::Feasible { certificate: cert, gain: figures.clone() },
+        // Lyapunov: P > 0 with P Acl + Acl' P < 0 exists only for a Hurwitz Acl.
+        other if !figures.hurwitz => {
+            let (last_point, dual) = match other {
+                Found::Infeasible { dual, last_point } => (last_point, Some(dual)),
+                Found::Unverified(point) => (Some(point), None),
+                Found::Failed(f) => (f.last_point, f.dual),
+                Found::Certificate(_) => unreachable!("matched above"),
+            };
+            Verdict::Infeasible(Infeasibility::NotHurwitz { slowest_pole: figures.slowest_pole, last_point, dual })
+        }
+        other => unproved(other),
+    };
+    Outcome { verdict, route: solved.route }
+}
+
+/// A second, independent test of every verified gain: a certificate at `ell` implies a Hurwitz
+/// `Abar - Lbar Cbar` and `||E_in'(sI - Acl)^-1 E_out||_inf < 1 / ell` (bounded-real lemma).
+/// A contradiction downgrades the verdict to "unverified".
+fn consistent(out: Outcome, ell: f64) -> Outcome {
+    let Outcome { verdict, route } = out;
+    let verdict = match verdict {
+        Verdict::Feasible { certificate, gain } if !gain.hurwitz => {
+            Verdict::Unverified(Unverified::NotHurwitz { certificate: certificate.into_certificate(), gain })
+        }
+        Verdict::Feasible { certificate, gain } if gain.hinf.lower * ell >= 1.0 => {
+            Verdict::Unverified(Unverified::BoundedReal { certificate: certificate.into_certificate(), gain, ell })
+        }
+        v => v,
+    };
+    Outcome { verdict, route }
+}
+
+/// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
+/// both forms.
+pub fn synthesize(
+    coords: &CoordinateAnalysis,
+    settings: &LmiSettings,
+    given: Option<&Mat<f64>>,
+) -> Result<Synthesis, NoConvergence> {
+    let started = Instant::now();
+    let ell = coords.lipschitz.upper;
+    let gamma = ell.powi(-2);
+    let lmi_of = |form: LmiForm| {
+        let mut l = ObserverLmi::new(&coords.system, &coords.mask.phi, form, settings.decay_rate, settings.eps);
+        if ell == 0.0 {
+            // No nonlinearity to dominate: the gamma block disappears.
+            l.e_out.clear();
+        }
+        l
+    };
+    let with_gain = |base: &ObserverLmi| given.map_or_else(|| base.clone(), |l| base.for_gain(l));
+    let base = lmi_of(settings.form);
+    let lmi = with_gain(&base);
+    let mut margins = vec![lipschitz_margin(&lmi, ell, settings)?];
+    let mut mu_search = None;
+    let mut given_figures = None;
+    let outcome = match (given, settings.objective) {
+        (Some(l), _) => {
+            let solved = solve_feasibility(&lmi, gamma, settings)?;
+            // The user's gain: its figures are always shown, verified or not.
+            let figures = gain_figures(&base, l.clone(), settings.bounded_real_tol)?;
+            let out = given_gain(solved, &figures);
+            given_figures = Some(figures);
+            out
+        }
+        (None, Objective::MinGain) => match min_gain(&lmi, gamma, settings)? {
+            Some((cert, route, search)) => {
+                mu_search = Some(search);
+                Outcome { verdict: feasible(&lmi, cert, settings)?, route }
+            }
+            None => synthesised(&lmi, sdp(&lmi, gamma, settings)?, settings)?,
+        },
+        (None, Objective::Feasibility) => synthesised(&lmi, solve_feasibility(&lmi, gamma, settings)?, settings)?,
+    };
+    let outcome = consistent(outcome, ell);
+    let other = with_gain(&lmi_of(settings.form.other()));
+    let comparison = plan(&other, Purpose::ComparisonMargin, &settings.plan);
+    let skipped = comparison.skipped.map(|s| SkippedForm { form: other.form, dim: s.dim, max_dim: s.max_dim });
+    if let Some(m) = margin_by_plan(&other, ell, &comparison, settings)? {
+        margins.push(m);
+    }
+    Ok(Synthesis {
+        ell,
+        gamma,
+        form: settings.form,
+        objective: settings.objective,
+        decay_rate: settings.decay_rate,
+        eps: settings.eps,
+        given_gain: given.is_some(),
+        outcome,
+        given: given_figures,
+        mu_search,
+        margins,
+        skipped,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
