@@ -71,8 +71,9 @@ fn lmi_stages(c: &mut Criterion) {
         });
     }
     let bx = measure_box(&d).unwrap();
+    let bs = chaosmask::beta_search::BetaSearchSettings::new(&d.lmi);
     g.bench_function("beta search 9 points", |b| {
-        b.iter(|| beta_search(&d, &bx, 2, 1.0, 1000.0, 9, ScalingMode::Mask, &d.lmi, |_, _| {}).unwrap())
+        b.iter(|| beta_search(&d, &bx, 2, 1.0, 1000.0, 9, ScalingMode::Mask, &bs, |_, _| {}).unwrap())
     });
     g.finish();
 }

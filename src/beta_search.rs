@@ -1,4 +1,4 @@
-//! The beta search: `S = diag(1, .., 1/beta, .., 1)` chosen on a log scale for the best
+//! Driver: the beta search, `S = diag(1, .., 1/beta, .., 1)` chosen on a log scale for the best
 //! Lipschitz margin `ell_max(beta) / ell(beta)`, both recomputed for every beta (scaling changes
 //! `Abar`, `Cbar` and `ell`). A coarse log grid, then argmin's Brent on `log beta` around the
 //! best grid point. `delta_jw(beta)` is reported beside it as the screening indicator.
@@ -14,6 +14,34 @@ use crate::system::{ExtendedSystem, MaskModel};
 use crate::unobservability::{Method, delta_jw};
 use serde::Serialize;
 use std::time::Instant;
+
+/// The beta search's settings: the LMI's and the Lipschitz bound's, and its own tolerances.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BetaSearchSettings {
+    /// The LMI stage's settings (the design's).
+    pub lmi: LmiSettings,
+    /// The Lipschitz bound's settings at each beta.
+    pub lipschitz: LipschitzSettings,
+    /// Width of the `delta_jw` bracket reported beside each point (default 1e-6).
+    pub delta_tol: f64,
+    /// Tolerance of the Brent refinement on `ln beta` (default 1e-3).
+    pub brent_tol: f64,
+    /// Steps of the Brent refinement (default 20).
+    pub brent_steps: u64,
+}
+
+impl BetaSearchSettings {
+    /// The defaults around the design's LMI settings.
+    pub fn new(lmi: &LmiSettings) -> Self {
+        Self {
+            lmi: lmi.clone(),
+            lipschitz: LipschitzSettings::default(),
+            delta_tol: 1e-6,
+            brent_tol: 1e-3,
+            brent_steps: 20,
+        }
+    }
+}
 
 /// One point of the search curve.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -58,20 +86,21 @@ pub fn beta_point(
     coordinate: usize,
     beta: f64,
     mode: ScalingMode,
-    lmi: &LmiSettings,
+    settings: &BetaSearchSettings,
 ) -> Result<BetaPoint, AnalysisError> {
+    let lmi = &settings.lmi;
     let base = MaskModel::from_mask(&design.mask);
     let sc = Scaling::beta(base.nxi(), coordinate, beta, mode);
     let mask = scale_mask(&base, &sc);
     let sigma: Vec<f64> = bx.sigma.iter().zip(&sc.s).map(|(a, b)| a * b).collect();
-    let ell = lipschitz_bound(&mask.phi, &sigma, &[], &LipschitzSettings::default())?.upper;
+    let ell = lipschitz_bound(&mask.phi, &sigma, &[], &settings.lipschitz)?.upper;
     let sys = ExtendedSystem::new(&design.plant, &mask);
     let mut obs = ObserverLmi::new(&sys, &mask.phi, lmi.form, lmi.decay_rate, lmi.eps);
     if ell == 0.0 {
         obs.e_out.clear();
     }
     let m = lipschitz_margin(&obs, ell, lmi)?;
-    let d = delta_jw(sys.a_bar.as_ref(), sys.c_bar.as_ref(), 1e-6, Method::Hamiltonian)?;
+    let d = delta_jw(sys.a_bar.as_ref(), sys.c_bar.as_ref(), settings.delta_tol, Method::Hamiltonian)?;
     Ok(BetaPoint {
         beta,
         ell,
@@ -93,7 +122,7 @@ pub fn beta_search(
     beta_max: f64,
     points: usize,
     mode: ScalingMode,
-    lmi: &LmiSettings,
+    settings: &BetaSearchSettings,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<BetaSearch, AnalysisError> {
     let started = Instant::now();
@@ -101,7 +130,7 @@ pub fn beta_search(
     let mut pts = Vec::with_capacity(points + 20);
     for k in 0..points {
         let b = (lo + (hi - lo) * k as f64 / (points - 1) as f64).exp();
-        pts.push(beta_point(design, bx, coordinate, b, mode, lmi)?);
+        pts.push(beta_point(design, bx, coordinate, b, mode, settings)?);
         progress(k + 1, points);
     }
     let score = |p: &BetaPoint| if p.margin.is_finite() { p.margin } else { f64::MAX };
@@ -115,7 +144,7 @@ pub fn beta_search(
         let mut extra = Vec::new();
         let mut failure: Option<AnalysisError> = None;
         let _ = brent_minimize(
-            |lb| match beta_point(design, bx, coordinate, lb.exp(), mode, lmi) {
+            |lb| match beta_point(design, bx, coordinate, lb.exp(), mode, settings) {
                 Ok(p) => {
                     let v = -score(&p);
                     extra.push(p);
@@ -129,8 +158,8 @@ pub fn beta_search(
             },
             a,
             b,
-            1e-3,
-            20,
+            settings.brent_tol,
+            settings.brent_steps,
         );
         if let Some(e) = failure {
             return Err(e);

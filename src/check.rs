@@ -1,4 +1,4 @@
-//! The CI gate: analysis and synthesis of each design (and the simulation when the design's
+//! Driver: the CI gate. Analysis and synthesis of each design (and the simulation when the design's
 //! `[check]` asks for it) against the design's requirements, designs in parallel, with text,
 //! JSON and JUnit renderings.
 
@@ -13,10 +13,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-
-/// With `[check] simulate = true`, the attack-free estimation error must end below this fraction
-/// of its initial value.
-pub const SIMULATED_DECAY: f64 = 1e-2;
 
 /// The outcome of one design.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -123,14 +119,15 @@ pub fn check_design(design: &Design) -> CheckResult {
             if spec.simulate {
                 match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {
                     Ok(s) => {
-                        let ok = s.no_attack.final_error < SIMULATED_DECAY * s.no_attack.initial_error;
+                        let decay = spec.simulated_decay;
+                        let ok = s.no_attack.final_error < decay * s.no_attack.initial_error;
                         details.push(format!(
                             "simulate: error {:.3e} -> {:.3e}",
                             s.no_attack.initial_error, s.no_attack.final_error
                         ));
                         if !ok {
                             failures.push(format!(
-                                "simulated estimation error does not fall below {SIMULATED_DECAY} of its start ({:.3e} -> {:.3e})",
+                                "simulated estimation error does not fall below {decay} of its start ({:.3e} -> {:.3e})",
                                 s.no_attack.initial_error, s.no_attack.final_error
                             ));
                         }

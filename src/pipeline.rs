@@ -3,7 +3,7 @@
 //! reports to a [`Progress`].
 
 use crate::analysis::{Analysis, AnalysisError, AnalysisSettings, analyze_coordinates, analyze_with_box, measure_box};
-use crate::beta_search::{BetaSearch, beta_search};
+use crate::beta_search::{BetaSearch, BetaSearchSettings, beta_search};
 use crate::design::{Design, ScalingMode, ScalingSpec};
 use crate::lmi::{hints, synthesize, unprotected_gain};
 use crate::progress::{Progress, Quiet};
@@ -30,10 +30,10 @@ pub fn scaled_analysis(
     let (scaling, search) = match &design.scaling {
         ScalingSpec::Search { coordinate, beta_min, beta_max, points, mode } => {
             progress.begin("beta search", *points as u64);
-            let s =
-                beta_search(design, &bx, *coordinate, *beta_min, *beta_max, *points, *mode, &design.lmi, |_, _| {
-                    progress.advance(1)
-                })?;
+            let bs = BetaSearchSettings::new(&design.lmi);
+            let s = beta_search(design, &bx, *coordinate, *beta_min, *beta_max, *points, *mode, &bs, |_, _| {
+                progress.advance(1)
+            })?;
             (Some(Scaling::beta(nxi, *coordinate, s.beta, *mode)), Some(s))
         }
         spec => (Scaling::from_spec(spec, nxi), None),

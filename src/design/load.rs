@@ -289,6 +289,7 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
         rtol: t.num_or("rtol", Num::Positive, d.rtol)?,
         atol: t.num_or("atol", Num::Positive, d.atol)?,
         divergence_bound: t.num_or("divergence_bound", Num::Positive, d.divergence_bound)?,
+        ..d
     };
     let span = s.transient + s.horizon;
     if span > MAX_ATTRACTOR_SPAN {
@@ -297,9 +298,9 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
             format!("transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s"),
         ));
     }
-    // The integrator's step is capped at max(horizon / 100, 1e-6) s (attractor.rs), so this many
+    // The integrator's step is capped at AttractorSettings::max_step (attractor/settings.rs), so this many
     // steps are needed at the very least, whatever the tolerances.
-    let h_max = (s.horizon / 100.0).max(1e-6);
+    let h_max = s.max_step();
     if span / h_max > MAX_ATTRACTOR_STEPS {
         return Err(t.err("horizon", format!(
             "transient + horizon = {span} s needs at least {:.3e} steps of at most {h_max:e} s (horizon / 100), more than the supported maximum of {MAX_ATTRACTOR_STEPS:.0e}; lengthen the horizon or shorten the transient",
@@ -471,7 +472,7 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     }
     let threshold = t.num_or("threshold", Num::Positive, d.threshold)?;
     t.finish(&["t_end", "dt", "noise_std", "seed", "runs", "false_alarm", "threshold"])?;
-    Ok(SimulationSettings { t_end, dt, noise_std, seed, runs, false_alarm, threshold })
+    Ok(SimulationSettings { t_end, dt, noise_std, seed, runs, false_alarm, threshold, ..d })
 }
 
 fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<Vec<Attack>, DesignError> {
@@ -590,5 +591,5 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         None => d.simulate,
     };
     t.finish(&["min_margin", "max_gain_norm", "require_verified", "expect", "simulate"])?;
-    Ok(CheckSpec { min_margin, max_gain_norm, require_verified, expect, simulate })
+    Ok(CheckSpec { min_margin, max_gain_norm, require_verified, expect, simulate, ..CheckSpec::default() })
 }

@@ -32,8 +32,10 @@ pub use load::{
 };
 pub use reader::MAX_MATRIX_DIM;
 
+pub use crate::attractor::settings::AttractorSettings;
 pub use crate::lmi::settings::{LmiForm, LmiSettings, Objective};
 use crate::poly::PolyMap;
+pub use crate::sim::settings::SimulationSettings;
 use faer::Mat;
 use std::path::{Path, PathBuf};
 
@@ -149,29 +151,6 @@ impl Mask {
     }
 }
 
-/// Settings of the attractor-box stage.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AttractorSettings {
-    /// Time discarded before measuring the box (s).
-    pub transient: f64,
-    /// Time over which the box is measured (s).
-    pub horizon: f64,
-    /// Relative inflation of the measured box (0.05 = 5 %).
-    pub margin: f64,
-    /// Relative tolerance of the integrator.
-    pub rtol: f64,
-    /// Absolute tolerance of the integrator.
-    pub atol: f64,
-    /// A state norm above this means the mask diverges.
-    pub divergence_bound: f64,
-}
-
-impl Default for AttractorSettings {
-    fn default() -> Self {
-        Self { transient: 100.0, horizon: 2000.0, margin: 0.0, rtol: 1e-9, atol: 1e-9, divergence_bound: 1e6 }
-    }
-}
-
 /// How the scaled mask's output matrix is obtained (design-notes.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -226,31 +205,6 @@ pub enum ScalingSpec {
         /// The meaning of the scaled output matrix.
         mode: ScalingMode,
     },
-}
-
-/// Settings of the verification simulator.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SimulationSettings {
-    /// Simulated time (s).
-    pub t_end: f64,
-    /// Fixed RK4 step (s).
-    pub dt: f64,
-    /// Standard deviation of white Gaussian sensor noise (0: none).
-    pub noise_std: f64,
-    /// Seed of the noise generator.
-    pub seed: u64,
-    /// Monte Carlo runs per scenario when noise is on.
-    pub runs: usize,
-    /// Target false-alarm probability per detection window when calibrating nu.
-    pub false_alarm: f64,
-    /// Detector threshold nu for noise-free runs.
-    pub threshold: f64,
-}
-
-impl Default for SimulationSettings {
-    fn default() -> Self {
-        Self { t_end: 60.0, dt: 1e-3, noise_std: 0.0, seed: 1, runs: 200, false_alarm: 0.01, threshold: 1e-4 }
-    }
 }
 
 /// The shape of the stealthy FDI signal `phi_a` (norm never above M).
@@ -308,6 +262,9 @@ pub struct CheckSpec {
     pub expect: Expectation,
     /// Also run the simulation scenarios in `check`.
     pub simulate: bool,
+    /// With `simulate`, the attack-free estimation error must end below this fraction of its
+    /// initial value (default 1e-2).
+    pub simulated_decay: f64,
 }
 
 impl Default for CheckSpec {
@@ -318,6 +275,7 @@ impl Default for CheckSpec {
             require_verified: true,
             expect: Expectation::Feasible,
             simulate: false,
+            simulated_decay: 1e-2,
         }
     }
 }

@@ -9,6 +9,7 @@
 
 use super::model::SimModel;
 use super::run::{RunConfig, RunOutput, run};
+use super::settings::DetectorSettings;
 use serde::Serialize;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -69,9 +70,9 @@ pub fn calibrate(samples: &[f64], alpha: f64) -> f64 {
     v[r - 1 - allowed.min(r - 1)]
 }
 
-/// Wilson score interval for `k` successes in `n` trials at z = 1.96.
-pub fn wilson(k: usize, n: usize) -> [f64; 2] {
-    let (k, n, z) = (k as f64, n as f64, 1.96_f64);
+/// Wilson score interval for `k` successes in `n` trials at the normal quantile `z`.
+pub fn wilson(k: usize, n: usize, z: f64) -> [f64; 2] {
+    let (k, n) = (k as f64, n as f64);
     let p = k / n;
     let d = 1.0 + z * z / n;
     let c = (p + z * z / (2.0 * n)) / d;
@@ -79,15 +80,16 @@ pub fn wilson(k: usize, n: usize) -> [f64; 2] {
     [(c - h).max(0.0), (c + h).min(1.0)]
 }
 
-/// The ROC of attack maxima against attack-free maxima, and its exact area.
-pub fn roc(free: &[f64], attack: &[f64]) -> Roc {
+/// The ROC of attack maxima against attack-free maxima (at most about `points` thresholds),
+/// and its exact area.
+pub fn roc(free: &[f64], attack: &[f64], points: usize) -> Roc {
     let mut thresholds: Vec<f64> = free.iter().chain(attack).copied().collect();
     thresholds.sort_by(f64::total_cmp);
     thresholds.dedup();
     let frac = |v: &[f64], nu: f64| v.iter().filter(|&&x| x > nu).count() as f64 / v.len() as f64;
     let mut far = vec![1.0];
     let mut dr = vec![1.0];
-    let step = (thresholds.len() / 200).max(1);
+    let step = (thresholds.len() / points).max(1);
     for nu in thresholds.iter().step_by(step).chain(thresholds.last()) {
         far.push(frac(free, *nu));
         dr.push(frac(attack, *nu));
@@ -149,6 +151,7 @@ pub fn loop_detection(
     w: usize,
     k: usize,
     alpha: f64,
+    settings: &DetectorSettings,
 ) -> LoopDetection {
     let maxima = |runs: &[RunOutput], w: usize| runs.iter().map(|r| r.windows[w].max_g[k]).collect::<Vec<f64>>();
     let c = maxima(calib, w);
@@ -162,8 +165,8 @@ pub fn loop_detection(
         rate: detected.len() as f64 / a.len() as f64,
         delay: (!detected.is_empty()).then(|| detected.iter().sum::<f64>() / detected.len() as f64),
         false_alarm: false_alarms as f64 / v.len() as f64,
-        false_alarm_ci: wilson(false_alarms, v.len()),
-        roc: roc(&v, &a),
+        false_alarm_ci: wilson(false_alarms, v.len(), settings.confidence_z),
+        roc: roc(&v, &a, settings.roc_points),
     }
 }
 
@@ -180,7 +183,7 @@ mod tests {
 
     #[test]
     fn auc_of_separated_and_identical_samples() {
-        assert_eq!(roc(&[1.0, 2.0], &[3.0, 4.0]).auc, 1.0);
-        assert_eq!(roc(&[1.0, 2.0], &[1.0, 2.0]).auc, 0.5);
+        assert_eq!(roc(&[1.0, 2.0], &[3.0, 4.0], 200).auc, 1.0);
+        assert_eq!(roc(&[1.0, 2.0], &[1.0, 2.0], 200).auc, 0.5);
     }
 }

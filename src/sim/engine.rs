@@ -3,7 +3,7 @@
 //! Luenberger estimator), stepped by fixed-step RK4 with the received signal and the commanded
 //! input held over each step (sample and hold, like a digital receiver).
 //!
-//! Equations (design-notes.md §1, §7), with `u = -K xhat` computed at the sample:
+//! Equations (docs/method.md §1, §7), with `u = -K xhat` computed at the sample:
 //!   plant       x'    = A x + B (u + u_attack)
 //!   mask        xi'   = Phi xi + phi(xi),             ybar = C x + Lambda xi
 //!   observer    xhat' = (Abar - Lbar Cbar) xhat + Bbar u + G(sat(xihat)) + Lbar r
@@ -20,11 +20,8 @@ use super::model::{Dense, SimModel};
 use crate::numerics::ode::{Rk4Work, rk4_linear_maps, rk4_step};
 use faer::Mat;
 
-/// A state norm above this ends a run as diverged.
-pub const DIVERGENCE_BOUND: f64 = 1e8;
-
-fn bounded(s: &[f64]) -> bool {
-    s.iter().all(|v| v.is_finite() && v.abs() < DIVERGENCE_BOUND)
+fn bounded(s: &[f64], bound: f64) -> bool {
+    s.iter().all(|v| v.is_finite() && v.abs() < bound)
 }
 
 /// `u = -K xhat_plant`.
@@ -178,9 +175,9 @@ impl MaskedLoop {
         &self.s[m.nx()..m.nx() + m.nxi()]
     }
 
-    /// Whether every state is finite and below [`DIVERGENCE_BOUND`].
-    pub fn bounded(&self) -> bool {
-        bounded(&self.s)
+    /// Whether every state is finite and below the model's divergence bound.
+    pub fn bounded(&self, m: &SimModel) -> bool {
+        bounded(&self.s, m.settings.divergence_bound)
     }
 
     /// One step of `maps.dt` with `r` received and `u_attack` added at the actuator.
@@ -281,9 +278,9 @@ impl PlainLoop {
         &self.s[..m.nx()]
     }
 
-    /// Whether every state is finite and below [`DIVERGENCE_BOUND`].
-    pub fn bounded(&self) -> bool {
-        bounded(&self.s)
+    /// Whether every state is finite and below the model's divergence bound.
+    pub fn bounded(&self, m: &SimModel) -> bool {
+        bounded(&self.s, m.settings.divergence_bound)
     }
 
     /// One step of `maps.dt` (RK4's exact map: the loop is linear) with `r` received and

@@ -1,5 +1,5 @@
 //! Stage 7: the verification simulator, the three attacks and the detector's real detection
-//! figures (design-notes.md §1, §7).
+//! figures (docs/method.md §1, §7).
 //!
 //! [`simulate`] runs, for a verified (or given) gain: the attack-free loop (estimation error,
 //! settle time, and the eavesdropper with and without the mask), the replay attack, the
@@ -12,6 +12,7 @@ pub mod engine;
 pub mod model;
 pub mod run;
 pub mod sampled;
+pub mod settings;
 pub mod visibility;
 
 use crate::design::{Attack, Design, FdiSignal};
@@ -50,9 +51,6 @@ pub enum SimError {
     #[error("numerical failure: {0}")]
     Numerics(#[from] NoConvergence),
 }
-
-/// Longest settling time given to the worst-case FDI run before its steady state is measured.
-pub const MAX_WORST_CASE_SECONDS: f64 = 600.0;
 
 /// Which scenarios to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -416,8 +414,9 @@ fn fdi_run(
     traces.fdi = r.traces.clone();
     let mm = &model.mats;
     let t = TransferT::new(&mm.a_bar, &mm.c_bar, &mm.l_bar, &design.plant.a, &design.plant.c, &mm.l_plain);
-    let w_max = 10.0 * model.observer_poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
-    let vis = visibility(&t, w_max, 400)?;
+    let ss = &model.settings;
+    let w_max = ss.visibility.w_max_factor * model.observer_poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
+    let vis = visibility(&t, w_max, &ss.visibility)?;
     let (dir, _) = t.worst_direction(vis.omega)?;
     let peak = visibility::phasor_peak(&dir, vis.omega);
     let worst = PhiA::Phasor {
@@ -439,10 +438,10 @@ fn fdi_run(
     .iter()
     .flat_map(|p| p.iter().map(|z| -z.re))
     .fold(f64::INFINITY, f64::min)
-    .max(1e-3);
+    .max(ss.worst_case.min_decay);
     let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
-    let settle = (14.0 / decay).min(MAX_WORST_CASE_SECONDS);
-    let span = settle + 5.0 * period;
+    let settle = (ss.worst_case.time_constants / decay).min(ss.worst_case.max_settle);
+    let span = settle + ss.worst_case.periods * period;
     let wsteps = w.0 + steps_of(span, dt);
     let wcfg = RunConfig {
         steps: wsteps,
@@ -541,13 +540,13 @@ fn detection_study(
         w.map(|w| {
             let idx = k;
             k += 1;
-            let masked = loop_detection(calib, valid, attack, idx, 0, alpha);
+            let masked = loop_detection(calib, valid, attack, idx, 0, alpha, &s.detector);
             AttackDetection {
                 window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
                 rate: masked.rate,
                 delay: masked.delay,
                 auc: masked.roc.auc,
-                unmasked: loop_detection(calib, valid, attack, idx, 1, alpha),
+                unmasked: loop_detection(calib, valid, attack, idx, 1, alpha, &s.detector),
                 masked,
             }
         })

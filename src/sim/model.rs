@@ -2,6 +2,7 @@
 //! time loop: small dense row-major matrices with allocation-free products, and the closed-loop
 //! blocks precomputed once so each RK4 stage costs one block-diagonal product.
 
+use super::settings::SimulationSettings;
 use crate::design::Design;
 use crate::poly::{CompiledPolyMap, PolyMap};
 use crate::system::{ExtendedSystem, MaskModel};
@@ -185,6 +186,8 @@ pub struct SimModel {
     pub observer_poles: Vec<c64>,
     /// Whether the unprotected gain was designed by the toolkit (the design gave none).
     pub plain_gain_designed: bool,
+    /// The design's simulator settings.
+    pub settings: SimulationSettings,
 }
 
 /// The gains the simulated loops run with.
@@ -262,6 +265,7 @@ impl SimModel {
             },
             observer_poles: gains.observer_poles.to_vec(),
             plain_gain_designed: gains.plain_designed,
+            settings: design.simulation.clone(),
         }
     }
 

@@ -7,9 +7,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// Points kept in each thinned trace.
-pub const TRACE_POINTS: usize = 2000;
-
 /// The time shape of the stealthy FDI term `phi_a`.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PhiA {
@@ -183,7 +180,8 @@ pub struct RunOutput {
     pub error_initial: f64,
     /// `||xbar - xhat||` at the end.
     pub error_final: f64,
-    /// Last time (s) with `||xbar - xhat|| > 1e-3 ||xbar(0) - xhat(0)||` (the settle time).
+    /// Last time (s) with `||xbar - xhat|| > settle_fraction ||xbar(0) - xhat(0)||` (the settle
+    /// time).
     pub settle_time: Option<f64>,
     /// RMS of the eavesdropper's error over the last third, masked and unmasked.
     pub eavesdrop_rms: [f64; 2],
@@ -232,13 +230,13 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
         windows: cfg.windows.iter().map(|&w| WindowStats { window: w, ..Default::default() }).collect(),
         ..Default::default()
     };
-    let stride = (cfg.steps / TRACE_POINTS).max(1);
+    let stride = (cfg.steps / m.settings.trace_points).max(1);
     let mut tr = cfg.trace.then(|| Traces::with_capacity(cfg.steps / stride + 2));
     let third = cfg.steps - cfg.steps / 3;
     let mut eav_ss = [0.0_f64; 2];
     let mut eav_n = 0usize;
     out.error_initial = masked.estimation_error(m);
-    let settle_level = 1e-3 * out.error_initial;
+    let settle_level = m.settings.settle_fraction * out.error_initial;
 
     for k in 0..=cfg.steps {
         let t = k as f64 * dt;
@@ -379,9 +377,9 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
                 f.step(m, &maps, &a);
             }
         }
-        let bad = if !masked.bounded() {
+        let bad = if !masked.bounded(m) {
             Some("masked loop")
-        } else if !plain.bounded() {
+        } else if !plain.bounded(m) {
             Some("unprotected loop")
         } else {
             None

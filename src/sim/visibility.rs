@@ -6,6 +6,7 @@
 //! An attack at frequency w is exposed only in directions where `T(jw)` has gain above 1; the
 //! visibility is `min_w sigma_min(T(jw))` with the frequency and input direction attaining it.
 
+use super::settings::VisibilitySettings;
 use crate::numerics::linalg::NoConvergence;
 use crate::numerics::optimize::brent_minimize;
 use faer::prelude::*;
@@ -112,10 +113,11 @@ pub fn phasor_peak(v: &[c64], w: f64) -> f64 {
     m.singular_values().map_or(f64::NAN, |s| s[0])
 }
 
-/// Computes the visibility on `[0, w_max]`.
-pub fn visibility(t: &TransferT, w_max: f64, points: usize) -> Result<Visibility, NoConvergence> {
+/// Computes the visibility on `[0, w_max]` (the grid and its refinement as `s` says).
+pub fn visibility(t: &TransferT, w_max: f64, s: &VisibilitySettings) -> Result<Visibility, NoConvergence> {
+    let points = s.points;
     let mut omega = vec![0.0];
-    let lo = (w_max * 1e-5).ln();
+    let lo = (w_max * s.w_min_fraction).ln();
     let hi = w_max.ln();
     omega.extend((0..points).map(|k| (lo + (hi - lo) * k as f64 / (points - 1) as f64).exp()));
     let curve_sigma: Vec<Vec<f64>> = omega.iter().map(|&w| t.singular_values(w)).collect::<Result<_, _>>()?;
@@ -123,7 +125,7 @@ pub fn visibility(t: &TransferT, w_max: f64, points: usize) -> Result<Visibility
     let k = (0..mins.len()).min_by(|&a, &b| mins[a].total_cmp(&mins[b])).expect("points > 0");
     let (mut w_best, mut s_best) = (omega[k], mins[k]);
     let (a, b) = (omega[k.saturating_sub(1)], omega[(k + 1).min(omega.len() - 1)]);
-    if let Ok((w, v)) = brent_minimize(|w| t.sigma_min(w).map_err(|e| e.to_string()), a, b, 1e-10, 100)
+    if let Ok((w, v)) = brent_minimize(|w| t.sigma_min(w).map_err(|e| e.to_string()), a, b, s.brent_tol, s.brent_steps)
         && v < s_best
     {
         (w_best, s_best) = (w, v);

@@ -1,17 +1,14 @@
 //! Stage 1: the attractor box `sigma_i = max |xi_i|` over the mask's trajectory after a
 //! transient (paper eq. (5)), measured on the dense output so that peaks between steps count.
 
-use crate::design::AttractorSettings;
+pub mod settings;
+
+pub use settings::{AttractorSettings, CONVERGENCE_WARNING, TRAJECTORY_POINTS};
+
 use crate::numerics::ode::{Dopri5Settings, Flow, OdeError, OdeStats, Step, dopri5};
 use crate::system::MaskModel;
 use serde::Serialize;
 use std::time::Instant;
-
-/// Relative change of sigma between the first half of the horizon and the whole above which
-/// the horizon is reported as too short.
-pub const CONVERGENCE_WARNING: f64 = 1e-2;
-/// Number of points of the thinned trajectory returned for plots.
-pub const TRAJECTORY_POINTS: usize = 4000;
 
 /// Why no box could be measured.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -61,7 +58,7 @@ pub struct AttractorBox {
     pub sigma_first_half: Vec<f64>,
     /// Largest relative change `(sigma - sigma_first_half) / sigma` over the coordinates.
     pub convergence: f64,
-    /// True when `convergence <= CONVERGENCE_WARNING`.
+    /// True when `convergence <= settings.convergence_warning`.
     pub converged: bool,
     /// Relative inflation applied.
     pub margin: f64,
@@ -132,14 +129,15 @@ pub fn attractor_box(
     let ode = Dopri5Settings {
         rtol: settings.rtol,
         atol: settings.atol,
-        h_max: (settings.horizon / 100.0).max(1e-6),
+        h_max: settings.max_step(),
         ..Dopri5Settings::default()
     };
     let mut sigma = vec![0.0_f64; n];
     let mut sigma_half = vec![0.0_f64; n];
-    let sample_dt = settings.horizon / (TRAJECTORY_POINTS - 1) as f64;
+    let points = settings.trajectory_points;
+    let sample_dt = settings.horizon / (points - 1) as f64;
     let mut next_sample = 0usize;
-    let mut traj = Trajectory { t: Vec::with_capacity(TRAJECTORY_POINTS), xi: Vec::with_capacity(TRAJECTORY_POINTS) };
+    let mut traj = Trajectory { t: Vec::with_capacity(points), xi: Vec::with_capacity(points) };
     let mut diverged = None;
     let mut y = mask.xi0.clone();
     let bound = settings.divergence_bound;
@@ -180,7 +178,7 @@ pub fn attractor_box(
                     sigma_half[i] = sigma_half[i].max(v);
                 }
             }
-            while next_sample < TRAJECTORY_POINTS {
+            while next_sample < points {
                 let ts = t0 + next_sample as f64 * sample_dt;
                 if ts > step.t1 + 1e-9 * sample_dt {
                     break;
@@ -200,13 +198,13 @@ pub fn attractor_box(
         return Err(AttractorError::ZeroBox { state: names.get(i).cloned().unwrap_or_else(|| format!("xi{}", i + 1)) });
     }
     let convergence = sigma.iter().zip(&sigma_half).map(|(s, h)| (s - h) / s).fold(0.0, f64::max);
-    let converged = convergence <= CONVERGENCE_WARNING;
+    let converged = convergence <= settings.convergence_warning;
     let mut warnings = Vec::new();
     if !converged {
         warnings.push(format!(
             "attractor.horizon may be too short: sigma grew by {:.2} % in the second half of the horizon (threshold {:.0} %); lengthen the horizon or add a margin",
             100.0 * convergence,
-            100.0 * CONVERGENCE_WARNING
+            100.0 * settings.convergence_warning
         ));
     }
     let inflated = sigma.iter().map(|s| s * (1.0 + settings.margin)).collect();

@@ -1,0 +1,62 @@
+//! Settings of the attractor-box stage: the design file's `[attractor]` values and the stage's
+//! own switches, each a documented field with its default. This file imports nothing from the
+//! crate, so the design loader can fill it without depending on the stage.
+
+/// Relative change of sigma between the first half of the horizon and the whole above which
+/// the horizon is reported as too short (the default of
+/// [`AttractorSettings::convergence_warning`]).
+pub const CONVERGENCE_WARNING: f64 = 1e-2;
+
+/// Number of points of the thinned trajectory returned for plots (the default of
+/// [`AttractorSettings::trajectory_points`]).
+pub const TRAJECTORY_POINTS: usize = 4000;
+
+/// Settings of the attractor-box stage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttractorSettings {
+    /// Time discarded before measuring the box (s; design file, default 100).
+    pub transient: f64,
+    /// Time over which the box is measured (s; design file, default 2000).
+    pub horizon: f64,
+    /// Relative inflation of the measured box (0.05 = 5 %; design file, default 0).
+    pub margin: f64,
+    /// Relative tolerance of the integrator (design file, default 1e-9).
+    pub rtol: f64,
+    /// Absolute tolerance of the integrator (design file, default 1e-9).
+    pub atol: f64,
+    /// A state norm above this means the mask diverges (design file, default 1e6).
+    pub divergence_bound: f64,
+    /// The integrator's step is at most this fraction of the horizon (default 1e-2) ...
+    pub max_step_fraction: f64,
+    /// ... but never capped below this (s, default 1e-6).
+    pub max_step_floor: f64,
+    /// First-half-versus-whole relative change above which the box is reported as not converged
+    /// (default [`CONVERGENCE_WARNING`]).
+    pub convergence_warning: f64,
+    /// Points of the thinned trajectory kept for plots (default [`TRAJECTORY_POINTS`]).
+    pub trajectory_points: usize,
+}
+
+impl Default for AttractorSettings {
+    fn default() -> Self {
+        Self {
+            transient: 100.0,
+            horizon: 2000.0,
+            margin: 0.0,
+            rtol: 1e-9,
+            atol: 1e-9,
+            divergence_bound: 1e6,
+            max_step_fraction: 1e-2,
+            max_step_floor: 1e-6,
+            convergence_warning: CONVERGENCE_WARNING,
+            trajectory_points: TRAJECTORY_POINTS,
+        }
+    }
+}
+
+impl AttractorSettings {
+    /// The integrator's largest step (s): `max(max_step_fraction * horizon, max_step_floor)`.
+    pub fn max_step(&self) -> f64 {
+        (self.horizon * self.max_step_fraction).max(self.max_step_floor)
+    }
+}

@@ -1,0 +1,125 @@
+//! Settings of the simulator and the detector in one place: the design file's `[simulation]`
+//! values and every switch of the time loop, the visibility analysis, the worst-case FDI run and
+//! the detection study, each a documented field with its default. This file imports nothing
+//! from the crate, so the design loader can fill it without depending on the stage.
+
+/// A state magnitude above this ends a run as diverged (the default of
+/// [`SimulationSettings::divergence_bound`]).
+pub const DIVERGENCE_BOUND: f64 = 1e8;
+
+/// Points kept in each thinned trace (the default of [`SimulationSettings::trace_points`]).
+pub const TRACE_POINTS: usize = 2000;
+
+/// Longest settling time given to the worst-case FDI run before its steady state is measured
+/// (s; the default of [`WorstCaseSettings::max_settle`]).
+pub const MAX_WORST_CASE_SECONDS: f64 = 600.0;
+
+/// Settings of the verification simulator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulationSettings {
+    /// Simulated time (s; design file, default 60).
+    pub t_end: f64,
+    /// Fixed RK4 step (s; design file, default 1e-3).
+    pub dt: f64,
+    /// Standard deviation of white Gaussian sensor noise (0: none; design file, default 0).
+    pub noise_std: f64,
+    /// Seed of the noise generator (design file, default 1).
+    pub seed: u64,
+    /// Monte Carlo runs per scenario when noise is on (design file, default 200).
+    pub runs: usize,
+    /// Target false-alarm probability per detection window when calibrating nu (design file,
+    /// default 0.01).
+    pub false_alarm: f64,
+    /// Detector threshold nu for noise-free runs (design file, default 1e-4).
+    pub threshold: f64,
+    /// A state magnitude above this ends a run as diverged (default [`DIVERGENCE_BOUND`]).
+    pub divergence_bound: f64,
+    /// Points kept in each thinned trace (default [`TRACE_POINTS`]).
+    pub trace_points: usize,
+    /// The settle time is the last time the estimation error exceeds this fraction of its
+    /// initial value (default 1e-3).
+    pub settle_fraction: f64,
+    /// The FDI visibility analysis of `T(jw)`.
+    pub visibility: VisibilitySettings,
+    /// The worst-case FDI run.
+    pub worst_case: WorstCaseSettings,
+    /// The detection study.
+    pub detector: DetectorSettings,
+}
+
+impl Default for SimulationSettings {
+    fn default() -> Self {
+        Self {
+            t_end: 60.0,
+            dt: 1e-3,
+            noise_std: 0.0,
+            seed: 1,
+            runs: 200,
+            false_alarm: 0.01,
+            threshold: 1e-4,
+            divergence_bound: DIVERGENCE_BOUND,
+            trace_points: TRACE_POINTS,
+            settle_fraction: 1e-3,
+            visibility: VisibilitySettings::default(),
+            worst_case: WorstCaseSettings::default(),
+            detector: DetectorSettings::default(),
+        }
+    }
+}
+
+/// The FDI visibility analysis: `min_w sigma_min(T(jw))` on a log grid, refined by Brent.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VisibilitySettings {
+    /// Grid points on the log scale, besides w = 0 (default 400).
+    pub points: usize,
+    /// The grid ends at this multiple of the largest observer pole's magnitude (at least 1;
+    /// default 10).
+    pub w_max_factor: f64,
+    /// The grid starts at this fraction of its end (default 1e-5).
+    pub w_min_fraction: f64,
+    /// Tolerance of the Brent refinement in w (default 1e-10).
+    pub brent_tol: f64,
+    /// Steps of the Brent refinement (default 100).
+    pub brent_steps: u64,
+}
+
+impl Default for VisibilitySettings {
+    fn default() -> Self {
+        Self { points: 400, w_max_factor: 10.0, w_min_fraction: 1e-5, brent_tol: 1e-10, brent_steps: 100 }
+    }
+}
+
+/// The worst-case FDI run: long enough for every transient to die out, then the peak over the
+/// last periods.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorstCaseSettings {
+    /// Settling time in units of the slowest time constant of the loops (default 14).
+    pub time_constants: f64,
+    /// The slowest decay rate counted, at least (1/s, default 1e-3).
+    pub min_decay: f64,
+    /// Settling time at most (s, default [`MAX_WORST_CASE_SECONDS`]).
+    pub max_settle: f64,
+    /// Periods of the sinusoid measured after settling (default 5).
+    pub periods: f64,
+}
+
+impl Default for WorstCaseSettings {
+    fn default() -> Self {
+        Self { time_constants: 14.0, min_decay: 1e-3, max_settle: MAX_WORST_CASE_SECONDS, periods: 5.0 }
+    }
+}
+
+/// The Monte Carlo detection study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectorSettings {
+    /// The normal quantile of the false-alarm rate's Wilson interval (default 1.96: 95 %).
+    pub confidence_z: f64,
+    /// At most about this many thresholds on each ROC curve (default 200).
+    pub roc_points: usize,
+}
+
+impl Default for DetectorSettings {
+    fn default() -> Self {
+        Self { confidence_z: 1.96, roc_points: 200 }
+    }
+}
