@@ -1,7 +1,8 @@
 //! Reading a design file into a validated [`Design`].
 
-use super::reader::{Item, Num, Table};
-use super::*;
+use super::model::*;
+use super::reader::{Item, MAX_MATRIX_DIM, Num, Table};
+use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettings};
 use crate::numerics::linalg::mat_from_rows;
 use crate::poly::{self, PolyMap};
 use sha2::{Digest, Sha256};

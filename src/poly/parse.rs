@@ -9,7 +9,7 @@
 //! (it is tested on a 256 KiB thread), and the most expensive accepted expression takes about
 //! 20 ms in 200 variables (release build).
 
-use super::{Monomial, Polynomial};
+use super::polynomial::{Monomial, Polynomial};
 use std::fmt;
 
 /// Longest accepted expression, in bytes.

@@ -1,8 +1,8 @@
 //! The Markdown design report: every stage's result with its evidence, in tables, with the
 //! figures inline and the provenance at the end. It renders results; it computes nothing.
 
-use super::ReportInputs;
 use super::figures::Figure;
+use super::inputs::ReportInputs;
 use crate::analysis::CoordinateAnalysis;
 use crate::lmi::{Route, SolveRoute};
 use crate::system::DesignSummary;

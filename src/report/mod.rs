@@ -4,33 +4,18 @@
 
 pub mod chart;
 pub mod figures;
+mod inputs;
 mod markdown;
+
+pub use inputs::ReportInputs;
 
 pub use markdown::{fmt_num, fmt_precise};
 
-use crate::design::Design;
 use crate::export::{GainFormat, gain_file, render};
-use crate::lmi::tradeoff::TradeoffRow;
 use crate::output::{WriteError, write_atomic};
-use crate::record::SynthReport;
-use crate::sim::Simulation;
 use crate::system::summarize;
 use figures::Figure;
 use std::path::{Path, PathBuf};
-
-/// What the report renders.
-pub struct ReportInputs<'a> {
-    /// The design.
-    pub design: &'a Design,
-    /// Analysis and synthesis.
-    pub synth: &'a SynthReport,
-    /// The simulation, when it ran.
-    pub sim: Option<&'a Simulation>,
-    /// Why there is no simulation, when there is none.
-    pub sim_error: Option<String>,
-    /// The decay-rate trade-off table.
-    pub tradeoff: &'a [TradeoffRow],
-}
 
 /// The rendered report.
 #[derive(Clone, Debug)]

@@ -1,7 +1,7 @@
 //! `delta_jw` by Piyavskii-Shubert branch and bound: `s(w)` is 1-Lipschitz in `w` (Weyl), even,
 //! and its minimiser lies in `[0, ||A||_2 + s(0)]` because `s(w) >= |w| - ||A||_2`.
 
-use super::SingularValueCurve;
+use super::curve::SingularValueCurve;
 use crate::numerics::linalg::{NoConvergence, eigenvalues};
 use crate::numerics::lipschitz1d::{Bracket1d, minimize};
 use crate::numerics::optimize::brent_minimize;

@@ -8,7 +8,7 @@
 //! branch and bound over the complex plane whose inner dimension is solved exactly. Since
 //! `x = 0` is one of the points, `delta_c <= delta_jw` holds by construction.
 
-use super::SingularValueCurve;
+use super::curve::SingularValueCurve;
 use crate::numerics::linalg::{NoConvergence, eigenvalues, spectral_norm};
 use crate::numerics::lipschitz1d::minimize;
 use faer::MatRef;
@@ -52,7 +52,7 @@ pub fn eising_distance(
     let mut best = (f64::INFINITY, 0.0);
     let f = |x: f64| -> Result<(f64, f64), NoConvergence> {
         let mut curve = SingularValueCurve::new(a, c, x);
-        let (b, _) = super::certified_minimum(&mut curve, inner_tol)?;
+        let (b, _) = super::minimum::certified_minimum(&mut curve, inner_tol)?;
         if b.upper < best.0 {
             best = (b.upper, b.argmin);
         }

@@ -2,8 +2,8 @@
 //! of `[j w I - A; C]` exactly when `j w` is an eigenvalue of `H(g)`, so `H(g)` has no
 //! imaginary-axis eigenvalue iff `g < delta_jw` (Byers' test), which certifies the lower bound.
 
-use super::SingularValueCurve;
 use super::bnb::natural_frequencies;
+use super::curve::SingularValueCurve;
 use crate::numerics::hamiltonian::{Extremum, level_set_extremum};
 use crate::numerics::linalg::NoConvergence;
 use crate::numerics::lipschitz1d::Bracket1d;

@@ -1,4 +1,4 @@
-//! Stage 4: the distance to unobservability of `(Abar, Cbar)` (design-notes.md §3).
+//! Stage 4: the distance to unobservability of `(Abar, Cbar)` (docs/method.md §3).
 //!
 //! `delta_jw = min_{w real} s(w)`, `s(w) = sigma_min([j w I - A; C])` (the paper's Lemma 1), as a
 //! certified bracket by two independent methods, and Eising's distance `delta_c` (the minimum
@@ -8,36 +8,21 @@
 //! SVD and eigenvalue routines (a relative error near machine precision of `||[A; C]||`).
 
 mod bnb;
+mod curve;
 mod eising;
 mod level_set;
+mod minimum;
 
+pub use curve::SingularValueCurve;
 pub use eising::{EisingBracket, eising_distance};
+pub use minimum::Method;
+use minimum::certified_minimum;
 
 use crate::numerics::linalg::{NoConvergence, spectral_norm};
 use crate::numerics::lipschitz1d::Bracket1d;
-use faer::{Mat, MatRef, c64};
+use faer::MatRef;
 use serde::Serialize;
 use std::time::Instant;
-
-/// The method that computes `delta_jw`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// Level sets of the Hamiltonian `[[A, I], [C'C - g^2 I, -A']]` (Byers, Boyd-Balakrishnan).
-    Hamiltonian,
-    /// Piyavskii-Shubert branch and bound on the 1-Lipschitz function `s(w)`.
-    BranchAndBound,
-}
-
-impl Method {
-    /// The other method (the cross-check).
-    pub fn other(self) -> Self {
-        match self {
-            Self::Hamiltonian => Self::BranchAndBound,
-            Self::BranchAndBound => Self::Hamiltonian,
-        }
-    }
-}
 
 /// Settings of the stage.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,72 +42,6 @@ pub struct UnobservabilitySettings {
 impl Default for UnobservabilitySettings {
     fn default() -> Self {
         Self { tol: 1e-6, method: Method::Hamiltonian, cross_check: true, eising_tol: Some(1e-5), sweep_points: 600 }
-    }
-}
-
-/// Evaluates `s(w)` and the full singular values of `[j w I - A; C]` with a reused buffer.
-///
-/// The SVD is nalgebra's: for these small complex matrices it is faster than faer's (measured on
-/// the paper's 9 x 7 pencil: 4.0 us against 7.1 us), and `s(w)` is the hot path of the
-/// branch and bound, the sweeps and the level-set probes.
-pub struct SingularValueCurve {
-    a: Mat<f64>,
-    c: Mat<f64>,
-    shift: f64,
-    m: nalgebra::DMatrix<c64>,
-}
-
-impl SingularValueCurve {
-    /// The curve of the pair `(A - shift I, C)` (`shift = 0` for the paper's quantity).
-    pub fn new(a: MatRef<'_, f64>, c: MatRef<'_, f64>, shift: f64) -> Self {
-        let (n, p) = (a.nrows(), c.nrows());
-        let mut m = nalgebra::DMatrix::<c64>::zeros(n + p, n);
-        for j in 0..n {
-            for i in 0..n {
-                m[(i, j)] = c64::new(-a[(i, j)] + if i == j { shift } else { 0.0 }, 0.0);
-            }
-            for i in 0..p {
-                m[(n + i, j)] = c64::new(c[(i, j)], 0.0);
-            }
-        }
-        Self { a: a.to_owned(), c: c.to_owned(), shift, m }
-    }
-
-    /// All singular values of `[j w I - (A - shift I); C]`, non-increasing.
-    pub fn singular_values(&mut self, w: f64) -> Result<Vec<f64>, NoConvergence> {
-        let n = self.a.nrows();
-        for i in 0..n {
-            self.m[(i, i)] = c64::new(self.shift - self.a[(i, i)], w);
-        }
-        let mut sv: Vec<f64> = self.m.clone().singular_values().iter().copied().collect();
-        if sv.iter().any(|v| !v.is_finite()) {
-            return Err(NoConvergence("complex SVD"));
-        }
-        sv.sort_by(|a, b| b.total_cmp(a));
-        Ok(sv)
-    }
-
-    /// `s(w)`, the smallest singular value.
-    pub fn s(&mut self, w: f64) -> Result<f64, NoConvergence> {
-        Ok(*self.singular_values(w)?.last().expect("n >= 1"))
-    }
-
-    /// `||A - shift I||_2 `, which bounds where the minimiser can lie.
-    pub fn norm_a(&self) -> Result<f64, NoConvergence> {
-        let n = self.a.nrows();
-        let shifted = Mat::from_fn(n, n, |i, j| self.a[(i, j)] - if i == j { self.shift } else { 0.0 });
-        spectral_norm(shifted.as_ref())
-    }
-
-    /// The output matrix `C`.
-    pub fn c(&self) -> MatRef<'_, f64> {
-        self.c.as_ref()
-    }
-
-    /// The shifted state matrix `A - shift I`.
-    pub fn a_shifted(&self) -> Mat<f64> {
-        let n = self.a.nrows();
-        Mat::from_fn(n, n, |i, j| self.a[(i, j)] - if i == j { self.shift } else { 0.0 })
     }
 }
 
@@ -187,15 +106,6 @@ pub struct Unobservability {
     pub sweep: Sweep,
     /// Disagreements and other notes.
     pub warnings: Vec<String>,
-}
-
-/// The certified minimum of `s` by level sets, or by the branch and bound when the level-set
-/// test cannot be resolved numerically; with the method that produced it.
-fn certified_minimum(curve: &mut SingularValueCurve, tol: f64) -> Result<(Bracket1d, Method), NoConvergence> {
-    match level_set::minimize_s(curve, tol)? {
-        Some(b) => Ok((b, Method::Hamiltonian)),
-        None => Ok((bnb::minimize_s(curve, tol)?, Method::BranchAndBound)),
-    }
 }
 
 /// `delta_jw` of `(A, C)` by one method, to the bracket width `tol`.

@@ -1,0 +1,317 @@
+//! The validated design: the types a design file is loaded into (see `super` for the format's
+//! limits and errors).
+
+use crate::attractor::settings::AttractorSettings;
+use crate::lmi::settings::LmiSettings;
+use crate::poly::PolyMap;
+use crate::sim::settings::SimulationSettings;
+use faer::Mat;
+use std::path::{Path, PathBuf};
+
+/// A design file that cannot be used, with the file, the key path and the reason.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    /// The file could not be read.
+    #[error("{}: cannot read the file: {source}", file.display())]
+    Io {
+        /// The design file.
+        file: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The file is not valid UTF-8 or not valid TOML.
+    #[error("{}: {message}", file.display())]
+    Syntax {
+        /// The design file.
+        file: PathBuf,
+        /// 1-based line of the error, when known.
+        line: Option<usize>,
+        /// 1-based column of the error, when known.
+        column: Option<usize>,
+        /// What the parser said, with the location.
+        message: String,
+    },
+    /// A key has a value the toolkit cannot use.
+    #[error("{}: {key}: {reason}", file.display())]
+    Invalid {
+        /// The design file.
+        file: PathBuf,
+        /// Dotted key path, e.g. `plant.C` or `attack[2].M`.
+        key: String,
+        /// Why the value is refused.
+        reason: String,
+    },
+}
+
+impl DesignError {
+    pub(crate) fn invalid(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::Invalid { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
+    }
+
+    /// The key path of an [`DesignError::Invalid`] error.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            Self::Invalid { key, .. } => Some(key),
+            _ => None,
+        }
+    }
+}
+
+/// Where a design came from: path and SHA-256 of the file's bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Source {
+    /// The path as given.
+    pub path: PathBuf,
+    /// Hex SHA-256 of the file contents.
+    pub sha256: String,
+}
+
+/// The physical plant `x' = A x + B u`, `y = C x`, with optional state feedback `u = -K xhat`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plant {
+    /// `A` (nx x nx).
+    pub a: Mat<f64>,
+    /// `B` (nx x nu); nu = 0 when the design has no input.
+    pub b: Mat<f64>,
+    /// `C` (ny x nx).
+    pub c: Mat<f64>,
+    /// `K` (nu x nx); zero when not given.
+    pub k: Mat<f64>,
+    /// Initial plant state for simulation.
+    pub x0: Vec<f64>,
+}
+
+impl Plant {
+    /// Number of plant states.
+    pub fn nx(&self) -> usize {
+        self.a.nrows()
+    }
+    /// Number of inputs (0 when B is absent).
+    pub fn nu(&self) -> usize {
+        self.b.ncols()
+    }
+    /// Number of outputs.
+    pub fn ny(&self) -> usize {
+        self.c.nrows()
+    }
+}
+
+/// The chaotic mask `xi' = Phi xi + phi(xi)`, `d = Lambda xi`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mask {
+    /// State names, in order (used in `phi` expressions).
+    pub states: Vec<String>,
+    /// Linear part `Phi` (nxi x nxi).
+    pub phi_linear: Mat<f64>,
+    /// Polynomial part `phi`, exact.
+    pub phi: PolyMap,
+    /// The expressions as written, for reports.
+    pub phi_source: Vec<String>,
+    /// Output matrix `Lambda` (ny x nxi).
+    pub lambda: Mat<f64>,
+    /// Initial mask state.
+    pub xi0: Vec<f64>,
+}
+
+impl Mask {
+    /// Number of mask states.
+    pub fn nxi(&self) -> usize {
+        self.states.len()
+    }
+}
+
+/// How the scaled mask's output matrix is obtained (design-notes.md §4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScalingMode {
+    /// `Lambda' = Lambda`: the scaled system is a new mask (the paper's reading).
+    Mask,
+    /// `Lambda' = Lambda S^-1`: the transmitted signal is unchanged.
+    Coordinates,
+}
+
+impl ScalingMode {
+    /// The key value used in design files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Mask => "mask",
+            Self::Coordinates => "coordinates",
+        }
+    }
+}
+
+/// The coordinate scaling `xi' = S xi` a design asks for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ScalingSpec {
+    /// No scaling (`S = I`).
+    None,
+    /// A fixed diagonal `S`.
+    Fixed {
+        /// The diagonal of `S` (all positive).
+        s: Vec<f64>,
+        /// The meaning of the scaled output matrix.
+        mode: ScalingMode,
+    },
+    /// `S = diag(1, .., 1/beta, .., 1)` with the given beta.
+    Beta {
+        /// 0-based mask coordinate that is divided by beta.
+        coordinate: usize,
+        /// The factor.
+        beta: f64,
+        /// The meaning of the scaled output matrix.
+        mode: ScalingMode,
+    },
+    /// Search beta on a log scale for the best Lipschitz margin.
+    Search {
+        /// 0-based mask coordinate that is divided by beta.
+        coordinate: usize,
+        /// Lower end of the search.
+        beta_min: f64,
+        /// Upper end of the search.
+        beta_max: f64,
+        /// Number of points of the coarse log grid.
+        points: usize,
+        /// The meaning of the scaled output matrix.
+        mode: ScalingMode,
+    },
+}
+
+/// The shape of the stealthy FDI signal `phi_a` (norm never above M).
+#[derive(Clone, Debug, PartialEq)]
+pub enum FdiSignal {
+    /// `phi_a(t) = M d sin(omega (t - start))`.
+    Sine {
+        /// Angular frequency (rad/s).
+        omega: f64,
+    },
+    /// `phi_a(t) = M d`.
+    Constant,
+}
+
+/// One attack scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Attack {
+    /// The eavesdropper runs its estimator on the transmitted signal for the whole run.
+    Eavesdrop,
+    /// Record `[start - duration, start)`, replay over `[start, start + duration)` while
+    /// `input` is added to the plant input.
+    Replay {
+        /// Replay start (s).
+        start: f64,
+        /// Length of recording and replay (s).
+        duration: f64,
+        /// Harmful input added to `u` during the replay (nu entries).
+        input: Vec<f64>,
+    },
+    /// Stealthy false-data injection designed against the unprotected estimator.
+    Fdi {
+        /// Attack start (s).
+        start: f64,
+        /// Attack length (s); to the end of the run when absent.
+        duration: Option<f64>,
+        /// Stealth bound M on `||phi_a||`.
+        m: f64,
+        /// Unit direction `d` of `phi_a` (ny entries).
+        direction: Vec<f64>,
+        /// Time shape of `phi_a`.
+        signal: FdiSignal,
+    },
+}
+
+/// What `chaosmask check` requires of a design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckSpec {
+    /// Smallest acceptable Lipschitz margin `ell_max / ell` (verified lower bound).
+    pub min_margin: Option<f64>,
+    /// Largest acceptable `||Lbar||_2`.
+    pub max_gain_norm: Option<f64>,
+    /// Require the independent eigenvalue check to pass (default true).
+    pub require_verified: bool,
+    /// The outcome the design is kept to show.
+    pub expect: Expectation,
+    /// Also run the simulation scenarios in `check`.
+    pub simulate: bool,
+    /// With `simulate`, the attack-free estimation error must end below this fraction of its
+    /// initial value (default 1e-2).
+    pub simulated_decay: f64,
+}
+
+impl Default for CheckSpec {
+    fn default() -> Self {
+        Self {
+            min_margin: None,
+            max_gain_norm: None,
+            require_verified: true,
+            expect: Expectation::Feasible,
+            simulate: false,
+            simulated_decay: 1e-2,
+        }
+    }
+}
+
+/// The outcome a design is expected to have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Expectation {
+    /// A verified gain must be found.
+    Feasible,
+    /// The design is kept on purpose to show a failure: no gain may be found.
+    Infeasible,
+}
+
+/// A validated design: every dimension consistent, every number finite, every setting in range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Design {
+    /// Short name (also the default report folder; sanitised for paths).
+    pub name: String,
+    /// Free text, including where the numbers come from.
+    pub description: String,
+    /// Where the design was read from.
+    pub source: Source,
+    /// The plant.
+    pub plant: Plant,
+    /// The mask.
+    pub mask: Mask,
+    /// Attractor-box settings.
+    pub attractor: AttractorSettings,
+    /// Coordinate scaling.
+    pub scaling: ScalingSpec,
+    /// LMI settings.
+    pub lmi: LmiSettings,
+    /// A given extended gain to verify instead of synthesising (n x ny).
+    pub observer_gain: Option<Mat<f64>>,
+    /// The unprotected estimator's (and eavesdropper's) gain (nx x ny).
+    pub eavesdropper_gain: Option<Mat<f64>>,
+    /// Simulator settings.
+    pub simulation: SimulationSettings,
+    /// Attack scenarios.
+    pub attacks: Vec<Attack>,
+    /// CI requirements.
+    pub check: CheckSpec,
+}
+
+impl Design {
+    /// Dimension of the extended state `n = nxi + nx`.
+    pub fn n(&self) -> usize {
+        self.mask.nxi() + self.plant.nx()
+    }
+
+    /// The design name made safe for use as one path component: only ASCII letters, digits,
+    /// `-`, `_` and `.` survive, never `..` or an empty name.
+    pub fn file_stem(&self) -> String {
+        sanitize_name(&self.name)
+    }
+}
+
+/// Maps any string to a safe single path component (see [`Design::file_stem`]).
+pub fn sanitize_name(name: &str) -> String {
+    let mut s: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' { c } else { '_' })
+        .collect();
+    while s.contains("..") {
+        s = s.replace("..", "_");
+    }
+    let s = s.trim_matches('.').to_string();
+    if s.is_empty() { "design".to_string() } else { s.chars().take(100).collect() }
+}

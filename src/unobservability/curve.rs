@@ -1,0 +1,71 @@
+//! The curve `s(w) = sigma_min([j w I - A; C])` of docs/method.md §3, evaluated with a reused
+//! buffer: the hot path of the branch and bound, the sweeps and the level-set probes.
+
+use crate::numerics::linalg::{NoConvergence, spectral_norm};
+use faer::{Mat, MatRef, c64};
+
+/// Evaluates `s(w)` and the full singular values of `[j w I - A; C]` with a reused buffer.
+///
+/// The SVD is nalgebra's: for these small complex matrices it is faster than faer's (measured on
+/// the paper's 9 x 7 pencil: 4.0 us against 7.1 us), and `s(w)` is the hot path of the
+/// branch and bound, the sweeps and the level-set probes.
+pub struct SingularValueCurve {
+    a: Mat<f64>,
+    c: Mat<f64>,
+    shift: f64,
+    m: nalgebra::DMatrix<c64>,
+}
+
+impl SingularValueCurve {
+    /// The curve of the pair `(A - shift I, C)` (`shift = 0` for the paper's quantity).
+    pub fn new(a: MatRef<'_, f64>, c: MatRef<'_, f64>, shift: f64) -> Self {
+        let (n, p) = (a.nrows(), c.nrows());
+        let mut m = nalgebra::DMatrix::<c64>::zeros(n + p, n);
+        for j in 0..n {
+            for i in 0..n {
+                m[(i, j)] = c64::new(-a[(i, j)] + if i == j { shift } else { 0.0 }, 0.0);
+            }
+            for i in 0..p {
+                m[(n + i, j)] = c64::new(c[(i, j)], 0.0);
+            }
+        }
+        Self { a: a.to_owned(), c: c.to_owned(), shift, m }
+    }
+
+    /// All singular values of `[j w I - (A - shift I); C]`, non-increasing.
+    pub fn singular_values(&mut self, w: f64) -> Result<Vec<f64>, NoConvergence> {
+        let n = self.a.nrows();
+        for i in 0..n {
+            self.m[(i, i)] = c64::new(self.shift - self.a[(i, i)], w);
+        }
+        let mut sv: Vec<f64> = self.m.clone().singular_values().iter().copied().collect();
+        if sv.iter().any(|v| !v.is_finite()) {
+            return Err(NoConvergence("complex SVD"));
+        }
+        sv.sort_by(|a, b| b.total_cmp(a));
+        Ok(sv)
+    }
+
+    /// `s(w)`, the smallest singular value.
+    pub fn s(&mut self, w: f64) -> Result<f64, NoConvergence> {
+        Ok(*self.singular_values(w)?.last().expect("n >= 1"))
+    }
+
+    /// `||A - shift I||_2 `, which bounds where the minimiser can lie.
+    pub fn norm_a(&self) -> Result<f64, NoConvergence> {
+        let n = self.a.nrows();
+        let shifted = Mat::from_fn(n, n, |i, j| self.a[(i, j)] - if i == j { self.shift } else { 0.0 });
+        spectral_norm(shifted.as_ref())
+    }
+
+    /// The output matrix `C`.
+    pub fn c(&self) -> MatRef<'_, f64> {
+        self.c.as_ref()
+    }
+
+    /// The shifted state matrix `A - shift I`.
+    pub fn a_shifted(&self) -> Mat<f64> {
+        let n = self.a.nrows();
+        Mat::from_fn(n, n, |i, j| self.a[(i, j)] - if i == j { self.shift } else { 0.0 })
+    }
+}
