@@ -1,6 +1,6 @@
 //! Driver: the CI gate. Analysis and synthesis of each design (and the simulation when the design's
-//! `[check]` asks for it) against the design's requirements, designs in parallel, with text,
-//! JSON and JUnit renderings.
+//! `[check]` asks for it) against the design's requirements, designs in parallel; the CLI renders
+//! the results as text or JSON, [`crate::junit`] as JUnit XML.
 
 use crate::analysis::AnalysisSettings;
 use crate::design::{Design, Expectation, load};
@@ -187,61 +187,4 @@ pub fn exit_code(results: &[CheckResult]) -> u8 {
     } else {
         0
     }
-}
-
-fn xml_escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            c if (c as u32) < 0x20 && c != '\n' && c != '\t' => o.push(' '),
-            c => o.push(c),
-        }
-    }
-    o
-}
-
-/// A JUnit XML document (one test case per design) for CI servers.
-pub fn junit(results: &[CheckResult]) -> String {
-    let failures = results.iter().filter(|r| r.verdict == Verdict::Fail).count();
-    let errors = results.iter().filter(|r| r.verdict == Verdict::Invalid).count();
-    let time: f64 = results.iter().map(|r| r.seconds).sum();
-    let mut o = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    o.push_str(&format!(
-        "<testsuites name=\"chaosmask check\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" time=\"{time:.3}\">\n",
-        results.len()
-    ));
-    o.push_str(&format!(
-        "  <testsuite name=\"chaosmask check\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"0\" time=\"{time:.3}\">\n",
-        results.len()
-    ));
-    for r in results {
-        o.push_str(&format!(
-            "    <testcase classname=\"chaosmask.check\" name=\"{}\" file=\"{}\" time=\"{:.3}\">\n",
-            xml_escape(&r.design),
-            xml_escape(&r.path.display().to_string()),
-            r.seconds
-        ));
-        match r.verdict {
-            Verdict::Pass => {}
-            Verdict::Fail => o.push_str(&format!(
-                "      <failure message=\"{}\" type=\"requirement\">{}</failure>\n",
-                xml_escape(r.failures.first().map_or("", String::as_str)),
-                xml_escape(&r.failures.join("\n"))
-            )),
-            Verdict::Invalid => o.push_str(&format!(
-                "      <error message=\"{}\" type=\"invalid design\">{}</error>\n",
-                xml_escape(r.failures.first().map_or("", String::as_str)),
-                xml_escape(&r.failures.join("\n"))
-            )),
-        }
-        o.push_str(&format!("      <system-out>{}</system-out>\n", xml_escape(&r.details.join("\n"))));
-        o.push_str("    </testcase>\n");
-    }
-    o.push_str("  </testsuite>\n</testsuites>\n");
-    o
 }

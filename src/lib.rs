@@ -19,7 +19,8 @@
 //!   ([`beta_search`]) and the CI gate ([`check`]); their results are the synthesis record
 //!   ([`record`]).
 //! - **Presentation**, which renders records and never computes: the machine-readable summary
-//!   ([`summary`]), the gain export ([`export`]) and the design report ([`report`]).
+//!   ([`summary`]), the tables the terminal and the report share ([`tables`]), the gain export
+//!   ([`export`]), the CI gate's JUnit XML ([`junit`]) and the design report ([`report`]).
 
 // Shared.
 pub mod numerics;
@@ -47,8 +48,10 @@ pub mod record;
 
 // Presentation.
 pub mod export;
+pub mod junit;
 pub mod report;
 pub mod summary;
+pub mod tables;
 
 pub use progress::{Progress, Quiet};
 pub use record::{FullRun, OtherMode, SynthReport};

@@ -10,7 +10,7 @@ use crate::progress::{Progress, Quiet};
 use crate::record::{FullRun, OtherMode, SynthReport};
 use crate::scaling::{Scaling, scale_mask};
 use crate::sim::{LoopGains, SimError, SimModel, SimOptions, Simulation};
-use crate::system::MaskModel;
+use crate::system::{MaskModel, summarize};
 use faer::Mat;
 
 /// Stages 1-4 at the design's scaling; for a beta search, at the beta the search chooses.
@@ -130,5 +130,6 @@ pub fn full(
         let sim_result = simulate(design, &synth_report, sim, &mut Quiet);
         (sim_result, tradeoff.join().expect("the trade-off worker panicked"))
     });
-    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff? })
+    let design_summary = summarize(design)?;
+    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary })
 }

@@ -8,6 +8,7 @@ use crate::design::ScalingMode;
 use crate::lmi::tradeoff::TradeoffRow;
 use crate::lmi::{Hint, Synthesis};
 use crate::sim::{SimError, Simulation};
+use crate::system::DesignSummary;
 use serde::Serialize;
 
 /// What `synth` produces.
@@ -42,4 +43,6 @@ pub struct FullRun {
     pub sim: Result<Simulation, SimError>,
     /// The decay-rate trade-off (empty for a given gain).
     pub tradeoff: Vec<TradeoffRow>,
+    /// The design's summary (dimensions, spectra, observability).
+    pub design_summary: DesignSummary,
 }

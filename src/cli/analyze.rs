@@ -2,7 +2,8 @@
 
 use super::progress::Bar;
 use super::{EXIT_OK, Failure, fmt_vec, load_design, print_json};
-use chaosmask::analysis::{Analysis, AnalysisSettings, CoordinateAnalysis};
+use chaosmask::analysis::{Analysis, AnalysisSettings};
+use chaosmask::tables::analysis_table;
 use chaosmask::pipeline;
 use chaosmask::unobservability::Method;
 use std::path::PathBuf;
@@ -13,31 +14,6 @@ pub struct Options {
     pub method: Method,
     pub tol: f64,
     pub quiet: bool,
-}
-
-fn column(c: &CoordinateAnalysis) -> [String; 10] {
-    let u = &c.unobservability;
-    [
-        format!("{:.6}", c.lipschitz.upper),
-        format!("{:.6}", c.lipschitz.lower),
-        format!("{:.9}", u.delta_jw.lower),
-        format!("{:.9}", u.delta_jw.upper),
-        format!("{:.6}", u.delta_jw.omega),
-        u.delta_c.as_ref().map_or("-".into(), |e| format!("[{:.6}, {:.6}]", e.lower, e.upper)),
-        match (&u.cross_check, u.methods_agree) {
-            (Some(x), Some(agree)) => format!(
-                "{} ({:?} [{:.9}, {:.9}])",
-                if agree { "agree" } else { "DISAGREE" },
-                x.method,
-                x.lower,
-                x.upper
-            ),
-            _ => "-".into(),
-        },
-        format!("{} (ratio {:.3})", if c.screening.delta_exceeds_ell { "yes" } else { "no" }, c.screening.ratio),
-        format!("{:?}", u.delta_jw.method),
-        fmt_vec(&c.attractor.sigma, 6),
-    ]
 }
 
 fn print_text(name: &str, a: &Analysis) {
@@ -54,36 +30,7 @@ fn print_text(name: &str, a: &Analysis) {
     for w in &b.warnings {
         println!("  warning: {w}");
     }
-    let labels = [
-        "ell, certified upper (used by the LMI)",
-        "ell, lower (attained)",
-        "delta_jw lower (certified)",
-        "delta_jw upper (attained)",
-        "w* (rad/s)",
-        "delta_c (Eising, complex plane)",
-        "cross-check",
-        "screening: delta_jw > ell",
-        "delta_jw method",
-        "sigma in these coordinates",
-    ];
-    let un = column(&a.unscaled);
-    let sc = a.scaled.as_ref().map(column);
-    match &a.scaled {
-        Some(s) => println!(
-            "  {:<40} {:<36} scaled: S = {} ({} mode)",
-            "",
-            "unscaled",
-            fmt_vec(&s.scaling.s, 6),
-            s.scaling.mode.as_str()
-        ),
-        None => println!("  {:<40} unscaled (the design has no scaling)", ""),
-    }
-    for (i, l) in labels.iter().enumerate() {
-        match &sc {
-            Some(sc) => println!("  {:<40} {:<36} {}", l, un[i], sc[i]),
-            None => println!("  {:<40} {}", l, un[i]),
-        }
-    }
+    print!("{}", analysis_table(a).to_text(2));
     if let (Some(s), Some(o)) = (&a.scaled, &a.scaled_other_mode) {
         let other = match s.scaling.mode {
             chaosmask::design::ScalingMode::Mask => "coordinates",

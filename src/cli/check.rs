@@ -2,7 +2,8 @@
 
 use super::progress::Bar;
 use super::{Failure, print_json};
-use chaosmask::check::{CheckResult, Verdict, check_all, exit_code, junit};
+use chaosmask::check::{CheckResult, Verdict, check_all, exit_code};
+use chaosmask::junit::junit;
 use std::path::PathBuf;
 
 /// Output formats of `check`.

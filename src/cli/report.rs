@@ -37,6 +37,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             sim: full.sim.as_ref().ok(),
             sim_error: full.sim.as_ref().err().map(ToString::to_string),
             tradeoff: &full.tradeoff,
+            summary: &full.design_summary,
         };
         let report = build(&inputs).map_err(|e| {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", p.display())))

@@ -6,7 +6,9 @@ use chaosmask::analysis::AnalysisSettings;
 use chaosmask::export::{GainFormat, gain_file, render};
 use chaosmask::lmi::LmiStatus;
 use chaosmask::pipeline;
+use chaosmask::SynthReport;
 use chaosmask::summary::{SynthSummary, synth_summary};
+use chaosmask::tables::margins_table;
 use std::path::PathBuf;
 
 /// Options of `synth`.
@@ -17,7 +19,7 @@ pub struct Options {
     pub quiet: bool,
 }
 
-fn print_text(s: &SynthSummary, advice: &[String]) {
+fn print_text(s: &SynthSummary, report: &SynthReport) {
     let l = &s.lmi;
     println!("{}: {}", s.design, l.status.as_str());
     println!("  {}", l.message);
@@ -36,20 +38,8 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
         s.scaling.mode.as_str(),
         s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}"))
     );
-    for m in &l.margins {
-        let est = if m.ell_max_estimate.is_finite() { format!("{:.6}", m.ell_max_estimate) } else { "n/a".into() };
-        println!(
-            "  margin ({:<10}) ell_max in [{:.6}, {est}]  margin {:.4}{}",
-            m.form.as_str(),
-            m.ell_max,
-            m.margin,
-            if m.limited_by_eps {
-                "  (lower bound only: gamma at the eps floor or below the solver's resolution)"
-            } else {
-                ""
-            }
-        );
-    }
+    println!("  Lipschitz margins (verified lower end, solver estimate):");
+    print!("{}", margins_table(&report.synthesis).to_text(4));
     if let Some(g) = &s.gain {
         println!(
             "  ||L||_2 = {:.6}; slowest observer pole {:.6}; tolerates ell < {:.6} (bounded-real test)",
@@ -85,8 +75,8 @@ fn print_text(s: &SynthSummary, advice: &[String]) {
             b.seconds
         );
     }
-    for a in advice {
-        println!("  hint: {a}");
+    for h in &report.hints {
+        println!("  hint: {h}");
     }
 }
 
@@ -115,9 +105,8 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         })?;
         bar.finish();
         let s = synth_summary(&d, &report);
-        let hints: Vec<String> = report.hints.iter().map(ToString::to_string).collect();
         if !opts.json {
-            print_text(&s, &hints);
+            print_text(&s, &report);
         }
         if s.lmi.status != LmiStatus::Feasible {
             code = EXIT_FAILED;

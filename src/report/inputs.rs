@@ -1,9 +1,11 @@
 //! What the report renders: the records of the run, computed before the report starts.
 
+use super::figures::Figure;
 use crate::design::Design;
 use crate::lmi::tradeoff::TradeoffRow;
 use crate::record::SynthReport;
 use crate::sim::Simulation;
+use crate::system::DesignSummary;
 
 /// What the report renders.
 pub struct ReportInputs<'a> {
@@ -17,4 +19,21 @@ pub struct ReportInputs<'a> {
     pub sim_error: Option<String>,
     /// The decay-rate trade-off table.
     pub tradeoff: &'a [TradeoffRow],
+    /// The design's summary (dimensions, spectra, observability).
+    pub summary: &'a DesignSummary,
+}
+
+/// What every section of the Markdown reads: the inputs and the rendered figures.
+pub(super) struct Ctx<'a> {
+    /// The inputs.
+    pub i: &'a ReportInputs<'a>,
+    /// The figures.
+    pub figs: &'a [Figure],
+}
+
+impl Ctx<'_> {
+    /// The figure written to `name`, if there is one.
+    pub fn figure(&self, name: &str) -> Option<&Figure> {
+        self.figs.iter().find(|f| f.file == name)
+    }
 }

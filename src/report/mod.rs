@@ -2,18 +2,20 @@
 //! check. [`build`] renders results already computed; [`write()`] puts the files in place only
 //! after every one of them has been rendered, each by an atomic rename.
 
+mod blocks;
 pub mod chart;
 pub mod figures;
 mod inputs;
+mod lmi_section;
 mod markdown;
+mod sim_section;
 
 pub use inputs::ReportInputs;
 
-pub use markdown::{fmt_num, fmt_precise};
+pub use crate::tables::{fmt_num, fmt_precise};
 
 use crate::export::{GainFormat, gain_file, render};
 use crate::output::{WriteError, write_atomic};
-use crate::system::summarize;
 use figures::Figure;
 use std::path::{Path, PathBuf};
 
@@ -59,8 +61,7 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
             }
         }
     }
-    let summary = summarize(i.design)?;
-    let markdown = markdown::render(i, &summary, &figs);
+    let markdown = markdown::render(i, &figs);
     let gains_json = gain_file(i.design, i.synth).ok().map(|g| render(&g, i.design, i.synth, GainFormat::Json));
     Ok(Report { markdown, figures: figs, gains_json })
 }

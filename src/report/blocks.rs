@@ -1,0 +1,30 @@
+//! The report's Markdown building blocks: tables of text cells, figures with captions, times
+//! and spectra in the one number format.
+
+use super::figures::Figure;
+use crate::tables::{Cell, Table, fmt_complex, fmt_num};
+use std::fmt::Write as _;
+
+pub(super) fn eig_fmt(v: &[[f64; 2]]) -> String {
+    v.iter().map(|[re, im]| fmt_complex(*re, *im)).collect::<Vec<_>>().join(", ")
+}
+
+/// A table of text cells, appended as Markdown.
+pub(super) fn table(out: &mut String, header: &[&str], rows: &[Vec<String>]) {
+    let t = Table {
+        header: header.iter().map(|h| h.to_string()).collect(),
+        rows: rows.iter().map(|r| r.iter().map(|c| Cell::Text(c.clone())).collect()).collect(),
+    };
+    out.push_str(&t.to_markdown());
+}
+
+pub(super) fn figure(out: &mut String, f: Option<&Figure>) {
+    if let Some(f) = f {
+        let _ = writeln!(out, "![{}]({})\n\n*{}*\n", f.caption, f.file, f.caption);
+    }
+}
+
+pub(super) fn opt_t(v: Option<f64>) -> String {
+    v.map_or("never".into(), |t| format!("{} s", fmt_num(t)))
+}
+

@@ -1,0 +1,151 @@
+//! The report's simulation section: the attack-free loop, the eavesdropper, replay, FDI and its
+//! visibility, and the detection study under noise.
+
+use super::inputs::Ctx;
+use super::blocks::{figure, opt_t, table};
+use crate::tables::fmt_num;
+use std::fmt::Write as _;
+
+/// The simulation, the attacks and the detection study.
+pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
+    let i = c.i;
+    let fig_of = |name: &str| c.figure(name);
+    let _ = writeln!(o, "## Verification by simulation\n");
+    match (i.sim, &i.sim_error) {
+        (Some(sim), _) => {
+            let _ = writeln!(
+                o,
+                "Fixed-step RK4 at dt = {} s over {} s, received signal and input held over each step. The unprotected loop (plain estimator with gain L{}) runs beside the masked loop.\n",
+                fmt_num(sim.dt),
+                fmt_num(sim.t_end),
+                if sim.plain_gain_designed { " designed by chaosmask, decay rate 0.5" } else { " of the design" }
+            );
+            let n = &sim.no_attack;
+            let e = &sim.eavesdrop;
+            let mut rows = vec![
+                vec![
+                    "no attack: ||xbar - xhat|| initial -> final".into(),
+                    format!("{} -> {}", fmt_num(n.initial_error), fmt_num(n.final_error)),
+                ],
+                vec!["no attack: settle time (below 1e-3 of initial)".into(), opt_t(n.settle_time)],
+                vec![
+                    "eavesdropper RMS error, last third, with / without mask".into(),
+                    format!("{} / {} (ratio {})", fmt_num(e.rms_masked), fmt_num(e.rms_unmasked), fmt_num(e.ratio)),
+                ],
+            ];
+            if let Some(rp) = &sim.replay {
+                rows.push(vec![
+                    format!(
+                        "replay over [{}, {}] s: max ||z|| with / without mask",
+                        fmt_num(rp.window[0]),
+                        fmt_num(rp.window[1])
+                    ),
+                    format!("{} / {}", fmt_num(rp.max_innovation_masked), fmt_num(rp.max_innovation_unmasked)),
+                ]);
+                rows.push(vec![
+                    format!("replay: first alarm z'z > {} with / without mask", fmt_num(rp.threshold)),
+                    format!("{} / {}", opt_t(rp.alarm_time_masked), opt_t(rp.alarm_time_unmasked)),
+                ]);
+            }
+            if let Some(f) = &sim.fdi {
+                rows.push(vec![
+                    format!(
+                        "FDI from {} s ({}): max ||dz|| with / without mask, M = {}",
+                        fmt_num(f.window[0]),
+                        f.signal,
+                        fmt_num(f.m)
+                    ),
+                    format!(
+                        "{} / {} ({})",
+                        fmt_num(f.max_dz_masked),
+                        fmt_num(f.max_dz_unmasked),
+                        if f.exposed { "exposed" } else { "stealthy" }
+                    ),
+                ]);
+                rows.push(vec![
+                    "FDI: largest deviation of the unprotected estimate".into(),
+                    fmt_num(f.estimate_deviation),
+                ]);
+                rows.push(vec![
+                    "FDI visibility min_w sigma_min(T(jw)) at w*".into(),
+                    format!("{} at {} rad/s", fmt_num(f.visibility), fmt_num(f.visibility_omega)),
+                ]);
+                rows.push(vec![
+                    "worst-case sinusoid: predicted T(jw) / sampled loop / simulated".into(),
+                    format!(
+                        "{} / {} / {}",
+                        fmt_num(f.worst_case_predicted),
+                        fmt_num(f.worst_case_predicted_sampled),
+                        fmt_num(f.worst_case_max_dz)
+                    ),
+                ]);
+            }
+            table(o, &["quantity", "value"], &rows);
+            figure(o, fig_of("no_attack.svg"));
+            figure(o, fig_of("eavesdrop.svg"));
+            figure(o, fig_of("replay.svg"));
+            figure(o, fig_of("fdi.svg"));
+            if let Some(f) = &sim.fdi {
+                let _ = writeln!(
+                    o,
+                    "An attacker who puts phi_a at w* = {} rad/s along the direction above is as stealthy as without the mask: the masked innovation difference is {} times the attack's size there. The mask exposes an FDI only in the frequencies and directions where sigma(T(jw)) > 1.\n",
+                    fmt_num(f.visibility_omega),
+                    fmt_num(f.visibility)
+                );
+            }
+            figure(o, fig_of("visibility.svg"));
+            if let Some(det) = &sim.detection {
+                let _ = writeln!(o, "### Detection under sensor noise\n");
+                let _ = writeln!(
+                    o,
+                    "White Gaussian noise of std {} on the transmitted signal; {} runs per set; nu calibrated per loop for a false-alarm probability of {} per window on attack-free runs, measured on an independent set.\n",
+                    fmt_num(det.noise_std),
+                    det.runs,
+                    fmt_num(det.target_false_alarm)
+                );
+                let mut rows = Vec::new();
+                for (name, ad) in [("replay", &det.replay), ("FDI", &det.fdi)] {
+                    if let Some(ad) = ad {
+                        for (lname, l) in [("with mask", &ad.masked), ("without", &ad.unmasked)] {
+                            rows.push(vec![
+                                format!("{name}, {lname}"),
+                                format!("[{}, {}] s", fmt_num(ad.window[0]), fmt_num(ad.window[1])),
+                                fmt_num(l.threshold),
+                                fmt_num(l.rate),
+                                opt_t(l.delay),
+                                fmt_num(l.roc.auc),
+                                format!(
+                                    "{} [{}, {}]",
+                                    fmt_num(l.false_alarm),
+                                    fmt_num(l.false_alarm_ci[0]),
+                                    fmt_num(l.false_alarm_ci[1])
+                                ),
+                            ]);
+                        }
+                    }
+                }
+                table(
+                    o,
+                    &[
+                        "attack, loop",
+                        "window",
+                        "nu",
+                        "detection rate",
+                        "mean delay",
+                        "AUC",
+                        "measured false alarm [95 % CI]",
+                    ],
+                    &rows,
+                );
+                figure(o, fig_of("roc.svg"));
+            }
+        }
+        (None, Some(e)) => {
+            let _ = writeln!(o, "No simulation: {e}\n");
+        }
+        (None, None) => {
+            let _ = writeln!(o, "No simulation was run.\n");
+        }
+    }
+}
+
