@@ -32,7 +32,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("driver record", &["record"]),
     ("driver: pipeline", &["pipeline"]),
     ("driver: CI gate", &["check"]),
-    ("presentation", &["export", "junit", "report", "summary"]),
+    ("presentation", &["export", "junit", "report", "summary", "tables"]),
 ];
 
 struct Source {
