@@ -117,12 +117,16 @@ impl Table {
             .chain(self.rows.iter().map(|r| r.iter().map(Cell::render).collect()))
             .collect();
         let cols = self.header.len();
-        let width: Vec<usize> =
-            (0..cols).map(|j| cells.iter().map(|r| r.get(j).map_or(0, |c| c.chars().count())).max().unwrap_or(0)).collect();
+        let width: Vec<usize> = (0..cols)
+            .map(|j| cells.iter().map(|r| r.get(j).map_or(0, |c| c.chars().count())).max().unwrap_or(0))
+            .collect();
         let mut out = String::new();
         for r in &cells {
-            let line: Vec<String> =
-                r.iter().enumerate().map(|(j, c)| format!("{c:<w$}", w = if j + 1 < cols { width[j] } else { 0 })).collect();
+            let line: Vec<String> = r
+                .iter()
+                .enumerate()
+                .map(|(j, c)| format!("{c:<w$}", w = if j + 1 < cols { width[j] } else { 0 }))
+                .collect();
             let _ = writeln!(out, "{:indent$}{}", "", line.join("  ").trim_end());
         }
         out
@@ -218,11 +222,7 @@ pub fn margins_table(s: &Synthesis) -> Table {
                 Cell::Text(format!(
                     "certificate: {}{}",
                     m.certificate_origin.as_str(),
-                    if m.limited_by_eps {
-                        "; lower bound only (eps floor or solver resolution)"
-                    } else {
-                        ""
-                    }
+                    if m.limited_by_eps { "; lower bound only (eps floor or solver resolution)" } else { "" }
                 )),
                 match &m.evidence {
                     SolveRoute::Sdp(solver) => Cell::Text(solver.status.clone()),

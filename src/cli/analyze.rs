@@ -3,8 +3,8 @@
 use super::progress::Bar;
 use super::{EXIT_OK, Failure, fmt_vec, load_design, print_json};
 use chaosmask::analysis::{Analysis, AnalysisSettings};
-use chaosmask::tables::analysis_table;
 use chaosmask::pipeline;
+use chaosmask::tables::analysis_table;
 use chaosmask::unobservability::Method;
 use std::path::PathBuf;
 

@@ -2,11 +2,11 @@
 
 use super::progress::Bar;
 use super::{EXIT_FAILED, EXIT_OK, Failure, fmt_vec, load_design, print_json_results};
+use chaosmask::SynthReport;
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::export::{GainFormat, gain_file, render};
 use chaosmask::lmi::LmiStatus;
 use chaosmask::pipeline;
-use chaosmask::SynthReport;
 use chaosmask::summary::{SynthSummary, synth_summary};
 use chaosmask::tables::margins_table;
 use std::path::PathBuf;

@@ -27,4 +27,3 @@ pub(super) fn figure(out: &mut String, f: Option<&Figure>) {
 pub(super) fn opt_t(v: Option<f64>) -> String {
     v.map_or("never".into(), |t| format!("{} s", fmt_num(t)))
 }
-

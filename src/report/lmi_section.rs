@@ -1,11 +1,11 @@
 //! The report's LMI section: the verdict and its certificate, the margins of both forms, the
 //! gain, the min-gain search, the other scaling mode, the decay-rate trade-off and the hints.
 
-use super::inputs::Ctx;
 use super::blocks::{eig_fmt, table};
+use super::inputs::Ctx;
 use crate::lmi::{Route, SolveRoute};
-use crate::tables::margins_table;
 use crate::tables::fmt_num;
+use crate::tables::margins_table;
 use std::fmt::Write as _;
 
 /// The LMI verdict, its certificate, the margins, the gain and the trade-off.
@@ -161,4 +161,3 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         let _ = writeln!(o, "> hint: {h}\n");
     }
 }
-

@@ -1,8 +1,8 @@
 //! The report's simulation section: the attack-free loop, the eavesdropper, replay, FDI and its
 //! visibility, and the detection study under noise.
 
-use super::inputs::Ctx;
 use super::blocks::{figure, opt_t, table};
+use super::inputs::Ctx;
 use crate::tables::fmt_num;
 use std::fmt::Write as _;
 
@@ -148,4 +148,3 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
         }
     }
 }
-

@@ -199,102 +199,184 @@ pub struct RunOutput {
     pub diverged: Option<(f64, &'static str)>,
 }
 
-/// Runs the loops.
-pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
-    let (ny, nu, nxi) = (m.ny(), m.nu(), m.nxi());
-    let dt = cfg.dt;
-    let maps = StepMaps::new(m, dt);
-    let mut masked = MaskedLoop::new(m, cfg.eavesdropper);
-    let mut plain = PlainLoop::new(m);
-    let fdi = matches!(cfg.plan, Plan::Fdi { .. });
-    // Nominal copies for the innovation differences of an FDI run.
-    let mut masked_ref = fdi.then(|| masked.clone());
-    let mut plain_ref = fdi.then(|| plain.clone());
-    let mut filter = fdi.then(|| FdiFilter::new(m));
+/// The received signals and scratch vectors of one run, allocated once.
+struct Workspace {
+    /// `ybar` of the masked loop and `y` of the unprotected one, as transmitted.
+    ybar: Vec<f64>,
+    y: Vec<f64>,
+    /// This step's sensor noise (the same for both loops).
+    noise: Vec<f64>,
+    /// What the receivers get: transmitted + noise + attack.
+    rm: Vec<f64>,
+    rp: Vec<f64>,
+    /// The FDI injection `a` and its term `phi_a`.
+    a: Vec<f64>,
+    phi_a: Vec<f64>,
+    /// Innovations (attacked and nominal).
+    z: Vec<f64>,
+    zr: Vec<f64>,
+    nominal: Vec<f64>,
+    zero_u: Vec<f64>,
+    /// The replay's recordings of both loops.
+    buf_m: Vec<f64>,
+    buf_p: Vec<f64>,
+}
 
-    let mut rng = cfg.noise.map(|(_, seed)| ChaCha8Rng::seed_from_u64(seed));
-    let noise_std = cfg.noise.map_or(0.0, |(s, _)| s);
-    let (mut ybar, mut y, mut noise) = (vec![0.0; ny], vec![0.0; ny], vec![0.0; ny]);
-    let (mut rm, mut rp, mut a) = (vec![0.0; ny], vec![0.0; ny], vec![0.0; ny]);
-    let (mut z, mut zr, mut phi_a) = (vec![0.0; ny], vec![0.0; ny], vec![0.0; ny]);
-    let zero_u = vec![0.0; nu];
-    let replay_len = match &cfg.plan {
-        Plan::Replay { len, .. } => *len,
-        _ => 0,
-    };
-    let mut nominal = vec![0.0; ny];
-    let mut buf_m = vec![0.0; replay_len * ny];
-    let mut buf_p = vec![0.0; replay_len * ny];
+impl Workspace {
+    fn new(ny: usize, nu: usize, replay_len: usize) -> Self {
+        let v = || vec![0.0; ny];
+        Self {
+            ybar: v(),
+            y: v(),
+            noise: v(),
+            rm: v(),
+            rp: v(),
+            a: v(),
+            phi_a: v(),
+            z: v(),
+            zr: v(),
+            nominal: v(),
+            zero_u: vec![0.0; nu],
+            buf_m: vec![0.0; replay_len * ny],
+            buf_p: vec![0.0; replay_len * ny],
+        }
+    }
+}
 
-    let mut out = RunOutput {
-        windows: cfg.windows.iter().map(|&w| WindowStats { window: w, ..Default::default() }).collect(),
-        ..Default::default()
-    };
-    let stride = (cfg.steps / m.settings.trace_points).max(1);
-    let mut tr = cfg.trace.then(|| Traces::with_capacity(cfg.steps / stride + 2));
-    let third = cfg.steps - cfg.steps / 3;
-    let mut eav_ss = [0.0_f64; 2];
-    let mut eav_n = 0usize;
-    out.error_initial = masked.estimation_error(m);
-    let settle_level = m.settings.settle_fraction * out.error_initial;
+/// The loops of one run and what they have measured so far.
+struct Stepper<'a> {
+    m: &'a SimModel,
+    cfg: &'a RunConfig,
+    maps: StepMaps,
+    masked: MaskedLoop,
+    plain: PlainLoop,
+    /// Nominal copies of the loops for the innovation differences of an FDI run.
+    masked_ref: Option<MaskedLoop>,
+    plain_ref: Option<PlainLoop>,
+    filter: Option<FdiFilter>,
+    rng: Option<ChaCha8Rng>,
+    noise_std: f64,
+    ws: Workspace,
+    out: RunOutput,
+    traces: Option<Traces>,
+    stride: usize,
+    third: usize,
+    eav_ss: [f64; 2],
+    eav_n: usize,
+    settle_level: f64,
+}
 
-    for k in 0..=cfg.steps {
-        let t = k as f64 * dt;
-        masked.transmitted(m, &mut ybar);
-        plain.transmitted(m, &mut y);
-        if let Some(rng) = rng.as_mut() {
-            noise.iter_mut().for_each(|v| *v = noise_std * Distribution::<f64>::sample(&StandardNormal, rng));
+/// What one step measured and attacked.
+struct Sample {
+    /// The actuator attack held over the next step.
+    u_attack: bool,
+    /// Whether the FDI is on at this sample.
+    attacking: bool,
+}
+
+impl<'a> Stepper<'a> {
+    fn new(m: &'a SimModel, cfg: &'a RunConfig) -> Self {
+        let masked = MaskedLoop::new(m, cfg.eavesdropper);
+        let plain = PlainLoop::new(m);
+        let fdi = matches!(cfg.plan, Plan::Fdi { .. });
+        let replay_len = match &cfg.plan {
+            Plan::Replay { len, .. } => *len,
+            _ => 0,
+        };
+        let mut out = RunOutput {
+            windows: cfg.windows.iter().map(|&w| WindowStats { window: w, ..Default::default() }).collect(),
+            ..Default::default()
+        };
+        let stride = (cfg.steps / m.settings.trace_points).max(1);
+        out.error_initial = masked.estimation_error(m);
+        Self {
+            m,
+            cfg,
+            maps: StepMaps::new(m, cfg.dt),
+            masked_ref: fdi.then(|| masked.clone()),
+            plain_ref: fdi.then(|| plain.clone()),
+            filter: fdi.then(|| FdiFilter::new(m)),
+            masked,
+            plain,
+            rng: cfg.noise.map(|(_, seed)| ChaCha8Rng::seed_from_u64(seed)),
+            noise_std: cfg.noise.map_or(0.0, |(s, _)| s),
+            ws: Workspace::new(m.ny(), m.nu(), replay_len),
+            traces: cfg.trace.then(|| Traces::with_capacity(cfg.steps / stride + 2)),
+            stride,
+            third: cfg.steps - cfg.steps / 3,
+            eav_ss: [0.0; 2],
+            eav_n: 0,
+            settle_level: m.settings.settle_fraction * out.error_initial,
+            out,
+        }
+    }
+
+    /// The signals at sample `k`: transmitted, noise, and the attack of the plan.
+    fn receive(&mut self, k: usize) -> Sample {
+        let (m, ws, ny) = (self.m, &mut self.ws, self.m.ny());
+        self.masked.transmitted(m, &mut ws.ybar);
+        self.plain.transmitted(m, &mut ws.y);
+        if let Some(rng) = self.rng.as_mut() {
+            let std = self.noise_std;
+            ws.noise.iter_mut().for_each(|v| *v = std * Distribution::<f64>::sample(&StandardNormal, rng));
         }
         for i in 0..ny {
-            rm[i] = ybar[i] + noise[i];
-            rp[i] = y[i] + noise[i];
+            ws.rm[i] = ws.ybar[i] + ws.noise[i];
+            ws.rp[i] = ws.y[i] + ws.noise[i];
         }
-        let mut u_att: &[f64] = &zero_u;
-        let mut attacking = false;
-        match &cfg.plan {
+        let mut sample = Sample { u_attack: false, attacking: false };
+        match &self.cfg.plan {
             Plan::None => {}
-            Plan::Replay { start, len, input } => {
+            Plan::Replay { start, len, .. } => {
                 if k + len >= *start && k < *start {
                     let j = k + len - start;
-                    buf_m[j * ny..(j + 1) * ny].copy_from_slice(&rm);
-                    buf_p[j * ny..(j + 1) * ny].copy_from_slice(&rp);
+                    ws.buf_m[j * ny..(j + 1) * ny].copy_from_slice(&ws.rm);
+                    ws.buf_p[j * ny..(j + 1) * ny].copy_from_slice(&ws.rp);
                 } else if k >= *start && k < start + len {
                     let j = k - start;
-                    rm.copy_from_slice(&buf_m[j * ny..(j + 1) * ny]);
-                    rp.copy_from_slice(&buf_p[j * ny..(j + 1) * ny]);
-                    u_att = input;
+                    ws.rm.copy_from_slice(&ws.buf_m[j * ny..(j + 1) * ny]);
+                    ws.rp.copy_from_slice(&ws.buf_p[j * ny..(j + 1) * ny]);
+                    sample.u_attack = true;
                 }
             }
             Plan::Fdi { start, end, phi_a: shape } => {
                 if k >= *start && k < *end {
-                    attacking = true;
-                    shape.eval((k - start) as f64 * dt, &mut phi_a);
-                    filter.as_ref().expect("fdi filter").injection(m, &phi_a, &mut a);
+                    sample.attacking = true;
+                    shape.eval((k - start) as f64 * self.cfg.dt, &mut ws.phi_a);
+                    self.filter.as_ref().expect("fdi filter").injection(m, &ws.phi_a, &mut ws.a);
                     for i in 0..ny {
-                        rm[i] += a[i];
-                        rp[i] += a[i];
+                        ws.rm[i] += ws.a[i];
+                        ws.rp[i] += ws.a[i];
                     }
                 }
             }
         }
-        // Measurements at the sample.
-        let e = masked.estimation_error(m);
-        if e > settle_level {
-            out.settle_time = Some(t);
+        sample
+    }
+
+    /// The measurements at sample `k` (estimation error, eavesdropper, detector windows, FDI
+    /// differences, traces); returns the estimation error.
+    fn measure(&mut self, k: usize, sample: &Sample) -> f64 {
+        let (m, cfg) = (self.m, self.cfg);
+        let ny = m.ny();
+        let t = k as f64 * cfg.dt;
+        let e = self.masked.estimation_error(m);
+        if e > self.settle_level {
+            self.out.settle_time = Some(t);
         }
-        if k >= third && cfg.eavesdropper {
-            eav_ss[0] += masked.eavesdrop_error(m).powi(2);
-            eav_ss[1] += plain.estimation_error(m).powi(2);
-            eav_n += 1;
+        if k >= self.third && cfg.eavesdropper {
+            self.eav_ss[0] += self.masked.eavesdrop_error(m).powi(2);
+            self.eav_ss[1] += self.plain.estimation_error(m).powi(2);
+            self.eav_n += 1;
         }
-        masked.innovation(m, &rm, &mut z);
-        let g_m = z.iter().map(|v| v * v).sum::<f64>();
-        let zm_norm = g_m.sqrt();
-        plain.innovation(m, &rp, &mut z);
-        let g_p = z.iter().map(|v| v * v).sum::<f64>();
-        for w in out.windows.iter_mut() {
+        let ws = &mut self.ws;
+        self.masked.innovation(m, &ws.rm, &mut ws.z);
+        let g_m = ws.z.iter().map(|v| v * v).sum::<f64>();
+        self.plain.innovation(m, &ws.rp, &mut ws.z);
+        let g_p = ws.z.iter().map(|v| v * v).sum::<f64>();
+        for w in self.out.windows.iter_mut() {
             if k >= w.window.0 && k < w.window.1 {
-                let tw = (k - w.window.0) as f64 * dt;
+                let tw = (k - w.window.0) as f64 * cfg.dt;
                 for (idx, g) in [g_m, g_p].into_iter().enumerate() {
                     if g > w.max_g[idx] {
                         w.max_g[idx] = g;
@@ -307,25 +389,26 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
             }
         }
         let (mut dzm, mut dzp) = (0.0, 0.0);
-        if let (Some(mr), Some(pr)) = (masked_ref.as_ref(), plain_ref.as_ref()) {
+        if let (Some(mr), Some(pr)) = (self.masked_ref.as_ref(), self.plain_ref.as_ref()) {
             // Nominal loops receive the same noise, no attack.
-            masked.innovation(m, &rm, &mut z);
-            mr.transmitted(m, &mut nominal);
+            self.masked.innovation(m, &ws.rm, &mut ws.z);
+            mr.transmitted(m, &mut ws.nominal);
             for i in 0..ny {
-                nominal[i] += noise[i];
+                ws.nominal[i] += ws.noise[i];
             }
-            mr.innovation(m, &nominal, &mut zr);
-            dzm = (0..ny).map(|i| (z[i] - zr[i]).powi(2)).sum::<f64>().sqrt();
-            plain.innovation(m, &rp, &mut z);
-            pr.transmitted(m, &mut nominal);
+            mr.innovation(m, &ws.nominal, &mut ws.zr);
+            dzm = (0..ny).map(|i| (ws.z[i] - ws.zr[i]).powi(2)).sum::<f64>().sqrt();
+            self.plain.innovation(m, &ws.rp, &mut ws.z);
+            pr.transmitted(m, &mut ws.nominal);
             for i in 0..ny {
-                nominal[i] += noise[i];
+                ws.nominal[i] += ws.noise[i];
             }
-            pr.innovation(m, &nominal, &mut zr);
-            dzp = (0..ny).map(|i| (z[i] - zr[i]).powi(2)).sum::<f64>().sqrt();
+            pr.innovation(m, &ws.nominal, &mut ws.zr);
+            dzp = (0..ny).map(|i| (ws.z[i] - ws.zr[i]).powi(2)).sum::<f64>().sqrt();
             if let Plan::Fdi { start, end, .. } = &cfg.plan
-                && attacking
+                && sample.attacking
             {
+                let out = &mut self.out;
                 out.dz_max[0] = out.dz_max[0].max(dzm);
                 out.dz_max[1] = out.dz_max[1].max(dzp);
                 if k >= cfg.steady_from.unwrap_or(start + (end - start) / 2) {
@@ -333,64 +416,89 @@ pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
                     out.dz_max_steady[1] = out.dz_max_steady[1].max(dzp);
                 }
                 let dev =
-                    plain.estimate(m).iter().zip(pr.estimate(m)).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+                    self.plain.estimate(m).iter().zip(pr.estimate(m)).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
                 out.estimate_deviation = out.estimate_deviation.max(dev);
             }
         }
-        if let Some(tr) = tr.as_mut()
-            && k % stride == 0
+        if let Some(tr) = self.traces.as_mut()
+            && k % self.stride == 0
         {
             tr.t.push(t);
             tr.error_masked.push(e);
-            tr.error_plant.push(masked.plant_error(m));
-            let xh = masked.estimate(m);
-            tr.eavesdrop_masked.push(masked.eavesdrop_error(m));
-            tr.eavesdrop_unmasked.push(plain.estimation_error(m));
-            tr.innovation_masked.push(zm_norm);
+            tr.error_plant.push(self.masked.plant_error(m));
+            let xh = self.masked.estimate(m);
+            tr.eavesdrop_masked.push(self.masked.eavesdrop_error(m));
+            tr.eavesdrop_unmasked.push(self.plain.estimation_error(m));
+            tr.innovation_masked.push(g_m.sqrt());
             tr.innovation_unmasked.push(g_p.sqrt());
             tr.dz_masked.push(dzm);
             tr.dz_unmasked.push(dzp);
-            tr.xi.push(masked.mask_state(m).to_vec());
-            tr.xi_hat.push(xh[..nxi].to_vec());
+            tr.xi.push(self.masked.mask_state(m).to_vec());
+            tr.xi_hat.push(xh[..m.nxi()].to_vec());
         }
+        e
+    }
+
+    /// Advances every loop by one step from sample `k`; `Err` names the loop that left the bound.
+    fn advance(&mut self, k: usize, sample: &Sample) -> Result<(), &'static str> {
+        let (m, maps, ny) = (self.m, &self.maps, self.m.ny());
+        let t = k as f64 * self.cfg.dt;
+        let ws = &mut self.ws;
+        let u_att: &[f64] = match (&self.cfg.plan, sample.u_attack) {
+            (Plan::Replay { input, .. }, true) => input,
+            _ => &ws.zero_u,
+        };
+        self.masked.step(m, maps, t, &ws.rm, u_att);
+        self.plain.step(m, maps, &ws.rp, u_att);
+        if let (Some(mr), Some(pr)) = (self.masked_ref.as_mut(), self.plain_ref.as_mut()) {
+            mr.transmitted(m, &mut ws.nominal);
+            for i in 0..ny {
+                ws.nominal[i] += ws.noise[i];
+            }
+            mr.step(m, maps, t, &ws.nominal, &ws.zero_u);
+            pr.transmitted(m, &mut ws.nominal);
+            for i in 0..ny {
+                ws.nominal[i] += ws.noise[i];
+            }
+            pr.step(m, maps, &ws.nominal, &ws.zero_u);
+        }
+        if let Some(f) = self.filter.as_mut()
+            && sample.attacking
+        {
+            f.step(m, maps, &ws.a);
+        }
+        if !self.masked.bounded(m) {
+            Err("masked loop")
+        } else if !self.plain.bounded(m) {
+            Err("unprotected loop")
+        } else {
+            Ok(())
+        }
+    }
+
+    fn finish(mut self) -> RunOutput {
+        let n = self.eav_n.max(1) as f64;
+        self.out.eavesdrop_rms = [(self.eav_ss[0] / n).sqrt(), (self.eav_ss[1] / n).sqrt()];
+        self.out.traces = self.traces;
+        self.out
+    }
+}
+
+/// Runs the loops.
+pub fn run(m: &SimModel, cfg: &RunConfig) -> RunOutput {
+    let mut s = Stepper::new(m, cfg);
+    for k in 0..=cfg.steps {
+        let sample = s.receive(k);
+        let e = s.measure(k, &sample);
         if k == cfg.steps {
-            out.error_final = e;
+            s.out.error_final = e;
             break;
         }
-        // Advance.
-        masked.step(m, &maps, t, &rm, u_att);
-        plain.step(m, &maps, &rp, u_att);
-        if let (Some(mr), Some(pr)) = (masked_ref.as_mut(), plain_ref.as_mut()) {
-            mr.transmitted(m, &mut nominal);
-            for i in 0..ny {
-                nominal[i] += noise[i];
-            }
-            mr.step(m, &maps, t, &nominal, &zero_u);
-            pr.transmitted(m, &mut nominal);
-            for i in 0..ny {
-                nominal[i] += noise[i];
-            }
-            pr.step(m, &maps, &nominal, &zero_u);
-        }
-        if let Some(f) = filter.as_mut() {
-            if attacking {
-                f.step(m, &maps, &a);
-            }
-        }
-        let bad = if !masked.bounded(m) {
-            Some("masked loop")
-        } else if !plain.bounded(m) {
-            Some("unprotected loop")
-        } else {
-            None
-        };
-        if let Some(which) = bad {
-            out.diverged = Some((t + dt, which));
-            out.error_final = f64::NAN;
+        if let Err(which) = s.advance(k, &sample) {
+            s.out.diverged = Some((k as f64 * cfg.dt + cfg.dt, which));
+            s.out.error_final = f64::NAN;
             break;
         }
     }
-    out.eavesdrop_rms = [(eav_ss[0] / eav_n.max(1) as f64).sqrt(), (eav_ss[1] / eav_n.max(1) as f64).sqrt()];
-    out.traces = tr;
-    out
+    s.finish()
 }

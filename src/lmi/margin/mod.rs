@@ -19,8 +19,6 @@ mod reduced;
 mod riccati;
 
 pub use candidate::{Candidate, CertificateOrigin};
-pub use projected::ProjectedLmi;
-pub use reduced::ReducedLmi;
 
 use super::certificate::Verified;
 use super::feasibility::SolveRoute;

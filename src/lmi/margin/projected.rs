@@ -50,11 +50,6 @@ impl<'a> ProjectedLmi<'a> {
         &self.split
     }
 
-    /// Dimension `n - ny + r` of the projected LMI.
-    pub fn dim(&self) -> usize {
-        self.lmi.n() - self.lmi.ny() + self.lmi.r()
-    }
-
     /// Adds `P` and a variable `gamma` to `prob` and imposes `U' M(P, 0, gamma) U <= -eps I`
     /// and `P >= eps I`; returns `P` and the index of `gamma`.
     pub fn add_to(&self, prob: &mut SdpProblem) -> (SymVar, usize) {

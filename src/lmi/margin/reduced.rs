@@ -82,6 +82,7 @@ impl<'a> ReducedLmi<'a> {
     }
 
     /// Dimension `2 (n - ny)` of the reduced LMI.
+    #[cfg(test)]
     pub fn dim(&self) -> usize {
         2 * self.a22.nrows()
     }
