@@ -53,7 +53,7 @@ pub struct BoxInCoordinates {
 }
 
 /// The screening indicator `delta_jw > ell` (paper, Proposition 3). It is neither sufficient
-/// nor necessary for feasibility (design-notes.md §3); the LMI decides.
+/// nor necessary for feasibility (docs/method.md §3); the LMI decides.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Screening {
     /// `delta_jw.lower > ell.upper`: the indicator holds with certainty.

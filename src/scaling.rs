@@ -1,5 +1,5 @@
 //! Stage 3: the coordinate scaling `xi' = S xi`, `S = diag(s)`, applied to the mask exactly as
-//! design-notes.md §4 says: `Phi' = S Phi S^-1`, `phi'(xi') = S phi(S^-1 xi')` (transformed on
+//! docs/method.md §4 says: `Phi' = S Phi S^-1`, `phi'(xi') = S phi(S^-1 xi')` (transformed on
 //! the polynomial's coefficients), `xi0' = S xi0`, and `Lambda' = Lambda` ("mask") or
 //! `Lambda S^-1` ("coordinates"). The box scales as `sigma' = S sigma`
 //! ([`crate::attractor::AttractorBox::scaled`]); the scaled Lipschitz bound is recomputed from

@@ -1,4 +1,4 @@
-//! The mask model and the extended system `(Abar, Bbar, Cbar)` of design-notes.md §1, and the
+//! The mask model and the extended system `(Abar, Bbar, Cbar)` of docs/method.md §1, and the
 //! summary `chaosmask validate` prints.
 
 use crate::design::{Design, Mask, Plant};

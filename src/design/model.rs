@@ -120,7 +120,7 @@ impl Mask {
     }
 }
 
-/// How the scaled mask's output matrix is obtained (design-notes.md §4).
+/// How the scaled mask's output matrix is obtained (docs/method.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScalingMode {

@@ -1,4 +1,4 @@
-//! The observer LMI of design-notes.md §2 in both forms, as data and as a Clarabel problem.
+//! The observer LMI of docs/method.md §2 in both forms, as data and as a Clarabel problem.
 //!
 //! With `At = Abar + alpha I` (decay rate alpha), selection matrices `E_out` (n x r) and `E_in`
 //! (n x c), and `gamma = ell^-2`, the LMI in `P` (n x n, symmetric) and `N` (n x ny) is

@@ -298,7 +298,7 @@ impl PlainLoop {
     }
 }
 
-/// The FDI attacker's copy of the unprotected estimator's deviation (design-notes.md §7): a
+/// The FDI attacker's copy of the unprotected estimator's deviation (docs/method.md §7): a
 /// copy of the unprotected loop started at rest and driven by the injection alone. With
 /// `e = x - xhat` of the copy, `dx = -e` obeys `dx' = (A - L C) dx + L a`, and the injection
 /// `a = C dx + phi_a` makes the copy's innovation exactly `phi_a`. Simulated with the receiver's

@@ -1,4 +1,4 @@
-//! FDI visibility, computed rather than assumed (design-notes.md §7). Linearised, the masked
+//! FDI visibility, computed rather than assumed (docs/method.md §7). Linearised, the masked
 //! innovation difference is `dz = T(s) phi_a` with
 //!   `T(s) = (I + Cbar (sI - Abar)^-1 Lbar)^-1 (I + C (sI - A)^-1 L)`,
 //! evaluated through the two closed loops (both Hurwitz) as
