@@ -8,7 +8,8 @@ use crate::lmi::{SolveRoute, Synthesis};
 use std::fmt::Write as _;
 
 /// The one number format of the outputs (the tests use it to find library values in the text):
-/// 6 significant digits, scientific outside `[1e-3, 1e5)`.
+/// 6 significant digits in `[1, 1e5)`, 5 decimals in `[1e-3, 1)`, scientific with 6 significant
+/// digits outside `[1e-3, 1e5)`.
 pub fn fmt_num(v: f64) -> String {
     if v.is_nan() {
         return "n/a".into();
@@ -242,7 +243,7 @@ mod tests {
     #[test]
     fn numbers_have_six_significant_digits_and_tables_align() {
         assert_eq!(fmt_num(2.3949293), "2.39493");
-        assert_eq!(fmt_num(0.0239493), "0.0239493");
+        assert_eq!(fmt_num(0.0239493), "0.02395");
         assert_eq!(fmt_num(41754.8955), "41754.9");
         assert_eq!(fmt_num(1e-9), "1.00000e-9");
         assert_eq!(fmt_precise(0.3924614), "3.924614000e-1");

@@ -1,6 +1,8 @@
 //! Analysis stages against independently derived values: closed forms, hand computations,
 //! brute-force sweeps and a second algorithm.
 
+mod common;
+
 use chaosmask::attractor::{AttractorError, attractor_box};
 use chaosmask::design::{AttractorSettings, ScalingMode};
 use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound, vertex_sup};
@@ -10,8 +12,9 @@ use chaosmask::poly::{PolyMap, parse};
 use chaosmask::scaling::{Scaling, scale_mask};
 use chaosmask::system::MaskModel;
 use chaosmask::unobservability::{Method, SingularValueCurve, delta_jw, eising_distance};
+use common::{PlantSpec, Shift, random_plant};
 use faer::Mat;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 fn names(n: usize) -> Vec<String> {
@@ -58,7 +61,7 @@ fn harmonic_oscillator_box_is_exactly_one_including_peaks_between_steps() {
 
 #[test]
 fn rossler_box_matches_the_erratum_value() {
-    // design-notes.md erratum 7: sigma_2 is about 2.40 from a long simulation.
+    // docs/method.md §6, erratum 7: sigma_2 is about 2.40 from a long simulation.
     let b = attractor_box(&rossler(), &settings(100.0, 2000.0), &names(3)).unwrap();
     assert!((b.sigma[1] - 2.40).abs() < 0.02, "sigma_2 = {}", b.sigma[1]);
     assert!(b.converged, "convergence {}", b.convergence);
@@ -240,10 +243,17 @@ fn unobservable_by_construction_gives_zero() {
     }
 }
 
+/// A random observable pair: `n` states, `p` outputs, every entry `U(-1, 1)`, `A` neither
+/// shifted nor required to be stable (the distance to unobservability is defined for any pair,
+/// and the copy this replaced drew unstable ones too).
+///
+/// The pairs come from the shared generator, which draws row by row (the copy it replaced let
+/// `Mat::from_fn` draw column by column), so they differ from before. No assertion below
+/// depends on a particular pair: each compares a certified bracket with a brute-force minimum
+/// computed from the same pair, or two algorithms with each other, and holds for every pair.
 fn random_pair(rng: &mut ChaCha8Rng, n: usize, p: usize) -> (Mat<f64>, Mat<f64>) {
-    let a = Mat::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
-    let c = Mat::from_fn(p, n, |_, _| rng.random_range(-1.0..1.0));
-    (a, c)
+    let plant = random_plant(rng, &PlantSpec { ny: p, shift: Shift::Fixed(0.0), stable: false, ..PlantSpec::new(n) });
+    (plant.a_mat(), plant.c_mat())
 }
 
 #[test]

@@ -1,17 +1,12 @@
 //! Every class of bad design file is refused with a message that names the file, the key path
 //! and the reason; the CLI exits with code 2 and writes nothing.
 
+mod common;
+
 use chaosmask::design::{DesignError, parse_design};
+use common::{REFERENCE, reference_with};
 use std::path::Path;
 use std::process::Command;
-
-const REFERENCE: &str = include_str!("../designs/b747-rossler.toml");
-
-/// The reference design with `from` replaced by `to` (which must occur exactly once).
-fn mutate(from: &str, to: &str) -> String {
-    assert_eq!(REFERENCE.matches(from).count(), 1, "pattern {from:?} must be unique");
-    REFERENCE.replace(from, to)
-}
 
 fn error_of(text: &str) -> DesignError {
     parse_design(text.as_bytes(), Path::new("bad.toml")).expect_err("design must be refused")
@@ -37,7 +32,7 @@ fn reference_design_is_valid() {
 
 #[test]
 fn malformed_toml_reports_line_and_column() {
-    let text = mutate("horizon = 2000.0", "horizon = = 2000.0");
+    let text = reference_with("horizon = 2000.0", "horizon = = 2000.0");
     let e = error_of(&text);
     let line = REFERENCE.lines().position(|l| l.starts_with("horizon")).unwrap() + 1;
     match &e {
@@ -51,98 +46,116 @@ fn malformed_toml_reports_line_and_column() {
 
 #[test]
 fn wrong_dimensions_name_the_expected_shape() {
-    let text = mutate("  [0.0, 0.0, 1.0, 1.0],\n]", "  [0.0, 0.0, 1.0],\n]");
+    let text = reference_with("  [0.0, 0.0, 1.0, 1.0],\n]", "  [0.0, 0.0, 1.0],\n]");
     // Ragged first (row 2 shorter than row 1) ...
     assert_refused(&text, "plant.C", &["ragged rows", "row 2 has 3"]);
     // ... and a consistent but wrong width.
-    let text = mutate(
+    let text = reference_with(
         "C = [\n  [1.0, 0.0, 0.0, 1.0],\n  [0.0, 0.0, 1.0, 1.0],\n]",
         "C = [\n  [1.0, 0.0, 0.0],\n  [0.0, 0.0, 1.0],\n]",
     );
     assert_refused(&text, "plant.C", &["expected 2 x 4 (ny x nx), found 2 x 3"]);
-    let text = mutate("  [0.0, 2.0, 1.0],\n]", "]");
+    let text = reference_with("  [0.0, 2.0, 1.0],\n]", "]");
     assert_refused(&text, "mask.Lambda", &["expected 2 x 3 (ny x nxi), found 1 x 3"]);
-    let text = mutate("xi0 = [0.1, 0.3, 0.0]", "xi0 = [0.1, 0.3]");
+    let text = reference_with("xi0 = [0.1, 0.3, 0.0]", "xi0 = [0.1, 0.3]");
     assert_refused(&text, "mask.xi0", &["expected 3 entries (nxi), found 2"]);
 }
 
 #[test]
 fn non_finite_numbers_are_refused_with_their_position() {
-    let text = mutate("[-0.5717,  0.0,     1.005,  -0.0006]", "[-0.5717,  nan,     1.005,  -0.0006]");
+    let text = reference_with("[-0.5717,  0.0,     1.005,  -0.0006]", "[-0.5717,  nan,     1.005,  -0.0006]");
     assert_refused(&text, "plant.A[1][2]", &["not a finite number"]);
-    let text = mutate("horizon = 2000.0", "horizon = inf");
+    let text = reference_with("horizon = 2000.0", "horizon = inf");
     assert_refused(&text, "attractor.horizon", &["not a finite number"]);
 }
 
 #[test]
 fn string_where_a_matrix_belongs() {
-    let text = mutate("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = \"[[1,0,0],[0,2,1]]\"");
+    let text =
+        reference_with("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = \"[[1,0,0],[0,2,1]]\"");
     assert_refused(&text, "mask.Lambda", &["expected a matrix", "found a string"]);
 }
 
 #[test]
 fn empty_matrices_and_rows() {
-    let text = mutate("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = []");
+    let text = reference_with("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = []");
     assert_refused(&text, "mask.Lambda", &["empty matrix"]);
-    let text = mutate("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = [[], []]");
+    let text = reference_with("Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 2.0, 1.0],\n]", "Lambda = [[], []]");
     assert_refused(&text, "mask.Lambda", &["row 1 is empty"]);
 }
 
 #[test]
 fn unknown_keys_at_every_level() {
     assert_refused(
-        &mutate("name = \"b747-rossler\"", "name = \"b747-rossler\"\ncolour = 3"),
+        &reference_with("name = \"b747-rossler\"", "name = \"b747-rossler\"\ncolour = 3"),
         "colour",
         &["unknown key"],
     );
-    assert_refused(&mutate("margin = 0.0", "margin = 0.0\nmargn = 1"), "attractor.margn", &["unknown key"]);
-    assert_refused(&mutate("start = 30.0\nM = 0.5", "start = 30.0\nM = 0.5\nm = 1"), "attack[3].m", &["unknown key"]);
+    assert_refused(&reference_with("margin = 0.0", "margin = 0.0\nmargn = 1"), "attractor.margn", &["unknown key"]);
+    assert_refused(
+        &reference_with("start = 30.0\nM = 0.5", "start = 30.0\nM = 0.5\nm = 1"),
+        "attack[3].m",
+        &["unknown key"],
+    );
 }
 
 #[test]
 fn unknown_state_name_and_phi_syntax_error_give_the_column() {
-    let text = mutate("\"-0.5*xi2^2\"", "\"-0.5*xi4^2\"");
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*xi4^2\"");
     assert_refused(&text, "mask.phi[3]", &["column 6", "unknown state name 'xi4'"]);
-    let text = mutate("\"-0.5*xi2^2\"", "\"-0.5**xi2\"");
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5**xi2\"");
     assert_refused(&text, "mask.phi[3]", &["column 5", "'**'"]);
-    let text = mutate("\"-0.5*xi2^2\"", "\"-0.5*sin(xi2)\"");
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*sin(xi2)\"");
     assert_refused(&text, "mask.phi[3]", &["column 6", "not a polynomial"]);
 }
 
 #[test]
 fn duplicate_state_names() {
-    let text = mutate("states = [\"xi1\", \"xi2\", \"xi3\"]", "states = [\"xi1\", \"xi2\", \"xi1\"]");
+    let text = reference_with("states = [\"xi1\", \"xi2\", \"xi3\"]", "states = [\"xi1\", \"xi2\", \"xi1\"]");
     assert_refused(&text, "mask.states[3]", &["duplicate state name 'xi1'"]);
 }
 
 #[test]
 fn time_steps_must_be_positive_and_fit_the_run() {
-    assert_refused(&mutate("dt = 1e-3", "dt = 0.0"), "simulation.dt", &["must be positive"]);
-    assert_refused(&mutate("dt = 1e-3", "dt = -1e-3"), "simulation.dt", &["must be positive"]);
-    assert_refused(&mutate("dt = 1e-3", "dt = 100.0"), "simulation.dt", &["larger than t_end"]);
-    assert_refused(&mutate("horizon = 2000.0", "horizon = 0"), "attractor.horizon", &["must be positive"]);
+    assert_refused(&reference_with("dt = 1e-3", "dt = 0.0"), "simulation.dt", &["must be positive"]);
+    assert_refused(&reference_with("dt = 1e-3", "dt = -1e-3"), "simulation.dt", &["must be positive"]);
+    assert_refused(&reference_with("dt = 1e-3", "dt = 100.0"), "simulation.dt", &["larger than t_end"]);
+    assert_refused(&reference_with("horizon = 2000.0", "horizon = 0"), "attractor.horizon", &["must be positive"]);
 }
 
 #[test]
 fn beta_bounds_out_of_order() {
-    let text =
-        mutate("beta = 100.0\ncoordinate = 3", "search = { coordinate = 3, beta_min = 1000.0, beta_max = 10.0 }");
+    let text = reference_with(
+        "beta = 100.0\ncoordinate = 3",
+        "search = { coordinate = 3, beta_min = 1000.0, beta_max = 10.0 }",
+    );
     assert_refused(&text, "scaling.search.beta_max", &["out of order"]);
 }
 
 #[test]
 fn scaling_needs_an_explicit_mode() {
-    assert_refused(&mutate("mode = \"mask\"\n", ""), "scaling.mode", &["required"]);
+    assert_refused(&reference_with("mode = \"mask\"\n", ""), "scaling.mode", &["required"]);
 }
 
 #[test]
 fn cli_exits_2_on_a_bad_design() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad.toml");
-    std::fs::write(&path, mutate("dt = 1e-3", "dt = 0.0")).unwrap();
+    std::fs::write(&path, reference_with("dt = 1e-3", "dt = 0.0")).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("validate").arg(&path).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("simulation.dt") && stderr.contains("bad.toml"), "{stderr}");
     assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn replace_once_refuses_a_missing_repeated_or_overlapping_pattern() {
+    // The guard every design edit in the tests goes through: an edit that would change nothing
+    // or an unintended place must fail, not test the unchanged reference design.
+    assert_eq!(common::replace_once("a = 1\nb = 2\n", "b = 2", "b = 3"), "a = 1\nb = 3\n");
+    for (text, from) in [("a = 1\n", "b = 2"), ("x = 1\nx = 1\n", "x = 1"), ("aaa", "aa"), ("abc", "")] {
+        let refused = std::panic::catch_unwind(|| common::replace_once(text, from, "z")).is_err();
+        assert!(refused, "{from:?} in {text:?} was accepted");
+    }
 }

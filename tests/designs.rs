@@ -1,6 +1,8 @@
 //! Every design under designs/ has the outcome its description states, and the `check` gate
 //! exits 0 on them, 1 on an impossible requirement and 2 on a broken file.
 
+mod common;
+
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::{Design, LmiForm, load, parse_design};
 use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound};
@@ -11,6 +13,7 @@ use chaosmask::scaling::{Scaling, scale_mask};
 use chaosmask::sim::SimOptions;
 use chaosmask::system::MaskModel;
 use chaosmask::{Quiet, SynthReport};
+use common::reference_with;
 use std::path::Path;
 use std::process::Command;
 
@@ -117,8 +120,7 @@ fn check_passes_every_shipped_design() {
 #[test]
 fn check_exits_1_on_an_impossible_margin_and_2_on_a_broken_file() {
     let dir = tempfile::tempdir().unwrap();
-    let text =
-        std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
+    let text = reference_with("min_margin = 1.0", "min_margin = 1e6");
     let strict = dir.path().join("strict.toml");
     std::fs::write(&strict, &text).unwrap();
     let (code, out) = check(&[strict.to_str().unwrap()]);
@@ -135,8 +137,7 @@ fn check_exits_1_on_an_impossible_margin_and_2_on_a_broken_file() {
 #[test]
 fn junit_output_is_well_formed() {
     let dir = tempfile::tempdir().unwrap();
-    let text =
-        std::fs::read_to_string("designs/b747-rossler.toml").unwrap().replace("min_margin = 1.0", "min_margin = 1e6");
+    let text = reference_with("min_margin = 1.0", "min_margin = 1e6");
     let strict = dir.path().join("strict & <odd>.toml");
     std::fs::write(&strict, &text).unwrap();
     let (code, xml) = check(&["--format", "junit", "designs/b747-rossler.toml", strict.to_str().unwrap()]);
@@ -153,9 +154,7 @@ fn junit_output_is_well_formed() {
 #[test]
 fn a_design_kept_infeasible_fails_check_once_it_becomes_feasible() {
     // expect = "infeasible" on the feasible reference: check must fail it.
-    let text = std::fs::read_to_string("designs/b747-rossler.toml")
-        .unwrap()
-        .replace("min_margin = 1.0", "expect = \"infeasible\"");
+    let text = reference_with("min_margin = 1.0", "expect = \"infeasible\"");
     let d = parse_design(text.as_bytes(), Path::new("flip.toml")).unwrap();
     let r = chaosmask::check::check_design(&d);
     assert_eq!(r.verdict, chaosmask::check::Verdict::Fail);

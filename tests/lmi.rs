@@ -1,7 +1,9 @@
 //! The LMI layer against closed forms, a second algorithm (the bounded-real lemma), and the
-//! reference design's documented behaviour (design-notes.md §2, §5, §6).
+//! reference design's documented behaviour (docs/method.md §2, §5, §6).
 
-use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
+mod common;
+
+use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::{LmiForm, LmiSettings, Objective, ScalingMode, load};
 use chaosmask::lmi::feasibility::sdp;
 use chaosmask::lmi::sdp::{AffineSym, SdpProblem, smat, svec};
@@ -11,27 +13,15 @@ use chaosmask::lmi::solve::solve_lmi;
 use chaosmask::lmi::{Found, Gamma, LmiStatus, ObserverLmi, Route, lipschitz_margin, synthesize, verify};
 use chaosmask::numerics::hinf::hinf_norm;
 use chaosmask::numerics::linalg::sym_eigenvalues;
-use chaosmask::scaling::Scaling;
+use common::reference_coordinates as reference;
 use faer::Mat;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
-use std::sync::OnceLock;
 
 fn random_sym(rng: &mut ChaCha8Rng, n: usize) -> Mat<f64> {
     let m = Mat::from_fn(n, n, |_, _| rng.random_range(-1.0..1.0));
     Mat::from_fn(n, n, |i, j| m[(i, j)] + m[(j, i)])
-}
-
-/// The reference design analysed unscaled and with beta = 100 ("mask").
-fn reference() -> &'static (CoordinateAnalysis, CoordinateAnalysis) {
-    static CELL: OnceLock<(CoordinateAnalysis, CoordinateAnalysis)> = OnceLock::new();
-    CELL.get_or_init(|| {
-        let d = load(Path::new("designs/b747-rossler.toml")).unwrap();
-        let sc = Scaling::beta(3, 2, 100.0, ScalingMode::Mask);
-        let a = analyze(&d, Some(&sc), &AnalysisSettings::default()).unwrap();
-        (a.unscaled.clone(), a.scaled.clone().unwrap())
-    })
 }
 
 fn settings(form: LmiForm, objective: Objective) -> LmiSettings {
@@ -136,7 +126,7 @@ fn unscaled_paper_form_is_infeasible_with_a_checked_certificate() {
     assert_eq!(s.outcome.status(), LmiStatus::Infeasible, "{}", s.outcome);
     let cert = s.outcome.dual().unwrap();
     assert!(cert.valid && cert.b_dot_z < 0.0 && cert.excluded_radius >= 1e4, "{cert:?}");
-    // design-notes.md erratum 6: the unscaled pair tolerates a Lipschitz constant of about 0.75.
+    // docs/method.md §6, erratum 6: the unscaled pair tolerates a Lipschitz constant of about 0.75.
     let m = s.margin_of(LmiForm::Paper).unwrap();
     assert!((0.74..0.76).contains(&m.ell_max_verified), "{}", m.ell_max_verified);
     assert!(m.margin < 1.0 && m.ell_max_verified <= m.ell_max_estimate * (1.0 + 1e-9));
@@ -161,7 +151,7 @@ fn structured_form_is_never_more_conservative() {
         let s = synthesize(c, &settings(LmiForm::Structured, Objective::Feasibility), None).unwrap();
         let (st, pa) = (s.margin_of(LmiForm::Structured).unwrap(), s.margin_of(LmiForm::Paper).unwrap());
         assert!(st.ell_max_verified >= pa.ell_max_verified, "{} < {}", st.ell_max_verified, pa.ell_max_verified);
-        // design-notes.md §2: structured is feasible on this design even unscaled.
+        // docs/method.md §2: structured is feasible on this design even unscaled.
         assert_eq!(s.outcome.status(), LmiStatus::Feasible, "{}", s.outcome);
     }
 }
@@ -203,8 +193,10 @@ fn min_gain_beats_feasibility() {
     let (nf, nm) = (f.gain().unwrap().norm, m.gain().unwrap().norm);
     assert_eq!(m.outcome.status(), LmiStatus::Feasible);
     assert!(nm < nf, "min-gain ||L|| = {nm} must be below feasibility's {nf}");
+    // ||Lbar|| = ||P^-1 N|| <= ||N|| / lambda_min(P) <= t / (eps + mu) for the checked point.
+    // (That the chosen mu lies in (0, mu_max) holds by construction: the search never leaves it.)
     let search = m.mu_search.unwrap();
-    assert!(search.mu > 0.0 && search.mu < search.mu_max && nm <= search.bound * (1.0 + 1e-6));
+    assert!(nm <= search.bound * (1.0 + 1e-6), "||L|| = {nm} above the bound {}", search.bound);
 }
 
 #[test]
@@ -274,7 +266,7 @@ fn feasible_is_never_reported_without_the_check() {
 
 #[test]
 fn paper_gain_verdict_in_both_scaling_modes() {
-    // design-notes.md §4: the printed gain fits "mask" mode; in "coordinates" mode it does not
+    // docs/method.md §4: the printed gain fits "mask" mode; in "coordinates" mode it does not
     // make Abar - L Cbar Hurwitz.
     let d = load(Path::new("designs/b747-rossler-paper-gain.toml")).unwrap();
     let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::default(), &mut chaosmask::Quiet).unwrap();

@@ -2,12 +2,14 @@
 //! exists and is well-formed SVG without NaN, and report.md and gains.json quote the library's
 //! own numbers. The committed reports/b747-rossler/ must quote the same numbers (not stale).
 
+mod common;
+
 use chaosmask::analysis::AnalysisSettings;
-use chaosmask::design::load;
 use chaosmask::pipeline::full;
 use chaosmask::report::fmt_num;
 use chaosmask::sim::SimOptions;
 use chaosmask::{FullRun, Quiet};
+use sha2::{Digest, Sha256};
 use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
@@ -72,7 +74,7 @@ fn well_formed_svg(doc: &str) -> Result<(), String> {
 fn reference() -> &'static FullRun {
     static CELL: OnceLock<FullRun> = OnceLock::new();
     CELL.get_or_init(|| {
-        let d = load(Path::new("designs/b747-rossler.toml")).unwrap();
+        let d = common::reference_design();
         full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut Quiet).unwrap()
     })
 }
@@ -171,7 +173,10 @@ fn report_regenerates_with_valid_figures_and_the_librarys_numbers() {
         }
     }
     assert_eq!(gains["status"], "feasible");
-    assert_eq!(gains["design_sha256"].as_str().unwrap().len(), 64);
+    // The SHA-256 of the design file's bytes, worked out here (not just 64 hex digits).
+    let sha = Sha256::digest(common::REFERENCE.as_bytes());
+    let hex: String = sha.iter().map(|b| format!("{b:02x}")).collect();
+    assert_eq!(gains["design_sha256"], hex.as_str());
 }
 
 #[test]

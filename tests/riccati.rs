@@ -2,9 +2,11 @@
 //! LMI, and the Hamiltonian level-set H-infinity norm (the bounded-real lemma), on the reference
 //! design and on a 64-state plant where it replaces the SDP.
 
+mod common;
+
 use chaosmask::Quiet;
-use chaosmask::analysis::{AnalysisSettings, CoordinateAnalysis, analyze};
-use chaosmask::design::{LmiForm, LmiSettings, ScalingMode, load, parse_design};
+use chaosmask::analysis::AnalysisSettings;
+use chaosmask::design::{LmiForm, LmiSettings, load, parse_design};
 use chaosmask::lmi::feasibility::sdp;
 use chaosmask::lmi::riccati::riccati_certificate;
 use chaosmask::lmi::tradeoff::decay_tradeoff;
@@ -12,18 +14,11 @@ use chaosmask::lmi::{LmiStatus, ObserverLmi, Route, synthesize};
 use chaosmask::numerics::hinf::hinf_norm;
 use chaosmask::numerics::linalg::{solve, sym_eigenvalues};
 use chaosmask::pipeline::synth;
-use chaosmask::scaling::Scaling;
+use common::{Input, PlantSpec, Shift, design_text, random_plant, reference_coordinates as reference};
 use faer::Mat;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
-
-fn reference() -> (CoordinateAnalysis, CoordinateAnalysis) {
-    let d = load(Path::new("designs/b747-rossler.toml")).unwrap();
-    let sc = Scaling::beta(3, 2, 100.0, ScalingMode::Mask);
-    let a = analyze(&d, Some(&sc), &AnalysisSettings::default()).unwrap();
-    (a.unscaled.clone(), a.scaled.clone().unwrap())
-}
 
 /// `||E_in' (sI - Acl)^-1 E_out||_inf` of the LMI's data for a closed loop `acl`.
 fn hinf_of(lmi: &ObserverLmi, acl: &Mat<f64>) -> (f64, f64) {
@@ -61,7 +56,7 @@ fn eigs_by_hand(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f6
 #[test]
 fn riccati_gain_passes_the_bounded_real_test_where_the_sdp_is_feasible() {
     let (unscaled, scaled) = reference();
-    for (c, form) in [(&scaled, LmiForm::Paper), (&scaled, LmiForm::Structured), (&unscaled, LmiForm::Structured)] {
+    for (c, form) in [(scaled, LmiForm::Paper), (scaled, LmiForm::Structured), (unscaled, LmiForm::Structured)] {
         let lmi = ObserverLmi::new(&c.system, &c.mask.phi, form, 0.0, 1e-6);
         let ell = c.lipschitz.upper;
         let s = LmiSettings::default();
@@ -114,43 +109,13 @@ fn given_gain_is_certified_up_to_its_hinf_norm() {
     }
 }
 
-/// A seeded 64-state plant (stable, two dense outputs) with the bench's Rossler mask.
+/// A seeded 64-state plant (seed 64): `A = R / 8 - 2 I` (Hurwitz: the circular law puts
+/// `R / 8`'s spectrum within about `sqrt(64 / 3) / 8 = 0.58` of the origin), `B = e1`, two dense
+/// outputs `C = C0 / 8`, the Rossler mask with beta = 100 ("mask" mode).
 fn plant_64() -> String {
-    let nx = 64;
     let mut rng = ChaCha8Rng::seed_from_u64(64);
-    let row = |rng: &mut ChaCha8Rng, i: Option<usize>| {
-        let v: Vec<String> = (0..nx)
-            .map(|j| {
-                let x = rng.random_range(-1.0..1.0) / 8.0 - if Some(j) == i { 2.0 } else { 0.0 };
-                format!("{x:e}")
-            })
-            .collect();
-        format!("[{}]", v.join(", "))
-    };
-    let a: Vec<String> = (0..nx).map(|i| row(&mut rng, Some(i))).collect();
-    let c: Vec<String> = (0..2).map(|_| row(&mut rng, None)).collect();
-    let b: Vec<String> = (0..nx).map(|i| format!("[{}]", if i == 0 { 1.0 } else { 0.0 })).collect();
-    format!(
-        r#"name = "plant-64"
-[plant]
-A = [{}]
-B = [{}]
-C = [{}]
-[mask]
-states = ["xi1", "xi2", "xi3"]
-Phi = [[0.0, -1.0, -1.0], [1.0, 0.0, 0.0], [0.0, 0.5, -0.5]]
-phi = ["0", "0", "-0.5*xi2^2"]
-Lambda = [[1.0, 0.0, 0.0], [0.0, 2.0, 1.0]]
-xi0 = [0.1, 0.3, 0.0]
-[scaling]
-beta = 100.0
-coordinate = 3
-mode = "mask"
-"#,
-        a.join(", "),
-        b.join(", "),
-        c.join(", ")
-    )
+    let spec = PlantSpec { a_div: 8.0, shift: Shift::Fixed(2.0), b: Input::First, c_div: 8.0, ..PlantSpec::new(64) };
+    design_text("plant-64", &random_plant(&mut rng, &spec), Some(100.0), "")
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! results (Figs. 4-7) on the reference design, the linear prediction of the FDI response
 //! against the nonlinear simulation, and the failure modes.
 
+mod common;
+
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::{Design, parse_design};
 use chaosmask::numerics::linalg::mat_from_rows;
@@ -11,15 +13,16 @@ use chaosmask::pipeline::{simulate, simulation_model};
 use chaosmask::sim::model::SimModel;
 use chaosmask::sim::run::{PhiA, Plan, RunConfig, run};
 use chaosmask::sim::sampled::{SampledT, rk4_maps};
+use chaosmask::sim::settings::DIVERGENCE_BOUND;
 use chaosmask::sim::visibility::phasor_peak;
 use chaosmask::sim::{SimError, SimOptions, Simulation};
 use chaosmask::{Quiet, SynthReport};
+use common::{REFERENCE, reference_with, replace_once};
 use faer::{Mat, c64};
 use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
 
-const REFERENCE: &str = include_str!("../designs/b747-rossler.toml");
 const PAPER_GAIN: &str = include_str!("../designs/b747-rossler-paper-gain.toml");
 
 fn design(text: &str) -> Design {
@@ -109,7 +112,7 @@ fn residual_error_is_the_receivers_hold_and_halves_with_dt() {
     // The received signal is held over each step; the observer then tracks a signal delayed by
     // about dt/2, so the steady residual is O(dt): halving dt halves it.
     let (_, _, s) = reference();
-    let fine = REFERENCE.replace("dt = 1e-3", "dt = 5e-4");
+    let fine = reference_with("dt = 1e-3", "dt = 5e-4");
     let (d, r) = synthesised(&fine);
     let sf =
         simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() }, &mut Quiet)
@@ -141,13 +144,13 @@ fn fdi_is_stealthy_without_the_mask_and_exposed_with_the_synthesised_gain() {
     // Without the mask dz = phi_a exactly at the samples: its peak is M.
     assert!((f.max_dz_unmasked - f.m).abs() < 1e-6 * f.m, "{}", f.max_dz_unmasked);
     assert!(f.exposed && f.max_dz_masked > f.m, "{}", f.max_dz_masked);
-    // ... but not in every direction: the visibility is far below 1 (design-notes.md §7).
+    // ... but not in every direction: the visibility is far below 1 (docs/method.md §7).
     assert!(f.visibility < 0.01 && f.worst_case_max_dz < 0.01 * f.m, "{} {}", f.visibility, f.worst_case_max_dz);
 }
 
 #[test]
 fn the_paper_gain_leaves_the_papers_own_fdi_below_m() {
-    // design-notes.md §7: with the printed gain even the sinusoidal attack stays below M.
+    // docs/method.md §7: with the printed gain even the sinusoidal attack stays below M.
     let (d, r) = synthesised(PAPER_GAIN);
     let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
     let f = s.fdi.unwrap();
@@ -204,13 +207,25 @@ fn linear_prediction_agrees_with_the_nonlinear_simulation() {
 
 #[test]
 fn a_gain_that_does_not_stabilise_is_reported_as_diverging() {
-    // design-notes.md §4: in "coordinates" mode the printed gain is not stabilising.
-    let text = PAPER_GAIN.replace("mode = \"mask\"", "mode = \"coordinates\"");
+    // docs/method.md §4: in "coordinates" mode the printed gain is not stabilising.
+    let text = replace_once(PAPER_GAIN, "mode = \"mask\"", "mode = \"coordinates\"");
     let (d, r) = synthesised(&text);
     match simulate(&d, &r, &SimOptions::default(), &mut Quiet) {
         Err(SimError::Diverged { scenario, t, .. }) => {
             assert_eq!(scenario, "attack-free");
-            assert!(t.is_finite() && t < 60.0);
+            // The error grows at the rate of the closed loop's unstable pole sigma, computed here
+            // from Abar - L Cbar: from an initial error of order 1 (the estimates start at zero,
+            // x0 = (0.05, 0.05, 0, 1), xi0 = (0.1, 0.3, 0): norm 1.06), a state reaches the
+            // divergence bound B after about ln(B) / sigma; the unknown share of the unstable
+            // mode in the initial error and in the state is allowed three decades either way.
+            let co = r.analysis.design_coordinates();
+            let l = &r.synthesis.gain().unwrap().l;
+            let acl = &co.system.a_bar - l * &co.system.c_bar;
+            let sigma = acl.eigenvalues().unwrap().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+            assert!(sigma > 0.0, "Abar - L Cbar is Hurwitz (abscissa {sigma})");
+            let b = DIVERGENCE_BOUND;
+            let (earliest, latest) = ((b / 1e3).ln() / sigma, (b * 1e3).ln() / sigma);
+            assert!((earliest..=latest).contains(&t), "diverged at {t} s, growth rate {sigma}: [{earliest}, {latest}]");
         }
         other => panic!("expected divergence, got {:?}", other.map(|s| s.no_attack)),
     }
@@ -257,15 +272,21 @@ fn simulate_json_has_the_documented_keys() {
 fn detection_study_under_noise() {
     // Noise far below M: the FDI of size M is detected with or without the mask; the replay
     // only with it (without it, at about the false-alarm rate).
-    let text = REFERENCE.replace("dt = 1e-3", "dt = 1e-3\nnoise_std = 0.01\nruns = 20\nseed = 5");
+    let text = reference_with("dt = 1e-3", "dt = 1e-3\nnoise_std = 0.01\nruns = 20\nseed = 5");
     let (d, r) = synthesised(&text);
     let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
     let det = s.detection.unwrap();
     let replay = det.replay.unwrap();
     assert_eq!(replay.masked.rate, 1.0);
     assert!(replay.unmasked.rate <= 0.2, "{}", replay.unmasked.rate);
-    assert!(replay.masked.roc.auc > 0.99 && (0.0..=1.0).contains(&replay.unmasked.roc.auc));
+    assert!(replay.masked.roc.auc > 0.99);
+    // Without the mask the replay is invisible, so its window maxima and the attack-free ones
+    // come from one distribution: the ROC area is the Mann-Whitney statistic of two samples of
+    // 20, mean 1/2 and standard deviation sqrt((20 + 20 + 1) / (12 * 20 * 20)) = 0.092 under
+    // that hypothesis; a 99 % band is 2.576 of them.
+    let sd = (41.0_f64 / 4800.0).sqrt();
+    assert!((replay.unmasked.roc.auc - 0.5).abs() < 2.576 * sd, "unmasked replay AUC {}", replay.unmasked.roc.auc);
     let fdi = det.fdi.unwrap();
     assert_eq!(fdi.unmasked.rate, 1.0);
-    assert!(fdi.masked.delay.unwrap() >= 0.0);
+    assert_eq!(fdi.masked.rate, 1.0);
 }

@@ -1,0 +1,354 @@
+//! Deterministic tests of every limit on what the toolkit reads from a user, each pinned on both
+//! sides: matrix dimensions ([`MAX_MATRIX_DIM`]), the extended dimension ([`MAX_STATES`]), state
+//! names ([`MAX_NAME_LENGTH`]), the attractor's span and step count, the simulation's step
+//! count, the replay recording's size, the beta bounds, file nesting ([`MAX_NESTING`]), key
+//! quoting and the shortening of hostile strings in messages, the expression parser's
+//! expansion-work cap, and the worst-case load time of a design. (The expression length, depth,
+//! degree and term bounds are pinned in tests/properties_phi.rs, beside their properties; the
+//! loader's properties are in tests/properties_design_text.rs.)
+//!
+//! Nothing here is random: `cargo test --release --test input_limits` reproduces every case.
+//! Edits of the reference design go through `replace_once` (tests/common/mod.rs), so an edit
+//! whose pattern is missing fails loudly instead of testing the unchanged design.
+
+mod common;
+
+use chaosmask::design::{
+    DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_MATRIX_DIM, MAX_NAME_LENGTH, MAX_NESTING,
+    MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design,
+};
+use chaosmask::poly::{self, MAX_DEPTH, MAX_LENGTH};
+use common::props::{DESIGN_STACK, TIME_LIMIT, names, on_stack};
+use common::{REFERENCE, reference_with, replace_once};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// The reference design with the value of `key` in `[section]` (one line) replaced by `value`.
+fn with_value(section: &str, key: &str, value: &str) -> String {
+    let mut out = String::new();
+    let mut current = String::new();
+    let mut done = false;
+    for line in REFERENCE.lines() {
+        if line.starts_with('[') {
+            current = line.trim_matches(|c| c == '[' || c == ']').to_string();
+        }
+        if !done && current == section && line.split('=').next().map(str::trim) == Some(key) {
+            out.push_str(&format!("{key} = {value}\n"));
+            done = true;
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    assert!(done, "{section}.{key} not found");
+    out
+}
+
+fn load(text: &str) -> Result<chaosmask::design::Design, DesignError> {
+    parse_design(text.as_bytes(), Path::new("limits.toml"))
+}
+
+#[track_caller]
+fn assert_refused(text: &str, key: &str, fragments: &[&str]) {
+    let e = load(text).expect_err("the design must be refused");
+    let msg = e.to_string();
+    assert!(msg.starts_with("limits.toml: "), "{msg}");
+    assert_eq!(e.key(), Some(key), "wrong key path in: {msg}");
+    for f in fragments {
+        assert!(msg.contains(f), "message {msg:?} lacks {f:?}");
+    }
+}
+
+#[track_caller]
+fn assert_syntax(text: &str, fragments: &[&str]) {
+    match load(text) {
+        Err(DesignError::Syntax { message, line: Some(_), column: Some(_), .. }) => {
+            for f in fragments {
+                assert!(message.contains(f), "message {message:?} lacks {f:?}");
+            }
+        }
+        other => panic!("expected a syntax error, got {other:?}"),
+    }
+}
+
+fn matrix(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> String {
+    let rows: Vec<String> = (0..rows)
+        .map(|i| {
+            let row: Vec<String> = (0..cols).map(|j| format!("{:?}", f(i, j))).collect();
+            format!("[{}]", row.join(", "))
+        })
+        .collect();
+    format!("[\n{}\n]", rows.join(",\n"))
+}
+
+/// A minimal valid design with `nx` plant states, 2 outputs and `nxi` mask states.
+fn design_of_size(nx: usize, nxi: usize) -> String {
+    let a = matrix(nx, nx, |i, j| if i == j { -1.0 } else { 0.0 });
+    let c = matrix(2, nx, |i, j| if i == j % 2 { 1.0 } else { 0.0 });
+    let states: Vec<String> = (1..=nxi).map(|i| format!("\"s{i}\"")).collect();
+    let phi_lin = matrix(nxi, nxi, |i, j| if i == j { -0.5 } else { 0.0 });
+    let phi: Vec<String> =
+        (0..nxi).map(|i| if i == 0 { "\"-0.5*s1^2\"".to_string() } else { "\"0\"".to_string() }).collect();
+    let lambda = matrix(2, nxi, |i, j| if i == j % 2 { 1.0 } else { 0.0 });
+    let xi0 = format!("[{}]", vec!["0.1"; nxi].join(", "));
+    format!(
+        "name = \"size\"\n[plant]\nA = {a}\nC = {c}\n[mask]\nstates = [{}]\nPhi = {phi_lin}\nphi = [{}]\nLambda = {lambda}\nxi0 = {xi0}\n",
+        states.join(", "),
+        phi.join(", ")
+    )
+}
+
+#[test]
+fn largest_supported_dimensions_load_and_one_more_is_refused() {
+    let started = Instant::now();
+    let d = load(&design_of_size(MAX_STATES - 3, 3)).expect("n = MAX_STATES is supported");
+    assert_eq!(d.n(), MAX_STATES);
+    assert_refused(
+        &design_of_size(MAX_STATES - 2, 3),
+        "mask.states",
+        &["nxi + nx = 3 + 198 = 201 exceeds the supported maximum of 200"],
+    );
+    assert!(started.elapsed() < TIME_LIMIT);
+}
+
+#[test]
+fn matrix_of_300_by_300_is_refused() {
+    let big = matrix(300, 300, |_, _| 0.0);
+    let started = Instant::now();
+    let text = reference_with(
+        "A = [\n  [-0.5717,  0.0,     1.005,  -0.0006],\n  [ 0.0,     0.0,     1.0,     0.0   ],\n  [-0.1049,  0.0,    -0.6803,  0.0002],\n  [-4.6726, -9.7942, -0.1463, -0.0062],\n]",
+        &format!("A = {big}"),
+    );
+    assert_refused(&text, "plant.A", &["300 rows exceed the supported maximum of 256"]);
+    assert!(started.elapsed() < TIME_LIMIT);
+    // One row of 300 entries, a vector of 300 entries, 257 states.
+    let wide = matrix(2, 300, |_, _| 1.0);
+    let text = reference_with("C = [\n  [1.0, 0.0, 0.0, 1.0],\n  [0.0, 0.0, 1.0, 1.0],\n]", &format!("C = {wide}"));
+    assert_refused(&text, "plant.C", &["row 1 has 300 entries, more than the supported maximum of 256"]);
+    let long = format!("[{}]", vec!["0.0"; 300].join(", "));
+    assert_refused(&with_value("plant", "x0", &long), "plant.x0", &["300 entries exceed the supported maximum of 256"]);
+    let states: Vec<String> = (1..=MAX_MATRIX_DIM + 1).map(|i| format!("\"s{i}\"")).collect();
+    let text = with_value("mask", "states", &format!("[{}]", states.join(", ")));
+    assert_refused(&text, "mask.states", &["more than 256 states"]);
+}
+
+#[test]
+fn long_state_names_are_refused() {
+    let name = "s".repeat(MAX_NAME_LENGTH + 1);
+    let text = with_value("mask", "states", &format!("[\"xi1\", \"xi2\", \"{name}\"]"));
+    assert_refused(&text, "mask.states[3]", &["longer than 64 characters"]);
+}
+
+#[test]
+fn attractor_span_and_step_count_are_bounded() {
+    let set = |transient: &str, horizon: &str| {
+        replace_once(
+            &with_value("attractor", "transient", transient),
+            "horizon = 2000.0",
+            &format!("horizon = {horizon}"),
+        )
+    };
+    assert_refused(&set("100.0", "2e6"), "attractor.horizon", &["exceeds the supported maximum of 1000000 s"]);
+    assert_eq!(MAX_ATTRACTOR_SPAN, 1e6);
+    // Steps of at most horizon / 100: 1e5 / 0.01 = 1e7 steps is supported, 5e7 is not.
+    load(&set("1e5", "1.0")).expect("1e7 attractor steps are supported");
+    assert_refused(
+        &set("5e5", "1.0"),
+        "attractor.horizon",
+        &["needs at least 5.000e7 steps", "more than the supported maximum of 2e7"],
+    );
+    // A tiny horizon caps the step at 1e-6 s.
+    assert_refused(&set("100.0", "1e-9"), "attractor.horizon", &["needs at least 1.000e8 steps"]);
+    assert_eq!(MAX_ATTRACTOR_STEPS, 2e7);
+}
+
+#[test]
+fn simulation_step_count_is_bounded() {
+    let set = |t_end: &str, dt: &str| {
+        replace_once(&with_value("simulation", "t_end", t_end), "dt = 1e-3", &format!("dt = {dt}"))
+    };
+    // 19531.25 / 2^-10 is exactly 2e7.
+    load(&set("19531.25", "0.0009765625")).expect("exactly MAX_SIM_STEPS steps are supported");
+    assert_refused(&set("1e5", "1e-3"), "simulation.dt", &["1.000e8 steps exceeds the supported maximum of 2e7"]);
+    assert_refused(&set("60.0", "5e-324"), "simulation.dt", &["exceeds the supported maximum"]);
+    assert_eq!(MAX_SIM_STEPS, 2e7);
+}
+
+#[test]
+fn replay_recording_is_bounded() {
+    // 1e7 steps of simulation are fine, but recording 5000 s at dt = 1e-3 of 2 outputs is 1e7 values.
+    let text = replace_once(
+        &with_value("simulation", "t_end", "1e4"),
+        "start = 40.0\nduration = 10.0",
+        "start = 6000.0\nduration = 5000.0",
+    );
+    assert_refused(&text, "attack[2].duration", &["1.000e7 stored values", "more than the supported maximum of 4e6"]);
+    let text = replace_once(
+        &with_value("simulation", "t_end", "1e4"),
+        "start = 40.0\nduration = 10.0",
+        "start = 6000.0\nduration = 1000.0",
+    );
+    load(&text).expect("2e6 recorded values are supported");
+    assert_eq!(MAX_REPLAY_VALUES, 4e6);
+}
+
+#[test]
+fn beta_bounds_are_enforced() {
+    let beta = |v: &str| reference_with("beta = 100.0", &format!("beta = {v}"));
+    load(&beta("1e8")).expect("beta = 1e8 is supported");
+    load(&beta("1e-8")).expect("beta = 1e-8 is supported");
+    assert_refused(&beta("1e9"), "scaling.beta", &["outside the supported range [1e-8, 1e8]"]);
+    assert_refused(&beta("1e-9"), "scaling.beta", &["outside the supported range"]);
+    assert_refused(&beta("0.0"), "scaling.beta", &["must be positive"]);
+    assert_refused(&beta("-0.0"), "scaling.beta", &["must be positive"]);
+    assert_refused(&beta("nan"), "scaling.beta", &["not a finite number"]);
+    assert_refused(&beta("1e308"), "scaling.beta", &["outside the supported range"]);
+    let search = |lo: &str, hi: &str, points: &str| {
+        reference_with(
+            "beta = 100.0\ncoordinate = 3",
+            &format!("search = {{ coordinate = 3, beta_min = {lo}, beta_max = {hi}{points} }}"),
+        )
+    };
+    load(&search("1e-8", "1e8", "")).expect("the widest search is supported");
+    assert_refused(&search("1e-9", "10.0", ""), "scaling.search.beta_max", &["must lie in [1e-8, 1e8]"]);
+    assert_refused(&search("1.0", "1e9", ""), "scaling.search.beta_max", &["must lie in [1e-8, 1e8]"]);
+    assert_refused(&search("10.0", "1.0", ""), "scaling.search.beta_max", &["out of order"]);
+    assert_refused(&search("1.0", "10.0", ", points = 2"), "scaling.search.points", &["between 3 and 200"]);
+    assert_refused(&search("1.0", "10.0", ", points = 201"), "scaling.search.points", &["between 3 and 200"]);
+}
+
+#[test]
+fn file_nesting_is_bounded_before_the_toml_parser_runs() {
+    // 78 inline tables each behind a 78-segment dotted key (6084 levels in a 12 KB file)
+    // overflowed even an 8 MiB stack in the TOML parser before the bound existed.
+    let key = vec!["a"; 78].join(".");
+    let mut v = String::from("1");
+    for _ in 0..78 {
+        v = format!("{{ {key} = {v} }}");
+    }
+    let cases = vec![
+        format!("{REFERENCE}\nzz = {v}\n"),
+        format!("{REFERENCE}\nzz = {}1{}\n", "[".repeat(100_000), "]".repeat(100_000)),
+        format!("{REFERENCE}\nzz = {}1{}\n", "{ a = ".repeat(5000), " }".repeat(5000)),
+        format!("{REFERENCE}\n[{}]\n", vec!["a"; 5000].join(".")),
+        format!("{REFERENCE}\n{} = 1\n", vec!["a"; 5000].join(".")),
+        format!("{REFERENCE}\n[[{}]]\n", vec!["a"; 20].join(".")),
+    ];
+    for text in cases {
+        let outcome = on_stack(DESIGN_STACK, move || {
+            let started = Instant::now();
+            let r = load(&text);
+            assert!(started.elapsed() < TIME_LIMIT);
+            Ok(r.map(|_| ()).map_err(|e| e.to_string()))
+        })
+        .unwrap();
+        let msg = outcome.expect_err("too deep");
+        assert!(msg.starts_with("limits.toml: "), "{msg}");
+        assert!(msg.contains(&format!("deeper than {MAX_NESTING} levels")), "{msg}");
+    }
+    // Strings and comments do not count, and moderate nesting is left to the key checks.
+    let text = format!(
+        "{REFERENCE}\n# {}\n[check.\"{}\"]\nzz = {}1{}\n",
+        "[{".repeat(1000),
+        "[".repeat(1000),
+        "[".repeat(10),
+        "]".repeat(10)
+    );
+    assert_refused(&text, &format!("check.\"{}...\"", "[".repeat(32)), &["unknown key"]);
+    assert_syntax(&format!("{REFERENCE}\nzz = {}\n", "{ a = ".repeat(40)), &["deeper than 32 levels", "line "]);
+}
+
+#[test]
+fn keys_that_are_not_bare_are_quoted_in_the_key_path() {
+    assert_refused(&format!("\"\" = 1\n{REFERENCE}"), "\"\"", &["limits.toml: \"\": unknown key"]);
+    assert_refused(
+        &reference_with("min_margin = 1.0", "min_margin = 1.0\n\"a.b\\nc\" = 1"),
+        "check.\"a.b\\nc\"",
+        &["unknown key"],
+    );
+    let long = "k".repeat(1000);
+    let e = load(&reference_with("min_margin = 1.0", &format!("min_margin = 1.0\n{long} = 1"))).unwrap_err();
+    assert!(e.to_string().len() < 200, "{e}");
+}
+
+#[test]
+fn hostile_strings_are_shortened_in_messages() {
+    let text = reference_with("mode = \"mask\"", &format!("mode = \"{}\\n\"", "m".repeat(100_000)));
+    let e = load(&text).unwrap_err();
+    let msg = e.to_string();
+    assert_eq!(e.key(), Some("scaling.mode"));
+    assert!(msg.len() < 300 && !msg.contains('\n'), "{msg}");
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*xi2^2\\n+ y\"");
+    let msg = load(&text).unwrap_err().to_string();
+    assert!(!msg.contains('\n') && msg.contains("unexpected character '\\n'"), "{msg}");
+}
+
+/// `(a1 + .. + a8)^7` (3432 terms, 24024 monomial products) followed by this many `*1` (3432
+/// operations each) is close to the expansion-work cap of 32768 operations and still accepted.
+const EXPENSIVE_TAIL: usize = 2;
+
+#[test]
+fn expensive_expansions_are_refused_quickly() {
+    let n64 = names(64);
+    let sum = n64.join("+");
+    let cases = [
+        // A power of a 2080-term product: 4.3 million monomial products before the bound existed
+        // (about 6 s and 1 GB).
+        format!("(({sum})*({sum}))^2"),
+        // A 3432-term polynomial multiplied by 1 (or divided, or negated) again and again: about
+        // 2 s before the work bound.
+        format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "*1".repeat(1900)),
+        format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "/1".repeat(1900)),
+        format!("{}(a1+a2+a3+a4+a5+a6+a7+a8)^7", "-".repeat(MAX_DEPTH - 1)),
+        format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "*1".repeat(EXPENSIVE_TAIL + 1)),
+    ];
+    for src in &cases {
+        assert!(src.len() <= MAX_LENGTH);
+        let started = Instant::now();
+        let e = poly::parse(src, &n64).unwrap_err();
+        let elapsed = started.elapsed();
+        assert!(elapsed < Duration::from_secs(1), "{elapsed:?} for {:?}: {e}", &src[..60]);
+        assert!(e.message.contains("terms") || e.message.contains("too expensive"), "{e}");
+    }
+    // Sums cost linear work, and the most expensive accepted expressions are still fast.
+    let accepted = [
+        format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "+1".repeat(1900)),
+        format!("{}(a1+a2+a3+a4+a5+a6+a7+a8)^7", "-".repeat(EXPENSIVE_TAIL)),
+        format!("(a1+a2+a3+a4+a5+a6+a7+a8)^7{}", "*1".repeat(EXPENSIVE_TAIL)),
+    ];
+    for src in &accepted {
+        let started = Instant::now();
+        let p = poly::parse(src, &n64).unwrap();
+        let elapsed = started.elapsed();
+        assert!(elapsed < Duration::from_secs(1), "{elapsed:?} for {:?}", &src[..60]);
+        assert!(p.terms().len() >= 3432);
+    }
+    // A long sum written out by hand is accepted.
+    let mut terms = Vec::new();
+    for i in 1..=28 {
+        for j in i..=28 {
+            terms.push(format!("a{i}*a{j}"));
+        }
+    }
+    let src = terms.join("+");
+    assert!(src.len() <= MAX_LENGTH, "{}", src.len());
+    let p = poly::parse(&src, &n64).unwrap();
+    assert_eq!(p.terms().len(), terms.len());
+}
+
+#[test]
+fn worst_case_design_load_time_is_bounded() {
+    // 199 mask states each with the most expensive accepted kind of expression.
+    let nxi = MAX_STATES - 1;
+    let mut text = design_of_size(1, nxi);
+    let expensive = format!("\"(s1+s2+s3+s4+s5+s6+s7+s8)^7{}\"", "*1".repeat(EXPENSIVE_TAIL));
+    let phi: Vec<String> = (0..nxi).map(|_| expensive.clone()).collect();
+    let start = text.find("phi = [").unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    text.replace_range(start..end, &format!("phi = [{}]", phi.join(", ")));
+    let started = Instant::now();
+    let outcome = load(&text);
+    let elapsed = started.elapsed();
+    eprintln!("worst-case design: {:?} in {elapsed:?}", outcome.as_ref().map(|_| ()).map_err(|e| e.to_string()));
+    assert!(elapsed < Duration::from_secs(60), "{elapsed:?}");
+}
