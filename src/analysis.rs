@@ -22,24 +22,34 @@ pub enum AnalysisError {
 }
 
 /// Settings of the analysis stages.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnalysisSettings {
     /// Lipschitz branch and bound.
     pub lipschitz: LipschitzSettings,
     /// Distance to unobservability.
     pub unobservability: UnobservabilitySettings,
+    /// Whether the distance to unobservability (and the screening indicator) is computed at all
+    /// (default true).
+    pub distance: bool,
+}
+
+impl Default for AnalysisSettings {
+    fn default() -> Self {
+        Self {
+            lipschitz: LipschitzSettings::default(),
+            unobservability: UnobservabilitySettings::default(),
+            distance: true,
+        }
+    }
 }
 
 impl AnalysisSettings {
-    /// What synthesis needs and nothing more: delta_jw by the primary method only, without the
-    /// cross-check, Eising's distance or the sweep curve (the `analyze` and `report` commands
-    /// show those). The certified brackets themselves are unchanged.
+    /// What synthesis needs and nothing more: the box and the certified Lipschitz bound. The
+    /// distance to unobservability is a screening figure that `synth`, `check` and `simulate` do
+    /// not show (`analyze` and `report` do); at n = 200 it is most of the analysis (two
+    /// Hamiltonian bisections on 400 x 400 matrices, about 3.7 s of 5.3 s).
     pub fn for_synthesis() -> Self {
-        let mut s = Self::default();
-        s.unobservability.cross_check = false;
-        s.unobservability.eising_tol = None;
-        s.unobservability.sweep_points = 0;
-        s
+        Self { distance: false, ..Self::default() }
     }
 }
 
@@ -71,10 +81,10 @@ pub struct CoordinateAnalysis {
     pub attractor: BoxInCoordinates,
     /// Certified Lipschitz bracket of `phi` over the box in these coordinates.
     pub lipschitz: LipschitzBound,
-    /// Distance to unobservability of `(Abar, Cbar)` in these coordinates.
-    pub unobservability: Unobservability,
-    /// `delta_jw > ell`, as a screening figure only.
-    pub screening: Screening,
+    /// Distance to unobservability of `(Abar, Cbar)` in these coordinates (when computed).
+    pub unobservability: Option<Unobservability>,
+    /// `delta_jw > ell`, as a screening figure only (when the distance is computed).
+    pub screening: Option<Screening>,
     /// The mask model in these coordinates.
     #[serde(skip)]
     pub mask: MaskModel,
@@ -114,12 +124,15 @@ pub fn analyze_coordinates(
     let scaled_box = bx.scaled(&scaling.s);
     let lipschitz = lipschitz_bound(&mask.phi, &scaled_box.sigma, &scaled_box.trajectory.xi, &settings.lipschitz)?;
     let system = ExtendedSystem::new(&design.plant, &mask);
-    let unobservability =
-        distance_to_unobservability(system.a_bar.as_ref(), system.c_bar.as_ref(), &settings.unobservability)?;
-    let screening = Screening {
-        delta_exceeds_ell: unobservability.delta_jw.lower > lipschitz.upper,
-        ratio: unobservability.delta_jw.upper / lipschitz.upper,
+    let unobservability = if settings.distance {
+        Some(distance_to_unobservability(system.a_bar.as_ref(), system.c_bar.as_ref(), &settings.unobservability)?)
+    } else {
+        None
     };
+    let screening = unobservability.as_ref().map(|u| Screening {
+        delta_exceeds_ell: u.delta_jw.lower > lipschitz.upper,
+        ratio: u.delta_jw.upper / lipschitz.upper,
+    });
     Ok(CoordinateAnalysis {
         scaling,
         attractor: BoxInCoordinates { sigma: scaled_box.sigma, sigma_measured: scaled_box.sigma_measured },
@@ -166,14 +179,18 @@ pub fn analyze_with_box(
                 },
                 ..sc.clone()
             };
-            let sys = ExtendedSystem::new(&design.plant, &scale_mask(&base, &other));
-            let quick = UnobservabilitySettings {
-                eising_tol: None,
-                sweep_points: settings.unobservability.sweep_points,
-                ..settings.unobservability
+            let other_u = if settings.distance {
+                let sys = ExtendedSystem::new(&design.plant, &scale_mask(&base, &other));
+                let quick = UnobservabilitySettings {
+                    eising_tol: None,
+                    sweep_points: settings.unobservability.sweep_points,
+                    ..settings.unobservability
+                };
+                Some(distance_to_unobservability(sys.a_bar.as_ref(), sys.c_bar.as_ref(), &quick)?)
+            } else {
+                None
             };
-            let other_u = distance_to_unobservability(sys.a_bar.as_ref(), sys.c_bar.as_ref(), &quick)?;
-            (Some(scaled), Some(other_u))
+            (Some(scaled), other_u)
         }
         _ => (None, None),
     };

@@ -24,12 +24,12 @@ pub struct MarginSummary {
     pub margin_estimate: f64,
     /// The bracket is a lower bound only (gamma at the eps floor or below the solver's resolution).
     pub limited_by_eps: bool,
-    /// How the bracket was found: "reduced-sdp" (the paper's form: Clarabel on the LMI with
-    /// `N`, `P11` and `P21` eliminated, the certificate's `P` from a Riccati equation on
-    /// `ker Cbar`), "projected-sdp" (Clarabel on the LMI with `N` eliminated, the
-    /// certificate's `N` built from `P`), "sdp" (Clarabel with `N` a variable, or a given gain)
-    /// or "riccati" (no SDP: the eps floor certified by the Riccati route, or for a given gain
-    /// its bounded-real bracket).
+    /// The route that found the bracket (docs/method.md §8.5): "reduced-riccati" (the paper's
+    /// form with `N`, `P11` and `P21` eliminated, decided by a bisection on a Riccati equation on
+    /// `ker Cbar`, no SDP), "projected-sdp" (Clarabel on the LMI with `N` eliminated, the
+    /// certificate's `N` built from `P`), "sdp" (Clarabel with `N` a variable, or a given gain),
+    /// "riccati" (no SDP: the Riccati route's bisection below the eps floor, or for a given gain
+    /// its bounded-real bracket) or "affine" (no gamma block).
     pub method: &'static str,
     /// Where the certificate behind `ell_max` came from.
     pub certificate: CertificateOrigin,

@@ -134,13 +134,16 @@ impl Table {
     }
 }
 
-/// The column of one coordinate system in [`analysis_table`].
+/// The column of one coordinate system in [`analysis_table`] ("-" where the analysis did not
+/// compute the distance to unobservability).
 fn coordinate_column(c: &CoordinateAnalysis) -> Vec<Cell> {
-    let u = &c.unobservability;
-    vec![
-        Cell::Vector(c.attractor.sigma.clone()),
-        Cell::Num(c.lipschitz.upper),
-        Cell::Num(c.lipschitz.lower),
+    let mut col =
+        vec![Cell::Vector(c.attractor.sigma.clone()), Cell::Num(c.lipschitz.upper), Cell::Num(c.lipschitz.lower)];
+    let Some(u) = &c.unobservability else {
+        col.extend(std::iter::repeat_n(Cell::from("-"), 6));
+        return col;
+    };
+    col.extend([
         Cell::Bracket(u.delta_jw.lower, u.delta_jw.upper),
         Cell::Num(u.delta_jw.omega),
         Cell::Text(format!("{:?}", u.delta_jw.method)),
@@ -165,12 +168,14 @@ fn coordinate_column(c: &CoordinateAnalysis) -> Vec<Cell> {
                 ))
             },
         ),
-        Cell::Text(format!(
-            "{} (ratio {})",
-            if c.screening.delta_exceeds_ell { "yes" } else { "no" },
-            fmt_num(c.screening.ratio)
-        )),
-    ]
+        c.screening.as_ref().map_or_else(
+            || "-".into(),
+            |sc| {
+                Cell::Text(format!("{} (ratio {})", if sc.delta_exceeds_ell { "yes" } else { "no" }, fmt_num(sc.ratio)))
+            },
+        ),
+    ]);
+    col
 }
 
 /// Stages 2-4 side by side, unscaled and in the design's scaled coordinates: the Lipschitz
@@ -228,11 +233,12 @@ pub fn margins_table(s: &Synthesis) -> Table {
                 match &m.evidence {
                     SolveRoute::Sdp(solver) => Cell::Text(solver.status.clone()),
                     SolveRoute::Riccati(_) => "not needed (Riccati route)".into(),
+                    SolveRoute::Reduced(_) => "not needed (reduced Riccati route)".into(),
                 },
             ]
         })
         .collect();
-    let header = ["form", "ell_max bracket", "margin ell_max / ell", "note", "Clarabel"];
+    let header = ["form", "ell_max bracket", "margin ell_max / ell", "note", "solver"];
     Table { header: header.iter().map(|h| h.to_string()).collect(), rows }
 }
 

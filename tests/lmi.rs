@@ -314,14 +314,14 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
     };
     let exact = 5.0_f64.sqrt();
     let m = lipschitz_margin(&lmi, 1.0, &LmiSettings::default()).unwrap();
-    assert!(m.route == Route::ReducedSdp, "the reduced SDP settles it: {:?}", m.certificate_origin);
+    assert!(m.route == Route::ReducedRiccati, "the reduced Riccati route settles it: {:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
-    // The SDP's gap tolerance is absolute below an objective of 1: 1e-6 on gamma = 0.2 is
-    // 5e-6 relative, 2.5e-6 on ell (eps = 1e-9 adds far less); 1e-5 leaves a factor 4.
+    // The route's bisection ends 20 halvings into an octave: its upper end is within
+    // ln 2 / 2^20 = 6.6e-7 relative of the supremum; 1e-5 leaves a factor 15.
     assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
     // The certificate is built at gamma (1 + rho) from rho = 1e-6 and accepted within 2 rho of
-    // the solver's gamma (a factor (1 + 2e-6)^-1/2 on ell) once its Riccati equation is
-    // solved: with the estimate's 2.5e-6, 1e-5 still leaves a factor 3.
+    // the route's gamma (a factor (1 + 2e-6)^-1/2 on ell) once its Riccati equation is
+    // solved: with the estimate's 6.6e-7, 1e-5 still leaves a factor 5.
     assert!((m.ell_max_verified / exact - 1.0).abs() < 1e-5, "verified {} vs {exact}", m.ell_max_verified);
     let c = m.certificate.as_ref().unwrap();
     assert!(max_eig_by_hand(&lmi, &c.p, c.n.as_ref().unwrap(), c.gamma) < 0.0);
@@ -345,12 +345,12 @@ fn margin_at_a_singular_supremum_matches_a_closed_form() {
     };
     let exact = 2.0;
     let m = lipschitz_margin(&lmi, 1.0, &LmiSettings::default()).unwrap();
-    assert!(m.route == Route::ReducedSdp, "{:?}", m.certificate_origin);
+    assert!(m.route == Route::ReducedRiccati, "{:?}", m.certificate_origin);
     assert!(m.ell_max_verified < exact, "{} reaches the supremum {exact}", m.ell_max_verified);
-    // The estimate: a gap of 1e-6 absolute on gamma = 1/4 is 4e-6 relative, 2e-6 on ell.
+    // The estimate: the bisection's upper end, within 6.6e-7 relative of the supremum.
     assert!((m.ell_max_estimate / exact - 1.0).abs() < 1e-5, "estimate {} vs {exact}", m.ell_max_estimate);
     // Near this supremum P22 = p11 is nearly singular, so the smallest back-offs of gamma may
-    // give no certificate; from rho = 1e-3 one within 2 rho of the solver's gamma is
+    // give no certificate; from rho = 1e-3 one within 2 rho of the route's gamma is
     // (1 + 2e-3)^-1/2 > 1 - 1e-3 of its estimate, itself within 1e-5 of the supremum.
     assert!(m.ell_max_verified > (1.0 - 1e-3 - 1e-5) * exact, "verified {} vs {exact}", m.ell_max_verified);
     let c = m.certificate.as_ref().unwrap();

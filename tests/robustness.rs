@@ -152,7 +152,7 @@ fn unobservable_marginal_mode_is_never_feasible() {
     );
     let d = design(&text);
     let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
-    let u = &r.analysis.design_coordinates().unobservability;
+    let u = r.analysis.design_coordinates().unobservability.as_ref().expect("the default settings compute it");
     assert!(u.delta_jw.upper < 1e-6, "delta_jw {:?}", u.delta_jw);
     assert_ne!(r.synthesis.outcome.status(), LmiStatus::Feasible, "{}", r.synthesis.outcome);
     for m in &r.synthesis.margins {

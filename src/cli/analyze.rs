@@ -42,7 +42,7 @@ fn print_text(name: &str, a: &Analysis) {
         );
     }
     for c in std::iter::once(&a.unscaled).chain(a.scaled.as_ref()) {
-        for w in &c.unobservability.warnings {
+        for w in c.unobservability.iter().flat_map(|u| &u.warnings) {
             println!("  warning: {w}");
         }
     }

@@ -13,6 +13,7 @@ fn solver_status(route: &SolveRoute) -> &str {
     match route {
         SolveRoute::Sdp(r) => &r.status,
         SolveRoute::Riccati(_) => "not needed (Riccati route)",
+        SolveRoute::Reduced(_) => "not needed (reduced Riccati route)",
     }
 }
 
@@ -27,6 +28,10 @@ fn feasible(f: &mut fmt::Formatter<'_>, max_eig: f64, min_eig_p: f64, route: &So
             f,
             "feasible: max eig(LMI) = {max_eig:.3e} < 0 and min eig(P) = {min_eig_p:.3e} > 0 (Riccati route, rho = {:.3e}, kappa = {:.0e}; no SDP needed)",
             e.rho, e.kappa
+        ),
+        SolveRoute::Reduced(_) => write!(
+            f,
+            "feasible: max eig(LMI) = {max_eig:.3e} < 0 and min eig(P) = {min_eig_p:.3e} > 0 (reduced Riccati route; no SDP needed)"
         ),
     }
 }

@@ -19,6 +19,18 @@ pub enum SolveRoute {
     Sdp(SolverReport),
     /// The Riccati route found the certificate; no SDP was solved.
     Riccati(RiccatiEvidence),
+    /// A margin's bisection on the reduced Riccati equation (the paper's form); no SDP was
+    /// solved.
+    Reduced(ReducedEvidence),
+}
+
+/// How a margin's bisection on the reduced Riccati equation went.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReducedEvidence {
+    /// Riccati equations solved (the bisection's and the certificate's).
+    pub equations: usize,
+    /// Wall time (s).
+    pub seconds: f64,
 }
 
 impl SolveRoute {
@@ -26,7 +38,7 @@ impl SolveRoute {
     pub fn solver(&self) -> Option<&SolverReport> {
         match self {
             Self::Sdp(r) => Some(r),
-            Self::Riccati(_) => None,
+            Self::Riccati(_) | Self::Reduced(_) => None,
         }
     }
 
@@ -34,7 +46,7 @@ impl SolveRoute {
     pub fn riccati(&self) -> Option<&RiccatiEvidence> {
         match self {
             Self::Riccati(e) => Some(e),
-            Self::Sdp(_) => None,
+            Self::Sdp(_) | Self::Reduced(_) => None,
         }
     }
 }

@@ -20,9 +20,10 @@ pub enum Route {
     /// The H-infinity observer Riccati equation: a certificate without an SDP (a failure proves
     /// nothing, and the next route decides).
     Riccati,
-    /// The paper's form reduced to `ker Cbar` (`N`, `P11`, `P21` eliminated), its certificate
-    /// lifted from the maximal Riccati solution.
-    ReducedSdp,
+    /// The paper's form reduced to `ker Cbar` (`N`, `P11`, `P21` eliminated) and decided by a
+    /// bisection on the reduced Riccati equation's maximal solution, its certificate lifted from
+    /// that solution (no SDP).
+    ReducedRiccati,
     /// The SDP with `N` eliminated by the projection lemma, `N` rebuilt in closed form.
     ProjectedSdp,
     /// The SDP with `N` a variable (the paper's formulation).
@@ -36,7 +37,7 @@ impl Route {
         match self {
             Self::Affine => "affine",
             Self::Riccati => "riccati",
-            Self::ReducedSdp => "reduced-sdp",
+            Self::ReducedRiccati => "reduced-riccati",
             Self::ProjectedSdp => "projected-sdp",
             Self::FullSdp => "sdp",
         }
@@ -96,14 +97,14 @@ pub fn plan(lmi: &ObserverLmi, purpose: Purpose, settings: &PlanSettings) -> Pla
                 routes.push(Route::Affine);
                 return Plan { routes, resolve, skipped: None };
             }
-            if riccati_first {
-                routes.push(Route::Riccati);
-            }
-            // Both eliminated SDPs need a gain variable and a kernel of Cbar; the routes
+            // The eliminated routes need a gain variable and a kernel of Cbar; the routes
             // themselves check the rank of Cbar.
             let projectable = lmi.has_gain_variable() && lmi.ny() < lmi.n();
             if projectable && lmi.form == LmiForm::Paper && dim <= settings.reduce_max_dim {
-                routes.push(Route::ReducedSdp);
+                routes.push(Route::ReducedRiccati);
+            }
+            if riccati_first {
+                routes.push(Route::Riccati);
             }
             if projectable && dim <= settings.eliminate_max_dim {
                 routes.push(Route::ProjectedSdp);
@@ -137,12 +138,13 @@ mod tests {
         let routes = |l: &ObserverLmi, p: Purpose| plan(l, p, &s).routes;
         use Route::*;
         // The reference design's paper form (14 x 14) and structured form (8 x 8).
-        assert_eq!(routes(&lmi(7, 2, LmiForm::Paper, 7), Purpose::Margin), [ReducedSdp, ProjectedSdp, FullSdp]);
+        assert_eq!(routes(&lmi(7, 2, LmiForm::Paper, 7), Purpose::Margin), [ReducedRiccati, ProjectedSdp, FullSdp]);
         assert_eq!(routes(&lmi(7, 2, LmiForm::Structured, 1), Purpose::Margin), [ProjectedSdp, FullSdp]);
-        // 40 x 40: too large to eliminate N, the paper's form still reduced.
-        assert_eq!(routes(&lmi(20, 2, LmiForm::Paper, 20), Purpose::Margin), [ReducedSdp, FullSdp]);
-        assert_eq!(routes(&lmi(39, 2, LmiForm::Structured, 1), Purpose::Margin), [FullSdp]);
-        // Above 64 x 64 the Riccati route first, and no re-solve.
+        // 40 x 40: above the Riccati gate and too large to eliminate N; the paper's form reduced.
+        assert_eq!(routes(&lmi(20, 2, LmiForm::Paper, 20), Purpose::Margin), [ReducedRiccati, Riccati, FullSdp]);
+        assert_eq!(routes(&lmi(23, 2, LmiForm::Structured, 1), Purpose::Margin), [ProjectedSdp, FullSdp]);
+        assert_eq!(routes(&lmi(39, 2, LmiForm::Structured, 1), Purpose::Margin), [Riccati, FullSdp]);
+        // Above 64 x 64 no re-solve, and the Riccati route first.
         let big = lmi(67, 2, LmiForm::Structured, 1);
         assert_eq!(routes(&big, Purpose::Margin), [Riccati, FullSdp]);
         assert!(!plan(&big, Purpose::Margin, &s).resolve);

@@ -52,12 +52,7 @@ pub fn riccati_certificate(
     settings: &RiccatiSettings,
 ) -> Option<(Verified, RiccatiEvidence)> {
     let started = Instant::now();
-    let rhos: Vec<f64> = if lmi.has_gain_variable() {
-        let c2 = frobenius(lmi.c_bar.as_ref()).powi(2).max(f64::MIN_POSITIVE);
-        (0..settings.rho_decades).map(|k| 10f64.powi(k) / c2).collect()
-    } else {
-        vec![0.0]
-    };
+    let rhos = rhos(lmi, settings);
     let mut equations = 0;
     // The smallest rho first (the smallest gain), each with the strictness values in turn.
     for &rho in &rhos {
@@ -72,17 +67,72 @@ pub fn riccati_certificate(
     None
 }
 
-/// One equation, and the check of the `(P, N)` it gives: the passing certificate, `delta` and
-/// the residual.
-/// `delta_rel` is `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)` (it keeps `Q`
-/// definite).
-fn at(
+/// The ladder's `rho` values, smallest first.
+fn rhos(lmi: &ObserverLmi, settings: &RiccatiSettings) -> Vec<f64> {
+    if lmi.has_gain_variable() {
+        let c2 = frobenius(lmi.c_bar.as_ref()).powi(2).max(f64::MIN_POSITIVE);
+        (0..settings.rho_decades).map(|k| 10f64.powi(k) / c2).collect()
+    } else {
+        vec![0.0]
+    }
+}
+
+/// Whether the equation at `(rho, kappa)` has a positive definite stabilising solution.
+fn admits_at(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64, delta_rel: f64) -> bool {
+    let (s, r) = equation(lmi, gamma, rho, kappa, delta_rel).0;
+    care_stabilizing(lmi.a_tilde.transpose(), s.as_ref(), r.as_ref()).is_some_and(|sol| sol.x.llt(Side::Lower).is_ok())
+}
+
+/// A certificate near the route's limit, for the margin: the smallest `rho` of the ladder that
+/// the most permissive `kappa` admits (by bisection over the decades: a larger `rho` only
+/// helps), then the certificates at that `rho` and the next `span - 1` decades, each `kappa` in
+/// turn. A few equations where [`riccati_certificate`] would solve the whole ladder.
+pub fn riccati_certificate_near(
     lmi: &ObserverLmi,
     gamma: f64,
-    rho: f64,
-    kappa: f64,
-    delta_rel: f64,
-) -> Result<Option<(Verified, f64, f64)>, NoConvergence> {
+    settings: &RiccatiSettings,
+    span: usize,
+) -> Option<(Verified, RiccatiEvidence)> {
+    let started = Instant::now();
+    let rhos = rhos(lmi, settings);
+    let kappa_min = settings.kappas.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut equations = 1;
+    let last = rhos.len() - 1;
+    if !admits_at(lmi, gamma, rhos[last], kappa_min, settings.delta) {
+        return None;
+    }
+    // The smallest admitted index in (lo, hi]: lo not admitted (or -1), hi admitted.
+    let (mut lo, mut hi) = (-1_i64, last as i64);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        equations += 1;
+        if admits_at(lmi, gamma, rhos[mid as usize], kappa_min, settings.delta) { hi = mid } else { lo = mid }
+    }
+    for &rho in rhos.iter().skip(hi as usize).take(span.max(1)) {
+        for &kappa in &settings.kappas {
+            equations += 1;
+            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa, settings.delta) {
+                let seconds = started.elapsed().as_secs_f64();
+                return Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds }));
+            }
+        }
+    }
+    None
+}
+
+/// Whether the most permissive equation of the ladder (the largest `rho`, the smallest `kappa`)
+/// has a positive definite stabilising solution. A larger `rho` and a smaller `kappa` only
+/// lower the Riccati inequality's quadratic term, so when this one has none, no equation of the
+/// ladder is expected to; one equation instead of all of them decides that the route has
+/// nothing at `gamma` (a heuristic shortcut, never a proof: only a verified certificate counts).
+pub fn riccati_admits(lmi: &ObserverLmi, gamma: f64, settings: &RiccatiSettings) -> bool {
+    let rho = *rhos(lmi, settings).last().expect("at least one rho");
+    let kappa = settings.kappas.iter().copied().fold(f64::INFINITY, f64::min);
+    admits_at(lmi, gamma, rho, kappa, settings.delta)
+}
+
+/// The quadratic and constant terms `(S, R)` of the equation at `(rho, kappa)`, and `delta`.
+fn equation(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64, delta_rel: f64) -> ((Mat<f64>, Mat<f64>), f64) {
     let n = lmi.n();
     let c = &lmi.c_bar;
     let mut s = -rho * (c.transpose() * c);
@@ -100,6 +150,22 @@ fn at(
         s[(k, k)] += kappa;
         r[(k, k)] += delta;
     }
+    ((s, r), delta)
+}
+
+/// One equation, and the check of the `(P, N)` it gives: the passing certificate, `delta` and
+/// the residual.
+/// `delta_rel` is `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)` (it keeps `Q`
+/// definite).
+fn at(
+    lmi: &ObserverLmi,
+    gamma: f64,
+    rho: f64,
+    kappa: f64,
+    delta_rel: f64,
+) -> Result<Option<(Verified, f64, f64)>, NoConvergence> {
+    let (n, c) = (lmi.n(), &lmi.c_bar);
+    let ((s, r), delta) = equation(lmi, gamma, rho, kappa, delta_rel);
     // At Q + Q At' = F' Q + Q F with F = At'.
     let Some(sol) = care_stabilizing(lmi.a_tilde.transpose(), s.as_ref(), r.as_ref()) else { return Ok(None) };
     let Ok(llt) = sol.x.llt(Side::Lower) else { return Ok(None) };

@@ -203,9 +203,9 @@ impl SolverSettings {
 /// The size and form gates of the route planner (`lmi::plan`), as LMI dimensions `dim x dim`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanSettings {
-    /// LMIs larger than this try the Riccati route before an SDP (default 64).
+    /// LMIs larger than this try the Riccati route before an SDP (default 24).
     pub riccati_above_dim: usize,
-    /// Largest LMI whose margin tries the reduced SDP (paper form only; default 64).
+    /// Largest LMI whose margin tries the reduced Riccati route (paper form only; default 256).
     pub reduce_max_dim: usize,
     /// Largest LMI whose margin tries the SDP with `N` eliminated (default 32).
     pub eliminate_max_dim: usize,
@@ -219,8 +219,8 @@ pub struct PlanSettings {
 impl Default for PlanSettings {
     fn default() -> Self {
         Self {
-            riccati_above_dim: 64,
-            reduce_max_dim: 64,
+            riccati_above_dim: 24,
+            reduce_max_dim: 256,
             eliminate_max_dim: 32,
             resolve_max_dim: 64,
             other_form_max_dim: 64,
@@ -329,6 +329,11 @@ pub struct ReducedSettings {
     pub max_residual: f64,
     /// `P11` slack, as a fraction of its scale (default 1e-3).
     pub p11_slack: f64,
+    /// Steps of the reduced Riccati route's bisection on `ln ell` in the octave where the margin
+    /// lies (default 20: to 7e-7 relative, below the certificate's smallest back-off).
+    pub bisection_steps: usize,
+    /// Halvings of `ell` below the design's at which that route gives up (default 60).
+    pub search_halvings: usize,
 }
 
 impl Default for ReducedSettings {
@@ -338,6 +343,8 @@ impl Default for ReducedSettings {
             kappas: vec![1e-10, 1e-8],
             max_residual: 1e-8,
             p11_slack: 1e-3,
+            bisection_steps: 20,
+            search_halvings: 60,
         }
     }
 }
@@ -351,11 +358,31 @@ pub struct RiccatiSettings {
     pub kappas: Vec<f64>,
     /// `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)` (default 1e-6).
     pub delta: f64,
+    /// Steps of the margin's bisection on `ln ell` in the octave below the eps floor where the
+    /// route's limit lies (default 8: the limit to 0.3 %).
+    pub bisection_steps: usize,
+    /// Halvings of `ell` below the smaller of the design's `ell` and the floor's at which the
+    /// margin's search gives up (default 10).
+    pub search_halvings: usize,
+    /// Relative back-offs of `ell` from the route's limit at which the margin's certificate is
+    /// tried, in turn (default 5e-2, 0.15, 0.4).
+    pub certify_back_off: Vec<f64>,
+    /// Decades of `rho` tried for the margin's certificate from the smallest one admitted
+    /// (default 2).
+    pub certify_span: usize,
 }
 
 impl Default for RiccatiSettings {
     fn default() -> Self {
-        Self { rho_decades: 13, kappas: vec![1e-2, 1e-4, 1e-6], delta: 1e-6 }
+        Self {
+            rho_decades: 13,
+            kappas: vec![1e-2, 1e-4, 1e-6],
+            delta: 1e-6,
+            bisection_steps: 8,
+            search_halvings: 10,
+            certify_back_off: vec![5e-2, 0.15, 0.4],
+            certify_span: 2,
+        }
     }
 }
 
@@ -445,6 +472,11 @@ impl LmiSettings {
         require(q.rho_decades >= 1, "riccati.rho_decades", "must be at least 1")?;
         require(!q.kappas.is_empty() && q.kappas.iter().all(|k| pos(*k)), "riccati.kappas", "must be > 0")?;
         require(pos(q.delta), "riccati.delta", "must be > 0")?;
+        require(
+            increasing_positive(&q.certify_back_off),
+            "riccati.certify_back_off",
+            "must be positive and increasing",
+        )?;
         let g = &self.min_gain;
         require(g.grid >= 3, "min_gain.grid", "must be at least 3")?;
         require(pos(g.lowest) && g.lowest < 1.0, "min_gain.lowest", "must be in (0, 1)")?;

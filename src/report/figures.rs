@@ -84,29 +84,28 @@ pub fn attractor(a: &Analysis, names: &[String]) -> Result<Figure, String> {
     )
 }
 
-/// Paper Fig. 3: s(w) unscaled and scaled with delta marked.
-pub fn distance(a: &Analysis) -> Result<Figure, String> {
-    let mut series = vec![Series::new(
-        "unscaled",
-        a.unscaled.unobservability.sweep.omega.clone(),
-        a.unscaled.unobservability.sweep.s.clone(),
-        PALETTE[0],
-    )];
+/// Paper Fig. 3: s(w) unscaled and scaled with delta marked (none when the analysis did not
+/// compute the distance).
+pub fn distance(a: &Analysis) -> Result<Option<Figure>, String> {
+    let Some(u) = &a.unscaled.unobservability else { return Ok(None) };
+    let mut series = vec![Series::new("unscaled", u.sweep.omega.clone(), u.sweep.s.clone(), PALETTE[0])];
     let mut hlines = vec![RefLine {
-        at: a.unscaled.unobservability.delta_jw.upper,
-        label: format!("delta_jw unscaled = {:.4}", a.unscaled.unobservability.delta_jw.upper),
+        at: u.delta_jw.upper,
+        label: format!("delta_jw unscaled = {:.4}", u.delta_jw.upper),
         color: PALETTE[0],
     }];
-    if let Some(s) = &a.scaled {
+    if let Some(s) = &a.scaled
+        && let Some(su) = &s.unobservability
+    {
         series.push(Series::new(
             format!("scaled ({} mode)", s.scaling.mode.as_str()),
-            s.unobservability.sweep.omega.clone(),
-            s.unobservability.sweep.s.clone(),
+            su.sweep.omega.clone(),
+            su.sweep.s.clone(),
             PALETTE[1],
         ));
         hlines.push(RefLine {
-            at: s.unobservability.delta_jw.upper,
-            label: format!("delta_jw scaled = {:.4}", s.unobservability.delta_jw.upper),
+            at: su.delta_jw.upper,
+            label: format!("delta_jw scaled = {:.4}", su.delta_jw.upper),
             color: PALETTE[1],
         });
     }
@@ -120,7 +119,7 @@ pub fn distance(a: &Analysis) -> Result<Figure, String> {
         log_y: true,
         ..Chart::default()
     };
-    fig("distance.svg", "Distance to unobservability, unscaled and scaled (paper Fig. 3)", svg(&c, W, H))
+    fig("distance.svg", "Distance to unobservability, unscaled and scaled (paper Fig. 3)", svg(&c, W, H)).map(Some)
 }
 
 /// The beta search: margin and delta against beta.

@@ -39,6 +39,10 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
                     "Riccati route: rho / kappa / equations / time".into(),
                     format!("{} / {} / {} / {} s", fmt_num(r.rho), fmt_num(r.kappa), r.equations, fmt_num(r.seconds)),
                 ],
+                SolveRoute::Reduced(r) => vec![
+                    "reduced Riccati route: equations / time".into(),
+                    format!("{} / {} s", r.equations, fmt_num(r.seconds)),
+                ],
             },
             vec![
                 "max eig(LMI), allowed below".into(),
@@ -68,10 +72,10 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
         "Lipschitz margin of both forms (the largest ell each tolerates, verified lower bound and solver estimate):\n"
     );
     o.push_str(&margins_table(s).to_markdown());
-    if s.margins.iter().any(|m| m.route == Route::ReducedSdp) {
+    if s.margins.iter().any(|m| m.route == Route::ReducedRiccati) {
         let _ = writeln!(
             o,
-            "Margin SDPs marked maximal-riccati were reduced to ker Cbar (the paper's form, E_out = I): with N eliminated, P21 = -gamma Abar12' completes a square and P11 drops out, so Clarabel minimises gamma over P22 alone; the certificate's P is lifted from the maximal solution of the Riccati equation X Abar22 + Abar22' X + X^2 + S / gamma - Abar12' Abar12 + kappa I = 0 just above the solver's gamma, N is built in closed form, and the pair is checked like any other.\n"
+            "Margins marked maximal-riccati were reduced to ker Cbar (the paper's form, E_out = I): with N eliminated, P21 = -gamma Abar12' completes a square and P11 drops out, so the LMI holds at gamma iff the maximal solution of the Riccati equation X Abar22 + Abar22' X + X^2 + S / gamma - Abar12' Abar12 = 0 is positive definite; a bisection on gamma finds the limit without an SDP, the certificate's P is lifted from that maximal solution (with a strictness kappa) just above it, N is built in closed form, and the pair is checked like any other.\n"
         );
     }
     if s.margins.iter().any(|m| m.route == Route::ProjectedSdp) {
@@ -137,7 +141,7 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
             "Decay-rate trade-off ({} form, {} at each certified alpha):\n",
             s.form.as_str(),
             if i.tradeoff.iter().any(|t| t.by_riccati) {
-                "the Riccati route's central gain (above a 64 x 64 LMI a min-gain search would take a dozen SDPs of seconds each)"
+                "the Riccati route's central gain (where the planner takes the Riccati route first, a min-gain search would take a dozen SDPs of seconds each)"
             } else {
                 "min-gain objective"
             }

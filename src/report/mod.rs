@@ -45,10 +45,8 @@ pub enum ReportError {
 pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
     let names = &i.design.mask.states;
     let a = &i.synth.analysis;
-    let mut figs = vec![
-        figures::attractor(a, names).map_err(ReportError::Figure)?,
-        figures::distance(a).map_err(ReportError::Figure)?,
-    ];
+    let mut figs = vec![figures::attractor(a, names).map_err(ReportError::Figure)?];
+    figs.extend(figures::distance(a).map_err(ReportError::Figure)?);
     if let Some(b) = &i.synth.beta_search {
         figs.push(figures::beta_search(b).map_err(ReportError::Figure)?);
     }

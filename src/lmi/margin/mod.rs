@@ -104,7 +104,7 @@ pub fn accepted(route: Route, c: &Candidate, eps: f64, settings: &LmiSettings) -
     match route {
         Route::Affine | Route::Riccati => true,
         Route::FullSdp => false,
-        Route::ReducedSdp | Route::ProjectedSdp => match &c.certificate {
+        Route::ReducedRiccati | Route::ProjectedSdp => match &c.certificate {
             None => false,
             Some(cert) if c.gamma_min <= eps * m.near_floor => cert.gamma <= eps * (1.0 + m.floor_slack),
             Some(cert) => cert.ell >= m.accept_ratio * c.gamma_min.powf(-0.5),
@@ -116,13 +116,14 @@ pub fn accepted(route: Route, c: &Candidate, eps: f64, settings: &LmiSettings) -
 fn run(
     route: Route,
     lmi: &ObserverLmi,
+    ell: f64,
     plan: &Plan,
     settings: &LmiSettings,
 ) -> Result<candidate::RouteRun, NoConvergence> {
     match route {
         Route::Affine => affine::margin(lmi, settings),
-        Route::Riccati => Ok(riccati::margin(lmi, settings)),
-        Route::ReducedSdp => reduced::margin(lmi, plan.resolve, settings),
+        Route::Riccati => Ok(riccati::margin(lmi, ell, settings)),
+        Route::ReducedRiccati => reduced::riccati_margin(lmi, ell, settings),
         Route::ProjectedSdp => projected::margin(lmi, plan.resolve, settings),
         Route::FullSdp => full::margin(lmi, plan.resolve, settings),
     }
@@ -145,7 +146,7 @@ pub fn margin_by_plan(
     let mut solves = 0;
     let mut best: Option<(Route, Candidate)> = None;
     for &route in &plan.routes {
-        let found = run(route, lmi, plan, settings)?;
+        let found = run(route, lmi, ell, plan, settings)?;
         solves += found.solves;
         let Some(c) = found.candidate else { continue };
         if accepted(route, &c, lmi.eps, settings) {

@@ -1,4 +1,5 @@
-//! The paper form's margin SDP reduced to the kernel of `Cbar`: `N`, `P11` and `P21` eliminated.
+//! The paper form's margin reduced to the kernel of `Cbar`: `N`, `P11` and `P21` eliminated,
+//! then decided by a Riccati equation instead of an SDP.
 //!
 //! In the basis `V = [V1 W]` of [`ProjectedLmi`] (`W` spans `ker Cbar`), write
 //! `P = V [[P11, P21'], [P21, P22]] V'`, `Abar12 = V1' At W`, `Abar22 = W' At W` and
@@ -18,24 +19,23 @@
 //!   min gamma  s.t.  [[P22 Abar22 + Abar22' P22 + S - gamma Abar12' Abar12, P22], [P22, -gamma I]] < 0,  P22 > 0,
 //! ```
 //!
-//! a `2 (n - ny)`-square cone and `(n - ny)(n - ny + 1) / 2 + 1` variables (the reference
-//! design: 16 variables and a 10 x 10 cone, against 29 and 12 x 12 with `N` eliminated).
-//!
 //! Its infimum is not attained: it is approached as `P22` turns singular and `P11` grows
-//! without bound, so the solver's own point makes a poor certificate. In `X = P22 / gamma`,
-//! `t = 1 / gamma` the Schur complement is the Riccati inequality
-//! `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 < 0`, whose solutions all lie below the
-//! maximal solution of the equation (Willems, 1971: the LQ form in `-Abar22`, with `B = I`).
-//! The certificate is built from that maximal solution ([`ReducedLmi::maximal_solution`]) at
-//! a `gamma` slightly above the solver's, the best-conditioned `P22` there, and it is checked
-//! by the same independent [`super::certificate::verify`] as every other.
+//! without bound. In `X = P22 / gamma`, `t = 1 / gamma` the Schur complement is the Riccati
+//! inequality `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 < 0`, whose solutions all lie
+//! below the maximal solution of the equation (Willems, 1971: the LQ form in `-Abar22`, with
+//! `B = I`). So the LMI is feasible at `t` iff that maximal solution is positive definite: a
+//! bisection on `t` ([`riccati_margin`]) finds the margin with no SDP (on the reference design
+//! 1.8 ms against 3.4 ms for the reduced SDP it replaced, and to the bisection's width instead of
+//! the solver's gap). The certificate is built from the maximal solution
+//! ([`ReducedLmi::maximal_solution`]) at a `gamma` slightly above the limit, the
+//! best-conditioned `P22` there, and it is checked by the same independent
+//! [`crate::lmi::certificate::verify`] as every other.
 
-use super::candidate::{Candidate, CertificateOrigin, RouteRun, sdp_evidence};
-use super::minimize::rescaled_min;
+use super::candidate::{Candidate, CertificateOrigin, RouteRun};
 use super::projected::ProjectedLmi;
 use crate::lmi::certificate::Verified;
-use crate::lmi::observer_lmi::{ObserverLmi, p_minus};
-use crate::lmi::sdp::{AffineSym, SdpProblem, SymVar};
+use crate::lmi::feasibility::{ReducedEvidence, SolveRoute};
+use crate::lmi::observer_lmi::ObserverLmi;
 use crate::lmi::settings::{LmiSettings, ProjectedSettings, ReducedSettings};
 use crate::numerics::linalg::{NoConvergence, all_finite, frobenius, sym_eigenvalues};
 use crate::numerics::riccati::care_stabilizing;
@@ -85,38 +85,6 @@ impl<'a> ReducedLmi<'a> {
     #[cfg(test)]
     pub fn dim(&self) -> usize {
         2 * self.a22.nrows()
-    }
-
-    /// Adds `P22` and a variable `gamma` to `prob` and imposes the reduced LMI with the SDP's
-    /// margins (`<= -eps I`, `P22 >= eps I`); returns `P22` and the index of `gamma`.
-    pub fn add_to(&self, prob: &mut SdpProblem) -> (SymVar, usize) {
-        let q = self.a22.nrows();
-        let eps = self.proj.lmi().eps;
-        let p22 = prob.sym(q);
-        let gamma = prob.scalar();
-        let mut m = AffineSym::zeros(2 * q);
-        for j in 0..q {
-            for i in 0..=j {
-                // (P22 Abar22)_ij + (P22 Abar22)_ji
-                for k in 0..q {
-                    m.add_var(i, j, p22.at(i, k), self.a22[(k, j)]);
-                    m.add_var(i, j, p22.at(j, k), self.a22[(k, i)]);
-                }
-                m.add_const(i, j, self.s[(i, j)]);
-                m.add_var(i, j, gamma, -self.q0[(i, j)]);
-            }
-            for i in 0..q {
-                m.add_var(i, q + j, p22.at(i, j), 1.0);
-            }
-            m.add_var(q + j, q + j, gamma, -1.0);
-        }
-        let mut f = m.negated();
-        for i in 0..2 * q {
-            f.add_const(i, i, -eps);
-        }
-        prob.psd(&f);
-        prob.psd(&p_minus(&p22, eps, None));
-        (p22, gamma)
     }
 
     /// The maximal solution `X` of `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 + kappa I = 0`
@@ -199,31 +167,73 @@ impl<'a> ReducedLmi<'a> {
     }
 }
 
-/// The margin from the reduced SDP: the solver's `gamma` is the estimate, the verified end a
-/// certificate from the maximal Riccati solution just above it. Nothing when `Cbar` cannot be
-/// projected, the form is not the paper's, the SDP does not converge, or it sits at the eps
-/// floor (the SDP with `N` eliminated has the floor's certificates).
-pub fn margin(lmi: &ObserverLmi, resolve: bool, settings: &LmiSettings) -> Result<RouteRun, NoConvergence> {
+/// Whether the reduced LMI is feasible at `t = 1 / gamma`: its maximal Riccati solution exists
+/// and is positive definite (docs/method.md §8.7: every solution of the inequality lies below
+/// it, so it is positive definite whenever some solution is).
+fn admits(red: &ReducedLmi<'_>, t: f64) -> Result<bool, NoConvergence> {
+    Ok(match red.maximal_solution(t, 0.0) {
+        Some(x) => sym_eigenvalues(x.as_ref())?.first().is_some_and(|&l| l > 0.0),
+        None => false,
+    })
+}
+
+/// The margin of the paper's form without an SDP: a bisection on `ln ell` with [`admits`]
+/// (doublings or halvings from the design's `ell` to the octave where the answer changes, then
+/// `bisection_steps` in that octave), the estimate its upper end and the verified end a
+/// certificate from the maximal solution just above the `gamma` it finds
+/// ([`ReducedLmi::certify_near`]). Nothing when `Cbar` cannot be projected, the form is not the
+/// paper's, or the LMI is feasible at the eps floor (the floor's certificates are the other
+/// routes').
+pub fn riccati_margin(lmi: &ObserverLmi, ell: f64, settings: &LmiSettings) -> Result<RouteRun, NoConvergence> {
     let Some(proj) = ProjectedLmi::new(lmi)? else { return Ok(RouteRun::nothing(0)) };
     let m = &settings.margin;
     let Some(red) = ReducedLmi::new(&proj, &m.reduced) else { return Ok(RouteRun::nothing(0)) };
-    let near_floor = lmi.eps * m.near_floor;
-    let min = rescaled_min(settings, resolve, near_floor, |prob| red.add_to(prob));
-    let gamma_min = min.gamma_min();
-    if !(min.sol.converged() && gamma_min > near_floor) {
-        return Ok(RouteRun::nothing(min.solves));
+    let started = std::time::Instant::now();
+    let floor_ell = (lmi.eps * m.near_floor).powf(-0.5);
+    let equations = std::cell::Cell::new(0);
+    let ok = |ell: f64| {
+        equations.set(equations.get() + 1);
+        admits(&red, ell * ell)
+    };
+    // The octave [lo, hi] with lo admitted and hi not, from the design's ell up or down.
+    let start = if ell > 0.0 { ell.min(0.5 * floor_ell) } else { 0.5 * floor_ell };
+    let (mut lo, mut hi);
+    if ok(start)? {
+        (lo, hi) = (start, (2.0 * start).min(floor_ell));
+        while ok(hi)? {
+            if hi >= floor_ell {
+                return Ok(RouteRun::nothing(0));
+            }
+            (lo, hi) = (hi, (2.0 * hi).min(floor_ell));
+        }
+    } else {
+        (lo, hi) = (0.5 * start, start);
+        let mut halvings = 0;
+        while !ok(lo)? {
+            halvings += 1;
+            if halvings > m.reduced.search_halvings {
+                return Ok(RouteRun::nothing(0));
+            }
+            (lo, hi) = (0.5 * lo, lo);
+        }
     }
-    let Some(cert) = red.certify_near(gamma_min, &m.projected)? else { return Ok(RouteRun::nothing(min.solves)) };
-    let limited_by_eps = min.unresolved || cert.gamma <= lmi.eps * (1.0 + m.floor_slack);
+    for _ in 0..m.reduced.bisection_steps {
+        let mid = (lo * hi).sqrt();
+        if ok(mid)? { lo = mid } else { hi = mid }
+    }
+    let gamma_min = hi.powi(-2);
+    let Some(cert) = red.certify_near(gamma_min, &m.projected)? else { return Ok(RouteRun::nothing(0)) };
+    let equations = equations.get();
+    let limited_by_eps = cert.gamma <= lmi.eps * (1.0 + m.floor_slack);
     let candidate = Candidate {
         gamma_min,
-        ell_max_estimate: gamma_min.powf(-0.5),
+        ell_max_estimate: hi,
         certificate: Some(cert),
         origin: CertificateOrigin::MaximalRiccati,
         limited_by_eps,
-        evidence: sdp_evidence(&min.sol),
+        evidence: SolveRoute::Reduced(ReducedEvidence { equations, seconds: started.elapsed().as_secs_f64() }),
     };
-    Ok(RouteRun { candidate: Some(candidate), solves: min.solves })
+    Ok(RouteRun { candidate: Some(candidate), solves: 0 })
 }
 
 #[cfg(test)]
@@ -309,10 +319,9 @@ mod tests {
 
     #[test]
     fn the_reduced_sdp_keeps_the_margin_sdp_s_answer() {
-        // Three answers to one question: the reduced SDP, the SDP with only N eliminated (an
-        // independent formulation), and a bisection on t for a positive definite maximal
-        // Riccati solution (no SDP, but the same `maximal_solution` that builds the
-        // certificates; the inequality's solutions lie below it, and it decreases as t grows).
+        // Three answers to one question: the reduced Riccati route, the SDP with only N
+        // eliminated (an independent formulation), and a bisection on t for a positive definite
+        // maximal Riccati solution carried to the end here (200 steps on t from 1e-6 to 1e6).
         let lmi = lmi3();
         let proj = ProjectedLmi::new(&lmi).unwrap().unwrap();
         let red = ReducedLmi::new(&proj, &ReducedSettings::default()).unwrap();
@@ -328,13 +337,13 @@ mod tests {
         }
         let exact = lo.sqrt();
         let s = LmiSettings::default();
-        let c = margin(&lmi, true, &s).unwrap().candidate.unwrap();
-        assert!(accepted(Route::ReducedSdp, &c, lmi.eps, &s) && c.origin == CertificateOrigin::MaximalRiccati);
-        let m = Margin::from_candidate(&lmi, 1.0, Route::ReducedSdp, c, 0);
+        let c = riccati_margin(&lmi, 1.0, &s).unwrap().candidate.unwrap();
+        assert!(accepted(Route::ReducedRiccati, &c, lmi.eps, &s) && c.origin == CertificateOrigin::MaximalRiccati);
+        let m = Margin::from_candidate(&lmi, 1.0, Route::ReducedRiccati, c, 0);
         let e = super::super::projected::margin(&lmi, true, &s).unwrap().candidate.unwrap();
         let eliminated = Margin::from_candidate(&lmi, 1.0, Route::ProjectedSdp, e, 0);
-        // Both SDPs stop at a gap of 1e-6 (absolute below an objective of 1) and carry the
-        // eps = 1e-6 margins: 1e-5 on ell leaves room for both.
+        // The route's bisection stops at 7e-7 relative; the SDP at a gap of 1e-6 (absolute below
+        // an objective of 1) with the eps = 1e-6 margins: 1e-5 on ell leaves room for both.
         for (name, est) in [("reduced", m.ell_max_estimate), ("eliminated", eliminated.ell_max_estimate)] {
             assert!((est / exact - 1.0).abs() < 1e-5, "{name} estimate {est} vs {exact}");
         }
