@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// (criterion id, target in ms, what a Python user would run, for comparison)
-const TARGETS: [(&str, f64, &str); 11] = [
+const TARGETS: [(&str, f64, &str); 10] = [
     ("analysis/delta_jw 1e-8 hamiltonian", 1.0, "8001-point numpy SVD sweep with refinement: about 140 ms"),
     ("lmi/paper feasibility", 5.0, "the paper's LMI through cvxpy + Clarabel: about 13 ms"),
     ("lmi/paper margin", 5.0, ""),
@@ -23,10 +23,17 @@ const TARGETS: [(&str, f64, &str); 11] = [
     ("simulation/60 s at dt 1e-3, masked loop alone", 10.0, "RK4 in Python: about 7 s"),
     ("simulation/60 s at dt 1e-3, masked and unprotected loops", f64::NAN, ""),
     ("analysis/attractor box 2000 s at 1e-9", 20.0, "scipy solve_ivp: about 1.1 s"),
-    ("process/chaosmask synth designs/b747-rossler.toml", 300.0, ""),
+    ("process/chaosmask synth designs/b747-rossler.toml", 36.0, ""),
     ("process/chaosmask report designs/b747-rossler.toml", 3000.0, ""),
-    ("scaling/synth (all stages)/64", 10_000.0, ""),
 ];
+
+/// The scaling study's targets for `synth` as a process on the worst plant of a size: 0.7 s at
+/// every nx up to 64, 10 s at the extended-dimension limit (nx = 197, n = 200), and 100 MiB
+/// peak memory at every size.
+const SCALING_TARGET_MS: [(usize, f64); 2] = [(64, 700.0), (197, 10_000.0)];
+
+/// Peak memory target of `synth` on every plant of the scaling study (MiB).
+const SCALING_MEMORY_MIB: f64 = 100.0;
 
 fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(rd) = std::fs::read_dir(dir) else { return };
@@ -86,15 +93,16 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores available, {mem:.0} GiB memory")
 }
 
-/// Peak resident memory (MiB) of `chaosmask synth` on the reference design, from `wait4` on
-/// that child alone (getrusage of all children would count what `cargo run` ran before).
-fn synth_peak_memory() -> Option<f64> {
+/// Peak resident memory (MiB) of `chaosmask synth` on a design, from `wait4` on that child alone
+/// (getrusage of all children would count what `cargo run` ran before).
+fn synth_peak_memory(design: &Path) -> Option<f64> {
     let bin = Path::new("target/release/chaosmask");
     if !bin.exists() {
         return None;
     }
     let child = std::process::Command::new(bin)
-        .args(["synth", "-q", "designs/b747-rossler.toml"])
+        .args(["synth", "-q"])
+        .arg(design)
         .stdout(std::process::Stdio::null())
         .spawn()
         .ok()?;
@@ -103,7 +111,61 @@ fn synth_peak_memory() -> Option<f64> {
     // SAFETY: wait4 on our own child; it writes into the zeroed struct we own.
     let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
     let rc = unsafe { libc::wait4(pid, &mut status, 0, &mut ru) };
-    (rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0).then(|| ru.ru_maxrss as f64 / 1024.0)
+    (rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) <= 1).then(|| ru.ru_maxrss as f64 / 1024.0)
+}
+
+/// The median and the largest of `v`.
+fn median_worst(v: &mut [f64]) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let m = if v.len() % 2 == 1 { v[v.len() / 2] } else { 0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2]) };
+    (m, *v.last().unwrap_or(&f64::NAN))
+}
+
+/// The scaling study's process table: per size, the median and the worst plant's time and peak
+/// memory, against the targets; and whether every target is met.
+fn scaling_processes(o: &mut String, res: &BTreeMap<String, (f64, f64, f64)>) -> anyhow::Result<()> {
+    let mut by_size: BTreeMap<usize, Vec<(String, f64)>> = BTreeMap::new();
+    for (id, (med, _, _)) in res {
+        let parts: Vec<&str> = id.split('/').collect();
+        if let ["scaling", "synth process", nx, seed] = parts[..]
+            && let Ok(nx) = nx.parse::<usize>()
+        {
+            by_size.entry(nx).or_default().push((seed.to_string(), *med));
+        }
+    }
+    if by_size.is_empty() {
+        return Ok(());
+    }
+    writeln!(o, "\n## Scaling study: `chaosmask synth` as a process\n")?;
+    writeln!(
+        o,
+        "Five seeded random plants per size (benches/scaling.rs: lightly damped stable plants, one input, ny = 2, the Rossler mask at beta = 100, structured form); criterion's median per plant, then the median and the worst plant. Peak memory from `wait4` on one run of each plant. Targets: the worst plant at most 0.7 s up to nx = 64, at most 10 s at n = 200, and at most 100 MiB everywhere.\n"
+    )?;
+    writeln!(o, "| nx | n | median plant | worst plant | target | peak memory, median / worst | met |")?;
+    writeln!(o, "|---|---|---|---|---|---|---|")?;
+    for (nx, runs) in &by_size {
+        let mut times: Vec<f64> = runs.iter().map(|r| r.1).collect();
+        let (med, worst) = median_worst(&mut times);
+        let mut mem: Vec<f64> = runs
+            .iter()
+            .filter_map(|(seed, _)| {
+                synth_peak_memory(&Path::new("target/scaling-designs").join(format!("nx{nx}-seed{seed}.toml")))
+            })
+            .collect();
+        let (mem_med, mem_worst) = median_worst(&mut mem);
+        let target = SCALING_TARGET_MS.iter().find(|(upto, _)| nx <= upto).map_or(f64::NAN, |t| t.1);
+        let met = worst <= target && mem_worst <= SCALING_MEMORY_MIB;
+        writeln!(
+            o,
+            "| {nx} | {} | {} | {} | {} | {mem_med:.1} / {mem_worst:.1} MiB | {} |",
+            nx + 3,
+            fmt_ms(med),
+            fmt_ms(worst),
+            fmt_ms(target),
+            if met { "yes" } else { "**no**" }
+        )?;
+    }
+    Ok(())
 }
 
 fn fmt_ms(v: f64) -> String {
@@ -162,7 +224,7 @@ fn main() -> anyhow::Result<()> {
             if target.is_nan() { "-".into() } else { fmt_ms(target) }
         )?;
     }
-    if let Some(mb) = synth_peak_memory() {
+    if let Some(mb) = synth_peak_memory(Path::new("designs/b747-rossler.toml")) {
         writeln!(
             o,
             "| peak memory of `chaosmask synth designs/b747-rossler.toml` | {mb:.1} MiB | | 50 MiB | {} | |",
@@ -175,6 +237,7 @@ fn main() -> anyhow::Result<()> {
     for (id, (med, lo, hi)) in res.iter().filter(|(id, _)| !id.starts_with("scaling/")) {
         writeln!(o, "| {id} | {} | [{}, {}] |", fmt_ms(*med), fmt_ms(*lo), fmt_ms(*hi))?;
     }
+    scaling_processes(&mut o, &res)?;
     // Scaling study.
     let mut stages: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     for (id, (med, _, _)) in res.iter().filter(|(id, _)| id.starts_with("scaling/")) {
@@ -189,10 +252,10 @@ fn main() -> anyhow::Result<()> {
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
     if !stages.is_empty() {
-        writeln!(o, "\n## Scaling study\n")?;
+        writeln!(o, "\n## Scaling study: the stages\n")?;
         writeln!(
             o,
-            "Seeded random stable, observable plants with nx = 4 .. 64, the Rossler mask (beta = 100, \"mask\" mode), ny = 2; n = nx + 3. The exponent is the least-squares slope of log time against log n.\n"
+            "The first plant of each size (nx = 4 .. 64; n = nx + 3), in process. The exponent is the least-squares slope of log time against log n.\n"
         )?;
         let sizes: Vec<f64> = {
             let mut s: Vec<f64> = stages.values().flatten().map(|p| p.0).collect();
