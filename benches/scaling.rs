@@ -12,7 +12,6 @@
 //! eps floor, the case that once sent large designs to a minutes-long SDP.
 
 #[path = "../tests/common/mod.rs"]
-#[allow(dead_code)]
 mod common;
 
 use chaosmask::Quiet;
