@@ -60,3 +60,34 @@ impl AttractorSettings {
         (self.horizon * self.max_step_fraction).max(self.max_step_floor)
     }
 }
+
+impl AttractorSettings {
+    /// Checks every field against its range; the error names the field.
+    pub fn validate(&self) -> Result<(), &'static str> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let checks: [(bool, &'static str); 9] = [
+            (self.transient.is_finite() && self.transient >= 0.0, "transient"),
+            (pos(self.horizon), "horizon"),
+            (self.margin.is_finite() && self.margin >= 0.0, "margin"),
+            (pos(self.rtol) && pos(self.atol), "rtol"),
+            (pos(self.divergence_bound), "divergence_bound"),
+            (pos(self.max_step_fraction) && self.max_step_fraction <= 1.0, "max_step_fraction"),
+            (pos(self.max_step_floor), "max_step_floor"),
+            (pos(self.convergence_warning), "convergence_warning"),
+            (self.trajectory_points >= 2, "trajectory_points"),
+        ];
+        checks.into_iter().find(|(ok, _)| !ok).map_or(Ok(()), |(_, f)| Err(f))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_validate_and_a_bad_field_is_named() {
+        assert_eq!(AttractorSettings::default().validate(), Ok(()));
+        let s = AttractorSettings { trajectory_points: 1, ..AttractorSettings::default() };
+        assert_eq!(s.validate(), Err("trajectory_points"));
+    }
+}

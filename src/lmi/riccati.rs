@@ -13,7 +13,7 @@
 //! sizes; the equation at these fixed values is a sufficient test, not an equivalent one. Nothing here is reported
 //! feasible unless [`super::certificate::verify`] passes, and a failure proves nothing: the SDP
 //! decides then. One equation costs 10 to 40 inversions of a `2n x 2n` matrix, against an
-//! interior-point SDP whose KKT system has `n^2` rows (at n = 67: 0.15 s against 10 s).
+//! interior-point SDP whose KKT system has `n^2` rows (benches/NOTES.md has the measurements).
 
 use super::certificate::{Verified, verify};
 use super::observer_lmi::ObserverLmi;
@@ -83,33 +83,46 @@ fn admits_at(lmi: &ObserverLmi, gamma: f64, rho: f64, kappa: f64, delta_rel: f64
     care_stabilizing(lmi.a_tilde.transpose(), s.as_ref(), r.as_ref()).is_some_and(|sol| sol.x.llt(Side::Lower).is_ok())
 }
 
-/// A certificate near the route's limit, for the margin: the smallest `rho` of the ladder that
-/// the most permissive `kappa` admits (by bisection over the decades: a larger `rho` only
-/// helps), then the certificates at that `rho` and the next `span - 1` decades, each `kappa` in
-/// turn. A few equations where [`riccati_certificate`] would solve the whole ladder.
+/// A certificate near the route's limit, for the margin, where the caller knows the most
+/// permissive equation admits `gamma` ([`riccati_admits`]): the smallest `rho` of the ladder that
+/// the most permissive `kappa` admits (a larger `rho` only helps, so an exponential search from
+/// the smallest `rho`, then a bisection), then the certificates at that `rho` and the next
+/// `certify_span - 1` decades, each of `certify_kappas` in turn (next to the limit only the
+/// strictest `kappa` has verified in the cases measured). A few equations where
+/// [`riccati_certificate`] would solve the whole ladder.
 pub fn riccati_certificate_near(
     lmi: &ObserverLmi,
     gamma: f64,
     settings: &RiccatiSettings,
-    span: usize,
 ) -> Option<(Verified, RiccatiEvidence)> {
     let started = Instant::now();
     let rhos = rhos(lmi, settings);
     let kappa_min = settings.kappas.iter().copied().fold(f64::INFINITY, f64::min);
-    let mut equations = 1;
+    let mut equations = 0;
+    let mut admits = |i: usize| {
+        equations += 1;
+        admits_at(lmi, gamma, rhos[i], kappa_min, settings.delta)
+    };
+    // Exponential search from the smallest rho (the limit usually needs one of the first), then
+    // a bisection: lo is not admitted (or -1), hi is (the last index is, by the caller).
     let last = rhos.len() - 1;
-    if !admits_at(lmi, gamma, rhos[last], kappa_min, settings.delta) {
-        return None;
-    }
-    // The smallest admitted index in (lo, hi]: lo not admitted (or -1), hi admitted.
     let (mut lo, mut hi) = (-1_i64, last as i64);
+    let mut step = 1;
+    while lo + step < hi {
+        let i = lo + step;
+        if admits(i as usize) {
+            hi = i;
+            break;
+        }
+        lo = i;
+        step *= 2;
+    }
     while hi - lo > 1 {
         let mid = (lo + hi) / 2;
-        equations += 1;
-        if admits_at(lmi, gamma, rhos[mid as usize], kappa_min, settings.delta) { hi = mid } else { lo = mid }
+        if admits(mid as usize) { hi = mid } else { lo = mid }
     }
-    for &rho in rhos.iter().skip(hi as usize).take(span.max(1)) {
-        for &kappa in &settings.kappas {
+    for &rho in rhos.iter().skip(hi as usize).take(settings.certify_span.max(1)) {
+        for &kappa in &settings.certify_kappas {
             equations += 1;
             if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa, settings.delta) {
                 let seconds = started.elapsed().as_secs_f64();

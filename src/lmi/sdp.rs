@@ -17,8 +17,8 @@ unsafe extern "C" {
     fn openblas_set_num_threads(n: std::ffi::c_int);
 }
 
-/// OpenBLAS's own threads only slow down the small dense kernels of these SDPs (measured:
-/// about 1.8x on the reference design), so they are switched off once per process.
+/// OpenBLAS's own threads only slow down the small dense kernels of these SDPs (benches/NOTES.md),
+/// so they are switched off once per process.
 fn single_threaded_blas() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     // SAFETY: a plain setter in the linked OpenBLAS, called once before any BLAS work of ours.

@@ -359,7 +359,7 @@ pub struct RiccatiSettings {
     /// `delta` relative to `1 + ||E_out E_out' / gamma||_F / sqrt(n)` (default 1e-6).
     pub delta: f64,
     /// Steps of the margin's bisection on `ln ell` in the octave below the eps floor where the
-    /// route's limit lies (default 8: the limit to 0.3 %).
+    /// route's limit lies (default 5: the limit to 2.2 %, below the certificate's first back-off).
     pub bisection_steps: usize,
     /// Halvings of `ell` below the smaller of the design's `ell` and the floor's at which the
     /// margin's search gives up (default 10).
@@ -370,6 +370,8 @@ pub struct RiccatiSettings {
     /// Decades of `rho` tried for the margin's certificate from the smallest one admitted
     /// (default 2).
     pub certify_span: usize,
+    /// Strictness values `kappa` tried for the margin's certificate (default 1e-2).
+    pub certify_kappas: Vec<f64>,
 }
 
 impl Default for RiccatiSettings {
@@ -378,10 +380,11 @@ impl Default for RiccatiSettings {
             rho_decades: 13,
             kappas: vec![1e-2, 1e-4, 1e-6],
             delta: 1e-6,
-            bisection_steps: 8,
+            bisection_steps: 5,
             search_halvings: 10,
             certify_back_off: vec![5e-2, 0.15, 0.4],
             certify_span: 2,
+            certify_kappas: vec![1e-2],
         }
     }
 }
@@ -476,6 +479,11 @@ impl LmiSettings {
             increasing_positive(&q.certify_back_off),
             "riccati.certify_back_off",
             "must be positive and increasing",
+        )?;
+        require(
+            !q.certify_kappas.is_empty() && q.certify_kappas.iter().all(|k| pos(*k)),
+            "riccati.certify_kappas",
+            "must be > 0",
         )?;
         let g = &self.min_gain;
         require(g.grid >= 3, "min_gain.grid", "must be at least 3")?;

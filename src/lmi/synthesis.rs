@@ -139,6 +139,34 @@ fn consistent(out: Outcome, ell: f64) -> Outcome {
     Outcome { verdict, route }
 }
 
+/// The verdict of the design's form: the given gain's check, the min-gain search or a
+/// feasibility solve; with the given gain's figures and the mu search when there are.
+fn outcome(
+    lmi: &ObserverLmi,
+    base: &ObserverLmi,
+    given: Option<&Mat<f64>>,
+    gamma: f64,
+    settings: &LmiSettings,
+) -> Result<(Outcome, Option<Gain>, Option<MuSearch>), NoConvergence> {
+    Ok(match (given, settings.objective) {
+        (Some(l), _) => {
+            let solved = solve_feasibility(lmi, gamma, settings)?;
+            // The user's gain: its figures are always shown, verified or not.
+            let figures = gain_figures(base, l.clone(), settings.bounded_real_tol)?;
+            (given_gain(solved, &figures), Some(figures), None)
+        }
+        (None, Objective::MinGain) => match min_gain(lmi, gamma, settings)? {
+            Some((cert, route, search)) => {
+                (Outcome { verdict: feasible(lmi, cert, settings)?, route }, None, Some(search))
+            }
+            None => (synthesised(lmi, sdp(lmi, gamma, settings)?, settings)?, None, None),
+        },
+        (None, Objective::Feasibility) => {
+            (synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?, None, None)
+        }
+    })
+}
+
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
 /// both forms.
 pub fn synthesize(
@@ -160,34 +188,22 @@ pub fn synthesize(
     let with_gain = |base: &ObserverLmi| given.map_or_else(|| base.clone(), |l| base.for_gain(l));
     let base = lmi_of(settings.form);
     let lmi = with_gain(&base);
-    let mut margins = vec![lipschitz_margin(&lmi, ell, settings)?];
-    let mut mu_search = None;
-    let mut given_figures = None;
-    let outcome = match (given, settings.objective) {
-        (Some(l), _) => {
-            let solved = solve_feasibility(&lmi, gamma, settings)?;
-            // The user's gain: its figures are always shown, verified or not.
-            let figures = gain_figures(&base, l.clone(), settings.bounded_real_tol)?;
-            let out = given_gain(solved, &figures);
-            given_figures = Some(figures);
-            out
-        }
-        (None, Objective::MinGain) => match min_gain(&lmi, gamma, settings)? {
-            Some((cert, route, search)) => {
-                mu_search = Some(search);
-                Outcome { verdict: feasible(&lmi, cert, settings)?, route }
-            }
-            None => synthesised(&lmi, sdp(&lmi, gamma, settings)?, settings)?,
-        },
-        (None, Objective::Feasibility) => synthesised(&lmi, solve_feasibility(&lmi, gamma, settings)?, settings)?,
-    };
-    let outcome = consistent(outcome, ell);
     let other = with_gain(&lmi_of(settings.form.other()));
     let comparison = plan(&other, Purpose::ComparisonMargin, &settings.plan);
     let skipped = comparison.skipped.map(|s| SkippedForm { form: other.form, dim: s.dim, max_dim: s.max_dim });
-    if let Some(m) = margin_by_plan(&other, ell, &comparison, settings)? {
-        margins.push(m);
-    }
+    // The margins and the verdict are independent: they run side by side (the margins of a
+    // large LMI take as long as its verdict).
+    let (margins, verdict) = std::thread::scope(|scope| {
+        let margins = scope.spawn(|| -> Result<Vec<Margin>, NoConvergence> {
+            let mut margins = vec![lipschitz_margin(&lmi, ell, settings)?];
+            margins.extend(margin_by_plan(&other, ell, &comparison, settings)?);
+            Ok(margins)
+        });
+        let verdict = outcome(&lmi, &base, given, gamma, settings);
+        (margins.join().expect("the margin worker does not panic"), verdict)
+    });
+    let (margins, (outcome, given_figures, mu_search)) = (margins?, verdict?);
+    let outcome = consistent(outcome, ell);
     Ok(Synthesis {
         ell,
         gamma,

@@ -123,3 +123,61 @@ impl Default for DetectorSettings {
         Self { confidence_z: 1.96, roc_points: 200 }
     }
 }
+
+/// A setting out of its range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct SettingsError {
+    /// The field, as a dotted path.
+    pub field: &'static str,
+    /// Why it is refused.
+    pub reason: &'static str,
+}
+
+impl SimulationSettings {
+    /// Checks every field against its range.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let checks: [(bool, &'static str, &'static str); 16] = [
+            (pos(self.t_end), "t_end", "must be > 0"),
+            (pos(self.dt) && self.dt <= self.t_end, "dt", "must be in (0, t_end]"),
+            (self.noise_std.is_finite() && self.noise_std >= 0.0, "noise_std", "must be >= 0"),
+            (self.runs >= 1, "runs", "must be at least 1"),
+            (pos(self.false_alarm) && self.false_alarm < 1.0, "false_alarm", "must be in (0, 1)"),
+            (pos(self.threshold), "threshold", "must be > 0"),
+            (pos(self.divergence_bound), "divergence_bound", "must be > 0"),
+            (self.trace_points >= 2, "trace_points", "must be at least 2"),
+            (pos(self.settle_fraction) && self.settle_fraction < 1.0, "settle_fraction", "must be in (0, 1)"),
+            (self.visibility.points >= 2, "visibility.points", "must be at least 2"),
+            (self.visibility.w_max_factor >= 1.0, "visibility.w_max_factor", "must be at least 1"),
+            (
+                pos(self.visibility.w_min_fraction) && self.visibility.w_min_fraction < 1.0,
+                "visibility.w_min_fraction",
+                "must be in (0, 1)",
+            ),
+            (pos(self.worst_case.time_constants) && pos(self.worst_case.min_decay), "worst_case", "must be > 0"),
+            (pos(self.worst_case.max_settle) && pos(self.worst_case.periods), "worst_case", "must be > 0"),
+            (pos(self.detector.confidence_z), "detector.confidence_z", "must be > 0"),
+            (self.detector.roc_points >= 2, "detector.roc_points", "must be at least 2"),
+        ];
+        match checks.into_iter().find(|(ok, _, _)| !ok) {
+            Some((_, field, reason)) => Err(SettingsError { field, reason }),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_validate_and_a_bad_field_is_named() {
+        assert_eq!(SimulationSettings::default().validate(), Ok(()));
+        let s = SimulationSettings { dt: 2.0, t_end: 1.0, ..SimulationSettings::default() };
+        assert_eq!(s.validate().unwrap_err().field, "dt");
+        let mut s = SimulationSettings::default();
+        s.detector.roc_points = 1;
+        assert_eq!(s.validate().unwrap_err().field, "detector.roc_points");
+    }
+}

@@ -6,9 +6,9 @@ use faer::{Mat, MatRef, c64};
 
 /// Evaluates `s(w)` and the full singular values of `[j w I - A; C]` with a reused buffer.
 ///
-/// The SVD is nalgebra's: for these small complex matrices it is faster than faer's (measured on
-/// the paper's 9 x 7 pencil: 4.0 us against 7.1 us), and `s(w)` is the hot path of the
-/// branch and bound, the sweeps and the level-set probes.
+/// The SVD is nalgebra's: for these small complex matrices it is faster than faer's
+/// (benches/NOTES.md), and `s(w)` is the hot path of the branch and bound, the sweeps and the
+/// level-set probes.
 pub struct SingularValueCurve {
     a: Mat<f64>,
     c: Mat<f64>,

@@ -24,9 +24,9 @@
 //! inequality `X Abar22 + Abar22' X + X^2 + t S - Abar12' Abar12 < 0`, whose solutions all lie
 //! below the maximal solution of the equation (Willems, 1971: the LQ form in `-Abar22`, with
 //! `B = I`). So the LMI is feasible at `t` iff that maximal solution is positive definite: a
-//! bisection on `t` ([`riccati_margin`]) finds the margin with no SDP (on the reference design
-//! 1.8 ms against 3.4 ms for the reduced SDP it replaced, and to the bisection's width instead of
-//! the solver's gap). The certificate is built from the maximal solution
+//! bisection on `t` ([`riccati_margin`]) finds the margin with no SDP, to the bisection's width
+//! instead of a solver's gap (benches/NOTES.md compares it with the reduced SDP it replaced).
+//! The certificate is built from the maximal solution
 //! ([`ReducedLmi::maximal_solution`]) at a `gamma` slightly above the limit, the
 //! best-conditioned `P22` there, and it is checked by the same independent
 //! [`crate::lmi::certificate::verify`] as every other.

@@ -32,7 +32,10 @@ pub fn margin(lmi: &ObserverLmi, ell: f64, settings: &LmiSettings) -> RouteRun {
 
 fn at_floor(lmi: &ObserverLmi, settings: &LmiSettings) -> Option<Candidate> {
     let floor = lmi.eps * (1.0 + settings.margin.floor_slack);
-    let (cert, ev) = riccati_certificate_near(lmi, floor, &settings.riccati, settings.riccati.certify_span)?;
+    if !riccati_admits(lmi, floor, &settings.riccati) {
+        return None;
+    }
+    let (cert, ev) = riccati_certificate_near(lmi, floor, &settings.riccati)?;
     Some(candidate(cert, ev, lmi.eps, true))
 }
 
@@ -55,10 +58,11 @@ fn below_floor(lmi: &ObserverLmi, ell: f64, settings: &LmiSettings) -> Option<Ca
         let mid = (lo * hi).sqrt();
         if admits(mid) { lo = mid } else { hi = mid }
     }
-    // Next to the route's limit its equations are too ill-conditioned to verify: back off.
+    // Next to the route's limit its equations are too ill-conditioned to verify: back off (an
+    // ell below one admitted is admitted too).
     for &back_off in &q.certify_back_off {
         let at = (lo / (1.0 + back_off)).max(lowest);
-        if let Some((cert, ev)) = riccati_certificate_near(lmi, at.powi(-2), q, q.certify_span) {
+        if let Some((cert, ev)) = riccati_certificate_near(lmi, at.powi(-2), q) {
             return Some(Candidate {
                 gamma_min: hi.powi(-2),
                 ell_max_estimate: hi,
