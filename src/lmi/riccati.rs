@@ -52,13 +52,26 @@ pub fn riccati_certificate(
     settings: &RiccatiSettings,
 ) -> Option<(Verified, RiccatiEvidence)> {
     let started = Instant::now();
-    let rhos = rhos(lmi, settings);
-    let mut equations = 0;
     // The smallest rho first (the smallest gain), each with the strictness values in turn.
-    for &rho in &rhos {
-        for &kappa in &settings.kappas {
+    first_verified(lmi, gamma, &rhos(lmi, settings), &settings.kappas, settings.delta, 0, started)
+}
+
+/// The first `(rho, kappa)` of `rhos` x `kappas` (rho-major) whose certificate passes the
+/// independent check, with the evidence counting `equations_before` earlier equations.
+fn first_verified(
+    lmi: &ObserverLmi,
+    gamma: f64,
+    rhos: &[f64],
+    kappas: &[f64],
+    delta_rel: f64,
+    equations_before: usize,
+    started: Instant,
+) -> Option<(Verified, RiccatiEvidence)> {
+    let mut equations = equations_before;
+    for &rho in rhos {
+        for &kappa in kappas {
             equations += 1;
-            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa, settings.delta) {
+            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa, delta_rel) {
                 let seconds = started.elapsed().as_secs_f64();
                 return Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds }));
             }
@@ -121,16 +134,9 @@ pub fn riccati_certificate_near(
         let mid = (lo + hi) / 2;
         if admits(mid as usize) { hi = mid } else { lo = mid }
     }
-    for &rho in rhos.iter().skip(hi as usize).take(settings.certify_span.max(1)) {
-        for &kappa in &settings.certify_kappas {
-            equations += 1;
-            if let Ok(Some((cert, delta, relative_residual))) = at(lmi, gamma, rho, kappa, settings.delta) {
-                let seconds = started.elapsed().as_secs_f64();
-                return Some((cert, RiccatiEvidence { rho, kappa, delta, relative_residual, equations, seconds }));
-            }
-        }
-    }
-    None
+    let start = hi as usize;
+    let end = (start + settings.certify_span.max(1)).min(rhos.len());
+    first_verified(lmi, gamma, &rhos[start..end], &settings.certify_kappas, settings.delta, equations, started)
 }
 
 /// Whether the most permissive equation of the ladder (the largest `rho`, the smallest `kappa`)
