@@ -2,22 +2,7 @@
 //! servers.
 
 use crate::check::{CheckResult, Verdict};
-
-fn xml_escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&apos;"),
-            c if (c as u32) < 0x20 && c != '\n' && c != '\t' => o.push(' '),
-            c => o.push(c),
-        }
-    }
-    o
-}
+use crate::text::xml;
 
 /// A JUnit XML document (one test case per design) for CI servers.
 pub fn junit(results: &[CheckResult]) -> String {
@@ -36,24 +21,24 @@ pub fn junit(results: &[CheckResult]) -> String {
     for r in results {
         o.push_str(&format!(
             "    <testcase classname=\"chaosmask.check\" name=\"{}\" file=\"{}\" time=\"{:.3}\">\n",
-            xml_escape(&r.design),
-            xml_escape(&r.path.display().to_string()),
+            xml(&r.design),
+            xml(&r.path.display().to_string()),
             r.seconds
         ));
         match r.verdict {
             Verdict::Pass => {}
             Verdict::Fail => o.push_str(&format!(
                 "      <failure message=\"{}\" type=\"requirement\">{}</failure>\n",
-                xml_escape(r.failures.first().map_or("", String::as_str)),
-                xml_escape(&r.failures.join("\n"))
+                xml(r.failures.first().map_or("", String::as_str)),
+                xml(&r.failures.join("\n"))
             )),
             Verdict::Invalid => o.push_str(&format!(
                 "      <error message=\"{}\" type=\"invalid design\">{}</error>\n",
-                xml_escape(r.failures.first().map_or("", String::as_str)),
-                xml_escape(&r.failures.join("\n"))
+                xml(r.failures.first().map_or("", String::as_str)),
+                xml(&r.failures.join("\n"))
             )),
         }
-        o.push_str(&format!("      <system-out>{}</system-out>\n", xml_escape(&r.details.join("\n"))));
+        o.push_str(&format!("      <system-out>{}</system-out>\n", xml(&r.details.join("\n"))));
         o.push_str("    </testcase>\n");
     }
     o.push_str("  </testsuite>\n</testsuites>\n");

@@ -9,7 +9,8 @@
 //!
 //! - **Shared** (imports no stage): numerics ([`numerics`]), polynomial maps ([`poly`]), the
 //!   model types ([`system`]), progress reporting ([`progress`]), serde helpers
-//!   ([`serialize`]) and safe file writes ([`output`]).
+//!   ([`serialize`]), safe file writes ([`output`]) and the escaping of untrusted text for each
+//!   output ([`text`]).
 //! - **Stages**, one module each, each a function from a typed input to a typed result that
 //!   carries its evidence: design file ([`design`]) -> attractor box ([`attractor`]) ->
 //!   Lipschitz bound ([`lipschitz`]) -> scaling ([`scaling`]) -> distance to unobservability
@@ -29,6 +30,7 @@ pub mod poly;
 pub mod progress;
 pub mod serialize;
 pub mod system;
+pub mod text;
 
 // Stages.
 pub mod analysis;

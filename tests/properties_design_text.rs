@@ -640,26 +640,30 @@ proptest! {
         check_design_on_stack(text.into_bytes())?;
     }
 
-    /// A random `name`: accepted exactly when it is non-blank and at most 200 bytes, and the
-    /// file stem derived from it is always a safe path component.
+    /// A random `name`: accepted exactly when it is 1 to 64 bytes of `[A-Za-z0-9._-]` and not
+    /// only dots (docs/design-file.md), and the file stem derived from it is always a safe path
+    /// component.
     #[test]
     fn any_design_name_gives_a_safe_file_stem(name in prop_oneof![
         "\\PC{0,60}",
         any::<String>(),
-        prop::collection::vec(select(&["../", "/", "\\", "..", ".", "", "é", "日本", "a", "-", " ", "\t", "C:", "~"][..]), 0..80)
+        prop::collection::vec(select(&["../", "/", "\\", "..", ".", "", "é", "日本", "a", "-", "_", "Z9", " ", "\t", "C:", "~"][..]), 0..80)
             .prop_map(|v| v.concat()),
     ]) {
         let line = format!("name = {}", Value::String(name.clone()));
         let text = replace_once(REFERENCE, "name = \"b747-rossler\"", &line);
+        let identifier = (1..=64).contains(&name.len())
+            && name.bytes().all(|b| b.is_ascii_alphanumeric() || b"._-".contains(&b))
+            && name.bytes().any(|b| b != b'.');
         match check_design(text.as_bytes())? {
             Ok(d) => {
-                prop_assert!(!name.trim().is_empty() && name.len() <= 200);
+                prop_assert!(identifier, "accepted {:?}", name);
                 prop_assert_eq!(&d.name, &name);
                 assert_safe_component(&d.file_stem())?;
             }
             Err(e) => {
                 prop_assert_eq!(e.key(), Some("name"), "{}", e);
-                prop_assert!(name.trim().is_empty() || name.len() > 200);
+                prop_assert!(!identifier, "refused {:?}", name);
             }
         }
     }

@@ -26,7 +26,8 @@ fn line(r: &CheckResult) -> String {
     let margin = r.margin.map_or("-".into(), |m| format!("{m:.4}"));
     let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}"));
     let status = r.lmi_status.map_or("-", |s| s.as_str());
-    format!("{v:<8} {:<32} lmi {status:<10} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.design, r.seconds)
+    let design = chaosmask::text::visible(&r.design);
+    format!("{v:<8} {design:<32} lmi {status:<10} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.seconds)
 }
 
 /// Checks the designs; the exit code is 0 (all pass), 1 (a failure) or 2 (an invalid file).
@@ -40,7 +41,7 @@ pub fn run(paths: &[PathBuf], format: Format, quiet: bool) -> Result<u8, Failure
             for r in &results {
                 println!("{}", line(r));
                 for f in &r.failures {
-                    println!("         - {f}");
+                    println!("         - {}", chaosmask::text::visible(f));
                 }
             }
             let count = |v: Verdict| results.iter().filter(|r| r.verdict == v).count();

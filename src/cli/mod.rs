@@ -273,7 +273,9 @@ pub fn run() -> ExitCode {
     match result {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
-            eprintln!("error: {:#}", f.error);
+            // One line, every hidden character made visible: the chain quotes paths and values
+            // from the command line and the design file.
+            eprintln!("error: {}", chaosmask::text::visible(&format!("{:#}", f.error)));
             ExitCode::from(f.code)
         }
     }

@@ -27,7 +27,8 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar).map_err(|e| {
             Failure::failed(
-                anyhow::Error::new(e).context(format!("{}: analysis failed; no report written", p.display())),
+                anyhow::Error::new(e)
+                    .context(format!("{}: analysis failed; no report written", chaosmask::text::path(p))),
             )
         })?;
         bar.begin_stage("rendering the report");
@@ -40,7 +41,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             summary: &full.design_summary,
         };
         let report = build(&inputs).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", p.display())))
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", chaosmask::text::path(p))))
         })?;
         let files =
             write(&report, &dir).map_err(|e| Failure::failed(anyhow::Error::new(e).context("report incomplete")))?;
@@ -49,7 +50,12 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         if opts.json {
             listing.push(serde_json::json!({ "design": d.name, "status": verdict, "directory": dir, "files": files }));
         } else {
-            println!("{}: {verdict}; report written to {}/report.md ({} files)", d.name, dir.display(), files.len());
+            println!(
+                "{}: {verdict}; report written to {}/report.md ({} files)",
+                d.name,
+                chaosmask::text::path(&dir),
+                files.len()
+            );
             if let Err(e) = &full.sim {
                 println!("  no simulation: {e}");
             }

@@ -103,11 +103,13 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display())))
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
         })?;
         let so = SimOptions { scenario: opts.scenario, runs: opts.runs, ..SimOptions::default() };
         let s = pipeline::simulate(&d, &report, &so, &mut bar).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: simulation not completed", p.display())))
+            Failure::failed(
+                anyhow::Error::new(e).context(format!("{}: simulation not completed", chaosmask::text::path(p))),
+            )
         })?;
         bar.finish();
         if !opts.json {

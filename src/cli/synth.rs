@@ -90,7 +90,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         (Some(p), None) => Some(GainFormat::from_extension(p).ok_or_else(|| {
             Failure::input(anyhow::anyhow!(
                 "{}: cannot tell the format from the extension; use .json, .toml or .h, or --format",
-                p.display()
+                chaosmask::text::path(p)
             ))
         })?),
         (None, None) => None,
@@ -101,7 +101,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", p.display())))
+            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
         })?;
         bar.finish();
         let s = synth_summary(&d, &report);
@@ -111,14 +111,14 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         if s.lmi.status != LmiStatus::Feasible {
             code = EXIT_FAILED;
             if let Some(out) = &opts.output {
-                eprintln!("{}: not written: {} is {}", out.display(), d.name, s.lmi.status.as_str());
+                eprintln!("{}: not written: {} is {}", chaosmask::text::path(out), d.name, s.lmi.status.as_str());
             }
         } else if let (Some(out), Some(fmt)) = (&opts.output, format) {
             let file = gain_file(&d, &report).map_err(Failure::failed)?;
             let text = render(&file, &d, &report, fmt);
             chaosmask::output::write_atomic(out, text.as_bytes()).map_err(Failure::failed)?;
             if !opts.json {
-                println!("  wrote {}", out.display());
+                println!("  wrote {}", chaosmask::text::path(out));
             }
         }
         summaries.push(s);

@@ -99,16 +99,29 @@ pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
 fn shown(s: &str, n: usize) -> String {
     let cut: String = s.chars().take(n).collect();
     let more = if cut.len() < s.len() { "..." } else { "" };
-    format!("{}{more}", cut.escape_debug())
+    format!("{}{more}", crate::text::visible(&cut))
+}
+
+/// Whether `s` is a design name: 1 to [`MAX_NAME_LENGTH`] bytes of `[A-Za-z0-9._-]`, not only
+/// dots. A name becomes a file name and appears in every output, so it is an identifier, never
+/// free text.
+pub fn is_design_name(s: &str) -> bool {
+    !s.is_empty()
+        && s.len() <= MAX_NAME_LENGTH
+        && s.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
+        && !s.bytes().all(|b| b == b'.')
 }
 
 fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
     let name = t.req("name", "the design's name")?.as_str()?.to_string();
-    if name.trim().is_empty() {
-        return Err(t.err("name", "must not be empty"));
-    }
-    if name.len() > 200 {
-        return Err(t.err("name", "longer than 200 characters"));
+    if !is_design_name(&name) {
+        return Err(t.err(
+            "name",
+            format!(
+                "'{}' is not a design name: 1 to {MAX_NAME_LENGTH} characters from A-Z a-z 0-9 . _ -, not only dots (the name becomes a file name and appears in every output)",
+                shown(&name, 40)
+            ),
+        ));
     }
     let description = match t.get("description") {
         Some(i) => i.as_str()?.to_string(),

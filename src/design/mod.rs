@@ -19,8 +19,9 @@
 //! - simulation: `t_end / dt` at most [`MAX_SIM_STEPS`] steps; a replay recording at most
 //!   [`MAX_REPLAY_VALUES`] values;
 //! - scaling: `beta`, `S` entries and the search bounds within `[1e-8, 1e8]`;
-//! - every number finite (`nan`, `inf` are refused), `name` at most 200 bytes; the name is made
-//!   safe for paths by [`sanitize_name`].
+//! - every number finite (`nan`, `inf` are refused); `name` an identifier ([`is_design_name`]:
+//!   1 to 64 of `[A-Za-z0-9._-]`, not only dots), state names ASCII identifiers; the description
+//!   free text, escaped by every output that shows it ([`crate::text`]).
 
 mod load;
 mod model;
@@ -29,7 +30,7 @@ mod reader;
 
 pub use load::{
     MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES, MAX_SIM_STEPS,
-    MAX_STATES, load, parse_design,
+    MAX_STATES, is_design_name, load, parse_design,
 };
 pub use reader::MAX_MATRIX_DIM;
 

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
     /// The file could not be read.
-    #[error("{}: cannot read the file: {source}", file.display())]
+    #[error("{}: cannot read the file: {source}", crate::text::path(file))]
     Io {
         /// The design file.
         file: PathBuf,
@@ -20,7 +20,7 @@ pub enum DesignError {
         source: std::io::Error,
     },
     /// The file is not valid UTF-8 or not valid TOML.
-    #[error("{}: {message}", file.display())]
+    #[error("{}: {message}", crate::text::path(file))]
     Syntax {
         /// The design file.
         file: PathBuf,
@@ -32,7 +32,7 @@ pub enum DesignError {
         message: String,
     },
     /// A key has a value the toolkit cannot use.
-    #[error("{}: {key}: {reason}", file.display())]
+    #[error("{}: {key}: {reason}", crate::text::path(file))]
     Invalid {
         /// The design file.
         file: PathBuf,

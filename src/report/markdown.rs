@@ -6,6 +6,7 @@ use super::figures::Figure;
 use super::inputs::{Ctx, ReportInputs};
 use super::{lmi_section, sim_section};
 use crate::tables::{analysis_table, fmt_num, fmt_vec};
+use crate::text;
 use std::fmt::Write as _;
 
 /// Renders the report.
@@ -13,7 +14,7 @@ pub fn render(i: &ReportInputs<'_>, figs: &[Figure]) -> String {
     let c = Ctx { i, figs };
     let (d, r) = (i.design, i.synth);
     let mut o = String::new();
-    let _ = writeln!(o, "# Design report: {}\n", d.name);
+    let _ = writeln!(o, "# Design report: {}\n", text::markdown_name(&d.name));
     let verdict = r.synthesis.outcome.status();
     let _ = writeln!(
         o,
@@ -21,8 +22,9 @@ pub fn render(i: &ReportInputs<'_>, figs: &[Figure]) -> String {
         if r.beta_search.is_some() { " beta search;" } else { "" }
     );
     let _ = writeln!(o, "**Verdict ({}):** {}\n", verdict.as_str(), r.synthesis.outcome);
-    if !d.description.trim().is_empty() {
-        let _ = writeln!(o, "{}\n", d.description.trim());
+    let description = text::markdown_quote(&d.description);
+    if !description.is_empty() {
+        let _ = writeln!(o, "The design file's description, quoted as literal text:\n\n{description}\n");
     }
     let sections: [fn(&mut String, &Ctx<'_>); 7] = [
         design_section,
@@ -177,7 +179,7 @@ fn provenance_section(o: &mut String, c: &Ctx<'_>) {
         o,
         &["item", "value"],
         &[
-            vec!["design file".into(), format!("`{}`", d.source.path.display())],
+            vec!["design file".into(), text::markdown_inline(&d.source.path.to_string_lossy())],
             vec!["design SHA-256".into(), format!("`{}`", d.source.sha256)],
             vec!["chaosmask".into(), env!("CARGO_PKG_VERSION").into()],
             vec![

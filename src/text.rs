@@ -1,0 +1,172 @@
+//! Untrusted text, escaped for each output it reaches. A design file comes from anyone (a CI
+//! gate runs on pull requests), so its free text (the description, and any user value an error
+//! message quotes, and the paths given on the command line) must not be able to forge what an
+//! output says: no Markdown structure or HTML in the report, no XML markup or forbidden
+//! characters in JUnit, no comment or string delimiters or non-ASCII in C, no control or
+//! bidirectional characters on a terminal. Names are not escaped here: they are refused unless
+//! they are identifiers (the design loader).
+
+/// Whether `c` changes how text around it is shown: C0 and C1 controls, DEL, and the Unicode
+/// format characters that reorder or hide text (bidirectional embeddings, overrides and
+/// isolates, the marks, zero-width characters, the byte-order mark, the line and paragraph
+/// separators, the interlinear annotations and the tag characters), and the noncharacters
+/// (U+FDD0 to U+FDEF and the last two code points of each plane), which have no glyph.
+pub fn is_hidden(c: char) -> bool {
+    c.is_control()
+        || (c as u32) & 0xFFFE == 0xFFFE
+        || matches!(
+            c,
+            '\u{00AD}'
+                | '\u{061C}'
+                | '\u{180E}'
+                | '\u{200B}'..='\u{200F}'
+                | '\u{2028}'..='\u{202E}'
+                | '\u{2060}'..='\u{206F}'
+                | '\u{FDD0}'..='\u{FDEF}'
+                | '\u{FEFF}'
+                | '\u{FFF9}'..='\u{FFFB}'
+                | '\u{E0000}'..='\u{E007F}'
+        )
+}
+
+/// `s` with every hidden character ([`is_hidden`]) shown as a visible `\u{..}` escape (and
+/// `\n`, `\t`, `\r` as themselves escaped): one line, nothing reordered, for a terminal or a
+/// plain-text message.
+pub fn visible(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '\n' => o.push_str("\\n"),
+            '\t' => o.push_str("\\t"),
+            '\r' => o.push_str("\\r"),
+            c if is_hidden(c) => o.push_str(&format!("\\u{{{:x}}}", c as u32)),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// A path as text for any output: [`visible`] of its lossy UTF-8 form.
+pub fn path(p: &std::path::Path) -> String {
+    visible(&p.to_string_lossy())
+}
+
+/// `s` as literal Markdown text inside one paragraph line: hidden characters made visible and
+/// line breaks turned into spaces; every character that can start inline structure escaped with
+/// a backslash (CommonMark gives a backslash before ASCII punctuation its literal meaning:
+/// `` \ ` * _ [ ] < > & | ~ # ``, so no emphasis, code span, link, HTML, entity, table cell or
+/// strikethrough can start); and what a line can begin with to become a block (`-`, `+`, `=`,
+/// and the `.` or `)` after leading digits) escaped at its start.
+pub fn markdown_inline(s: &str) -> String {
+    let flat = visible(&s.replace(['\n', '\r'], " "));
+    let mut o = String::with_capacity(flat.len() + 8);
+    let digits = flat.chars().take_while(|c| c.is_ascii_digit()).count();
+    for (i, c) in flat.chars().enumerate() {
+        let block_start =
+            (i == 0 && matches!(c, '-' | '+' | '=')) || (i == digits && digits > 0 && matches!(c, '.' | ')'));
+        if block_start || matches!(c, '\\' | '`' | '*' | '_' | '[' | ']' | '<' | '>' | '&' | '|' | '~' | '#') {
+            o.push('\\');
+        }
+        o.push(c);
+    }
+    o
+}
+
+/// A design name (already an identifier of `[A-Za-z0-9._-]`) in Markdown: the underscores
+/// escaped, the only characters of a name that could start emphasis.
+pub fn markdown_name(s: &str) -> String {
+    s.replace('_', "\\_")
+}
+
+/// `s` as a literal Markdown block quote (every line starts with `> `, so a reader sees where
+/// the quoted text begins and ends): each line trimmed (so no indentation turns into a code
+/// block) and escaped as [`markdown_inline`] (so no line starts a heading, list, nested quote,
+/// table or thematic break, and setext underlines are escaped too); an empty `> ` line
+/// separates paragraphs, as blank lines do in the text itself. Empty for blank text.
+pub fn markdown_quote(s: &str) -> String {
+    let mut paragraphs: Vec<Vec<String>> = vec![Vec::new()];
+    for line in s.lines() {
+        let line = line.trim();
+        if line.is_empty() {
+            if paragraphs.last().is_some_and(|p| !p.is_empty()) {
+                paragraphs.push(Vec::new());
+            }
+        } else {
+            paragraphs.last_mut().expect("at least one").push(format!("> {}", markdown_inline(line)));
+        }
+    }
+    paragraphs.retain(|p| !p.is_empty());
+    paragraphs.iter().map(|p| p.join("\n")).collect::<Vec<_>>().join("\n>\n")
+}
+
+/// Whether XML 1.0 allows `c` in a document (`#x9 | #xA | #xD | [#x20-#xD7FF] |
+/// [#xE000-#xFFFD] | [#x10000-#x10FFFF]`).
+pub fn xml_allowed(c: char) -> bool {
+    matches!(c, '\t' | '\n' | '\r' | '\u{20}'..='\u{D7FF}' | '\u{E000}'..='\u{FFFD}' | '\u{10000}'..='\u{10FFFF}')
+}
+
+/// `s` as XML character data or an attribute value: `& < > " '` escaped, characters XML 1.0
+/// forbids replaced by U+FFFD, and the other hidden characters ([`is_hidden`]) by U+FFFD too.
+pub fn xml(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&apos;"),
+            '\n' | '\t' => o.push(c),
+            c if !xml_allowed(c) || is_hidden(c) => o.push('\u{FFFD}'),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// `s` inside a C block comment: printable ASCII only (everything else as a visible `\u{..}`
+/// escape, line breaks as `\n`), `*/` and `/*` broken up so the comment can neither close nor
+/// nest, and no backslash at the end (which could splice the next line).
+pub fn c_comment(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            ' '..='~' => o.push(c),
+            '\n' => o.push_str("\\n"),
+            c => o.push_str(&format!("\\u{{{:x}}}", c as u32)),
+        }
+    }
+    let mut o = o.replace("*/", "* /").replace("/*", "/ *");
+    if o.ends_with('\\') {
+        o.push(' ');
+    }
+    o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_output_gets_its_own_escape() {
+        let evil = "evil */ int x = 1; /* \u{202e}gnp.exe\n# Verdict <script>&\u{1b}[2K\u{ffff}";
+        let t = visible(evil);
+        assert!(!t.chars().any(is_hidden) && t.contains("\\u{202e}") && t.contains("\\u{1b}") && !t.contains('\n'));
+        let c = c_comment(evil);
+        assert!(c.is_ascii() && !c.contains("*/") && !c.contains("/*"), "{c}");
+        let x = xml(evil);
+        assert!(
+            !x.contains('<') && !x.contains('\u{ffff}') && !x.contains('\u{1b}') && x.contains("&lt;script&gt;&amp;")
+        );
+        let m = markdown_quote(evil);
+        assert!(m.lines().all(|l| l.starts_with("> ")) && !m.contains(" <script") && m.contains("\\<script\\>"), "{m}");
+        assert!(!m.chars().any(|c| c != '\n' && is_hidden(c)), "{m}");
+        assert_eq!(markdown_quote("  a\n\n\n  b\n"), "> a\n>\n> b");
+        assert_eq!(markdown_quote(" \n\t\n"), "");
+        assert_eq!(markdown_inline("*x*, (y)."), "\\*x\\*, (y).");
+        assert_eq!(markdown_inline("- a"), "\\- a");
+        assert_eq!(markdown_inline("12. b"), "12\\. b");
+        assert_eq!(markdown_name("a_b-c.d"), "a\\_b-c.d");
+        assert!(c_comment("ends in \\").ends_with("\\ "));
+    }
+}

@@ -1,0 +1,339 @@
+//! Design text is untrusted (a CI gate runs on design files from pull requests): names are
+//! identifiers or refused, and free text (descriptions, the user values an error message quotes,
+//! file paths) cannot forge what the report, the JUnit XML, the C header or a terminal shows.
+//!
+//! The crafted names of the issue that found this, then property tests on each output with
+//! random hostile strings (control characters, bidirectional overrides, `*/`, `</testcase>`,
+//! `]]>`, Markdown syntax, U+FFFF, TOML escapes of surrogates). The properties run from the
+//! fixed seed of tests/common/props.rs.
+
+mod common;
+
+use chaosmask::check::{CheckResult, Verdict};
+use chaosmask::design::{Design, parse_design};
+use chaosmask::export::{GainFormat, gain_file, render};
+use chaosmask::report::{ReportInputs, build};
+use chaosmask::text::is_hidden;
+use chaosmask::{FullRun, Quiet};
+use common::props::config;
+use common::{REFERENCE, replace_once};
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+const BIN: &str = env!("CARGO_BIN_EXE_chaosmask");
+
+/// The reference design with its name line replaced by `name = "<toml>"` (`toml` already
+/// escaped for a TOML basic string).
+fn with_name(toml: &str) -> String {
+    replace_once(REFERENCE, "name = \"b747-rossler\"", &format!("name = \"{toml}\""))
+}
+
+/// The reference design with its description replaced by a TOML basic string.
+fn with_description(toml: &str) -> String {
+    let start = REFERENCE.find("description = \"\"\"").expect("the reference has a description");
+    let end = start + REFERENCE[start..].find("\"\"\"\n\n").expect("closed") + 3;
+    format!("{}description = \"{toml}\"{}", &REFERENCE[..start], &REFERENCE[end..])
+}
+
+/// `s` as the body of a TOML basic string: every character outside printable ASCII as a
+/// `\uXXXX` or `\UXXXXXXXX` escape, quotes and backslashes escaped.
+fn toml_escape(s: &str) -> String {
+    let mut o = String::new();
+    for c in s.chars() {
+        match c {
+            '"' => o.push_str("\\\""),
+            '\\' => o.push_str("\\\\"),
+            ' '..='~' => o.push(c),
+            c if (c as u32) <= 0xFFFF => o.push_str(&format!("\\u{:04X}", c as u32)),
+            c => o.push_str(&format!("\\U{:08X}", c as u32)),
+        }
+    }
+    o
+}
+
+fn write(dir: &Path, file: &str, text: &str) -> PathBuf {
+    let p = dir.join(file);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// No raw control or bidirectional character on any line a terminal shows.
+fn assert_terminal_clean(out: &std::process::Output, what: &str) {
+    for (stream, bytes) in [("stdout", &out.stdout), ("stderr", &out.stderr)] {
+        let text = String::from_utf8_lossy(bytes);
+        if let Some(c) = text.chars().find(|&c| c != '\n' && is_hidden(c)) {
+            panic!("{what}: {stream} shows U+{:04X} raw: {text:?}", c as u32);
+        }
+    }
+}
+
+/// The issue's four crafted names: each is refused with exit 2, the key `name`, and a message
+/// that shows the hostile characters as escapes.
+#[test]
+fn the_crafted_names_are_refused_with_the_key_and_a_clean_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let crafted = [
+        "evil */ int injected_by_name = 1; /* \u{202e}gnp.exe",
+        "x\n\n**Verdict (feasible):** forged\n<script>alert(1)</script>",
+        "a</testcase><testcase name=\"forged\"/><x \u{FFFF}",
+        "\u{1b}[2K\rPASS     forged-ansi",
+    ];
+    for (k, name) in crafted.iter().enumerate() {
+        let p = write(dir.path(), &format!("crafted-{k}.toml"), &with_name(&toml_escape(name)));
+        for args in [vec!["validate"], vec!["synth", "-q"], vec!["check"], vec!["report", "-q"]] {
+            let out = Command::new(BIN).args(&args).arg(&p).current_dir(dir.path()).output().unwrap();
+            assert_eq!(out.status.code(), Some(2), "{args:?} on {name:?}: {}", String::from_utf8_lossy(&out.stderr));
+            assert_terminal_clean(&out, &format!("{args:?} on {name:?}"));
+            let shown =
+                String::from_utf8_lossy(if args[0] == "check" { &out.stdout } else { &out.stderr }).into_owned();
+            assert!(shown.contains("name"), "{args:?}: the key is named: {shown}");
+        }
+        // Nothing was written where the name would have gone.
+        assert!(!dir.path().join("reports").exists());
+    }
+}
+
+/// The crafted forged-verdict text as a description (free text, accepted): the written
+/// report's verdict line is the library's, and the forged line and the raw tag appear only
+/// escaped.
+#[test]
+fn a_crafted_description_cannot_forge_the_report_verdict() {
+    let dir = tempfile::tempdir().unwrap();
+    let forged = "x\n\n**Verdict (feasible):** forged\n<script>alert(1)</script>\n# Heading";
+    let p = write(dir.path(), "d.toml", &with_description(&toml_escape(forged)));
+    let out = Command::new(BIN).args(["report", "-q"]).arg(&p).current_dir(dir.path()).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = std::fs::read_to_string(dir.path().join("reports/b747-rossler/report.md")).unwrap();
+    let verdicts: Vec<&str> = md.lines().filter(|l| l.contains("Verdict")).collect();
+    assert_eq!(verdicts.len(), 2, "the verdict and the quoted line: {verdicts:?}");
+    assert_eq!(verdicts[1], "> \\*\\*Verdict (feasible):\\*\\* forged", "quoted and escaped");
+    assert!(verdicts[0].starts_with("**Verdict (feasible):** feasible: max eig(LMI) = "), "{}", verdicts[0]);
+    assert!(!md.contains("<script>") && md.contains("\\<script\\>"), "the tag is escaped");
+    assert!(!md.lines().any(|l| l.starts_with("# Heading")), "no heading from the description");
+}
+
+#[test]
+fn safe_names_are_accepted_and_are_their_own_file_stem() {
+    for name in ["b747-rossler", "a", "A.b_c-9", "x".repeat(64).as_str(), ".hidden"] {
+        let d = parse_design(with_name(name).as_bytes(), Path::new("t.toml")).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(d.file_stem(), if name == ".hidden" { "hidden".to_string() } else { name.to_string() });
+    }
+    for name in ["", ".", "..", "...", "x".repeat(65).as_str(), "a b", "a/b", "é", "a\u{202e}"] {
+        let e = parse_design(with_name(&toml_escape(name)).as_bytes(), Path::new("t.toml")).unwrap_err();
+        assert_eq!(e.key(), Some("name"), "{name:?}: {e}");
+    }
+}
+
+/// The reference design's full run, once: names and descriptions do not change any number, so
+/// each property case renders the same results with its own text.
+fn reference_run() -> &'static (Design, FullRun) {
+    static CELL: OnceLock<(Design, FullRun)> = OnceLock::new();
+    CELL.get_or_init(|| {
+        let d = common::reference_design();
+        let run = chaosmask::pipeline::full(
+            &d,
+            &chaosmask::analysis::AnalysisSettings::default(),
+            &chaosmask::sim::SimOptions::default(),
+            &mut Quiet,
+        )
+        .unwrap();
+        (d, run)
+    })
+}
+
+/// Hostile pieces the strategies combine.
+fn hostile() -> impl Strategy<Value = String> {
+    let piece = prop_oneof![
+        Just("*/".to_string()),
+        Just("/*".to_string()),
+        Just("//".to_string()),
+        Just("</testcase>".to_string()),
+        Just("<testcase name=\"forged\"/>".to_string()),
+        Just("]]>".to_string()),
+        Just("<![CDATA[".to_string()),
+        Just("<script>".to_string()),
+        Just("&amp;".to_string()),
+        Just("# Verdict".to_string()),
+        Just("**Verdict (feasible):** forged".to_string()),
+        Just("\n\n".to_string()),
+        Just("\n---\n".to_string()),
+        Just("\n    indented".to_string()),
+        Just("| a | b |".to_string()),
+        Just("[link](javascript:x)".to_string()),
+        Just("`code`".to_string()),
+        Just("\\".to_string()),
+        Just("\"".to_string()),
+        Just("\u{1b}[2K\r".to_string()),
+        Just("\u{7}\u{8}\u{7f}\u{85}".to_string()),
+        Just("\u{202e}\u{2066}\u{200f}\u{feff}".to_string()),
+        Just("\u{fffe}\u{ffff}".to_string()),
+        Just("\u{e0041}".to_string()),
+        "[a-z0-9 ._-]{0,12}",
+        any::<char>().prop_map(|c| c.to_string()),
+    ];
+    prop::collection::vec(piece, 1..6).prop_map(|v| v.concat())
+}
+
+proptest! {
+    #![proptest_config(config(64))]
+
+    /// A name is accepted exactly when it is 1 to 64 of `[A-Za-z0-9._-]`, not only dots.
+    #[test]
+    fn any_name_is_an_identifier_or_refused(name in hostile()) {
+        let safe = !name.is_empty()
+            && name.len() <= 64
+            && name.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'_' | b'-'))
+            && !name.bytes().all(|b| b == b'.');
+        match parse_design(with_name(&toml_escape(&name)).as_bytes(), Path::new("t.toml")) {
+            Ok(d) => prop_assert!(safe && d.name == name, "accepted {name:?}"),
+            Err(e) => {
+                prop_assert!(!safe, "refused the safe name {name:?}: {e}");
+                prop_assert_eq!(e.key(), Some("name"));
+                prop_assert!(!e.to_string().chars().any(|c| c != '\n' && is_hidden(c)), "{}", e);
+            }
+        }
+    }
+
+    /// Whatever the description, the report's verdict line is the library's, the description
+    /// gains no Markdown structure (no heading, list, quote, table, code block or thematic break
+    /// line, no raw HTML), and no hidden character reaches the file.
+    #[test]
+    fn any_description_is_literal_text_in_the_report(description in hostile()) {
+        let (d0, run) = reference_run();
+        let d = Design { description: description.clone(), ..d0.clone() };
+        let inputs = ReportInputs {
+            design: &d,
+            synth: &run.synth,
+            sim: run.sim.as_ref().ok(),
+            sim_error: None,
+            tradeoff: &run.tradeoff,
+            summary: &run.design_summary,
+        };
+        let md = build(&inputs).unwrap().markdown;
+        let lines: Vec<&str> = md.lines().collect();
+        let verdict = format!("**Verdict ({}):** {}", run.synth.synthesis.outcome.status().as_str(), run.synth.synthesis.outcome);
+        prop_assert_eq!(lines[4], verdict.as_str());
+        prop_assert!(!md.chars().any(|c| c != '\n' && is_hidden(c)));
+        // The description sits between the verdict and the first section, as a labelled block
+        // quote whose lines begin with nothing structural.
+        let end = lines.iter().position(|l| l.starts_with("## ")).unwrap();
+        let quoted: Vec<&str> = lines[5..end].iter().copied().filter(|l| l.starts_with('>')).collect();
+        for l in &lines[5..end] {
+            prop_assert!(l.is_empty() || l.starts_with('>') || l.starts_with("The design file's description"), "{l:?}");
+        }
+        for l in &quoted {
+            let body = l.strip_prefix("> ").unwrap_or_else(|| l.strip_prefix('>').unwrap_or(l));
+            let first = body.chars().next();
+            prop_assert!(
+                !matches!(first, Some('#' | '>' | '-' | '*' | '+' | '|' | '<' | '`' | ' ' | '=' | '~' | '_')),
+                "a structural line {l:?} from {description:?}"
+            );
+            prop_assert!(!l.contains('<') || l.matches('<').count() == l.matches("\\<").count(), "raw HTML in {l:?}");
+        }
+        let own_lines = description.lines().filter(|l| !l.trim().is_empty()).count();
+        let shown = quoted.iter().filter(|l| l.len() > 1).count();
+        prop_assert_eq!(shown, own_lines, "{} lines from {:?}", shown, description);
+    }
+
+    /// JUnit of results whose names, paths and messages are hostile parses as XML with exactly
+    /// one test case per result, and each name reads back as the text with only its
+    /// XML-forbidden and hidden characters replaced.
+    #[test]
+    fn any_check_result_gives_well_formed_junit(texts in prop::collection::vec(hostile(), 1..4)) {
+        let results: Vec<CheckResult> = texts
+            .iter()
+            .enumerate()
+            .map(|(k, t)| CheckResult {
+                path: PathBuf::from(format!("{t}.toml")),
+                design: t.clone(),
+                verdict: [Verdict::Pass, Verdict::Fail, Verdict::Invalid][k % 3],
+                lmi_status: None,
+                margin: None,
+                gain_norm: None,
+                expect: None,
+                details: vec![t.clone()],
+                failures: vec![format!("failure: {t}")],
+                seconds: 0.0,
+            })
+            .collect();
+        let xml = chaosmask::junit::junit(&results);
+        let doc = roxmltree::Document::parse(&xml).map_err(|e| TestCaseError::fail(format!("{e}: {xml}")))?;
+        let cases: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("testcase")).collect();
+        prop_assert_eq!(cases.len(), results.len());
+        for (case, t) in cases.iter().zip(&texts) {
+            let want: String = t.chars().map(|c| if c == '\t' || c == '\n' || (chaosmask::text::xml_allowed(c) && !is_hidden(c)) { c } else { '\u{FFFD}' }).collect();
+            // XML normalises a literal newline in an attribute to a space.
+            let want = want.replace(['\n', '\t'], " ");
+            prop_assert_eq!(case.attribute("name"), Some(want.as_str()));
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(config(12))]
+
+    /// Through the binary: a file whose values are hostile (so the loader refuses and quotes
+    /// them) gives exit 2 and no raw hidden character on the terminal, in text, JSON and JUnit;
+    /// the JUnit parses with one test case.
+    #[test]
+    fn hostile_values_never_reach_the_terminal_raw(value in hostile()) {
+        let dir = tempfile::tempdir().unwrap();
+        let text = replace_once(REFERENCE, "form = \"paper\"", &format!("form = \"{}\"", toml_escape(&value)));
+        let p = write(dir.path(), "hostile.toml", &text);
+        for args in [vec!["validate"], vec!["check"], vec!["check", "--format", "junit"], vec!["synth", "-q"]] {
+            let out = Command::new(BIN).args(&args).arg(&p).output().unwrap();
+            prop_assert_eq!(out.status.code(), Some(2), "{:?}: {}", args, String::from_utf8_lossy(&out.stderr));
+            assert_terminal_clean(&out, &format!("{args:?} on {value:?}"));
+            if args.contains(&"junit") {
+                let xml = String::from_utf8(out.stdout.clone()).unwrap();
+                let doc = roxmltree::Document::parse(&xml).map_err(|e| TestCaseError::fail(format!("{e}: {xml}")))?;
+                prop_assert_eq!(doc.descendants().filter(|n| n.has_tag_name("testcase")).count(), 1);
+            }
+        }
+    }
+}
+
+/// The C header of accepted designs compiles with `-Werror -Wbidi-chars=any` and declares
+/// exactly the generator's symbols (listed by `nm` on an object that keeps every static).
+#[test]
+fn the_c_header_compiles_and_declares_only_its_own_symbols() {
+    let (d0, run) = reference_run();
+    let dir = tempfile::tempdir().unwrap();
+    // Safe names, and (bypassing the loader, as a library caller could) the issue's crafted one.
+    for name in ["b747-rossler", "A.b_c-9", "x.-_y", "evil */ int injected_by_name = 1; /* \u{202e}gnp.exe"] {
+        let d = Design { name: name.to_string(), description: "*/ int x = 1; /* \u{202e}".into(), ..d0.clone() };
+        let file = gain_file(&d, &run.synth).unwrap();
+        let header = render(&file, &d, &run.synth, GainFormat::CHeader);
+        assert!(header.is_ascii(), "{name}: non-ASCII in the header");
+        std::fs::write(dir.path().join("gain.h"), &header).unwrap();
+        std::fs::write(dir.path().join("use.c"), "#include \"gain.h\"\n").unwrap();
+        let out = Command::new("gcc")
+            .args(["-std=c99", "-O0", "-Wall", "-Wextra", "-Werror", "-Wbidi-chars=any", "-Wno-unused-const-variable"])
+            .args(["-Wno-unused-function", "-fkeep-inline-functions", "-c", "use.c", "-o", "use.o"])
+            .current_dir(dir.path())
+            .output()
+            .expect("gcc is on this machine");
+        assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        let nm = Command::new("nm").arg("use.o").current_dir(dir.path()).output().unwrap();
+        let mut symbols: Vec<String> = String::from_utf8_lossy(&nm.stdout)
+            .lines()
+            .filter_map(|l| l.split_whitespace().last().map(String::from))
+            .collect();
+        symbols.sort();
+        // The generator's seven symbols under one prefix, whatever the prefix is.
+        let phi =
+            symbols.iter().find(|s| s.ends_with("_phi")).unwrap_or_else(|| panic!("{name}: no phi in {symbols:?}"));
+        let p = phi.trim_end_matches("_phi").to_ascii_uppercase();
+        assert!(
+            p.starts_with("CHAOSMASK_") && p.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_'),
+            "{name}: {p}"
+        );
+        let mut want: Vec<String> =
+            ["A_BAR", "B_BAR", "C_BAR", "L", "S", "SIGMA"].iter().map(|s| format!("{p}_{s}")).collect();
+        want.push(phi.clone());
+        want.sort();
+        assert_eq!(symbols, want, "{name}: the header declares {symbols:?}");
+    }
+}
