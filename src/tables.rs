@@ -234,6 +234,7 @@ pub fn margins_table(s: &Synthesis) -> Table {
                     SolveRoute::Sdp(solver) => Cell::Text(solver.status.clone()),
                     SolveRoute::Riccati(_) => "not needed (Riccati route)".into(),
                     SolveRoute::Reduced(_) => "not needed (reduced Riccati route)".into(),
+                    SolveRoute::Margin(_) => "not needed (margin certificate)".into(),
                 },
             ]
         })

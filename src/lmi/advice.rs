@@ -53,7 +53,11 @@ pub fn hints(s: &Synthesis, scaled: bool, phi_rows: &[usize], states: &[String])
         return out;
     }
     let m = s.margin();
-    out.push(Hint::MarginBelowOne { form: m.form, ell_max: m.ell_max_verified, ell: s.ell, margin: m.margin });
+    // A margin of at least 1 holds a certificate that decides the verdict (synthesis.rs), so
+    // the design is not feasible for another reason and this hint would be false.
+    if m.margin < 1.0 {
+        out.push(Hint::MarginBelowOne { form: m.form, ell_max: m.ell_max_verified, ell: s.ell, margin: m.margin });
+    }
     if let Some(other) = s.margins.get(1).filter(|o| o.margin > 1.0) {
         out.push(Hint::OtherForm { form: other.form, margin: other.margin, lower_bound: other.limited_by_eps });
     }

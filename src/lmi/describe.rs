@@ -14,6 +14,7 @@ fn solver_status(route: &SolveRoute) -> &str {
         SolveRoute::Sdp(r) => &r.status,
         SolveRoute::Riccati(_) => "not needed (Riccati route)",
         SolveRoute::Reduced(_) => "not needed (reduced Riccati route)",
+        SolveRoute::Margin(_) => "superseded by the margin certificate",
     }
 }
 
@@ -32,6 +33,11 @@ fn feasible(f: &mut fmt::Formatter<'_>, max_eig: f64, min_eig_p: f64, route: &So
         SolveRoute::Reduced(_) => write!(
             f,
             "feasible: max eig(LMI) = {max_eig:.3e} < 0 and min eig(P) = {min_eig_p:.3e} > 0 (reduced Riccati route; no SDP needed)"
+        ),
+        SolveRoute::Margin(e) => write!(
+            f,
+            "feasible: max eig(LMI) = {max_eig:.3e} < 0 and min eig(P) = {min_eig_p:.3e} > 0 at ell_max = {:.6e} (the margin's certificate, {}), which proves the LMI at the design's smaller ell (gamma enters only as -gamma I); the feasibility solve found none ({})",
+            e.ell_max_verified, e.origin, e.superseded
         ),
     }
 }

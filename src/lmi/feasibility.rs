@@ -22,6 +22,20 @@ pub enum SolveRoute {
     /// A margin's bisection on the reduced Riccati equation (the paper's form); no SDP was
     /// solved.
     Reduced(ReducedEvidence),
+    /// The design form's margin certificate (verified at a larger `ell`), checked again at the
+    /// design's `ell`, settled the answer after the feasibility solve found no certificate.
+    Margin(MarginEvidence),
+}
+
+/// How a margin certificate settled an answer the feasibility solve left open.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MarginEvidence {
+    /// The margin's verified `ell_max` (the certificate's own `ell`).
+    pub ell_max_verified: f64,
+    /// Where the margin's certificate came from (`CertificateOrigin::as_str`).
+    pub origin: &'static str,
+    /// What the feasibility solve ended with, in its own words.
+    pub superseded: String,
 }
 
 /// How a margin's bisection on the reduced Riccati equation went.
@@ -38,7 +52,7 @@ impl SolveRoute {
     pub fn solver(&self) -> Option<&SolverReport> {
         match self {
             Self::Sdp(r) => Some(r),
-            Self::Riccati(_) | Self::Reduced(_) => None,
+            Self::Riccati(_) | Self::Reduced(_) | Self::Margin(_) => None,
         }
     }
 
@@ -46,7 +60,7 @@ impl SolveRoute {
     pub fn riccati(&self) -> Option<&RiccatiEvidence> {
         match self {
             Self::Riccati(e) => Some(e),
-            Self::Sdp(_) | Self::Reduced(_) => None,
+            Self::Sdp(_) | Self::Reduced(_) | Self::Margin(_) => None,
         }
     }
 }

@@ -2,7 +2,7 @@
 //! objective (or the check of a given gain), with the Lipschitz margins of both forms.
 
 use super::certificate::Verified;
-use super::feasibility::{Solved, sdp, solve_feasibility};
+use super::feasibility::{MarginEvidence, SolveRoute, Solved, sdp, solve_feasibility};
 use super::margin::{Margin, lipschitz_margin, margin_by_plan};
 use super::min_gain::{MuSearch, min_gain};
 use super::observer_lmi::ObserverLmi;
@@ -139,6 +139,39 @@ fn consistent(out: Outcome, ell: f64) -> Outcome {
     Outcome { verdict, route }
 }
 
+/// The certificate decides: when the answer at `ell` has no certificate (a solver failure, an
+/// unverified point) but the design form's margin holds one, verified on the same LMI at
+/// `gamma_max = ell_max^-2 <= gamma`, that certificate proves the LMI at the design's `gamma`
+/// too: `gamma` enters the LMI only as the block `-gamma I`, so `M(gamma) = M(gamma_max) -
+/// (gamma - gamma_max) diag(0, I) < 0` (docs/method.md §8.5). Checking it again at `gamma` itself
+/// would only lose the proof to rounding when `gamma` is huge (a tiny `ell`: the tolerance grows
+/// with `gamma`). The answer becomes feasible with that certificate's gain. An infeasibility
+/// proof is never overridden (it would contradict the margin's certificate).
+fn reconciled(
+    out: Outcome,
+    margin: &Margin,
+    lmi: &ObserverLmi,
+    given: Option<&Gain>,
+    gamma: f64,
+    settings: &LmiSettings,
+) -> Result<Outcome, NoConvergence> {
+    let open = matches!(out.verdict, Verdict::Failed(_) | Verdict::Unverified(Unverified::CheckFailed(_)));
+    let Some(cert) = margin.certificate.clone().filter(|c| open && c.gamma <= gamma) else {
+        return Ok(out);
+    };
+    let verdict = match given {
+        Some(figures) => Verdict::Feasible { certificate: cert, gain: figures.clone() },
+        None if cert.n.is_some() => feasible(lmi, cert, settings)?,
+        None => return Ok(out),
+    };
+    let route = SolveRoute::Margin(MarginEvidence {
+        ell_max_verified: margin.ell_max_verified,
+        origin: margin.certificate_origin.as_str(),
+        superseded: out.to_string(),
+    });
+    Ok(Outcome { verdict, route })
+}
+
 /// The verdict of the design's form: the given gain's check, the min-gain search or a
 /// feasibility solve; with the given gain's figures and the mu search when there are.
 fn outcome(
@@ -203,6 +236,7 @@ pub fn synthesize(
         (margins.join().expect("the margin worker does not panic"), verdict)
     });
     let (margins, (outcome, given_figures, mu_search)) = (margins?, verdict?);
+    let outcome = reconciled(outcome, &margins[0], &lmi, given_figures.as_ref(), gamma, settings)?;
     let outcome = consistent(outcome, ell);
     Ok(Synthesis {
         ell,

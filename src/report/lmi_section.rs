@@ -43,6 +43,10 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
                     "reduced Riccati route: equations / time".into(),
                     format!("{} / {} s", r.equations, fmt_num(r.seconds)),
                 ],
+                SolveRoute::Margin(e) => vec![
+                    "margin certificate: verified ell_max / origin / the feasibility solve's end".into(),
+                    format!("{} / {} / {}", fmt_num(e.ell_max_verified), e.origin, e.superseded),
+                ],
             },
             vec![
                 "max eig(LMI), allowed below".into(),
