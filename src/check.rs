@@ -94,9 +94,14 @@ pub fn check_design(design: &Design) -> CheckResult {
         }
         Expectation::Feasible => {
             if spec.require_verified {
-                details.push("require_verified: the independent eigenvalue check must pass".into());
+                details.push(
+                    "require_verified: the independent eigenvalue check must pass, on a box measured over a chaotic attractor"
+                        .into(),
+                );
                 if out.status() != LmiStatus::Feasible {
                     failures.push(format!("not verified: {out}"));
+                } else if let Some(gap) = report.evidence_gap() {
+                    failures.push(format!("not verified: the LMI holds for the measured box, but {gap}"));
                 }
             }
             if let Some(min) = spec.min_margin {

@@ -127,8 +127,8 @@ pub struct NotFeasible {
 pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotFeasible> {
     let syn = &report.synthesis;
     let out = &syn.outcome;
-    let Some((cert, gain)) = out.feasible() else {
-        return Err(NotFeasible { status: out.status().as_str() });
+    let Some((cert, gain)) = out.feasible().filter(|_| report.evidence_gap().is_none()) else {
+        return Err(NotFeasible { status: report.status().as_str() });
     };
     let coords = report.analysis.design_coordinates();
     let sys = &coords.system;

@@ -3,10 +3,11 @@
 //! simulation and the decay-rate trade-off). It holds stage results and calls no stage.
 
 use crate::analysis::Analysis;
+use crate::attractor::LyapunovEstimate;
 use crate::beta_search::BetaSearch;
 use crate::design::ScalingMode;
 use crate::lmi::tradeoff::TradeoffRow;
-use crate::lmi::{Hint, Synthesis};
+use crate::lmi::{Hint, LmiStatus, Synthesis};
 use crate::sim::{SimError, Simulation};
 use crate::system::DesignSummary;
 use serde::Serialize;
@@ -24,6 +25,25 @@ pub struct SynthReport {
     pub other_mode: Option<OtherMode>,
     /// What to change when the design is not feasible.
     pub hints: Vec<Hint>,
+}
+
+impl SynthReport {
+    /// The design's verdict: the LMI's, except that a feasible LMI is "unverified" when the
+    /// box it rests on is not evidence of a chaotic attractor ([`SynthReport::evidence_gap`]):
+    /// the box then bounds `phi` on a piece of a trajectory, or the mask is predictable.
+    pub fn status(&self) -> LmiStatus {
+        match self.synthesis.outcome.status() {
+            LmiStatus::Feasible if self.evidence_gap().is_some() => LmiStatus::Unverified,
+            s => s,
+        }
+    }
+
+    /// The mask's dynamics estimate when it does not show a chaotic attractor over the horizon
+    /// (a horizon too short, a mask that settles, a regular orbit); `None` when it does.
+    pub fn evidence_gap(&self) -> Option<&LyapunovEstimate> {
+        let l = &self.analysis.attractor.lyapunov;
+        (!l.dynamics.is_chaotic()).then_some(l)
+    }
 }
 
 /// A given gain checked in the scaling mode the design does not use.

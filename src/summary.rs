@@ -1,6 +1,7 @@
 //! The machine-readable summary of a synthesis (`synth --json`, `check --format json`, and the
 //! figures the report quotes). It only rearranges results; it computes nothing.
 
+use crate::attractor::MaskDynamics;
 use crate::beta_search::BetaSearch;
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
@@ -133,6 +134,23 @@ pub struct OtherModeSummary {
     pub margin: f64,
 }
 
+/// The mask's dynamics over the box's horizon (docs/method.md §10.2).
+#[derive(Clone, Debug, Serialize)]
+pub struct MaskSummary {
+    /// "chaotic" | "settles" | "horizon-too-short" | "regular".
+    pub dynamics: MaskDynamics,
+    /// Largest Lyapunov exponent (1/s), the mean over the horizon's blocks.
+    pub lyapunov_exponent: f64,
+    /// Its standard error over the blocks (1/s).
+    pub lyapunov_std_error: f64,
+    /// `exponent * horizon`.
+    pub lyapunov_times: f64,
+    /// Box crossings over the horizon.
+    pub crossings: f64,
+    /// One sentence on it.
+    pub message: String,
+}
+
 /// `synth --json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct SynthSummary {
@@ -140,6 +158,11 @@ pub struct SynthSummary {
     pub design: String,
     /// SHA-256 of the design file.
     pub design_sha256: String,
+    /// The design's verdict: `lmi.status`, except "unverified" when the mask is not shown
+    /// chaotic over the box's horizon (`mask`).
+    pub status: LmiStatus,
+    /// The mask's dynamics, on which the box's evidence rests.
+    pub mask: MaskSummary,
     /// The LMI.
     pub lmi: LmiSummary,
     /// The gain (absent when none was found).
@@ -179,9 +202,19 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
     let cert = out.checked_point();
     let m = s.margin();
     let coords = r.analysis.design_coordinates();
+    let lyap = &r.analysis.attractor.lyapunov;
     SynthSummary {
         design: design.name.clone(),
         design_sha256: design.source.sha256.clone(),
+        status: r.status(),
+        mask: MaskSummary {
+            dynamics: lyap.dynamics,
+            lyapunov_exponent: lyap.exponent,
+            lyapunov_std_error: lyap.std_error,
+            lyapunov_times: lyap.lyapunov_times,
+            crossings: lyap.crossings,
+            message: lyap.to_string(),
+        },
         lmi: LmiSummary {
             status: out.status(),
             message: out.to_string(),

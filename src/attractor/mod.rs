@@ -1,8 +1,10 @@
 //! Stage 1: the attractor box `sigma_i = max |xi_i|` over the mask's trajectory after a
 //! transient (paper eq. (5)), measured on the dense output so that peaks between steps count.
 
+pub mod lyapunov;
 pub mod settings;
 
+pub use lyapunov::{LyapunovEstimate, MaskDynamics, largest_lyapunov};
 pub use settings::{AttractorSettings, CONVERGENCE_WARNING, TRAJECTORY_POINTS};
 
 use crate::numerics::ode::{Dopri5Settings, Flow, OdeError, OdeStats, Step, dopri5};
@@ -69,6 +71,9 @@ pub struct AttractorBox {
     pub trajectory: Trajectory,
     /// Human-readable warnings (e.g. horizon too short).
     pub warnings: Vec<String>,
+    /// The largest Lyapunov exponent along the same trajectory, and whether the mask is shown
+    /// chaotic over the horizon (the box is evidence of the attractor only then).
+    pub lyapunov: LyapunovEstimate,
     /// Wall time of the stage (s).
     pub seconds: f64,
 }
@@ -115,13 +120,60 @@ fn step_peak(step: &Step<'_>, i: usize, current: f64) -> f64 {
 }
 
 /// Integrates the mask from `xi0` over `transient + horizon`, discards the transient and
-/// measures the box. `names` are the state names used in messages.
+/// measures the box, with the largest Lyapunov exponent along the same trajectory (integrated
+/// beside it, on another thread). `names` are the state names used in messages.
 pub fn attractor_box(
     mask: &MaskModel,
     settings: &AttractorSettings,
     names: &[String],
 ) -> Result<AttractorBox, AttractorError> {
     let started = Instant::now();
+    let (measured, lyapunov) = std::thread::scope(|scope| {
+        let lyapunov = scope.spawn(|| largest_lyapunov(mask, settings));
+        let measured = measure(mask, settings);
+        (measured, lyapunov.join().expect("the Lyapunov worker does not panic"))
+    });
+    let Measured { sigma, sigma_half, steps, trajectory } = measured?;
+    if let Some(i) = sigma.iter().position(|&s| s == 0.0) {
+        return Err(AttractorError::ZeroBox { state: names.get(i).cloned().unwrap_or_else(|| format!("xi{}", i + 1)) });
+    }
+    let convergence = sigma.iter().zip(&sigma_half).map(|(s, h)| (s - h) / s).fold(0.0, f64::max);
+    let converged = convergence <= settings.convergence_warning;
+    let mut warnings = Vec::new();
+    if !converged {
+        warnings.push(format!(
+            "attractor.horizon may be too short: sigma grew by {:.2} % in the second half of the horizon (threshold {:.0} %); lengthen the horizon or add a margin",
+            100.0 * convergence,
+            100.0 * settings.convergence_warning
+        ));
+    }
+    let inflated = sigma.iter().map(|s| s * (1.0 + settings.margin)).collect();
+    Ok(AttractorBox {
+        sigma: inflated,
+        sigma_measured: sigma,
+        sigma_first_half: sigma_half,
+        convergence,
+        converged,
+        margin: settings.margin,
+        steps,
+        trajectory,
+        warnings,
+        lyapunov: lyapunov?,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The box's raw measurements over the horizon.
+struct Measured {
+    sigma: Vec<f64>,
+    sigma_half: Vec<f64>,
+    steps: OdeStats,
+    trajectory: Trajectory,
+}
+
+/// Integrates the mask and measures the maxima (full horizon and first half) and the thinned
+/// trajectory.
+fn measure(mask: &MaskModel, settings: &AttractorSettings) -> Result<Measured, AttractorError> {
     let n = mask.nxi();
     let t0 = settings.transient;
     let t_end = settings.transient + settings.horizon;
@@ -194,32 +246,7 @@ pub fn attractor_box(
     if let Some((t, norm)) = diverged {
         return Err(AttractorError::Diverged { t, norm, bound });
     }
-    if let Some(i) = sigma.iter().position(|&s| s == 0.0) {
-        return Err(AttractorError::ZeroBox { state: names.get(i).cloned().unwrap_or_else(|| format!("xi{}", i + 1)) });
-    }
-    let convergence = sigma.iter().zip(&sigma_half).map(|(s, h)| (s - h) / s).fold(0.0, f64::max);
-    let converged = convergence <= settings.convergence_warning;
-    let mut warnings = Vec::new();
-    if !converged {
-        warnings.push(format!(
-            "attractor.horizon may be too short: sigma grew by {:.2} % in the second half of the horizon (threshold {:.0} %); lengthen the horizon or add a margin",
-            100.0 * convergence,
-            100.0 * settings.convergence_warning
-        ));
-    }
-    let inflated = sigma.iter().map(|s| s * (1.0 + settings.margin)).collect();
-    Ok(AttractorBox {
-        sigma: inflated,
-        sigma_measured: sigma,
-        sigma_first_half: sigma_half,
-        convergence,
-        converged,
-        margin: settings.margin,
-        steps,
-        trajectory: traj,
-        warnings,
-        seconds: started.elapsed().as_secs_f64(),
-    })
+    Ok(Measured { sigma, sigma_half, steps, trajectory: traj })
 }
 
 impl AttractorBox {

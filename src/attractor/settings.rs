@@ -35,6 +35,19 @@ pub struct AttractorSettings {
     pub convergence_warning: f64,
     /// Points of the thinned trajectory kept for plots (default [`TRAJECTORY_POINTS`]).
     pub trajectory_points: usize,
+    /// Blocks the horizon is cut into for the Lyapunov exponent's standard error (default 20).
+    pub lyapunov_blocks: usize,
+    /// Relative and absolute tolerance of the state-and-tangent integration (default 1e-6: the
+    /// exponent needs two or three digits, not the box's nine).
+    pub lyapunov_rtol: f64,
+    /// Standard errors on each side of the exponent that a verdict must clear (default 3).
+    pub lyapunov_confidence: f64,
+    /// E-foldings of separation over the horizon, `lambda T`, that the exponent's confidence
+    /// bound must reach for "chaotic" (or fall below, negated, for "settles"; default 20).
+    pub min_lyapunov_times: f64,
+    /// Box crossings (path length over the box diameter) below which an undecided exponent is
+    /// read as a horizon too short rather than a regular orbit (default 20).
+    pub min_crossings: f64,
 }
 
 impl Default for AttractorSettings {
@@ -50,6 +63,11 @@ impl Default for AttractorSettings {
             max_step_floor: 1e-6,
             convergence_warning: CONVERGENCE_WARNING,
             trajectory_points: TRAJECTORY_POINTS,
+            lyapunov_blocks: 20,
+            lyapunov_rtol: 1e-6,
+            lyapunov_confidence: 3.0,
+            min_lyapunov_times: 20.0,
+            min_crossings: 20.0,
         }
     }
 }
@@ -65,7 +83,7 @@ impl AttractorSettings {
     /// Checks every field against its range; the error names the field.
     pub fn validate(&self) -> Result<(), &'static str> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(bool, &'static str); 9] = [
+        let checks: [(bool, &'static str); 14] = [
             (self.transient.is_finite() && self.transient >= 0.0, "transient"),
             (pos(self.horizon), "horizon"),
             (self.margin.is_finite() && self.margin >= 0.0, "margin"),
@@ -75,6 +93,11 @@ impl AttractorSettings {
             (pos(self.max_step_floor), "max_step_floor"),
             (pos(self.convergence_warning), "convergence_warning"),
             (self.trajectory_points >= 2, "trajectory_points"),
+            (self.lyapunov_blocks >= 2, "lyapunov_blocks"),
+            (pos(self.lyapunov_rtol), "lyapunov_rtol"),
+            (self.lyapunov_confidence.is_finite() && self.lyapunov_confidence >= 0.0, "lyapunov_confidence"),
+            (pos(self.min_lyapunov_times), "min_lyapunov_times"),
+            (self.min_crossings.is_finite() && self.min_crossings >= 0.0, "min_crossings"),
         ];
         checks.into_iter().find(|(ok, _)| !ok).map_or(Ok(()), |(_, f)| Err(f))
     }

@@ -27,6 +27,7 @@ fn print_text(name: &str, a: &Analysis) {
         100.0 * b.convergence,
         if b.converged { "" } else { ", NOT converged" }
     );
+    println!("  mask dynamics: {}", b.lyapunov);
     for w in &b.warnings {
         println!("  warning: {w}");
     }

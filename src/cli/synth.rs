@@ -21,8 +21,13 @@ pub struct Options {
 
 fn print_text(s: &SynthSummary, report: &SynthReport) {
     let l = &s.lmi;
-    println!("{}: {}", s.design, l.status.as_str());
-    println!("  {}", l.message);
+    println!("{}: {}", s.design, s.status.as_str());
+    if report.evidence_gap().is_some() {
+        println!("  mask: {}", s.mask.message);
+        println!("  LMI for the measured box: {}", l.message);
+    } else {
+        println!("  {}", l.message);
+    }
     println!(
         "  form {} / objective {}{}; ell = {:.6e}, eps = {:e}, decay rate = {}",
         l.form.as_str(),
@@ -108,10 +113,10 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         if !opts.json {
             print_text(&s, &report);
         }
-        if s.lmi.status != LmiStatus::Feasible {
+        if s.status != LmiStatus::Feasible {
             code = EXIT_FAILED;
             if let Some(out) = &opts.output {
-                eprintln!("{}: not written: {} is {}", chaosmask::text::path(out), d.name, s.lmi.status.as_str());
+                eprintln!("{}: not written: {} is {}", chaosmask::text::path(out), d.name, s.status.as_str());
             }
         } else if let (Some(out), Some(fmt)) = (&opts.output, format) {
             let file = gain_file(&d, &report).map_err(Failure::failed)?;

@@ -15,13 +15,25 @@ pub fn render(i: &ReportInputs<'_>, figs: &[Figure]) -> String {
     let (d, r) = (i.design, i.synth);
     let mut o = String::new();
     let _ = writeln!(o, "# Design report: {}\n", text::markdown_name(&d.name));
-    let verdict = r.synthesis.outcome.status();
+    let verdict = r.status();
     let _ = writeln!(
         o,
         "Contents: the design; attractor box; Lipschitz bound and distance to unobservability;{} observer LMI and its independent verification; verification by simulation; provenance.\n",
         if r.beta_search.is_some() { " beta search;" } else { "" }
     );
-    let _ = writeln!(o, "**Verdict ({}):** {}\n", verdict.as_str(), r.synthesis.outcome);
+    match r.evidence_gap() {
+        None => {
+            let _ = writeln!(o, "**Verdict ({}):** {}\n", verdict.as_str(), r.synthesis.outcome);
+        }
+        Some(gap) => {
+            let _ = writeln!(
+                o,
+                "**Verdict ({}):** {gap}; the LMI for the measured box: {}\n",
+                verdict.as_str(),
+                r.synthesis.outcome
+            );
+        }
+    }
     let description = text::markdown_quote(&d.description);
     if !description.is_empty() {
         let _ = writeln!(o, "The design file's description, quoted as literal text:\n\n{description}\n");
@@ -97,8 +109,23 @@ fn attractor_section(o: &mut String, c: &Ctx<'_>) {
             ],
             vec!["margin".into(), fmt_num(b.margin)],
             vec!["accepted / rejected steps".into(), format!("{} / {}", b.steps.accepted, b.steps.rejected)],
+            vec![
+                "largest Lyapunov exponent (1/s), standard error over blocks".into(),
+                format!(
+                    "{} +- {} ({} blocks)",
+                    fmt_num(b.lyapunov.exponent),
+                    fmt_num(b.lyapunov.std_error),
+                    b.lyapunov.blocks.len()
+                ),
+            ],
+            vec![
+                "e-foldings over the horizon / box crossings".into(),
+                format!("{} / {}", fmt_num(b.lyapunov.lyapunov_times), fmt_num(b.lyapunov.crossings)),
+            ],
+            vec!["mask dynamics".into(), format!("**{}**", b.lyapunov.dynamics.as_str())],
         ],
     );
+    let _ = writeln!(o, "{}\n", b.lyapunov);
     for w in &b.warnings {
         let _ = writeln!(o, "> warning: {w}\n");
     }
