@@ -89,7 +89,7 @@ fn noisy_design_detects_the_replay_only_with_the_mask() {
     let (d, r) = run("b747-rossler-noisy.toml");
     assert_eq!(r.synthesis.outcome.status(), LmiStatus::Feasible);
     let s = simulate(&d, &r, &SimOptions { runs: Some(30), ..SimOptions::default() }, &mut Quiet).unwrap();
-    let replay = s.detection.unwrap().replay.unwrap();
+    let replay = s.detection.unwrap().replay.into_iter().next().unwrap();
     assert!(
         replay.masked.rate >= 0.9 && replay.unmasked.rate <= 0.2,
         "{} vs {}",

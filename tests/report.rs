@@ -98,7 +98,7 @@ fn expected_numbers() -> Vec<(String, f64, String, Match)> {
     let s = &f.synth.synthesis;
     let g = s.gain().unwrap();
     let sim = f.sim.as_ref().unwrap();
-    let fdi = sim.fdi.as_ref().unwrap();
+    let fdi = sim.fdi.first().unwrap();
     let num = |what: &str, v: f64| (what.to_string(), v, fmt_num(v), Match::Exact);
     let precise = |what: &str, v: f64| (what.to_string(), v, chaosmask::report::fmt_precise(v), Match::Exact);
     let mut v = vec![
@@ -114,7 +114,7 @@ fn expected_numbers() -> Vec<(String, f64, String, Match)> {
         num("max eig", s.outcome.checked_point().unwrap().max_eig_lmi),
         num("final error", sim.no_attack.final_error),
         num("eavesdrop masked", sim.eavesdrop.rms_masked),
-        num("replay masked", sim.replay.as_ref().unwrap().max_innovation_masked),
+        num("replay masked", sim.replay.first().unwrap().max_innovation_masked),
         num("fdi masked", fdi.max_dz_masked),
         num("visibility", fdi.visibility),
     ];

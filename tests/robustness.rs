@@ -297,7 +297,8 @@ fn false_alarm_rate_matches_the_calibrated_target() {
     let det = s.detection.unwrap();
     let target = 0.05_f64;
     let sd = (2.0 * target * (1.0 - target) / runs as f64).sqrt();
-    for (name, a) in [("replay", det.replay.unwrap()), ("fdi", det.fdi.unwrap())] {
+    for (name, a) in [("replay", det.replay.into_iter().next().unwrap()), ("fdi", det.fdi.into_iter().next().unwrap())]
+    {
         for (loop_name, l) in [("masked", &a.masked), ("unmasked", &a.unmasked)] {
             assert!(
                 (l.false_alarm - target).abs() <= 2.58 * sd + 1.0 / runs as f64,

@@ -131,7 +131,7 @@ fn eavesdropper_converges_only_without_the_mask() {
 #[test]
 fn replay_is_invisible_without_the_mask_and_detected_with_it() {
     let (_, _, s) = reference();
-    let r = s.replay.as_ref().unwrap();
+    let r = s.replay.first().unwrap();
     assert!(r.max_innovation_unmasked < 1e-4 && !r.detected_unmasked, "{r:?}");
     assert!(r.max_innovation_masked > 0.1 && r.detected_masked, "{r:?}");
     assert!(r.alarm_time_masked.unwrap() < 1.0);
@@ -140,7 +140,7 @@ fn replay_is_invisible_without_the_mask_and_detected_with_it() {
 #[test]
 fn fdi_is_stealthy_without_the_mask_and_exposed_with_the_synthesised_gain() {
     let (_, _, s) = reference();
-    let f = s.fdi.as_ref().unwrap();
+    let f = s.fdi.first().unwrap();
     // Without the mask dz = phi_a exactly at the samples: its peak is M.
     assert!((f.max_dz_unmasked - f.m).abs() < 1e-6 * f.m, "{}", f.max_dz_unmasked);
     assert!(f.exposed && f.max_dz_masked > f.m, "{}", f.max_dz_masked);
@@ -153,7 +153,7 @@ fn the_paper_gain_leaves_the_papers_own_fdi_below_m() {
     // docs/method.md §7: with the printed gain even the sinusoidal attack stays below M.
     let (d, r) = synthesised(PAPER_GAIN);
     let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
-    let f = s.fdi.unwrap();
+    let f = s.fdi.into_iter().next().unwrap();
     assert!(!f.exposed && f.max_dz_masked < f.m, "{}", f.max_dz_masked);
     assert!(s.no_attack.final_error < 1e-3 * s.no_attack.initial_error);
 }
@@ -201,7 +201,7 @@ fn linear_prediction_agrees_with_the_nonlinear_simulation() {
     }
     // In the worst-case direction T(jw) nearly cancels: what is left is the neglected mask
     // nonlinearity, far below M either way.
-    let f = s.fdi.as_ref().unwrap();
+    let f = s.fdi.first().unwrap();
     assert!((f.worst_case_max_dz - f.worst_case_predicted_sampled).abs() < 0.01 * f.m);
 }
 
@@ -253,16 +253,16 @@ fn simulate_json_has_the_documented_keys() {
         "/no_attack/settle_time",
         "/eavesdrop/rms_masked",
         "/eavesdrop/rms_unmasked",
-        "/replay/max_innovation_masked",
-        "/replay/max_innovation_unmasked",
-        "/replay/detected_masked",
-        "/replay/detected_unmasked",
-        "/fdi/max_dz_masked",
-        "/fdi/max_dz_unmasked",
-        "/fdi/M",
-        "/fdi/visibility",
-        "/fdi/visibility_omega",
-        "/fdi/worst_case_max_dz",
+        "/replay/0/max_innovation_masked",
+        "/replay/0/max_innovation_unmasked",
+        "/replay/0/detected_masked",
+        "/replay/0/detected_unmasked",
+        "/fdi/0/max_dz_masked",
+        "/fdi/0/max_dz_unmasked",
+        "/fdi/0/M",
+        "/fdi/0/visibility",
+        "/fdi/0/visibility_omega",
+        "/fdi/0/worst_case_max_dz",
     ] {
         assert!(v.pointer(key).is_some_and(|x| !x.is_null()), "missing {key}");
     }
@@ -276,7 +276,7 @@ fn detection_study_under_noise() {
     let (d, r) = synthesised(&text);
     let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
     let det = s.detection.unwrap();
-    let replay = det.replay.unwrap();
+    let replay = det.replay.into_iter().next().unwrap();
     assert_eq!(replay.masked.rate, 1.0);
     assert!(replay.unmasked.rate <= 0.2, "{}", replay.unmasked.rate);
     assert!(replay.masked.roc.auc > 0.99);
@@ -286,7 +286,75 @@ fn detection_study_under_noise() {
     // that hypothesis; a 99 % band is 2.576 of them.
     let sd = (41.0_f64 / 4800.0).sqrt();
     assert!((replay.unmasked.roc.auc - 0.5).abs() < 2.576 * sd, "unmasked replay AUC {}", replay.unmasked.roc.auc);
-    let fdi = det.fdi.unwrap();
+    let fdi = det.fdi.into_iter().next().unwrap();
     assert_eq!(fdi.unmasked.rate, 1.0);
     assert_eq!(fdi.masked.rate, 1.0);
+}
+
+/// The reference design with a second FDI (M = 2 from 20 s) and a second replay (5 s from
+/// 10 s) after its own attacks.
+fn with_second_attacks(text: &str) -> String {
+    replace_once(
+        text,
+        "[[attack]]\nkind = \"fdi\"\nstart = 30.0\nM = 0.5\n",
+        "[[attack]]\nkind = \"fdi\"\nstart = 30.0\nM = 0.5\n\n[[attack]]\nkind = \"fdi\"\nstart = 20.0\nM = 2.0\n\n[[attack]]\nkind = \"replay\"\nstart = 10.0\nduration = 5.0\n",
+    )
+}
+
+#[test]
+fn every_attack_entry_is_simulated() {
+    // Before: only the first attack of each kind ran. Each attack runs on its own loop, so the
+    // first of each kind gives exactly the figures of the design that lists only it.
+    let (_, _, one) = reference();
+    let (d, r) = synthesised(&with_second_attacks(REFERENCE));
+    let s = simulate(&d, &r, &SimOptions::default(), &mut Quiet).unwrap();
+    assert_eq!((s.replay.len(), s.fdi.len()), (2, 2));
+    assert_eq!(s.replay[0].max_innovation_masked, one.replay[0].max_innovation_masked);
+    assert_eq!(s.fdi[0].max_dz_masked, one.fdi[0].max_dz_masked);
+    assert_eq!(s.replay[1].window, [10.0, 15.0]);
+    let (f1, f2) = (&s.fdi[0], &s.fdi[1]);
+    assert_eq!((f2.window[0], f2.m), (20.0, 2.0));
+    // The default phi_a is built to keep the unprotected innovation difference at exactly M.
+    assert!((f2.max_dz_unmasked - 2.0).abs() < 1e-9, "{}", f2.max_dz_unmasked);
+    // T(jw) is linear: the predicted worst case scales with M.
+    assert!((f2.worst_case_predicted / f1.worst_case_predicted - 4.0).abs() < 1e-12);
+    // The report shows both of each kind, with a figure each.
+    let full = chaosmask::pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut Quiet).unwrap();
+    let inputs = chaosmask::report::ReportInputs {
+        design: &d,
+        synth: &full.synth,
+        sim: full.sim.as_ref().ok(),
+        sim_error: None,
+        tradeoff: &full.tradeoff,
+        summary: &full.design_summary,
+    };
+    let rep = chaosmask::report::build(&inputs).unwrap();
+    let files: Vec<&str> = rep.figures.iter().map(|f| f.file.as_str()).collect();
+    for f in ["replay.svg", "replay-2.svg", "fdi.svg", "fdi-2.svg"] {
+        assert!(files.contains(&f) && rep.markdown.contains(&format!("({f})")), "{f} in {files:?}");
+    }
+    assert!(
+        rep.markdown.contains("| FDI 2 from 20.0000 s")
+            && rep.markdown.contains("| replay 2 over [10.0000, 15.0000] s")
+    );
+}
+
+#[test]
+fn every_attack_entry_is_in_the_detection_study() {
+    let noisy = reference_with("dt = 1e-3", "dt = 1e-3\nnoise_std = 0.01\nruns = 10\nseed = 5");
+    let opts = SimOptions { threads: 2, ..SimOptions::default() };
+    let (d1, r1) = synthesised(&noisy);
+    let one = simulate(&d1, &r1, &opts, &mut Quiet).unwrap().detection.unwrap();
+    let (d2, r2) = synthesised(&with_second_attacks(&noisy));
+    let two = simulate(&d2, &r2, &opts, &mut Quiet).unwrap().detection.unwrap();
+    assert_eq!((two.replay.len(), two.fdi.len()), (2, 2));
+    // The first attack of each kind keeps its seeds and its calibration window, so its figures
+    // are those of the design that lists only it.
+    assert_eq!(two.replay[0].masked.rate, one.replay[0].masked.rate);
+    assert_eq!(two.fdi[0].masked.roc.auc, one.fdi[0].masked.roc.auc);
+    assert_eq!(two.fdi[0].unmasked.threshold, one.fdi[0].unmasked.threshold);
+    // To the end of the run: step 60001 of 1e-3 s.
+    assert!(two.fdi[1].window[0] == 20.0 && (two.fdi[1].window[1] - 60.001).abs() < 1e-9);
+    // An FDI of size 2 against noise of std 0.01 is always seen with and without the mask.
+    assert_eq!((two.fdi[1].masked.rate, two.fdi[1].unmasked.rate), (1.0, 1.0));
 }

@@ -38,7 +38,7 @@ fn print_text(name: &str, s: &Simulation) {
         "  eavesdropping: RMS error over the last third {:.4e} with the mask, {:.4e} without (ratio {:.3e})",
         e.rms_masked, e.rms_unmasked, e.ratio
     );
-    if let Some(r) = &s.replay {
+    for r in &s.replay {
         println!(
             "  replay over [{}, {}] s: max ||z|| {:.4e} with the mask, {:.4e} without; alarm (z'z > {:e}): {} with, {} without",
             r.window[0],
@@ -50,7 +50,7 @@ fn print_text(name: &str, s: &Simulation) {
             opt(r.alarm_time_unmasked)
         );
     }
-    if let Some(f) = &s.fdi {
+    for f in &s.fdi {
         println!(
             "  FDI from {} s, M = {}: max ||dz|| {:.4} with the mask ({}), {:.4} without; attacker moves the unprotected estimate by up to {:.4}",
             f.window[0],
@@ -76,7 +76,7 @@ fn print_text(name: &str, s: &Simulation) {
             d.noise_std, d.runs, d.target_false_alarm
         );
         for (name, a) in [("replay", &d.replay), ("fdi", &d.fdi)] {
-            if let Some(a) = a {
+            for a in a {
                 for (loop_name, l) in [("masked", &a.masked), ("unmasked", &a.unmasked)] {
                     println!(
                         "    {name:<6} {loop_name:<8} window [{:.1}, {:.1}] s: rate {:.3}, delay {}, AUC {:.3}, measured false alarm {:.3} [{:.3}, {:.3}], nu = {:.4e}",

@@ -206,69 +206,90 @@ pub fn eavesdrop(s: &Simulation) -> Result<Figure, String> {
     fig("eavesdrop.svg", "Eavesdropping error with and without the mask (paper Fig. 5)", svg(&c, W, H))
 }
 
-/// Paper Fig. 6: the innovation under replay.
-pub fn replay(s: &Simulation) -> Result<Option<Figure>, String> {
-    let (Some(tr), Some(r)) = (s.traces.replay.as_ref(), s.replay.as_ref()) else { return Ok(None) };
-    let c = Chart {
-        title: "Innovation under replay: it jumps with the mask, stays ~0 without".into(),
-        x_label: "t (s)".into(),
-        y_label: "||z||".into(),
-        series: vec![
-            Series::new("with the mask", tr.t.clone(), tr.innovation_masked.clone(), PALETTE[1]),
-            Series::new("without the mask", tr.t.clone(), tr.innovation_unmasked.clone(), PALETTE[0]),
-        ],
-        hlines: vec![RefLine {
-            at: r.threshold.sqrt(),
-            label: format!("detector sqrt(nu) = {:.3e}", r.threshold.sqrt()),
-            color: BLACK,
-        }],
-        vlines: vec![
-            RefLine { at: r.window[0], label: "replay starts".into(), color: PALETTE[5] },
-            RefLine { at: r.window[1], label: "replay ends".into(), color: PALETTE[4] },
-        ],
-        log_y: true,
-        legend: Legend::LowerRight,
-        ..Chart::default()
-    };
-    fig("replay.svg", "Innovation under the replay attack (paper Fig. 6)", svg(&c, W, H)).map(Some)
+/// The figure file of attack `k` (0-based) of a kind: `stem.svg` for the first, then
+/// `stem-2.svg`, `stem-3.svg`, ...
+pub fn attack_file(stem: &str, k: usize) -> String {
+    if k == 0 { format!("{stem}.svg") } else { format!("{stem}-{}.svg", k + 1) }
 }
 
-/// Paper Fig. 7: the innovation difference under FDI against M.
-pub fn fdi(s: &Simulation) -> Result<Option<Figure>, String> {
-    let (Some(tr), Some(f)) = (s.traces.fdi.as_ref(), s.fdi.as_ref()) else { return Ok(None) };
-    let mut series = vec![
-        Series::new("with the mask", tr.t.clone(), tr.dz_masked.clone(), PALETTE[1]),
-        Series::new("without the mask", tr.t.clone(), tr.dz_unmasked.clone(), PALETTE[0]),
-    ];
-    if let Some(w) = &s.traces.worst_case {
-        let end = w.t.iter().position(|&t| t > s.t_end).unwrap_or(w.t.len());
-        series.push(
-            Series::new(
-                "worst-case direction, with the mask",
-                w.t[..end].to_vec(),
-                w.dz_masked[..end].to_vec(),
-                PALETTE[2],
-            )
-            .dashed(),
-        );
+/// Paper Fig. 6: the innovation under each replay attack.
+pub fn replay(s: &Simulation) -> Result<Vec<Figure>, String> {
+    let mut out = Vec::new();
+    for (k, (r, tr)) in s.replay.iter().zip(&s.traces.replay).enumerate() {
+        let Some(tr) = tr else { continue };
+        let c = Chart {
+            title: "Innovation under replay: it jumps with the mask, stays ~0 without".into(),
+            x_label: "t (s)".into(),
+            y_label: "||z||".into(),
+            series: vec![
+                Series::new("with the mask", tr.t.clone(), tr.innovation_masked.clone(), PALETTE[1]),
+                Series::new("without the mask", tr.t.clone(), tr.innovation_unmasked.clone(), PALETTE[0]),
+            ],
+            hlines: vec![RefLine {
+                at: r.threshold.sqrt(),
+                label: format!("detector sqrt(nu) = {:.3e}", r.threshold.sqrt()),
+                color: BLACK,
+            }],
+            vlines: vec![
+                RefLine { at: r.window[0], label: "replay starts".into(), color: PALETTE[5] },
+                RefLine { at: r.window[1], label: "replay ends".into(), color: PALETTE[4] },
+            ],
+            log_y: true,
+            legend: Legend::LowerRight,
+            ..Chart::default()
+        };
+        let caption =
+            format!("Innovation under the replay attack over [{}, {}] s (paper Fig. 6)", r.window[0], r.window[1]);
+        out.push(fig(&attack_file("replay", k), &caption, svg(&c, W, H))?);
     }
-    let c = Chart {
-        title: "Innovation difference under FDI: above M the attack is exposed".into(),
-        x_label: "t (s)".into(),
-        y_label: "||dz||".into(),
-        series,
-        hlines: vec![RefLine { at: f.m, label: format!("M = {}", f.m), color: BLACK }],
-        log_y: true,
-        legend: Legend::LowerRight,
-        y_range: Some((1e-6, 10.0 * f.max_dz_masked.max(f.m))),
-        ..Chart::default()
-    };
-    fig("fdi.svg", "Innovation difference under the stealthy FDI attack (paper Fig. 7)", svg(&c, W, H)).map(Some)
+    Ok(out)
+}
+
+/// Paper Fig. 7: the innovation difference under each FDI attack against its M.
+pub fn fdi(s: &Simulation) -> Result<Vec<Figure>, String> {
+    let mut out = Vec::new();
+    for (k, (f, tr)) in s.fdi.iter().zip(&s.traces.fdi).enumerate() {
+        let Some(tr) = tr else { continue };
+        let mut series = vec![
+            Series::new("with the mask", tr.t.clone(), tr.dz_masked.clone(), PALETTE[1]),
+            Series::new("without the mask", tr.t.clone(), tr.dz_unmasked.clone(), PALETTE[0]),
+        ];
+        if let Some(Some(w)) = s.traces.worst_case.get(k) {
+            let end = w.t.iter().position(|&t| t > s.t_end).unwrap_or(w.t.len());
+            series.push(
+                Series::new(
+                    "worst-case direction, with the mask",
+                    w.t[..end].to_vec(),
+                    w.dz_masked[..end].to_vec(),
+                    PALETTE[2],
+                )
+                .dashed(),
+            );
+        }
+        let c = Chart {
+            title: "Innovation difference under FDI: above M the attack is exposed".into(),
+            x_label: "t (s)".into(),
+            y_label: "||dz||".into(),
+            series,
+            hlines: vec![RefLine { at: f.m, label: format!("M = {}", f.m), color: BLACK }],
+            log_y: true,
+            legend: Legend::LowerRight,
+            y_range: Some((1e-6, 10.0 * f.max_dz_masked.max(f.m))),
+            ..Chart::default()
+        };
+        let caption = format!(
+            "Innovation difference under the stealthy FDI attack from {} s, M = {} (paper Fig. 7)",
+            f.window[0], f.m
+        );
+        out.push(fig(&attack_file("fdi", k), &caption, svg(&c, W, H))?);
+    }
+    Ok(out)
 }
 
 /// The FDI visibility: singular values of T(jw) with 1 marked.
 pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
-    let Some(f) = s.fdi.as_ref() else { return Ok(None) };
+    // The visibility is the loop's, the same for every FDI attack.
+    let Some(f) = s.fdi.first() else { return Ok(None) };
     let v = &f.analysis;
     let k = v.curve_sigma.first().map_or(0, Vec::len);
     let series = (0..k)
@@ -310,27 +331,30 @@ pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
 pub fn roc(s: &Simulation) -> Result<Option<Figure>, String> {
     let Some(d) = s.detection.as_ref() else { return Ok(None) };
     let mut series = Vec::new();
-    let mut add = |name: &str, a: &Option<AttackDetection>, c: usize| {
-        if let Some(a) = a {
-            series.push(Series::new(
-                format!("{name}, with the mask (AUC {:.3})", a.masked.roc.auc),
-                a.masked.roc.false_alarm.clone(),
-                a.masked.roc.detection.clone(),
+    let mut add = |name: String, a: &AttackDetection, c: usize| {
+        series.push(Series::new(
+            format!("{name}, with the mask (AUC {:.3})", a.masked.roc.auc),
+            a.masked.roc.false_alarm.clone(),
+            a.masked.roc.detection.clone(),
+            PALETTE[c],
+        ));
+        series.push(
+            Series::new(
+                format!("{name}, without (AUC {:.3})", a.unmasked.roc.auc),
+                a.unmasked.roc.false_alarm.clone(),
+                a.unmasked.roc.detection.clone(),
                 PALETTE[c],
-            ));
-            series.push(
-                Series::new(
-                    format!("{name}, without (AUC {:.3})", a.unmasked.roc.auc),
-                    a.unmasked.roc.false_alarm.clone(),
-                    a.unmasked.roc.detection.clone(),
-                    PALETTE[c],
-                )
-                .dashed(),
-            );
-        }
+            )
+            .dashed(),
+        );
     };
-    add("replay", &d.replay, 1);
-    add("FDI", &d.fdi, 0);
+    let label = |kind: &str, k: usize, n: usize| if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() };
+    for (k, a) in d.replay.iter().enumerate() {
+        add(label("replay", k, d.replay.len()), a, if k == 0 { 1 } else { (2 * k + 1) % PALETTE.len() });
+    }
+    for (k, a) in d.fdi.iter().enumerate() {
+        add(label("FDI", k, d.fdi.len()), a, if k == 0 { 0 } else { (2 * k + 2) % PALETTE.len() });
+    }
     series.push(Series::new("chance", vec![0.0, 1.0], vec![0.0, 1.0], PALETTE[5]).dashed());
     let c = Chart {
         title: "ROC of the detector z'z > nu: the further above the diagonal, the better".into(),

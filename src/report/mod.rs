@@ -53,7 +53,9 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
     if let Some(sim) = i.sim {
         figs.push(figures::no_attack(sim, names).map_err(ReportError::Figure)?);
         figs.push(figures::eavesdrop(sim).map_err(ReportError::Figure)?);
-        for f in [figures::replay(sim), figures::fdi(sim), figures::visibility(sim), figures::roc(sim)] {
+        figs.extend(figures::replay(sim).map_err(ReportError::Figure)?);
+        figs.extend(figures::fdi(sim).map_err(ReportError::Figure)?);
+        for f in [figures::visibility(sim), figures::roc(sim)] {
             if let Some(f) = f.map_err(ReportError::Figure)? {
                 figs.push(f);
             }

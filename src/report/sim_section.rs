@@ -2,6 +2,7 @@
 //! visibility, and the detection study under noise.
 
 use super::blocks::{figure, opt_t, table};
+use super::figures::attack_file;
 use super::inputs::Ctx;
 use crate::tables::fmt_num;
 use std::fmt::Write as _;
@@ -33,24 +34,28 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     format!("{} / {} (ratio {})", fmt_num(e.rms_masked), fmt_num(e.rms_unmasked), fmt_num(e.ratio)),
                 ],
             ];
-            if let Some(rp) = &sim.replay {
+            let label =
+                |kind: &str, k: usize, n: usize| if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() };
+            for (k, rp) in sim.replay.iter().enumerate() {
+                let name = label("replay", k, sim.replay.len());
                 rows.push(vec![
                     format!(
-                        "replay over [{}, {}] s: max ||z|| with / without mask",
+                        "{name} over [{}, {}] s: max ||z|| with / without mask",
                         fmt_num(rp.window[0]),
                         fmt_num(rp.window[1])
                     ),
                     format!("{} / {}", fmt_num(rp.max_innovation_masked), fmt_num(rp.max_innovation_unmasked)),
                 ]);
                 rows.push(vec![
-                    format!("replay: first alarm z'z > {} with / without mask", fmt_num(rp.threshold)),
+                    format!("{name}: first alarm z'z > {} with / without mask", fmt_num(rp.threshold)),
                     format!("{} / {}", opt_t(rp.alarm_time_masked), opt_t(rp.alarm_time_unmasked)),
                 ]);
             }
-            if let Some(f) = &sim.fdi {
+            for (k, f) in sim.fdi.iter().enumerate() {
+                let name = label("FDI", k, sim.fdi.len());
                 rows.push(vec![
                     format!(
-                        "FDI from {} s ({}): max ||dz|| with / without mask, M = {}",
+                        "{name} from {} s ({}): max ||dz|| with / without mask, M = {}",
                         fmt_num(f.window[0]),
                         f.signal,
                         fmt_num(f.m)
@@ -63,15 +68,17 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     ),
                 ]);
                 rows.push(vec![
-                    "FDI: largest deviation of the unprotected estimate".into(),
+                    format!("{name}: largest deviation of the unprotected estimate"),
                     fmt_num(f.estimate_deviation),
                 ]);
+                if k == 0 {
+                    rows.push(vec![
+                        "FDI visibility min_w sigma_min(T(jw)) at w*".into(),
+                        format!("{} at {} rad/s", fmt_num(f.visibility), fmt_num(f.visibility_omega)),
+                    ]);
+                }
                 rows.push(vec![
-                    "FDI visibility min_w sigma_min(T(jw)) at w*".into(),
-                    format!("{} at {} rad/s", fmt_num(f.visibility), fmt_num(f.visibility_omega)),
-                ]);
-                rows.push(vec![
-                    "worst-case sinusoid: predicted T(jw) / sampled loop / simulated".into(),
+                    format!("{name}: worst-case sinusoid at its M: predicted T(jw) / sampled loop / simulated"),
                     format!(
                         "{} / {} / {}",
                         fmt_num(f.worst_case_predicted),
@@ -83,9 +90,13 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
             table(o, &["quantity", "value"], &rows);
             figure(o, fig_of("no_attack.svg"));
             figure(o, fig_of("eavesdrop.svg"));
-            figure(o, fig_of("replay.svg"));
-            figure(o, fig_of("fdi.svg"));
-            if let Some(f) = &sim.fdi {
+            for k in 0..sim.replay.len() {
+                figure(o, fig_of(&attack_file("replay", k)));
+            }
+            for k in 0..sim.fdi.len() {
+                figure(o, fig_of(&attack_file("fdi", k)));
+            }
+            if let Some(f) = sim.fdi.first() {
                 let _ = writeln!(
                     o,
                     "An attacker who puts phi_a at w* = {} rad/s along the direction above is as stealthy as without the mask: the masked innovation difference is {} times the attack's size there. The mask exposes an FDI only in the frequencies and directions where sigma(T(jw)) > 1.\n",
@@ -104,8 +115,13 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     fmt_num(det.target_false_alarm)
                 );
                 let mut rows = Vec::new();
-                for (name, ad) in [("replay", &det.replay), ("FDI", &det.fdi)] {
-                    if let Some(ad) = ad {
+                let named: Vec<(String, &crate::sim::detection::AttackDetection)> =
+                    [("replay", &det.replay), ("FDI", &det.fdi)]
+                        .into_iter()
+                        .flat_map(|(kind, v)| v.iter().enumerate().map(move |(k, a)| (label(kind, k, v.len()), a)))
+                        .collect();
+                for (name, ad) in named {
+                    {
                         for (lname, l) in [("with mask", &ad.masked), ("without", &ad.unmasked)] {
                             rows.push(vec![
                                 format!("{name}, {lname}"),

@@ -154,12 +154,12 @@ pub struct Fdi {
 pub struct SimTraces {
     /// Attack-free run.
     pub no_attack: Option<Traces>,
-    /// Replay run.
-    pub replay: Option<Traces>,
-    /// FDI run.
-    pub fdi: Option<Traces>,
-    /// Worst-case FDI run.
-    pub worst_case: Option<Traces>,
+    /// Replay runs, one per `[[attack]]` of kind "replay", in the design's order.
+    pub replay: Vec<Option<Traces>>,
+    /// FDI runs, one per `[[attack]]` of kind "fdi", in the design's order.
+    pub fdi: Vec<Option<Traces>>,
+    /// The worst-case FDI run at each FDI attack's M.
+    pub worst_case: Vec<Option<Traces>>,
 }
 
 /// Detection study (noise runs).
@@ -171,10 +171,10 @@ pub struct DetectionStudy {
     pub noise_std: f64,
     /// Target false-alarm probability per window.
     pub target_false_alarm: f64,
-    /// Replay figures.
-    pub replay: Option<AttackDetection>,
-    /// FDI figures.
-    pub fdi: Option<AttackDetection>,
+    /// Replay figures, one per replay attack, in the design's order.
+    pub replay: Vec<AttackDetection>,
+    /// FDI figures, one per FDI attack, in the design's order.
+    pub fdi: Vec<AttackDetection>,
 }
 
 /// Everything the simulator measured.
@@ -193,10 +193,10 @@ pub struct Simulation {
     pub no_attack: NoAttack,
     /// Eavesdropping figures.
     pub eavesdrop: Eavesdrop,
-    /// Replay figures.
-    pub replay: Option<Replay>,
-    /// FDI figures.
-    pub fdi: Option<Fdi>,
+    /// Replay figures, one per `[[attack]]` of kind "replay", in the design's order.
+    pub replay: Vec<Replay>,
+    /// FDI figures, one per `[[attack]]` of kind "fdi", in the design's order.
+    pub fdi: Vec<Fdi>,
     /// Monte Carlo detection figures (when the design has noise).
     pub detection: Option<DetectionStudy>,
     /// Traces for plots.
@@ -267,10 +267,11 @@ struct FdiPlan {
     window: Window,
 }
 
-/// The attacks of `design`, their windows clipped to `steps + 1`.
-fn attack_plans(design: &Design, steps: usize) -> (Option<ReplayPlan>, Option<FdiPlan>) {
+/// Every replay and every FDI attack of `design`, in its order, their windows clipped to
+/// `steps + 1`.
+fn attack_plans(design: &Design, steps: usize) -> (Vec<ReplayPlan>, Vec<FdiPlan>) {
     let dt = design.simulation.dt;
-    let replay = design.attacks.iter().find_map(|a| match a {
+    let replay = design.attacks.iter().filter_map(|a| match a {
         Attack::Replay { start, duration, input } => Some(ReplayPlan {
             start: *start,
             duration: *duration,
@@ -279,7 +280,7 @@ fn attack_plans(design: &Design, steps: usize) -> (Option<ReplayPlan>, Option<Fd
         }),
         _ => None,
     });
-    let fdi = design.attacks.iter().find_map(|a| match a {
+    let fdi = design.attacks.iter().filter_map(|a| match a {
         Attack::Fdi { start, duration, m, direction, signal } => Some(FdiPlan {
             start: *start,
             m: *m,
@@ -289,7 +290,7 @@ fn attack_plans(design: &Design, steps: usize) -> (Option<ReplayPlan>, Option<Fd
         }),
         _ => None,
     });
-    (replay, fdi)
+    (replay.collect(), fdi.collect())
 }
 
 /// Runs the simulation scenarios of `design` on the loops of `model` (the observer's gain, the
@@ -321,23 +322,24 @@ pub fn simulate(
 
     progress.begin("simulation: attack-free run", 0);
     let (no_attack, eavesdrop) = attack_free(model, &base, &mut traces)?;
-    let replay = match &replay_plan {
-        Some(plan) if want(Scenario::Replay) => {
+    let mut replay = Vec::new();
+    if want(Scenario::Replay) {
+        for plan in &replay_plan {
             progress.begin("simulation: replay", 0);
-            Some(replay_run(model, &base, plan, s.threshold, &mut traces)?)
+            replay.push(replay_run(model, &base, plan, s.threshold, &mut traces)?);
         }
-        _ => None,
-    };
-    let fdi = match &fdi_plan {
-        Some(plan) if want(Scenario::Fdi) => {
-            progress.begin("simulation: FDI and its visibility", 0);
-            Some(fdi_run(design, model, &base, plan, &mut traces)?)
+    }
+    let mut fdi = Vec::new();
+    if want(Scenario::Fdi) && !fdi_plan.is_empty() {
+        progress.begin("simulation: FDI visibility", 0);
+        let worst = WorstCase::new(design, model, base.dt)?;
+        for plan in &fdi_plan {
+            progress.begin("simulation: FDI", 0);
+            fdi.push(fdi_run(model, &base, plan, &worst, &mut traces)?);
         }
-        _ => None,
-    };
+    }
     let detection = if s.noise_std > 0.0 && sel == Scenario::All {
-        let windows = (replay_plan.as_ref().map(|p| p.window), fdi_plan.as_ref().map(|p| p.window));
-        Some(detection_study(model, design, opts, &base, windows, progress)?)
+        Some(detection_study(model, design, opts, &base, (&replay_plan, &fdi_plan), progress)?)
     } else {
         None
     };
@@ -384,7 +386,7 @@ fn replay_run(
     let r = run(model, &RunConfig { plan: run_plan, windows: vec![w], ..base.clone() });
     check(&r, "replay")?;
     let ws = &r.windows[0];
-    traces.replay = r.traces.clone();
+    traces.replay.push(r.traces.clone());
     Ok(Replay {
         window: [plan.start, plan.start + plan.duration],
         input: plan.input.clone(),
@@ -398,12 +400,56 @@ fn replay_run(
     })
 }
 
-/// The FDI run, the visibility of `T(jw)` and the worst-case sinusoid through the nonlinear loop.
+/// The FDI visibility of `T(jw)` and what the worst-case sinusoid's run needs, for every FDI
+/// attack (they differ only in M).
+struct WorstCase {
+    vis: Visibility,
+    /// Worst-case direction at `vis.omega` and its phasor peak.
+    dir: Vec<faer::c64>,
+    peak: f64,
+    /// Peak gain of the sampled-data transfer along `dir`, relative to `peak`.
+    sampled_ratio: f64,
+    /// Settling time before the steady-state peak is measured, and the span of the run (s).
+    settle: f64,
+    span: f64,
+}
+
+impl WorstCase {
+    fn new(design: &Design, model: &SimModel, dt: f64) -> Result<Self, SimError> {
+        let mm = &model.mats;
+        let t = TransferT::new(&mm.a_bar, &mm.c_bar, &mm.l_bar, &design.plant.a, &design.plant.c, &mm.l_plain);
+        let ss = &model.settings;
+        let w_max = ss.visibility.w_max_factor * model.observer_poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
+        let vis = visibility(&t, w_max, &ss.visibility)?;
+        let (dir, _) = t.worst_direction(vis.omega)?;
+        let peak = visibility::phasor_peak(&dir, vis.omega);
+        let td = sampled::SampledT::new(model, dt).at(vis.omega);
+        let tdv: Vec<faer::c64> = (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
+        let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
+        // Long enough for every transient to die out, then the peak over the last periods.
+        let plant = &design.plant;
+        let decay = [
+            &model.observer_poles,
+            &linalg::eigenvalues((&plant.a - &plant.b * &plant.k).as_ref())?,
+            &linalg::eigenvalues((&plant.a - &mm.l_plain * &plant.c).as_ref())?,
+        ]
+        .iter()
+        .flat_map(|p| p.iter().map(|z| -z.re))
+        .fold(f64::INFINITY, f64::min)
+        .max(ss.worst_case.min_decay);
+        let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
+        let settle = (ss.worst_case.time_constants / decay).min(ss.worst_case.max_settle);
+        let span = settle + ss.worst_case.periods * period;
+        Ok(Self { vis, dir, peak, sampled_ratio, settle, span })
+    }
+}
+
+/// One FDI attack's run and the worst-case sinusoid at its M through the nonlinear loop.
 fn fdi_run(
-    design: &Design,
     model: &SimModel,
     base: &RunConfig,
     plan: &FdiPlan,
+    worst: &WorstCase,
     traces: &mut SimTraces,
 ) -> Result<Fdi, SimError> {
     let (w, m, dt) = (plan.window, plan.m, base.dt);
@@ -411,48 +457,25 @@ fn fdi_run(
     let r =
         run(model, &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() });
     check(&r, "FDI")?;
-    traces.fdi = r.traces.clone();
-    let mm = &model.mats;
-    let t = TransferT::new(&mm.a_bar, &mm.c_bar, &mm.l_bar, &design.plant.a, &design.plant.c, &mm.l_plain);
-    let ss = &model.settings;
-    let w_max = ss.visibility.w_max_factor * model.observer_poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
-    let vis = visibility(&t, w_max, &ss.visibility)?;
-    let (dir, _) = t.worst_direction(vis.omega)?;
-    let peak = visibility::phasor_peak(&dir, vis.omega);
-    let worst = PhiA::Phasor {
-        vr: dir.iter().map(|z| z.re).collect(),
-        vi: dir.iter().map(|z| z.im).collect(),
+    traces.fdi.push(r.traces.clone());
+    let vis = &worst.vis;
+    let phasor = PhiA::Phasor {
+        vr: worst.dir.iter().map(|z| z.re).collect(),
+        vi: worst.dir.iter().map(|z| z.im).collect(),
         omega: vis.omega,
-        scale: m / peak,
+        scale: m / worst.peak,
     };
-    let td = sampled::SampledT::new(model, dt).at(vis.omega);
-    let tdv: Vec<faer::c64> = (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
-    let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
-    // Long enough for every transient to die out, then the peak over the last periods.
-    let plant = &design.plant;
-    let decay = [
-        &model.observer_poles,
-        &linalg::eigenvalues((&plant.a - &plant.b * &plant.k).as_ref())?,
-        &linalg::eigenvalues((&plant.a - &mm.l_plain * &plant.c).as_ref())?,
-    ]
-    .iter()
-    .flat_map(|p| p.iter().map(|z| -z.re))
-    .fold(f64::INFINITY, f64::min)
-    .max(ss.worst_case.min_decay);
-    let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
-    let settle = (ss.worst_case.time_constants / decay).min(ss.worst_case.max_settle);
-    let span = settle + ss.worst_case.periods * period;
-    let wsteps = w.0 + steps_of(span, dt);
+    let wsteps = w.0 + steps_of(worst.span, dt);
     let wcfg = RunConfig {
         steps: wsteps,
-        plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: worst },
+        plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: phasor },
         windows: vec![(w.0, wsteps + 1)],
-        steady_from: Some(w.0 + steps_of(settle, dt)),
+        steady_from: Some(w.0 + steps_of(worst.settle, dt)),
         ..base.clone()
     };
     let wr = run(model, &wcfg);
     check(&wr, "worst-case FDI")?;
-    traces.worst_case = wr.traces.clone();
+    traces.worst_case.push(wr.traces.clone());
     Ok(Fdi {
         window: [plan.start, w.1 as f64 * dt],
         m,
@@ -465,9 +488,9 @@ fn fdi_run(
         visibility_omega: vis.omega,
         visibility_direction: vis.direction.clone(),
         worst_case_predicted: m * vis.predicted_ratio,
-        worst_case_predicted_sampled: m * sampled_ratio,
+        worst_case_predicted_sampled: m * worst.sampled_ratio,
         worst_case_max_dz: wr.dz_max_steady[0],
-        analysis: vis,
+        analysis: vis.clone(),
     })
 }
 
@@ -485,12 +508,13 @@ fn detection_study(
     design: &Design,
     opts: &SimOptions,
     base: &RunConfig,
-    (replay_window, fdi_window): (Option<Window>, Option<Window>),
+    (replays, fdis): (&[ReplayPlan], &[FdiPlan]),
     progress: &mut dyn Progress,
 ) -> Result<DetectionStudy, SimError> {
     let s = &design.simulation;
     let runs = opts.runs.unwrap_or(s.runs);
-    let windows: Vec<(usize, usize)> = replay_window.into_iter().chain(fdi_window).collect();
+    // One detection window per attack: the replays' first, then the FDIs'.
+    let windows: Vec<Window> = replays.iter().map(|p| p.window).chain(fdis.iter().map(|p| p.window)).collect();
     let quiet = RunConfig { trace: false, ..base.clone() };
     let free = |set: u64| -> Vec<RunConfig> {
         (0..runs)
@@ -503,27 +527,32 @@ fn detection_study(
     };
     let mut configs = free(0);
     configs.extend(free(1));
-    let replay_plan = design.attacks.iter().find_map(|a| match a {
-        Attack::Replay { input, .. } => Some(input.clone()),
-        _ => None,
-    });
-    if let (Some(w), Some(input)) = (replay_window, replay_plan) {
+    // Attack k's runs use the seed set 2 + k (the first replay and the first FDI keep the sets
+    // 2 and 3 they had when a design could list only one of each).
+    let set_of = |k: usize, is_fdi: bool| -> u64 {
+        match (k, is_fdi) {
+            (0, false) => 2,
+            (0, true) => 3,
+            (k, false) => 2 + 2 * k as u64,
+            (k, true) => 3 + 2 * k as u64,
+        }
+    };
+    for (k, p) in replays.iter().enumerate() {
+        let w = p.window;
         configs.extend((0..runs).map(|i| RunConfig {
-            plan: Plan::Replay { start: w.0, len: w.1 - w.0, input: input.clone() },
+            plan: Plan::Replay { start: w.0, len: w.1 - w.0, input: p.input.clone() },
             windows: vec![w],
-            noise: Some((s.noise_std, seed(s.seed, 2, i))),
+            noise: Some((s.noise_std, seed(s.seed, set_of(k, false), i))),
             ..quiet.clone()
         }));
     }
-    let fdi_plan = design.attacks.iter().find_map(|a| match a {
-        Attack::Fdi { m, direction, signal, .. } => Some(phi_a_of(*m, direction, signal).0),
-        _ => None,
-    });
-    if let (Some(w), Some(phi_a)) = (fdi_window, fdi_plan) {
+    for (k, p) in fdis.iter().enumerate() {
+        let w = p.window;
+        let phi_a = phi_a_of(p.m, &p.direction, &p.signal).0;
         configs.extend((0..runs).map(|i| RunConfig {
             plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
             windows: vec![w],
-            noise: Some((s.noise_std, seed(s.seed, 3, i))),
+            noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
             ..quiet.clone()
         }));
     }
@@ -533,26 +562,25 @@ fn detection_study(
         check(o, "Monte Carlo")?;
     }
     let (calib, rest) = outs.split_at(runs);
-    let (valid, rest) = rest.split_at(runs);
+    let (valid, mut rest) = rest.split_at(runs);
     let alpha = s.false_alarm;
-    let mut k = 0;
-    let mut figures = |w: Option<(usize, usize)>, attack: &[RunOutput]| {
-        w.map(|w| {
-            let idx = k;
-            k += 1;
-            let masked = loop_detection(calib, valid, attack, idx, 0, alpha, &s.detector);
-            AttackDetection {
-                window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
-                rate: masked.rate,
-                delay: masked.delay,
-                auc: masked.roc.auc,
-                unmasked: loop_detection(calib, valid, attack, idx, 1, alpha, &s.detector),
-                masked,
-            }
-        })
+    let figures = |idx: usize, w: Window, attack: &[RunOutput]| {
+        let masked = loop_detection(calib, valid, attack, idx, 0, alpha, &s.detector);
+        AttackDetection {
+            window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
+            rate: masked.rate,
+            delay: masked.delay,
+            auc: masked.roc.auc,
+            unmasked: loop_detection(calib, valid, attack, idx, 1, alpha, &s.detector),
+            masked,
+        }
     };
-    let (replay_runs, fdi_runs) = if replay_window.is_some() { rest.split_at(runs) } else { rest.split_at(0) };
-    let replay = figures(replay_window, replay_runs);
-    let fdi = figures(fdi_window, fdi_runs);
-    Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, replay, fdi })
+    let mut detections = Vec::with_capacity(windows.len());
+    for (idx, &w) in windows.iter().enumerate() {
+        let (attack, tail) = rest.split_at(runs);
+        rest = tail;
+        detections.push(figures(idx, w, attack));
+    }
+    let fdi = detections.split_off(replays.len());
+    Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, replay: detections, fdi })
 }
