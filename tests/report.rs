@@ -212,7 +212,7 @@ fn a_report_that_cannot_be_written_fails_cleanly() {
         .arg(blocker.join("report"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(3), "an output not written");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("not written"), "{err}");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "nothing but the blocker may exist");
@@ -223,7 +223,10 @@ fn an_infeasible_design_gets_a_report_without_a_gain_file() {
     let dir = tempfile::tempdir().unwrap();
     let target = dir.path().join("r");
     std::fs::create_dir(&target).unwrap();
+    // An earlier chaosmask report of a feasible design (its manifest lists its gain file).
     std::fs::write(target.join("gains.json"), "{\"stale\": true}").unwrap();
+    let manifest = chaosmask::output::Manifest::new(vec!["gains.json".into()]);
+    std::fs::write(target.join(chaosmask::output::MANIFEST), manifest.to_bytes()).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
         .args(["report", "designs/b747-rossler-unscaled.toml", "-q", "-o"])
         .arg(&target)

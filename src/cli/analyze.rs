@@ -16,10 +16,10 @@ pub struct Options {
     pub quiet: bool,
 }
 
-fn print_text(name: &str, a: &Analysis) {
+fn print_text(name: &str, a: &Analysis) -> Result<(), Failure> {
     let b = &a.attractor;
-    println!("{name}: analysis");
-    println!(
+    outln!("{name}: analysis");
+    outln!(
         "  attractor box: sigma = {}  ({} steps, {:.3} s; first-half vs whole change {:.3} %{})",
         fmt_vec(&b.sigma, 6),
         b.steps.accepted,
@@ -27,27 +27,30 @@ fn print_text(name: &str, a: &Analysis) {
         100.0 * b.convergence,
         if b.converged { "" } else { ", NOT converged" }
     );
-    println!("  mask dynamics: {}", b.lyapunov);
+    outln!("  mask dynamics: {}", b.lyapunov);
     for w in &b.warnings {
-        println!("  warning: {w}");
+        outln!("  warning: {w}");
     }
-    print!("{}", analysis_table(a).to_text(2));
+    out!("{}", analysis_table(a).to_text(2));
     if let (Some(s), Some(o)) = (&a.scaled, &a.scaled_other_mode) {
         let other = match s.scaling.mode {
             chaosmask::design::ScalingMode::Mask => "coordinates",
             chaosmask::design::ScalingMode::Coordinates => "mask",
         };
-        println!(
+        outln!(
             "  same S in \"{other}\" mode: delta_jw in [{:.9}, {:.9}] at w* = {:.6}",
-            o.delta_jw.lower, o.delta_jw.upper, o.delta_jw.omega
+            o.delta_jw.lower,
+            o.delta_jw.upper,
+            o.delta_jw.omega
         );
     }
     for c in std::iter::once(&a.unscaled).chain(a.scaled.as_ref()) {
         for w in c.unobservability.iter().flat_map(|u| &u.warnings) {
-            println!("  warning: {w}");
+            outln!("  warning: {w}");
         }
     }
-    println!("  note: delta_jw > ell is a screening figure only; feasibility is decided by the LMI (chaosmask synth)");
+    outln!("  note: delta_jw > ell is a screening figure only; feasibility is decided by the LMI (chaosmask synth)");
+    Ok(())
 }
 
 /// Runs the analysis of each design.
@@ -65,7 +68,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", chaosmask::text::path(p))))
         })?;
         if !opts.json {
-            print_text(&d.name, &a);
+            print_text(&d.name, &a)?;
         }
         all.push(serde_json::json!({ "design": d.name, "analysis": a }));
     }

@@ -39,13 +39,13 @@ pub fn run(paths: &[PathBuf], format: Format, quiet: bool) -> Result<u8, Failure
     match format {
         Format::Text => {
             for r in &results {
-                println!("{}", line(r));
+                outln!("{}", line(r));
                 for f in &r.failures {
-                    println!("         - {}", chaosmask::text::visible(f));
+                    outln!("         - {}", chaosmask::text::visible(f));
                 }
             }
             let count = |v: Verdict| results.iter().filter(|r| r.verdict == v).count();
-            println!(
+            outln!(
                 "{} designs: {} passed, {} failed, {} invalid",
                 results.len(),
                 count(Verdict::Pass),
@@ -54,7 +54,7 @@ pub fn run(paths: &[PathBuf], format: Format, quiet: bool) -> Result<u8, Failure
             );
         }
         Format::Json => print_json(&results)?,
-        Format::Junit => print!("{}", junit(&results)),
+        Format::Junit => out!("{}", junit(&results)),
     }
     Ok(exit_code(&results))
 }

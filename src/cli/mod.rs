@@ -1,5 +1,29 @@
 //! Argument parsing, dispatch and exit codes. Commands print what the library returns; they
-//! never compute results themselves.
+//! never compute results themselves. Every write to stdout and stderr goes through [`out!`],
+//! [`outln!`] and [`errln!`], which turn a failed write (a closed pipe, a full disk) into a
+//! [`Failure`] with exit code [`EXIT_OUTPUT`] instead of a panic.
+
+/// Writes formatted text to stdout, or returns a [`Failure`] (exit 3) from the enclosing function.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*))?
+    };
+}
+
+/// [`out!`] with a newline.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+/// Writes a formatted line to stderr, or returns a [`Failure`] (exit 3) from the enclosing
+/// function.
+macro_rules! errln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stderr(format_args!("{}\n", format_args!($($arg)*)))?
+    };
+}
 
 mod analyze;
 mod check;
@@ -9,7 +33,9 @@ mod simulate;
 mod synth;
 mod validate;
 
+use chaosmask::output::{WriteError, WriteErrorKind};
 use clap::{Parser, Subcommand};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -17,8 +43,11 @@ use std::process::ExitCode;
 pub const EXIT_OK: u8 = 0;
 /// Exit code when a design fails its requirements or is infeasible.
 pub const EXIT_FAILED: u8 = 1;
-/// Exit code for unusable input (a design file that does not validate, a bad argument).
+/// Exit code for unusable input (a design file that does not validate, a bad argument, an
+/// output path chaosmask refuses to replace).
 pub const EXIT_INPUT: u8 = 2;
+/// Exit code when an output could not be written: a file, stdout or stderr (a closed pipe too).
+pub const EXIT_OUTPUT: u8 = 3;
 
 #[derive(Parser)]
 #[command(
@@ -103,6 +132,10 @@ enum Command {
         /// List the files written as JSON on stdout.
         #[arg(long)]
         json: bool,
+        /// Replace DIR even when it holds files chaosmask did not write (never a file, the
+        /// working directory, a folder holding it or a design file).
+        #[arg(long)]
+        force: bool,
     },
     /// The verification simulator: attack-free loop, eavesdropping, replay, FDI and its
     /// visibility, and the detection study when the design has sensor noise.
@@ -219,7 +252,8 @@ pub fn fmt_vec(v: &[f64], digits: usize) -> String {
     format!("[{}]", parts.join(", "))
 }
 
-/// An error that decides the exit code: input errors exit 2, everything else 1.
+/// An error that decides the exit code: input errors exit 2, outputs not written 3, everything
+/// else 1.
 pub struct Failure {
     code: u8,
     error: anyhow::Error,
@@ -234,6 +268,31 @@ impl Failure {
     pub fn failed(error: impl Into<anyhow::Error>) -> Self {
         Self { code: EXIT_FAILED, error: error.into() }
     }
+    /// A stream that could not be written (exit 3): `what` is "stdout" or "stderr".
+    pub fn stream(what: &str, error: std::io::Error) -> Self {
+        Self { code: EXIT_OUTPUT, error: anyhow::anyhow!("{what}: not written: {error}") }
+    }
+    /// An output file or folder not written: a refused target is unusable input (exit 2, with
+    /// the way out for a folder that is not ours), a failed write exit 3.
+    pub fn write(error: WriteError) -> Self {
+        match &error.kind {
+            WriteErrorKind::NotOurs { .. } => {
+                Self::input(anyhow::anyhow!("{error}; choose a new or empty folder, or pass --force to replace it"))
+            }
+            _ if error.is_refusal() => Self::input(error),
+            _ => Self { code: EXIT_OUTPUT, error: error.into() },
+        }
+    }
+}
+
+/// Writes to stdout; a failure is a [`Failure`] with exit code 3 (used by [`out!`]).
+pub fn write_stdout(args: std::fmt::Arguments<'_>) -> Result<(), Failure> {
+    std::io::stdout().lock().write_fmt(args).map_err(|e| Failure::stream("stdout", e))
+}
+
+/// Writes to stderr; a failure is a [`Failure`] with exit code 3 (used by [`errln!`]).
+pub fn write_stderr(args: std::fmt::Arguments<'_>) -> Result<(), Failure> {
+    std::io::stderr().lock().write_fmt(args).map_err(|e| Failure::stream("stderr", e))
 }
 
 /// Parses the command line, runs the command and maps the outcome to an exit code.
@@ -241,8 +300,14 @@ pub fn run() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() { EXIT_INPUT } else { EXIT_OK };
-            let _ = e.print();
+            // --help and --version go to stdout: one that cannot be written exits 3. A usage error
+            // goes to stderr, and when that fails nothing else can be done.
+            let printed = e.print().and_then(|()| std::io::stdout().flush());
+            let code = match (e.use_stderr(), printed) {
+                (true, _) => EXIT_INPUT,
+                (false, Ok(())) => EXIT_OK,
+                (false, Err(_)) => EXIT_OUTPUT,
+            };
             return ExitCode::from(code);
         }
     };
@@ -265,17 +330,27 @@ pub fn run() -> ExitCode {
             },
             quiet,
         ),
-        Command::Report { designs, output, json } => report::run(&designs, &report::Options { output, quiet, json }),
+        Command::Report { designs, output, json, force } => {
+            report::run(&designs, &report::Options { output, quiet, json, force })
+        }
         Command::Simulate { designs, scenario, runs, json } => {
             simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }
     };
+    // What is still buffered for stdout is part of the output: flushed here, where a failure
+    // can still set the exit code.
+    let result = result.and_then(|code| match std::io::stdout().flush() {
+        Ok(()) => Ok(code),
+        Err(e) => Err(Failure::stream("stdout", e)),
+    });
     match result {
         Ok(code) => ExitCode::from(code),
         Err(f) => {
             // One line, every hidden character made visible: the chain quotes paths and values
-            // from the command line and the design file.
-            eprintln!("error: {}", chaosmask::text::visible(&format!("{:#}", f.error)));
+            // from the command line and the design file. When stderr itself cannot be written
+            // there is nobody left to tell; the exit code still says it.
+            let line = format!("error: {}\n", chaosmask::text::visible(&format!("{:#}", f.error)));
+            let _ = std::io::stderr().lock().write_all(line.as_bytes());
             ExitCode::from(f.code)
         }
     }
@@ -302,6 +377,6 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
         chaosmask::serialize::strip_timings(&mut v);
     }
     let s = serde_json::to_string_pretty(&v).map_err(Failure::failed)?;
-    println!("{s}");
+    outln!("{s}");
     Ok(())
 }

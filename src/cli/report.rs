@@ -1,8 +1,10 @@
-//! `chaosmask report DESIGN [-o DIR]`
+//! `chaosmask report DESIGN... [-o DIR] [--force] [--json]`
 
 use super::progress::Bar;
 use super::{EXIT_OK, Failure, load_design};
 use chaosmask::analysis::AnalysisSettings;
+use chaosmask::design::Design;
+use chaosmask::output::{FolderOptions, WriteError, WriteErrorKind, check_folder};
 use chaosmask::pipeline;
 use chaosmask::report::{ReportInputs, build, write};
 use chaosmask::sim::SimOptions;
@@ -13,6 +15,24 @@ pub struct Options {
     pub output: Option<PathBuf>,
     pub quiet: bool,
     pub json: bool,
+    pub force: bool,
+}
+
+/// Loads every design and decides every folder before any work: two designs whose folders
+/// coincide, and a folder chaosmask will not replace, are refused (exit 2).
+fn plan(paths: &[PathBuf], opts: &Options, folder: &FolderOptions) -> Result<Vec<(Design, PathBuf)>, Failure> {
+    let mut planned: Vec<(Design, PathBuf)> = Vec::new();
+    for (i, p) in paths.iter().enumerate() {
+        let d = load_design(p)?;
+        let dir = opts.output.clone().unwrap_or_else(|| Path::new("reports").join(d.file_stem()));
+        if let Some(j) = planned.iter().position(|(_, other)| *other == dir) {
+            let (first, second) = (chaosmask::text::path(&paths[j]), chaosmask::text::path(&paths[i]));
+            return Err(Failure::write(WriteError::new(&dir, WriteErrorKind::Collision { first, second })));
+        }
+        check_folder(&dir, folder).map_err(Failure::write)?;
+        planned.push((d, dir));
+    }
+    Ok(planned)
 }
 
 /// Writes the report of each design into its folder.
@@ -20,10 +40,9 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     if opts.output.is_some() && paths.len() > 1 {
         return Err(Failure::input(anyhow::anyhow!("-o DIR takes a single design")));
     }
+    let folder = FolderOptions { force: opts.force, keep: paths.to_vec(), ..FolderOptions::default() };
     let mut listing = Vec::new();
-    for p in paths {
-        let d = load_design(p)?;
-        let dir = opts.output.clone().unwrap_or_else(|| Path::new("reports").join(d.file_stem()));
+    for ((d, dir), p) in plan(paths, opts, &folder)?.into_iter().zip(paths) {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar).map_err(|e| {
             Failure::failed(
@@ -43,21 +62,20 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let report = build(&inputs).map_err(|e| {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", chaosmask::text::path(p))))
         })?;
-        let files =
-            write(&report, &dir).map_err(|e| Failure::failed(anyhow::Error::new(e).context("report incomplete")))?;
+        let files = write(&report, &dir, &folder).map_err(Failure::write)?;
         bar.finish();
         let verdict = full.synth.synthesis.outcome.status().as_str();
         if opts.json {
             listing.push(serde_json::json!({ "design": d.name, "status": verdict, "directory": dir, "files": files }));
         } else {
-            println!(
+            outln!(
                 "{}: {verdict}; report written to {}/report.md ({} files)",
                 d.name,
                 chaosmask::text::path(&dir),
                 files.len()
             );
             if let Err(e) = &full.sim {
-                println!("  no simulation: {e}");
+                outln!("  no simulation: {e}");
             }
         }
     }

@@ -19,27 +19,29 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("never".into(), |t| format!("{t:.3} s"))
 }
 
-fn print_text(name: &str, s: &Simulation) {
-    println!(
+fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
+    outln!(
         "{name}: simulation over {} s at dt = {} s{}",
         s.t_end,
         s.dt,
         if s.plain_gain_designed { " (unprotected gain designed by chaosmask)" } else { "" }
     );
     let n = &s.no_attack;
-    println!(
+    outln!(
         "  no attack: ||xbar - xhat|| from {:.4} to {:.3e}; below 1e-3 of its start after {}",
         n.initial_error,
         n.final_error,
         opt(n.settle_time)
     );
     let e = &s.eavesdrop;
-    println!(
+    outln!(
         "  eavesdropping: RMS error over the last third {:.4e} with the mask, {:.4e} without (ratio {:.3e})",
-        e.rms_masked, e.rms_unmasked, e.ratio
+        e.rms_masked,
+        e.rms_unmasked,
+        e.ratio
     );
     for r in &s.replay {
-        println!(
+        outln!(
             "  replay over [{}, {}] s: max ||z|| {:.4e} with the mask, {:.4e} without; alarm (z'z > {:e}): {} with, {} without",
             r.window[0],
             r.window[1],
@@ -51,7 +53,7 @@ fn print_text(name: &str, s: &Simulation) {
         );
     }
     for f in &s.fdi {
-        println!(
+        outln!(
             "  FDI from {} s, M = {}: max ||dz|| {:.4} with the mask ({}), {:.4} without; attacker moves the unprotected estimate by up to {:.4}",
             f.window[0],
             f.m,
@@ -60,7 +62,7 @@ fn print_text(name: &str, s: &Simulation) {
             f.max_dz_unmasked,
             f.estimate_deviation
         );
-        println!(
+        outln!(
             "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), simulated {:.4e} against M = {}",
             f.visibility,
             f.visibility_omega,
@@ -71,14 +73,16 @@ fn print_text(name: &str, s: &Simulation) {
         );
     }
     if let Some(d) = &s.detection {
-        println!(
+        outln!(
             "  detection under noise (std {}, {} runs per set, target false-alarm {}):",
-            d.noise_std, d.runs, d.target_false_alarm
+            d.noise_std,
+            d.runs,
+            d.target_false_alarm
         );
         for (name, a) in [("replay", &d.replay), ("fdi", &d.fdi)] {
             for a in a {
                 for (loop_name, l) in [("masked", &a.masked), ("unmasked", &a.unmasked)] {
-                    println!(
+                    outln!(
                         "    {name:<6} {loop_name:<8} window [{:.1}, {:.1}] s: rate {:.3}, delay {}, AUC {:.3}, measured false alarm {:.3} [{:.3}, {:.3}], nu = {:.4e}",
                         a.window[0],
                         a.window[1],
@@ -94,6 +98,7 @@ fn print_text(name: &str, s: &Simulation) {
             }
         }
     }
+    Ok(())
 }
 
 /// Runs the simulation of each design.
@@ -113,7 +118,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         })?;
         bar.finish();
         if !opts.json {
-            print_text(&d.name, &s);
+            print_text(&d.name, &s)?;
         }
         all.push(s);
     }

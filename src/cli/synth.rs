@@ -19,16 +19,16 @@ pub struct Options {
     pub quiet: bool,
 }
 
-fn print_text(s: &SynthSummary, report: &SynthReport) {
+fn print_text(s: &SynthSummary, report: &SynthReport) -> Result<(), Failure> {
     let l = &s.lmi;
-    println!("{}: {}", s.design, s.status.as_str());
+    outln!("{}: {}", s.design, s.status.as_str());
     if report.evidence_gap().is_some() {
-        println!("  mask: {}", s.mask.message);
-        println!("  LMI for the measured box: {}", l.message);
+        outln!("  mask: {}", s.mask.message);
+        outln!("  LMI for the measured box: {}", l.message);
     } else {
-        println!("  {}", l.message);
+        outln!("  {}", l.message);
     }
-    println!(
+    outln!(
         "  form {} / objective {}{}; ell = {:.6e}, eps = {:e}, decay rate = {}",
         l.form.as_str(),
         l.objective.as_str(),
@@ -37,32 +37,34 @@ fn print_text(s: &SynthSummary, report: &SynthReport) {
         l.eps,
         l.decay_rate
     );
-    println!(
+    outln!(
         "  scaling S = {} ({} mode{})",
         fmt_vec(&s.scaling.s, 6),
         s.scaling.mode.as_str(),
         s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}"))
     );
-    println!("  Lipschitz margins (verified lower end, solver estimate):");
-    print!("{}", margins_table(&report.synthesis).to_text(4));
+    outln!("  Lipschitz margins (verified lower end, solver estimate):");
+    out!("{}", margins_table(&report.synthesis).to_text(4));
     if let Some(g) = &s.gain {
-        println!(
+        outln!(
             "  ||L||_2 = {:.6}; slowest observer pole {:.6}; tolerates ell < {:.6} (bounded-real test)",
-            g.norm, g.slowest_pole, g.ell_tolerated
+            g.norm,
+            g.slowest_pole,
+            g.ell_tolerated
         );
-        println!("  L =");
+        outln!("  L =");
         for row in &g.l {
-            println!("    {}", fmt_vec(row, 6));
+            outln!("    {}", fmt_vec(row, 6));
         }
         let poles: Vec<String> = s
             .observer_poles
             .iter()
             .map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") })
             .collect();
-        println!("  observer poles: {}", poles.join(", "));
+        outln!("  observer poles: {}", poles.join(", "));
     }
     if let Some(o) = &s.other_mode {
-        println!(
+        outln!(
             "  same gain in \"{}\" mode: {} (Hurwitz: {}, margin {:.4}) - {}",
             o.mode.as_str(),
             o.status.as_str(),
@@ -72,7 +74,7 @@ fn print_text(s: &SynthSummary, report: &SynthReport) {
         );
     }
     if let Some(b) = &s.beta_search {
-        println!(
+        outln!(
             "  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s",
             b.beta,
             b.margin,
@@ -81,8 +83,9 @@ fn print_text(s: &SynthSummary, report: &SynthReport) {
         );
     }
     for h in &report.hints {
-        println!("  hint: {h}");
+        outln!("  hint: {h}");
     }
+    Ok(())
 }
 
 /// Runs `synth` on each design; exits 1 if any is not feasible.
@@ -100,6 +103,11 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         })?),
         (None, None) => None,
     };
+    // A path chaosmask will not write (a folder, a socket, a link to nothing) is refused before
+    // any work.
+    if let Some(out) = &opts.output {
+        chaosmask::output::check_file(out).map_err(Failure::write)?;
+    }
     let mut code = EXIT_OK;
     let mut summaries = Vec::new();
     for p in paths {
@@ -110,20 +118,28 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         })?;
         bar.finish();
         let s = synth_summary(&d, &report);
+        let feasible = s.status == LmiStatus::Feasible;
+        // The gain file is written before anything is printed about it, so a closed stdout
+        // cannot stop it halfway.
+        let wrote = match (&opts.output, format) {
+            (Some(out), Some(fmt)) if feasible => {
+                let file = gain_file(&d, &report).map_err(Failure::failed)?;
+                let text = render(&file, &d, &report, fmt);
+                chaosmask::output::write_file(out, text.as_bytes()).map_err(Failure::write)?;
+                Some(out)
+            }
+            _ => None,
+        };
         if !opts.json {
-            print_text(&s, &report);
+            print_text(&s, &report)?;
+            if let Some(out) = wrote {
+                outln!("  wrote {}", chaosmask::text::path(out));
+            }
         }
-        if s.status != LmiStatus::Feasible {
+        if !feasible {
             code = EXIT_FAILED;
             if let Some(out) = &opts.output {
-                eprintln!("{}: not written: {} is {}", chaosmask::text::path(out), d.name, s.status.as_str());
-            }
-        } else if let (Some(out), Some(fmt)) = (&opts.output, format) {
-            let file = gain_file(&d, &report).map_err(Failure::failed)?;
-            let text = render(&file, &d, &report, fmt);
-            chaosmask::output::write_atomic(out, text.as_bytes()).map_err(Failure::failed)?;
-            if !opts.json {
-                println!("  wrote {}", chaosmask::text::path(out));
+                errln!("{}: not written: {} is {}", chaosmask::text::path(out), d.name, s.status.as_str());
             }
         }
         summaries.push(s);

@@ -11,9 +11,9 @@ fn fmt_eigs(e: &[[f64; 2]]) -> String {
         .join(", ")
 }
 
-fn print_text(s: &DesignSummary) {
-    println!("{}: valid", s.name);
-    println!(
+fn print_text(s: &DesignSummary) -> Result<(), Failure> {
+    outln!("{}: valid", s.name);
+    outln!(
         "  plant: nx = {}, nu = {}, ny = {}; mask: nxi = {}; extended n = {}",
         s.nx,
         s.nu,
@@ -21,21 +21,22 @@ fn print_text(s: &DesignSummary) {
         s.nxi,
         s.nx + s.nxi
     );
-    println!("  eig(A)    = {}", fmt_eigs(&s.eig_a));
-    println!("  eig(Phi)  = {}", fmt_eigs(&s.eig_phi));
+    outln!("  eig(A)    = {}", fmt_eigs(&s.eig_a));
+    outln!("  eig(Phi)  = {}", fmt_eigs(&s.eig_phi));
     if let Some(e) = &s.eig_a_bk {
-        println!("  eig(A-BK) = {}", fmt_eigs(e));
+        outln!("  eig(A-BK) = {}", fmt_eigs(e));
     }
     for (i, p) in s.phi.iter().enumerate() {
-        println!("  phi[{}] = {p}", i + 1);
+        outln!("  phi[{}] = {p}", i + 1);
     }
-    println!(
+    outln!(
         "  observability rank of (Abar, Cbar): {} of {}{}",
         s.observability_rank,
         s.nx + s.nxi,
         if s.observable { "" } else { "  (NOT observable)" }
     );
-    println!("  sha256: {}", s.sha256);
+    outln!("  sha256: {}", s.sha256);
+    Ok(())
 }
 
 /// Validates every design; the first invalid file stops with exit code 2.
@@ -45,7 +46,7 @@ pub fn run(paths: &[PathBuf], json: bool) -> Result<u8, Failure> {
         let d = load_design(p)?;
         let s = summarize(&d).map_err(Failure::failed)?;
         if !json {
-            print_text(&s);
+            print_text(&s)?;
         }
         summaries.push(s);
     }

@@ -1,6 +1,7 @@
 //! Stage 8: the design report (Markdown with inline SVG figures, and gains.json) a reviewer can
 //! check. [`build`] renders results already computed; [`write()`] puts the files in place only
-//! after every one of them has been rendered, each by an atomic rename.
+//! after every one of them has been rendered, as one folder swapped in atomically (see
+//! [`crate::output`]).
 
 mod blocks;
 pub mod chart;
@@ -15,7 +16,7 @@ pub use inputs::ReportInputs;
 pub use crate::tables::{fmt_num, fmt_precise};
 
 use crate::export::{GainFormat, gain_file, render};
-use crate::output::{WriteError, write_atomic};
+use crate::output::{FolderOptions, WriteError, write_folder};
 use figures::Figure;
 use std::path::{Path, PathBuf};
 
@@ -66,51 +67,14 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
     Ok(Report { markdown, figures: figs, gains_json })
 }
 
-/// Writes the report into `dir`; returns the files written. Everything goes to a sibling
-/// temporary folder first, which then replaces `dir` in two renames: a failure leaves the old
-/// report (or nothing) in place, never a mix of old and new files or a partial one.
-pub fn write(report: &Report, dir: &Path) -> Result<Vec<PathBuf>, WriteError> {
-    let err = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| WriteError { path: path.clone(), source }
-    };
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "report".into());
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(err(&parent))?;
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    let old = parent.join(format!(".{name}.old-{}", std::process::id()));
-    let result = (|| {
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(err(&tmp))?;
-        }
-        std::fs::create_dir(&tmp).map_err(err(&tmp))?;
-        let mut names = Vec::new();
-        for f in &report.figures {
-            write_atomic(&tmp.join(&f.file), f.svg.as_bytes())?;
-            names.push(f.file.clone());
-        }
-        if let Some(g) = &report.gains_json {
-            write_atomic(&tmp.join("gains.json"), g.as_bytes())?;
-            names.push("gains.json".into());
-        }
-        write_atomic(&tmp.join("report.md"), report.markdown.as_bytes())?;
-        names.push("report.md".into());
-        if dir.exists() {
-            std::fs::rename(dir, &old).map_err(err(dir))?;
-        }
-        if let Err(source) = std::fs::rename(&tmp, dir) {
-            // Put the old report back.
-            let _ = std::fs::rename(&old, dir);
-            return Err(WriteError { path: dir.to_path_buf(), source });
-        }
-        let _ = std::fs::remove_dir_all(&old);
-        Ok(names.into_iter().map(|n| dir.join(n)).collect())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
+/// Writes the report into the folder `dir` with [`write_folder`]: the new folder (with its
+/// manifest) replaces `dir` atomically, and only when `dir` is new, empty or an earlier chaosmask
+/// report (or `opts.force`); returns the files written (the manifest not included).
+pub fn write(report: &Report, dir: &Path, opts: &FolderOptions) -> Result<Vec<PathBuf>, WriteError> {
+    let mut files: Vec<(&str, &[u8])> = report.figures.iter().map(|f| (f.file.as_str(), f.svg.as_bytes())).collect();
+    if let Some(g) = &report.gains_json {
+        files.push(("gains.json", g.as_bytes()));
     }
-    result
+    files.push(("report.md", report.markdown.as_bytes()));
+    write_folder(dir, &files, opts)
 }
