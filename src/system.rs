@@ -104,7 +104,8 @@ pub struct DesignSummary {
     pub eig_phi: Vec<[f64; 2]>,
     /// Eigenvalues of `A - B K` (the state-feedback loop), when `K` is given.
     pub eig_a_bk: Option<Vec<[f64; 2]>>,
-    /// Rank of the observability matrix of the unscaled `(Abar, Cbar)`.
+    /// Rank of the observability matrix of the unscaled `(Abar, Cbar)` (computed as the dimension
+    /// of the observable subspace, [`linalg::observable_dimension`]).
     pub observability_rank: usize,
     /// Whether the unscaled `(Abar, Cbar)` is observable (rank = n).
     pub observable: bool,
@@ -126,8 +127,7 @@ pub fn summarize(design: &Design) -> Result<DesignSummary, NoConvergence> {
     } else {
         None
     };
-    let obs = linalg::observability_matrix(sys.a_bar.as_ref(), sys.c_bar.as_ref());
-    let rank = linalg::rank(obs.as_ref())?;
+    let rank = linalg::observable_dimension(sys.a_bar.as_ref(), sys.c_bar.as_ref());
     Ok(DesignSummary {
         name: design.name.clone(),
         nx: plant.nx(),

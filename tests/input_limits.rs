@@ -14,8 +14,8 @@
 mod common;
 
 use chaosmask::design::{
-    DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_MATRIX_DIM, MAX_NAME_LENGTH, MAX_NESTING,
-    MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design,
+    DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_ENTRY, MAX_FILE_BYTES, MAX_MASK_STATES, MAX_MATRIX_DIM,
+    MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design,
 };
 use chaosmask::poly::{self, MAX_DEPTH, MAX_LENGTH};
 use common::props::{DESIGN_STACK, TIME_LIMIT, names, on_stack};
@@ -119,17 +119,31 @@ fn matrix_of_300_by_300_is_refused() {
         "A = [\n  [-0.5717,  0.0,     1.005,  -0.0006],\n  [ 0.0,     0.0,     1.0,     0.0   ],\n  [-0.1049,  0.0,    -0.6803,  0.0002],\n  [-4.6726, -9.7942, -0.1463, -0.0062],\n]",
         &format!("A = {big}"),
     );
-    assert_refused(&text, "plant.A", &["300 rows exceed the supported maximum of 256"]);
+    assert_refused(&text, "plant.A", &[&format!("300 rows exceed the supported maximum of {MAX_MATRIX_DIM}")]);
     assert!(started.elapsed() < TIME_LIMIT);
     // One row of 300 entries, a vector of 300 entries, 257 states.
     let wide = matrix(2, 300, |_, _| 1.0);
     let text = reference_with("C = [\n  [1.0, 0.0, 0.0, 1.0],\n  [0.0, 0.0, 1.0, 1.0],\n]", &format!("C = {wide}"));
-    assert_refused(&text, "plant.C", &["row 1 has 300 entries, more than the supported maximum of 256"]);
+    assert_refused(
+        &text,
+        "plant.C",
+        &[&format!("row 1 has 300 entries, more than the supported maximum of {MAX_MATRIX_DIM}")],
+    );
     let long = format!("[{}]", vec!["0.0"; 300].join(", "));
-    assert_refused(&with_value("plant", "x0", &long), "plant.x0", &["300 entries exceed the supported maximum of 256"]);
-    let states: Vec<String> = (1..=MAX_MATRIX_DIM + 1).map(|i| format!("\"s{i}\"")).collect();
-    let text = with_value("mask", "states", &format!("[{}]", states.join(", ")));
-    assert_refused(&text, "mask.states", &["more than 256 states"]);
+    let msg = format!("300 entries exceed the supported maximum of {MAX_MATRIX_DIM}");
+    assert_refused(&with_value("plant", "x0", &long), "plant.x0", &[&msg]);
+    // The matrix limit is the extended-dimension limit: one is never reached before the other.
+    assert_eq!(MAX_MATRIX_DIM, MAX_STATES);
+}
+
+/// The mask has at most [`MAX_MASK_STATES`] states: that many load, one more is refused with
+/// the key. Before: 198 mask states were accepted and `synth` ran past 10 minutes.
+#[test]
+fn mask_states_are_bounded() {
+    let d = load(&design_of_size(4, MAX_MASK_STATES)).expect("MAX_MASK_STATES mask states are supported");
+    assert_eq!(d.mask.nxi(), MAX_MASK_STATES);
+    let msg = format!("{} mask states exceed the supported maximum of {MAX_MASK_STATES}", MAX_MASK_STATES + 1);
+    assert_refused(&design_of_size(4, MAX_MASK_STATES + 1), "mask.states", &[&msg]);
 }
 
 #[test]
@@ -351,4 +365,69 @@ fn worst_case_design_load_time_is_bounded() {
     let elapsed = started.elapsed();
     eprintln!("worst-case design: {:?} in {elapsed:?}", outcome.as_ref().map(|_| ()).map_err(|e| e.to_string()));
     assert!(elapsed < Duration::from_secs(60), "{elapsed:?}");
+}
+
+/// Matrix and vector entries are bounded in magnitude by [`MAX_ENTRY`], with the entry's key
+/// path; the bound itself loads. Before: 1e308 in `plant.A` exited 1 with "SVD did not
+/// converge" and no key (validate printed it as an error and analyze failed the same way).
+#[test]
+fn entry_magnitudes_are_bounded_with_the_key_path() {
+    let row = "[-0.5717,  0.0,     1.005,  -0.0006]";
+    for v in ["1e308", "-1e30", "100000000.5"] {
+        let text = reference_with(row, &format!("[{v},  0.0,     1.005,  -0.0006]"));
+        assert_refused(&text, "plant.A[1][1]", &["exceeds the supported magnitude", "1e8", "rescale"]);
+    }
+    let d = load(&reference_with(row, "[-1e8,  0.0,     1.005,  -0.0006]")).expect("1e8 is supported");
+    assert_eq!(d.plant.a[(0, 0)], -MAX_ENTRY);
+    assert_refused(&with_value("mask", "xi0", "[1e9, 0.0, 0.0]"), "mask.xi0[1]", &["exceeds the supported magnitude"]);
+}
+
+/// The binary on 1e308: exit 2 naming the file and the key, for every command.
+#[test]
+fn a_huge_entry_is_an_input_error_for_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.toml");
+    let row = "[-0.5717,  0.0,     1.005,  -0.0006]";
+    std::fs::write(&path, reference_with(row, "[-1e308,  0.0,     1.005,  -0.0006]")).unwrap();
+    for cmd in ["validate", "analyze", "synth", "simulate", "check"] {
+        let out =
+            std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask")).args([cmd, "-q"]).arg(&path).output().unwrap();
+        // `check` reports an invalid file on its result line (stdout), the others on stderr.
+        let err = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert_eq!(out.status.code(), Some(2), "{cmd}: {err}");
+        assert!(err.contains("huge.toml") && err.contains("plant.A[1][1]"), "{cmd}: {err}");
+    }
+}
+
+/// Only a regular file of at most [`MAX_FILE_BYTES`] is read, refused before reading: a FIFO
+/// (which blocked forever), `/dev/zero` (which grew to 8 GB), a folder, and a file one byte over
+/// the cap; a file at the cap is read (and then refused for its content, not its size). Each
+/// ends within the time limit with exit 2 and the reason.
+#[test]
+fn only_bounded_regular_files_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("design.fifo");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a NUL-terminated path that outlives the call.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    let at_cap = dir.path().join("at-cap.toml");
+    std::fs::write(&at_cap, vec![b'#'; MAX_FILE_BYTES as usize]).unwrap();
+    let over = dir.path().join("over.toml");
+    std::fs::write(&over, vec![b'#'; MAX_FILE_BYTES as usize + 1]).unwrap();
+    let cases: [(&Path, &str); 5] = [
+        (&fifo, "not a regular file (a FIFO)"),
+        (Path::new("/dev/zero"), "not a regular file (a character device)"),
+        (dir.path(), "not a regular file (a directory)"),
+        (&over, &format!("larger than the supported maximum of {MAX_FILE_BYTES} bytes")),
+        (&at_cap, "name: missing"),
+    ];
+    for (path, reason) in cases {
+        let started = Instant::now();
+        let out =
+            std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask")).args(["validate"]).arg(path).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}: {err}", path.display());
+        assert!(err.contains(&path.display().to_string()) && err.contains(reason), "{}: {err}", path.display());
+        assert!(started.elapsed() < TIME_LIMIT, "{}: {:?}", path.display(), started.elapsed());
+    }
 }

@@ -1,15 +1,26 @@
 //! Reading a design file into a validated [`Design`].
 
 use super::model::*;
-use super::reader::{Item, MAX_MATRIX_DIM, Num, Table};
+use super::reader::{Item, Num, Table};
 use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettings};
 use crate::numerics::linalg::mat_from_rows;
 use crate::poly::{self, PolyMap};
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
-/// Largest supported extended dimension `n = nxi + nx`.
+/// Largest supported extended dimension `n = nxi + nx` (benches/limits.rs runs every command
+/// at it).
 pub const MAX_STATES: usize = 200;
+/// Largest number of terms of `phi` and its Jacobian together (each term counted once, and once
+/// more per variable it involves). The attractor stage evaluates both at every step: a dense
+/// cubic in 16 states (about 46 000) takes about 17 s per command with the default attractor
+/// settings (benches/limits.rs), a quartic in 16 states (about 270 000) ran past 5 minutes.
+pub const MAX_PHI_WORK: usize = 50_000;
+/// Largest supported number of mask states `nxi`. Chaotic masks have 3 to 6 states; the
+/// attractor stage integrates the mask and its tangent dynamics with a dense `Phi`, and the
+/// Lipschitz bound's branch and bound splits a box of `nxi` dimensions, so a 198-state mask ran
+/// past 10 minutes in `synth` alone.
+pub const MAX_MASK_STATES: usize = 16;
 /// Largest number of fixed simulation steps `t_end / dt` accepted.
 pub const MAX_SIM_STEPS: f64 = 2e7;
 /// Largest attractor integration span `transient + horizon` (s).
@@ -42,10 +53,76 @@ const ROOT_KEYS: &[&str] = &[
     "check",
 ];
 
+/// Largest design file read, in bytes (1 MiB). The largest design within every other limit
+/// that the toolkit runs in bounded time is far smaller (a 200-state design with dense
+/// matrices is about 0.4 MB), so a larger file is refused before it is read.
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
 /// Reads, parses and validates the design file at `path`.
+///
+/// Only a regular file of at most [`MAX_FILE_BYTES`] bytes is read: anything else (a FIFO, a
+/// device such as `/dev/zero`, a directory, a larger file) is refused with
+/// [`DesignError::Refused`] before any of it is read, so a path never blocks the loader or
+/// exhausts its memory. The file is opened without blocking and checked again once open, so
+/// swapping the path for a FIFO between the two checks cannot block it either, and it is read
+/// through a cap, so a file that grows meanwhile is refused too.
 pub fn load(path: &Path) -> Result<Design, DesignError> {
-    let bytes = std::fs::read(path).map_err(|source| DesignError::Io { file: path.to_path_buf(), source })?;
+    let bytes = read_capped(path)?;
     parse_design(&bytes, path)
+}
+
+/// The contents of the regular file at `path`, refused when not regular or above the cap.
+fn read_capped(path: &Path) -> Result<Vec<u8>, DesignError> {
+    use std::io::Read;
+    use std::os::unix::fs::OpenOptionsExt;
+    let io = |cause| DesignError::Io { file: path.to_path_buf(), cause };
+    let refuse = |reason: String| DesignError::Refused { file: path.to_path_buf(), reason };
+    let regular = |meta: &std::fs::Metadata| -> Result<(), DesignError> {
+        if !meta.is_file() {
+            return Err(refuse(format!(
+                "not a regular file ({}); a design file is read only from a regular file",
+                file_kind(meta)
+            )));
+        }
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(refuse(too_large(Some(meta.len()))));
+        }
+        Ok(())
+    };
+    regular(&std::fs::metadata(path).map_err(io)?)?;
+    let file = std::fs::OpenOptions::new().read(true).custom_flags(libc::O_NONBLOCK).open(path).map_err(io)?;
+    regular(&file.metadata().map_err(io)?)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(refuse(too_large(None)));
+    }
+    Ok(bytes)
+}
+
+/// The reason a file of `len` bytes (`None`: more than the cap, found while reading) is refused.
+fn too_large(len: Option<u64>) -> String {
+    let size = len.map_or_else(|| "it grew past that while being read".to_string(), |l| format!("{l} bytes"));
+    format!("the file is larger than the supported maximum of {MAX_FILE_BYTES} bytes (1 MiB): {size}")
+}
+
+/// What kind of file `meta` describes, for a message.
+fn file_kind(meta: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -239,8 +316,10 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
     if states.is_empty() {
         return Err(states_item.err("empty array: the mask needs at least one state"));
     }
-    if states.len() > MAX_MATRIX_DIM {
-        return Err(states_item.err(format!("more than {MAX_MATRIX_DIM} states")));
+    if states.len() > MAX_MASK_STATES {
+        return Err(
+            states_item.err(format!("{} mask states exceed the supported maximum of {MAX_MASK_STATES}", states.len()))
+        );
     }
     // Checked before the phi expressions are parsed, so no work is spent on a design that
     // cannot be used.
@@ -281,6 +360,12 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
             poly::parse(src, &states).map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", shown(src, 80))))
         })
         .collect::<Result<Vec<_>, _>>()?;
+    let work = phi_work(&components);
+    if work > MAX_PHI_WORK {
+        return Err(phi_item.err(format!(
+            "the expressions and their derivatives have {work} terms in all, more than the supported maximum of {MAX_PHI_WORK} (every integrator step of the attractor stage evaluates them)"
+        )));
+    }
     let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
     let xi0 = t.req("xi0", "the mask's initial state")?.as_vector_len(nxi, "nxi")?;
     t.finish(&["states", "Phi", "phi", "Lambda", "xi0"])?;
@@ -292,6 +377,12 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
         lambda: mat_from_rows(&lambda),
         xi0,
     })
+}
+
+/// The terms of `phi` and of its Jacobian, counted from the expanded expressions: each term
+/// is evaluated once for `phi` and once per variable it involves for the Jacobian.
+fn phi_work(components: &[poly::Polynomial]) -> usize {
+    components.iter().flat_map(|c| c.terms()).map(|m| 1 + m.powers.iter().filter(|&&p| p > 0).count()).sum()
 }
 
 fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {

@@ -7,13 +7,17 @@
 //! are not plain TOML bare keys are quoted, e.g. `""`). The loader never panics and its stack,
 //! memory and time are bounded by these limits:
 //!
+//! - the file: a regular file (never a FIFO or a device, which could block or never end) of at
+//!   most [`MAX_FILE_BYTES`] bytes, refused before it is read;
 //! - file structure: nesting of tables, arrays and dotted keys at most [`MAX_NESTING`] levels;
-//! - matrices and vectors: at most [`MAX_MATRIX_DIM`] rows and columns (entries); the extended
-//!   dimension `nxi + nx` at most [`MAX_STATES`]; mask state names at most [`MAX_NAME_LENGTH`]
+//! - matrices and vectors: at most [`MAX_MATRIX_DIM`] rows and columns (entries), each entry of
+//!   magnitude at most [`MAX_ENTRY`]; the extended
+//!   dimension `nxi + nx` at most [`MAX_STATES`], the mask's `nxi` at most [`MAX_MASK_STATES`]; mask state names at most [`MAX_NAME_LENGTH`]
 //!   bytes;
 //! - `phi` expressions: the bounds of [`crate::poly::parse`] (length [`crate::poly::MAX_LENGTH`],
 //!   nesting [`crate::poly::MAX_DEPTH`], degree [`crate::poly::MAX_DEGREE`], terms
-//!   [`crate::poly::MAX_TERMS`], and a cap on the expansion work);
+//!   [`crate::poly::MAX_TERMS`], and a cap on the expansion work), and all of them with their
+//!   Jacobian at most [`MAX_PHI_WORK`] terms;
 //! - attractor stage: `transient + horizon` at most [`MAX_ATTRACTOR_SPAN`] s and at most
 //!   [`MAX_ATTRACTOR_STEPS`] steps of the longest allowed step `max(horizon / 100, 1e-6)`;
 //! - simulation: `t_end / dt` at most [`MAX_SIM_STEPS`] steps; a replay recording at most
@@ -29,10 +33,10 @@ mod nesting;
 mod reader;
 
 pub use load::{
-    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES, MAX_SIM_STEPS,
-    MAX_STATES, is_design_name, load, parse_design,
+    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_FILE_BYTES, MAX_MASK_STATES, MAX_NAME_LENGTH, MAX_NESTING,
+    MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, is_design_name, load, parse_design,
 };
-pub use reader::MAX_MATRIX_DIM;
+pub use reader::{MAX_ENTRY, MAX_MATRIX_DIM};
 
 pub use crate::attractor::settings::AttractorSettings;
 pub use crate::lmi::settings::{LmiForm, LmiSettings, Objective};

@@ -12,12 +12,22 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
     /// The file could not be read.
-    #[error("{}: cannot read the file: {source}", crate::text::path(file))]
+    #[error("{}: cannot read the file: {cause}", crate::text::path(file))]
     Io {
         /// The design file.
         file: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The underlying error (in the message, so not a `source` that would print it twice).
+        cause: std::io::Error,
+    },
+    /// The path is not a design file the toolkit reads: not a regular file (a FIFO, a device,
+    /// a directory), or larger than [`super::MAX_FILE_BYTES`]. Refused before its contents are
+    /// read, so such a path never blocks or exhausts memory.
+    #[error("{}: {reason}", crate::text::path(file))]
+    Refused {
+        /// The design file.
+        file: PathBuf,
+        /// Why it is not read.
+        reason: String,
     },
     /// The file is not valid UTF-8 or not valid TOML.
     #[error("{}: {message}", crate::text::path(file))]

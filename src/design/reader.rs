@@ -7,8 +7,16 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use toml::Value;
 
-/// Largest accepted matrix dimension (rows or columns) anywhere in a design file.
-pub const MAX_MATRIX_DIM: usize = 256;
+/// Largest accepted matrix dimension (rows or columns) anywhere in a design file: equal to the
+/// extended dimension limit `MAX_STATES`, which no matrix of a valid design exceeds (checked
+/// by tests/input_limits.rs; the reader sits below the loader, so it cannot name it).
+pub const MAX_MATRIX_DIM: usize = 200;
+
+/// Largest accepted magnitude of a matrix or vector entry. The solvers' tolerances are
+/// absolute, and beyond this the analysis loses its accuracy (an entry of 1e30 in `plant.A`
+/// made the observability SVD fail, 1e15 sent `analyze` past 300 s); a model with larger
+/// entries is rescaled (its units changed) before it is designed.
+pub const MAX_ENTRY: f64 = 1e8;
 
 /// A table being read; keys not consumed before [`Table::finish`] are reported as unknown.
 pub(crate) struct Table<'a> {
@@ -222,7 +230,7 @@ impl<'a> Item<'a> {
         if items.len() > MAX_MATRIX_DIM {
             return Err(self.err(format!("{} entries exceed the supported maximum of {MAX_MATRIX_DIM}", items.len())));
         }
-        items.iter().enumerate().map(|(i, v)| number(v).map_err(|r| self.err_at(i, r))).collect()
+        items.iter().enumerate().map(|(i, v)| entry(v).map_err(|r| self.err_at(i, r))).collect()
     }
 
     /// A vector of exactly `len` numbers; `what` names the expected length (e.g. "nx").
@@ -280,7 +288,7 @@ impl<'a> Item<'a> {
                 .iter()
                 .enumerate()
                 .map(|(j, v)| {
-                    number(v)
+                    entry(v)
                         .map_err(|r| DesignError::invalid(self.file, format!("{}[{}][{}]", self.path, i + 1, j + 1), r))
                 })
                 .collect();
@@ -317,6 +325,17 @@ impl Table<'_> {
             None => Ok(default),
         }
     }
+}
+
+/// A matrix or vector entry: a finite number of magnitude at most [`MAX_ENTRY`].
+fn entry(v: &Value) -> Result<f64, String> {
+    let x = number(v)?;
+    if x.abs() > MAX_ENTRY {
+        return Err(format!(
+            "{x:e} exceeds the supported magnitude of a matrix or vector entry, {MAX_ENTRY:e}; rescale the model's units"
+        ));
+    }
+    Ok(x)
 }
 
 fn number(v: &Value) -> Result<f64, String> {

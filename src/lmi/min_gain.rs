@@ -78,6 +78,11 @@ pub fn min_gain(
     settings: &LmiSettings,
 ) -> Result<Option<(Verified, SolveRoute, MuSearch)>, NoConvergence> {
     let s = &settings.min_gain;
+    // Every evaluation is an SDP with the LMI as its largest block: above the solver's size
+    // limit none would run, so none is assembled (at n = 200 that took 0.6 GB).
+    if lmi.dim() > settings.solver.max_psd_dim {
+        return Ok(None);
+    }
     let Some(mu_hi) = mu_max(lmi, gamma, settings) else { return Ok(None) };
     let mut evaluated: Vec<Evaluation> = Vec::new();
     // ln(t / mu) at one mu, recording the evaluation; unverified points count as +huge.

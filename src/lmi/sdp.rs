@@ -361,6 +361,7 @@ impl SdpProblem {
     /// settings follow from the profile, whether the problem has an objective, and its size).
     pub fn solve(&self, settings: &SolverSettings, profile: Profile) -> SdpSolution {
         single_threaded_blas();
+        let max_psd_dim = settings.max_psd_dim;
         let settings = settings.clarabel(profile, self.is_feasibility(), self.nvars);
         let p = CscMatrix::zeros((self.nvars, self.nvars));
         let a = self.a_matrix();
@@ -374,6 +375,17 @@ impl SdpProblem {
             variables: self.nvars,
             rows: self.rows_b.len(),
         };
+        if let Some(&(_, d)) = self.psd_blocks.iter().find(|&&(_, d)| d > max_psd_dim) {
+            let why = format!(
+                "not run: a {d} x {d} PSD block is above the SDP size limit {max_psd_dim} (lmi solver max_psd_dim)"
+            );
+            return SdpSolution {
+                status: SolverStatus::Unsolved,
+                x: vec![f64::NAN; self.nvars],
+                z: Vec::new(),
+                report: report(why, 0, f64::NAN, f64::NAN, f64::NAN, 0.0),
+            };
+        }
         match DefaultSolver::new(&p, &self.objective, &a, &self.rows_b, &self.cones, settings) {
             Ok(mut solver) => {
                 solver.solve();

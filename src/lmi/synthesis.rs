@@ -2,7 +2,7 @@
 //! objective (or the check of a given gain), with the Lipschitz margins of both forms.
 
 use super::certificate::Verified;
-use super::feasibility::{MarginEvidence, SolveRoute, Solved, sdp, solve_feasibility};
+use super::feasibility::{MarginEvidence, SolveRoute, Solved, solve_feasibility};
 use super::margin::{Margin, lipschitz_margin, margin_by_plan};
 use super::min_gain::{MuSearch, min_gain};
 use super::observer_lmi::ObserverLmi;
@@ -192,7 +192,7 @@ fn outcome(
             Some((cert, route, search)) => {
                 (Outcome { verdict: feasible(lmi, cert, settings)?, route }, None, Some(search))
             }
-            None => (synthesised(lmi, sdp(lmi, gamma, settings)?, settings)?, None, None),
+            None => (synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?, None, None),
         },
         (None, Objective::Feasibility) => {
             (synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?, None, None)

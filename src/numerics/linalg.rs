@@ -96,17 +96,46 @@ pub fn rank(m: MatRef<'_, f64>) -> Result<usize, NoConvergence> {
     Ok(s.iter().filter(|&&v| v > tol).count())
 }
 
-/// The observability matrix `[C; C A; ..; C A^(n-1)]`.
-pub fn observability_matrix(a: MatRef<'_, f64>, c: MatRef<'_, f64>) -> Mat<f64> {
+/// Relative tolerance of [`observable_dimension`]: a direction counts when what is left of it
+/// after orthogonalisation exceeds this times the norm of the matrix that produced it.
+pub const OBSERVABILITY_TOL: f64 = 1e-10;
+
+/// The dimension of the observable subspace of `(A, C)`, the rank of `[C; C A; ..; C A^(n-1)]`
+/// in exact arithmetic, computed without forming that matrix (whose blocks grow like
+/// `||A||^k` and overflowed at n = 200): an orthonormal basis of the Krylov space of `A'` on the
+/// rows of `C`, built by Gram-Schmidt with reorthogonalisation, keeping a direction when what
+/// is left of it exceeds [`OBSERVABILITY_TOL`] times `||C||_F` (rows of `C`) or `||A||_F`
+/// (images `A' q` of unit basis vectors).
+pub fn observable_dimension(a: MatRef<'_, f64>, c: MatRef<'_, f64>) -> usize {
     let n = a.nrows();
-    let p = c.nrows();
-    let mut out = Mat::<f64>::zeros(n * p, n);
-    let mut block = c.to_owned();
-    for k in 0..n {
-        out.as_mut().submatrix_mut(k * p, 0, p, n).copy_from(&block);
-        block = &block * a;
+    let frob = |m: MatRef<'_, f64>| {
+        (0..m.ncols()).flat_map(|j| (0..m.nrows()).map(move |i| m[(i, j)].powi(2))).sum::<f64>().sqrt()
+    };
+    let (tol_c, tol_a) = (OBSERVABILITY_TOL * frob(c), OBSERVABILITY_TOL * frob(a));
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    let mut queue: std::collections::VecDeque<(Vec<f64>, f64)> =
+        (0..c.nrows()).map(|i| ((0..n).map(|j| c[(i, j)]).collect(), tol_c)).collect();
+    while let Some((mut v, tol)) = queue.pop_front() {
+        if basis.len() == n {
+            break;
+        }
+        for _ in 0..2 {
+            for q in &basis {
+                let d: f64 = q.iter().zip(&v).map(|(x, y)| x * y).sum();
+                v.iter_mut().zip(q).for_each(|(y, x)| *y -= d * x);
+            }
+        }
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !norm.is_finite() || norm <= tol {
+            continue;
+        }
+        v.iter_mut().for_each(|x| *x /= norm);
+        // The next direction: A' v, i.e. (v' A)'.
+        let next: Vec<f64> = (0..n).map(|j| (0..n).map(|i| v[i] * a[(i, j)]).sum()).collect();
+        basis.push(v);
+        queue.push_back((next, tol_a));
     }
-    out
+    basis.len()
 }
 
 /// Largest absolute entry (0 for an empty matrix).
@@ -177,8 +206,25 @@ mod tests {
         let a = mat_from_rows(&[vec![0.0, 1.0], vec![0.0, 0.0]]);
         let c_pos = mat_from_rows(&[vec![1.0, 0.0]]);
         let c_vel = mat_from_rows(&[vec![0.0, 1.0]]);
-        assert_eq!(rank(observability_matrix(a.as_ref(), c_pos.as_ref()).as_ref()).unwrap(), 2);
-        assert_eq!(rank(observability_matrix(a.as_ref(), c_vel.as_ref()).as_ref()).unwrap(), 1);
+        assert_eq!(observable_dimension(a.as_ref(), c_pos.as_ref()), 2);
+        assert_eq!(observable_dimension(a.as_ref(), c_vel.as_ref()), 1);
+    }
+
+    #[test]
+    fn observability_of_a_long_stiff_chain_does_not_overflow() {
+        // x_i' = 28 x_(i+1): seen from x_1 every state shows up (C A^k = 28^k e_(k+1)', which
+        // reaches 28^199 = 1e288 and made the observability matrix's SVD fail); seen from
+        // x_200 only x_200 does (e_200' A = 0). With x_100 also cut from x_101, x_1 sees 100.
+        let n = 200;
+        let mut a = Mat::<f64>::zeros(n, n);
+        for i in 0..n - 1 {
+            a[(i, i + 1)] = 28.0;
+        }
+        let e = |k: usize| Mat::<f64>::from_fn(1, n, |_, j| if j == k { 1.0 } else { 0.0 });
+        assert_eq!(observable_dimension(a.as_ref(), e(0).as_ref()), n);
+        assert_eq!(observable_dimension(a.as_ref(), e(n - 1).as_ref()), 1);
+        a[(99, 100)] = 0.0;
+        assert_eq!(observable_dimension(a.as_ref(), e(0).as_ref()), 100);
     }
 
     #[test]

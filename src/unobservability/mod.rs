@@ -37,11 +37,26 @@ pub struct UnobservabilitySettings {
     pub eising_tol: Option<f64>,
     /// Points of the sweep curve returned for plots (0: none).
     pub sweep_points: usize,
+    /// Largest `n` whose cross-check runs (default 100): the branch and bound takes about 1900
+    /// SVDs of the `(n + ny) x n` pencil, 0.9 s at n = 67 and about 11 s at n = 200.
+    pub cross_check_max_n: usize,
+    /// Largest `n` whose Eising distance is computed (default 40): about 250 level-set
+    /// problems, each a `2n x 2n` Hamiltonian eigenproblem, 7.9 s at n = 67 and about 200 s at
+    /// n = 200.
+    pub eising_max_n: usize,
 }
 
 impl Default for UnobservabilitySettings {
     fn default() -> Self {
-        Self { tol: 1e-6, method: Method::Hamiltonian, cross_check: true, eising_tol: Some(1e-5), sweep_points: 600 }
+        Self {
+            tol: 1e-6,
+            method: Method::Hamiltonian,
+            cross_check: true,
+            eising_tol: Some(1e-5),
+            sweep_points: 600,
+            cross_check_max_n: 100,
+            eising_max_n: 40,
+        }
     }
 }
 
@@ -161,7 +176,21 @@ pub fn distance_to_unobservability(
             settings.method
         ));
     }
-    let (cross_check, methods_agree) = if settings.cross_check {
+    let n = a.nrows();
+    if settings.cross_check && n > settings.cross_check_max_n {
+        warnings.push(format!(
+            "no cross-check by the {:?} method: n = {n} is above its size limit {} (the primary bracket is certified on its own)",
+            primary.method.other(),
+            settings.cross_check_max_n
+        ));
+    }
+    if settings.eising_tol.is_some() && n > settings.eising_max_n {
+        warnings.push(format!(
+            "Eising's distance delta_c not computed: n = {n} is above its size limit {}",
+            settings.eising_max_n
+        ));
+    }
+    let (cross_check, methods_agree) = if settings.cross_check && n <= settings.cross_check_max_n {
         let other = delta_jw(a, c, settings.tol, primary.method.other())?;
         // Both brackets contain the true minimum, so they must overlap (up to rounding).
         let slack = 1e-12 * (1.0 + primary.upper);
@@ -179,8 +208,8 @@ pub fn distance_to_unobservability(
     let norm_a = spectral_norm(a)?;
     let omega_max = norm_a + primary.upper;
     let delta_c = match settings.eising_tol {
-        Some(tol) => Some(eising_distance(a, c, tol, primary.upper)?),
-        None => None,
+        Some(tol) if n <= settings.eising_max_n => Some(eising_distance(a, c, tol, primary.upper)?),
+        _ => None,
     };
     let sweep = sweep(a, c, omega_max, settings.sweep_points)?;
     Ok(Unobservability { delta_jw: primary, cross_check, methods_agree, delta_c, omega_max, sweep, warnings })
