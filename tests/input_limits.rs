@@ -15,7 +15,7 @@ mod common;
 
 use chaosmask::design::{
     DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_ENTRY, MAX_FILE_BYTES, MAX_MASK_STATES, MAX_MATRIX_DIM,
-    MAX_NAME_LENGTH, MAX_NESTING, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design,
+    MAX_NAME_LENGTH, MAX_NESTING, MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design,
 };
 use chaosmask::poly::{self, MAX_DEPTH, MAX_LENGTH};
 use common::props::{DESIGN_STACK, TIME_LIMIT, names, on_stack};
@@ -430,4 +430,30 @@ fn only_bounded_regular_files_are_read() {
         assert!(err.contains(&path.display().to_string()) && err.contains(reason), "{}: {err}", path.display());
         assert!(started.elapsed() < TIME_LIMIT, "{}: {:?}", path.display(), started.elapsed());
     }
+}
+
+/// A mask of `nxi` states whose every component is `1 - 1e-3 (xi1 + .. + xink)^degree`.
+fn dense_mask(nxi: usize, degree: u32) -> String {
+    let names: Vec<String> = (1..=nxi).map(|i| format!("s{i}")).collect();
+    let sum = names.join("+");
+    let text = design_of_size(4, nxi);
+    let phi: Vec<String> = (0..nxi).map(|_| format!("\"1-1e-3*({sum})^{degree}\"")).collect();
+    let start = text.find("phi = [").expect("the design has phi");
+    let end = start + text[start..].find('\n').expect("one line");
+    format!("{}phi = [{}]{}", &text[..start], phi.join(", "), &text[end..])
+}
+
+/// `phi` with its Jacobian has at most [`MAX_PHI_WORK`] terms. A dense cubic in 16 states
+/// counts, per component, 1 (the constant) + 16 * 2 (`s_i^3`) + 240 * 3 (`s_i^2 s_j`) +
+/// 560 * 4 (`s_i s_j s_k`) = 2993, so 47888 in all: it loads. The quartic has C(19, 4) = 3876
+/// terms per component and is refused with the key. Before: the quartic loaded and `synth`
+/// ran past 5 minutes.
+#[test]
+fn the_total_work_of_phi_is_bounded() {
+    assert_eq!(1 + 16 * 2 + 240 * 3 + 560 * 4, 2993);
+    const { assert!(16 * 2993 <= MAX_PHI_WORK) };
+    let d = load(&dense_mask(16, 3)).expect("a dense cubic in 16 states is within the limit");
+    assert_eq!(d.mask.phi.components()[0].terms().len(), 1 + 816);
+    let msg = format!("more than the supported maximum of {MAX_PHI_WORK}");
+    assert_refused(&dense_mask(16, 4), "mask.phi", &[&msg, "derivatives"]);
 }

@@ -52,6 +52,9 @@ fn infeasible_dual(f: &mut fmt::Formatter<'_>, dual: &InfeasibilityCertificate, 
 
 fn failure(f: &mut fmt::Formatter<'_>, fail: &Failure, status: &str) -> fmt::Result {
     match fail.kind {
+        FailureKind::NoPoint if status.starts_with("not run") => {
+            write!(f, "no certificate: the Riccati routes found none, and the SDP was {status}")
+        }
         FailureKind::NoPoint => write!(f, "Clarabel stopped with status {status} and no usable point"),
         FailureKind::InvalidInfeasibilityClaim => {
             let (b, r) = fail.dual.as_ref().map_or((f64::NAN, f64::NAN), |d| (d.b_dot_z, d.residual));
