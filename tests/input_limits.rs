@@ -15,7 +15,8 @@ mod common;
 
 use chaosmask::design::{
     DesignError, MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_ENTRY, MAX_FILE_BYTES, MAX_MASK_STATES, MAX_MATRIX_DIM,
-    MAX_NAME_LENGTH, MAX_NESTING, MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, parse_design,
+    MAX_MONTE_CARLO_WORK, MAX_NAME_LENGTH, MAX_NESTING, MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES,
+    parse_design,
 };
 use chaosmask::poly::{self, MAX_DEPTH, MAX_LENGTH};
 use common::props::{DESIGN_STACK, TIME_LIMIT, names, on_stack};
@@ -456,4 +457,27 @@ fn the_total_work_of_phi_is_bounded() {
     assert_eq!(d.mask.phi.components()[0].terms().len(), 1 + 816);
     let msg = format!("more than the supported maximum of {MAX_PHI_WORK}");
     assert_refused(&dense_mask(16, 4), "mask.phi", &[&msg, "derivatives"]);
+}
+
+/// The Monte Carlo detection study's work `runs x (2 + attacks) x t_end / dt x n^2` is bounded
+/// by [`MAX_MONTE_CARLO_WORK`] at load time, with the key `simulation.runs`. The shipped noisy
+/// design (100 runs, 3 attacks, 60 000 steps, n = 7) is 100 * 5 * 60000 * 49 = 1.47e9 and
+/// loads; at 100 000 runs (1.47e12, within the runs bound) it is refused; without sensor noise
+/// there is no study, and the same runs load. Before: accepted, and the study would run for
+/// hours.
+#[test]
+fn the_monte_carlo_work_is_bounded() {
+    let noisy = std::fs::read_to_string("designs/b747-rossler-noisy.toml").unwrap();
+    let d = load(&noisy).expect("the shipped noisy design loads");
+    let work = d.simulation.runs * (2 + d.attacks.len()) * (d.simulation.t_end / d.simulation.dt).round() as usize * 49;
+    assert_eq!(work, 100 * 5 * 60_000 * 49);
+    assert!((work as f64) < MAX_MONTE_CARLO_WORK);
+    let many = replace_once(&noisy, "runs = 100\n", "runs = 100000\n");
+    assert_refused(
+        &many,
+        "simulation.runs",
+        &["detection study", "500000 runs", "exceeds the supported maximum of 1e10"],
+    );
+    let quiet = replace_once(&many, "noise_std = 0.05\n", "noise_std = 0.0\n");
+    assert!(load(&quiet).is_ok());
 }

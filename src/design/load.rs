@@ -16,6 +16,11 @@ pub const MAX_STATES: usize = 200;
 /// cubic in 16 states (about 46 000) takes about 17 s per command with the default attractor
 /// settings (benches/limits.rs), a quartic in 16 states (about 270 000) ran past 5 minutes.
 pub const MAX_PHI_WORK: usize = 50_000;
+/// Largest work of the Monte Carlo detection study, `runs x (2 + attacks) x t_end / dt x n^2`
+/// (it runs when the design has sensor noise). The shipped noisy design's is 100 x 5 x 60 000 x
+/// 49 = 1.5e9, and its `simulate` takes 24 s on this 2-core machine, so a study at the limit
+/// takes about 3 minutes (less at large n, where a step costs less than `n^2` suggests).
+pub const MAX_MONTE_CARLO_WORK: f64 = 1e10;
 /// Largest supported number of mask states `nxi`. Chaotic masks have 3 to 6 states; the
 /// attractor stage integrates the mask and its tangent dynamics with a dense `Phi`, and the
 /// Lipschitz bound's branch and bound splits a box of `nxi` dimensions, so a 198-state mask ran
@@ -248,6 +253,7 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         Some(a) => attacks(&a, &plant, &simulation)?,
         None => Vec::new(),
     };
+    monte_carlo_work(&source.path, &simulation, plant.nx() + mask.nxi(), attacks.len())?;
     let check = match t.table("check")? {
         Some(c) => check(&c)?,
         None => CheckSpec::default(),
@@ -541,6 +547,29 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
     let decay_rate = t.num_or("decay_rate", Num::NonNegative, d.decay_rate)?;
     t.finish(&["eps", "form", "objective", "decay_rate"])?;
     Ok(LmiSettings { eps, form, objective, decay_rate, ..d })
+}
+
+/// Refuses a Monte Carlo detection study (run when `noise_std > 0`) above
+/// [`MAX_MONTE_CARLO_WORK`]: `runs x (2 + attacks)` runs of `t_end / dt` steps of an
+/// `n`-state loop, each step costing about `n^2`.
+fn monte_carlo_work(file: &Path, s: &SimulationSettings, n: usize, attacks: usize) -> Result<(), DesignError> {
+    if s.noise_std == 0.0 {
+        return Ok(());
+    }
+    let runs = s.runs * (2 + attacks);
+    let work = runs as f64 * (s.t_end / s.dt).ceil() * (n * n) as f64;
+    if work > MAX_MONTE_CARLO_WORK {
+        return Err(DesignError::invalid(
+            file,
+            "simulation.runs",
+            format!(
+                "the detection study's work, {runs} runs (runs x (2 + {attacks} attacks)) x t_end / dt = {:.0} steps x n^2 = {} = {work:.3e}, exceeds the supported maximum of {MAX_MONTE_CARLO_WORK:.0e}; lower runs or t_end, or raise dt",
+                (s.t_end / s.dt).ceil(),
+                n * n
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
