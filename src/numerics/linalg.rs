@@ -108,10 +108,7 @@ pub const OBSERVABILITY_TOL: f64 = 1e-10;
 /// (images `A' q` of unit basis vectors).
 pub fn observable_dimension(a: MatRef<'_, f64>, c: MatRef<'_, f64>) -> usize {
     let n = a.nrows();
-    let frob = |m: MatRef<'_, f64>| {
-        (0..m.ncols()).flat_map(|j| (0..m.nrows()).map(move |i| m[(i, j)].powi(2))).sum::<f64>().sqrt()
-    };
-    let (tol_c, tol_a) = (OBSERVABILITY_TOL * frob(c), OBSERVABILITY_TOL * frob(a));
+    let (tol_c, tol_a) = (OBSERVABILITY_TOL * frobenius(c), OBSERVABILITY_TOL * frobenius(a));
     let mut basis: Vec<Vec<f64>> = Vec::new();
     let mut queue: std::collections::VecDeque<(Vec<f64>, f64)> =
         (0..c.nrows()).map(|i| ((0..n).map(|j| c[(i, j)]).collect(), tol_c)).collect();

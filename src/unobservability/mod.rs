@@ -176,21 +176,24 @@ pub fn distance_to_unobservability(
             settings.method
         ));
     }
+    // The optional parts, each skipped above its size limit (and the warnings say so).
     let n = a.nrows();
-    if settings.cross_check && n > settings.cross_check_max_n {
+    let run_cross_check = settings.cross_check && n <= settings.cross_check_max_n;
+    let eising_tol = settings.eising_tol.filter(|_| n <= settings.eising_max_n);
+    if settings.cross_check && !run_cross_check {
         warnings.push(format!(
             "no cross-check by the {:?} method: n = {n} is above its size limit {} (the primary bracket is certified on its own)",
             primary.method.other(),
             settings.cross_check_max_n
         ));
     }
-    if settings.eising_tol.is_some() && n > settings.eising_max_n {
+    if settings.eising_tol.is_some() && eising_tol.is_none() {
         warnings.push(format!(
             "Eising's distance delta_c not computed: n = {n} is above its size limit {}",
             settings.eising_max_n
         ));
     }
-    let (cross_check, methods_agree) = if settings.cross_check && n <= settings.cross_check_max_n {
+    let (cross_check, methods_agree) = if run_cross_check {
         let other = delta_jw(a, c, settings.tol, primary.method.other())?;
         // Both brackets contain the true minimum, so they must overlap (up to rounding).
         let slack = 1e-12 * (1.0 + primary.upper);
@@ -207,9 +210,9 @@ pub fn distance_to_unobservability(
     };
     let norm_a = spectral_norm(a)?;
     let omega_max = norm_a + primary.upper;
-    let delta_c = match settings.eising_tol {
-        Some(tol) if n <= settings.eising_max_n => Some(eising_distance(a, c, tol, primary.upper)?),
-        _ => None,
+    let delta_c = match eising_tol {
+        Some(tol) => Some(eising_distance(a, c, tol, primary.upper)?),
+        None => None,
     };
     let sweep = sweep(a, c, omega_max, settings.sweep_points)?;
     Ok(Unobservability { delta_jw: primary, cross_check, methods_agree, delta_c, omega_max, sweep, warnings })
