@@ -39,6 +39,10 @@ pub struct CheckResult {
     pub lmi_status: Option<LmiStatus>,
     /// Verified Lipschitz margin of the design's form.
     pub margin: Option<f64>,
+    /// Whether that margin is a lower bound only: set by the LMI's strictness floor `eps` (or
+    /// the solver's resolution), so its value moves with rounding; only whether it clears
+    /// `min_margin` is a verdict.
+    pub margin_lower_bound: bool,
     /// `||Lbar||_2`.
     pub gain_norm: Option<f64>,
     /// What was expected.
@@ -58,6 +62,7 @@ fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
         verdict: Verdict::Invalid,
         lmi_status: None,
         margin: None,
+        margin_lower_bound: false,
         gain_norm: None,
         expect: None,
         details: Vec::new(),
@@ -77,6 +82,8 @@ pub fn check_design(design: &Design) -> CheckResult {
     let spec = &design.check;
     let out = &report.synthesis.outcome;
     let margin = report.synthesis.margin().margin;
+    let lower_bound = report.synthesis.margin().limited_by_eps;
+    let at_least = if lower_bound { " (a lower bound: set by the LMI's strictness floor eps)" } else { "" };
     let gain_norm = report.synthesis.gain().map(|g| g.norm);
     let mut details = vec![format!(
         "LMI ({} form, {}): {}",
@@ -105,7 +112,7 @@ pub fn check_design(design: &Design) -> CheckResult {
                 }
             }
             if let Some(min) = spec.min_margin {
-                details.push(format!("min_margin = {min}: verified margin {margin:.6}"));
+                details.push(format!("min_margin = {min}: verified margin {margin:.6}{at_least}"));
                 if margin.is_nan() || margin < min {
                     failures.push(format!("margin {margin:.6} is below min_margin = {min}"));
                 }
@@ -148,6 +155,7 @@ pub fn check_design(design: &Design) -> CheckResult {
         verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
         lmi_status: Some(out.status()),
         margin: Some(margin),
+        margin_lower_bound: lower_bound,
         gain_norm,
         expect: Some(spec.expect),
         details,

@@ -143,6 +143,27 @@ pub fn c_comment(s: &str) -> String {
     o
 }
 
+/// The one number format of the outputs (the tests use it to find library values in the text):
+/// 6 significant digits in `[1, 1e5)`, 5 decimals in `[1e-3, 1)`, scientific with 6 significant
+/// digits outside `[1e-3, 1e5)`.
+pub fn num(v: f64) -> String {
+    if v.is_nan() {
+        return "n/a".into();
+    }
+    if v.is_infinite() {
+        return if v > 0.0 { "inf".into() } else { "-inf".into() };
+    }
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.5e}")
+    } else {
+        let digits = 5usize.saturating_sub(a.log10().floor() as usize);
+        format!("{v:.digits$}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -383,3 +383,54 @@ fn margin_certificates_pass_the_bounded_real_test() {
         );
     }
 }
+
+#[test]
+fn a_margin_set_by_the_strictness_floor_is_flagged_and_one_set_by_the_design_is_not() {
+    // Independent evidence first: the margin computed at three eps values. sprott-f-dcmotor's
+    // structured form at beta = 31.6 (coordinates mode) grows as eps^-1/2 (floor-set: the LMI
+    // tolerates any ell with a gain that grows without bound), lorenz-b747's structured form does
+    // not move (design-set: the Lorenz family's unobservable stable mode caps it).
+    let case = |file: &str, beta: Option<(usize, f64, ScalingMode)>| {
+        let d = load(Path::new(file)).unwrap();
+        let sc = beta.map(|(k, b, m)| chaosmask::scaling::Scaling::beta(d.mask.states.len(), k, b, m));
+        let a = chaosmask::analysis::analyze(&d, sc.as_ref(), &AnalysisSettings::for_synthesis()).unwrap();
+        let c = a.scaled.clone().unwrap_or(a.unscaled.clone());
+        (c, d.lmi.decay_rate)
+    };
+    let no_probe = |eps: f64| {
+        let mut s = LmiSettings::default();
+        s.margin.floor_probe_max_dim = 0;
+        s.eps = eps;
+        s
+    };
+    for (file, beta, floor_set) in [
+        ("designs/sprott-f-dcmotor.toml", Some((2, 31.6228, ScalingMode::Coordinates)), true),
+        ("designs/lorenz-b747.toml", None, false),
+    ] {
+        let (c, decay) = case(file, beta);
+        let ell = c.lipschitz.upper;
+        let at = |eps: f64| {
+            let lmi = ObserverLmi::new(&c.system, &c.mask.phi, LmiForm::Structured, decay, eps);
+            lipschitz_margin(&lmi, ell, &no_probe(eps)).unwrap()
+        };
+        let (m6, m8) = (at(1e-6), at(1e-8));
+        let growth = m8.ell_max_verified / m6.ell_max_verified;
+        assert!(!m6.limited_by_eps, "{file}: without the probe the 1e-6 bracket is not flagged");
+        if floor_set {
+            assert!(growth > 3.0, "{file}: {} -> {}", m6.ell_max_verified, m8.ell_max_verified);
+        } else {
+            assert!((growth - 1.0).abs() < 1e-2, "{file}: {} -> {}", m6.ell_max_verified, m8.ell_max_verified);
+        }
+        // The probe (default settings) reaches the same reading.
+        let lmi = ObserverLmi::new(&c.system, &c.mask.phi, LmiForm::Structured, decay, 1e-6);
+        let m = lipschitz_margin(&lmi, ell, &LmiSettings::default()).unwrap();
+        assert_eq!(
+            m.limited_by_eps, floor_set,
+            "{file}: probe reached {:?} from {}",
+            m.floor_probe, m.ell_max_verified
+        );
+        assert!(m.floor_probe.is_some(), "{file}: the probe ran");
+        // The figure itself is the unprobed one: the probe only flags it.
+        assert_eq!(m.ell_max_verified, m6.ell_max_verified, "{file}");
+    }
+}

@@ -251,6 +251,7 @@ proptest! {
                 verdict: [Verdict::Pass, Verdict::Fail, Verdict::Invalid][k % 3],
                 lmi_status: None,
                 margin: None,
+                margin_lower_bound: false,
                 gain_norm: None,
                 expect: None,
                 details: vec![t.clone()],

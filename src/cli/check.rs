@@ -23,7 +23,8 @@ fn line(r: &CheckResult) -> String {
         Verdict::Fail => "FAIL",
         Verdict::Invalid => "INVALID",
     };
-    let margin = r.margin.map_or("-".into(), |m| format!("{m:.4}"));
+    let at_least = if r.margin_lower_bound { ">=" } else { "" };
+    let margin = r.margin.map_or("-".into(), |m| format!("{at_least}{m:.4}"));
     let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}"));
     let status = r.lmi_status.map_or("-", |s| s.as_str());
     let design = chaosmask::text::visible(&r.design);

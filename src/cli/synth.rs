@@ -75,11 +75,12 @@ fn print_text(s: &SynthSummary, report: &SynthReport) -> Result<(), Failure> {
     }
     if let Some(b) = &s.beta_search {
         outln!(
-            "  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s",
+            "  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s: {}",
             b.beta,
             b.margin,
             b.points.len(),
-            b.seconds
+            b.seconds,
+            b.choice_note()
         );
     }
     for h in &report.hints {

@@ -256,6 +256,15 @@ pub struct MarginSettings {
     pub best_gamma_slack: f64,
     /// Relative increases of `gamma_min` tried, in order, for the full form's verified end.
     pub ladder: Vec<f64>,
+    /// Factor on `eps` of the eps-floor probe, which solves an SDP route's margin again at
+    /// `eps * floor_probe` (default 1e-2).
+    pub floor_probe: f64,
+    /// Relative growth of the verified `ell_max` at the probe's `eps` above which the margin is
+    /// set by the floor (default 0.5; an eps-limited figure grows tenfold, measured on
+    /// sprott-f-dcmotor's structured form: 31.8, 100.9, 251 at eps 1e-6, 1e-7, 1e-8).
+    pub floor_probe_growth: f64,
+    /// Largest LMI whose margin gets the eps-floor probe (default 64).
+    pub floor_probe_max_dim: usize,
     /// Range of `ln gamma` of the bisection fallback (default [-30, 30]).
     pub bisection_range: [f64; 2],
     /// Steps of the bisection fallback (default 40).
@@ -281,6 +290,9 @@ impl Default for MarginSettings {
             max_solves: 3,
             best_gamma_slack: 1e-7,
             ladder: vec![1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0],
+            floor_probe: 1e-2,
+            floor_probe_growth: 0.5,
+            floor_probe_max_dim: 64,
             bisection_range: [-30.0, 30.0],
             bisection_steps: 40,
             bisection_tol: 1e-4,
@@ -448,6 +460,8 @@ impl LmiSettings {
         }
         require(pos(self.solver.feasibility_gap_tol), "solver.feasibility_gap_tol", "must be > 0")?;
         require(pos(m.floor_slack) && m.floor_slack < 1.0, "margin.floor_slack", "must be in (0, 1)")?;
+        require(pos(m.floor_probe) && m.floor_probe < 1.0, "margin.floor_probe", "must be in (0, 1)")?;
+        require(pos(m.floor_probe_growth), "margin.floor_probe_growth", "must be > 0")?;
         require(m.near_floor > 1.0 && m.near_floor.is_finite(), "margin.near_floor", "must be > 1")?;
         require(pos(m.accept_ratio) && m.accept_ratio <= 1.0, "margin.accept_ratio", "must be in (0, 1]")?;
         require(pos(m.rescale_below) && m.rescale_below < 1.0, "margin.rescale_below", "must be in (0, 1)")?;

@@ -181,19 +181,19 @@ fn beta_search_section(o: &mut String, c: &Ctx<'_>) {
                 vec![
                     fmt_num(p.beta),
                     fmt_num(p.ell),
-                    format!("{}{}", fmt_num(p.margin), if p.limited_by_eps { " (>=)" } else { "" }),
+                    format!(
+                        "{}{}{}",
+                        fmt_num(p.margin),
+                        if p.limited_by_eps { " (>=, eps floor)" } else { "" },
+                        if p.resolved || p.limited_by_eps { "" } else { " (loose)" }
+                    ),
                     fmt_num(p.margin_estimate),
                     fmt_num(p.delta_upper),
                 ]
             })
             .collect();
         table(o, &["beta", "ell", "verified margin", "estimated margin", "delta_jw"], &rows);
-        if bs.points.last().is_some_and(|p| p.beta == bs.beta) {
-            let _ = writeln!(
-                o,
-                "> The best margin sits at the upper end of the search: the margin is still growing there.\n"
-            );
-        }
+        let _ = writeln!(o, "How beta was chosen: {}.\n", text::markdown_inline(&bs.choice_note()));
         figure(o, fig_of("beta_search.svg"));
     }
 }

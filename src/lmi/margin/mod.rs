@@ -59,8 +59,12 @@ pub struct Margin {
     /// The certificate behind `ell_max_verified`.
     #[serde(skip)]
     pub certificate: Option<Verified>,
-    /// SDPs solved for this bracket, over all routes tried.
+    /// SDPs solved for this bracket, over all routes tried (the eps-floor probe's included).
     pub solves: usize,
+    /// The verified `ell_max` of the eps-floor probe (the same SDP routes at a smaller `eps`),
+    /// when it ran; more than `floor_probe_growth` above `ell_max_verified` marks the figure
+    /// `limited_by_eps`.
+    pub floor_probe: Option<f64>,
 }
 
 /// `value / ell`, with `ell = 0` (an affine `phi`) giving `value` itself (infinite or 0).
@@ -89,6 +93,7 @@ impl Margin {
             evidence: c.evidence,
             certificate: c.certificate,
             solves,
+            floor_probe: None,
         }
     }
 }
@@ -150,7 +155,8 @@ pub fn margin_by_plan(
         solves += found.solves;
         let Some(c) = found.candidate else { continue };
         if accepted(route, &c, lmi.eps, settings) {
-            return Ok(Some(Margin::from_candidate(lmi, ell, route, c, solves)));
+            best = Some((route, c));
+            break;
         }
         // Ties go to the later route (the full SDP's bracket, when it verifies as much).
         best = match best {
@@ -158,7 +164,43 @@ pub fn margin_by_plan(
             _ => Some((route, c)),
         };
     }
-    Ok(best.map(|(route, c)| Margin::from_candidate(lmi, ell, route, c, solves)))
+    let Some((route, c)) = best else { return Ok(None) };
+    let mut margin = Margin::from_candidate(lmi, ell, route, c, solves);
+    probe_floor(lmi, plan, settings, &mut margin)?;
+    Ok(Some(margin))
+}
+
+/// The eps-floor probe (docs/method.md §8.5): an SDP route's headroom is solved again with `eps`
+/// divided by `1 / floor_probe`; when the verified `ell_max` then grows by more than
+/// `floor_probe_growth`, the figure is set by the strictness floor, not by the design (an
+/// eps-limited headroom grows as `eps^-1/2`, tenfold here), and is marked a lower bound only.
+fn probe_floor(
+    lmi: &ObserverLmi,
+    plan: &Plan,
+    settings: &LmiSettings,
+    margin: &mut Margin,
+) -> Result<(), NoConvergence> {
+    let m = &settings.margin;
+    let sdp_route = matches!(margin.route, Route::ProjectedSdp | Route::FullSdp);
+    if !sdp_route || margin.limited_by_eps || margin.ell_max_verified <= 0.0 || lmi.dim() > m.floor_probe_max_dim {
+        return Ok(());
+    }
+    let mut probe = lmi.clone();
+    probe.eps = lmi.eps * m.floor_probe;
+    let sdp_routes = plan.routes.iter().copied().filter(|r| matches!(r, Route::ProjectedSdp | Route::FullSdp));
+    let mut solves = 0;
+    let mut reached = 0.0_f64;
+    for route in sdp_routes {
+        let found = run(route, &probe, margin.ell, plan, settings)?;
+        solves += found.solves;
+        reached = reached.max(found.candidate.map_or(0.0, |c| c.verified()));
+    }
+    margin.solves += solves;
+    margin.floor_probe = Some(reached);
+    if reached > (1.0 + m.floor_probe_growth) * margin.ell_max_verified {
+        margin.limited_by_eps = true;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
