@@ -183,6 +183,24 @@ fn c_ident(name: &str) -> String {
     if s.starts_with(|c: char| c.is_ascii_digit()) { format!("D_{s}") } else { s }
 }
 
+/// A C `double` literal in a bounded form: 18 significant digits in scientific notation (the
+/// value round-trips), at most 25 characters; a non-finite value as a constant expression
+/// (Annex F), which no verified gain holds but which must still compile.
+pub fn c_double(v: f64) -> String {
+    if v.is_nan() {
+        "(0.0 / 0.0)".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "(1.0 / 0.0)".into() } else { "(-1.0 / 0.0)".into() }
+    } else {
+        format!("{v:.17e}")
+    }
+}
+
+/// A number in a C comment: the outputs' one bounded format ([`crate::text::num`]).
+fn c_note(v: f64) -> String {
+    crate::text::num(v)
+}
+
 fn c_array(out: &mut String, name: &str, rows: &[Vec<f64>]) {
     let (r, c) = (rows.len(), rows.first().map_or(0, Vec::len));
     if r == 0 || c == 0 {
@@ -191,14 +209,14 @@ fn c_array(out: &mut String, name: &str, rows: &[Vec<f64>]) {
     }
     let _ = writeln!(out, "static const double {name}[{r}][{c}] = {{");
     for row in rows {
-        let cells: Vec<String> = row.iter().map(|v| format!("{v:.17e}")).collect();
+        let cells: Vec<String> = row.iter().map(|&v| c_double(v)).collect();
         let _ = writeln!(out, "    {{{}}},", cells.join(", "));
     }
     let _ = writeln!(out, "}};\n");
 }
 
 fn c_vector(out: &mut String, name: &str, v: &[f64]) {
-    let cells: Vec<String> = v.iter().map(|x| format!("{x:.17e}")).collect();
+    let cells: Vec<String> = v.iter().map(|&x| c_double(x)).collect();
     let _ = writeln!(out, "static const double {name}[{}] = {{{}}};\n", v.len(), cells.join(", "));
 }
 
@@ -223,12 +241,12 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
     let _ = writeln!(o, " *   G = (phi, 0), sat clips xihat_i to [-SIGMA_i, SIGMA_i].");
     let _ = writeln!(
         o,
-        " * Verified: max eig(LMI) = {:.6e}, min eig(P) = {:.6e}, {} form, ell = {:.9e}, margin = {:.6}. */",
-        file.verification.max_eig_lmi,
-        file.verification.min_eig_p,
+        " * Verified: max eig(LMI) = {}, min eig(P) = {}, {} form, ell = {}, margin = {}. */",
+        c_note(file.verification.max_eig_lmi),
+        c_note(file.verification.min_eig_p),
         file.form.as_str(),
-        file.ell,
-        file.margin
+        c_note(file.ell),
+        c_note(file.margin)
     );
     let _ = writeln!(o, "#ifndef {p}_H\n#define {p}_H\n");
     let _ = writeln!(o, "#define {p}_N {n}\n#define {p}_NXI {nxi}\n#define {p}_NY {ny}\n#define {p}_NU {nu}\n");
@@ -244,7 +262,7 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
     for (i, comp) in coords.mask.phi.components().iter().enumerate() {
         let mut terms = Vec::new();
         for t in comp.terms() {
-            let mut f = vec![format!("{:.17e}", t.coef)];
+            let mut f = vec![c_double(t.coef)];
             for (k, &e) in t.powers.iter().enumerate() {
                 for _ in 0..e {
                     f.push(format!("xi[{k}]"));

@@ -338,3 +338,51 @@ fn the_c_header_compiles_and_declares_only_its_own_symbols() {
         assert_eq!(symbols, want, "{name}: the header declares {symbols:?}");
     }
 }
+
+/// Every number in the C header is printed in a bounded form (issue: 1e300 printed in full): a
+/// value in an array round-trips through its 25-character literal, a comment number has at most
+/// 6 significant digits, and the header with extreme and non-finite values still compiles.
+#[test]
+fn the_c_header_prints_every_number_in_a_bounded_form() {
+    let (d, run) = reference_run();
+    let mut file = gain_file(d, &run.synth).unwrap();
+    file.margin = 1e300;
+    file.ell = 1e-300;
+    file.l[0][0] = 1e300;
+    file.l[1][0] = -1.2345678901234567e-300;
+    file.l[2][0] = f64::MIN_POSITIVE / 8.0;
+    file.model.sigma[0] = f64::INFINITY;
+    file.model.sigma[1] = f64::NAN;
+    let header = render(&file, d, &run.synth, GainFormat::CHeader);
+    // No run of more than 18 digits anywhere (the full 1e300 would be 301).
+    let longest = header.split(|c: char| !c.is_ascii_digit()).map(str::len).max().unwrap();
+    assert!(longest <= 18, "a {longest}-digit run in the header");
+    let comment = header.lines().find(|l| l.contains("Verified:")).unwrap();
+    assert!(comment.contains("margin = 1.00000e300") && comment.contains("ell = 1.00000e-300"), "{comment}");
+    // The L array's literals read back as the same doubles.
+    let l_line = header.lines().skip_while(|l| !l.contains("_L[")).nth(1).unwrap();
+    let first = l_line.trim().trim_start_matches('{').split(',').next().unwrap().trim();
+    assert_eq!(first.parse::<f64>().unwrap(), 1e300, "{l_line}");
+    for (k, want) in [(1, -1.2345678901234567e-300), (2, f64::MIN_POSITIVE / 8.0)] {
+        let line = header.lines().skip_while(|l| !l.contains("_L[")).nth(1 + k).unwrap();
+        let lit = line.trim().trim_start_matches('{').split(',').next().unwrap().trim();
+        assert!(lit.len() <= 25, "{lit}");
+        assert_eq!(lit.parse::<f64>().unwrap(), want, "{line}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("gain.h"), &header).unwrap();
+    std::fs::write(
+        dir.path().join("use.c"),
+        "#include \"gain.h\"\n#include <math.h>\nint main(void) { return !(isinf(CHAOSMASK_B747_ROSSLER_SIGMA[0]) && isnan(CHAOSMASK_B747_ROSSLER_SIGMA[1]) && CHAOSMASK_B747_ROSSLER_L[0][0] == 1e300); }\n",
+    )
+    .unwrap();
+    let out = Command::new("gcc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-unused-const-variable", "-Wno-unused-function"])
+        .args(["use.c", "-o", "use", "-lm"])
+        .current_dir(dir.path())
+        .output()
+        .expect("gcc is on this machine");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ran = Command::new(dir.path().join("use")).status().unwrap();
+    assert!(ran.success(), "the compiled values differ");
+}
