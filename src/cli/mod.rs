@@ -27,6 +27,7 @@ macro_rules! errln {
 
 mod analyze;
 mod check;
+mod interrupt;
 mod progress;
 mod report;
 mod simulate;
@@ -297,6 +298,7 @@ pub fn write_stderr(args: std::fmt::Arguments<'_>) -> Result<(), Failure> {
 
 /// Parses the command line, runs the command and maps the outcome to an exit code.
 pub fn run() -> ExitCode {
+    interrupt::install();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -19,6 +19,11 @@
 //!
 //! Refusals are decided before anything is written and are checkable up front ([`check_file`],
 //! [`check_folder`]); [`WriteError::is_refusal`] tells them from failed writes.
+//!
+//! Every atomic write holds one process-wide lock from its first temporary to its last rename
+//! ([`hold_writes`]): a caller that must stop the process (the CLI on SIGINT or SIGTERM) takes it
+//! first, so the process never ends with a temporary beside a target or between the two renames
+//! of a swap. (A write through to a device or FIFO does not take it: it may block on a reader.)
 
 mod error;
 mod file;
@@ -30,3 +35,15 @@ pub use error::{WriteError, WriteErrorKind};
 pub use file::{check_file, write_file};
 pub use folder::{FolderOptions, OLD_TAG, Swap, TMP_TAG, check_folder, recover_folder, write_folder};
 pub use manifest::{MANIFEST, MANIFEST_MAX_BYTES, Manifest};
+
+use std::sync::{Mutex, MutexGuard};
+
+/// The lock every atomic write holds (see the module documentation).
+static WRITES: Mutex<()> = Mutex::new(());
+
+/// Waits until no atomic write is under way in this process and keeps any from starting while
+/// the guard lives: taken before the process is ended from outside the writing thread, it
+/// guarantees that every output is either as before or complete.
+pub fn hold_writes() -> MutexGuard<'static, ()> {
+    WRITES.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
