@@ -185,3 +185,14 @@ fn quiet_is_accepted_by_every_command_and_changes_no_output() {
         assert_eq!(run(&long), loud, "{cmd:?}: --quiet changed stdout");
     }
 }
+
+#[test]
+fn check_json_is_format_json_and_excludes_another_format() {
+    let (a_code, a) = check(&["--json", "designs/b747-rossler.toml"]);
+    let (b_code, b) = check(&["--format", "json", "designs/b747-rossler.toml"]);
+    assert_eq!((a_code, b_code), (0, 0));
+    assert_eq!(a, b);
+    assert!(serde_json::from_str::<serde_json::Value>(&a).unwrap()[0]["verdict"] == "pass", "{a}");
+    let (code, _) = check(&["--json", "--format", "junit", "designs/b747-rossler.toml"]);
+    assert_eq!(code, 2, "--json with --format is a usage error");
+}

@@ -121,6 +121,9 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = CheckFormatArg::Text)]
         format: CheckFormatArg,
+        /// Print machine-readable JSON on stdout (the same as --format json).
+        #[arg(long, conflicts_with = "format")]
+        json: bool,
     },
     /// The whole pipeline and a design report (report.md, SVG figures, gains.json).
     Report {
@@ -323,9 +326,10 @@ pub fn run() -> ExitCode {
         Command::Synth { designs, output, format, json } => {
             synth::run(&designs, &synth::Options { output, format: format.map(Into::into), json, quiet })
         }
-        Command::Check { designs, format } => check::run(
+        Command::Check { designs, format, json } => check::run(
             &designs,
             match format {
+                _ if json => check::Format::Json,
                 CheckFormatArg::Text => check::Format::Text,
                 CheckFormatArg::Json => check::Format::Json,
                 CheckFormatArg::Junit => check::Format::Junit,
