@@ -434,3 +434,59 @@ fn a_margin_set_by_the_strictness_floor_is_flagged_and_one_set_by_the_design_is_
         assert_eq!(m.ell_max_verified, m6.ell_max_verified, "{file}");
     }
 }
+
+#[test]
+fn the_rounding_allowances_are_the_documented_ones_and_non_finite_input_fails() {
+    // docs/method.md §8.2, computed here from its formula with this file's own Frobenius norm:
+    //   tol_M = 16 dim u (2 ||P At||_F + 2 ||N Cbar||_F + c + 2 ||P||_F + gamma sqrt(r)),
+    //   tol_P = 16 n u ||P||_F, with c = |E_in| (the number of coordinates E_in selects).
+    let fro = |m: &Mat<f64>| {
+        (0..m.nrows())
+            .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+            .map(|(i, j)| m[(i, j)].powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let (_, scaled) = reference();
+    for form in [LmiForm::Paper, LmiForm::Structured] {
+        let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-6);
+        let gamma = scaled.lipschitz.upper.powi(-2);
+        let found = sdp(&lmi, gamma, &LmiSettings::default()).unwrap();
+        let cert = found.found.into_verified().expect("the scaled reference design is feasible in both forms");
+        let (p, n) = (cert.p.clone(), cert.n.clone().unwrap());
+        let (d, r) = (lmi.n(), lmi.r());
+        let u = f64::EPSILON;
+        let scale = 2.0 * fro(&(&p * &lmi.a_tilde))
+            + 2.0 * fro(&(&n * &lmi.c_bar))
+            + lmi.e_in.len() as f64
+            + 2.0 * fro(&p)
+            + gamma * (r as f64).sqrt();
+        let tol_m = 16.0 * (d + r) as f64 * u * scale;
+        let tol_p = 16.0 * d as f64 * u * fro(&p);
+        assert_eq!(cert.dim, d + r);
+        assert!((cert.tol_lmi - tol_m).abs() <= 1e-12 * tol_m, "{form:?}: tol_M {} vs {tol_m}", cert.tol_lmi);
+        assert!((cert.tol_p - tol_p).abs() <= 1e-12 * tol_p, "{form:?}: tol_P {} vs {tol_p}", cert.tol_p);
+        // The verdict is the documented comparison, and the eigenvalue is the hand-built one.
+        assert!(cert.max_eig_lmi < -cert.tol_lmi && cert.min_eig_p > cert.tol_p);
+        let by_hand = max_eig_by_hand(&lmi, &p, &n, gamma);
+        assert!((by_hand - cert.max_eig_lmi).abs() <= cert.tol_lmi, "{by_hand} vs {}", cert.max_eig_lmi);
+        assert!(verify(&lmi, &p, Some(&n), gamma).unwrap().is_passed());
+        // Non-finite input fails, whichever part holds it.
+        let mut bad_n = n.clone();
+        bad_n[(0, 0)] = f64::NAN;
+        let mut bad_p = p.clone();
+        bad_p[(0, 0)] = f64::INFINITY;
+        for (what, check) in [
+            ("gamma NaN", verify(&lmi, &p, Some(&n), f64::NAN)),
+            ("gamma inf", verify(&lmi, &p, Some(&n), f64::INFINITY)),
+            ("N NaN", verify(&lmi, &p, Some(&bad_n), gamma)),
+            ("P inf", verify(&lmi, &bad_p, Some(&n), gamma)),
+        ] {
+            let check = check.unwrap();
+            assert!(!check.is_passed() && check.passed().is_none(), "{form:?}: {what} passed");
+        }
+        // A point that misses the strict LMI fails: P scaled to -P is not positive.
+        let neg = Mat::from_fn(d, d, |i, j| -p[(i, j)]);
+        assert!(!verify(&lmi, &neg, Some(&n), gamma).unwrap().is_passed(), "{form:?}: -P passed");
+    }
+}

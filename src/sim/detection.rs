@@ -182,6 +182,48 @@ mod tests {
     }
 
     #[test]
+    fn quantile_threshold_at_the_ends_of_alpha() {
+        let v = [3.0, 1.0, 4.0, 1.5, 9.0, 2.6];
+        // alpha = 0: nothing above, the maximum; alpha = 1: all but one above, the minimum.
+        assert_eq!(calibrate(&v, 0.0), 9.0);
+        assert_eq!(calibrate(&v, 1.0), 1.0);
+        // alpha = 0.34: floor(2.04) = 2 allowed above, the third largest (3.0).
+        assert_eq!(calibrate(&v, 0.34), 3.0);
+        assert_eq!(calibrate(&v, 0.33), 4.0, "floor(1.98) = 1 allowed above");
+    }
+
+    #[test]
+    fn wilson_interval_matches_the_closed_form_by_hand() {
+        // 5 of 100 at z = 1.96: p = 0.05, z^2 = 3.8416, d = 1.038416,
+        // centre (0.05 + 0.019208) / d = 0.0666476, half-width
+        // 1.96 sqrt(0.000475 + 0.00009604) / d = 0.0451042: [0.0215434, 0.1117518]
+        // (the tabulated Wilson interval for 5 / 100 is 2.15 % to 11.18 %).
+        let [lo, hi] = wilson(5, 100, 1.96);
+        assert!((lo - 0.0215434).abs() < 1e-6 && (hi - 0.1117518).abs() < 1e-6, "[{lo}, {hi}]");
+        // 0 of 20: the lower end is 0 and the upper z^2 / (n + z^2) = 3.8416 / 23.8416.
+        let [lo, hi] = wilson(0, 20, 1.96);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 3.8416 / 23.8416).abs() < 1e-12, "{hi}");
+        // n of n mirrors it.
+        let [lo, hi] = wilson(20, 20, 1.96);
+        assert!((lo - 20.0 / 23.8416).abs() < 1e-12 && hi == 1.0, "[{lo}, {hi}]");
+    }
+
+    #[test]
+    fn roc_of_overlapping_samples_by_hand() {
+        // free = {1, 2, 3}, attack = {2, 4}: pairs (a > f) 1 + 0.5 (the tie 2 = 2) + 0 for a = 2,
+        // 3 for a = 4: AUC = 4.5 / 6.
+        let r = roc(&[1.0, 2.0, 3.0], &[2.0, 4.0], 200);
+        assert!((r.auc - 0.75).abs() < 1e-15, "{}", r.auc);
+        // The curve runs from (0, 0) to (1, 1), monotone in both rates; at nu = 2 (above it:
+        // free {3}, attack {4}) it passes through (1/3, 1/2).
+        assert_eq!((r.false_alarm[0], r.detection[0]), (0.0, 0.0));
+        assert_eq!((*r.false_alarm.last().unwrap(), *r.detection.last().unwrap()), (1.0, 1.0));
+        assert!(r.false_alarm.windows(2).all(|w| w[0] <= w[1]) && r.detection.windows(2).all(|w| w[0] <= w[1]));
+        assert!(r.false_alarm.iter().zip(&r.detection).any(|(&f, &d)| (f - 1.0 / 3.0).abs() < 1e-15 && d == 0.5));
+    }
+
+    #[test]
     fn auc_of_separated_and_identical_samples() {
         assert_eq!(roc(&[1.0, 2.0], &[3.0, 4.0], 200).auc, 1.0);
         assert_eq!(roc(&[1.0, 2.0], &[1.0, 2.0], 200).auc, 0.5);
