@@ -490,3 +490,35 @@ fn the_rounding_allowances_are_the_documented_ones_and_non_finite_input_fails() 
         assert!(!verify(&lmi, &neg, Some(&n), gamma).unwrap().is_passed(), "{form:?}: -P passed");
     }
 }
+
+#[test]
+fn best_gamma_is_the_smallest_gamma_the_check_accepts() {
+    // A second algorithm: bisection on gamma with the independent check itself. best_gamma's
+    // Schur-complement value must sit at the boundary the check finds (to the check's rounding
+    // allowance), and a (P, N) whose upper-left block is not negative definite gives None.
+    use chaosmask::lmi::certificate::best_gamma;
+    let (_, scaled) = reference();
+    for form in [LmiForm::Paper, LmiForm::Structured] {
+        let lmi = ObserverLmi::new(&scaled.system, &scaled.mask.phi, form, 0.0, 1e-6);
+        let gamma = scaled.lipschitz.upper.powi(-2);
+        let cert = sdp(&lmi, gamma, &LmiSettings::default()).unwrap().found.into_verified().unwrap();
+        let (p, n) = (cert.p.clone(), cert.n.clone().unwrap());
+        let g = best_gamma(&lmi, &p, Some(&n)).unwrap().expect("X < 0 at a verified point");
+        assert!(g > 0.0 && g <= gamma, "{form:?}: best gamma {g} above the certified {gamma}");
+        let passes = |x: f64| verify(&lmi, &p, Some(&n), x).unwrap().is_passed();
+        let (mut lo, mut hi) = (0.0, gamma);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if passes(mid) { hi = mid } else { lo = mid }
+        }
+        assert!((hi - g).abs() <= 1e-6 * g, "{form:?}: bisection {hi} vs best_gamma {g}");
+        assert!(passes(g * (1.0 + 1e-6)) && !passes(g * (1.0 - 1e-3)), "{form:?}");
+        let neg = Mat::from_fn(p.nrows(), p.ncols(), |i, j| -p[(i, j)]);
+        assert_eq!(best_gamma(&lmi, &neg, Some(&n)).unwrap(), None, "{form:?}: -P");
+        // A failed check still reports the ell of its gamma, also for non-finite input.
+        let mut bad = p.clone();
+        bad[(0, 0)] = f64::NAN;
+        let c = verify(&lmi, &bad, Some(&n), 4.0).unwrap();
+        assert_eq!(c.evidence().ell, 0.5, "{form:?}");
+    }
+}
