@@ -89,6 +89,31 @@ mod tests {
     use crate::numerics::linalg::mat_from_rows;
 
     #[test]
+    fn gain_at_is_the_transfer_modulus_and_a_zero_input_or_output_has_norm_zero() {
+        // G(jw) = 1 / (1 - w^2 + 2 z j w) for the system of the test below.
+        let z = 0.1;
+        let a = mat_from_rows(&[vec![0.0, 1.0], vec![-1.0, -2.0 * z]]);
+        let b = mat_from_rows(&[vec![0.0], vec![1.0]]);
+        let c = mat_from_rows(&[vec![1.0, 0.0]]);
+        for w in [0.0_f64, 0.5, 1.0, 3.0] {
+            let exact = 1.0 / ((1.0 - w * w).powi(2) + (2.0 * z * w).powi(2)).sqrt();
+            let g = gain_at(a.as_ref(), b.as_ref(), c.as_ref(), w).unwrap();
+            assert!((g - exact).abs() <= 1e-12 * exact, "w = {w}: {g} vs {exact}");
+        }
+        // B = 0 or C = 0 (not both): the norm is exactly 0, with no level-set search.
+        let zero_b = mat_from_rows(&[vec![0.0], vec![0.0]]);
+        let zero_c = mat_from_rows(&[vec![0.0, 0.0]]);
+        for (b, c) in [(&zero_b, &c), (&b, &zero_c)] {
+            let h = hinf_norm(a.as_ref(), b.as_ref(), c.as_ref(), 1e-9).unwrap();
+            assert_eq!((h.lower, h.upper, h.stable), (0.0, 0.0, true));
+        }
+        // A marginally stable A (a pole at 0) is not Hurwitz: the norm is infinite.
+        let marginal = mat_from_rows(&[vec![0.0, 1.0], vec![0.0, -1.0]]);
+        let h = hinf_norm(marginal.as_ref(), b.as_ref(), c.as_ref(), 1e-9).unwrap();
+        assert!(!h.stable && h.upper == f64::INFINITY);
+    }
+
+    #[test]
     fn second_order_resonance_peak() {
         // G(s) = 1 / (s^2 + 2 z s + 1): peak 1 / (2 z sqrt(1 - z^2)) at w = sqrt(1 - 2 z^2).
         let z = 0.1;

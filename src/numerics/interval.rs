@@ -107,6 +107,45 @@ mod tests {
         assert!(sq.hi >= 4.0 && sq.hi < 4.0 + 1e-14);
     }
 
+    /// `got` encloses `[lo, hi]` and is at most a few ulps wider on each side.
+    fn tight(got: Interval, lo: f64, hi: f64) {
+        let slack = |x: f64| 4.0 * f64::EPSILON * x.abs().max(f64::MIN_POSITIVE);
+        assert!(got.lo <= lo && got.hi >= hi, "{got:?} does not enclose [{lo}, {hi}]");
+        assert!(got.lo >= lo - slack(lo) && got.hi <= hi + slack(hi), "{got:?} is wider than [{lo}, {hi}]");
+    }
+
+    #[test]
+    fn midpoint_width_and_magnitude_by_hand() {
+        let x = Interval::new(-5.0, 3.0);
+        assert_eq!((x.mid(), x.width(), x.mag()), (-1.0, 8.0, 5.0));
+        let y = Interval::new(-2.0, 7.0);
+        assert_eq!((y.mid(), y.width(), y.mag()), (2.5, 9.0, 7.0));
+        assert_eq!(Interval::point(-0.5).mag(), 0.5);
+    }
+
+    #[test]
+    fn negative_results_are_rounded_outward_on_both_sides() {
+        // Exact results by hand: -8 .. -3 for [-2, -1] [3, 4]; the sum of -0.1 and -0.2 lies
+        // strictly between the doubles around -0.30000000000000004.
+        tight(Interval::new(-2.0, -1.0) * Interval::new(3.0, 4.0), -8.0, -3.0);
+        let s = Interval::point(-0.1) + Interval::point(-0.2);
+        assert!(s.lo < -0.1 + -0.2 && -0.1 + -0.2 < s.hi, "{s:?}");
+        tight(Interval::new(1.0, 2.0) - Interval::new(3.0, 5.0), -4.0, -1.0);
+    }
+
+    #[test]
+    fn powers_by_hand() {
+        tight(Interval::new(-3.0, -2.0).powi(3), -27.0, -8.0);
+        // An odd power of an interval around 0 is enclosed (repeated products: [-8, 4], wider
+        // than the exact [-8, 1], never narrower).
+        let odd = Interval::new(-2.0, 1.0).powi(3);
+        assert!(odd.lo <= -8.0 && odd.hi >= 1.0 && odd.lo >= -8.0 - 1e-14, "{odd:?}");
+        tight(Interval::new(-3.0, -2.0).powi(2), 4.0, 9.0);
+        tight(Interval::new(-1.0, 2.0).powi(4), 0.0, 16.0);
+        tight(Interval::new(2.0, 3.0).powi(5), 32.0, 243.0);
+        assert_eq!(Interval::new(-7.0, 7.0).powi(0), Interval::point(1.0));
+    }
+
     #[test]
     fn sum_encloses_inexact_result() {
         // 0.1 + 0.2 is not 0.3 in binary; the enclosure must contain the exact decimal sum of
