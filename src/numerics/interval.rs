@@ -143,6 +143,8 @@ mod tests {
         tight(Interval::new(-3.0, -2.0).powi(2), 4.0, 9.0);
         tight(Interval::new(-1.0, 2.0).powi(4), 0.0, 16.0);
         tight(Interval::new(2.0, 3.0).powi(5), 32.0, 243.0);
+        tight(Interval::new(2.0, 3.0).powi(2), 4.0, 9.0);
+        tight(Interval::new(2.0, 3.0).powi(4), 16.0, 81.0);
         assert_eq!(Interval::new(-7.0, 7.0).powi(0), Interval::point(1.0));
     }
 
