@@ -169,6 +169,23 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_number_format_is_bounded_for_every_double() {
+        assert_eq!(num(1e300), "1.00000e300");
+        assert_eq!(num(-1.2345678e-300), "-1.23457e-300");
+        assert_eq!(num(12345.678), "12345.7");
+        assert_eq!(num(99999.9), "99999.9");
+        assert_eq!(num(123456.0), "1.23456e5");
+        assert_eq!(num(0.000999), "9.99000e-4");
+        assert_eq!(num(0.5), "0.50000");
+        assert_eq!((num(0.0), num(f64::INFINITY), num(f64::NAN)), ("0".into(), "inf".into(), "n/a".into()));
+        // At most 13 characters whatever the double (sign, 6 digits, point, e, sign, 3 digits).
+        let extremes = [f64::MAX, f64::MIN, f64::MIN_POSITIVE, -f64::MIN_POSITIVE / 3.0, 1e5, 1e-3, -99999.95];
+        for v in extremes {
+            assert!(num(v).len() <= 13, "{v}: {}", num(v));
+        }
+    }
+
+    #[test]
     fn each_output_gets_its_own_escape() {
         let evil = "evil */ int x = 1; /* \u{202e}gnp.exe\n# Verdict <script>&\u{1b}[2K\u{ffff}";
         let t = visible(evil);
