@@ -102,7 +102,7 @@ fn replace(path: &Path, bytes: &[u8], old: Option<&Metadata>) -> Result<(), Writ
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    let _writing = super::hold_writes();
+    let _writing = super::writes::hold_writes();
     let mut tmp = builder.tempfile_in(dir).map_err(err)?;
     if let Some(m) = old {
         tmp.as_file().set_permissions(m.permissions()).map_err(err)?;

@@ -143,7 +143,7 @@ pub fn check_folder(dir: &Path, opts: &FolderOptions) -> Result<(), WriteError> 
 pub fn recover_folder(dir: &Path) -> Result<(), WriteError> {
     let Some(t) = resolve(dir, false)? else { return Ok(()) };
     let _lock = sys::lock(&t.parent).map_err(|e| t.io(e))?;
-    let _writing = super::hold_writes();
+    let _writing = super::writes::hold_writes();
     recover(&t)
 }
 
@@ -194,7 +194,7 @@ pub fn write_folder(dir: &Path, files: &[(&str, &[u8])], opts: &FolderOptions) -
     }
     let t = resolve(dir, true)?.expect("the parent was created");
     let _lock = sys::lock(&t.parent).map_err(|e| t.io(e))?;
-    let _writing = super::hold_writes();
+    let _writing = super::writes::hold_writes();
     recover(&t)?;
     check(&t, opts)?;
     let tmp = tempfile::Builder::new().prefix(&t.sibling_prefix(TMP_TAG)).tempdir_in(&t.parent).map_err(|e| t.io(e))?;

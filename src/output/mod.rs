@@ -30,20 +30,10 @@ mod file;
 mod folder;
 mod manifest;
 mod sys;
+mod writes;
 
 pub use error::{WriteError, WriteErrorKind};
 pub use file::{check_file, write_file};
 pub use folder::{FolderOptions, OLD_TAG, Swap, TMP_TAG, check_folder, recover_folder, write_folder};
 pub use manifest::{MANIFEST, MANIFEST_MAX_BYTES, Manifest};
-
-use std::sync::{Mutex, MutexGuard};
-
-/// The lock every atomic write holds (see the module documentation).
-static WRITES: Mutex<()> = Mutex::new(());
-
-/// Waits until no atomic write is under way in this process and keeps any from starting while
-/// the guard lives: taken before the process is ended from outside the writing thread, it
-/// guarantees that every output is either as before or complete.
-pub fn hold_writes() -> MutexGuard<'static, ()> {
-    WRITES.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
-}
+pub use writes::hold_writes;
