@@ -399,7 +399,7 @@ fn a_margin_set_by_the_strictness_floor_is_flagged_and_one_set_by_the_design_is_
     };
     let no_probe = |eps: f64| {
         let mut s = LmiSettings::default();
-        s.margin.floor_probe_max_dim = 0;
+        s.plan.floor_probe_max_dim = 0;
         s.eps = eps;
         s
     };

@@ -63,6 +63,8 @@ pub struct Plan {
     /// Whether a margin SDP whose `gamma` is small is solved again with a rescaled objective
     /// (false for a large LMI, whose bracket is then marked a lower bound).
     pub resolve: bool,
+    /// Whether an SDP route's margin gets the eps-floor probe (false for a large LMI).
+    pub probe_floor: bool,
     /// Why the plan is empty, when it is.
     pub skipped: Option<Skipped>,
 }
@@ -80,6 +82,7 @@ pub struct Skipped {
 pub fn plan(lmi: &ObserverLmi, purpose: Purpose, settings: &PlanSettings) -> Plan {
     let dim = lmi.dim();
     let resolve = dim <= settings.resolve_max_dim;
+    let probe_floor = dim <= settings.floor_probe_max_dim;
     let riccati_first = dim > settings.riccati_above_dim;
     let mut routes = Vec::new();
     match purpose {
@@ -90,12 +93,17 @@ pub fn plan(lmi: &ObserverLmi, purpose: Purpose, settings: &PlanSettings) -> Pla
             routes.push(Route::FullSdp);
         }
         Purpose::ComparisonMargin if dim > settings.other_form_max_dim => {
-            return Plan { routes, resolve, skipped: Some(Skipped { dim, max_dim: settings.other_form_max_dim }) };
+            return Plan {
+                routes,
+                resolve,
+                probe_floor,
+                skipped: Some(Skipped { dim, max_dim: settings.other_form_max_dim }),
+            };
         }
         Purpose::Margin | Purpose::ComparisonMargin => {
             if lmi.r() == 0 {
                 routes.push(Route::Affine);
-                return Plan { routes, resolve, skipped: None };
+                return Plan { routes, resolve, probe_floor, skipped: None };
             }
             // The eliminated routes need a gain variable and a kernel of Cbar; the routes
             // themselves check the rank of Cbar.
@@ -112,7 +120,7 @@ pub fn plan(lmi: &ObserverLmi, purpose: Purpose, settings: &PlanSettings) -> Pla
             routes.push(Route::FullSdp);
         }
     }
-    Plan { routes, resolve, skipped: None }
+    Plan { routes, resolve, probe_floor, skipped: None }
 }
 
 #[cfg(test)]

@@ -221,6 +221,8 @@ pub struct PlanSettings {
     /// Largest LMI of the other form whose margin is computed for the side-by-side comparison
     /// (default 64).
     pub other_form_max_dim: usize,
+    /// Largest LMI whose SDP-route margin gets the eps-floor probe (default 64).
+    pub floor_probe_max_dim: usize,
 }
 
 impl Default for PlanSettings {
@@ -231,6 +233,7 @@ impl Default for PlanSettings {
             eliminate_max_dim: 32,
             resolve_max_dim: 64,
             other_form_max_dim: 64,
+            floor_probe_max_dim: 64,
         }
     }
 }
@@ -263,8 +266,6 @@ pub struct MarginSettings {
     /// set by the floor (default 0.5; an eps-limited figure grows tenfold, measured on
     /// sprott-f-dcmotor's structured form: 31.8, 100.9, 251 at eps 1e-6, 1e-7, 1e-8).
     pub floor_probe_growth: f64,
-    /// Largest LMI whose margin gets the eps-floor probe (default 64).
-    pub floor_probe_max_dim: usize,
     /// Range of `ln gamma` of the bisection fallback (default [-30, 30]).
     pub bisection_range: [f64; 2],
     /// Steps of the bisection fallback (default 40).
@@ -292,7 +293,6 @@ impl Default for MarginSettings {
             ladder: vec![1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0],
             floor_probe: 1e-2,
             floor_probe_growth: 0.5,
-            floor_probe_max_dim: 64,
             bisection_range: [-30.0, 30.0],
             bisection_steps: 40,
             bisection_tol: 1e-4,

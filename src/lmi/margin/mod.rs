@@ -170,8 +170,8 @@ pub fn margin_by_plan(
     Ok(Some(margin))
 }
 
-/// The eps-floor probe (docs/method.md §8.5): an SDP route's headroom is solved again with `eps`
-/// divided by `1 / floor_probe`; when the verified `ell_max` then grows by more than
+/// The eps-floor probe (docs/method.md §8.5): an SDP route's headroom is solved again at
+/// `eps * floor_probe` when the plan allows it; when the verified `ell_max` then grows by more than
 /// `floor_probe_growth`, the figure is set by the strictness floor, not by the design (an
 /// eps-limited headroom grows as `eps^-1/2`, tenfold here), and is marked a lower bound only.
 fn probe_floor(
@@ -182,7 +182,7 @@ fn probe_floor(
 ) -> Result<(), NoConvergence> {
     let m = &settings.margin;
     let sdp_route = matches!(margin.route, Route::ProjectedSdp | Route::FullSdp);
-    if !sdp_route || margin.limited_by_eps || margin.ell_max_verified <= 0.0 || lmi.dim() > m.floor_probe_max_dim {
+    if !sdp_route || !plan.probe_floor || margin.limited_by_eps || margin.ell_max_verified <= 0.0 {
         return Ok(());
     }
     let mut probe = lmi.clone();
