@@ -5,7 +5,7 @@ use crate::attractor::MaskDynamics;
 use crate::beta_search::BetaSearch;
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
-use crate::lmi::{CertificateOrigin, LmiStatus, MuSearch, RiccatiEvidence, Synthesis};
+use crate::lmi::{CertificateOrigin, Hint, LmiStatus, MinGainSkip, MuSearch, RiccatiEvidence, Synthesis};
 use crate::numerics::linalg::mat_to_rows;
 use crate::record::SynthReport;
 use serde::Serialize;
@@ -77,8 +77,10 @@ pub struct LmiSummary {
     pub riccati: Option<RiccatiEvidence>,
     /// The checked infeasibility certificate, when there is one.
     pub infeasibility: Option<InfeasibilityCertificate>,
-    /// The mu search of the min-gain objective.
+    /// The mu search of the min-gain objective, when its gain is the one kept.
     pub mu_search: Option<MuSearch>,
+    /// Why the min-gain objective did not give the gain, when it was asked for and did not.
+    pub min_gain_not_applied: Option<MinGainSkip>,
 }
 
 /// The gain part.
@@ -175,6 +177,8 @@ pub struct SynthSummary {
     pub beta_search: Option<BetaSearch>,
     /// A given gain checked in the other scaling mode.
     pub other_mode: Option<OtherModeSummary>,
+    /// What to change, or what was not applied (as `synth` prints them).
+    pub hints: Vec<Hint>,
     /// Seconds spent in the synthesis stage.
     pub seconds: f64,
 }
@@ -236,6 +240,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             riccati: out.route.riccati().cloned(),
             infeasibility: out.dual().cloned(),
             mu_search: s.mu_search.clone(),
+            min_gain_not_applied: s.min_gain_skipped.clone(),
         },
         gain: s.gain().map(|g| GainSummary {
             l: mat_to_rows(g.l.as_ref()),
@@ -255,6 +260,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             slowest_pole: o.synthesis.gain().map(|g| g.slowest_pole),
             margin: o.synthesis.margin().margin,
         }),
+        hints: r.hints.clone(),
         seconds: s.seconds,
     }
 }

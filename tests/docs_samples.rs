@@ -4,14 +4,22 @@
 //! timings masked. A stale sample fails the test suite.
 //!
 //! Text must match exactly; numbers match to a relative 2e-3. Some figures (a solver's
-//! estimate, the last digits of a gain) move between machines with the BLAS kernel, and the
-//! samples show the figures of the machine that wrote them; a changed message, a new line or a
-//! figure that moved by more than that is a stale sample.
+//! estimate, the min-gain search's ||L||) move between machines with OpenBLAS's kernel, by up to
+//! 0.6 % (the min-gain ||L|| of b747-rossler-noisy: 1.9573 to 1.9690 over the Sandybridge,
+//! Prescott, Haswell, Zen and SkylakeX kernels), within what tests/machine_independence.rs
+//! allows but above what a staleness test should. So the samples are written and checked with
+//! one kernel, [`KERNEL`], which every x86-64 machine with AVX2 runs (elsewhere the variable is
+//! ignored); a changed message, a new line or a figure that moved by more than 2e-3 is then a
+//! stale sample, on any such machine.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_chaosmask");
+
+/// The OpenBLAS kernel the samples are produced with: `OPENBLAS_CORETYPE=Haswell chaosmask ...`
+/// regenerates a sample.
+const KERNEL: &str = "Haswell";
 
 /// One `$ chaosmask ...` block: the file and line it starts at, the command line, the output.
 struct Sample {
@@ -106,7 +114,7 @@ fn run(sample: &Sample, tmp: &Path) -> Vec<String> {
         args.push("-o".into());
         args.push(target.display().to_string());
     }
-    let out = Command::new(BIN).args(&args).output().unwrap();
+    let out = Command::new(BIN).args(&args).env("OPENBLAS_CORETYPE", KERNEL).output().unwrap();
     let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
     text.push_str(&String::from_utf8_lossy(&out.stderr));
     for (from, to) in &renames {

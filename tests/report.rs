@@ -232,7 +232,8 @@ fn an_infeasible_design_gets_a_report_without_a_gain_file() {
         .arg(&target)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    // The report is written, and the command still exits 1: the design is infeasible.
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!target.join("gains.json").exists(), "a stale gain file survived beside an infeasible report");
     let md = std::fs::read_to_string(target.join("report.md")).unwrap();
     assert!(md.contains("Verdict (infeasible)") && md.contains("No simulation"), "{}", &md[..400.min(md.len())]);

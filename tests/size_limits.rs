@@ -48,7 +48,7 @@ fn an_sdp_above_the_size_limit_is_not_run() {
     assert!(sol.report.status.starts_with(&expected), "{}", sol.report.status);
 }
 
-/// A 64-state plant with the min-gain objective: its structured LMI (67 x 67) is above the SDP
+/// A 64-state plant with the min-gain objective: its structured LMI (65 x 65: 64 states and one phi row) is above the SDP
 /// limit, so the gain is the Riccati route's feasibility gain, verified, and the hint says the
 /// objective was not applied. Before: the min-gain search ran Clarabel on 67 x 67 blocks for
 /// more than 10 minutes (and at n = 200 Clarabel aborted asking for 51 GB).
@@ -66,8 +66,20 @@ fn min_gain_above_the_sdp_limit_gives_the_verified_feasibility_gain_and_says_so(
     let s = &report.synthesis;
     assert!(s.outcome.feasible().is_some(), "{}", s.outcome);
     assert!(s.mu_search.is_none());
-    assert!(report.hints.contains(&Hint::MinGainNotApplied), "{:?}", report.hints);
-    assert!(report.hints.iter().any(|h| h.to_string().contains("min-gain not applied")));
+    let max_psd_dim = d.lmi.solver.max_psd_dim;
+    let why = chaosmask::lmi::min_gain::MinGainSkip::AboveSizeLimit { dim: 65, max_psd_dim };
+    assert_eq!(s.min_gain_skipped.as_ref(), Some(&why));
+    assert!(report.hints.contains(&Hint::MinGainNotApplied { why }), "{:?}", report.hints);
+    let text = report.hints.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n");
+    assert!(
+        text.contains("min-gain not applied") && text.contains(&format!("65 x 65, above the SDP size limit max_psd_dim = {max_psd_dim}")),
+        "{text}"
+    );
+    // The JSON says it too (`synth --json` is this summary).
+    let json = serde_json::to_value(chaosmask::summary::synth_summary(&d, &report)).unwrap();
+    assert_eq!(json["lmi"]["min_gain_not_applied"]["reason"], "above-size-limit", "{}", json["lmi"]);
+    assert_eq!(json["lmi"]["min_gain_not_applied"]["dim"], 65);
+    assert_eq!(json["hints"][0]["hint"], "min-gain-not-applied", "{}", json["hints"]);
 }
 
 /// A random `n`-state pair `(A, C)` with two outputs.

@@ -1,7 +1,7 @@
 //! `chaosmask report DESIGN... [-o DIR] [--force] [--json]`
 
 use super::progress::Bar;
-use super::{EXIT_OK, Failure, load_design};
+use super::{EXIT_FAILED, EXIT_OK, Failure, load_design};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::Design;
 use chaosmask::output::{FolderOptions, WriteError, WriteErrorKind, check_folder};
@@ -35,13 +35,15 @@ fn plan(paths: &[PathBuf], opts: &Options, folder: &FolderOptions) -> Result<Vec
     Ok(planned)
 }
 
-/// Writes the report of each design into its folder.
+/// Writes the report of each design into its folder. Exit 1 (after every report is written) when
+/// a design is not feasible or its simulation did not complete, as for `synth` and `simulate`.
 pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     if opts.output.is_some() && paths.len() > 1 {
         return Err(Failure::input(anyhow::anyhow!("-o DIR takes a single design")));
     }
     let folder = FolderOptions { force: opts.force, keep: paths.to_vec(), ..FolderOptions::default() };
     let mut listing = Vec::new();
+    let mut failed = false;
     for ((d, dir), p) in plan(paths, opts, &folder)?.into_iter().zip(paths) {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar).map_err(|e| {
@@ -64,7 +66,9 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         })?;
         let files = write(&report, &dir, &folder).map_err(Failure::write)?;
         bar.finish();
-        let verdict = full.synth.synthesis.outcome.status().as_str();
+        let status = full.synth.synthesis.outcome.status();
+        failed |= status != chaosmask::lmi::LmiStatus::Feasible || full.sim.is_err();
+        let verdict = status.as_str();
         if opts.json {
             listing.push(serde_json::json!({ "design": d.name, "status": verdict, "directory": dir, "files": files }));
         } else {
@@ -82,5 +86,5 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     if opts.json {
         super::print_json(&listing)?;
     }
-    Ok(EXIT_OK)
+    Ok(if failed { EXIT_FAILED } else { EXIT_OK })
 }

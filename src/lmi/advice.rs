@@ -2,7 +2,7 @@
 //! other form's margin, the scaling, the decay rate). The reasoning is here, with the stage that
 //! owns it; `Display` words each hint for every output.
 
-use super::settings::{LmiForm, Objective};
+use super::settings::LmiForm;
 use super::synthesis::Synthesis;
 use serde::Serialize;
 use std::fmt;
@@ -43,8 +43,11 @@ pub enum Hint {
         /// The design's decay rate.
         decay_rate: f64,
     },
-    /// The min-gain objective found no verified point, so the gain is the feasibility gain.
-    MinGainNotApplied,
+    /// The min-gain objective did not give the gain, so it is the feasibility gain; and why.
+    MinGainNotApplied {
+        /// Why.
+        why: super::min_gain::MinGainSkip,
+    },
 }
 
 /// Hints for `s` (none when it is feasible). `scaled` says whether the design uses a scaling;
@@ -52,8 +55,8 @@ pub enum Hint {
 pub fn hints(s: &Synthesis, scaled: bool, phi_rows: &[usize], states: &[String]) -> Vec<Hint> {
     let mut out = Vec::new();
     if s.outcome.feasible().is_some() {
-        if s.objective == Objective::MinGain && !s.given_gain && s.mu_search.is_none() {
-            out.push(Hint::MinGainNotApplied);
+        if let Some(why) = &s.min_gain_skipped {
+            out.push(Hint::MinGainNotApplied { why: why.clone() });
         }
         return out;
     }
@@ -99,10 +102,9 @@ impl fmt::Display for Hint {
             Self::LowerDecayRate { decay_rate } => {
                 write!(f, "lower [lmi] decay_rate (now {decay_rate}): a smaller certified decay leaves more room")
             }
-            Self::MinGainNotApplied => write!(
-                f,
-                "objective min-gain not applied: its search found no verified point (no SDP is run with a PSD block above the solver's size limit, max_psd_dim), so this is the feasibility gain; a smaller design or the structured form may allow it"
-            ),
+            Self::MinGainNotApplied { why } => {
+                write!(f, "objective min-gain not applied, so this is the feasibility gain: {why}")
+            }
         }
     }
 }

@@ -30,6 +30,66 @@ pub struct MuSearch {
     pub solves: usize,
 }
 
+/// Why the min-gain objective did not give the gain (the gain is then the feasibility gain).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "reason", rename_all = "kebab-case")]
+pub enum MinGainSkip {
+    /// The LMI's PSD block is above the SDP size limit, so no min-gain SDP is run.
+    AboveSizeLimit {
+        /// The LMI's dimension.
+        dim: usize,
+        /// The solver's `max_psd_dim`.
+        max_psd_dim: usize,
+    },
+    /// No `mu > 0` with `P >= (eps + mu) I` keeps the LMI feasible (or that SDP failed): the
+    /// bound `t / mu` on `||Lbar||` has no denominator.
+    NoPositiveMu,
+    /// The mu search ran, but none of its solutions passed the independent check.
+    NoneVerified {
+        /// SDPs solved.
+        solves: usize,
+    },
+    /// The search's best verified gain is not smaller than the feasibility solve's.
+    NotImproved {
+        /// `||Lbar||_2` of the search's best gain.
+        min_gain_norm: f64,
+        /// `||Lbar||_2` of the feasibility gain, which is kept.
+        feasibility_norm: f64,
+    },
+}
+
+impl std::fmt::Display for MinGainSkip {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::AboveSizeLimit { dim, max_psd_dim } => write!(
+                f,
+                "the LMI is {dim} x {dim}, above the SDP size limit max_psd_dim = {max_psd_dim}, so no min-gain SDP was run"
+            ),
+            Self::NoPositiveMu => write!(
+                f,
+                "no mu > 0 keeps the LMI feasible with P >= (eps + mu) I, so the bound t / mu on ||L|| does not exist"
+            ),
+            Self::NoneVerified { solves } => {
+                write!(f, "none of its {solves} SDP solutions passed the independent eigenvalue check")
+            }
+            Self::NotImproved { min_gain_norm, feasibility_norm } => write!(
+                f,
+                "its best verified gain (||L|| = {}) is not smaller than the feasibility gain's ({}), which is kept",
+                crate::text::num(*min_gain_norm),
+                crate::text::num(*feasibility_norm)
+            ),
+        }
+    }
+}
+
+/// What the min-gain search gave: a verified answer with its search, or why it gave none.
+pub enum MinGainResult {
+    /// The verified answer with the smallest `||Lbar||`, its route and the search.
+    Applied(Verified, SolveRoute, MuSearch),
+    /// No answer, and why.
+    NotApplied(MinGainSkip),
+}
+
 /// The largest `mu` with `P >= (eps + mu) I` and the LMI feasible; `None` if that SDP fails.
 fn mu_max(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Option<f64> {
     let mut prob = SdpProblem::new();
@@ -70,20 +130,20 @@ fn at_mu(lmi: &ObserverLmi, gamma: f64, mu: f64, settings: &LmiSettings) -> Resu
 }
 
 /// Minimum-gain synthesis at `gamma`: the verified answer with the smallest `||Lbar||` and the
-/// search. `None` when no positive `mu_max` exists or no evaluation verified (the caller falls
-/// back to a plain feasibility solve).
-pub fn min_gain(
-    lmi: &ObserverLmi,
-    gamma: f64,
-    settings: &LmiSettings,
-) -> Result<Option<(Verified, SolveRoute, MuSearch)>, NoConvergence> {
+/// search, or why there is none (the caller falls back to a plain feasibility solve).
+pub fn min_gain(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Result<MinGainResult, NoConvergence> {
     let s = &settings.min_gain;
     // Every evaluation is an SDP with the LMI as its largest block: above the solver's size
     // limit none would run, so none is assembled (at n = 200 that took 0.6 GB).
     if lmi.dim() > settings.solver.max_psd_dim {
-        return Ok(None);
+        return Ok(MinGainResult::NotApplied(MinGainSkip::AboveSizeLimit {
+            dim: lmi.dim(),
+            max_psd_dim: settings.solver.max_psd_dim,
+        }));
     }
-    let Some(mu_hi) = mu_max(lmi, gamma, settings) else { return Ok(None) };
+    let Some(mu_hi) = mu_max(lmi, gamma, settings) else {
+        return Ok(MinGainResult::NotApplied(MinGainSkip::NoPositiveMu));
+    };
     let mut evaluated: Vec<Evaluation> = Vec::new();
     // ln(t / mu) at one mu, recording the evaluation; unverified points count as +huge.
     let eval = |log_mu: f64, evaluated: &mut Vec<Evaluation>| -> Result<f64, NoConvergence> {
@@ -127,8 +187,9 @@ pub fn min_gain(
         .into_iter()
         .filter(|e| e.norm.is_some())
         .min_by(|a, b| a.norm.unwrap_or(f64::INFINITY).total_cmp(&b.norm.unwrap_or(f64::INFINITY)));
-    Ok(best.and_then(|e| {
+    let applied = best.and_then(|e| {
         let search = MuSearch { mu_max: mu_hi, mu: e.mu, bound: e.bound, curve, solves };
-        e.solved.found.into_verified().map(|cert| (cert, e.solved.route, search))
-    }))
+        e.solved.found.into_verified().map(|cert| MinGainResult::Applied(cert, e.solved.route, search))
+    });
+    Ok(applied.unwrap_or(MinGainResult::NotApplied(MinGainSkip::NoneVerified { solves })))
 }

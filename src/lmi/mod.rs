@@ -34,7 +34,7 @@ pub use advice::{Hint, hints};
 pub use certificate::{Certificate, Verified, verify};
 pub use feasibility::{SolveRoute, Solved, solve_feasibility};
 pub use margin::{CertificateOrigin, Margin, lipschitz_margin};
-pub use min_gain::MuSearch;
+pub use min_gain::{MinGainSkip, MuSearch};
 pub use observer_lmi::{Gamma, ObserverLmi};
 pub use plan::{Plan, Purpose, Route, plan};
 pub use riccati::RiccatiEvidence;

@@ -4,7 +4,7 @@
 use super::certificate::Verified;
 use super::feasibility::{MarginEvidence, SolveRoute, Solved, solve_feasibility};
 use super::margin::{Margin, lipschitz_margin, margin_by_plan};
-use super::min_gain::{MuSearch, min_gain};
+use super::min_gain::{MinGainResult, MinGainSkip, MuSearch, min_gain};
 use super::observer_lmi::ObserverLmi;
 use super::plan::{Purpose, plan};
 use super::settings::{LmiForm, LmiSettings, Objective};
@@ -50,8 +50,10 @@ pub struct Synthesis {
     pub outcome: Outcome,
     /// The figures of a given gain, verified or not.
     pub given: Option<Gain>,
-    /// The mu search of the min-gain objective.
+    /// The mu search of the min-gain objective, when its gain is the one kept.
     pub mu_search: Option<MuSearch>,
+    /// Why the min-gain objective did not give the gain, when it was asked for and did not.
+    pub min_gain_skipped: Option<MinGainSkip>,
     /// Lipschitz margins: the design's form first, then the other form (unless skipped).
     pub margins: Vec<Margin>,
     /// The other form's margin, when it was not computed.
@@ -172,31 +174,51 @@ fn reconciled(
     Ok(Outcome { verdict, route })
 }
 
+/// The verdict of the design's form, with the given gain's figures and the min-gain evidence.
+struct FormOutcome {
+    outcome: Outcome,
+    given: Option<Gain>,
+    mu_search: Option<MuSearch>,
+    min_gain_skipped: Option<MinGainSkip>,
+}
+
 /// The verdict of the design's form: the given gain's check, the min-gain search or a
-/// feasibility solve; with the given gain's figures and the mu search when there are.
+/// feasibility solve. The min-gain gain is kept only when it is smaller than the feasibility
+/// gain (one more SDP); otherwise the reason it was not kept is recorded.
 fn outcome(
     lmi: &ObserverLmi,
     base: &ObserverLmi,
     given: Option<&Mat<f64>>,
     gamma: f64,
     settings: &LmiSettings,
-) -> Result<(Outcome, Option<Gain>, Option<MuSearch>), NoConvergence> {
+) -> Result<FormOutcome, NoConvergence> {
+    let plain = |outcome| FormOutcome { outcome, given: None, mu_search: None, min_gain_skipped: None };
     Ok(match (given, settings.objective) {
         (Some(l), _) => {
             let solved = solve_feasibility(lmi, gamma, settings)?;
             // The user's gain: its figures are always shown, verified or not.
             let figures = gain_figures(base, l.clone(), settings.bounded_real_tol)?;
-            (given_gain(solved, &figures), Some(figures), None)
+            FormOutcome { given: Some(figures.clone()), ..plain(given_gain(solved, &figures)) }
         }
-        (None, Objective::MinGain) => match min_gain(lmi, gamma, settings)? {
-            Some((cert, route, search)) => {
-                (Outcome { verdict: feasible(lmi, cert, settings)?, route }, None, Some(search))
+        (None, Objective::MinGain) => {
+            let searched = min_gain(lmi, gamma, settings)?;
+            let feasibility = synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?;
+            match searched {
+                MinGainResult::Applied(cert, route, search) => {
+                    let min = Outcome { verdict: feasible(lmi, cert, settings)?, route };
+                    let norm = |o: &Outcome| o.feasible().map(|(_, g)| g.norm);
+                    match (norm(&min), norm(&feasibility)) {
+                        (Some(a), Some(b)) if a >= b => FormOutcome {
+                            min_gain_skipped: Some(MinGainSkip::NotImproved { min_gain_norm: a, feasibility_norm: b }),
+                            ..plain(feasibility)
+                        },
+                        _ => FormOutcome { mu_search: Some(search), ..plain(min) },
+                    }
+                }
+                MinGainResult::NotApplied(why) => FormOutcome { min_gain_skipped: Some(why), ..plain(feasibility) },
             }
-            None => (synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?, None, None),
-        },
-        (None, Objective::Feasibility) => {
-            (synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?, None, None)
         }
+        (None, Objective::Feasibility) => plain(synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?),
     })
 }
 
@@ -235,7 +257,7 @@ pub fn synthesize(
         let verdict = outcome(&lmi, &base, given, gamma, settings);
         (margins.join().expect("the margin worker does not panic"), verdict)
     });
-    let (margins, (outcome, given_figures, mu_search)) = (margins?, verdict?);
+    let (margins, FormOutcome { outcome, given: given_figures, mu_search, min_gain_skipped }) = (margins?, verdict?);
     let outcome = reconciled(outcome, &margins[0], &lmi, given_figures.as_ref(), gamma, settings)?;
     let outcome = consistent(outcome, ell);
     Ok(Synthesis {
@@ -249,6 +271,7 @@ pub fn synthesize(
         outcome,
         given: given_figures,
         mu_search,
+        min_gain_skipped,
         margins,
         skipped,
         seconds: started.elapsed().as_secs_f64(),

@@ -3,7 +3,7 @@
 
 use super::feasibility::sdp;
 use super::margin::lipschitz_margin;
-use super::min_gain::min_gain;
+use super::min_gain::{MinGainResult, min_gain};
 use super::observer_lmi::ObserverLmi;
 use super::plan::{Purpose, Route, plan};
 use super::riccati::riccati_certificate;
@@ -54,8 +54,8 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
     let found = match riccati {
         Some((cert, _)) => Found::Certificate(cert),
         None => match min_gain(&lmi, gamma, settings)? {
-            Some((cert, _, _)) => Found::Certificate(cert),
-            None => sdp(&lmi, gamma, settings)?.found,
+            MinGainResult::Applied(cert, _, _) => Found::Certificate(cert),
+            MinGainResult::NotApplied(_) => sdp(&lmi, gamma, settings)?.found,
         },
     };
     let gain = match found.verified().and_then(gain_of) {

@@ -127,6 +127,9 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
             m.solves
         );
     }
+    if let Some(why) = &s.min_gain_skipped {
+        let _ = writeln!(o, "Min-gain objective not applied, so the gain is the feasibility gain: {why}.\n");
+    }
     if let Some(om) = &r.other_mode {
         let g = om.synthesis.gain();
         let _ = writeln!(
