@@ -4,7 +4,8 @@
 use crate::attractor::{AttractorBox, AttractorError, attractor_box};
 use crate::design::{Design, ScalingMode};
 use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
-use crate::numerics::linalg::NoConvergence;
+use crate::numerics::linalg::{NoConvergence, observable_dimension};
+use crate::numerics::pbh::{Detectability, PbhSettings, pbh_test};
 use crate::scaling::{Scaling, scale_mask};
 use crate::system::{ExtendedSystem, MaskModel};
 use crate::unobservability::{Unobservability, UnobservabilitySettings, distance_to_unobservability};
@@ -28,6 +29,8 @@ pub struct AnalysisSettings {
     pub lipschitz: LipschitzSettings,
     /// Distance to unobservability.
     pub unobservability: UnobservabilitySettings,
+    /// The PBH test of detectability.
+    pub detectability: PbhSettings,
     /// Whether the distance to unobservability (and the screening indicator) is computed at all
     /// (default true).
     pub distance: bool,
@@ -38,6 +41,7 @@ impl Default for AnalysisSettings {
         Self {
             lipschitz: LipschitzSettings::default(),
             unobservability: UnobservabilitySettings::default(),
+            detectability: PbhSettings::default(),
             distance: true,
         }
     }
@@ -81,6 +85,9 @@ pub struct CoordinateAnalysis {
     pub attractor: BoxInCoordinates,
     /// Certified Lipschitz bracket of `phi` over the box in these coordinates.
     pub lipschitz: LipschitzBound,
+    /// The PBH test of `(Abar, Cbar)` in these coordinates: its unobservable modes (always
+    /// computed; no eigenvalue is tested when the pair is observable).
+    pub detectability: Detectability,
     /// Distance to unobservability of `(Abar, Cbar)` in these coordinates (when computed).
     pub unobservability: Option<Unobservability>,
     /// `delta_jw > ell`, as a screening figure only (when the distance is computed).
@@ -124,6 +131,9 @@ pub fn analyze_coordinates(
     let scaled_box = bx.scaled(&scaling.s);
     let lipschitz = lipschitz_bound(&mask.phi, &scaled_box.sigma, &scaled_box.trajectory.xi, &settings.lipschitz)?;
     let system = ExtendedSystem::new(&design.plant, &mask);
+    let (a_bar, c_bar) = (system.a_bar.as_ref(), system.c_bar.as_ref());
+    let observable = observable_dimension(a_bar, c_bar) == system.n();
+    let detectability = pbh_test(a_bar, c_bar, observable, &settings.detectability)?;
     let unobservability = if settings.distance {
         Some(distance_to_unobservability(system.a_bar.as_ref(), system.c_bar.as_ref(), &settings.unobservability)?)
     } else {
@@ -137,6 +147,7 @@ pub fn analyze_coordinates(
         scaling,
         attractor: BoxInCoordinates { sigma: scaled_box.sigma, sigma_measured: scaled_box.sigma_measured },
         lipschitz,
+        detectability,
         unobservability,
         screening,
         mask,

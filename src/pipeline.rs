@@ -53,7 +53,9 @@ pub fn synth(
     progress.begin("LMI synthesis and verification", 0);
     let coords = analysis.design_coordinates();
     let synthesis = synthesize(coords, &design.lmi, design.observer_gain.as_ref())?;
-    let hints = hints(&synthesis, analysis.scaled.is_some(), &design.mask.phi.active_rows(), &design.mask.states);
+    let names = design.extended_state_names();
+    let hints =
+        hints(&synthesis, &coords.detectability, analysis.scaled.is_some(), &design.mask.phi.active_rows(), &names);
     let other_mode = match (&design.observer_gain, &analysis.scaled) {
         (Some(l), Some(scaled)) => {
             let mode = match scaled.scaling.mode {

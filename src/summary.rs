@@ -4,9 +4,11 @@
 use crate::attractor::MaskDynamics;
 use crate::beta_search::BetaSearch;
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
+use crate::lmi::mode_cap::ModeCap;
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
 use crate::lmi::{CertificateOrigin, Hint, LmiStatus, MinGainSkip, MuSearch, RiccatiEvidence, Synthesis};
 use crate::numerics::linalg::mat_to_rows;
+use crate::numerics::pbh::Detectability;
 use crate::record::SynthReport;
 use serde::Serialize;
 
@@ -81,6 +83,8 @@ pub struct LmiSummary {
     pub mu_search: Option<MuSearch>,
     /// Why the min-gain objective did not give the gain, when it was asked for and did not.
     pub min_gain_not_applied: Option<MinGainSkip>,
+    /// The cap the unobservable modes put on this form's `ell_max` (docs/method.md §3.5).
+    pub mode_cap: Option<ModeCap>,
 }
 
 /// The gain part.
@@ -165,6 +169,8 @@ pub struct SynthSummary {
     pub status: LmiStatus,
     /// The mask's dynamics, on which the box's evidence rests.
     pub mask: MaskSummary,
+    /// The PBH test of `(Abar, Cbar)` in the design's coordinates.
+    pub detectability: Detectability,
     /// The LMI.
     pub lmi: LmiSummary,
     /// The gain (absent when none was found).
@@ -219,6 +225,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             crossings: lyap.crossings,
             message: lyap.to_string(),
         },
+        detectability: coords.detectability.clone(),
         lmi: LmiSummary {
             status: out.status(),
             message: out.to_string(),
@@ -241,6 +248,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             infeasibility: out.dual().cloned(),
             mu_search: s.mu_search.clone(),
             min_gain_not_applied: s.min_gain_skipped.clone(),
+            mode_cap: s.mode_cap.clone(),
         },
         gain: s.gain().map(|g| GainSummary {
             l: mat_to_rows(g.l.as_ref()),

@@ -3,6 +3,7 @@
 
 use crate::design::{Design, Mask, Plant};
 use crate::numerics::linalg::{self, NoConvergence, block_diag, hcat};
+use crate::numerics::pbh::{Detectability, PbhSettings, pbh_test};
 use crate::poly::PolyMap;
 use faer::{Mat, c64};
 use serde::Serialize;
@@ -109,6 +110,8 @@ pub struct DesignSummary {
     pub observability_rank: usize,
     /// Whether the unscaled `(Abar, Cbar)` is observable (rank = n).
     pub observable: bool,
+    /// The PBH test of the unscaled `(Abar, Cbar)`: its unobservable modes.
+    pub detectability: Detectability,
     /// The mask nonlinearity as parsed (canonical form).
     pub phi: Vec<String>,
     /// SHA-256 of the design file.
@@ -128,6 +131,7 @@ pub fn summarize(design: &Design) -> Result<DesignSummary, NoConvergence> {
         None
     };
     let rank = linalg::observable_dimension(sys.a_bar.as_ref(), sys.c_bar.as_ref());
+    let detectability = pbh_test(sys.a_bar.as_ref(), sys.c_bar.as_ref(), rank == sys.n(), &PbhSettings::default())?;
     Ok(DesignSummary {
         name: design.name.clone(),
         nx: plant.nx(),
@@ -139,6 +143,7 @@ pub fn summarize(design: &Design) -> Result<DesignSummary, NoConvergence> {
         eig_a_bk,
         observability_rank: rank,
         observable: rank == sys.n(),
+        detectability,
         phi: design.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
         sha256: design.source.sha256.clone(),
     })

@@ -9,6 +9,49 @@ use std::fmt::Write as _;
 
 pub use crate::text::num as fmt_num;
 
+/// The PBH test's findings, one sentence per unobservable mode (one sentence when there is
+/// none), and the cap the modes put on the synthesis form's `ell_max` when `cap` is given.
+pub fn detectability_lines(
+    d: &crate::numerics::pbh::Detectability,
+    cap: Option<(&crate::lmi::mode_cap::ModeCap, crate::lmi::LmiForm)>,
+    names: &[String],
+) -> Vec<String> {
+    let tol = format!("PBH test, rank tolerance {}", fmt_num(d.tolerance));
+    if d.modes.is_empty() {
+        return vec![format!("(Abar, Cbar) has no unobservable mode ({tol})")];
+    }
+    let mut out: Vec<String> = d
+        .modes
+        .iter()
+        .map(|m| {
+            let what = if m.stable { "unobservable, stable" } else { "NOT detectable: unobservable and not decaying" };
+            let dim = if m.multiplicity > 1 { format!(", {} directions", m.multiplicity) } else { String::new() };
+            format!(
+                "{what}: mode {}, direction {}{dim} ({tol})",
+                crate::text::eigenvalue(m.eigenvalue),
+                crate::text::direction(&m.direction, names)
+            )
+        })
+        .collect();
+    if let Some((c, form)) = cap.filter(|(c, _)| c.decay <= 0.0) {
+        out.push(format!(
+            "the mode {} rules out every ell in the {} form, even ell = 0: it does not decay faster than the certified rate alpha (docs/method.md §3.5)",
+            crate::text::eigenvalue(c.eigenvalue),
+            form.as_str()
+        ));
+    } else if let Some((c, form)) = cap {
+        out.push(format!(
+            "the mode {} caps the {} form's ell_max at {} (= (-Re lambda - alpha) / ||E_in' v|| = {} / {}; docs/method.md §3.5)",
+            crate::text::eigenvalue(c.eigenvalue),
+            form.as_str(),
+            fmt_num(c.ell_max),
+            fmt_num(c.decay),
+            fmt_num(c.weight.sqrt())
+        ));
+    }
+    out
+}
+
 /// A bracket end with enough digits to show a tolerance of 1e-9: 10 significant digits.
 pub fn fmt_precise(v: f64) -> String {
     if !v.is_finite() || v == 0.0 {

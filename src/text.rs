@@ -164,9 +164,50 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// An eigenvalue `[re, im]` as `lambda = re` or `lambda = re +- |im|j` (one of a conjugate pair
+/// stands for both), in the [`num`] format.
+pub fn eigenvalue(z: [f64; 2]) -> String {
+    if z[1] == 0.0 {
+        format!("lambda = {}", num(z[0]))
+    } else {
+        format!("lambda = {} +- {}j", num(z[0]), num(z[1].abs()))
+    }
+}
+
+/// A unit direction `[re, im]` per state as the states it lives on, `name: weight`, largest
+/// first (weights below 1e-6 left out; a complex weight as `re+imj`).
+pub fn direction(v: &[[f64; 2]], names: &[String]) -> String {
+    let mut parts: Vec<(f64, String)> = v
+        .iter()
+        .enumerate()
+        .filter(|(_, z)| z[0].hypot(z[1]) >= 1e-6)
+        .map(|(i, z)| {
+            let name = names.get(i).cloned().unwrap_or_else(|| format!("state {}", i + 1));
+            let w = if z[1].abs() < 1e-12 {
+                num(z[0])
+            } else {
+                format!("{}{}{}j", num(z[0]), if z[1] < 0.0 { "-" } else { "+" }, num(z[1].abs()))
+            };
+            (z[0].hypot(z[1]), format!("{name}: {w}"))
+        })
+        .collect();
+    parts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    parts.into_iter().map(|(_, p)| p).collect::<Vec<_>>().join(", ")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_eigenvalue_and_a_direction_read_as_written() {
+        assert_eq!(eigenvalue([-2.5, 0.0]), "lambda = -2.50000");
+        assert_eq!(eigenvalue([-1.0, -3.0]), "lambda = -1.00000 +- 3.00000j");
+        let names = ["x".to_string(), "y".to_string(), "z".to_string()];
+        assert_eq!(direction(&[[0.0, 0.0], [0.6, 0.0], [-0.8, 0.0]], &names), "z: -0.80000, y: 0.60000");
+        assert_eq!(direction(&[[1e-9, 0.0], [0.0, 0.5]], &names), "y: 0+0.50000j");
+        assert_eq!(direction(&[[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [1.0, 0.0]], &names), "state 4: 1.00000");
+    }
 
     #[test]
     fn the_number_format_is_bounded_for_every_double() {

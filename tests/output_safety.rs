@@ -14,7 +14,7 @@ use std::os::unix::fs::{FileTypeExt, MetadataExt, OpenOptionsExt, PermissionsExt
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
-/// Reports in 0.2 s (infeasible: report.md and two figures).
+/// Reports in 0.2 s (infeasible: report.md and two figures, then exit 1, the verdict).
 const QUICK: &str = "b747-rossler-unscaled.toml";
 /// The reference design (feasible: a gain file to write).
 const FEASIBLE: &str = "b747-rossler.toml";
@@ -110,7 +110,7 @@ fn a_folder_that_is_not_a_report_is_replaced_only_with_force() {
     fs::remove_file(out_dir.join("x.toml")).unwrap();
 
     let out = run(t.path(), &[os("report"), os("-q"), d.as_os_str(), os("-o"), os("out"), os("--force")]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert_eq!(names(&out_dir), sorted(&[MANIFEST, "attractor.svg", "distance.svg", "report.md"]));
     assert_eq!(names(t.path()), ["out"], "no leftover beside the folder");
 }
@@ -148,7 +148,7 @@ fn a_report_replaces_its_own_previous_report_only() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(r.join("gains.json").is_file());
     let out = run(t.path(), &[os("report"), os("-q"), design(QUICK).as_os_str(), os("-o"), os("r")]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let m = Manifest::read(&r).expect("the report has a manifest");
     assert_eq!(
         sorted(&m.files.iter().map(String::as_str).collect::<Vec<_>>()),
@@ -425,7 +425,7 @@ fn concurrent_report_processes_all_succeed() {
             .collect();
         for c in children {
             let out = c.wait_with_output().unwrap();
-            assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+            assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
         }
         assert_eq!(names(t.path()), ["r"], "one folder, no leftovers");
     }

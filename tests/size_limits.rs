@@ -72,7 +72,8 @@ fn min_gain_above_the_sdp_limit_gives_the_verified_feasibility_gain_and_says_so(
     assert!(report.hints.contains(&Hint::MinGainNotApplied { why }), "{:?}", report.hints);
     let text = report.hints.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n");
     assert!(
-        text.contains("min-gain not applied") && text.contains(&format!("65 x 65, above the SDP size limit max_psd_dim = {max_psd_dim}")),
+        text.contains("min-gain not applied")
+            && text.contains(&format!("65 x 65, above the SDP size limit max_psd_dim = {max_psd_dim}")),
         "{text}"
     );
     // The JSON says it too (`synth --json` is this summary).

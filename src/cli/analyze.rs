@@ -4,7 +4,7 @@ use super::progress::Bar;
 use super::{EXIT_OK, Failure, fmt_vec, load_design, print_json};
 use chaosmask::analysis::{Analysis, AnalysisSettings};
 use chaosmask::pipeline;
-use chaosmask::tables::analysis_table;
+use chaosmask::tables::{analysis_table, detectability_lines};
 use chaosmask::unobservability::Method;
 use std::path::PathBuf;
 
@@ -16,7 +16,7 @@ pub struct Options {
     pub quiet: bool,
 }
 
-fn print_text(name: &str, a: &Analysis) -> Result<(), Failure> {
+fn print_text(name: &str, a: &Analysis, names: &[String]) -> Result<(), Failure> {
     let b = &a.attractor;
     outln!("{name}: analysis");
     outln!(
@@ -32,6 +32,9 @@ fn print_text(name: &str, a: &Analysis) -> Result<(), Failure> {
         outln!("  warning: {w}");
     }
     out!("{}", analysis_table(a).to_text(2));
+    for line in detectability_lines(&a.design_coordinates().detectability, None, names) {
+        outln!("  {line}");
+    }
     if let (Some(s), Some(o)) = (&a.scaled, &a.scaled_other_mode) {
         let other = match s.scaling.mode {
             chaosmask::design::ScalingMode::Mask => "coordinates",
@@ -68,7 +71,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", chaosmask::text::path(p))))
         })?;
         if !opts.json {
-            print_text(&d.name, &a)?;
+            print_text(&d.name, &a, &d.extended_state_names())?;
         }
         all.push(serde_json::json!({ "design": d.name, "analysis": a }));
     }

@@ -8,7 +8,7 @@ use chaosmask::export::{GainFormat, gain_file, render};
 use chaosmask::lmi::LmiStatus;
 use chaosmask::pipeline;
 use chaosmask::summary::{SynthSummary, synth_summary};
-use chaosmask::tables::margins_table;
+use chaosmask::tables::{detectability_lines, margins_table};
 use std::path::PathBuf;
 
 /// Options of `synth`.
@@ -19,7 +19,7 @@ pub struct Options {
     pub quiet: bool,
 }
 
-fn print_text(s: &SynthSummary, report: &SynthReport) -> Result<(), Failure> {
+fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Result<(), Failure> {
     let l = &s.lmi;
     outln!("{}: {}", s.design, s.status.as_str());
     if report.evidence_gap().is_some() {
@@ -43,6 +43,13 @@ fn print_text(s: &SynthSummary, report: &SynthReport) -> Result<(), Failure> {
         s.scaling.mode.as_str(),
         s.scaling.beta.map_or(String::new(), |b| format!(", beta = {b}"))
     );
+    let coords = report.analysis.design_coordinates();
+    let cap = report.synthesis.mode_cap.as_ref().map(|c| (c, report.synthesis.form));
+    if !coords.detectability.modes.is_empty() {
+        for line in detectability_lines(&coords.detectability, cap, names) {
+            outln!("  {line}");
+        }
+    }
     outln!("  Lipschitz margins (verified lower end, solver estimate):");
     out!("{}", margins_table(&report.synthesis).to_text(4));
     if let Some(g) = &s.gain {
@@ -132,7 +139,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             _ => None,
         };
         if !opts.json {
-            print_text(&s, &report)?;
+            print_text(&s, &report, &d.extended_state_names())?;
             if let Some(out) = wrote {
                 outln!("  wrote {}", chaosmask::text::path(out));
             }

@@ -11,7 +11,7 @@ fn fmt_eigs(e: &[[f64; 2]]) -> String {
         .join(", ")
 }
 
-fn print_text(s: &DesignSummary) -> Result<(), Failure> {
+fn print_text(s: &DesignSummary, names: &[String]) -> Result<(), Failure> {
     outln!("{}: valid", s.name);
     outln!(
         "  plant: nx = {}, nu = {}, ny = {}; mask: nxi = {}; extended n = {}",
@@ -35,6 +35,11 @@ fn print_text(s: &DesignSummary) -> Result<(), Failure> {
         s.nx + s.nxi,
         if s.observable { "" } else { "  (NOT observable)" }
     );
+    for line in chaosmask::tables::detectability_lines(&s.detectability, None, names) {
+        // A mode that does not decay makes every synthesis infeasible: the one warning here.
+        let warn = if line.starts_with("NOT detectable") { "warning: " } else { "" };
+        outln!("  {warn}{line}");
+    }
     outln!("  sha256: {}", s.sha256);
     Ok(())
 }
@@ -46,7 +51,7 @@ pub fn run(paths: &[PathBuf], json: bool) -> Result<u8, Failure> {
         let d = load_design(p)?;
         let s = summarize(&d).map_err(Failure::failed)?;
         if !json {
-            print_text(&s)?;
+            print_text(&s, &d.extended_state_names())?;
         }
         summaries.push(s);
     }

@@ -301,6 +301,12 @@ pub struct Design {
 }
 
 impl Design {
+    /// Names of the extended state `xbar = col(xi, x)`: the mask's states, then `x1 .. xnx`.
+    pub fn extended_state_names(&self) -> Vec<String> {
+        let plant = (1..=self.plant.nx()).map(|i| format!("x{i}"));
+        self.mask.states.iter().cloned().chain(plant).collect()
+    }
+
     /// Dimension of the extended state `n = nxi + nx`.
     pub fn n(&self) -> usize {
         self.mask.nxi() + self.plant.nx()

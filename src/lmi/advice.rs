@@ -4,6 +4,7 @@
 
 use super::settings::LmiForm;
 use super::synthesis::Synthesis;
+use crate::numerics::pbh::Detectability;
 use serde::Serialize;
 use std::fmt;
 
@@ -43,6 +44,27 @@ pub enum Hint {
         /// The design's decay rate.
         decay_rate: f64,
     },
+    /// `(Abar, Cbar)` is not detectable: an unobservable mode does not decay, so no gain, form,
+    /// scaling or Lipschitz bound makes the LMI feasible.
+    NotDetectable {
+        /// The mode, `[re, im]`.
+        eigenvalue: [f64; 2],
+        /// Its direction, the states it lives on with their weights.
+        direction: String,
+    },
+    /// An unobservable stable mode caps the tolerable ell below the mask's (docs/method.md §3.5).
+    ModeCap {
+        /// The mode, `[re, im]`.
+        eigenvalue: [f64; 2],
+        /// Its direction, the states it lives on with their weights.
+        direction: String,
+        /// The cap on `ell_max`.
+        ell_max: f64,
+        /// The mask's certified ell.
+        ell: f64,
+        /// The design's decay rate (part of the cap).
+        decay_rate: f64,
+    },
     /// The min-gain objective did not give the gain, so it is the feasibility gain; and why.
     MinGainNotApplied {
         /// Why.
@@ -50,9 +72,17 @@ pub enum Hint {
     },
 }
 
-/// Hints for `s` (none when it is feasible). `scaled` says whether the design uses a scaling;
-/// `phi_rows` are the mask states whose equations carry `phi` (0-based), named by `states`.
-pub fn hints(s: &Synthesis, scaled: bool, phi_rows: &[usize], states: &[String]) -> Vec<Hint> {
+/// Hints for `s` (none when it is feasible, except a note on the objective). `detectability` is
+/// the PBH test in the design's coordinates; `scaled` says whether the design uses a scaling;
+/// `phi_rows` are the mask states whose equations carry `phi` (0-based); `states` names the
+/// extended state (mask states first).
+pub fn hints(
+    s: &Synthesis,
+    detectability: &Detectability,
+    scaled: bool,
+    phi_rows: &[usize],
+    states: &[String],
+) -> Vec<Hint> {
     let mut out = Vec::new();
     if s.outcome.feasible().is_some() {
         if let Some(why) = &s.min_gain_skipped {
@@ -65,6 +95,23 @@ pub fn hints(s: &Synthesis, scaled: bool, phi_rows: &[usize], states: &[String])
     // the design is not feasible for another reason and this hint would be false.
     if m.margin < 1.0 {
         out.push(Hint::MarginBelowOne { form: m.form, ell_max: m.ell_max_verified, ell: s.ell, margin: m.margin });
+    }
+    // A mode that does not decay rules out every form, scaling and decay rate: say so alone.
+    if let Some(mode) = detectability.undetectable_modes().next() {
+        out.push(Hint::NotDetectable {
+            eigenvalue: mode.eigenvalue,
+            direction: crate::text::direction(&mode.direction, states),
+        });
+        return out;
+    }
+    if let Some(cap) = s.mode_cap.as_ref().filter(|c| c.ell_max < s.ell) {
+        out.push(Hint::ModeCap {
+            eigenvalue: cap.eigenvalue,
+            direction: crate::text::direction(&cap.direction, states),
+            ell_max: cap.ell_max,
+            ell: s.ell,
+            decay_rate: s.decay_rate,
+        });
     }
     if let Some(other) = s.margins.get(1).filter(|o| o.margin > 1.0) {
         out.push(Hint::OtherForm { form: other.form, margin: other.margin, lower_bound: other.limited_by_eps });
@@ -102,6 +149,19 @@ impl fmt::Display for Hint {
             Self::LowerDecayRate { decay_rate } => {
                 write!(f, "lower [lmi] decay_rate (now {decay_rate}): a smaller certified decay leaves more room")
             }
+            Self::NotDetectable { eigenvalue, direction } => write!(
+                f,
+                "(Abar, Cbar) is not detectable: the mode {} (direction {direction}) is unobservable and does not decay, so no gain, LMI form, scaling or smaller Lipschitz bound can make the design feasible; make that mode visible in the sent signal (Lambda v != 0 for its direction v) or change the mask",
+                crate::text::eigenvalue(*eigenvalue)
+            ),
+            Self::ModeCap { eigenvalue, direction, ell_max, ell, decay_rate } => write!(
+                f,
+                "the unobservable mode {} (direction {direction}) caps the tolerable ell at {} in these coordinates (docs/method.md §3.5), below ell = {}: no gain does better; make that mode visible in the sent signal (Lambda v != 0){}",
+                crate::text::eigenvalue(*eigenvalue),
+                crate::text::num(*ell_max),
+                crate::text::num(*ell),
+                if *decay_rate > 0.0 { ", or lower the decay rate, which the cap subtracts" } else { "" }
+            ),
             Self::MinGainNotApplied { why } => {
                 write!(f, "objective min-gain not applied, so this is the feasibility gain: {why}")
             }

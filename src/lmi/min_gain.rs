@@ -85,7 +85,7 @@ impl std::fmt::Display for MinGainSkip {
 /// What the min-gain search gave: a verified answer with its search, or why it gave none.
 pub enum MinGainResult {
     /// The verified answer with the smallest `||Lbar||`, its route and the search.
-    Applied(Verified, SolveRoute, MuSearch),
+    Applied(Box<(Verified, SolveRoute, MuSearch)>),
     /// No answer, and why.
     NotApplied(MinGainSkip),
 }
@@ -189,7 +189,7 @@ pub fn min_gain(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Result
         .min_by(|a, b| a.norm.unwrap_or(f64::INFINITY).total_cmp(&b.norm.unwrap_or(f64::INFINITY)));
     let applied = best.and_then(|e| {
         let search = MuSearch { mu_max: mu_hi, mu: e.mu, bound: e.bound, curve, solves };
-        e.solved.found.into_verified().map(|cert| MinGainResult::Applied(cert, e.solved.route, search))
+        e.solved.found.into_verified().map(|cert| MinGainResult::Applied(Box::new((cert, e.solved.route, search))))
     });
     Ok(applied.unwrap_or(MinGainResult::NotApplied(MinGainSkip::NoneVerified { solves })))
 }

@@ -19,6 +19,7 @@ pub mod describe;
 pub mod feasibility;
 pub mod margin;
 pub mod min_gain;
+pub mod mode_cap;
 pub mod observer_lmi;
 pub mod plan;
 pub mod riccati;

@@ -5,6 +5,7 @@ use super::certificate::Verified;
 use super::feasibility::{MarginEvidence, SolveRoute, Solved, solve_feasibility};
 use super::margin::{Margin, lipschitz_margin, margin_by_plan};
 use super::min_gain::{MinGainResult, MinGainSkip, MuSearch, min_gain};
+use super::mode_cap::{ModeCap, mode_cap};
 use super::observer_lmi::ObserverLmi;
 use super::plan::{Purpose, plan};
 use super::settings::{LmiForm, LmiSettings, Objective};
@@ -54,6 +55,9 @@ pub struct Synthesis {
     pub mu_search: Option<MuSearch>,
     /// Why the min-gain objective did not give the gain, when it was asked for and did not.
     pub min_gain_skipped: Option<MinGainSkip>,
+    /// The cap the unobservable modes of `(Abar, Cbar)` put on the design form's `ell_max`
+    /// (docs/method.md §3.5), when one applies.
+    pub mode_cap: Option<ModeCap>,
     /// Lipschitz margins: the design's form first, then the other form (unless skipped).
     pub margins: Vec<Margin>,
     /// The other form's margin, when it was not computed.
@@ -204,7 +208,8 @@ fn outcome(
             let searched = min_gain(lmi, gamma, settings)?;
             let feasibility = synthesised(lmi, solve_feasibility(lmi, gamma, settings)?, settings)?;
             match searched {
-                MinGainResult::Applied(cert, route, search) => {
+                MinGainResult::Applied(found) => {
+                    let (cert, route, search) = *found;
                     let min = Outcome { verdict: feasible(lmi, cert, settings)?, route };
                     let norm = |o: &Outcome| o.feasible().map(|(_, g)| g.norm);
                     match (norm(&min), norm(&feasibility)) {
@@ -260,6 +265,7 @@ pub fn synthesize(
     let (margins, FormOutcome { outcome, given: given_figures, mu_search, min_gain_skipped }) = (margins?, verdict?);
     let outcome = reconciled(outcome, &margins[0], &lmi, given_figures.as_ref(), gamma, settings)?;
     let outcome = consistent(outcome, ell);
+    let mode_cap = mode_cap(&lmi, &coords.detectability.modes);
     Ok(Synthesis {
         ell,
         gamma,
@@ -272,6 +278,7 @@ pub fn synthesize(
         given: given_figures,
         mu_search,
         min_gain_skipped,
+        mode_cap,
         margins,
         skipped,
         seconds: started.elapsed().as_secs_f64(),

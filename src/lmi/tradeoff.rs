@@ -54,7 +54,7 @@ fn row(coords: &CoordinateAnalysis, settings: &LmiSettings, alpha: f64) -> Resul
     let found = match riccati {
         Some((cert, _)) => Found::Certificate(cert),
         None => match min_gain(&lmi, gamma, settings)? {
-            MinGainResult::Applied(cert, _, _) => Found::Certificate(cert),
+            MinGainResult::Applied(found) => Found::Certificate(found.0),
             MinGainResult::NotApplied(_) => sdp(&lmi, gamma, settings)?.found,
         },
     };

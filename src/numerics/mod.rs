@@ -9,4 +9,5 @@ pub mod linalg;
 pub mod lipschitz1d;
 pub mod ode;
 pub mod optimize;
+pub mod pbh;
 pub mod riccati;

@@ -99,13 +99,10 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
             fmt_num(g.ell_tolerated),
             fmt_num(g.slowest_pole)
         );
+        let names = d.extended_state_names();
         let rows: Vec<Vec<String>> = (0..g.l.nrows())
             .map(|i| {
-                let mut row = vec![if i < d.mask.nxi() {
-                    d.mask.states[i].clone()
-                } else {
-                    format!("x{}", i - d.mask.nxi() + 1)
-                }];
+                let mut row = vec![names[i].clone()];
                 row.extend((0..g.l.ncols()).map(|j| fmt_num(g.l[(i, j)])));
                 row
             })

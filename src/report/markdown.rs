@@ -142,6 +142,13 @@ fn analysis_section(o: &mut String, c: &Ctx<'_>) {
         "ell is the certified upper bound of sup ||J_phi|| over the whole box (interval branch and bound on the exact polynomial Jacobian); the LMI always uses it. delta_jw is the paper's Lemma 1 quantity as a certified bracket, cross-checked by the other method; delta_c is Eising's distance over the complex plane. delta_jw > ell is a screening figure only: the LMI decides.\n"
     );
     o.push_str(&analysis_table(a).to_markdown());
+    let synthesis = &c.i.synth.synthesis;
+    let cap = synthesis.mode_cap.as_ref().map(|m| (m, synthesis.form));
+    let names = c.i.design.extended_state_names();
+    for line in crate::tables::detectability_lines(&a.design_coordinates().detectability, cap, &names) {
+        let _ = writeln!(o, "- Detectability: {line}.");
+    }
+    o.push('\n');
     if let (Some(s), Some(other)) = (&a.scaled, &a.scaled_other_mode) {
         let mode = match s.scaling.mode {
             crate::design::ScalingMode::Mask => "coordinates",
