@@ -158,6 +158,83 @@ fn cubic_lipschitz_constant_by_branch_and_bound() {
     assert!(l.lower <= exact * (1.0 + 1e-15));
 }
 
+/// An interior maximum: phi = xi1^2 / 2 - xi1^4 / 4 has J = xi1 - xi1^3, whose largest magnitude
+/// on [-1, 1] is 2 / (3 sqrt 3) at xi1 = 1 / sqrt 3, and 0 at the centre and at both vertices.
+/// Only the branch and bound, with its boxes taken largest upper bound first, reaches it: the
+/// bracket must contain the closed form and meet the 1e-6 tolerance, after an odd number (>1)
+/// of boxes (the root and two children per split).
+#[test]
+fn an_interior_maximum_is_bracketed_by_the_branch_and_bound() {
+    let phi = polymap(&["0.5*xi1^2 - 0.25*xi1^4"]);
+    let exact = 2.0 / (3.0 * 3f64.sqrt());
+    let l = lipschitz_bound(&phi, &[1.0], &[], &LipschitzSettings::default()).unwrap();
+    assert!(l.converged, "{l:?}");
+    assert!(l.lower <= exact * (1.0 + 1e-15) && l.upper >= exact, "{l:?} vs {exact}");
+    assert!(l.upper <= l.lower * (1.0 + 1e-6) + 1e-12 && l.upper <= exact * (1.0 + 1.01e-6), "{l:?}");
+    assert!(l.boxes > 1 && l.boxes % 2 == 1, "{} boxes", l.boxes);
+    assert_eq!(l.method, chaosmask::lipschitz::LipschitzMethod::BranchAndBound);
+    assert!((l.lower_point[0].abs() - 1.0 / 3f64.sqrt()).abs() < 1e-3, "{:?}", l.lower_point);
+    // With a budget of 3 boxes the bracket is returned unconverged, and still contains the sup.
+    let s = LipschitzSettings { max_boxes: 3, ..LipschitzSettings::default() };
+    let l = lipschitz_bound(&polymap(&["0.5*xi1^2 - 0.25*xi1^4"]), &[1.0], &[], &s).unwrap();
+    assert!(!l.converged && l.boxes == 3 && l.upper >= exact && l.lower <= exact, "{l:?}");
+}
+
+/// The upper end carries its rounding allowance (docs/method.md §9): a spectral norm is inflated
+/// by 1e-12 relative and rounded up. By hand, for each of the two bounds of `box_upper`:
+/// - phi = (xi1, xi2^2 / 2) on xi2 in [-1, 1]: J = diag(1, xi2), ||J|| <= 1 is attained at the
+///   centre. The entrywise-magnitude bound || |J| || = 1 beats the midpoint-plus-radius bound 2.
+/// - phi = (xi1 + xi2 + xi1^2 / 20, -xi1 + xi2): J = [[1 + xi1 / 10, 1], [-1, 1]], whose midpoint has norm
+///   sqrt 2 and radius 0.1 in one entry: the bound sqrt 2 + 0.1 beats || |J| || (about 2.05).
+///   The exact sup is at most that bound; the bracket's upper end is the bound itself, since the
+///   branch and bound splits until the lower end meets it or the budget runs out.
+#[test]
+fn the_upper_end_is_the_norm_bound_with_its_rounding_allowance() {
+    let l = lipschitz_bound(&polymap(&["xi1", "0.5*xi2^2"]), &[1.0, 1.0], &[], &LipschitzSettings::default()).unwrap();
+    assert_eq!(l.lower, 1.0);
+    assert!(l.upper > 1.0 && l.upper <= 1.0 + 3e-12, "{}", l.upper);
+    let phi = polymap(&["xi1 + xi2 + 0.05*xi1^2", "-xi1 + xi2"]);
+    let s = LipschitzSettings { max_boxes: 1, ..LipschitzSettings::default() };
+    let l = lipschitz_bound(&phi, &[1.0, 1.0], &[], &s).unwrap();
+    let bound = 2f64.sqrt() + 0.1;
+    assert!(l.upper >= bound && l.upper <= bound * (1.0 + 3e-12), "{} vs {bound}", l.upper);
+}
+
+/// A vertex maximum that only one vertex attains, with signs that differ by coordinate:
+/// phi_1 = -xi1^2 xi2 + xi1 - xi2^2 / 2 has J row [1 - 2 xi1 xi2, -xi1^2 - xi2], whose norm on
+/// [-1, 1]^2 is largest, sqrt(3^2 + 2^2) = sqrt 13, at (-1, 1) alone (both entries are largest
+/// in magnitude there). The vertex enumeration must find it exactly.
+#[test]
+fn the_lower_end_is_the_exact_vertex_maximum() {
+    let phi = polymap(&["-xi1^2*xi2 + xi1 - 0.5*xi2^2", "0"]);
+    let l = lipschitz_bound(&phi, &[1.0, 1.0], &[], &LipschitzSettings::default()).unwrap();
+    assert_eq!(l.lower_point, vec![-1.0, 1.0]);
+    assert!((l.lower - 13f64.sqrt()).abs() <= 1e-14 * 13f64.sqrt(), "{l:?}");
+    assert!(l.upper >= l.lower && l.converged);
+    // An affine Jacobian goes to the vertex oracle: J row [xi2 - 2 xi1 + 1, xi1] on
+    // [-2, 2] x [-3, 3] is largest at (-2, 3): sqrt(8^2 + 2^2) = sqrt 68.
+    let phi = polymap(&["xi1*xi2 - xi1^2 + xi1", "0"]);
+    let (v, x) = vertex_sup(&phi, &[2.0, 3.0]).unwrap().unwrap();
+    assert_eq!(x, vec![-2.0, 3.0]);
+    assert!((v - 68f64.sqrt()).abs() <= 1e-14 * v, "{v}");
+    let l = lipschitz_bound(&phi, &[2.0, 3.0], &[], &LipschitzSettings::default()).unwrap();
+    assert_eq!(l.vertex_exact, Some(v));
+    assert_eq!(l.lower, v);
+}
+
+/// A constant Jacobian is reported as such, with its norm.
+#[test]
+fn a_constant_jacobian_is_its_own_bound() {
+    // J = [[1, 1], [-1, 1]]: ||J|| = sqrt 2 (sqrt 2 times a rotation).
+    let l = lipschitz_bound(&polymap(&["xi1 + xi2", "-xi1 + xi2"]), &[5.0, 7.0], &[], &LipschitzSettings::default())
+        .unwrap();
+    assert_eq!(l.method, chaosmask::lipschitz::LipschitzMethod::Constant);
+    assert!(
+        (l.lower - 2f64.sqrt()).abs() < 1e-15 && l.upper >= 2f64.sqrt() && l.upper <= 2f64.sqrt() * (1.0 + 3e-12),
+        "{l:?}"
+    );
+}
+
 // ---------------------------------------------------------------- scaling
 
 #[test]
