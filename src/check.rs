@@ -37,8 +37,13 @@ pub struct CheckResult {
     pub verdict: Verdict,
     /// The LMI status, when synthesis ran.
     pub lmi_status: Option<LmiStatus>,
-    /// Verified Lipschitz margin of the design's form.
+    /// The verified margin `min_margin` gates: the exported gain's own margin when there is a
+    /// gain (docs/method.md §2.8), else the LMI's headroom in the design's form.
     pub margin: Option<f64>,
+    /// Which margin `margin` is: "gain" or "lmi-headroom".
+    pub margin_kind: Option<&'static str>,
+    /// The LMI's headroom in the design's form (the best over all gains), for comparison.
+    pub lmi_headroom: Option<f64>,
     /// Whether that margin is a lower bound only: set by the LMI's strictness floor `eps` (or
     /// the solver's resolution), so its value moves with rounding; only whether it clears
     /// `min_margin` is a verdict.
@@ -62,6 +67,8 @@ fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
         verdict: Verdict::Invalid,
         lmi_status: None,
         margin: None,
+        margin_kind: None,
+        lmi_headroom: None,
         margin_lower_bound: false,
         gain_norm: None,
         expect: None,
@@ -81,8 +88,14 @@ pub fn check_design(design: &Design) -> CheckResult {
     };
     let spec = &design.check;
     let out = &report.synthesis.outcome;
-    let margin = report.synthesis.margin().margin;
-    let lower_bound = report.synthesis.margin().limited_by_eps;
+    let headroom = report.synthesis.margin();
+    let (gated, kind) = match &report.synthesis.gain_margin {
+        Some(m) => (m, "gain"),
+        None => (headroom, "lmi-headroom"),
+    };
+    let margin = gated.margin;
+    let lower_bound = gated.limited_by_eps;
+    let what = if kind == "gain" { "the exported gain's margin" } else { "the LMI's headroom (no gain)" };
     let at_least = if lower_bound { " (a lower bound: set by the LMI's strictness floor eps)" } else { "" };
     let gain_norm = report.synthesis.gain().map(|g| g.norm);
     let mut details = vec![format!(
@@ -112,9 +125,12 @@ pub fn check_design(design: &Design) -> CheckResult {
                 }
             }
             if let Some(min) = spec.min_margin {
-                details.push(format!("min_margin = {min}: verified margin {margin:.6}{at_least}"));
+                details.push(format!(
+                    "min_margin = {min}: {what} {margin:.6}{at_least}, verified (the LMI's headroom is {:.6})",
+                    headroom.margin
+                ));
                 if margin.is_nan() || margin < min {
-                    failures.push(format!("margin {margin:.6} is below min_margin = {min}"));
+                    failures.push(format!("{what} {margin:.6} is below min_margin = {min}"));
                 }
             }
             if let Some(max) = spec.max_gain_norm {
@@ -155,6 +171,8 @@ pub fn check_design(design: &Design) -> CheckResult {
         verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
         lmi_status: Some(out.status()),
         margin: Some(margin),
+        margin_kind: Some(kind),
+        lmi_headroom: Some(headroom.margin),
         margin_lower_bound: lower_bound,
         gain_norm,
         expect: Some(spec.expect),

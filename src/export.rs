@@ -93,10 +93,12 @@ pub struct GainFile {
     pub eps: f64,
     /// Certified Lipschitz bound used.
     pub ell: f64,
-    /// Verified largest tolerable ell of the design's form.
+    /// The largest ell this gain's own LMI certifies (docs/method.md §2.8).
     pub ell_max: f64,
-    /// `ell_max / ell`.
+    /// `ell_max / ell`: this gain's margin (what `check`'s `min_margin` gates).
     pub margin: f64,
+    /// The LMI's headroom in the design's form, the best over all gains (`ell_max / ell`).
+    pub lmi_headroom: f64,
     /// The gain `Lbar` (n x ny).
     #[serde(rename = "L")]
     pub l: Vec<Vec<f64>>,
@@ -143,8 +145,9 @@ pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotF
         decay_rate: syn.decay_rate,
         eps: syn.eps,
         ell: syn.ell,
-        ell_max: syn.margin().ell_max_verified,
-        margin: syn.margin().margin,
+        ell_max: syn.gain_margin.as_ref().unwrap_or(syn.margin()).ell_max_verified,
+        margin: syn.gain_margin.as_ref().unwrap_or(syn.margin()).margin,
+        lmi_headroom: syn.margin().margin,
         l: mat_to_rows(gain.l.as_ref()),
         gain_norm: gain.norm,
         p: mat_to_rows(cert.p.as_ref()),
@@ -241,12 +244,18 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
     let _ = writeln!(o, " *   G = (phi, 0), sat clips xihat_i to [-SIGMA_i, SIGMA_i].");
     let _ = writeln!(
         o,
-        " * Verified: max eig(LMI) = {}, min eig(P) = {}, {} form, ell = {}, margin = {}. */",
+        " * Verified: max eig(LMI) = {}, min eig(P) = {}, {} form, ell = {}; this gain's margin = {}",
         c_note(file.verification.max_eig_lmi),
         c_note(file.verification.min_eig_p),
         file.form.as_str(),
         c_note(file.ell),
         c_note(file.margin)
+    );
+    let _ = writeln!(
+        o,
+        " * (it tolerates ell < {}), the LMI's headroom over all gains = {}. */",
+        c_note(file.ell_max),
+        c_note(file.lmi_headroom)
     );
     let _ = writeln!(o, "#ifndef {p}_H\n#define {p}_H\n");
     let _ = writeln!(o, "#define {p}_N {n}\n#define {p}_NXI {nxi}\n#define {p}_NY {ny}\n#define {p}_NU {nu}\n");

@@ -67,10 +67,13 @@ pub struct LmiSummary {
     pub ell_max: f64,
     /// The solver's estimate of it.
     pub ell_max_estimate: f64,
-    /// `ell_max / ell` of the design's form.
+    /// `ell_max / ell` of the design's form: the LMI's headroom, the best over all gains.
     pub margin: f64,
-    /// Both forms, the design's first.
+    /// Both forms' headroom, the design's first.
     pub margins: Vec<MarginSummary>,
+    /// The exported gain's own margin (its fixed-gain LMI; docs/method.md §2.8), which
+    /// `check`'s `min_margin` gates; null without a gain.
+    pub gain_margin: Option<MarginSummary>,
     /// Why the other form's margin was not computed, when it was not.
     pub other_form_skipped: Option<String>,
     /// Clarabel's report of the design's solve (null when the Riccati route settled it).
@@ -190,19 +193,20 @@ pub struct SynthSummary {
 }
 
 fn margins(s: &Synthesis) -> Vec<MarginSummary> {
-    s.margins
-        .iter()
-        .map(|m| MarginSummary {
-            form: m.form,
-            ell_max: m.ell_max_verified,
-            ell_max_estimate: m.ell_max_estimate,
-            margin: m.margin,
-            margin_estimate: m.margin_estimate,
-            limited_by_eps: m.limited_by_eps,
-            certificate: m.certificate_origin,
-            method: m.route.as_str(),
-        })
-        .collect()
+    s.margins.iter().map(margin_summary).collect()
+}
+
+fn margin_summary(m: &crate::lmi::margin::Margin) -> MarginSummary {
+    MarginSummary {
+        form: m.form,
+        ell_max: m.ell_max_verified,
+        ell_max_estimate: m.ell_max_estimate,
+        margin: m.margin,
+        margin_estimate: m.margin_estimate,
+        limited_by_eps: m.limited_by_eps,
+        certificate: m.certificate_origin,
+        method: m.route.as_str(),
+    }
 }
 
 /// Builds the summary of a synthesis report.
@@ -242,6 +246,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             ell_max_estimate: m.ell_max_estimate,
             margin: m.margin,
             margins: margins(s),
+            gain_margin: s.gain_margin.as_ref().map(margin_summary),
             other_form_skipped: s.skipped.map(|k| k.to_string()),
             solver: out.solver().cloned(),
             riccati: out.route.riccati().cloned(),

@@ -251,6 +251,8 @@ proptest! {
                 verdict: [Verdict::Pass, Verdict::Fail, Verdict::Invalid][k % 3],
                 lmi_status: None,
                 margin: None,
+                margin_kind: None,
+                lmi_headroom: None,
                 margin_lower_bound: false,
                 gain_norm: None,
                 expect: None,

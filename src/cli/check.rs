@@ -28,7 +28,8 @@ fn line(r: &CheckResult) -> String {
     let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}"));
     let status = r.lmi_status.map_or("-", |s| s.as_str());
     let design = chaosmask::text::visible(&r.design);
-    format!("{v:<8} {design:<32} lmi {status:<10} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.seconds)
+    let kind = if r.margin_kind == Some("gain") { "gain" } else { "lmi" };
+    format!("{v:<8} {design:<32} lmi {status:<10} {kind:<4} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.seconds)
 }
 
 /// Checks the designs; the exit code is 0 (all pass), 1 (a failure) or 2 (an invalid file).

@@ -59,6 +59,15 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
             g.slowest_pole,
             g.ell_tolerated
         );
+        if let Some(m) = &l.gain_margin {
+            outln!(
+                "  this gain's margin {:.6}: its own LMI holds for ell up to {:.6} (verified, {} certificate); the LMI's headroom over all gains is {:.6}",
+                m.margin,
+                m.ell_max,
+                m.certificate.as_str(),
+                l.margin
+            );
+        }
         outln!("  L =");
         for row in &g.l {
             outln!("    {}", fmt_vec(row, 6));

@@ -101,6 +101,11 @@ impl fmt::Display for Outcome {
                 gain.hinf.lower,
                 1.0 / ell
             ),
+            Verdict::Unverified(Unverified::GainMargin { ell, ell_max, .. }) => write!(
+                f,
+                "unverified: the synthesis certificate passed, but the exported gain's own LMI certifies only ell < {:.6e}, below the mask's ell = {:.6e}",
+                ell_max, ell
+            ),
             Verdict::Failed(fail) => failure(f, fail, status),
         }
     }

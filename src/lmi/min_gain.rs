@@ -10,7 +10,7 @@ use super::observer_lmi::{Gamma, ObserverLmi, norm_bound, p_minus};
 use super::sdp::SdpProblem;
 use super::settings::{LmiSettings, Profile};
 use super::solve::{Found, solve_lmi_with};
-use super::verdict::gain_of;
+use super::verdict::{gain_figures, gain_of};
 use crate::numerics::linalg::{NoConvergence, spectral_norm};
 use crate::numerics::optimize::brent_minimize;
 use serde::Serialize;
@@ -182,11 +182,21 @@ pub fn min_gain(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Result
     let solves = evaluated.len() + 1;
     let mut curve: Vec<[f64; 3]> = evaluated.iter().filter_map(|e| e.norm.map(|n| [e.mu, e.bound, n])).collect();
     curve.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    // Keep the verified evaluation with the smallest actual ||Lbar||.
-    let best = evaluated
-        .into_iter()
-        .filter(|e| e.norm.is_some())
-        .min_by(|a, b| a.norm.unwrap_or(f64::INFINITY).total_cmp(&b.norm.unwrap_or(f64::INFINITY)));
+    // Of the verified evaluations within `norm_tie` of the smallest actual ||Lbar||, keep the one
+    // whose gain tolerates the largest ell (the first of equals, in mu order).
+    let smallest = evaluated.iter().filter_map(|e| e.norm).fold(f64::INFINITY, f64::min);
+    let mut near: Vec<Evaluation> =
+        evaluated.into_iter().filter(|e| e.norm.is_some_and(|n| n <= smallest * (1.0 + s.norm_tie))).collect();
+    near.sort_by(|a, b| a.mu.total_cmp(&b.mu));
+    let mut best: Option<(f64, Evaluation)> = None;
+    for e in near {
+        let l = e.solved.found.verified().and_then(gain_of).expect("a verified evaluation has a gain");
+        let tolerated = gain_figures(lmi, l, settings.bounded_real_tol)?.ell_tolerated;
+        if best.as_ref().is_none_or(|(t, _)| tolerated > *t) {
+            best = Some((tolerated, e));
+        }
+    }
+    let best = best.map(|(_, e)| e);
     let applied = best.and_then(|e| {
         let search = MuSearch { mu_max: mu_hi, mu: e.mu, bound: e.bound, curve, solves };
         e.solved.found.into_verified().map(|cert| MinGainResult::Applied(Box::new((cert, e.solved.route, search))))

@@ -10,13 +10,14 @@
 //!
 //! Files, lowest first (each imports only files above it in this list): `settings`, `sdp`,
 //! `observer_lmi`, `certificate`, `solve`, `riccati`, `plan`, `feasibility`, `verdict`,
-//! `describe`, `margin/` (its driver over the route files), `min_gain`, `synthesis`, `advice`,
+//! `describe`, `margin/` (its driver over the route files), `gain_margin`, `min_gain`, `synthesis`, `advice`,
 //! `tradeoff`, `unprotected`.
 
 pub mod advice;
 pub mod certificate;
 pub mod describe;
 pub mod feasibility;
+pub mod gain_margin;
 pub mod margin;
 pub mod min_gain;
 pub mod mode_cap;

@@ -421,11 +421,16 @@ pub struct MinGainSettings {
     pub brent_tol: f64,
     /// Steps of the Brent refinement (default 12).
     pub brent_steps: u64,
+    /// Verified evaluations whose `||Lbar||` is within this relative tolerance of the smallest
+    /// are equally good by the objective; of those the one whose gain tolerates the largest ell
+    /// (its bounded-real figure) is kept, so that the exported gain's margin does not ride on
+    /// which of near-equal norms rounding picks (default 2e-2).
+    pub norm_tie: f64,
 }
 
 impl Default for MinGainSettings {
     fn default() -> Self {
-        Self { grid: 7, lowest: 1e-9, below_max: 1e-3, brent_tol: 2e-2, brent_steps: 12 }
+        Self { grid: 7, lowest: 1e-9, below_max: 1e-3, brent_tol: 2e-2, brent_steps: 12, norm_tie: 2e-2 }
     }
 }
 
@@ -511,6 +516,7 @@ impl LmiSettings {
         require(pos(g.lowest) && g.lowest < 1.0, "min_gain.lowest", "must be in (0, 1)")?;
         require(pos(g.below_max) && g.below_max < 1.0, "min_gain.below_max", "must be in (0, 1)")?;
         require(pos(g.brent_tol) && g.brent_steps >= 1, "min_gain", "Brent tolerance and steps must be positive")?;
+        require(g.norm_tie.is_finite() && g.norm_tie >= 0.0, "min_gain", "norm_tie must be finite and >= 0")?;
         require(pos(self.bounded_real_tol) && self.bounded_real_tol < 1.0, "bounded_real_tol", "must be in (0, 1)")?;
         require(
             pos(self.unprotected_decay_rate) || self.unprotected_decay_rate == 0.0,

@@ -3,6 +3,7 @@
 
 use super::certificate::Verified;
 use super::feasibility::{MarginEvidence, SolveRoute, Solved, solve_feasibility};
+use super::gain_margin::gain_margin;
 use super::margin::{Margin, lipschitz_margin, margin_by_plan};
 use super::min_gain::{MinGainResult, MinGainSkip, MuSearch, min_gain};
 use super::mode_cap::{ModeCap, mode_cap};
@@ -58,7 +59,10 @@ pub struct Synthesis {
     /// The cap the unobservable modes of `(Abar, Cbar)` put on the design form's `ell_max`
     /// (docs/method.md §3.5), when one applies.
     pub mode_cap: Option<ModeCap>,
-    /// Lipschitz margins: the design's form first, then the other form (unless skipped).
+    /// The exported gain's own margin (docs/method.md §2.8): the largest ell its fixed-gain LMI
+    /// certifies, over ell; for a given gain, the design form's margin. `None` without a gain.
+    pub gain_margin: Option<Margin>,
+    /// Lipschitz margins (the LMI's headroom, the best over all gains): the design's form first, then the other form (unless skipped).
     pub margins: Vec<Margin>,
     /// The other form's margin, when it was not computed.
     pub skipped: Option<SkippedForm>,
@@ -141,6 +145,24 @@ fn consistent(out: Outcome, ell: f64) -> Outcome {
             Verdict::Unverified(Unverified::BoundedReal { certificate: certificate.into_certificate(), gain, ell })
         }
         v => v,
+    };
+    Outcome { verdict, route }
+}
+
+/// A feasible synthesis whose exported gain's own LMI certifies less than `ell` is not verified:
+/// the certificate was for `P^-1 N` in exact arithmetic, and the gain as exported does not carry it.
+fn gain_checked(out: Outcome, gain_margin: Option<&Margin>, ell: f64) -> Outcome {
+    let Outcome { verdict, route } = out;
+    let verdict = match (verdict, gain_margin) {
+        (Verdict::Feasible { certificate, gain }, Some(m)) if m.margin < 1.0 => {
+            Verdict::Unverified(Unverified::GainMargin {
+                certificate: certificate.into_certificate(),
+                gain,
+                ell,
+                ell_max: m.ell_max_verified,
+            })
+        }
+        (v, _) => v,
     };
     Outcome { verdict, route }
 }
@@ -265,6 +287,12 @@ pub fn synthesize(
     let (margins, FormOutcome { outcome, given: given_figures, mu_search, min_gain_skipped }) = (margins?, verdict?);
     let outcome = reconciled(outcome, &margins[0], &lmi, given_figures.as_ref(), gamma, settings)?;
     let outcome = consistent(outcome, ell);
+    let gain_margin = match (given, outcome.feasible()) {
+        (Some(_), _) => Some(margins[0].clone()),
+        (None, Some((cert, gain))) => Some(gain_margin(&base, &gain.l, Some(&cert.p), ell, settings)?),
+        _ => None,
+    };
+    let outcome = gain_checked(outcome, gain_margin.as_ref(), ell);
     let mode_cap = mode_cap(&lmi, &coords.detectability.modes);
     Ok(Synthesis {
         ell,
@@ -279,6 +307,7 @@ pub fn synthesize(
         mu_search,
         min_gain_skipped,
         mode_cap,
+        gain_margin,
         margins,
         skipped,
         seconds: started.elapsed().as_secs_f64(),

@@ -102,6 +102,18 @@ pub enum Unverified {
         /// The Lipschitz bound the certificate is for.
         ell: f64,
     },
+    /// The synthesis certificate passed, but the exported gain's own LMI certifies less than
+    /// the design's `ell` (docs/method.md §2.8).
+    GainMargin {
+        /// The certificate that passed.
+        certificate: Certificate,
+        /// The gain it gives.
+        gain: Gain,
+        /// The design's ell.
+        ell: f64,
+        /// The largest ell the gain's own LMI certifies.
+        ell_max: f64,
+    },
 }
 
 /// The verdict of a synthesis or a given gain's check.
@@ -155,9 +167,11 @@ impl Outcome {
     pub fn gain(&self) -> Option<&Gain> {
         match &self.verdict {
             Verdict::Feasible { gain, .. } => Some(gain),
-            Verdict::Unverified(Unverified::NotHurwitz { gain, .. } | Unverified::BoundedReal { gain, .. }) => {
-                Some(gain)
-            }
+            Verdict::Unverified(
+                Unverified::NotHurwitz { gain, .. }
+                | Unverified::BoundedReal { gain, .. }
+                | Unverified::GainMargin { gain, .. },
+            ) => Some(gain),
             _ => None,
         }
     }
@@ -172,7 +186,8 @@ impl Outcome {
             Verdict::Unverified(
                 Unverified::CheckFailed(c)
                 | Unverified::NotHurwitz { certificate: c, .. }
-                | Unverified::BoundedReal { certificate: c, .. },
+                | Unverified::BoundedReal { certificate: c, .. }
+                | Unverified::GainMargin { certificate: c, .. },
             ) => Some(c),
             Verdict::Failed(f) => f.last_point.as_ref(),
         }

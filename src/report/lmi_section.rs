@@ -73,7 +73,7 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
     );
     let _ = writeln!(
         o,
-        "Lipschitz margin of both forms (the largest ell each tolerates, verified lower bound and solver estimate):\n"
+        "The LMI's headroom in both forms (the largest ell each tolerates with the best gain, verified lower bound and solver estimate):\n"
     );
     o.push_str(&margins_table(s).to_markdown());
     if s.margins.iter().any(|m| m.route == Route::ReducedRiccati) {
@@ -90,6 +90,16 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
     }
     if let Some(note) = &s.skipped {
         let _ = writeln!(o, "> {note}\n");
+    }
+    if let Some(m) = &s.gain_margin {
+        let _ = writeln!(
+            o,
+            "**The exported gain's own margin: {}** (its fixed-gain LMI holds for ell up to {}, verified by a {} certificate, against the mask's ell = {}; docs/method.md §2.8). This is the figure `check`'s `min_margin` gates; the headroom above is the best over all gains.\n",
+            fmt_num(m.margin),
+            fmt_num(m.ell_max_verified),
+            m.certificate_origin.as_str(),
+            fmt_num(s.ell)
+        );
     }
     if let Some(g) = s.gain() {
         let _ = writeln!(

@@ -30,6 +30,8 @@ pub enum CertificateOrigin {
     FloorSolve,
     /// The Riccati route (no SDP).
     Riccati,
+    /// The synthesis certificate's `P`, checked on the exported gain's own LMI (the gain margin).
+    SynthesisP,
     /// The reduced SDP's estimate, the certificate's `P` lifted from the maximal solution of
     /// the reduced Riccati equation just above it, `N` in closed form.
     MaximalRiccati,
@@ -49,6 +51,7 @@ impl CertificateOrigin {
             Self::FloorSolve => "floor-solve",
             Self::Riccati => "riccati",
             Self::MaximalRiccati => "maximal-riccati",
+            Self::SynthesisP => "synthesis-p",
         }
     }
 }

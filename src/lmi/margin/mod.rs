@@ -98,6 +98,24 @@ impl Margin {
     }
 }
 
+impl Margin {
+    /// Raises the verified end to `ell_max` with the certificate `certificate` (from `origin`),
+    /// when that is more than the bracket verified; the estimate is raised with it.
+    pub fn raise_verified(&mut self, ell_max: f64, certificate: Verified, origin: CertificateOrigin) {
+        if ell_max <= self.ell_max_verified {
+            return;
+        }
+        self.ell_max_verified = ell_max;
+        self.margin = relative(ell_max, self.ell);
+        if self.ell_max_estimate.is_nan() || self.ell_max_estimate < ell_max {
+            self.ell_max_estimate = ell_max;
+            self.margin_estimate = relative(ell_max, self.ell);
+        }
+        self.certificate = Some(certificate);
+        self.certificate_origin = origin;
+    }
+}
+
 /// The one acceptance rule: whether a route's candidate stands alone (no later route runs).
 /// An affine or Riccati-route bracket does (the affine LMI is exact; the Riccati route is only
 /// planned where an SDP costs seconds). At the eps floor (the solver's `gamma` within
