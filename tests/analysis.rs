@@ -378,3 +378,43 @@ fn brackets_contain_the_brute_force_minimum_on_random_pairs() {
         assert!(e.lower <= grid_min + 1e-12, "case {case}: delta_c lower {} > grid {grid_min}", e.lower);
     }
 }
+
+/// A minimum far out on the axis with a small `s(0)`: a real mode at -0.1 seen through 0.1 and a
+/// lightly damped pair at -0.01 +- 5j seen through 0.01 only. `s(0)` is about 0.1 and `||A||` about
+/// 5, so the minimiser (near w = 5) lies beyond `||A|| * s(0)` but inside the proven range
+/// `[0, ||A|| + s(0)]`. Reference, by a second algorithm: `s` is 1-Lipschitz (Weyl), so a uniform
+/// grid of spacing h over [0, 6] brackets its minimum in `[min_grid - h/2, min_grid]`. Both
+/// methods' brackets must meet it, at w near 5; Eising's distance over the complex plane is at
+/// most delta_jw and is attained near the pair, at lambda near -0.01 + 5j.
+#[test]
+fn a_minimum_beyond_norm_times_s0_is_found_by_both_methods_and_by_eising() {
+    let a = Mat::from_fn(3, 3, |i, j| match (i, j) {
+        (0, 0) => -0.1,
+        (1, 1) | (2, 2) => -0.01,
+        (1, 2) => 5.0,
+        (2, 1) => -5.0,
+        _ => 0.0,
+    });
+    let c = Mat::from_fn(1, 3, |_, j| [0.1, 0.01, 0.0][j]);
+    let mut curve = SingularValueCurve::new(a.as_ref(), c.as_ref(), 0.0);
+    let h = 1e-4;
+    let (mut best, mut w_best) = (f64::INFINITY, 0.0);
+    for k in 0..=60_000 {
+        let w = k as f64 * h;
+        let v = curve.s(w).unwrap();
+        if v < best {
+            (best, w_best) = (v, w);
+        }
+    }
+    assert!((w_best - 5.0).abs() < 0.05, "grid minimum at w = {w_best}");
+    assert!(curve.s(0.0).unwrap() > 10.0 * best, "s(0) = {} vs min {best}", curve.s(0.0).unwrap());
+    let tol = 1e-7;
+    for method in [Method::BranchAndBound, Method::Hamiltonian] {
+        let b = delta_jw(a.as_ref(), c.as_ref(), tol, method).unwrap();
+        assert!(b.upper <= best + tol && b.lower >= best - 0.5 * h - tol, "{method:?}: {b:?} vs grid {best}");
+        assert!(b.upper - b.lower <= 2.0 * tol && (b.omega - 5.0).abs() < 0.05, "{method:?}: {b:?}");
+    }
+    let e = eising_distance(a.as_ref(), c.as_ref(), 1e-6, best).unwrap();
+    assert!(e.upper <= best * (1.0 + 1e-6) && e.lower <= e.upper, "{e:?}");
+    assert!((e.lambda[1].abs() - 5.0).abs() < 0.05 && (e.lambda[0] + 0.01).abs() < 0.05, "{e:?}");
+}
