@@ -193,6 +193,11 @@ fn the_upper_end_is_the_norm_bound_with_its_rounding_allowance() {
     let l = lipschitz_bound(&polymap(&["xi1", "0.5*xi2^2"]), &[1.0, 1.0], &[], &LipschitzSettings::default()).unwrap();
     assert_eq!(l.lower, 1.0);
     assert!(l.upper > 1.0 && l.upper <= 1.0 + 3e-12, "{}", l.upper);
+    // phi = xi1^2 / 2: J = xi1 on [-1, 1], midpoint 0 and radius 1, so both bounds are the
+    // radius's norm with its allowance; the sup 1 is attained at the vertices.
+    let l = lipschitz_bound(&polymap(&["0.5*xi1^2"]), &[1.0], &[], &LipschitzSettings::default()).unwrap();
+    assert_eq!(l.lower, 1.0);
+    assert!(l.upper > 1.0 && l.upper <= 1.0 + 3e-12, "{}", l.upper);
     let phi = polymap(&["xi1 + xi2 + 0.05*xi1^2", "-xi1 + xi2"]);
     let s = LipschitzSettings { max_boxes: 1, ..LipschitzSettings::default() };
     let l = lipschitz_bound(&phi, &[1.0, 1.0], &[], &s).unwrap();
