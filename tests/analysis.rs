@@ -418,6 +418,8 @@ fn a_minimum_beyond_norm_times_s0_is_found_by_both_methods_and_by_eising() {
         let b = delta_jw(a.as_ref(), c.as_ref(), tol, method).unwrap();
         assert!(b.upper <= best + tol && b.lower >= best - 0.5 * h - tol, "{method:?}: {b:?} vs grid {best}");
         assert!(b.upper - b.lower <= 2.0 * tol && (b.omega - 5.0).abs() < 0.05, "{method:?}: {b:?}");
+        // The level-set test resolves here: no silent fallback to the branch and bound.
+        assert_eq!(b.method, method);
     }
     let e = eising_distance(a.as_ref(), c.as_ref(), 1e-6, best).unwrap();
     assert!(e.upper <= best * (1.0 + 1e-6) && e.lower <= e.upper, "{e:?}");
