@@ -185,13 +185,13 @@ mod tests {
     }
 
     /// By hand: calibration maxima 1..10 at alpha = 0.2 put the threshold in [8, 9) (two above);
-    /// of the validation maxima 0.5, 9.5, 20, 3 two lie above it (false alarm 0.5); of three
+    /// of the validation maxima 0.5, 9.5, 20, 30, 3 three lie above it (false alarm 0.6); of three
     /// attacks the first passes it at 2.0 s, the second at 1.0 s, the third never (rate 2/3, mean
     /// delay 1.5 s). Calibration and validation read window 1, the attacks window 0.
     #[test]
     fn one_loops_detection_figures_by_hand() {
         let calib: Vec<RunOutput> = (1..=10).map(|v| run_with(1, f64::from(v), Vec::new())).collect();
-        let valid: Vec<RunOutput> = [0.5, 9.5, 20.0, 3.0].iter().map(|&v| run_with(1, v, Vec::new())).collect();
+        let valid: Vec<RunOutput> = [0.5, 9.5, 20.0, 30.0, 3.0].iter().map(|&v| run_with(1, v, Vec::new())).collect();
         let attack = vec![
             run_with(1, 0.0, vec![(0.5, 5.0), (2.0, 12.0)]),
             run_with(1, 0.0, vec![(1.0, 30.0)]),
@@ -199,10 +199,10 @@ mod tests {
         ];
         let d = loop_detection(&calib, &valid, &attack, 1, 0, 0.2, &DetectorSettings::default());
         assert!((8.0..9.0).contains(&d.threshold), "{}", d.threshold);
-        assert_eq!(d.false_alarm, 0.5);
+        assert!((d.false_alarm - 0.6).abs() < 1e-15, "{}", d.false_alarm);
         assert!((d.rate - 2.0 / 3.0).abs() < 1e-15, "{}", d.rate);
         assert_eq!(d.delay, Some(1.5));
-        let lo_hi = wilson(2, 4, DetectorSettings::default().confidence_z);
+        let lo_hi = wilson(3, 5, DetectorSettings::default().confidence_z);
         assert_eq!(d.false_alarm_ci, lo_hi);
         // No attack passes a threshold above every record: no delay, rate 0.
         let quiet = vec![run_with(1, 0.0, vec![(0.3, 2.0)])];
