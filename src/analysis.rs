@@ -135,7 +135,7 @@ pub fn analyze_coordinates(
     let observable = observable_dimension(a_bar, c_bar) == system.n();
     let detectability = pbh_test(a_bar, c_bar, observable, &settings.detectability)?;
     let unobservability = if settings.distance {
-        Some(distance_to_unobservability(system.a_bar.as_ref(), system.c_bar.as_ref(), &settings.unobservability)?)
+        Some(distance_to_unobservability(a_bar, c_bar, &settings.unobservability)?)
     } else {
         None
     };

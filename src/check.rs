@@ -26,6 +26,26 @@ pub enum Verdict {
     Invalid,
 }
 
+/// Which margin `check` gates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MarginKind {
+    /// The exported gain's own margin (docs/method.md §2.8).
+    Gain,
+    /// The LMI's headroom in the design's form, when there is no gain.
+    LmiHeadroom,
+}
+
+impl MarginKind {
+    /// How the failure and detail lines name it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Gain => "the exported gain's margin",
+            Self::LmiHeadroom => "the LMI's headroom (no gain)",
+        }
+    }
+}
+
 /// One design's check.
 #[derive(Clone, Debug, Serialize)]
 pub struct CheckResult {
@@ -41,7 +61,7 @@ pub struct CheckResult {
     /// gain (docs/method.md §2.8), else the LMI's headroom in the design's form.
     pub margin: Option<f64>,
     /// Which margin `margin` is: "gain" or "lmi-headroom".
-    pub margin_kind: Option<&'static str>,
+    pub margin_kind: Option<MarginKind>,
     /// The LMI's headroom in the design's form (the best over all gains), for comparison.
     pub lmi_headroom: Option<f64>,
     /// Whether that margin is a lower bound only: set by the LMI's strictness floor `eps` (or
@@ -90,12 +110,12 @@ pub fn check_design(design: &Design) -> CheckResult {
     let out = &report.synthesis.outcome;
     let headroom = report.synthesis.margin();
     let (gated, kind) = match &report.synthesis.gain_margin {
-        Some(m) => (m, "gain"),
-        None => (headroom, "lmi-headroom"),
+        Some(m) => (m, MarginKind::Gain),
+        None => (headroom, MarginKind::LmiHeadroom),
     };
     let margin = gated.margin;
     let lower_bound = gated.limited_by_eps;
-    let what = if kind == "gain" { "the exported gain's margin" } else { "the LMI's headroom (no gain)" };
+    let what = kind.describe();
     let at_least = if lower_bound { " (a lower bound: set by the LMI's strictness floor eps)" } else { "" };
     let gain_norm = report.synthesis.gain().map(|g| g.norm);
     let mut details = vec![format!(

@@ -28,7 +28,7 @@ fn line(r: &CheckResult) -> String {
     let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}"));
     let status = r.lmi_status.map_or("-", |s| s.as_str());
     let design = chaosmask::text::visible(&r.design);
-    let kind = if r.margin_kind == Some("gain") { "gain" } else { "lmi" };
+    let kind = if r.margin_kind == Some(chaosmask::check::MarginKind::Gain) { "gain" } else { "lmi" };
     format!("{v:<8} {design:<32} lmi {status:<10} {kind:<4} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.seconds)
 }
 

@@ -31,26 +31,23 @@ pub struct ModeCap {
 }
 
 /// The cap of one mode on `lmi`, when the argument of the module documentation applies.
-fn cap_of(lmi: &ObserverLmi, mode: &UnobservableMode) -> Option<f64> {
+fn cap_of(lmi: &ObserverLmi, mode: &UnobservableMode) -> Option<ModeCap> {
     let w = |i: usize| mode.direction[i][0].powi(2) + mode.direction[i][1].powi(2);
-    let d = -mode.eigenvalue[0] - lmi.decay_rate;
-    if d <= 0.0 {
-        return Some(0.0);
-    }
-    let a: f64 = lmi.e_in.iter().map(|&i| w(i)).sum();
-    let outside: f64 = (0..mode.direction.len()).filter(|i| !lmi.e_out.contains(i)).map(w).sum();
-    (a > 0.0 && outside <= SUPPORT_TOL && !lmi.e_out.is_empty()).then(|| d / a.sqrt())
+    let decay = -mode.eigenvalue[0] - lmi.decay_rate;
+    let weight: f64 = lmi.e_in.iter().map(|&i| w(i)).sum();
+    let ell_max = if decay <= 0.0 {
+        0.0
+    } else {
+        let outside: f64 = (0..mode.direction.len()).filter(|i| !lmi.e_out.contains(i)).map(w).sum();
+        if weight == 0.0 || outside > SUPPORT_TOL || lmi.e_out.is_empty() {
+            return None;
+        }
+        decay / weight.sqrt()
+    };
+    Some(ModeCap { eigenvalue: mode.eigenvalue, direction: mode.direction.clone(), ell_max, decay, weight })
 }
 
 /// The smallest cap over `modes` on the LMI `lmi`, when any mode has one.
 pub fn mode_cap(lmi: &ObserverLmi, modes: &[UnobservableMode]) -> Option<ModeCap> {
-    modes.iter().filter_map(|m| cap_of(lmi, m).map(|c| (m, c))).min_by(|a, b| a.1.total_cmp(&b.1)).map(
-        |(m, ell_max)| ModeCap {
-            eigenvalue: m.eigenvalue,
-            direction: m.direction.clone(),
-            ell_max,
-            decay: -m.eigenvalue[0] - lmi.decay_rate,
-            weight: lmi.e_in.iter().map(|&i| m.direction[i][0].powi(2) + m.direction[i][1].powi(2)).sum(),
-        },
-    )
+    modes.iter().filter_map(|m| cap_of(lmi, m)).min_by(|a, b| a.ell_max.total_cmp(&b.ell_max))
 }
