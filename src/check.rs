@@ -10,8 +10,6 @@ use crate::progress::Quiet;
 use crate::sim::SimOptions;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// The outcome of one design.
@@ -205,28 +203,14 @@ pub fn check_design(design: &Design) -> CheckResult {
 /// Loads and checks every file, `threads` at a time; results keep the order of `paths`.
 /// `on_done` is called (from a worker thread) as each design's result is ready.
 pub fn check_all(paths: &[PathBuf], threads: usize, on_done: &(dyn Fn(&CheckResult) + Sync)) -> Vec<CheckResult> {
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<CheckResult>>> = Mutex::new(vec![None; paths.len()]);
-    std::thread::scope(|s| {
-        for _ in 0..threads.clamp(1, paths.len().max(1)) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= paths.len() {
-                        break;
-                    }
-                    let started = Instant::now();
-                    let r = match load(&paths[i]) {
-                        Ok(d) => check_design(&d),
-                        Err(e) => invalid(&paths[i], e.to_string(), started.elapsed().as_secs_f64()),
-                    };
-                    on_done(&r);
-                    results.lock().expect("no worker panics while holding the lock")[i] = Some(r);
-                }
-            });
+    let one = |path: &PathBuf| {
+        let started = Instant::now();
+        match load(path) {
+            Ok(d) => check_design(&d),
+            Err(e) => invalid(path, e.to_string(), started.elapsed().as_secs_f64()),
         }
-    });
-    results.into_inner().expect("workers finished").into_iter().map(|r| r.expect("every design checked")).collect()
+    };
+    crate::parallel::map_ordered(paths, threads, one, on_done)
 }
 
 /// The exit code of a set of results: 2 if any design is invalid, 1 if any fails, else 0.

@@ -26,6 +26,7 @@
 // Shared.
 pub mod numerics;
 pub mod output;
+pub mod parallel;
 pub mod poly;
 pub mod progress;
 pub mod serialize;

@@ -18,7 +18,7 @@ type ModPath = Vec<String>;
 /// The library's layers, lowest first; a module may import from its own layer and those below.
 /// Within the stages the order is the pipeline's (a stage imports earlier stages' types only).
 const LAYERS: &[(&str, &[&str])] = &[
-    ("shared", &["numerics", "output", "poly", "progress", "serialize", "text"]),
+    ("shared", &["numerics", "output", "parallel", "poly", "progress", "serialize", "text"]),
     ("stage 0: design file", &["design"]),
     ("stage 0: the model", &["system"]),
     ("stage 1: attractor box", &["attractor"]),

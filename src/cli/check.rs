@@ -34,7 +34,7 @@ fn line(r: &CheckResult) -> String {
 
 /// Checks the designs; the exit code is 0 (all pass), 1 (a failure) or 2 (an invalid file).
 pub fn run(paths: &[PathBuf], format: Format, quiet: bool) -> Result<u8, Failure> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = chaosmask::parallel::available_threads();
     let bar = Bar::counter(quiet, "check", paths.len() as u64);
     let results = check_all(paths, threads, &|r: &CheckResult| bar.done_one(&r.design));
     bar.finish();

@@ -79,18 +79,6 @@ pub fn decay_tradeoff(
     settings: &LmiSettings,
     alphas: &[f64],
 ) -> Result<Vec<TradeoffRow>, NoConvergence> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(alphas.len().max(1));
-    let chunk = alphas.len().div_ceil(threads.max(1)).max(1);
-    let parts: Vec<Result<Vec<TradeoffRow>, NoConvergence>> = std::thread::scope(|s| {
-        let handles: Vec<_> = alphas
-            .chunks(chunk)
-            .map(|part| s.spawn(move || part.iter().map(|&a| row(coords, settings, a)).collect::<Result<Vec<_>, _>>()))
-            .collect();
-        handles.into_iter().map(|h| h.join().expect("a trade-off worker panicked")).collect()
-    });
-    let mut rows = Vec::with_capacity(alphas.len());
-    for p in parts {
-        rows.extend(p?);
-    }
-    Ok(rows)
+    let threads = crate::parallel::available_threads();
+    crate::parallel::map_ordered(alphas, threads, |&a| row(coords, settings, a), |_| ()).into_iter().collect()
 }

@@ -11,9 +11,6 @@ use super::model::SimModel;
 use super::run::{RunConfig, RunOutput, run};
 use super::settings::DetectorSettings;
 use serde::Serialize;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc;
 
 /// One ROC curve.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -116,31 +113,7 @@ pub fn roc(free: &[f64], attack: &[f64], points: usize) -> Roc {
 
 /// Runs `configs` in parallel over `threads` workers, reporting each finished run on `done`.
 pub fn run_parallel(m: &SimModel, configs: &[RunConfig], threads: usize, mut done: impl FnMut()) -> Vec<RunOutput> {
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<RunOutput>>> = Mutex::new(vec![None; configs.len()]);
-    let (tx, rx) = mpsc::channel::<()>();
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            let tx = tx.clone();
-            let (next, results) = (&next, &results);
-            s.spawn(move || {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= configs.len() {
-                        break;
-                    }
-                    let out = run(m, &configs[i]);
-                    results.lock().expect("no worker panics while holding the lock")[i] = Some(out);
-                    let _ = tx.send(());
-                }
-            });
-        }
-        drop(tx);
-        for () in rx {
-            done();
-        }
-    });
-    results.into_inner().expect("workers finished").into_iter().map(|r| r.expect("every run done")).collect()
+    crate::parallel::map_ordered(configs, threads, |c| run(m, c), |_| done())
 }
 
 /// Detection figures for one window index `w` and loop `k` from the three sets of runs.

@@ -219,7 +219,7 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let threads = crate::parallel::available_threads();
         Self { scenario: Scenario::All, runs: None, threads }
     }
 }
