@@ -1,8 +1,8 @@
 //! The "min-gain" objective: minimise `t` subject to the LMI, `||N||_2 <= t` and `P >= mu I`,
-//! so that `||Lbar|| = ||P^-1 N|| <= t / mu`; the scalar `mu` is searched on a coarse log grid,
-//! then with argmin's Brent method on `log mu`, between 0 and the largest feasible `mu`
-//! (docs/method.md §8). Each evaluation is verified; the kept one has the smallest actual
-//! `||Lbar||`.
+//! so that `||Lbar|| = ||P^-1 N|| <= t / mu`; the scalar `mu` is searched on a coarse log grid
+//! at fixed positions (whole multiples of `grid_decades` decades), then on a fixed comb between
+//! the neighbours of the best grid point, up to the largest feasible `mu` (docs/method.md §8.9).
+//! Each evaluation is verified; the kept one has the smallest actual `||Lbar||`, up to a tie.
 
 use super::certificate::Verified;
 use super::feasibility::{SolveRoute, Solved};
@@ -12,7 +12,6 @@ use super::settings::{LmiSettings, Profile};
 use super::solve::{Found, solve_lmi_with};
 use super::verdict::{gain_figures, gain_of};
 use crate::numerics::linalg::{NoConvergence, spectral_norm};
-use crate::numerics::optimize::brent_minimize;
 use serde::Serialize;
 
 /// The mu search and its curve.
@@ -102,6 +101,18 @@ fn mu_max(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Option<f64> 
     (sol.converged_status() && sol.x[mu].is_finite() && sol.x[mu] > 0.0).then(|| sol.x[mu])
 }
 
+/// The natural logarithms of the points `10^(step k)`, `k` whole, in `[lo, hi]` (log10 units),
+/// with the ends themselves when fewer than two fall inside.
+fn fixed_grid(lo: f64, hi: f64, step: f64) -> Vec<f64> {
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    let mut g: Vec<f64> = (first..=last).map(|k| k as f64 * step).collect();
+    if g.len() < 2 {
+        g = vec![lo, hi];
+    }
+    g.into_iter().map(|v| v * std::f64::consts::LN_10).collect()
+}
+
 /// One evaluation: `mu`, the bound `t / (eps + mu)`, the answer, and `||Lbar||` when verified.
 struct Evaluation {
     mu: f64,
@@ -153,31 +164,19 @@ pub fn min_gain(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Result
         evaluated.push(e);
         Ok(value)
     };
-    // A coarse log grid over the whole feasible range, then Brent between the neighbours of
-    // the best grid point.
-    let (lo, hi) = ((mu_hi * s.lowest).ln(), (mu_hi * (1.0 - s.below_max)).ln());
-    let grid: Vec<f64> = (0..s.grid).map(|k| lo + (hi - lo) * k as f64 / (s.grid - 1) as f64).collect();
-    let mut values = Vec::with_capacity(s.grid);
+    // The points sit at fixed positions (whole multiples of the step in log10 mu), not at
+    // fractions of mu_max: mu_max is itself an SDP's answer and moves by a few per cent with
+    // rounding, and the gains along the flat stretch of near-minimal norms tolerate different
+    // ell, so points that moved with it would move the exported gain's margin.
+    let grid = fixed_grid((mu_hi * s.lowest).log10(), (mu_hi * (1.0 - s.below_max)).log10(), s.grid_decades);
+    let mut values = Vec::with_capacity(grid.len());
     for &g in &grid {
         values.push(eval(g, &mut evaluated)?);
     }
-    let k = (0..s.grid).min_by(|&a, &b| values[a].total_cmp(&values[b])).expect("grid is not empty");
-    let (a, b) = (grid[k.saturating_sub(1)], grid[(k + 1).min(s.grid - 1)]);
-    let mut failure = None;
-    let _ = brent_minimize(
-        |log_mu| {
-            eval(log_mu, &mut evaluated).map_err(|e| {
-                failure = Some(e.clone());
-                e.to_string()
-            })
-        },
-        a,
-        b,
-        s.brent_tol,
-        s.brent_steps,
-    );
-    if let Some(e) = failure {
-        return Err(e);
+    let k = (0..grid.len()).min_by(|&a, &b| values[a].total_cmp(&values[b])).expect("grid is not empty");
+    let (a, b) = (grid[k.saturating_sub(1)], grid[(k + 1).min(grid.len() - 1)]);
+    for i in 1..=s.comb {
+        eval(a + (b - a) * i as f64 / (s.comb + 1) as f64, &mut evaluated)?;
     }
     let solves = evaluated.len() + 1;
     let mut curve: Vec<[f64; 3]> = evaluated.iter().filter_map(|e| e.norm.map(|n| [e.mu, e.bound, n])).collect();

@@ -411,26 +411,26 @@ impl Default for RiccatiSettings {
 /// The min-gain objective's search over mu (docs/method.md §8).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MinGainSettings {
-    /// Points of the coarse log grid over mu (default 7).
-    pub grid: usize,
+    /// Step of the coarse log grid over mu, in decades; its points are the whole multiples of it
+    /// inside the range (default 1.5: about 7 points over the 9 decades of the range).
+    pub grid_decades: f64,
     /// The grid's lower end, as a fraction of the largest feasible mu (default 1e-9).
     pub lowest: f64,
     /// The grid's upper end stays this fraction below the largest feasible mu (default 1e-3).
     pub below_max: f64,
-    /// Tolerance of the Brent refinement on `ln mu` (default 2e-2).
-    pub brent_tol: f64,
-    /// Steps of the Brent refinement (default 12).
-    pub brent_steps: u64,
     /// Verified evaluations whose `||Lbar||` is within this relative tolerance of the smallest
     /// are equally good by the objective; of those the one whose gain tolerates the largest ell
     /// (its bounded-real figure) is kept, so that the exported gain's margin does not ride on
     /// which of near-equal norms rounding picks (default 2e-2).
     pub norm_tie: f64,
+    /// Evaluations evenly spaced in `ln mu` strictly between the neighbours of the best grid
+    /// point (default 12).
+    pub comb: usize,
 }
 
 impl Default for MinGainSettings {
     fn default() -> Self {
-        Self { grid: 7, lowest: 1e-9, below_max: 1e-3, brent_tol: 2e-2, brent_steps: 12, norm_tie: 2e-2 }
+        Self { grid_decades: 1.5, lowest: 1e-9, below_max: 1e-3, norm_tie: 2e-2, comb: 12 }
     }
 }
 
@@ -512,10 +512,10 @@ impl LmiSettings {
             "must be > 0",
         )?;
         let g = &self.min_gain;
-        require(g.grid >= 3, "min_gain.grid", "must be at least 3")?;
+        require(pos(g.grid_decades), "min_gain.grid_decades", "must be positive")?;
         require(pos(g.lowest) && g.lowest < 1.0, "min_gain.lowest", "must be in (0, 1)")?;
         require(pos(g.below_max) && g.below_max < 1.0, "min_gain.below_max", "must be in (0, 1)")?;
-        require(pos(g.brent_tol) && g.brent_steps >= 1, "min_gain", "Brent tolerance and steps must be positive")?;
+        require(g.comb >= 1, "min_gain.comb", "must be at least 1")?;
         require(g.norm_tie.is_finite() && g.norm_tie >= 0.0, "min_gain", "norm_tie must be finite and >= 0")?;
         require(pos(self.bounded_real_tol) && self.bounded_real_tol < 1.0, "bounded_real_tol", "must be in (0, 1)")?;
         require(
