@@ -1,8 +1,8 @@
 //! The one parallel loop of the crate: independent jobs over a fixed number of worker threads,
 //! results in the order of the inputs (so a result never depends on the thread count).
 
-use std::sync::{Mutex, mpsc};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, mpsc};
 
 /// The number of worker threads a stage uses by default: the cores this process may use.
 pub fn available_threads() -> usize {

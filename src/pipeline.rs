@@ -107,8 +107,8 @@ pub fn simulate(
     crate::sim::simulate(design, &model, opts, progress)
 }
 
-/// Runs the whole pipeline for the report: synthesis, then the simulation and the decay-rate
-/// trade-off side by side (they are independent).
+/// Runs the whole pipeline for the report: synthesis, then the simulation, the decay-rate
+/// trade-off and the box's check against a longer run side by side (they are independent).
 pub fn full(
     design: &Design,
     settings: &AnalysisSettings,
@@ -117,7 +117,7 @@ pub fn full(
 ) -> Result<FullRun, AnalysisError> {
     let synth_report = synth(design, settings, progress)?;
     progress.begin("simulation and decay-rate trade-off", 0);
-    let (sim_result, tradeoff) = std::thread::scope(|s| {
+    let (sim_result, tradeoff, long_run) = std::thread::scope(|s| {
         let tradeoff = s.spawn(|| {
             if synth_report.synthesis.given_gain {
                 Ok(Vec::new())
@@ -129,9 +129,22 @@ pub fn full(
                 )
             }
         });
+        let long_run = s.spawn(|| {
+            let a = &design.attractor;
+            crate::attractor::long_run_check(
+                &MaskModel::from_mask(&design.mask),
+                a,
+                &synth_report.analysis.attractor,
+                a.check_factor,
+            )
+        });
         let sim_result = simulate(design, &synth_report, sim, &mut Quiet);
-        (sim_result, tradeoff.join().expect("the trade-off worker panicked"))
+        (
+            sim_result,
+            tradeoff.join().expect("the trade-off worker panicked"),
+            long_run.join().expect("the long-run worker panicked"),
+        )
     });
     let design_summary = summarize(design)?;
-    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary })
+    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary, long_run })
 }

@@ -3,7 +3,7 @@
 //! simulation and the decay-rate trade-off). It holds stage results and calls no stage.
 
 use crate::analysis::Analysis;
-use crate::attractor::LyapunovEstimate;
+use crate::attractor::{AttractorError, LongRunCheck, LyapunovEstimate};
 use crate::beta_search::BetaSearch;
 use crate::design::ScalingMode;
 use crate::lmi::tradeoff::TradeoffRow;
@@ -65,4 +65,6 @@ pub struct FullRun {
     pub tradeoff: Vec<TradeoffRow>,
     /// The design's summary (dimensions, spectra, observability).
     pub design_summary: DesignSummary,
+    /// The box estimate against a much longer run of the mask, or why that run failed.
+    pub long_run: Result<LongRunCheck, AttractorError>,
 }

@@ -69,6 +69,57 @@ pub fn fmt_complex(re: f64, im: f64) -> String {
     }
 }
 
+/// The box's evidence in sentences: what was measured, the extreme-value estimate and what it
+/// is for, where the margin comes from, and how far the trajectories' own maxima disagree.
+pub fn box_lines(b: &crate::attractor::AttractorBox) -> Vec<String> {
+    let e = &b.estimate;
+    let largest = b.margin.iter().copied().fold(0.0, f64::max);
+    let source = match b.margin_source {
+        crate::attractor::MarginSource::Estimate => "the extreme-value estimate",
+        crate::attractor::MarginSource::Design => "attractor.margin",
+    };
+    vec![
+        format!(
+            "measured maxima {} over {} trajectories of {} s",
+            fmt_vec(&b.sigma_measured),
+            b.trajectories,
+            fmt_num(b.trajectory_horizon)
+        ),
+        format!(
+            "estimated upper bound {} at confidence {} per coordinate, from the {} largest of {} block maxima of {} s: {}; an estimate, not a certificate",
+            fmt_vec(&e.upper),
+            fmt_num(1.0 - e.exceedance),
+            e.fits.first().map_or(0, |f| f.m),
+            e.block_maxima.first().map_or(0, Vec::len),
+            fmt_num(e.block_length),
+            tail_kinds(e)
+        ),
+        format!(
+            "margin from {source}: up to {} %; the estimate lies up to {} % above the measured maxima{}; the trajectories' own maxima differ by up to {} %",
+            fmt_num(100.0 * largest),
+            fmt_num(100.0 * b.bound_gap),
+            if b.converged { "" } else { " (loose: a longer horizon tightens it)" },
+            fmt_num(100.0 * b.disagreement)
+        ),
+    ]
+}
+
+/// How each coordinate's bound was found: the end point's limit or the exponential tail's level.
+fn tail_kinds(e: &crate::attractor::BoxEstimate) -> String {
+    let ends = e.fits.iter().filter(|f| f.end_point_upper.is_some_and(|t| t <= f.exponential_level)).count();
+    match (ends, e.fits.len() - ends) {
+        (_, 0) => "an end-point limit in every coordinate".into(),
+        (0, _) => format!(
+            "the level a run {}x longer exceeds with that probability under an exponential tail",
+            fmt_num(e.extrapolation)
+        ),
+        (a, b) => format!(
+            "an end-point limit in {a} coordinates, an exponential tail's level for a run {}x longer in {b}",
+            fmt_num(e.extrapolation)
+        ),
+    }
+}
+
 /// `[a, b, c]` in [`fmt_num`]'s format.
 pub fn fmt_vec(v: &[f64]) -> String {
     format!("[{}]", v.iter().map(|x| fmt_num(*x)).collect::<Vec<_>>().join(", "))

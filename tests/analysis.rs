@@ -51,11 +51,18 @@ fn harmonic_oscillator_box_is_exactly_one_including_peaks_between_steps() {
         lambda: mat_from_rows(&[vec![1.0, 0.0]]),
         xi0: vec![1.0, 0.0],
     };
-    let b = attractor_box(&mask, &settings(0.3, 100.0), &names(2)).unwrap();
-    for s in &b.sigma {
-        assert!((s - 1.0).abs() < 1e-8, "sigma {:?}", b.sigma);
+    // One trajectory, so that no start offset moves the orbit.
+    let s = AttractorSettings { trajectories: 1, ..settings(0.3, 100.0) };
+    let b = attractor_box(&mask, &s, &names(2)).unwrap();
+    for s in &b.sigma_measured {
+        assert!((s - 1.0).abs() < 1e-8, "sigma {:?}", b.sigma_measured);
     }
-    assert!(b.converged && b.warnings.is_empty());
+    // The block maxima (blocks of 6.25 s, just under the period 2 pi) are all within
+    // 1 - cos(0.017) of 1, so the estimate stays within a few times that spread.
+    for u in &b.estimate.upper {
+        assert!(*u >= 1.0 - 1e-8 && *u < 1.0 + 1e-3, "upper {:?}", b.estimate.upper);
+    }
+    assert!(b.converged && b.warnings.is_empty(), "{:?}", b.warnings);
     assert_eq!(b.trajectory.t.len(), chaosmask::attractor::TRAJECTORY_POINTS);
 }
 
@@ -63,13 +70,15 @@ fn harmonic_oscillator_box_is_exactly_one_including_peaks_between_steps() {
 fn rossler_box_matches_the_erratum_value() {
     // docs/method.md §6, erratum 7: sigma_2 is about 2.40 from a long simulation.
     let b = attractor_box(&rossler(), &settings(100.0, 2000.0), &names(3)).unwrap();
-    assert!((b.sigma[1] - 2.40).abs() < 0.02, "sigma_2 = {}", b.sigma[1]);
-    assert!(b.converged, "convergence {}", b.convergence);
+    assert!((b.sigma_measured[1] - 2.40).abs() < 0.02, "sigma_2 = {}", b.sigma_measured[1]);
+    // With no margin in the settings the box used is the estimate, at or above the maxima.
+    assert_eq!(b.sigma, b.estimate.upper);
+    assert!(b.sigma.iter().zip(&b.sigma_measured).all(|(u, m)| u >= m));
 }
 
 #[test]
 fn margin_inflates_the_measured_box() {
-    let s = AttractorSettings { margin: 0.05, ..settings(100.0, 500.0) };
+    let s = AttractorSettings { margin: Some(0.05), ..settings(100.0, 500.0) };
     let b = attractor_box(&rossler(), &s, &names(3)).unwrap();
     for (inf, raw) in b.sigma.iter().zip(&b.sigma_measured) {
         assert!((inf / raw - 1.05).abs() < 1e-15);
@@ -99,20 +108,66 @@ fn zero_width_box_is_reported() {
     assert!(e.to_string().contains("zero width in xi1"));
 }
 
+fn lu() -> MaskModel {
+    // Lu and Chen 2002: x' = 36 (y - x), y' = -x z + 20 y, z' = x y - 3 z.
+    MaskModel {
+        phi_linear: mat_from_rows(&[vec![-36.0, 36.0, 0.0], vec![0.0, 20.0, 0.0], vec![0.0, 0.0, -3.0]]),
+        phi: polymap(&["0", "-xi1*xi3", "xi1*xi2"]),
+        lambda: mat_from_rows(&[vec![1.0, 0.0, 0.0]]),
+        xi0: vec![1.0, 1.0, 1.0],
+    }
+}
+
+fn sprott_b() -> MaskModel {
+    // Sprott 1994, case B: x' = y z, y' = x - y, z' = 1 - x y.
+    MaskModel {
+        phi_linear: mat_from_rows(&[vec![0.0, 0.0, 0.0], vec![1.0, -1.0, 0.0], vec![0.0, 0.0, 0.0]]),
+        phi: polymap(&["xi2*xi3", "0", "1 - xi1*xi2"]),
+        lambda: mat_from_rows(&[vec![1.0, 0.0, 0.0]]),
+        xi0: vec![0.1, 0.1, 0.1],
+    }
+}
+
 #[test]
-fn too_short_horizon_warns() {
-    // A slowly growing spiral: r = e^{0.001 t}; the max over the second half is about
-    // e^{0.05} / 1 larger than over the first, a 5 % change.
-    let mask = MaskModel {
-        phi_linear: mat_from_rows(&[vec![0.001, 1.0], vec![-1.0, 0.001]]),
-        phi: polymap(&["0", "0"]),
-        lambda: mat_from_rows(&[vec![1.0, 0.0]]),
-        xi0: vec![1.0, 0.0],
-    };
-    let b = attractor_box(&mask, &settings(0.0, 100.0), &names(2)).unwrap();
-    assert!(!b.converged);
-    assert!((b.convergence - (1.0 - (-0.05f64).exp())).abs() < 2e-3, "{}", b.convergence);
-    assert!(b.warnings[0].contains("horizon may be too short"));
+fn the_box_estimate_covers_a_100x_longer_run_where_the_measured_box_grows() {
+    // On these masks the maxima of a 200 s horizon fall short of a 100x longer run's (the
+    // measured box under-reports, which a margin of 0 used to pass on), while the estimate is
+    // at or above the longer run's maxima in every coordinate.
+    for (name, mask) in [("Lu", lu()), ("Sprott B", sprott_b())] {
+        let s = AttractorSettings { margin: None, ..settings(50.0, 200.0) };
+        let b = attractor_box(&mask, &s, &names(3)).unwrap();
+        let l = chaosmask::attractor::long_run_check(&mask, &s, &b, 100.0).unwrap();
+        assert!(
+            l.sigma_long.iter().zip(&b.sigma_measured).any(|(long, m)| long > &(m * 1.01)),
+            "{name}: the 200 s box {:?} is not below the long run's {:?}",
+            b.sigma_measured,
+            l.sigma_long
+        );
+        assert!(
+            l.exceeds_estimate.is_empty() && l.exceeds_box.is_empty(),
+            "{name}: {:?} against {:?}",
+            l.sigma_long,
+            l.upper
+        );
+        // A design margin of 0 leaves the box below the estimate, and says so.
+        let s0 = AttractorSettings { margin: Some(0.0), ..s };
+        let b0 = attractor_box(&mask, &s0, &names(3)).unwrap();
+        assert!(b0.warnings.iter().any(|w| w.contains("below the extreme-value estimate")), "{:?}", b0.warnings);
+    }
+}
+
+#[test]
+fn the_trajectories_start_at_xi0_and_within_the_offset_of_it() {
+    let s = AttractorSettings { trajectories: 5, start_offset: 1e-2, ..AttractorSettings::default() };
+    let xi0 = [0.5, -3.0, 0.0];
+    let starts = chaosmask::attractor::trajectory_starts(&xi0, &s);
+    assert_eq!(starts.len(), 5);
+    assert_eq!(starts[0], xi0.to_vec());
+    for st in &starts[1..] {
+        // Offsets of relative size 1e-2 of max(|xi0|_inf, 1) = 3.
+        assert!(st.iter().zip(&xi0).all(|(a, b)| (a - b).abs() <= 0.03) && st != &xi0.to_vec(), "{st:?}");
+    }
+    assert_ne!(starts[1], starts[2]);
 }
 
 // ---------------------------------------------------------------- Lipschitz bound

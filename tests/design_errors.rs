@@ -91,7 +91,7 @@ fn unknown_keys_at_every_level() {
         "colour",
         &["unknown key"],
     );
-    assert_refused(&reference_with("margin = 0.0", "margin = 0.0\nmargn = 1"), "attractor.margn", &["unknown key"]);
+    assert_refused(&reference_with("[attractor]\n", "[attractor]\nmargn = 1\n"), "attractor.margn", &["unknown key"]);
     assert_refused(
         &reference_with("start = 30.0\nM = 0.5", "start = 30.0\nM = 0.5\nm = 1"),
         "attack[3].m",

@@ -37,7 +37,9 @@ fn unscaled_design_is_infeasible_on_purpose() {
     let s = &r.synthesis;
     assert_eq!(s.outcome.status(), LmiStatus::Infeasible, "{}", s.outcome);
     assert!(s.outcome.dual().unwrap().valid);
-    assert!((0.30..0.32).contains(&s.margin().margin), "{}", s.margin().margin);
+    // The description's figure: the pair tolerates ell up to about 0.75 (margin x ell).
+    let ell_max = s.margin().margin * s.ell;
+    assert!((0.73..0.77).contains(&ell_max), "{ell_max}");
 }
 
 #[test]
@@ -195,4 +197,31 @@ fn check_json_is_format_json_and_excludes_another_format() {
     assert!(serde_json::from_str::<serde_json::Value>(&a).unwrap()[0]["verdict"] == "pass", "{a}");
     let (code, _) = check(&["--json", "--format", "junit", "designs/b747-rossler.toml"]);
     assert_eq!(code, 2, "--json with --format is a usage error");
+}
+
+#[test]
+fn no_shipped_designs_box_estimate_is_exceeded_by_a_100x_longer_run() {
+    // Issue 16's criterion: the box estimate of every shipped design (the box used, since none
+    // sets attractor.margin) holds against a run 100 times as long from the same starts. Masks
+    // with the same attractor settings are run once.
+    let mut seen: Vec<(String, String)> = Vec::new();
+    for entry in std::fs::read_dir("designs").unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let d = load(&path).unwrap();
+        let key = (format!("{:?}", d.mask), format!("{:?}", d.attractor));
+        if seen.contains(&key) {
+            continue;
+        }
+        seen.push(key);
+        assert_eq!(d.attractor.margin, None, "{}: the shipped designs use the estimate", d.name);
+        let mask = MaskModel::from_mask(&d.mask);
+        let b = chaosmask::attractor::attractor_box(&mask, &d.attractor, &d.mask.states).unwrap();
+        let l = chaosmask::attractor::long_run_check(&mask, &d.attractor, &b, 100.0).unwrap();
+        assert!(l.exceeds_estimate.is_empty(), "{}: {:?} exceeds {:?}", d.name, l.sigma_long, l.upper);
+        assert_eq!(b.sigma, b.estimate.upper, "{}", d.name);
+    }
+    assert!(seen.len() >= 3, "the Rossler, Lorenz and Sprott masks");
 }

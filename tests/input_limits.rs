@@ -165,15 +165,19 @@ fn attractor_span_and_step_count_are_bounded() {
     };
     assert_refused(&set("100.0", "2e6"), "attractor.horizon", &["exceeds the supported maximum of 1000000 s"]);
     assert_eq!(MAX_ATTRACTOR_SPAN, 1e6);
-    // Steps of at most horizon / 100: 1e5 / 0.01 = 1e7 steps is supported, 5e7 is not.
-    load(&set("1e5", "1.0")).expect("1e7 attractor steps are supported");
+    // Each of the 16 trajectories runs its own transient: 16 x 7e4 + 1 s is past the span limit.
+    assert_refused(&set("7e4", "1.0"), "attractor.horizon", &["trajectories x transient + horizon = 1120001 s"]);
+    // Steps of at most horizon / 100: (16 x 6249.9375 + 1) / 0.01 = 1e7 steps is supported,
+    // (16 x 31249.9375 + 1) / 0.01 = 5e7 is not.
+    load(&set("6249.9375", "1.0")).expect("1e7 attractor steps are supported");
     assert_refused(
-        &set("5e5", "1.0"),
+        &set("31249.9375", "1.0"),
         "attractor.horizon",
         &["needs at least 5.000e7 steps", "more than the supported maximum of 2e7"],
     );
     // A tiny horizon caps the step at 1e-6 s.
-    assert_refused(&set("100.0", "1e-9"), "attractor.horizon", &["needs at least 1.000e8 steps"]);
+    // (16 x 100 + 1e-9) s at 1e-6 s a step is 1.6e9 steps.
+    assert_refused(&set("100.0", "1e-9"), "attractor.horizon", &["needs at least 1.600e9 steps"]);
     assert_eq!(MAX_ATTRACTOR_STEPS, 2e7);
 }
 

@@ -6,9 +6,14 @@
 //! LMI's strictness floor), whose value is not a property of the design: it must still be
 //! marked, and clear `min_margin` as before.
 //!
-//! Why 5 %: the figures rest on the attractor box, a maximum over a chaotic trajectory that a
-//! few-ulp change decorrelates after about 40 Lyapunov times; over 12 seeds the largest change
-//! measured was 2.3 % (`||L||` of b747-rossler-noisy), and 2 % for lorenz-b747's margin.
+//! Why 5 %: the figures rest on the attractor box, estimated from chaotic trajectories that a
+//! few-ulp change decorrelates after about 40 Lyapunov times, so the estimate is redrawn from a
+//! new sample. Where the block maxima bound the end points (docs/method.md §10), the estimate
+//! sits close to the measured maxima and the figures moved by at most 2.3 % over 12 seeds.
+//! Where they do not (lorenz-b747), the box is an exponential-tail level `x_m + beta_up ln(...)`
+//! whose scale comes from 39 excesses (relative standard deviation 1/sqrt(39) = 16 % on beta,
+//! about 5.5 % on the Lorenz box), so those figures get `EXPONENTIAL_TOL`, 20 % (3.6 standard
+//! deviations; 12.8 % measured over 6 seeds). The verdict must not move in either case.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,6 +24,21 @@ use std::process::Command;
 const BIN: &str = env!("CARGO_BIN_EXE_chaosmask");
 /// Relative tolerance of the margin and `||L||` (see the module comment).
 const FIGURE_TOL: f64 = 0.05;
+/// The same for a design whose box is an exponential-tail level in some coordinate.
+const EXPONENTIAL_TOL: f64 = 0.2;
+
+/// The tolerance of a design's figures: [`EXPONENTIAL_TOL`] when its box estimate has a
+/// coordinate whose end point the data do not bound, else [`FIGURE_TOL`].
+fn figure_tol(design: &Path) -> f64 {
+    let d = chaosmask::design::load(design).unwrap();
+    let mask = chaosmask::system::MaskModel::from_mask(&d.mask);
+    let b = chaosmask::attractor::attractor_box(&mask, &d.attractor, &d.mask.states).unwrap();
+    if b.estimate.fits.iter().any(|f| f.end_point_upper.is_none_or(|t| t > f.exponential_level)) {
+        EXPONENTIAL_TOL
+    } else {
+        FIGURE_TOL
+    }
+}
 /// Seeds of the perturbed copies.
 const SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
 /// The matrix keys whose entries are moved.
@@ -89,7 +109,7 @@ fn check(paths: &[PathBuf], env: &[(&str, &str)]) -> Vec<Json> {
 }
 
 /// Compares one result with the baseline's; `what` names the variation.
-fn compare(base: &Json, got: &Json, what: &str) -> Vec<String> {
+fn compare(base: &Json, got: &Json, what: &str, tol: f64) -> Vec<String> {
     let name = base["design"].as_str().unwrap();
     let mut bad = Vec::new();
     for key in ["verdict", "lmi_status", "margin_lower_bound"] {
@@ -101,12 +121,12 @@ fn compare(base: &Json, got: &Json, what: &str) -> Vec<String> {
     let lower_bound = base["margin_lower_bound"].as_bool().unwrap();
     if let (Some(a), Some(b)) = (base["margin"].as_f64(), got["margin"].as_f64())
         && !lower_bound
-        && rel(a, b) > FIGURE_TOL
+        && rel(a, b) > tol
     {
         bad.push(format!("{name} ({what}): margin {a} -> {b}"));
     }
     if let (Some(a), Some(b)) = (base["gain_norm"].as_f64(), got["gain_norm"].as_f64())
-        && rel(a, b) > FIGURE_TOL
+        && rel(a, b) > tol
     {
         bad.push(format!("{name} ({what}): ||L|| {a} -> {b}"));
     }
@@ -126,12 +146,14 @@ fn verdicts_and_figures_survive_rounding_and_thread_counts() {
     for r in &base {
         assert_eq!(r["verdict"], "pass", "{r}");
     }
+    let tols: Vec<f64> = designs.iter().map(|d| figure_tol(d)).collect();
+    assert!(tols.contains(&FIGURE_TOL), "most shipped designs bound their end points");
     let mut bad = Vec::new();
     for (blas, rayon) in [("1", "1"), ("1", "2"), ("2", "1"), ("2", "2")] {
         let got = check(&designs, &[("OPENBLAS_NUM_THREADS", blas), ("RAYON_NUM_THREADS", rayon)]);
         let what = format!("OPENBLAS_NUM_THREADS={blas} RAYON_NUM_THREADS={rayon}");
-        for (b, g) in base.iter().zip(&got) {
-            bad.extend(compare(b, g, &what));
+        for ((b, g), &tol) in base.iter().zip(&got).zip(&tols) {
+            bad.extend(compare(b, g, &what, tol));
         }
     }
     let dir = tempfile::tempdir().unwrap();
@@ -144,7 +166,7 @@ fn verdicts_and_figures_survive_rounding_and_thread_counts() {
     let got = check(&paths, &[]);
     let mut spread = vec![0.0_f64; designs.len()];
     for ((k, seed, _), g) in copies.iter().zip(&got) {
-        bad.extend(compare(&base[*k], g, &format!("matrix entries moved by ulps, seed {seed}")));
+        bad.extend(compare(&base[*k], g, &format!("matrix entries moved by ulps, seed {seed}"), tols[*k]));
         if let (Some(a), Some(b)) = (base[*k]["gain_norm"].as_f64(), g["gain_norm"].as_f64()) {
             spread[*k] = spread[*k].max((a - b).abs() / a);
         }

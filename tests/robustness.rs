@@ -186,8 +186,11 @@ fn badly_scaled_plant_gets_a_precise_verdict() {
     assert_eq!((s.form, s.outcome.status()), (LmiForm::Paper, LmiStatus::Feasible), "{}", s.outcome);
     let message = s.outcome.to_string();
     assert!(message.starts_with("feasible: max eig(LMI) = ") && message.contains("min eig(P) = "), "{message}");
-    // ell = sigma_2 / beta with sigma_2 = 2.40 +- 0.02 (docs/method.md §6, erratum 7).
-    assert!((s.ell - 2.40 / 100.0).abs() < 0.02 / 100.0, "ell = {}", s.ell);
+    // ell = sigma_2 / beta for the box used, whose measured sigma_2 is 2.40 +- 0.02
+    // (docs/method.md §6, erratum 7).
+    let b = &r.analysis.attractor;
+    assert!((b.sigma_measured[1] - 2.40).abs() < 0.02, "sigma_2 = {}", b.sigma_measured[1]);
+    assert!((s.ell - b.sigma[1] / 100.0).abs() < 1e-12, "ell = {}", s.ell);
     // The paper form's margin, bracketed by the bounded-real lemma (level-set H-infinity norms,
     // a second algorithm): for a fixed gain L the LMI holds exactly for ell < 1 / ||H_L||_inf,
     // so the supremum over gains is at least 1 / ||H_L|| of the synthesised gain (the verified

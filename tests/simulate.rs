@@ -320,14 +320,7 @@ fn every_attack_entry_is_simulated() {
     assert!((f2.worst_case_predicted / f1.worst_case_predicted - 4.0).abs() < 1e-12);
     // The report shows both of each kind, with a figure each.
     let full = chaosmask::pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut Quiet).unwrap();
-    let inputs = chaosmask::report::ReportInputs {
-        design: &d,
-        synth: &full.synth,
-        sim: full.sim.as_ref().ok(),
-        sim_error: None,
-        tradeoff: &full.tradeoff,
-        summary: &full.design_summary,
-    };
+    let inputs = chaosmask::report::ReportInputs::from_full(&d, &full);
     let rep = chaosmask::report::build(&inputs).unwrap();
     let files: Vec<&str> = rep.figures.iter().map(|f| f.file.as_str()).collect();
     for f in ["replay.svg", "replay-2.svg", "fdi.svg", "fdi-2.svg"] {

@@ -203,14 +203,7 @@ proptest! {
     fn any_description_is_literal_text_in_the_report(description in hostile()) {
         let (d0, run) = reference_run();
         let d = Design { description: description.clone(), ..d0.clone() };
-        let inputs = ReportInputs {
-            design: &d,
-            synth: &run.synth,
-            sim: run.sim.as_ref().ok(),
-            sim_error: None,
-            tradeoff: &run.tradeoff,
-            summary: &run.design_summary,
-        };
+        let inputs = ReportInputs::from_full(&d, run);
         let md = build(&inputs).unwrap().markdown;
         let lines: Vec<&str> = md.lines().collect();
         let verdict = format!("**Verdict ({}):** {}", run.synth.synthesis.outcome.status().as_str(), run.synth.synthesis.outcome);

@@ -1,14 +1,19 @@
-//! Stage 1: the attractor box `sigma_i = max |xi_i|` over the mask's trajectory after a
-//! transient (paper eq. (5)), measured on the dense output so that peaks between steps count.
+//! Stage 1: the attractor box `sigma_i = max |xi_i|` over the mask's trajectories after a
+//! transient (paper eq. (5)), measured on the dense output so that peaks between steps count,
+//! with an extreme-value estimate of how far a much longer run would reach (docs/method.md §10).
 
 pub mod lyapunov;
+mod run;
 pub mod settings;
 
 pub use lyapunov::{LyapunovEstimate, MaskDynamics, largest_lyapunov};
-pub use settings::{AttractorSettings, CONVERGENCE_WARNING, TRAJECTORY_POINTS};
+pub use settings::{AttractorSettings, GAP_WARNING, TRAJECTORY_POINTS};
 
-use crate::numerics::ode::{Dopri5Settings, Flow, OdeError, OdeStats, Step, dopri5};
+use crate::numerics::evt::{TailFit, tail_fit};
+use crate::numerics::ode::{OdeError, OdeStats};
 use crate::system::MaskModel;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -17,9 +22,11 @@ use std::time::Instant;
 pub enum AttractorError {
     /// The trajectory left every reasonable bound: the mask is not bounded from xi0.
     #[error(
-        "the mask diverges from xi0: |xi| = {norm:.3e} exceeds the divergence bound {bound:.1e} at t = {t:.3} s; the mask is not bounded from that initial state, so no box, Lipschitz constant or gain can be computed"
+        "the mask diverges from xi0{}: |xi| = {norm:.3e} exceeds the divergence bound {bound:.1e} at t = {t:.3} s; the mask is not bounded from that initial state, so no box, Lipschitz constant or gain can be computed", if *.trajectory == 0 { String::new() } else { format!(" moved by attractor.start_offset (trajectory {} of the box estimate)", trajectory + 1) }
     )]
     Diverged {
+        /// The trajectory that diverged (0: the one from `xi0` itself).
+        trajectory: usize,
         /// Time of detection (s).
         t: f64,
         /// State norm at detection.
@@ -49,113 +56,183 @@ pub struct Trajectory {
     pub xi: Vec<Vec<f64>>,
 }
 
+/// The extreme-value estimate of the box: per coordinate, from the largest block maxima, the
+/// one-sided upper confidence limit (level `1 - exceedance`) of the coordinate's end point on
+/// the attractor, or where the data do not bound it, the level that a run `extrapolation` times
+/// the horizon exceeds with probability `exceedance` under an exponential tail.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BoxEstimate {
+    /// Estimated upper bounds of `|xi_i|`, never below the measured maxima.
+    pub upper: Vec<f64>,
+    /// The tail fit of each coordinate's largest block maxima.
+    pub fits: Vec<TailFit>,
+    /// `block_maxima[i]`: coordinate `i`'s block maxima, trajectory by trajectory (not in JSON).
+    #[serde(skip)]
+    pub block_maxima: Vec<Vec<f64>>,
+    /// Length of one block (s).
+    pub block_length: f64,
+    /// The run the bound is for, in horizons.
+    pub extrapolation: f64,
+    /// Probability of exceeding the bound in a coordinate (one minus the confidence).
+    pub exceedance: f64,
+}
+
+/// Where the margin applied to the measured box comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MarginSource {
+    /// The extreme-value estimate (no `margin` in the design file).
+    Estimate,
+    /// The design file's `attractor.margin`.
+    Design,
+}
+
 /// The measured box with its evidence.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AttractorBox {
-    /// Half-widths the observer clips to: the measured maxima inflated by `margin`.
+    /// Half-widths the observer clips to: the measured maxima inflated by the margin used.
     pub sigma: Vec<f64>,
-    /// Measured maxima of `|xi_i|` over the horizon.
+    /// Measured maxima of `|xi_i|` over every trajectory.
     pub sigma_measured: Vec<f64>,
-    /// Maxima over the first half of the horizon only.
-    pub sigma_first_half: Vec<f64>,
-    /// Largest relative change `(sigma - sigma_first_half) / sigma` over the coordinates.
-    pub convergence: f64,
-    /// True when `convergence <= settings.convergence_warning`.
+    /// `trajectory_maxima[k][i]`: the maximum of `|xi_i|` over trajectory `k` alone.
+    pub trajectory_maxima: Vec<Vec<f64>>,
+    /// The extreme-value estimate of the box over a much longer run.
+    pub estimate: BoxEstimate,
+    /// Largest relative gap `upper_i / measured_i - 1` of the estimate over the measured box.
+    pub bound_gap: f64,
+    /// Largest relative spread `(max_k - min_k) / max_k` of the trajectories' own maxima.
+    pub disagreement: f64,
+    /// True when `bound_gap <= settings.gap_warning` (the estimate pins the box down).
     pub converged: bool,
-    /// Relative inflation applied.
-    pub margin: f64,
-    /// Integrator counters.
+    /// The relative inflation applied to each coordinate, `sigma_i / measured_i - 1`.
+    pub margin: Vec<f64>,
+    /// Where the margin comes from.
+    pub margin_source: MarginSource,
+    /// Integrator counters, summed over the trajectories.
     pub steps: OdeStats,
-    /// Thinned trajectory over the horizon (for plots; not written to JSON).
+    /// Number of trajectories and the measured time of each (s).
+    pub trajectories: usize,
+    /// Measured time of each trajectory (s).
+    pub trajectory_horizon: f64,
+    /// Thinned first trajectory, the one from `xi0` (for plots; not written to JSON).
     #[serde(skip)]
     pub trajectory: Trajectory,
     /// Human-readable warnings (e.g. horizon too short).
     pub warnings: Vec<String>,
-    /// The largest Lyapunov exponent along the same trajectory, and whether the mask is shown
-    /// chaotic over the horizon (the box is evidence of the attractor only then).
+    /// The largest Lyapunov exponent along the trajectory from `xi0` over the whole horizon,
+    /// and whether the mask is shown chaotic (the box is evidence of the attractor only then).
     pub lyapunov: LyapunovEstimate,
     /// Wall time of the stage (s).
     pub seconds: f64,
 }
 
-/// Largest `|y_i(theta)|` over one step, from the dense output (exact at the step ends, refined
-/// by golden-section search near an interior maximum).
-fn step_peak(step: &Step<'_>, i: usize, current: f64) -> f64 {
-    const SAMPLES: usize = 8;
-    let mut best = (0.0, f64::NEG_INFINITY);
-    for k in 0..=SAMPLES {
-        let th = k as f64 / SAMPLES as f64;
-        let v = step.interpolate(i, th).abs();
-        if v > best.1 {
-            best = (th, v);
-        }
-    }
-    let interior = best.0 > 0.0 && best.0 < 1.0;
-    if !interior || best.1 < current {
-        return best.1;
-    }
-    // Golden section on the bracket around the best sample.
-    let h = 1.0 / SAMPLES as f64;
-    let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(1.0));
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let f = |th: f64| step.interpolate(i, th).abs();
-    let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..40 {
-        if f1 > f2 {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - g * (b - a);
-            f1 = f(x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + g * (b - a);
-            f2 = f(x2);
-        }
-    }
-    best.1.max(f1).max(f2)
+/// The starts of the box's trajectories: `xi0` itself, then `xi0` moved by seeded offsets of
+/// relative size `start_offset` (uniform in each coordinate, scale `max(|xi0|_inf, 1)`).
+pub fn trajectory_starts(xi0: &[f64], settings: &AttractorSettings) -> Vec<Vec<f64>> {
+    let scale = settings.start_offset * xi0.iter().fold(1.0_f64, |m, v| m.max(v.abs()));
+    let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
+    (0..settings.trajectories.max(1))
+        .map(|k| {
+            let offset = |rng: &mut ChaCha8Rng| if k == 0 { 0.0 } else { scale * rng.random_range(-1.0..=1.0) };
+            xi0.iter().map(|v| v + offset(&mut rng)).collect()
+        })
+        .collect()
 }
 
-/// Integrates the mask from `xi0` over `transient + horizon`, discards the transient and
-/// measures the box, with the largest Lyapunov exponent along the same trajectory (integrated
-/// beside it, on another thread). `names` are the state names used in messages.
+/// Integrates the mask from [`trajectory_starts`] (in parallel over `settings.threads`), each over the
+/// transient and `horizon / trajectories`, measures the box and fits the extreme-value
+/// estimate; the largest Lyapunov exponent is computed beside it along the trajectory from
+/// `xi0`. `names` are the state names used in messages.
 pub fn attractor_box(
     mask: &MaskModel,
     settings: &AttractorSettings,
     names: &[String],
 ) -> Result<AttractorBox, AttractorError> {
     let started = Instant::now();
-    let (measured, lyapunov) = std::thread::scope(|scope| {
+    let starts = trajectory_starts(&mask.xi0, settings);
+    let span = settings.trajectory_horizon();
+    let blocks = settings.blocks_per_trajectory;
+    let (runs, lyapunov) = std::thread::scope(|scope| {
         let lyapunov = scope.spawn(|| largest_lyapunov(mask, settings));
-        let measured = measure(mask, settings);
-        (measured, lyapunov.join().expect("the Lyapunov worker does not panic"))
+        let indexed: Vec<(usize, &Vec<f64>)> = starts.iter().enumerate().collect();
+        let one = |&(k, start): &(usize, &Vec<f64>)| {
+            let points = if k == 0 { settings.trajectory_points } else { 0 };
+            run::run(mask, settings, start, span, blocks, points).map_err(|e| match e {
+                AttractorError::Diverged { t, norm, bound, .. } => {
+                    AttractorError::Diverged { trajectory: k, t, norm, bound }
+                }
+                e => e,
+            })
+        };
+        let runs = crate::parallel::map_ordered(&indexed, settings.threads, one, |_| ());
+        (runs, lyapunov.join().expect("the Lyapunov worker does not panic"))
     });
-    let Measured { sigma, sigma_half, steps, trajectory } = measured?;
-    if let Some(i) = sigma.iter().position(|&s| s == 0.0) {
+    let runs = runs.into_iter().collect::<Result<Vec<_>, _>>()?;
+    let n = mask.nxi();
+    let trajectory_maxima: Vec<Vec<f64>> =
+        runs.iter().map(|r| (0..n).map(|i| r.blocks.iter().map(|b| b[i]).fold(0.0, f64::max)).collect()).collect();
+    let sigma: Vec<f64> = (0..n).map(|i| trajectory_maxima.iter().map(|m| m[i]).fold(0.0, f64::max)).collect();
+    // The sensor's mask starts at xi0 itself: a coordinate that stays at 0 from there (an
+    // equilibrium) has no box, whatever the offset starts do.
+    if let Some(i) = trajectory_maxima[0].iter().position(|&s| s == 0.0) {
         return Err(AttractorError::ZeroBox { state: names.get(i).cloned().unwrap_or_else(|| format!("xi{}", i + 1)) });
     }
-    let convergence = sigma.iter().zip(&sigma_half).map(|(s, h)| (s - h) / s).fold(0.0, f64::max);
-    let converged = convergence <= settings.convergence_warning;
+    let estimate = estimate(&runs, &sigma, settings, span / blocks as f64);
+    let bound_gap = estimate.upper.iter().zip(&sigma).map(|(u, s)| u / s - 1.0).fold(0.0, f64::max);
+    let disagreement = (0..n)
+        .map(|i| {
+            let (lo, hi) =
+                trajectory_maxima.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), m| (lo.min(m[i]), hi.max(m[i])));
+            (hi - lo) / hi
+        })
+        .fold(0.0, f64::max);
+    let converged = bound_gap <= settings.gap_warning;
+    let (inflated, margin_source): (Vec<f64>, _) = match settings.margin {
+        Some(m) => (sigma.iter().map(|s| s * (1.0 + m)).collect(), MarginSource::Design),
+        None => (estimate.upper.clone(), MarginSource::Estimate),
+    };
     let mut warnings = Vec::new();
     if !converged {
         warnings.push(format!(
-            "attractor.horizon may be too short: sigma grew by {:.2} % in the second half of the horizon (threshold {:.0} %); lengthen the horizon or add a margin",
-            100.0 * convergence,
-            100.0 * settings.convergence_warning
+            "the box's estimated upper bound lies up to {:.2} % above the measured maxima (threshold {:.0} %): the data leave the box's end points loose{}; a longer attractor.horizon tightens the estimate",
+            100.0 * bound_gap,
+            100.0 * settings.gap_warning,
+            if settings.margin.is_none() { " and the box used is correspondingly conservative" } else { "" }
         ));
     }
-    let inflated = sigma.iter().map(|s| s * (1.0 + settings.margin)).collect();
+    if margin_source == MarginSource::Design {
+        if let Some(i) = (0..n).find(|&i| inflated[i] < estimate.upper[i]) {
+            warnings.push(format!(
+                "attractor.margin = {} leaves the box below the extreme-value estimate in {} ({:.6} < {:.6}); the Lipschitz bound then rests on a box that a longer run is expected to exceed; remove the key to use the estimate",
+                settings.margin.unwrap_or(0.0),
+                names.get(i).map_or("a coordinate", |s| s.as_str()),
+                inflated[i],
+                estimate.upper[i]
+            ));
+        }
+    }
+    let margin = inflated.iter().zip(&sigma).map(|(a, s)| a / s - 1.0).collect();
+    let mut steps = OdeStats::default();
+    for r in &runs {
+        steps.accepted += r.steps.accepted;
+        steps.rejected += r.steps.rejected;
+        steps.evaluations += r.steps.evaluations;
+        steps.t_final = steps.t_final.max(r.steps.t_final);
+    }
+    let trajectory = runs.into_iter().next().map(|r| r.trajectory).unwrap_or(Trajectory { t: vec![], xi: vec![] });
     Ok(AttractorBox {
         sigma: inflated,
         sigma_measured: sigma,
-        sigma_first_half: sigma_half,
-        convergence,
+        trajectory_maxima,
+        estimate,
+        bound_gap,
+        disagreement,
         converged,
-        margin: settings.margin,
+        margin,
+        margin_source,
         steps,
+        trajectories: starts.len(),
+        trajectory_horizon: span,
         trajectory,
         warnings,
         lyapunov: lyapunov?,
@@ -163,90 +240,75 @@ pub fn attractor_box(
     })
 }
 
-/// The box's raw measurements over the horizon.
-struct Measured {
-    sigma: Vec<f64>,
-    sigma_half: Vec<f64>,
-    steps: OdeStats,
-    trajectory: Trajectory,
+/// The extreme-value estimate from every trajectory's block maxima (docs/method.md §10).
+fn estimate(runs: &[run::RunMaxima], sigma: &[f64], settings: &AttractorSettings, block_length: f64) -> BoxEstimate {
+    let block_maxima: Vec<Vec<f64>> =
+        (0..sigma.len()).map(|i| runs.iter().flat_map(|r| r.blocks.iter().map(move |b| b[i])).collect()).collect();
+    let fits: Vec<TailFit> = block_maxima
+        .iter()
+        .map(|x| tail_fit(x, settings.tail_points, settings.extrapolation, settings.exceedance))
+        .collect();
+    let upper = fits.iter().zip(sigma).map(|(f, &s)| f.upper.max(s)).collect();
+    BoxEstimate {
+        upper,
+        fits,
+        block_maxima,
+        block_length,
+        extrapolation: settings.extrapolation,
+        exceedance: settings.exceedance,
+    }
 }
 
-/// Integrates the mask and measures the maxima (full horizon and first half) and the thinned
-/// trajectory.
-fn measure(mask: &MaskModel, settings: &AttractorSettings) -> Result<Measured, AttractorError> {
-    let n = mask.nxi();
-    let t0 = settings.transient;
-    let t_end = settings.transient + settings.horizon;
-    let t_half = t0 + 0.5 * settings.horizon;
-    let ode = Dopri5Settings {
-        rtol: settings.rtol,
-        atol: settings.atol,
-        h_max: settings.max_step(),
-        ..Dopri5Settings::default()
-    };
-    let mut sigma = vec![0.0_f64; n];
-    let mut sigma_half = vec![0.0_f64; n];
-    let points = settings.trajectory_points;
-    let sample_dt = settings.horizon / (points - 1) as f64;
-    let mut next_sample = 0usize;
-    let mut traj = Trajectory { t: Vec::with_capacity(points), xi: Vec::with_capacity(points) };
-    let mut diverged = None;
-    let mut y = mask.xi0.clone();
-    let bound = settings.divergence_bound;
+/// The box estimate against a run `factor` times the horizon from the same starts: the check
+/// the report shows.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LongRunCheck {
+    /// The longer run's length, in horizons.
+    pub factor: f64,
+    /// The maxima of `|xi_i|` over the longer run.
+    pub sigma_long: Vec<f64>,
+    /// The estimate's upper bounds it is compared with.
+    pub upper: Vec<f64>,
+    /// The box used (measured and inflated by the margin).
+    pub sigma: Vec<f64>,
+    /// Coordinates where the longer run exceeds the estimated upper bound.
+    pub exceeds_estimate: Vec<usize>,
+    /// Coordinates where the longer run exceeds the box used.
+    pub exceeds_box: Vec<usize>,
+    /// Wall time of the longer run (s).
+    pub seconds: f64,
+}
 
-    let steps = dopri5(
-        |_, x, dx| mask.vector_field(x, dx),
-        0.0,
-        &mut y,
-        t_end,
-        &ode,
-        |step| {
-            let norm = step.y1.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if !norm.is_finite() || norm > bound {
-                diverged = Some((step.t1, norm));
-                return Flow::Stop;
-            }
-            if step.t1 <= t0 {
-                return Flow::Continue;
-            }
-            // Only the part of the step after the transient counts.
-            let h = step.t1 - step.t0;
-            let th_start = if step.t0 < t0 { (t0 - step.t0) / h } else { 0.0 };
-            for i in 0..n {
-                let peak = if th_start > 0.0 {
-                    // Rare: the step straddling the end of the transient; sample its tail.
-                    (0..=16)
-                        .map(|k| step.interpolate(i, th_start + (1.0 - th_start) * k as f64 / 16.0).abs())
-                        .fold(0.0, f64::max)
-                } else {
-                    step_peak(step, i, sigma[i])
-                };
-                sigma[i] = sigma[i].max(peak);
-                if step.t1 <= t_half {
-                    sigma_half[i] = sigma_half[i].max(peak);
-                } else if step.t0 < t_half {
-                    let th_h = (t_half - step.t0) / h;
-                    let v = (0..=8).map(|k| step.interpolate(i, th_h * k as f64 / 8.0).abs()).fold(0.0, f64::max);
-                    sigma_half[i] = sigma_half[i].max(v);
-                }
-            }
-            while next_sample < points {
-                let ts = t0 + next_sample as f64 * sample_dt;
-                if ts > step.t1 + 1e-9 * sample_dt {
-                    break;
-                }
-                let th = ((ts - step.t0) / h).clamp(0.0, 1.0);
-                traj.t.push(ts);
-                traj.xi.push((0..n).map(|i| step.interpolate(i, th)).collect());
-                next_sample += 1;
-            }
-            Flow::Continue
-        },
-    )?;
-    if let Some((t, norm)) = diverged {
-        return Err(AttractorError::Diverged { t, norm, bound });
+/// Runs the mask `factor` times the horizon, shared among the same starts as the box (each runs
+/// its transient and `factor * horizon / trajectories`, in parallel over `settings.threads`),
+/// and compares its maxima with the box `b` and its estimate.
+pub fn long_run_check(
+    mask: &MaskModel,
+    settings: &AttractorSettings,
+    b: &AttractorBox,
+    factor: f64,
+) -> Result<LongRunCheck, AttractorError> {
+    let started = Instant::now();
+    let starts = trajectory_starts(&mask.xi0, settings);
+    let span = factor * settings.trajectory_horizon();
+    let runs =
+        crate::parallel::map_ordered(&starts, settings.threads, |s| run::run(mask, settings, s, span, 1, 0), |_| ());
+    let mut sigma_long = vec![0.0_f64; mask.nxi()];
+    for r in runs {
+        for (s, v) in sigma_long.iter_mut().zip(&r?.blocks[0]) {
+            *s = s.max(*v);
+        }
     }
-    Ok(Measured { sigma, sigma_half, steps, trajectory: traj })
+    let over = |limit: &[f64]| (0..sigma_long.len()).filter(|&i| sigma_long[i] > limit[i]).collect();
+    Ok(LongRunCheck {
+        factor,
+        exceeds_estimate: over(&b.estimate.upper),
+        exceeds_box: over(&b.sigma),
+        upper: b.estimate.upper.clone(),
+        sigma: b.sigma.clone(),
+        sigma_long,
+        seconds: started.elapsed().as_secs_f64(),
+    })
 }
 
 impl AttractorBox {
@@ -257,7 +319,12 @@ impl AttractorBox {
         Self {
             sigma: sc(&self.sigma),
             sigma_measured: sc(&self.sigma_measured),
-            sigma_first_half: sc(&self.sigma_first_half),
+            trajectory_maxima: self.trajectory_maxima.iter().map(|m| sc(m)).collect(),
+            estimate: BoxEstimate {
+                upper: sc(&self.estimate.upper),
+                fits: self.estimate.fits.iter().zip(s).map(|(f, &k)| f.scaled(k.abs())).collect(),
+                ..self.estimate.clone()
+            },
             trajectory: Trajectory {
                 t: self.trajectory.t.clone(),
                 xi: self.trajectory.xi.iter().map(|x| sc(x)).collect(),

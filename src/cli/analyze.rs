@@ -19,14 +19,10 @@ pub struct Options {
 fn print_text(name: &str, a: &Analysis, names: &[String]) -> Result<(), Failure> {
     let b = &a.attractor;
     outln!("{name}: analysis");
-    outln!(
-        "  attractor box: sigma = {}  ({} steps, {:.3} s; first-half vs whole change {:.3} %{})",
-        fmt_vec(&b.sigma, 6),
-        b.steps.accepted,
-        b.seconds,
-        100.0 * b.convergence,
-        if b.converged { "" } else { ", NOT converged" }
-    );
+    outln!("  attractor box: sigma = {}  ({} steps, {:.3} s)", fmt_vec(&b.sigma, 6), b.steps.accepted, b.seconds);
+    for line in chaosmask::tables::box_lines(b) {
+        outln!("    {line}");
+    }
     outln!("  mask dynamics: {}", b.lyapunov);
     for w in &b.warnings {
         outln!("  warning: {w}");

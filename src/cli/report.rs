@@ -53,14 +53,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             )
         })?;
         bar.begin_stage("rendering the report");
-        let inputs = ReportInputs {
-            design: &d,
-            synth: &full.synth,
-            sim: full.sim.as_ref().ok(),
-            sim_error: full.sim.as_ref().err().map(ToString::to_string),
-            tradeoff: &full.tradeoff,
-            summary: &full.design_summary,
-        };
+        let inputs = ReportInputs::from_full(&d, &full);
         let report = build(&inputs).map_err(|e| {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: no report written", chaosmask::text::path(p))))
         })?;

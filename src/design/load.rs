@@ -28,8 +28,10 @@ pub const MAX_MONTE_CARLO_WORK: f64 = 1e10;
 pub const MAX_MASK_STATES: usize = 16;
 /// Largest number of fixed simulation steps `t_end / dt` accepted.
 pub const MAX_SIM_STEPS: f64 = 2e7;
-/// Largest attractor integration span `transient + horizon` (s).
+/// Largest attractor integration span `trajectories x transient + horizon` (s).
 pub const MAX_ATTRACTOR_SPAN: f64 = 1e6;
+/// Largest number of independent trajectories of the box estimate (`attractor.trajectories`).
+pub const MAX_BOX_TRAJECTORIES: usize = 256;
 /// Largest number of integrator steps the attractor stage may need at its longest allowed step
 /// `max(horizon / 100, 1e-6)` s, i.e. the largest accepted `(transient + horizon) / h_max`.
 pub const MAX_ATTRACTOR_STEPS: f64 = 2e7;
@@ -396,17 +398,30 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
     let s = AttractorSettings {
         transient: t.num_or("transient", Num::NonNegative, d.transient)?,
         horizon: t.num_or("horizon", Num::Positive, d.horizon)?,
-        margin: t.num_or("margin", Num::NonNegative, d.margin)?,
+        margin: t.get("margin").map(|i| i.as_num(Num::NonNegative)).transpose()?,
+        trajectories: match t.get("trajectories") {
+            Some(i) => i.as_usize()?,
+            None => d.trajectories,
+        },
+        exceedance: t.num_or("exceedance", Num::Positive, d.exceedance)?,
         rtol: t.num_or("rtol", Num::Positive, d.rtol)?,
         atol: t.num_or("atol", Num::Positive, d.atol)?,
         divergence_bound: t.num_or("divergence_bound", Num::Positive, d.divergence_bound)?,
         ..d
     };
-    let span = s.transient + s.horizon;
+    if !(1..=MAX_BOX_TRAJECTORIES).contains(&s.trajectories) {
+        return Err(t.err("trajectories", format!("{} is outside 1 to {MAX_BOX_TRAJECTORIES}", s.trajectories)));
+    }
+    if s.exceedance >= 1.0 {
+        return Err(t.err("exceedance", "a probability below 1 (1e-3 = one run in a thousand exceeds the estimate)"));
+    }
+    let span = s.total_span();
     if span > MAX_ATTRACTOR_SPAN {
         return Err(t.err(
             "horizon",
-            format!("transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s"),
+            format!(
+                "trajectories x transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s"
+            ),
         ));
     }
     // The integrator's step is capped at AttractorSettings::max_step (attractor/settings.rs), so this many
@@ -414,7 +429,7 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
     let h_max = s.max_step();
     if span / h_max > MAX_ATTRACTOR_STEPS {
         return Err(t.err("horizon", format!(
-            "transient + horizon = {span} s needs at least {:.3e} steps of at most {h_max:e} s (horizon / 100), more than the supported maximum of {MAX_ATTRACTOR_STEPS:.0e}; lengthen the horizon or shorten the transient",
+            "trajectories x transient + horizon = {span} s needs at least {:.3e} steps of at most {h_max:e} s (horizon / 100), more than the supported maximum of {MAX_ATTRACTOR_STEPS:.0e}; lengthen the horizon or shorten the transient",
             span / h_max
         )));
     }
@@ -422,13 +437,12 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
         let key = if s.rtol < 1e-14 { "rtol" } else { "atol" };
         return Err(t.err(key, "below 1e-14: unreachable in double precision"));
     }
-    if s.margin > 10.0 {
-        return Err(t.err(
-            "margin",
-            format!("{} means inflating the box {}-fold; margin is relative (0.05 = 5 %)", s.margin, 1.0 + s.margin),
-        ));
+    if let Some(m) = s.margin.filter(|&m| m > 10.0) {
+        return Err(
+            t.err("margin", format!("{m} means inflating the box {}-fold; margin is relative (0.05 = 5 %)", 1.0 + m))
+        );
     }
-    t.finish(&["transient", "horizon", "margin", "rtol", "atol", "divergence_bound"])?;
+    t.finish(&["transient", "horizon", "margin", "trajectories", "exceedance", "rtol", "atol", "divergence_bound"])?;
     Ok(s)
 }
 

@@ -18,8 +18,9 @@
 //!   nesting [`crate::poly::MAX_DEPTH`], degree [`crate::poly::MAX_DEGREE`], terms
 //!   [`crate::poly::MAX_TERMS`], and a cap on the expansion work), and all of them with their
 //!   Jacobian at most [`MAX_PHI_WORK`] terms;
-//! - attractor stage: `transient + horizon` at most [`MAX_ATTRACTOR_SPAN`] s and at most
-//!   [`MAX_ATTRACTOR_STEPS`] steps of the longest allowed step `max(horizon / 100, 1e-6)`;
+//! - attractor stage: at most [`MAX_BOX_TRAJECTORIES`] trajectories, `trajectories x transient +
+//!   horizon` at most [`MAX_ATTRACTOR_SPAN`] s and at most [`MAX_ATTRACTOR_STEPS`] steps of the
+//!   longest allowed step `max(horizon / 100, 1e-6)`;
 //! - simulation: `t_end / dt` at most [`MAX_SIM_STEPS`] steps; a replay recording at most
 //!   [`MAX_REPLAY_VALUES`] values; the Monte Carlo study's work at most [`MAX_MONTE_CARLO_WORK`];
 //! - scaling: `beta`, `S` entries and the search bounds within `[1e-8, 1e8]`;
@@ -33,8 +34,9 @@ mod nesting;
 mod reader;
 
 pub use load::{
-    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_FILE_BYTES, MAX_MASK_STATES, MAX_MONTE_CARLO_WORK, MAX_NAME_LENGTH,
-    MAX_NESTING, MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES, is_design_name, load, parse_design,
+    MAX_ATTRACTOR_SPAN, MAX_ATTRACTOR_STEPS, MAX_BOX_TRAJECTORIES, MAX_FILE_BYTES, MAX_MASK_STATES,
+    MAX_MONTE_CARLO_WORK, MAX_NAME_LENGTH, MAX_NESTING, MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES,
+    is_design_name, load, parse_design,
 };
 pub use reader::{MAX_ENTRY, MAX_MATRIX_DIM};
 

@@ -1,93 +1,226 @@
-//! Extreme-value statistics of block maxima: the Gumbel law fitted by maximum likelihood, and
-//! the quantile of the maximum over many more blocks than were observed (docs/method.md §2.1).
+//! Extreme-value statistics of the largest observations: an upper confidence limit for the end
+//! point of a bounded variable, and the level a much longer sample exceeds with a given
+//! probability under an exponential tail (docs/method.md §10).
 //!
-//! The Gumbel law `G(x) = exp(-exp(-(x - mu) / beta))` is the limit law of block maxima with
-//! light (exponential-type) tails. The maximum of a bounded attractor's coordinate has a finite
-//! right end point (a Weibull-type tail), for which the Gumbel extrapolation is conservative:
-//! it keeps growing like `beta ln N` where the true maxima level off.
+//! The `m` largest of many independent maxima, `x_1 >= ... >= x_m`, are modelled as the first
+//! points of a Poisson process whose mean number of points above `x` is `((theta - x) / c)^k`
+//! near the end point `theta` (Hall 1982, "On estimating the endpoint of a distribution"): with
+//! `Gamma_j` the sums of `j` unit exponentials, `theta - x_j = c Gamma_j^(1/k)`. Two pivots
+//! follow, free of `theta` and `c`:
+//! - `(theta - x_1) / (x_1 - x_m)`: since `Gamma_1 / Gamma_m` is Beta(1, m - 1),
+//!   `P((theta - x_1) / (x_1 - x_m) > r) = (1 - (r / (1 + r))^k)^(m - 1)`, which gives the end
+//!   point's one-sided limit `x_1 + (x_1 - x_m) u / (1 - u)`, `u = (1 - q^(1/(m-1)))^(1/k)`, at
+//!   level `1 - q` for a known `k`; it grows with `k`;
+//! - the mean spacing ratio `T = mean_j (x_1 - x_j) / (x_1 - x_m)` over `1 < j < m`, whose law
+//!   depends on `k` alone and moves up with it: the largest `k` whose simulated law puts at least
+//!   `q` below the observed `T` is a one-sided upper limit of `k` at level `1 - q`.
+//!
+//! The end point's limit is the first pivot's at the second's `k`, each at `q = p / 2`, so it
+//! holds with probability at least `1 - p` under the model, for any `k`. When no tail index up
+//! to [`MAX_TAIL_INDEX`] is excluded, the end point is not bounded by the data and the tail is
+//! read as exponential: the level exceeded with probability `p` over `ratio` times as many
+//! observations, the tail's scale at its upper confidence limit. That level bounds lighter
+//! tails too, so the bound is the smaller of the two.
 
 use serde::Serialize;
 
-/// Entries of the inverse Fisher information of the Gumbel law per observation, in units of
-/// `beta^2`: `Var(mu) = 1.1087 beta^2 / n`, `Var(beta) = 0.6079 beta^2 / n`,
-/// `Cov = 0.2570 beta^2 / n` (from `I = [[1, -(1 - g)], [-(1 - g), pi^2/6 + (1 - g)^2]] / beta^2`,
-/// g Euler's constant).
-const INV_FISHER: [f64; 3] = [1.108_665, 0.257_022, 0.607_927];
+/// Tail indices above this are read as an exponential tail (the end point not bounded).
+pub const MAX_TAIL_INDEX: f64 = 64.0;
+/// Smallest tail index considered (maxima piling up at the end point).
+const MIN_TAIL_INDEX: f64 = 0.1;
+/// Simulated draws of the spacing statistic (common to every `k`).
+const SIMULATIONS: usize = 10_000;
+/// Points of the log-spaced grid of tail indices.
+const TAIL_GRID: usize = 25;
+/// Seed of the simulated draws (the bound is a deterministic function of the data).
+const SEED: u64 = 0x05ee_de7d;
 
-/// Bisection steps of the likelihood equation (each halves the bracket `[0, mean - min]`).
-const BISECTION_STEPS: usize = 200;
-
-/// A Gumbel law fitted to block maxima by maximum likelihood.
+/// The tail fit of the largest observations and the upper bounds it gives.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct GumbelFit {
-    /// Location `mu` (the mode of the block maxima).
-    pub mu: f64,
-    /// Scale `beta >= 0` (0 when every block maximum is the same).
-    pub beta: f64,
-    /// Number of block maxima fitted.
-    pub n: usize,
+pub struct TailFit {
+    /// Number of largest observations used.
+    pub m: usize,
+    /// The largest observation.
+    pub largest: f64,
+    /// One-sided upper limit of the tail index `k` (`k = 1`: density finite and positive at the
+    /// end point; `k < 1`: maxima piling up there; `None`: not below [`MAX_TAIL_INDEX`]).
+    pub tail_index_upper: Option<f64>,
+    /// One-sided upper confidence limit of the end point (`None`: the data do not bound it).
+    pub end_point_upper: Option<f64>,
+    /// The level that `ratio` times as many observations exceed with probability `p` under an
+    /// exponential tail, its scale at the upper confidence limit.
+    pub exponential_level: f64,
+    /// The bound: the end point's limit when there is one, else the exponential level (and
+    /// never above the exponential level, which holds for every lighter tail too).
+    pub upper: f64,
 }
 
-/// Fits the Gumbel law to `x` (at least two finite values) by maximum likelihood: `beta` solves
-/// `beta = mean(x) - sum(x e^{-x/beta}) / sum(e^{-x/beta})` (a bisection on `[0, mean - min]`,
-/// where the equation changes sign), and `mu = -beta ln(mean(e^{-x/beta}))`.
-pub fn fit_gumbel(x: &[f64]) -> GumbelFit {
-    let n = x.len();
-    let min = x.iter().copied().fold(f64::INFINITY, f64::min);
-    let mean = x.iter().sum::<f64>() / n as f64;
-    let spread = mean - min;
-    if n < 2 || spread <= 0.0 || !spread.is_finite() {
-        return GumbelFit { mu: mean, beta: 0.0, n };
-    }
-    // Weights shifted by the minimum so that none overflows: w_j = e^{-(x_j - min)/beta} <= 1.
-    let weighted_mean = |beta: f64| {
-        let (mut sw, mut swx) = (0.0, 0.0);
-        for &v in x {
-            let w = (-(v - min) / beta).exp();
-            sw += w;
-            swx += w * (v - min);
+impl TailFit {
+    /// The same fit for the observations multiplied by `k > 0` (every level scales, the tail
+    /// index and `m` stay).
+    pub fn scaled(&self, k: f64) -> Self {
+        Self {
+            largest: self.largest * k,
+            end_point_upper: self.end_point_upper.map(|t| t * k),
+            exponential_level: self.exponential_level * k,
+            upper: self.upper * k,
+            ..self.clone()
         }
-        min + swx / sw
-    };
-    let g = |beta: f64| beta - mean + weighted_mean(beta);
-    let (mut lo, mut hi) = (0.0, spread);
-    for _ in 0..BISECTION_STEPS {
+    }
+}
+
+/// Upper-tail standard normal quantile `z` with `P(Z > z) = p`, `0 < p < 1/2` (bisection on
+/// [`normal_tail`]; absolute error below 1e-9 in `z`).
+pub fn normal_quantile_upper(p: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 40.0);
+    for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if g(mid) < 0.0 { lo = mid } else { hi = mid }
+        if normal_tail(mid) > p { lo = mid } else { hi = mid }
     }
-    let beta = 0.5 * (lo + hi);
-    let mean_w = x.iter().map(|&v| (-(v - min) / beta).exp()).sum::<f64>() / n as f64;
-    GumbelFit { mu: min - beta * mean_w.ln(), beta, n }
+    0.5 * (lo + hi)
 }
 
-impl GumbelFit {
-    /// The factor `c` with `mu + c beta` the level that the maximum of `blocks` independent
-    /// block maxima exceeds with probability `exceedance`: `c = ln(blocks) - ln(-ln(1 - p))`.
-    pub fn quantile_factor(blocks: f64, exceedance: f64) -> f64 {
-        blocks.ln() - (-(-exceedance).ln_1p()).ln()
-    }
+/// `P(Z > z)` for a standard normal `Z`, `z >= 0`: `erfc(z / sqrt 2) / 2` by the Chebyshev fit
+/// of Numerical Recipes' `erfcc` (relative error below 1.2e-7 everywhere).
+pub fn normal_tail(z: f64) -> f64 {
+    let x = z / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.5 * x);
+    let poly = -x * x - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98 + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    0.5 * t * poly.exp()
+}
 
-    /// The level `mu + c beta` that the maximum of `blocks` block maxima exceeds with
-    /// probability `exceedance` under the fitted law.
-    pub fn max_quantile(&self, blocks: f64, exceedance: f64) -> f64 {
-        self.mu + Self::quantile_factor(blocks, exceedance) * self.beta
-    }
+/// The mean spacing ratio `mean_j (x_1 - x_j) / (x_1 - x_m)`, `1 < j < m`, of descending `x`.
+fn spacing_statistic(x: &[f64]) -> f64 {
+    let m = x.len();
+    let d = x[0] - x[m - 1];
+    x[1..m - 1].iter().map(|v| (x[0] - v) / d).sum::<f64>() / (m - 2) as f64
+}
 
-    /// The standard error of [`GumbelFit::max_quantile`] from the fit's asymptotic covariance
-    /// (the delta method): `beta sqrt((1.1087 + 2 c 0.2570 + c^2 0.6079) / n)`.
-    pub fn max_quantile_std_error(&self, blocks: f64, exceedance: f64) -> f64 {
-        let c = Self::quantile_factor(blocks, exceedance);
-        let [vm, cov, vb] = INV_FISHER;
-        self.beta * ((vm + 2.0 * c * cov + c * c * vb) / self.n.max(1) as f64).sqrt()
-    }
+/// A quantile curve: `(ln k, quantile)` pairs, shared between callers.
+type Curve = std::sync::Arc<Vec<(f64, f64)>>;
 
-    /// The upper bound `max_quantile + z std_error`: the quantile with its estimation error.
-    pub fn upper_bound(&self, blocks: f64, exceedance: f64, z: f64) -> f64 {
-        self.max_quantile(blocks, exceedance) + z * self.max_quantile_std_error(blocks, exceedance)
+/// The `q`-quantile of the spacing statistic's law for `m` points at each tail index of a
+/// log-spaced grid from [`MIN_TAIL_INDEX`] to [`MAX_TAIL_INDEX`], as `(ln k, quantile)` (from
+/// [`SIMULATIONS`] seeded draws common to every `k`, made non-decreasing in `k`; computed once
+/// per `(m, q)` in a process).
+fn quantile_curve(m: usize, q: f64) -> Curve {
+    use rand::{Rng, SeedableRng};
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    static CACHE: OnceLock<Mutex<HashMap<(usize, u64), Curve>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(c) = cache.lock().expect("no panic while holding the cache").get(&(m, q.to_bits())) {
+        return c.clone();
     }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(SEED);
+    // ln Gamma_j of every draw, one row of m per draw.
+    let mut ln_gamma = Vec::with_capacity(SIMULATIONS * m);
+    for _ in 0..SIMULATIONS {
+        let mut g = 0.0;
+        for _ in 0..m {
+            g -= rng.random_range(f64::MIN_POSITIVE..1.0f64).ln();
+            ln_gamma.push(g.ln());
+        }
+    }
+    let rank = ((q * SIMULATIONS as f64).floor() as usize).min(SIMULATIONS - 1);
+    let (lo, hi) = (MIN_TAIL_INDEX.ln(), MAX_TAIL_INDEX.ln());
+    let mut running = f64::NEG_INFINITY;
+    let mut t = vec![0.0; SIMULATIONS];
+    let mut y = vec![0.0; m];
+    let curve: Vec<(f64, f64)> = (0..TAIL_GRID)
+        .map(|i| {
+            let ln_k = lo + (hi - lo) * i as f64 / (TAIL_GRID - 1) as f64;
+            let inv_k = (-ln_k).exp();
+            for (ti, row) in t.iter_mut().zip(ln_gamma.chunks_exact(m)) {
+                for (yj, lg) in y.iter_mut().zip(row) {
+                    *yj = (lg * inv_k).exp();
+                }
+                let d = y[m - 1] - y[0];
+                *ti = y[1..m - 1].iter().map(|v| v - y[0]).sum::<f64>() / (d * (m - 2) as f64);
+            }
+            let (_, nth, _) = t.select_nth_unstable_by(rank, f64::total_cmp);
+            running = running.max(*nth);
+            (ln_k, running)
+        })
+        .collect();
+    let curve = Arc::new(curve);
+    cache.lock().expect("no panic while holding the cache").insert((m, q.to_bits()), curve.clone());
+    curve
+}
+
+/// The largest tail index whose law of the spacing statistic puts at least `q` at or below
+/// `t_obs`, for `m` points (`None`: [`MAX_TAIL_INDEX`] is not excluded), interpolated in `ln k`
+/// on [`quantile_curve`].
+fn tail_index_upper(t_obs: f64, m: usize, q: f64) -> Option<f64> {
+    let curve = quantile_curve(m, q);
+    let last = curve[curve.len() - 1];
+    if t_obs >= last.1 {
+        return None;
+    }
+    if t_obs < curve[0].1 {
+        return Some(MIN_TAIL_INDEX);
+    }
+    let i = curve.iter().position(|c| c.1 > t_obs).unwrap_or(curve.len() - 1);
+    let ((a, ta), (b, tb)) = (curve[i - 1], curve[i]);
+    let w = if tb > ta { (t_obs - ta) / (tb - ta) } else { 1.0 };
+    Some((a + w * (b - a)).exp())
+}
+
+/// Fits the tail of the `m` largest of `values` (at least 3 distinct) and bounds it: the end
+/// point's one-sided limit at the normal quantile of `p`, and the exponential-tail level for
+/// `ratio` times as many observations exceeded with probability `p`.
+pub fn tail_fit(values: &[f64], m: usize, ratio: f64, p: f64) -> TailFit {
+    let mut x: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    x.sort_by(|a, b| b.total_cmp(a));
+    x.truncate(m.max(3));
+    let largest = x.first().copied().unwrap_or(0.0);
+    let m = x.len();
+    let spread = largest - x.last().copied().unwrap_or(largest);
+    if m < 3 || spread <= 0.0 {
+        return TailFit {
+            m,
+            largest,
+            tail_index_upper: None,
+            end_point_upper: Some(largest),
+            exponential_level: largest,
+            upper: largest,
+        };
+    }
+    let z = normal_quantile_upper(p);
+    let exponential_level = exponential_level(&x, ratio, p, z);
+    let tail_index_upper = tail_index_upper(spacing_statistic(&x), m, 0.5 * p);
+    let end_point_upper = tail_index_upper.map(|k| end_point_limit(&x, k, 0.5 * p));
+    let upper = end_point_upper.map_or(exponential_level, |t| t.min(exponential_level)).max(largest);
+    TailFit { m, largest, tail_index_upper, end_point_upper, exponential_level, upper }
+}
+
+/// The pivot's one-sided limit of the end point at level `1 - q` for tail index `k`:
+/// `x_1 + (x_1 - x_m) u / (1 - u)`, `u = (1 - q^(1/(m-1)))^(1/k)`.
+pub fn end_point_limit(x: &[f64], k: f64, q: f64) -> f64 {
+    let m = x.len();
+    let u = (1.0 - q.powf(1.0 / (m - 1) as f64)).powf(1.0 / k);
+    x[0] + (x[0] - x[m - 1]) * u / (1.0 - u)
+}
+
+/// The level `x_m + beta ln(ratio (m - 1) / p)` that `ratio` times as many observations exceed
+/// with probability about `p` when the excesses over `x_m` are exponential, with `beta` at its
+/// upper confidence limit `2 (m - 1) beta_hat / chi2_{2(m-1)}(p)` (Wilson-Hilferty).
+fn exponential_level(x: &[f64], ratio: f64, p: f64, z: f64) -> f64 {
+    let m = x.len();
+    let xm = x[m - 1];
+    let excesses = (m - 1) as f64;
+    let beta_hat = x[..m - 1].iter().map(|v| v - xm).sum::<f64>() / excesses;
+    let nu = 2.0 * excesses;
+    let a = 2.0 / (9.0 * nu);
+    let chi2_low = nu * (1.0 - a - z * a.sqrt()).max(1e-3).powi(3);
+    let beta_up = nu * beta_hat / chi2_low;
+    xm + beta_up * (ratio * excesses / p).ln()
 }
 
 #[cfg(test)]
@@ -96,61 +229,105 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Gumbel variates by the inverse of the distribution function, `mu - beta ln(-ln u)`.
-    fn sample(mu: f64, beta: f64, n: usize, seed: u64) -> Vec<f64> {
+    #[test]
+    fn normal_quantiles_match_the_tables() {
+        // Tabulated: z(0.025) = 1.959964, z(0.001) = 3.090232, z(1e-6) = 4.753424.
+        for (p, z) in [(0.025, 1.959_964), (1e-3, 3.090_232), (1e-6, 4.753_424)] {
+            assert!((normal_quantile_upper(p) - z).abs() < 2e-6, "p {p}");
+        }
+    }
+
+    /// The largest `m` of `n` uniform variates on `[0, theta]` raised to `1/k`... more simply:
+    /// `theta - U^{1/k}` has density `k y^{k-1}` near the end point `theta`.
+    fn bounded_sample(theta: f64, k: f64, n: usize, seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..n).map(|_| mu - beta * (-rng.random_range(1e-300..1.0f64).ln()).ln()).collect()
+        (0..n).map(|_| theta - rng.random_range(0.0..1.0f64).powf(1.0 / k)).collect()
     }
 
     #[test]
-    fn the_fit_recovers_known_parameters_within_its_standard_errors() {
-        let (mu, beta, n) = (3.0, 0.4, 4000);
-        let f = fit_gumbel(&sample(mu, beta, n, 7));
-        let se_mu = beta * (INV_FISHER[0] / n as f64).sqrt();
-        let se_beta = beta * (INV_FISHER[2] / n as f64).sqrt();
-        assert!((f.mu - mu).abs() < 4.0 * se_mu, "{f:?}");
-        assert!((f.beta - beta).abs() < 4.0 * se_beta, "{f:?}");
-        // Method of moments as a second estimator: beta = s sqrt(6) / pi.
-        let x = sample(mu, beta, n, 7);
-        let m = x.iter().sum::<f64>() / n as f64;
-        let s = (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
-        assert!((f.beta - s * 6f64.sqrt() / std::f64::consts::PI).abs() < 0.03 * beta);
+    fn the_end_point_limit_covers_the_truth_at_about_its_confidence() {
+        // 400 samples of n = 2000 with end point 1 and tail index 0.5, 1, 2 or 3: the limit at
+        // p = 0.05 falls below the end point in at most 5 % of them (binomial sd 1.1 %, and the
+        // Poisson model is the limit of the top 1 % of a sample, so up to 7 %).
+        for k in [0.5, 1.0, 2.0, 3.0] {
+            let mut misses = 0;
+            let mut widths = Vec::new();
+            for s in 0..400 {
+                let f = tail_fit(&bounded_sample(1.0, k, 2000, s), 20, 100.0, 0.05);
+                let up = f.end_point_upper.unwrap_or(f64::INFINITY);
+                misses += usize::from(up < 1.0);
+                widths.push(f.upper - f.largest);
+            }
+            let rate = misses as f64 / 400.0;
+            assert!(rate <= 0.07, "k {k}: miss rate {rate}");
+            widths.sort_by(f64::total_cmp);
+            // And it is not vacuous: the median bound lies within 4 times the span of the top
+            // 20 of 2000 above the largest, about (20 / 2000)^(1/k).
+            let span = 0.01f64.powf(1.0 / k);
+            assert!(widths[200] < 4.0 * span, "k {k}: median width {} span {span}", widths[200]);
+        }
     }
 
     #[test]
-    fn equal_maxima_give_a_zero_scale_and_the_value_itself() {
-        let f = fit_gumbel(&[2.5; 10]);
-        assert_eq!((f.mu, f.beta), (2.5, 0.0));
-        assert_eq!(f.upper_bound(1e4, 1e-3, 2.0), 2.5);
+    fn an_exponential_tail_is_not_bounded_and_its_level_covers_a_longer_sample() {
+        // Exponential(1) variates: no end point. The level for 100 times as many observations
+        // at p = 0.05 is exceeded by the maximum of such a sample in about 5 % of the cases.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut exp = |n: usize| (0..n).map(|_| -rng.random_range(1e-300..1.0f64).ln()).collect::<Vec<f64>>();
+        let mut over = 0;
+        let mut unbounded = 0;
+        for _ in 0..200 {
+            let f = tail_fit(&exp(500), 30, 100.0, 0.05);
+            unbounded += usize::from(f.end_point_upper.is_none());
+            let longer = exp(50_000).into_iter().fold(f64::MIN, f64::max);
+            over += usize::from(longer > f.upper);
+        }
+        assert!(unbounded >= 150, "unbounded in {unbounded} of 200");
+        assert!(over <= 20, "exceeded in {over} of 200");
     }
 
     #[test]
-    fn the_quantile_of_the_maximum_is_exceeded_at_the_stated_rate() {
-        // The maximum of N = 50 Gumbel(0, 1) variates exceeds mu + c beta with probability p:
-        // count it over 20 000 independent maxima (binomial standard error 0.0021 at p = 0.05).
-        let (blocks, p) = (50.0, 0.05);
-        let level = GumbelFit { mu: 0.0, beta: 1.0, n: 1 }.max_quantile(blocks, p);
-        let maxima = 20_000;
-        let x = sample(0.0, 1.0, maxima * 50, 11);
-        let over = x.chunks(50).filter(|c| c.iter().copied().fold(f64::MIN, f64::max) > level).count();
-        let rate = over as f64 / maxima as f64;
-        assert!((rate - p).abs() < 4.0 * 0.0021, "rate {rate}");
-        // And in closed form: 1 - G(level)^N = p.
-        assert!((1.0 - (-(-level).exp() * blocks).exp() - p).abs() < 1e-12);
+    fn the_pivot_limit_is_exact_for_a_known_tail_index() {
+        // k = 1: the limit is x_1 + (x_1 - x_m)(p^(-1/(m-1)) - 1), and over 20 000 uniform
+        // samples of n = 500 (m = 10, p = 0.05) it falls below the end point 1 in 5 % of them
+        // (binomial sd 0.15 %).
+        let x = [3.0, 2.9, 2.5, 2.0];
+        let r = 0.05f64.powf(-1.0 / 3.0) - 1.0;
+        assert!((end_point_limit(&x, 1.0, 0.05) - (3.0 + 1.0 * r)).abs() < 1e-12);
+        let mut misses = 0;
+        for s in 0..20_000 {
+            let mut v = bounded_sample(1.0, 1.0, 500, 1000 + s);
+            v.sort_by(|a, b| b.total_cmp(a));
+            misses += usize::from(end_point_limit(&v[..10], 1.0, 0.05) < 1.0);
+        }
+        let rate = misses as f64 / 20_000.0;
+        assert!((rate - 0.05).abs() < 4.0 * 0.0016, "rate {rate}");
     }
 
     #[test]
-    fn the_standard_error_matches_the_spread_of_repeated_fits() {
-        // 400 fits of n = 64 maxima each: the empirical standard deviation of the fitted
-        // quantile agrees with the delta method's to within its own sampling error (about
-        // 1 / sqrt(2 * 400) = 3.5 %, and the asymptotics at n = 64, so 15 %).
-        let (blocks, p, n) = (1000.0, 0.01, 64);
-        let q: Vec<f64> = (0..400).map(|k| fit_gumbel(&sample(2.0, 0.5, n, 100 + k)).max_quantile(blocks, p)).collect();
-        let m = q.iter().sum::<f64>() / q.len() as f64;
-        let sd = (q.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (q.len() - 1) as f64).sqrt();
-        let se = GumbelFit { mu: 2.0, beta: 0.5, n }.max_quantile_std_error(blocks, p);
-        assert!((sd / se - 1.0).abs() < 0.15, "sd {sd} se {se}");
-        let truth = GumbelFit { mu: 2.0, beta: 0.5, n }.max_quantile(blocks, p);
-        assert!((m - truth).abs() < 0.15 * se, "mean {m} truth {truth}");
+    fn the_spacing_statistic_moves_up_with_the_tail_index() {
+        // At k = 1 the top points are a uniform sample's: spacings of a Poisson process, so
+        // E[(Gamma_j - Gamma_1) / (Gamma_m - Gamma_1)] = (j - 1) / (m - 1) and E[T] = 1/2.
+        let t: Vec<f64> = [0.5, 1.0, 4.0]
+            .iter()
+            .map(|&k| {
+                (0..300)
+                    .map(|s| {
+                        let mut v = bounded_sample(1.0, k, 3000, 50 + s);
+                        v.sort_by(|a, b| b.total_cmp(a));
+                        spacing_statistic(&v[..20])
+                    })
+                    .sum::<f64>()
+                    / 300.0
+            })
+            .collect();
+        assert!(t[0] < t[1] && t[1] < t[2], "{t:?}");
+        assert!((t[1] - 0.5).abs() < 0.02, "{t:?}");
+    }
+
+    #[test]
+    fn equal_values_are_their_own_bound() {
+        let f = tail_fit(&[2.5; 10], 5, 100.0, 1e-3);
+        assert_eq!((f.upper, f.end_point_upper), (2.5, Some(2.5)));
     }
 }

@@ -21,6 +21,23 @@ pub struct ReportInputs<'a> {
     pub tradeoff: &'a [TradeoffRow],
     /// The design's summary (dimensions, spectra, observability).
     pub summary: &'a DesignSummary,
+    /// The box estimate against a much longer run, or why that run failed.
+    pub long_run: Result<&'a crate::attractor::LongRunCheck, String>,
+}
+
+impl<'a> ReportInputs<'a> {
+    /// The inputs of a whole pipeline run (`pipeline::full`) of `design`.
+    pub fn from_full(design: &'a Design, full: &'a crate::record::FullRun) -> Self {
+        Self {
+            design,
+            synth: &full.synth,
+            sim: full.sim.as_ref().ok(),
+            sim_error: full.sim.as_ref().err().map(ToString::to_string),
+            tradeoff: &full.tradeoff,
+            summary: &full.design_summary,
+            long_run: full.long_run.as_ref().map_err(ToString::to_string),
+        }
+    }
 }
 
 /// What every section of the Markdown reads: the inputs and the rendered figures.

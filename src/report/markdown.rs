@@ -86,10 +86,13 @@ fn attractor_section(o: &mut String, c: &Ctx<'_>) {
     let _ = writeln!(o, "## Attractor box\n");
     let _ = writeln!(
         o,
-        "The mask is integrated with Dormand-Prince 5(4) (rtol {}, atol {}) over a transient of {} s and a horizon of {} s; sigma_i = max |xi_i| over the dense output (peaks between steps included), inflated by the margin.\n",
+        "The mask is integrated with Dormand-Prince 5(4) (rtol {}, atol {}) from {} starts (xi0 and xi0 moved by a relative {}), each over a transient of {} s and then {} s of the horizon of {} s; the measured box is max |xi_i| over the dense output (peaks between steps included), and the box used is its extreme-value estimate unless the design file gives a margin (docs/method.md §10).\n",
         fmt_num(d.attractor.rtol),
         fmt_num(d.attractor.atol),
+        b.trajectories,
+        fmt_num(d.attractor.start_offset),
         fmt_num(d.attractor.transient),
+        fmt_num(b.trajectory_horizon),
         fmt_num(d.attractor.horizon)
     );
     table(
@@ -97,17 +100,6 @@ fn attractor_section(o: &mut String, c: &Ctx<'_>) {
         &["quantity", "value"],
         &[
             vec!["sigma (used, unscaled)".into(), fmt_vec(&b.sigma)],
-            vec!["measured maxima".into(), fmt_vec(&b.sigma_measured)],
-            vec!["maxima over the first half".into(), fmt_vec(&b.sigma_first_half)],
-            vec![
-                "convergence (relative change, second half)".into(),
-                format!(
-                    "{} % ({})",
-                    fmt_num(100.0 * b.convergence),
-                    if b.converged { "converged" } else { "NOT converged: lengthen the horizon" }
-                ),
-            ],
-            vec!["margin".into(), fmt_num(b.margin)],
             vec!["accepted / rejected steps".into(), format!("{} / {}", b.steps.accepted, b.steps.rejected)],
             vec![
                 "largest Lyapunov exponent (1/s), standard error over blocks".into(),
@@ -125,6 +117,35 @@ fn attractor_section(o: &mut String, c: &Ctx<'_>) {
             vec!["mask dynamics".into(), format!("**{}**", b.lyapunov.dynamics.as_str())],
         ],
     );
+    for line in crate::tables::box_lines(b) {
+        let _ = writeln!(o, "- {line}");
+    }
+    match &c.i.long_run {
+        Ok(l) => {
+            let verdict = match (l.exceeds_estimate.is_empty(), l.exceeds_box.is_empty()) {
+                (true, true) => "within the estimated upper bound and the box used in every coordinate".to_string(),
+                (true, false) => format!(
+                    "within the estimated upper bound, but beyond the box used in {} coordinate(s): attractor.margin is too small",
+                    l.exceeds_box.len()
+                ),
+                (false, _) => format!(
+                    "**beyond the estimated upper bound in {} coordinate(s)**: the estimate failed here; lengthen the horizon or use the saturated mask",
+                    l.exceeds_estimate.len()
+                ),
+            };
+            let _ = writeln!(
+                o,
+                "- check: a run {}x longer (same starts, {} s each) reached {}, {verdict}",
+                fmt_num(l.factor),
+                fmt_num(l.factor * b.trajectory_horizon),
+                fmt_vec(&l.sigma_long)
+            );
+        }
+        Err(e) => {
+            let _ = writeln!(o, "- check: the longer run of the mask failed: {}", crate::text::markdown_inline(e));
+        }
+    }
+    let _ = writeln!(o);
     let _ = writeln!(o, "{}\n", b.lyapunov);
     for w in &b.warnings {
         let _ = writeln!(o, "> warning: {w}\n");
