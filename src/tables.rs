@@ -74,9 +74,19 @@ pub fn fmt_complex(re: f64, im: f64) -> String {
 pub fn box_lines(b: &crate::attractor::AttractorBox) -> Vec<String> {
     let e = &b.estimate;
     let largest = b.margin.iter().copied().fold(0.0, f64::max);
-    let source = match b.margin_source {
-        crate::attractor::MarginSource::Estimate => "the extreme-value estimate",
-        crate::attractor::MarginSource::Design => "attractor.margin",
+    let loose = if b.converged { "" } else { " (loose: a longer horizon tightens it)" };
+    let used = match b.margin_source {
+        crate::attractor::MarginSource::Estimate => {
+            format!(
+                "the box used is the estimate, up to {} % above the measured maxima{loose}",
+                fmt_num(100.0 * largest)
+            )
+        }
+        crate::attractor::MarginSource::Design => format!(
+            "the box used is the measured maxima with attractor.margin, {} %; the estimate lies up to {} % above the measured maxima{loose}",
+            fmt_num(100.0 * largest),
+            fmt_num(100.0 * b.bound_gap)
+        ),
     };
     vec![
         format!(
@@ -94,13 +104,7 @@ pub fn box_lines(b: &crate::attractor::AttractorBox) -> Vec<String> {
             fmt_num(e.block_length),
             tail_kinds(e)
         ),
-        format!(
-            "margin from {source}: up to {} %; the estimate lies up to {} % above the measured maxima{}; the trajectories' own maxima differ by up to {} %",
-            fmt_num(100.0 * largest),
-            fmt_num(100.0 * b.bound_gap),
-            if b.converged { "" } else { " (loose: a longer horizon tightens it)" },
-            fmt_num(100.0 * b.disagreement)
-        ),
+        format!("{used}; the trajectories' own maxima differ by up to {} %", fmt_num(100.0 * b.disagreement)),
     ]
 }
 
