@@ -53,6 +53,9 @@ pub struct ObserverModel {
     pub phi: Vec<String>,
     /// Half-widths of the box the observer clips `xihat` to.
     pub sigma: Vec<f64>,
+    /// The sensor's mask must evaluate `phi` at `sat(xi)` to the same box (`[mask] saturate`),
+    /// which makes ell a global Lipschitz constant of what it transmits.
+    pub saturated_mask: bool,
 }
 
 /// The independent verification, as numbers.
@@ -167,6 +170,7 @@ pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotF
             c_bar: mat_to_rows(sys.c_bar.as_ref()),
             phi: coords.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
             sigma: coords.attractor.sigma.clone(),
+            saturated_mask: design.mask.saturate,
         },
     })
 }
@@ -264,6 +268,11 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
     c_array(&mut o, &format!("{p}_B_BAR"), &file.model.b_bar);
     c_array(&mut o, &format!("{p}_C_BAR"), &file.model.c_bar);
     c_vector(&mut o, &format!("{p}_SIGMA"), &file.model.sigma);
+    let _ = writeln!(
+        o,
+        "/* 1: the sensor evaluates phi at sat(xi) to [-SIGMA_i, SIGMA_i] (guarantee certified by\n * construction); 0: at xi (the guarantee holds while xi stays in the estimated box). */\n#define {p}_SATURATED_MASK {}\n",
+        u8::from(file.model.saturated_mask)
+    );
     c_vector(&mut o, &format!("{p}_S"), &file.scaling.s);
     let _ = writeln!(o, "/* phi in the observer's coordinates; xi points to {nxi} values, out receives {nxi}. */");
     let fname = format!("{}_phi", p.to_ascii_lowercase());

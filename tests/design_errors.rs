@@ -93,6 +93,16 @@ fn unknown_keys_at_every_level() {
     );
     assert_refused(&reference_with("[attractor]\n", "[attractor]\nmargn = 1\n"), "attractor.margn", &["unknown key"]);
     assert_refused(
+        &reference_with("[mask]\n", "[mask]\nsaturate = \"yes\"\n"),
+        "mask.saturate",
+        &["expected true or false, found a string"],
+    );
+    assert_refused(
+        &reference_with("[attractor]\n", "[attractor]\ntrajectories = 0\n"),
+        "attractor.trajectories",
+        &["outside 1 to 256"],
+    );
+    assert_refused(
         &reference_with("start = 30.0\nM = 0.5", "start = 30.0\nM = 0.5\nm = 1"),
         "attack[3].m",
         &["unknown key"],

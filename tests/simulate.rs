@@ -351,3 +351,39 @@ fn every_attack_entry_is_in_the_detection_study() {
     // An FDI of size 2 against noise of std 0.01 is always seen with and without the mask.
     assert_eq!((two.fdi[1].masked.rate, two.fdi[1].unmasked.rate), (1.0, 1.0));
 }
+
+#[test]
+fn a_saturated_mask_changes_nothing_on_the_box_and_makes_ell_global() {
+    // On the estimated box, which the attractor stays in, the saturated sensor transmits
+    // exactly what the free mask does: the runs agree to rounding.
+    let none = SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() };
+    let (_, _, base) = reference();
+    let (d, r) = synthesised(&reference_with("[mask]\n", "[mask]\nsaturate = true\n"));
+    assert!(d.mask.saturate);
+    let s = simulate(&d, &r, &none, &mut Quiet).unwrap();
+    let (n, b) = (&s.no_attack, &base.no_attack);
+    assert_eq!((n.mask_outside_box, b.mask_outside_box), (0.0, 0.0));
+    assert!((n.final_error - b.final_error).abs() <= 1e-12 * b.final_error.max(1e-300), "{n:?} {b:?}");
+    assert!(n.guarantee().starts_with("certified") && b.guarantee().starts_with("statistical"));
+    // Off the box the free phi is not ell-Lipschitz, the saturated one is: for pairs drawn far
+    // outside the box, ||phi(sat a) - phi(sat b)|| <= ell ||a - b|| always (clipping is
+    // 1-Lipschitz per coordinate and the box is convex), while ||phi(a) - phi(b)|| exceeds it.
+    let co = r.analysis.design_coordinates();
+    let (sigma, ell, phi) = (&co.attractor.sigma, co.lipschitz.upper, &co.mask.phi);
+    let sat = |v: &[f64]| v.iter().zip(sigma).map(|(x, s)| x.clamp(-s, *s)).collect::<Vec<f64>>();
+    let dist = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+    let eval = |x: &[f64]| phi.components().iter().map(|c| c.eval(x)).collect::<Vec<f64>>();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+    let (mut free_over, mut worst_saturated) = (0, 0.0_f64);
+    for _ in 0..2000 {
+        let draw = |rng: &mut rand_chacha::ChaCha8Rng| {
+            sigma.iter().map(|s| rand::Rng::random_range(rng, -10.0 * s..10.0 * s)).collect::<Vec<f64>>()
+        };
+        let (a, b) = (draw(&mut rng), draw(&mut rng));
+        let step = dist(&a, &b);
+        free_over += usize::from(dist(&eval(&a), &eval(&b)) > ell * step);
+        worst_saturated = worst_saturated.max(dist(&eval(&sat(&a)), &eval(&sat(&b))) / step);
+    }
+    assert!(free_over > 100, "the free phi exceeds ell off the box in {free_over} of 2000 pairs");
+    assert!(worst_saturated <= ell * (1.0 + 1e-12), "{worst_saturated} > ell = {ell}");
+}

@@ -33,6 +33,7 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
         n.final_error,
         opt(n.settle_time)
     );
+    outln!("  guarantee: {}", n.guarantee());
     let e = &s.eavesdrop;
     outln!(
         "  eavesdropping: RMS error over the last third {:.4e} with the mask, {:.4e} without (ratio {:.3e})",

@@ -376,7 +376,11 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
     }
     let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
     let xi0 = t.req("xi0", "the mask's initial state")?.as_vector_len(nxi, "nxi")?;
-    t.finish(&["states", "Phi", "phi", "Lambda", "xi0"])?;
+    let saturate = match t.get("saturate") {
+        Some(i) => i.as_bool()?,
+        None => false,
+    };
+    t.finish(&["states", "Phi", "phi", "Lambda", "xi0", "saturate"])?;
     Ok(Mask {
         states,
         phi_linear: mat_from_rows(&phi_lin),
@@ -384,6 +388,7 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
         phi_source,
         lambda: mat_from_rows(&lambda),
         xi0,
+        saturate,
     })
 }
 

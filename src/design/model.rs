@@ -121,6 +121,10 @@ pub struct Mask {
     pub lambda: Mat<f64>,
     /// Initial mask state.
     pub xi0: Vec<f64>,
+    /// The sensor evaluates `phi` at `sat_sigma(xi)` (`[mask] saturate = true`): the transmitted
+    /// mask is then globally Lipschitz with constant ell, and the observer's guarantee no
+    /// longer rests on the box estimate (docs/method.md §10).
+    pub saturate: bool,
 }
 
 impl Mask {

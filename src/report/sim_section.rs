@@ -29,6 +29,7 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     format!("{} -> {}", fmt_num(n.initial_error), fmt_num(n.final_error)),
                 ],
                 vec!["no attack: settle time (below 1e-3 of initial)".into(), opt_t(n.settle_time)],
+                vec!["the observer's guarantee".into(), n.guarantee()],
                 vec![
                     "eavesdropper RMS error, last third, with / without mask".into(),
                     format!("{} / {} (ratio {})", fmt_num(e.rms_masked), fmt_num(e.rms_unmasked), fmt_num(e.ratio)),

@@ -6,6 +6,7 @@
 //! Equations (docs/method.md §1, §7), with `u = -K xhat` computed at the sample:
 //!   plant       x'    = A x + B (u + u_attack)
 //!   mask        xi'   = Phi xi + phi(xi),             ybar = C x + Lambda xi
+//!               (phi(sat(xi)) when the design saturates the sensor's mask)
 //!   observer    xhat' = (Abar - Lbar Cbar) xhat + Bbar u + G(sat(xihat)) + Lbar r
 //!   eavesdrop   xa'   = (A - L C) xa + B u + L r
 //! where `r` is what the receiver gets (ybar, plus noise, plus an attack).
@@ -100,6 +101,9 @@ pub struct MaskedLoop {
     u_total: Vec<f64>,
     scratch: Vec<f64>,
     sat: Vec<f64>,
+    sat_xi: Vec<f64>,
+    /// Steps after which the mask's state lay outside the box `sigma` in some coordinate.
+    pub outside_steps: u64,
     work: Rk4Work,
 }
 
@@ -120,6 +124,8 @@ impl MaskedLoop {
             u_total: vec![0.0; m.nu()],
             scratch: vec![0.0; nx],
             sat: vec![0.0; nxi],
+            sat_xi: vec![0.0; nxi],
+            outside_steps: 0,
             work: Rk4Work::new(nxi + n),
         }
     }
@@ -200,13 +206,20 @@ impl MaskedLoop {
         // Mask and extended observer: RK4 stages, the observer's forcing held.
         m.b_bar.mv(&self.u, &mut self.forcing);
         m.l_bar.mv_add(r, &mut self.forcing);
-        let (forcing, sat) = (&self.forcing, &mut self.sat);
+        let (forcing, sat, sat_xi) = (&self.forcing, &mut self.sat, &mut self.sat_xi);
         rk4_step(
             |_, y, dy| {
                 let (xi, xh) = y.split_at(nxi);
                 let (dxi, dxh) = dy.split_at_mut(nxi);
                 m.phi_linear.mv(xi, dxi);
-                m.phi_compiled.eval_add(xi, dxi);
+                if m.saturate {
+                    for ((s, x), bound) in sat_xi.iter_mut().zip(xi).zip(&m.sigma) {
+                        *s = x.clamp(-bound, *bound);
+                    }
+                    m.phi_compiled.eval_add(sat_xi, dxi);
+                } else {
+                    m.phi_compiled.eval_add(xi, dxi);
+                }
                 m.a_cl_bar.mv_offset(xh, forcing, dxh);
                 for ((s, x), bound) in sat.iter_mut().zip(xh).zip(&m.sigma) {
                     *s = x.clamp(-bound, *bound);
@@ -219,6 +232,9 @@ impl MaskedLoop {
             &mut self.s[oxi..oxa],
             &mut self.work,
         );
+        if self.s[oxi..oxh].iter().zip(&m.sigma).any(|(x, b)| x.abs() > *b) {
+            self.outside_steps += 1;
+        }
     }
 }
 

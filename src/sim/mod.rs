@@ -76,6 +76,27 @@ pub struct NoAttack {
     pub final_error: f64,
     /// Time after which the error stays below 1e-3 of its initial value (None: never).
     pub settle_time: Option<f64>,
+    /// Time (s) the sensor's mask spent outside the box the observer clips to.
+    pub mask_outside_box: f64,
+    /// Whether the sensor's mask evaluates `phi` at `sat_sigma(xi)` (the design's choice).
+    pub saturated_mask: bool,
+}
+
+impl NoAttack {
+    /// Which guarantee the observer's convergence rests on, in one sentence.
+    pub fn guarantee(&self) -> String {
+        if self.saturated_mask {
+            format!(
+                "certified by construction: the sensor's mask evaluates phi at sat_sigma(xi), so ell is a global Lipschitz constant of what it transmits and the observer's guarantee does not rest on the box estimate (the mask's state was beyond the box, where phi is saturated, for {} s of this run)",
+                crate::text::num(self.mask_outside_box)
+            )
+        } else {
+            format!(
+                "statistical: the guarantee holds while the mask stays in the estimated box (docs/method.md §10; it left the box for {} s of this run); [mask] saturate = true makes it certified by construction",
+                crate::text::num(self.mask_outside_box)
+            )
+        }
+    }
 }
 
 /// Eavesdropping figures: RMS of the eavesdropper's plant error over the last third.
@@ -362,8 +383,13 @@ pub fn simulate(
 fn attack_free(model: &SimModel, base: &RunConfig, traces: &mut SimTraces) -> Result<(NoAttack, Eavesdrop), SimError> {
     let none = run(model, &RunConfig { eavesdropper: true, ..base.clone() });
     check(&none, "attack-free")?;
-    let no_attack =
-        NoAttack { initial_error: none.error_initial, final_error: none.error_final, settle_time: none.settle_time };
+    let no_attack = NoAttack {
+        initial_error: none.error_initial,
+        final_error: none.error_final,
+        settle_time: none.settle_time,
+        mask_outside_box: none.mask_outside_box,
+        saturated_mask: model.saturate,
+    };
     let eavesdrop = Eavesdrop {
         rms_masked: none.eavesdrop_rms[0],
         rms_unmasked: none.eavesdrop_rms[1],

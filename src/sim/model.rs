@@ -174,8 +174,10 @@ pub struct SimModel {
     pub a_cl_bar: Dense,
     /// `A - L C`.
     pub a_cl: Dense,
-    /// Box the observer clips `xihat` to.
+    /// Box the observer clips `xihat` to (and the sensor's mask `xi`, when `saturate`).
     pub sigma: Vec<f64>,
+    /// The sensor's mask evaluates `phi` at `sat_sigma(xi)` (the design's `[mask] saturate`).
+    pub saturate: bool,
     /// Initial mask state (scaled).
     pub xi0: Vec<f64>,
     /// Initial plant state.
@@ -250,6 +252,7 @@ impl SimModel {
             a_cl_bar: Dense::from_mat(&a_cl_bar),
             a_cl: Dense::from_mat(&a_cl),
             sigma: sigma.to_vec(),
+            saturate: design.mask.saturate,
             xi0: mask.xi0.clone(),
             x0: p.x0.clone(),
             mats: ModelMats {

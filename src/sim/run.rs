@@ -197,6 +197,9 @@ pub struct RunOutput {
     pub traces: Option<Traces>,
     /// `Some((t, which))` when a loop diverged.
     pub diverged: Option<(f64, &'static str)>,
+    /// Time (s) the sensor's mask state spent outside the box `sigma` (saturated, when the
+    /// design saturates the mask).
+    pub mask_outside_box: f64,
 }
 
 /// The received signals and scratch vectors of one run, allocated once.
@@ -480,6 +483,7 @@ impl<'a> Stepper<'a> {
         let n = self.eav_n.max(1) as f64;
         self.out.eavesdrop_rms = [(self.eav_ss[0] / n).sqrt(), (self.eav_ss[1] / n).sqrt()];
         self.out.traces = self.traces;
+        self.out.mask_outside_box = self.masked.outside_steps as f64 * self.cfg.dt;
         self.out
     }
 }
