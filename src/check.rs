@@ -162,6 +162,39 @@ pub fn check_design(design: &Design) -> CheckResult {
                     None => failures.push(format!("max_gain_norm = {max} cannot be checked: there is no gain")),
                 }
             }
+            let s = &report.synthesis;
+            if let Some(max) = spec.max_cond_p {
+                match crate::lmi::usability::cond_p(s) {
+                    Some(c) => {
+                        details.push(format!("max_cond_p = {max}: cond(P) = {c:.4e}"));
+                        if c > max {
+                            failures.push(format!("cond(P) = {c:.4e} exceeds max_cond_p = {max}"));
+                        }
+                    }
+                    None => failures.push(format!("max_cond_p = {max} cannot be checked: there is no certificate")),
+                }
+            }
+            if let Some(max) = spec.max_pole_step {
+                match crate::lmi::usability::pole_step(s, design.simulation.dt) {
+                    Some((_, x)) => {
+                        details.push(format!("max_pole_step = {max}: |fastest pole| dt = {x:.4}"));
+                        if x > max {
+                            failures.push(format!(
+                                "the fastest observer pole times simulation.dt is {x:.4}, above max_pole_step = {max}"
+                            ));
+                        }
+                    }
+                    None => failures.push(format!("max_pole_step = {max} cannot be checked: there is no gain")),
+                }
+            }
+            if spec.beta_inside_range
+                && let Some(b) = report.beta_search.as_ref().filter(|b| b.at_range_end)
+            {
+                failures.push(format!(
+                    "beta_inside_range: the beta search chose beta = {} at the end of its range",
+                    b.beta
+                ));
+            }
             if spec.simulate {
                 match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {
                     Ok(s) => {

@@ -56,6 +56,9 @@ pub fn synth(
     let names = design.extended_state_names();
     let hints =
         hints(&synthesis, &coords.detectability, analysis.scaled.is_some(), &design.mask.phi.active_rows(), &names);
+    let beta_at_end = beta_search.as_ref().filter(|b| b.at_range_end).map(|b| b.beta);
+    let findings =
+        crate::lmi::usability::findings(&synthesis, design.simulation.dt, beta_at_end, &design.lmi.usability);
     let other_mode = match (&design.observer_gain, &analysis.scaled) {
         (Some(l), Some(scaled)) => {
             let mode = match scaled.scaling.mode {
@@ -70,7 +73,7 @@ pub fn synth(
         }
         _ => None,
     };
-    Ok(SynthReport { analysis, beta_search, synthesis, other_mode, hints })
+    Ok(SynthReport { analysis, beta_search, synthesis, other_mode, hints, findings })
 }
 
 /// The unprotected estimator's gain: the design's, or one the LMI stage designs; and whether it

@@ -25,6 +25,8 @@ pub struct SynthReport {
     pub other_mode: Option<OtherMode>,
     /// What to change when the design is not feasible.
     pub hints: Vec<Hint>,
+    /// What makes a verified design hard to deploy (lmi/usability.rs).
+    pub findings: Vec<crate::lmi::usability::Finding>,
 }
 
 impl SynthReport {

@@ -188,6 +188,8 @@ pub struct SynthSummary {
     pub other_mode: Option<OtherModeSummary>,
     /// What to change, or what was not applied (as `synth` prints them).
     pub hints: Vec<Hint>,
+    /// What makes the verified design hard to deploy, each with its figure and limit.
+    pub warnings: Vec<crate::lmi::usability::Finding>,
     /// Seconds spent in the synthesis stage.
     pub seconds: f64,
 }
@@ -274,6 +276,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
             margin: o.synthesis.margin().margin,
         }),
         hints: r.hints.clone(),
+        warnings: r.findings.clone(),
         seconds: s.seconds,
     }
 }

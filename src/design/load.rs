@@ -743,6 +743,31 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         Some(i) => i.as_bool()?,
         None => d.simulate,
     };
-    t.finish(&["min_margin", "max_gain_norm", "require_verified", "expect", "simulate"])?;
-    Ok(CheckSpec { min_margin, max_gain_norm, require_verified, expect, simulate, ..CheckSpec::default() })
+    let max_cond_p = t.get("max_cond_p").map(|i| i.as_positive()).transpose()?;
+    let max_pole_step = t.get("max_pole_step").map(|i| i.as_positive()).transpose()?;
+    let beta_inside_range = match t.get("beta_inside_range") {
+        Some(i) => i.as_bool()?,
+        None => false,
+    };
+    t.finish(&[
+        "min_margin",
+        "max_gain_norm",
+        "max_cond_p",
+        "max_pole_step",
+        "beta_inside_range",
+        "require_verified",
+        "expect",
+        "simulate",
+    ])?;
+    Ok(CheckSpec {
+        min_margin,
+        max_gain_norm,
+        max_cond_p,
+        max_pole_step,
+        beta_inside_range,
+        require_verified,
+        expect,
+        simulate,
+        ..CheckSpec::default()
+    })
 }

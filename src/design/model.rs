@@ -239,6 +239,12 @@ pub struct CheckSpec {
     pub min_margin: Option<f64>,
     /// Largest acceptable `||Lbar||_2`.
     pub max_gain_norm: Option<f64>,
+    /// Largest acceptable `cond(P)` of the certificate.
+    pub max_cond_p: Option<f64>,
+    /// Largest acceptable `|lambda_max| dt`, the fastest observer pole times the simulation step.
+    pub max_pole_step: Option<f64>,
+    /// Fail when the beta search chose the end of its range.
+    pub beta_inside_range: bool,
     /// Require the independent eigenvalue check to pass (default true).
     pub require_verified: bool,
     /// The outcome the design is kept to show.
@@ -255,6 +261,9 @@ impl Default for CheckSpec {
         Self {
             min_margin: None,
             max_gain_norm: None,
+            max_cond_p: None,
+            max_pole_step: None,
+            beta_inside_range: false,
             require_verified: true,
             expect: Expectation::Feasible,
             simulate: false,

@@ -30,6 +30,7 @@ pub mod solve;
 pub mod synthesis;
 pub mod tradeoff;
 pub mod unprotected;
+pub mod usability;
 pub mod verdict;
 
 pub use advice::{Hint, hints};

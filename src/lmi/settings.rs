@@ -81,6 +81,8 @@ pub struct LmiSettings {
     pub riccati: RiccatiSettings,
     /// The min-gain objective's search over mu.
     pub min_gain: MinGainSettings,
+    /// The limits of the usability findings (lmi/usability.rs).
+    pub usability: UsabilitySettings,
     /// Relative width of the H-infinity norm bracket of the bounded-real test of a gain
     /// (default 1e-9).
     pub bounded_real_tol: f64,
@@ -103,6 +105,7 @@ impl Default for LmiSettings {
             margin: MarginSettings::default(),
             riccati: RiccatiSettings::default(),
             min_gain: MinGainSettings::default(),
+            usability: UsabilitySettings::default(),
             bounded_real_tol: 1e-9,
             unprotected_decay_rate: 0.5,
             unprotected_eps: 1e-6,
@@ -405,6 +408,27 @@ impl Default for RiccatiSettings {
             certify_span: 2,
             certify_kappas: vec![1e-2],
         }
+    }
+}
+
+/// The limits beyond which a usability finding is reported (lmi/usability.rs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct UsabilitySettings {
+    /// `||Lbar||_2` above this is reported (default 1e6: a sensor quantised to 16 bits feeds the
+    /// observer an error of `||Lbar||` times its step).
+    pub max_gain_norm: f64,
+    /// `cond(P) = max eig(P) / min eig(P)` above this is reported (default 1e10: the Lyapunov
+    /// certificate then rests on eigenvalues 10 orders apart, near the limit of what f64 checks).
+    pub max_cond_p: f64,
+    /// `|lambda_max| dt` above this is reported, for the fastest observer pole and the
+    /// simulation step (default 1: RK4 then resolves the pole poorly; beyond 2.785 it is unstable
+    /// on the real axis).
+    pub max_pole_step: f64,
+}
+
+impl Default for UsabilitySettings {
+    fn default() -> Self {
+        Self { max_gain_norm: 1e6, max_cond_p: 1e10, max_pole_step: 1.0 }
     }
 }
 

@@ -175,6 +175,9 @@ pub(super) fn lmi_section(o: &mut String, c: &Ctx<'_>) {
             .collect();
         table(o, &["alpha", "status", "margin", "||Lbar||_2", "slowest pole"], &rows);
     }
+    for w in &r.findings {
+        let _ = writeln!(o, "> warning: {w}\n");
+    }
     for h in &r.hints {
         let _ = writeln!(o, "> hint: {h}\n");
     }
