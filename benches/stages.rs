@@ -127,6 +127,13 @@ fn processes(c: &mut Criterion) {
             )
         })
     });
+    // analyze runs the box stage's 16 trajectories and its extreme-value estimate: the reference
+    // mask (Rossler) and the fastest shipped one (Lorenz, 10x the steps per second).
+    for design in ["designs/b747-rossler.toml", "designs/lorenz-b747.toml"] {
+        g.bench_function(format!("chaosmask analyze {design}"), |b| {
+            b.iter(|| assert!(Command::new(bin).args(["analyze", "-q", design]).output().unwrap().status.success()))
+        });
+    }
     g.measurement_time(Duration::from_secs(30));
     g.bench_function("chaosmask report designs/b747-rossler.toml", |b| {
         b.iter(|| {

@@ -23,7 +23,9 @@ const TARGETS: [(&str, f64, &str); 10] = [
     ("simulation/60 s at dt 1e-3, masked loop alone", 10.0, "RK4 in Python: about 7 s"),
     ("simulation/60 s at dt 1e-3, masked and unprotected loops", f64::NAN, ""),
     ("analysis/attractor box 2000 s at 1e-9", 20.0, "scipy solve_ivp: about 1.1 s"),
-    ("process/chaosmask synth designs/b747-rossler.toml", 36.0, ""),
+    ("process/chaosmask synth designs/b747-rossler.toml", 50.0, ""),
+    ("process/chaosmask analyze designs/b747-rossler.toml", 500.0, ""),
+    ("process/chaosmask analyze designs/lorenz-b747.toml", 500.0, ""),
     ("process/chaosmask report designs/b747-rossler.toml", 3000.0, ""),
 ];
 

@@ -32,6 +32,11 @@ const MIN_TAIL_INDEX: f64 = 0.1;
 const SIMULATIONS: usize = 10_000;
 /// Points of the log-spaced grid of tail indices.
 const TAIL_GRID: usize = 25;
+/// See [`DEFAULT_CURVE`].
+#[rustfmt::skip]
+const TABLE: [f64; TAIL_GRID] = [
+    0.01669879862184417, 0.027630185202536652, 0.04353260665937544, 0.06586603729758561, 0.09633776765854518, 0.13994373964644896, 0.18769655217683642, 0.23802992684256824, 0.3060603692652539, 0.37307736738375163, 0.42605829014325847, 0.4606430955535519, 0.4935375756532089, 0.5161586120703227, 0.5304421182121054, 0.5417078071456782, 0.5500431753441395, 0.5555066328488797, 0.5592713732466092, 0.5621452833256656, 0.5643392630171143, 0.566014331547816, 0.567293352717056, 0.5682700628518519, 0.5690159810532905,
+];
 /// Seed of the simulated draws (the bound is a deterministic function of the data).
 const SEED: u64 = 0x05ee_de7d;
 
@@ -105,12 +110,10 @@ fn spacing_statistic(x: &[f64]) -> f64 {
 /// A quantile curve: `(ln k, quantile)` pairs, shared between callers.
 type Curve = std::sync::Arc<Vec<(f64, f64)>>;
 
-/// The `q`-quantile of the spacing statistic's law for `m` points at each tail index of a
-/// log-spaced grid from [`MIN_TAIL_INDEX`] to [`MAX_TAIL_INDEX`], as `(ln k, quantile)` (from
-/// [`SIMULATIONS`] seeded draws common to every `k`, made non-decreasing in `k`; computed once
-/// per `(m, q)` in a process).
+/// The `q`-quantile curve of the spacing statistic for `m` points ([`simulate_curve`]): the
+/// tabulated one for the attractor stage's defaults, `(m, q) = (40, 5e-4)` (a test recomputes
+/// it), else simulated once per `(m, q)` in a process.
 fn quantile_curve(m: usize, q: f64) -> Curve {
-    use rand::{Rng, SeedableRng};
     use std::collections::HashMap;
     use std::sync::{Arc, Mutex, OnceLock};
     static CACHE: OnceLock<Mutex<HashMap<(usize, u64), Curve>>> = OnceLock::new();
@@ -118,6 +121,28 @@ fn quantile_curve(m: usize, q: f64) -> Curve {
     if let Some(c) = cache.lock().expect("no panic while holding the cache").get(&(m, q.to_bits())) {
         return c.clone();
     }
+    let curve = if (m, q) == DEFAULT_CURVE.0 {
+        let (lo, hi) = (MIN_TAIL_INDEX.ln(), MAX_TAIL_INDEX.ln());
+        let ln_k = |i: usize| lo + (hi - lo) * i as f64 / (TAIL_GRID - 1) as f64;
+        DEFAULT_CURVE.1.iter().enumerate().map(|(i, &t)| (ln_k(i), t)).collect()
+    } else {
+        simulate_curve(m, q)
+    };
+    let curve = Arc::new(curve);
+    cache.lock().expect("no panic while holding the cache").insert((m, q.to_bits()), curve.clone());
+    curve
+}
+
+/// The `q`-quantiles of the attractor stage's default `(m, q) = (40, 5e-4)` on the grid of
+/// [`simulate_curve`], as it computes them (`the_tabulated_curve_is_the_simulated_one`
+/// recomputes them): the 10-million-draw simulation took 50 ms of every command's 90.
+const DEFAULT_CURVE: ((usize, f64), [f64; TAIL_GRID]) = ((40, 5e-4), TABLE);
+
+/// The `q`-quantile of the spacing statistic's law for `m` points at each tail index of a
+/// log-spaced grid from [`MIN_TAIL_INDEX`] to [`MAX_TAIL_INDEX`], as `(ln k, quantile)` (from
+/// [`SIMULATIONS`] seeded draws common to every `k`, made non-decreasing in `k`).
+fn simulate_curve(m: usize, q: f64) -> Vec<(f64, f64)> {
+    use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(SEED);
     // ln Gamma_j of every draw, one row of m per draw.
     let mut ln_gamma = Vec::with_capacity(SIMULATIONS * m);
@@ -149,8 +174,6 @@ fn quantile_curve(m: usize, q: f64) -> Curve {
             (ln_k, running)
         })
         .collect();
-    let curve = Arc::new(curve);
-    cache.lock().expect("no panic while holding the cache").insert((m, q.to_bits()), curve.clone());
     curve
 }
 
@@ -323,6 +346,15 @@ mod tests {
             .collect();
         assert!(t[0] < t[1] && t[1] < t[2], "{t:?}");
         assert!((t[1] - 0.5).abs() < 0.02, "{t:?}");
+    }
+
+    #[test]
+    fn the_tabulated_curve_is_the_simulated_one() {
+        let ((m, q), table) = DEFAULT_CURVE;
+        let simulated = simulate_curve(m, q);
+        let got: Vec<f64> = simulated.iter().map(|c| c.1).collect();
+        assert_eq!(got, table.to_vec(), "regenerate TABLE from simulate_curve(40, 5e-4)");
+        assert_eq!(quantile_curve(m, q).as_slice(), simulated.as_slice());
     }
 
     #[test]
