@@ -480,3 +480,21 @@ fn a_minimum_beyond_norm_times_s0_is_found_by_both_methods_and_by_eising() {
     assert!(e.upper <= best * (1.0 + 1e-6) && e.lower <= e.upper, "{e:?}");
     assert!((e.lambda[1].abs() - 5.0).abs() < 0.05 && (e.lambda[0] + 0.01).abs() < 0.05, "{e:?}");
 }
+
+#[test]
+fn the_scaled_box_scales_its_estimate_and_evidence() {
+    let b = attractor_box(&rossler(), &settings(100.0, 500.0), &names(3)).unwrap();
+    let s = [1.0, 2.0, 0.01];
+    let c = b.scaled(&s);
+    for i in 0..3 {
+        let k = s[i];
+        assert_eq!(c.sigma[i], b.sigma[i] * k);
+        assert_eq!(c.estimate.upper[i], b.estimate.upper[i] * k);
+        assert_eq!(c.estimate.fits[i].upper, b.estimate.fits[i].upper * k);
+        assert_eq!(c.estimate.fits[i].largest, b.sigma_measured[i] * k);
+        assert_eq!(c.estimate.block_maxima[i][7], b.estimate.block_maxima[i][7] * k);
+        assert_eq!(c.trajectory_maxima[3][i], b.trajectory_maxima[3][i] * k);
+    }
+    // Relative figures do not move.
+    assert_eq!((c.bound_gap, c.disagreement, &c.margin), (b.bound_gap, b.disagreement, &b.margin));
+}

@@ -323,6 +323,13 @@ impl AttractorBox {
             estimate: BoxEstimate {
                 upper: sc(&self.estimate.upper),
                 fits: self.estimate.fits.iter().zip(s).map(|(f, &k)| f.scaled(k.abs())).collect(),
+                block_maxima: self
+                    .estimate
+                    .block_maxima
+                    .iter()
+                    .zip(s)
+                    .map(|(m, k)| m.iter().map(|v| v * k.abs()).collect())
+                    .collect(),
                 ..self.estimate.clone()
             },
             trajectory: Trajectory {
