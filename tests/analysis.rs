@@ -486,8 +486,7 @@ fn the_scaled_box_scales_its_estimate_and_evidence() {
     let b = attractor_box(&rossler(), &settings(100.0, 500.0), &names(3)).unwrap();
     let s = [1.0, 2.0, 0.01];
     let c = b.scaled(&s);
-    for i in 0..3 {
-        let k = s[i];
+    for (i, &k) in s.iter().enumerate() {
         assert_eq!(c.sigma[i], b.sigma[i] * k);
         assert_eq!(c.estimate.upper[i], b.estimate.upper[i] * k);
         assert_eq!(c.estimate.fits[i].upper, b.estimate.fits[i].upper * k);
