@@ -190,6 +190,8 @@ pub struct SynthSummary {
     pub hints: Vec<Hint>,
     /// What makes the verified design hard to deploy, each with its figure and limit.
     pub warnings: Vec<crate::lmi::usability::Finding>,
+    /// The attractor stage's warnings (a design margin below the box estimate, a loose estimate).
+    pub box_warnings: Vec<String>,
     /// Seconds spent in the synthesis stage.
     pub seconds: f64,
 }
@@ -277,6 +279,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
         }),
         hints: r.hints.clone(),
         warnings: r.findings.clone(),
+        box_warnings: r.analysis.attractor.warnings.clone(),
         seconds: s.seconds,
     }
 }

@@ -96,3 +96,19 @@ fn cond_p_and_the_beta_range_are_gated() {
     assert_eq!(code, Some(1), "{out}");
     assert!(out.contains("at the end of its range"), "{out}");
 }
+
+#[test]
+fn synth_says_when_a_design_margin_leaves_the_box_below_its_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("d.toml"), reference_with("[attractor]\n", "[attractor]\nmargin = 0.0\n")).unwrap();
+    let out = Command::new(BIN).args(["synth", "d.toml"]).current_dir(dir.path()).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("warning: attractor.margin = 0 leaves the box below the extreme-value estimate"), "{text}");
+    let out = Command::new(BIN).args(["synth", "d.toml", "--json"]).current_dir(dir.path()).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["box_warnings"][0].as_str().unwrap().contains("below the extreme-value estimate"), "{v}");
+    // Without the key the box used is the estimate, and there is nothing to warn about.
+    let out = Command::new(BIN).args(["synth", "--json", "designs/b747-rossler.toml"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["box_warnings"], serde_json::json!([]));
+}

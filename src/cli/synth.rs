@@ -99,6 +99,9 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
             b.choice_note()
         );
     }
+    for w in &report.analysis.attractor.warnings {
+        outln!("  warning: {w}");
+    }
     for w in &report.findings {
         outln!("  warning: {w}");
     }
