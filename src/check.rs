@@ -234,7 +234,7 @@ pub fn check_design(design: &Design) -> CheckResult {
 }
 
 /// Loads and checks every file, `threads` at a time; results keep the order of `paths`.
-/// `on_done` is called (from a worker thread) as each design's result is ready.
+/// `on_done` is called (on the calling thread) as each design's result is ready.
 pub fn check_all(paths: &[PathBuf], threads: usize, on_done: &(dyn Fn(&CheckResult) + Sync)) -> Vec<CheckResult> {
     let one = |path: &PathBuf| {
         let started = Instant::now();

@@ -56,6 +56,9 @@ pub struct ObserverModel {
     /// The sensor's mask must evaluate `phi` at `sat(xi)` to the same box (`[mask] saturate`),
     /// which makes ell a global Lipschitz constant of what it transmits.
     pub saturated_mask: bool,
+    /// That box in the sensor's own coordinates: `sigma` in "mask" mode (the sensor runs the
+    /// scaled mask), `sigma_i / S_i` in "coordinates" mode (it runs the design's mask).
+    pub sensor_sigma: Vec<f64>,
 }
 
 /// The independent verification, as numbers.
@@ -171,6 +174,12 @@ pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotF
             phi: coords.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
             sigma: coords.attractor.sigma.clone(),
             saturated_mask: design.mask.saturate,
+            sensor_sigma: match coords.scaling.mode {
+                crate::design::ScalingMode::Mask => coords.attractor.sigma.clone(),
+                crate::design::ScalingMode::Coordinates => {
+                    coords.attractor.sigma.iter().zip(&coords.scaling.s).map(|(a, s)| a / s).collect()
+                }
+            },
         },
     })
 }
@@ -270,9 +279,10 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
     c_vector(&mut o, &format!("{p}_SIGMA"), &file.model.sigma);
     let _ = writeln!(
         o,
-        "/* 1: the sensor evaluates phi at sat(xi) to [-SIGMA_i, SIGMA_i] (guarantee certified by\n * construction); 0: at xi (the guarantee holds while xi stays in the estimated box). */\n#define {p}_SATURATED_MASK {}\n",
+        "/* 1: the sensor evaluates phi at sat(xi), each xi_i clipped to [-SENSOR_SIGMA_i, SENSOR_SIGMA_i]\n * in the sensor's own coordinates (guarantee certified by construction); 0: at xi (the guarantee\n * holds while xi stays in the estimated box). */\n#define {p}_SATURATED_MASK {}\n",
         u8::from(file.model.saturated_mask)
     );
+    c_vector(&mut o, &format!("{p}_SENSOR_SIGMA"), &file.model.sensor_sigma);
     c_vector(&mut o, &format!("{p}_S"), &file.scaling.s);
     let _ = writeln!(o, "/* phi in the observer's coordinates; xi points to {nxi} values, out receives {nxi}. */");
     let fname = format!("{}_phi", p.to_ascii_lowercase());

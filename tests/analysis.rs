@@ -51,8 +51,9 @@ fn harmonic_oscillator_box_is_exactly_one_including_peaks_between_steps() {
         lambda: mat_from_rows(&[vec![1.0, 0.0]]),
         xi0: vec![1.0, 0.0],
     };
-    // One trajectory, so that no start offset moves the orbit.
-    let s = AttractorSettings { trajectories: 1, ..settings(0.3, 100.0) };
+    // One trajectory, so that no start offset moves the orbit (and a tail fit of 4 of its 16
+    // block maxima, so that no warning says the fit is not a tail's).
+    let s = AttractorSettings { trajectories: 1, tail_points: 4, ..settings(0.3, 100.0) };
     let b = attractor_box(&mask, &s, &names(2)).unwrap();
     for s in &b.sigma_measured {
         assert!((s - 1.0).abs() < 1e-8, "sigma {:?}", b.sigma_measured);
@@ -496,4 +497,14 @@ fn the_scaled_box_scales_its_estimate_and_evidence() {
     }
     // Relative figures do not move.
     assert_eq!((c.bound_gap, c.disagreement, &c.margin), (b.bound_gap, b.disagreement, &b.margin));
+}
+
+#[test]
+fn a_tail_fit_over_most_of_the_maxima_is_flagged_and_bad_settings_are_refused() {
+    let s = AttractorSettings { trajectories: 1, ..settings(100.0, 500.0) };
+    let b = attractor_box(&rossler(), &s, &names(3)).unwrap();
+    assert!(b.warnings.iter().any(|w| w.contains("the 16 largest of only 16 block maxima")), "{:?}", b.warnings);
+    let bad = AttractorSettings { blocks_per_trajectory: 0, ..settings(100.0, 500.0) };
+    let e = attractor_box(&rossler(), &bad, &names(3)).unwrap_err();
+    assert_eq!(e, AttractorError::Setting("blocks_per_trajectory"));
 }

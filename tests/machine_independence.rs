@@ -10,10 +10,10 @@
 //! few-ulp change decorrelates after about 40 Lyapunov times, so the estimate is redrawn from a
 //! new sample. Where the block maxima bound the end points (docs/method.md §10), the estimate
 //! sits close to the measured maxima and the figures moved by at most 2.3 % over 12 seeds.
-//! Where they do not (lorenz-b747), the box is an exponential-tail level `x_m + beta_up ln(...)`
-//! whose scale comes from 39 excesses (relative standard deviation 1/sqrt(39) = 16 % on beta,
-//! about 5.5 % on the Lorenz box), so those figures get `EXPONENTIAL_TOL`, 20 % (3.6 standard
-//! deviations; 12.8 % measured over 6 seeds). The verdict must not move in either case.
+//! Where they do not (lorenz-b747), the box is an exponential-tail level `x_m + S c`, `S` the
+//! sum of 39 excesses (relative standard deviation 1/sqrt(39) = 16 %, several per cent on the
+//! Lorenz box), so those figures get `EXPONENTIAL_TOL`, 20 % (12.8 % measured over 6 seeds with
+//! the first form of the level). The verdict must not move in either case.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -318,7 +318,7 @@ fn the_c_header_compiles_and_declares_only_its_own_symbols() {
             .filter_map(|l| l.split_whitespace().last().map(String::from))
             .collect();
         symbols.sort();
-        // The generator's seven symbols under one prefix, whatever the prefix is.
+        // The generator's eight symbols under one prefix, whatever the prefix is.
         let phi =
             symbols.iter().find(|s| s.ends_with("_phi")).unwrap_or_else(|| panic!("{name}: no phi in {symbols:?}"));
         let p = phi.trim_end_matches("_phi").to_ascii_uppercase();
@@ -327,7 +327,7 @@ fn the_c_header_compiles_and_declares_only_its_own_symbols() {
             "{name}: {p}"
         );
         let mut want: Vec<String> =
-            ["A_BAR", "B_BAR", "C_BAR", "L", "S", "SIGMA"].iter().map(|s| format!("{p}_{s}")).collect();
+            ["A_BAR", "B_BAR", "C_BAR", "L", "S", "SENSOR_SIGMA", "SIGMA"].iter().map(|s| format!("{p}_{s}")).collect();
         want.push(phi.clone());
         want.sort();
         assert_eq!(symbols, want, "{name}: the header declares {symbols:?}");

@@ -42,6 +42,10 @@ pub enum AttractorError {
         /// Name of the state.
         state: String,
     },
+    /// A setting of the stage is out of its range (library callers; the design loader checks
+    /// the design file's).
+    #[error("attractor setting {0} is out of its range")]
+    Setting(&'static str),
     /// The integrator failed.
     #[error("integration of the mask failed: {0}")]
     Integration(#[from] OdeError),
@@ -149,25 +153,16 @@ pub fn attractor_box(
     names: &[String],
 ) -> Result<AttractorBox, AttractorError> {
     let started = Instant::now();
+    settings.validate().map_err(AttractorError::Setting)?;
     let starts = trajectory_starts(&mask.xi0, settings);
     let span = settings.trajectory_horizon();
     let blocks = settings.blocks_per_trajectory;
     let (runs, lyapunov) = std::thread::scope(|scope| {
         let lyapunov = scope.spawn(|| largest_lyapunov(mask, settings));
-        let indexed: Vec<(usize, &Vec<f64>)> = starts.iter().enumerate().collect();
-        let one = |&(k, start): &(usize, &Vec<f64>)| {
-            let points = if k == 0 { settings.trajectory_points } else { 0 };
-            run::run(mask, settings, start, span, blocks, points).map_err(|e| match e {
-                AttractorError::Diverged { t, norm, bound, .. } => {
-                    AttractorError::Diverged { trajectory: k, t, norm, bound }
-                }
-                e => e,
-            })
-        };
-        let runs = crate::parallel::map_ordered(&indexed, settings.threads, one, |_| ());
+        let runs = run_all(mask, settings, &starts, span, blocks, settings.trajectory_points);
         (runs, lyapunov.join().expect("the Lyapunov worker does not panic"))
     });
-    let runs = runs.into_iter().collect::<Result<Vec<_>, _>>()?;
+    let runs = runs?;
     let n = mask.nxi();
     let trajectory_maxima: Vec<Vec<f64>> =
         runs.iter().map(|r| (0..n).map(|i| r.blocks.iter().map(|b| b[i]).fold(0.0, f64::max)).collect()).collect();
@@ -192,6 +187,13 @@ pub fn attractor_box(
         None => (estimate.upper.clone(), MarginSource::Estimate),
     };
     let mut warnings = Vec::new();
+    let maxima = starts.len() * blocks;
+    if 4 * settings.tail_points > maxima {
+        warnings.push(format!(
+            "the tail fit uses the {} largest of only {maxima} block maxima, more than a quarter: it is hardly a tail fit; use more attractor.trajectories or the default",
+            settings.tail_points.min(maxima)
+        ));
+    }
     if !converged {
         warnings.push(format!(
             "the box's estimated upper bound lies up to {:.2} % above the measured maxima (threshold {:.0} %): the data leave the box's end points loose{}; a longer attractor.horizon tightens the estimate",
@@ -238,6 +240,29 @@ pub fn attractor_box(
         lyapunov: lyapunov?,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// Every start run over `span` s after its transient (in parallel over `settings.threads`, in
+/// the starts' order), the first keeping `points` thinned samples; a divergence names its
+/// trajectory.
+fn run_all(
+    mask: &MaskModel,
+    settings: &AttractorSettings,
+    starts: &[Vec<f64>],
+    span: f64,
+    blocks: usize,
+    points: usize,
+) -> Result<Vec<run::RunMaxima>, AttractorError> {
+    let indexed: Vec<(usize, &Vec<f64>)> = starts.iter().enumerate().collect();
+    let one = |&(k, start): &(usize, &Vec<f64>)| {
+        run::run(mask, settings, start, span, blocks, if k == 0 { points } else { 0 }).map_err(|e| match e {
+            AttractorError::Diverged { t, norm, bound, .. } => {
+                AttractorError::Diverged { trajectory: k, t, norm, bound }
+            }
+            e => e,
+        })
+    };
+    crate::parallel::map_ordered(&indexed, settings.threads, one, |_| ()).into_iter().collect()
 }
 
 /// The extreme-value estimate from every trajectory's block maxima (docs/method.md §10).
@@ -291,11 +316,10 @@ pub fn long_run_check(
     let started = Instant::now();
     let starts = trajectory_starts(&mask.xi0, settings);
     let span = factor * settings.trajectory_horizon();
-    let runs =
-        crate::parallel::map_ordered(&starts, settings.threads, |s| run::run(mask, settings, s, span, 1, 0), |_| ());
+    let runs = run_all(mask, settings, &starts, span, 1, 0)?;
     let mut sigma_long = vec![0.0_f64; mask.nxi()];
     for r in runs {
-        for (s, v) in sigma_long.iter_mut().zip(&r?.blocks[0]) {
+        for (s, v) in sigma_long.iter_mut().zip(&r.blocks[0]) {
             *s = s.max(*v);
         }
     }

@@ -75,7 +75,8 @@ pub(crate) fn run(
     let ode = Dopri5Settings {
         rtol: settings.rtol,
         atol: settings.atol,
-        h_max: settings.max_step(),
+        // A step no longer than a block, so that every block's maximum is its own.
+        h_max: settings.max_step().min(block_len),
         ..Dopri5Settings::default()
     };
     let mut maxima = vec![vec![0.0_f64; n]; blocks];

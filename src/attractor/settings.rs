@@ -139,7 +139,7 @@ impl AttractorSettings {
             ),
             (pos(self.extrapolation) && self.extrapolation >= 1.0, "extrapolation"),
             (pos(self.check_factor), "check_factor"),
-            (pos(self.exceedance) && self.exceedance < 0.5, "exceedance"),
+            ((1e-3..0.5).contains(&self.exceedance), "exceedance"),
             (self.tail_points >= 3, "tail_points"),
             (pos(self.rtol) && pos(self.atol), "rtol"),
             (pos(self.divergence_bound), "divergence_bound"),

@@ -417,8 +417,14 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
     if !(1..=MAX_BOX_TRAJECTORIES).contains(&s.trajectories) {
         return Err(t.err("trajectories", format!("{} is outside 1 to {MAX_BOX_TRAJECTORIES}", s.trajectories)));
     }
-    if s.exceedance >= 1.0 {
-        return Err(t.err("exceedance", "a probability below 1 (1e-3 = one run in a thousand exceeds the estimate)"));
+    if !(1e-3..0.5).contains(&s.exceedance) {
+        return Err(t.err(
+            "exceedance",
+            format!(
+                "{} is outside [1e-3, 0.5): a probability (1e-3 = one coordinate in a thousand exceeds the estimate); a smaller one needs more simulation than a command should spend, and [mask] saturate = true gives a certified box instead",
+                s.exceedance
+            ),
+        ));
     }
     let span = s.total_span();
     if span > MAX_ATTRACTOR_SPAN {

@@ -174,9 +174,16 @@ pub fn min_gain(lmi: &ObserverLmi, gamma: f64, settings: &LmiSettings) -> Result
         values.push(eval(g, &mut evaluated)?);
     }
     let k = (0..grid.len()).min_by(|&a, &b| values[a].total_cmp(&values[b])).expect("grid is not empty");
-    let (a, b) = (grid[k.saturating_sub(1)], grid[(k + 1).min(grid.len() - 1)]);
+    // Between the neighbours of the best point; above the last one, up to the next fixed
+    // position (keeping the points below the range's top), so that the top is searched too.
+    let top = (mu_hi * (1.0 - s.below_max)).ln();
+    let a = grid[k.saturating_sub(1)];
+    let b = if k + 1 < grid.len() { grid[k + 1] } else { grid[k] + s.grid_decades * std::f64::consts::LN_10 };
     for i in 1..=s.comb {
-        eval(a + (b - a) * i as f64 / (s.comb + 1) as f64, &mut evaluated)?;
+        let x = a + (b - a) * i as f64 / (s.comb + 1) as f64;
+        if x < top {
+            eval(x, &mut evaluated)?;
+        }
     }
     let solves = evaluated.len() + 1;
     let mut curve: Vec<[f64; 3]> = evaluated.iter().filter_map(|e| e.norm.map(|n| [e.mu, e.bound, n])).collect();

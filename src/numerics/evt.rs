@@ -18,8 +18,8 @@
 //! The end point's limit is the first pivot's at the second's `k`, each at `q = p / 2`, so it
 //! holds with probability at least `1 - p` under the model, for any `k`. When no tail index up
 //! to [`MAX_TAIL_INDEX`] is excluded, the end point is not bounded by the data and the tail is
-//! read as exponential: the level exceeded with probability `p` over `ratio` times as many
-//! observations, the tail's scale at its upper confidence limit. That level bounds lighter
+//! read as exponential: the level exceeded with probability at most `p` over `ratio` times as
+//! many observations, the tail's unknown scale integrated out exactly. That level bounds lighter
 //! tails too, so the bound is the smaller of the two.
 
 use serde::Serialize;
@@ -28,14 +28,15 @@ use serde::Serialize;
 pub const MAX_TAIL_INDEX: f64 = 64.0;
 /// Smallest tail index considered (maxima piling up at the end point).
 const MIN_TAIL_INDEX: f64 = 0.1;
-/// Simulated draws of the spacing statistic (common to every `k`).
-const SIMULATIONS: usize = 10_000;
+/// Simulated draws of the spacing statistic (common to every `k`): at least this many, and at
+/// least `100 / q` so that the `q`-quantile is the 100th order statistic or beyond.
+const SIMULATIONS: usize = 200_000;
 /// Points of the log-spaced grid of tail indices.
 const TAIL_GRID: usize = 25;
 /// See [`DEFAULT_CURVE`].
 #[rustfmt::skip]
 const TABLE: [f64; TAIL_GRID] = [
-    0.01669879862184417, 0.027630185202536652, 0.04353260665937544, 0.06586603729758561, 0.09633776765854518, 0.13994373964644896, 0.18769655217683642, 0.23802992684256824, 0.3060603692652539, 0.37307736738375163, 0.42605829014325847, 0.4606430955535519, 0.4935375756532089, 0.5161586120703227, 0.5304421182121054, 0.5417078071456782, 0.5500431753441395, 0.5555066328488797, 0.5592713732466092, 0.5621452833256656, 0.5643392630171143, 0.566014331547816, 0.567293352717056, 0.5682700628518519, 0.5690159810532905,
+    0.013883839742711065, 0.025703417305171998, 0.04283763926081651, 0.06673927119500095, 0.09867567358113635, 0.14034325735303016, 0.19088591320366255, 0.24962805111185837, 0.31320495978183255, 0.37305860072127384, 0.4253616597464761, 0.4622100113155199, 0.4894424429229269, 0.5087284810131963, 0.5231903590437813, 0.5353204948623362, 0.5443410091656615, 0.5501545628397534, 0.5548454823128656, 0.5586740793163061, 0.5610381236740195, 0.5633413494200895, 0.5649593124646092, 0.5662463230942992, 0.5671975610883238,
 ];
 /// Seed of the simulated draws (the bound is a deterministic function of the data).
 const SEED: u64 = 0x05ee_de7d;
@@ -74,32 +75,6 @@ impl TailFit {
     }
 }
 
-/// Upper-tail standard normal quantile `z` with `P(Z > z) = p`, `0 < p < 1/2` (bisection on
-/// [`normal_tail`]; absolute error below 1e-9 in `z`).
-pub fn normal_quantile_upper(p: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, 40.0);
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        if normal_tail(mid) > p { lo = mid } else { hi = mid }
-    }
-    0.5 * (lo + hi)
-}
-
-/// `P(Z > z)` for a standard normal `Z`, `z >= 0`: `erfc(z / sqrt 2) / 2` by the Chebyshev fit
-/// of Numerical Recipes' `erfcc` (relative error below 1.2e-7 everywhere).
-pub fn normal_tail(z: f64) -> f64 {
-    let x = z / std::f64::consts::SQRT_2;
-    let t = 1.0 / (1.0 + 0.5 * x);
-    let poly = -x * x - 1.265_512_23
-        + t * (1.000_023_68
-            + t * (0.374_091_96
-                + t * (0.096_784_18
-                    + t * (-0.186_288_06
-                        + t * (0.278_868_07
-                            + t * (-1.135_203_98 + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
-    0.5 * t * poly.exp()
-}
-
 /// The mean spacing ratio `mean_j (x_1 - x_j) / (x_1 - x_m)`, `1 < j < m`, of descending `x`.
 fn spacing_statistic(x: &[f64]) -> f64 {
     let m = x.len();
@@ -135,7 +110,7 @@ fn quantile_curve(m: usize, q: f64) -> Curve {
 
 /// The `q`-quantiles of the attractor stage's default `(m, q) = (40, 5e-4)` on the grid of
 /// [`simulate_curve`], as it computes them (`the_tabulated_curve_is_the_simulated_one`
-/// recomputes them): the 10-million-draw simulation took 50 ms of every command's 90.
+/// recomputes them): the 200 000-draw simulation would take about a second of every command.
 const DEFAULT_CURVE: ((usize, f64), [f64; TAIL_GRID]) = ((40, 5e-4), TABLE);
 
 /// The `q`-quantile of the spacing statistic's law for `m` points at each tail index of a
@@ -145,18 +120,21 @@ fn simulate_curve(m: usize, q: f64) -> Vec<(f64, f64)> {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(SEED);
     // ln Gamma_j of every draw, one row of m per draw.
-    let mut ln_gamma = Vec::with_capacity(SIMULATIONS * m);
-    for _ in 0..SIMULATIONS {
+    let draws = SIMULATIONS.max((100.0 / q).ceil() as usize);
+    let mut ln_gamma = Vec::with_capacity(draws * m);
+    for _ in 0..draws {
         let mut g = 0.0;
         for _ in 0..m {
             g -= rng.random_range(f64::MIN_POSITIVE..1.0f64).ln();
             ln_gamma.push(g.ln());
         }
     }
-    let rank = ((q * SIMULATIONS as f64).floor() as usize).min(SIMULATIONS - 1);
+    // The r-th smallest of N draws (1-based) has P(T < it) = r / (N + 1) on average, at most q
+    // for r = floor(q (N + 1)).
+    let rank = (((q * (draws + 1) as f64).floor() as usize).max(1) - 1).min(draws - 1);
     let (lo, hi) = (MIN_TAIL_INDEX.ln(), MAX_TAIL_INDEX.ln());
     let mut running = f64::NEG_INFINITY;
-    let mut t = vec![0.0; SIMULATIONS];
+    let mut t = vec![0.0; draws];
     let mut y = vec![0.0; m];
     let curve: Vec<(f64, f64)> = (0..TAIL_GRID)
         .map(|i| {
@@ -215,8 +193,7 @@ pub fn tail_fit(values: &[f64], m: usize, ratio: f64, p: f64) -> TailFit {
             upper: largest,
         };
     }
-    let z = normal_quantile_upper(p);
-    let exponential_level = exponential_level(&x, ratio, p, z);
+    let exponential_level = exponential_level(&x, ratio, p);
     let tail_index_upper = tail_index_upper(spacing_statistic(&x), m, 0.5 * p);
     let end_point_upper = tail_index_upper.map(|k| end_point_limit(&x, k, 0.5 * p));
     let upper = end_point_upper.map_or(exponential_level, |t| t.min(exponential_level)).max(largest);
@@ -231,19 +208,17 @@ pub fn end_point_limit(x: &[f64], k: f64, q: f64) -> f64 {
     x[0] + (x[0] - x[m - 1]) * u / (1.0 - u)
 }
 
-/// The level `x_m + beta ln(ratio (m - 1) / p)` that `ratio` times as many observations exceed
-/// with probability about `p` when the excesses over `x_m` are exponential, with `beta` at its
-/// upper confidence limit `2 (m - 1) beta_hat / chi2_{2(m-1)}(p)` (Wilson-Hilferty).
-fn exponential_level(x: &[f64], ratio: f64, p: f64, z: f64) -> f64 {
+/// The level that `ratio` times as many observations exceed with probability at most `p` when
+/// the excesses over `x_m` are exponential with unknown scale: with `S` the sum of the `m - 1`
+/// observed excesses, a new excess `E` has `P(E > t S) = (1 + t)^-(m-1)` exactly (its scale
+/// integrated out), and a union bound over the `ratio (m - 1)` excesses expected in the longer
+/// sample gives `x_m + S ((ratio (m - 1) / p)^(1/(m-1)) - 1)`.
+fn exponential_level(x: &[f64], ratio: f64, p: f64) -> f64 {
     let m = x.len();
     let xm = x[m - 1];
     let excesses = (m - 1) as f64;
-    let beta_hat = x[..m - 1].iter().map(|v| v - xm).sum::<f64>() / excesses;
-    let nu = 2.0 * excesses;
-    let a = 2.0 / (9.0 * nu);
-    let chi2_low = nu * (1.0 - a - z * a.sqrt()).max(1e-3).powi(3);
-    let beta_up = nu * beta_hat / chi2_low;
-    xm + beta_up * (ratio * excesses / p).ln()
+    let sum: f64 = x[..m - 1].iter().map(|v| v - xm).sum();
+    xm + sum * ((ratio * excesses / p).powf(1.0 / excesses) - 1.0)
 }
 
 #[cfg(test)]
@@ -251,14 +226,6 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    #[test]
-    fn normal_quantiles_match_the_tables() {
-        // Tabulated: z(0.025) = 1.959964, z(0.001) = 3.090232, z(1e-6) = 4.753424.
-        for (p, z) in [(0.025, 1.959_964), (1e-3, 3.090_232), (1e-6, 4.753_424)] {
-            assert!((normal_quantile_upper(p) - z).abs() < 2e-6, "p {p}");
-        }
-    }
 
     /// The largest `m` of `n` uniform variates on `[0, theta]` raised to `1/k`... more simply:
     /// `theta - U^{1/k}` has density `k y^{k-1}` near the end point `theta`.

@@ -129,8 +129,13 @@ fn attractor_section(o: &mut String, c: &Ctx<'_>) {
                     l.exceeds_box.len()
                 ),
                 (false, _) => format!(
-                    "**beyond the estimated upper bound in {} coordinate(s)**: the estimate failed here; lengthen the horizon or use the saturated mask",
-                    l.exceeds_estimate.len()
+                    "**beyond the estimated upper bound in {} coordinate(s)**: the estimate failed here; {}",
+                    l.exceeds_estimate.len(),
+                    if d.mask.saturate {
+                        "lengthen the horizon (the saturated mask keeps the observer's guarantee)"
+                    } else {
+                        "lengthen the horizon or saturate the mask ([mask] saturate = true)"
+                    }
                 ),
             };
             let _ = writeln!(
