@@ -148,7 +148,7 @@ fn the_box_estimate_covers_a_100x_longer_run_where_the_measured_box_grows() {
             l.exceeds_estimate.is_empty() && l.exceeds_box.is_empty(),
             "{name}: {:?} against {:?}",
             l.sigma_long,
-            l.upper
+            b.estimate.upper
         );
         // A design margin of 0 leaves the box below the estimate, and says so.
         let s0 = AttractorSettings { margin: Some(0.0), ..s };

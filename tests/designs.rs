@@ -220,7 +220,7 @@ fn no_shipped_designs_box_estimate_is_exceeded_by_a_100x_longer_run() {
         let mask = MaskModel::from_mask(&d.mask);
         let b = chaosmask::attractor::attractor_box(&mask, &d.attractor, &d.mask.states).unwrap();
         let l = chaosmask::attractor::long_run_check(&mask, &d.attractor, &b, 100.0).unwrap();
-        assert!(l.exceeds_estimate.is_empty(), "{}: {:?} exceeds {:?}", d.name, l.sigma_long, l.upper);
+        assert!(l.exceeds_estimate.is_empty(), "{}: {:?} exceeds {:?}", d.name, l.sigma_long, b.estimate.upper);
         assert_eq!(b.sigma, b.estimate.upper, "{}", d.name);
     }
     assert!(seen.len() >= 3, "the Rossler, Lorenz and Sprott masks");

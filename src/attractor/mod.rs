@@ -114,7 +114,7 @@ pub struct AttractorBox {
     pub margin_source: MarginSource,
     /// Integrator counters, summed over the trajectories.
     pub steps: OdeStats,
-    /// Number of trajectories and the measured time of each (s).
+    /// Number of trajectories.
     pub trajectories: usize,
     /// Measured time of each trajectory (s).
     pub trajectory_horizon: f64,
@@ -292,13 +292,9 @@ pub struct LongRunCheck {
     pub factor: f64,
     /// The maxima of `|xi_i|` over the longer run.
     pub sigma_long: Vec<f64>,
-    /// The estimate's upper bounds it is compared with.
-    pub upper: Vec<f64>,
-    /// The box used (measured and inflated by the margin).
-    pub sigma: Vec<f64>,
-    /// Coordinates where the longer run exceeds the estimated upper bound.
+    /// Coordinates where the longer run exceeds the box's estimated upper bound.
     pub exceeds_estimate: Vec<usize>,
-    /// Coordinates where the longer run exceeds the box used.
+    /// Coordinates where the longer run exceeds the box used (the box's `sigma`).
     pub exceeds_box: Vec<usize>,
     /// Wall time of the longer run (s).
     pub seconds: f64,
@@ -328,8 +324,6 @@ pub fn long_run_check(
         factor,
         exceeds_estimate: over(&b.estimate.upper),
         exceeds_box: over(&b.sigma),
-        upper: b.estimate.upper.clone(),
-        sigma: b.sigma.clone(),
         sigma_long,
         seconds: started.elapsed().as_secs_f64(),
     })

@@ -36,7 +36,7 @@ const TAIL_GRID: usize = 25;
 /// See [`DEFAULT_CURVE`].
 #[rustfmt::skip]
 const TABLE: [f64; TAIL_GRID] = [
-    0.013883839742711065, 0.025703417305171998, 0.04283763926081651, 0.06673927119500095, 0.09867567358113635, 0.14034325735303016, 0.19088591320366255, 0.24962805111185837, 0.31320495978183255, 0.37305860072127384, 0.4253616597464761, 0.4622100113155199, 0.4894424429229269, 0.5087284810131963, 0.5231903590437813, 0.5353204948623362, 0.5443410091656615, 0.5501545628397534, 0.5548454823128656, 0.5586740793163061, 0.5610381236740195, 0.5633413494200895, 0.5649593124646092, 0.5662463230942992, 0.5671975610883238,
+    0.013883839742711063, 0.025703417305171998, 0.0428376392608165, 0.06673927119500095, 0.09867567358113634, 0.14034325735303016, 0.19088591320366255, 0.24962805111185846, 0.31320495978183255, 0.3730586007212739, 0.425361659746476, 0.46221001131551986, 0.48944244292292677, 0.5087284810131963, 0.5231903590437814, 0.5353204948623363, 0.5443410091656616, 0.5501545628397534, 0.5548454823128658, 0.5586740793163062, 0.5610381236740196, 0.5633413494200895, 0.5649593124646092, 0.5662463230942991, 0.5671975610883238,
 ];
 /// Seed of the simulated draws (the bound is a deterministic function of the data).
 const SEED: u64 = 0x05ee_de7d;
@@ -97,15 +97,20 @@ fn quantile_curve(m: usize, q: f64) -> Curve {
         return c.clone();
     }
     let curve = if (m, q) == DEFAULT_CURVE.0 {
-        let (lo, hi) = (MIN_TAIL_INDEX.ln(), MAX_TAIL_INDEX.ln());
-        let ln_k = |i: usize| lo + (hi - lo) * i as f64 / (TAIL_GRID - 1) as f64;
-        DEFAULT_CURVE.1.iter().enumerate().map(|(i, &t)| (ln_k(i), t)).collect()
+        DEFAULT_CURVE.1.iter().enumerate().map(|(i, &t)| (grid_ln_k(i), t)).collect()
     } else {
         simulate_curve(m, q)
     };
     let curve = Arc::new(curve);
     cache.lock().expect("no panic while holding the cache").insert((m, q.to_bits()), curve.clone());
     curve
+}
+
+/// `ln k` at point `i` of the log-spaced grid of [`TAIL_GRID`] tail indices from
+/// [`MIN_TAIL_INDEX`] to [`MAX_TAIL_INDEX`].
+fn grid_ln_k(i: usize) -> f64 {
+    let (lo, hi) = (MIN_TAIL_INDEX.ln(), MAX_TAIL_INDEX.ln());
+    lo + (hi - lo) * i as f64 / (TAIL_GRID - 1) as f64
 }
 
 /// The `q`-quantiles of the attractor stage's default `(m, q) = (40, 5e-4)` on the grid of
@@ -132,20 +137,19 @@ fn simulate_curve(m: usize, q: f64) -> Vec<(f64, f64)> {
     // The r-th smallest of N draws (1-based) has P(T < it) = r / (N + 1) on average, at most q
     // for r = floor(q (N + 1)).
     let rank = (((q * (draws + 1) as f64).floor() as usize).max(1) - 1).min(draws - 1);
-    let (lo, hi) = (MIN_TAIL_INDEX.ln(), MAX_TAIL_INDEX.ln());
     let mut running = f64::NEG_INFINITY;
     let mut t = vec![0.0; draws];
     let mut y = vec![0.0; m];
     let curve: Vec<(f64, f64)> = (0..TAIL_GRID)
         .map(|i| {
-            let ln_k = lo + (hi - lo) * i as f64 / (TAIL_GRID - 1) as f64;
+            let ln_k = grid_ln_k(i);
             let inv_k = (-ln_k).exp();
             for (ti, row) in t.iter_mut().zip(ln_gamma.chunks_exact(m)) {
-                for (yj, lg) in y.iter_mut().zip(row) {
-                    *yj = (lg * inv_k).exp();
+                // x_j = theta - c Gamma_j^(1/k) with theta = 0, c = 1: descending, as observed.
+                for (xj, lg) in y.iter_mut().zip(row) {
+                    *xj = -(lg * inv_k).exp();
                 }
-                let d = y[m - 1] - y[0];
-                *ti = y[1..m - 1].iter().map(|v| v - y[0]).sum::<f64>() / (d * (m - 2) as f64);
+                *ti = spacing_statistic(&y);
             }
             let (_, nth, _) = t.select_nth_unstable_by(rank, f64::total_cmp);
             running = running.max(*nth);

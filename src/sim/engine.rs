@@ -25,6 +25,14 @@ fn bounded(s: &[f64], bound: f64) -> bool {
     s.iter().all(|v| v.is_finite() && v.abs() < bound)
 }
 
+/// `out = sat_sigma(x)`: each coordinate clipped to `[-sigma_i, sigma_i]`.
+#[inline]
+fn saturate(x: &[f64], sigma: &[f64], out: &mut [f64]) {
+    for ((o, v), bound) in out.iter_mut().zip(x).zip(sigma) {
+        *o = v.clamp(-bound, *bound);
+    }
+}
+
 /// `u = -K xhat_plant`.
 #[inline]
 fn commanded(m: &SimModel, xhat_plant: &[f64], u: &mut [f64]) {
@@ -213,17 +221,13 @@ impl MaskedLoop {
                 let (dxi, dxh) = dy.split_at_mut(nxi);
                 m.phi_linear.mv(xi, dxi);
                 if m.saturate {
-                    for ((s, x), bound) in sat_xi.iter_mut().zip(xi).zip(&m.sigma) {
-                        *s = x.clamp(-bound, *bound);
-                    }
+                    saturate(xi, &m.sigma, sat_xi);
                     m.phi_compiled.eval_add(sat_xi, dxi);
                 } else {
                     m.phi_compiled.eval_add(xi, dxi);
                 }
                 m.a_cl_bar.mv_offset(xh, forcing, dxh);
-                for ((s, x), bound) in sat.iter_mut().zip(xh).zip(&m.sigma) {
-                    *s = x.clamp(-bound, *bound);
-                }
+                saturate(&xh[..nxi], &m.sigma, sat);
                 // G(sat(xihat)) = col(phi(sat(xihat)), 0): phi adds to the xihat rows only.
                 m.phi_compiled.eval_add(sat, &mut dxh[..nxi]);
             },
