@@ -4,7 +4,7 @@
 
 use chaosmask::analysis::{AnalysisSettings, measure_box};
 use chaosmask::beta_search::beta_search;
-use chaosmask::design::{Design, LmiForm, ScalingMode, load};
+use chaosmask::design::{Design, LmiForm, ScalingMode, SearchCoordinates, SearchObjective, SearchSpec, load};
 use chaosmask::lipschitz::{LipschitzSettings, lipschitz_bound};
 use chaosmask::lmi::feasibility::sdp;
 use chaosmask::lmi::min_gain::min_gain;
@@ -72,8 +72,16 @@ fn lmi_stages(c: &mut Criterion) {
     }
     let bx = measure_box(&d).unwrap();
     let bs = chaosmask::beta_search::BetaSearchSettings::new(&d.lmi);
+    let spec = SearchSpec {
+        coordinates: SearchCoordinates::One(2),
+        beta_min: 1.0,
+        beta_max: 1000.0,
+        points: 9,
+        objective: SearchObjective::Margin,
+        mode: ScalingMode::Mask,
+    };
     g.bench_function("beta search 9 points", |b| {
-        b.iter(|| beta_search(&d, &bx, 2, 1.0, 1000.0, 9, ScalingMode::Mask, &bs, |_, _| {}).unwrap())
+        b.iter(|| beta_search(&d, &bx, &spec, &[1.0; 3], 2, &bs, || {}).unwrap())
     });
     g.finish();
 }

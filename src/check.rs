@@ -5,6 +5,7 @@
 use crate::analysis::AnalysisSettings;
 use crate::design::{Design, Expectation, load};
 use crate::lmi::LmiStatus;
+use crate::lmi::usability::Finding;
 use crate::pipeline::{simulate, synth};
 use crate::progress::Quiet;
 use crate::sim::SimOptions;
@@ -187,13 +188,15 @@ pub fn check_design(design: &Design) -> CheckResult {
                     None => failures.push(format!("max_pole_step = {max} cannot be checked: there is no gain")),
                 }
             }
-            if spec.beta_inside_range
-                && let Some(b) = report.beta_search.as_ref().filter(|b| b.at_range_end)
-            {
-                failures.push(format!(
-                    "beta_inside_range: the beta search chose beta = {} at the end of its range",
-                    b.beta
-                ));
+            if spec.beta_inside_range {
+                for f in &report.findings {
+                    if let Finding::BetaAtRangeEnd { coordinate, beta } = f {
+                        failures.push(format!(
+                            "beta_inside_range: the scaling search chose beta = {beta} for mask state {} at the end of its range",
+                            coordinate + 1
+                        ));
+                    }
+                }
             }
             if spec.simulate {
                 match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {

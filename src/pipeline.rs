@@ -3,8 +3,8 @@
 //! reports to a [`Progress`].
 
 use crate::analysis::{Analysis, AnalysisError, AnalysisSettings, analyze_coordinates, analyze_with_box, measure_box};
-use crate::beta_search::{BetaSearch, BetaSearchSettings, beta_search};
-use crate::design::{Design, ScalingMode, ScalingSpec};
+use crate::beta_search::{BetaSearchSettings, ScalingSearch, beta_search, diagonal_search};
+use crate::design::{Design, ScalingMode, ScalingSpec, SearchCoordinates};
 use crate::lmi::{hints, synthesize, unprotected_gain};
 use crate::progress::{Progress, Quiet};
 use crate::record::{FullRun, OtherMode, SynthReport};
@@ -18,23 +18,30 @@ pub fn analysis(design: &Design, settings: &AnalysisSettings) -> Result<Analysis
     Ok(scaled_analysis(design, settings, &mut Quiet)?.0)
 }
 
-/// Stages 1-4, running the beta search first when the design asks for one.
+/// Stages 1-4, running the scaling search first when the design asks for one.
 pub fn scaled_analysis(
     design: &Design,
     settings: &AnalysisSettings,
     progress: &mut dyn Progress,
-) -> Result<(Analysis, Option<BetaSearch>), AnalysisError> {
+) -> Result<(Analysis, Option<ScalingSearch>), AnalysisError> {
     progress.begin("attractor box", 0);
     let bx = measure_box(design)?;
     let nxi = design.mask.nxi();
     let (scaling, search) = match &design.scaling {
-        ScalingSpec::Search { coordinate, beta_min, beta_max, points, mode } => {
-            progress.begin("beta search", *points as u64);
+        ScalingSpec::Search(spec) => {
             let bs = BetaSearchSettings::new(&design.lmi);
-            let s = beta_search(design, &bx, *coordinate, *beta_min, *beta_max, *points, *mode, &bs, |_, _| {
-                progress.advance(1)
-            })?;
-            (Some(Scaling::beta(nxi, *coordinate, s.beta, *mode)), Some(s))
+            let search = match spec.coordinates {
+                SearchCoordinates::One(c) => {
+                    progress.begin("beta search", spec.points as u64);
+                    let one = vec![1.0; nxi];
+                    ScalingSearch::Beta(beta_search(design, &bx, spec, &one, c, &bs, || progress.advance(1))?)
+                }
+                SearchCoordinates::All { sweeps } => {
+                    progress.begin("diagonal scaling search", (sweeps * nxi * spec.points) as u64);
+                    ScalingSearch::Diagonal(diagonal_search(design, &bx, spec, sweeps, &bs, || progress.advance(1))?)
+                }
+            };
+            (Some(search.scaling()), Some(search))
         }
         spec => (Scaling::from_spec(spec, nxi), None),
     };
@@ -49,16 +56,15 @@ pub fn synth(
     settings: &AnalysisSettings,
     progress: &mut dyn Progress,
 ) -> Result<SynthReport, AnalysisError> {
-    let (analysis, beta_search) = scaled_analysis(design, settings, progress)?;
+    let (analysis, search) = scaled_analysis(design, settings, progress)?;
     progress.begin("LMI synthesis and verification", 0);
     let coords = analysis.design_coordinates();
     let synthesis = synthesize(coords, &design.lmi, design.observer_gain.as_ref())?;
     let names = design.extended_state_names();
     let hints =
         hints(&synthesis, &coords.detectability, analysis.scaled.is_some(), &design.mask.phi.active_rows(), &names);
-    let beta_at_end = beta_search.as_ref().filter(|b| b.at_range_end).map(|b| b.beta);
-    let findings =
-        crate::lmi::usability::findings(&synthesis, design.simulation.dt, beta_at_end, &design.lmi.usability);
+    let range_end = search.as_ref().map_or(Vec::new(), ScalingSearch::range_end);
+    let findings = crate::lmi::usability::findings(&synthesis, design.simulation.dt, &range_end, &design.lmi.usability);
     let other_mode = match (&design.observer_gain, &analysis.scaled) {
         (Some(l), Some(scaled)) => {
             let mode = match scaled.scaling.mode {
@@ -73,7 +79,12 @@ pub fn synth(
         }
         _ => None,
     };
-    Ok(SynthReport { analysis, beta_search, synthesis, other_mode, hints, findings })
+    let (beta_search, diagonal_search) = match search {
+        Some(ScalingSearch::Beta(b)) => (Some(b), None),
+        Some(ScalingSearch::Diagonal(d)) => (None, Some(d)),
+        None => (None, None),
+    };
+    Ok(SynthReport { analysis, beta_search, diagonal_search, synthesis, other_mode, hints, findings })
 }
 
 /// The unprotected estimator's gain: the design's, or one the LMI stage designs; and whether it

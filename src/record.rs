@@ -4,7 +4,7 @@
 
 use crate::analysis::Analysis;
 use crate::attractor::{AttractorError, LongRunCheck, LyapunovEstimate};
-use crate::beta_search::BetaSearch;
+use crate::beta_search::{BetaSearch, DiagonalSearch};
 use crate::design::ScalingMode;
 use crate::lmi::tradeoff::TradeoffRow;
 use crate::lmi::{Hint, LmiStatus, Synthesis};
@@ -17,8 +17,10 @@ use serde::Serialize;
 pub struct SynthReport {
     /// Stages 1-4.
     pub analysis: Analysis,
-    /// The beta search, when the design asked for one.
+    /// The one-coordinate scaling search, when the design asked for one.
     pub beta_search: Option<BetaSearch>,
+    /// The full-diagonal scaling search, when the design asked for one.
+    pub diagonal_search: Option<DiagonalSearch>,
     /// The synthesis (or given-gain check) in the design's coordinates.
     pub synthesis: Synthesis,
     /// A given gain checked with the same S in the other scaling mode (docs/method.md §4).

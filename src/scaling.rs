@@ -43,7 +43,7 @@ impl Scaling {
             ScalingSpec::None => Some(Self::identity(nxi)),
             ScalingSpec::Fixed { s, mode } => Some(Self { s: s.clone(), mode: *mode, beta: None, coordinate: None }),
             ScalingSpec::Beta { coordinate, beta, mode } => Some(Self::beta(nxi, *coordinate, *beta, *mode)),
-            ScalingSpec::Search { .. } => None,
+            ScalingSpec::Search(_) => None,
         }
     }
 

@@ -2,7 +2,7 @@
 //! figures the report quotes). It only rearranges results; it computes nothing.
 
 use crate::attractor::MaskDynamics;
-use crate::beta_search::BetaSearch;
+use crate::beta_search::{BetaSearch, DiagonalSearch};
 use crate::design::{Design, LmiForm, Objective, ScalingMode};
 use crate::lmi::mode_cap::ModeCap;
 use crate::lmi::sdp::{InfeasibilityCertificate, SolverReport};
@@ -182,8 +182,10 @@ pub struct SynthSummary {
     pub observer_poles: Vec<[f64; 2]>,
     /// The scaling the gain is for.
     pub scaling: ScalingSummary,
-    /// The beta search, when one ran.
+    /// The one-coordinate scaling search, when one ran.
     pub beta_search: Option<BetaSearch>,
+    /// The full-diagonal scaling search, when one ran.
+    pub diagonal_search: Option<DiagonalSearch>,
     /// A given gain checked in the other scaling mode.
     pub other_mode: Option<OtherModeSummary>,
     /// What to change, or what was not applied (as `synth` prints them).
@@ -269,6 +271,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
         observer_poles: s.gain().map_or(Vec::new(), |g| g.poles.iter().map(|z| [z.re, z.im]).collect()),
         scaling: ScalingSummary::from(&coords.scaling),
         beta_search: r.beta_search.clone(),
+        diagonal_search: r.diagonal_search.clone(),
         other_mode: r.other_mode.as_ref().map(|o| OtherModeSummary {
             mode: o.mode,
             status: o.synthesis.outcome.status(),

@@ -3,7 +3,7 @@
 
 mod common;
 
-use chaosmask::design::{DesignError, parse_design};
+use chaosmask::design::{DesignError, ScalingSpec, SearchCoordinates, SearchObjective, parse_design};
 use common::{REFERENCE, reference_with};
 use std::path::Path;
 use std::process::Command;
@@ -140,6 +140,56 @@ fn beta_bounds_out_of_order() {
         "search = { coordinate = 3, beta_min = 1000.0, beta_max = 10.0 }",
     );
     assert_refused(&text, "scaling.search.beta_max", &["out of order"]);
+}
+
+#[test]
+fn scaling_search_keys_are_checked_with_their_paths() {
+    let with = |search: &str| reference_with("beta = 100.0\ncoordinate = 3", &format!("search = {{ {search} }}"));
+    let range = "beta_min = 0.1, beta_max = 10.0";
+    assert_refused(&with(&format!("coordinate = \"diag\", {range}")), "scaling.search.coordinate", &["\"all\""]);
+    assert_refused(&with(&format!("coordinate = 4, {range}")), "scaling.search.coordinate", &["between 1 and 3"]);
+    assert_refused(&with(&format!("coordinate = 2, {range}, sweeps = 2")), "scaling.search.sweeps", &["\"all\""]);
+    assert_refused(
+        &with(&format!("coordinate = \"all\", {range}, sweeps = 0")),
+        "scaling.search.sweeps",
+        &["between 1 and 10"],
+    );
+    assert_refused(
+        &with(&format!("coordinate = \"all\", {range}, sweeps = 11")),
+        "scaling.search.sweeps",
+        &["between 1 and 10"],
+    );
+    assert_refused(
+        &with(&format!("coordinate = 2, {range}, objective = \"speed\"")),
+        "scaling.search.objective",
+        &["\"margin\" or \"gain\""],
+    );
+    assert_refused(
+        &with(&format!("coordinate = 2, {range}, target_margin = 3")),
+        "scaling.search.target_margin",
+        &["objective = \"gain\""],
+    );
+    assert_refused(
+        &with(&format!("coordinate = 2, {range}, objective = \"gain\", target_margin = 0.5")),
+        "scaling.search.target_margin",
+        &["at least 1"],
+    );
+    // What is accepted, with its defaults.
+    let ok = |text: &str| parse_design(text.as_bytes(), Path::new("ok.toml")).unwrap().scaling;
+    match ok(&with(&format!("coordinate = \"all\", {range}, objective = \"gain\""))) {
+        ScalingSpec::Search(s) => {
+            assert_eq!(s.coordinates, SearchCoordinates::All { sweeps: 3 });
+            assert_eq!(s.objective, SearchObjective::Gain { target_margin: 2.0 });
+            assert_eq!((s.beta_min, s.beta_max, s.points), (0.1, 10.0, 13));
+        }
+        other => panic!("{other:?}"),
+    }
+    match ok(&with(&format!("coordinate = 2, {range}"))) {
+        ScalingSpec::Search(s) => {
+            assert_eq!((s.coordinates, s.objective), (SearchCoordinates::One(1), SearchObjective::Margin))
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]

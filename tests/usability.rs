@@ -49,14 +49,14 @@ fn the_findings_match_figures_computed_independently() {
     let a = nalgebra::DMatrix::from_fn(acl.nrows(), acl.ncols(), |i, j| acl[(i, j)]);
     let fastest = a.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
     let tight = UsabilitySettings { max_gain_norm: 0.5 * norm, max_cond_p: 0.5 * cond, max_pole_step: 1e-3 };
-    let f = findings(s, 1e-3, Some(100.0), &tight);
+    let f = findings(s, 1e-3, &[(2, 100.0)], &tight);
     assert_eq!(f.len(), 4, "{f:?}");
     for x in &f {
         match x {
             Finding::LargeGain { norm: n, .. } => assert!((n / norm - 1.0).abs() < 1e-9, "{n} vs {norm}"),
             Finding::IllConditionedP { cond: c, .. } => assert!((c / cond - 1.0).abs() < 1e-6, "{c} vs {cond}"),
             Finding::FastPole { product, .. } => assert!((product / (fastest * 1e-3) - 1.0).abs() < 1e-9),
-            Finding::BetaAtRangeEnd { beta } => assert_eq!(*beta, 100.0),
+            Finding::BetaAtRangeEnd { coordinate, beta } => assert_eq!((*coordinate, *beta), (2, 100.0)),
         }
         assert!(!x.to_string().is_empty());
     }

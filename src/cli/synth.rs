@@ -91,13 +91,17 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
     }
     if let Some(b) = &s.beta_search {
         outln!(
-            "  beta search: chose beta = {:.6} (margin {:.4}) from {} points in {:.2} s: {}",
+            "  beta search: chose beta = {:.6} (margin {:.4}{}) from {} points in {:.2} s: {}",
             b.beta,
             b.margin,
+            b.gain_norm.map_or(String::new(), |g| format!(", ||L|| {g:.4}")),
             b.points.len(),
             b.seconds,
             b.choice_note()
         );
+    }
+    if let Some(d) = &s.diagonal_search {
+        outln!("  diagonal scaling search: {}", d.note());
     }
     for w in &report.analysis.attractor.warnings {
         outln!("  warning: {w}");

@@ -505,31 +505,7 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
         let c = t.req("coordinate", "the mask state (1-based) divided by beta")?;
         ScalingSpec::Beta { coordinate: coordinate(&c, nxi)?, beta, mode: need_mode()? }
     } else if let Some(i) = t.get("search") {
-        let s = i.as_table()?;
-        let c = coordinate(&s.req("coordinate", "the mask state (1-based) divided by beta")?, nxi)?;
-        let lo_item = s.req("beta_min", "the lower end of the beta search")?;
-        let beta_min = lo_item.as_positive()?;
-        let hi_item = s.req("beta_max", "the upper end of the beta search")?;
-        let beta_max = hi_item.as_positive()?;
-        if beta_min >= beta_max {
-            return Err(hi_item
-                .err(format!("beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}")));
-        }
-        if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
-            return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
-        }
-        let points = match s.get("points") {
-            Some(p) => {
-                let v = p.as_usize()?;
-                if !(3..=200).contains(&v) {
-                    return Err(p.err(format!("must be between 3 and 200, found {v}")));
-                }
-                v
-            }
-            None => 13,
-        };
-        s.finish(&["coordinate", "beta_min", "beta_max", "points"])?;
-        ScalingSpec::Search { coordinate: c, beta_min, beta_max, points, mode: need_mode()? }
+        ScalingSpec::Search(search(&i.as_table()?, nxi, need_mode()?)?)
     } else {
         if let Some(i) = t.get("coordinate") {
             return Err(i.err("coordinate needs beta (or use search = { coordinate, beta_min, beta_max })"));
@@ -541,6 +517,96 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
     }
     t.finish(&["S", "beta", "coordinate", "search", "mode"])?;
     Ok(spec)
+}
+
+/// Default of `[scaling] search.target_margin` (docs/method.md §4.1).
+pub const DEFAULT_TARGET_MARGIN: f64 = 2.0;
+/// Default of `[scaling] search.sweeps`.
+pub const DEFAULT_SWEEPS: usize = 3;
+/// The largest `[scaling] search.sweeps`.
+pub const MAX_SWEEPS: usize = 10;
+
+/// `[scaling] search = { .. }`.
+fn search(s: &Table<'_>, nxi: usize, mode: ScalingMode) -> Result<SearchSpec, DesignError> {
+    let c = s.req("coordinate", "the mask state (1-based) divided by beta, or \"all\" for the full diagonal")?;
+    let all = matches!(c.as_str(), Ok("all"));
+    let lo_item = s.req("beta_min", "the lower end of the beta search")?;
+    let beta_min = lo_item.as_positive()?;
+    let hi_item = s.req("beta_max", "the upper end of the beta search")?;
+    let beta_max = hi_item.as_positive()?;
+    if beta_min >= beta_max {
+        return Err(
+            hi_item.err(format!("beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}"))
+        );
+    }
+    if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
+        return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
+    }
+    let points = match s.get("points") {
+        Some(p) => {
+            let v = p.as_usize()?;
+            if !(3..=200).contains(&v) {
+                return Err(p.err(format!("must be between 3 and 200, found {v}")));
+            }
+            v
+        }
+        None => 13,
+    };
+    let coordinates = if all {
+        let sweeps = match s.get("sweeps") {
+            Some(p) => {
+                let v = p.as_usize()?;
+                if !(1..=MAX_SWEEPS).contains(&v) {
+                    return Err(p.err(format!("must be between 1 and {MAX_SWEEPS}, found {v}")));
+                }
+                v
+            }
+            None => DEFAULT_SWEEPS,
+        };
+        SearchCoordinates::All { sweeps }
+    } else {
+        if let Some(i) = s.get("sweeps") {
+            return Err(i.err("sweeps belongs with coordinate = \"all\" (the full-diagonal search)"));
+        }
+        let index = match c.as_str() {
+            Ok(other) => {
+                return Err(
+                    c.err(format!("expected a mask state index (1-based) or \"all\", found \"{}\"", shown(other, 40)))
+                );
+            }
+            Err(_) => coordinate(&c, nxi)?,
+        };
+        SearchCoordinates::One(index)
+    };
+    let objective = match s.get("objective") {
+        None => None,
+        Some(i) => match i.as_str()? {
+            "margin" => Some(false),
+            "gain" => Some(true),
+            other => {
+                return Err(i.err(format!("expected \"margin\" or \"gain\", found \"{}\"", shown(other, 40))));
+            }
+        },
+    };
+    let objective = match (objective, s.get("target_margin")) {
+        (Some(true), t) => {
+            let target_margin = match t {
+                Some(i) => {
+                    let v = i.as_positive()?;
+                    if v < 1.0 {
+                        return Err(i.err(format!("must be at least 1 (a margin below 1 is infeasible), found {v}")));
+                    }
+                    v
+                }
+                None => DEFAULT_TARGET_MARGIN,
+            };
+            SearchObjective::Gain { target_margin }
+        }
+        (_, Some(i)) => return Err(i.err("target_margin belongs with objective = \"gain\"")),
+        (_, None) => SearchObjective::Margin,
+    };
+    s.finish(&["coordinate", "beta_min", "beta_max", "points", "sweeps", "objective", "target_margin"])?;
+    Ok(SearchSpec { coordinates, beta_min, beta_max, points, objective, mode })
 }
 
 fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {

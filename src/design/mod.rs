@@ -44,6 +44,6 @@ pub use crate::attractor::settings::AttractorSettings;
 pub use crate::lmi::settings::{LmiForm, LmiSettings, Objective};
 pub use crate::sim::settings::SimulationSettings;
 pub use model::{
-    Attack, CheckSpec, Design, DesignError, Expectation, FdiSignal, Mask, Plant, ScalingMode, ScalingSpec, Source,
-    sanitize_name,
+    Attack, CheckSpec, Design, DesignError, Expectation, FdiSignal, Mask, Plant, ScalingMode, ScalingSpec,
+    SearchCoordinates, SearchObjective, SearchSpec, Source, sanitize_name,
 };

@@ -175,19 +175,54 @@ pub enum ScalingSpec {
         /// The meaning of the scaled output matrix.
         mode: ScalingMode,
     },
-    /// Search beta on a log scale for the best Lipschitz margin.
-    Search {
-        /// 0-based mask coordinate that is divided by beta.
-        coordinate: usize,
-        /// Lower end of the search.
-        beta_min: f64,
-        /// Upper end of the search.
-        beta_max: f64,
-        /// Number of points of the coarse log grid.
-        points: usize,
-        /// The meaning of the scaled output matrix.
-        mode: ScalingMode,
+    /// Search the scaling on a log scale (docs/method.md §4.1).
+    Search(SearchSpec),
+}
+
+/// Which coordinates a scaling search varies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SearchCoordinates {
+    /// `S = diag(1, .., 1/beta, .., 1)`: one 0-based coordinate, the others at 1.
+    One(usize),
+    /// The full diagonal `S = diag(1/beta_1, .., 1/beta_n)`, by cyclic coordinate search: at
+    /// most `sweeps` passes over the coordinates, each a one-coordinate search with the others
+    /// held.
+    All {
+        /// The largest number of passes over the coordinates.
+        sweeps: usize,
     },
+}
+
+/// What a scaling search optimises (docs/method.md §4.1).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum SearchObjective {
+    /// The largest verified Lipschitz margin of the design's form.
+    Margin,
+    /// The smallest exported gain `||L||` among the points whose verified margin is at least
+    /// `target_margin`; the largest margin when no point reaches it.
+    Gain {
+        /// The verified margin a point needs to be chosen for its gain.
+        target_margin: f64,
+    },
+}
+
+/// A scaling search: the coordinates, the range of beta, the grid and the objective.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchSpec {
+    /// The coordinates varied.
+    pub coordinates: SearchCoordinates,
+    /// Lower end of the search.
+    pub beta_min: f64,
+    /// Upper end of the search.
+    pub beta_max: f64,
+    /// Number of points of the coarse log grid (per coordinate).
+    pub points: usize,
+    /// What is optimised.
+    pub objective: SearchObjective,
+    /// The meaning of the scaled output matrix.
+    pub mode: ScalingMode,
 }
 
 /// The shape of the stealthy FDI signal `phi_a` (norm never above M).

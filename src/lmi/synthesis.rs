@@ -249,6 +249,15 @@ fn outcome(
     })
 }
 
+/// The gain the design's objective would export for `lmi` at `ell`, by the synthesis's own route
+/// (a feasibility solve, or the min-gain search kept only when it improves on it), with its
+/// figures; `None` unless a certificate was verified and the bounded-real test agrees. The
+/// scaling search compares gains with it (docs/method.md §4.1).
+pub fn design_gain(lmi: &ObserverLmi, ell: f64, settings: &LmiSettings) -> Result<Option<Gain>, NoConvergence> {
+    let found = outcome(lmi, lmi, None, ell.powi(-2), settings)?.outcome;
+    Ok(consistent(found, ell).feasible().map(|(_, g)| g.clone()))
+}
+
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
 /// both forms.
 pub fn synthesize(

@@ -37,8 +37,11 @@ pub enum Finding {
         /// The limit.
         limit: f64,
     },
-    /// The beta search chose the end of its range: a larger range may do better.
+    /// The scaling search chose the end of its range for a coordinate: a larger range may do
+    /// better.
     BetaAtRangeEnd {
+        /// The 0-based mask coordinate.
+        coordinate: usize,
         /// The chosen beta.
         beta: f64,
     },
@@ -56,9 +59,9 @@ pub fn pole_step(s: &Synthesis, dt: f64) -> Option<([f64; 2], f64)> {
     Some(([p.re, p.im], p.norm() * dt))
 }
 
-/// The findings for a synthesis `s` simulated at step `dt`; `beta_at_range_end` is the beta a
-/// search chose at the end of its range, if it did.
-pub fn findings(s: &Synthesis, dt: f64, beta_at_range_end: Option<f64>, settings: &UsabilitySettings) -> Vec<Finding> {
+/// The findings for a synthesis `s` simulated at step `dt`; `range_end` lists the (0-based
+/// coordinate, beta) a scaling search chose at the end of its range.
+pub fn findings(s: &Synthesis, dt: f64, range_end: &[(usize, f64)], settings: &UsabilitySettings) -> Vec<Finding> {
     let mut out = Vec::new();
     if let Some(g) = s.gain().filter(|g| g.norm > settings.max_gain_norm) {
         out.push(Finding::LargeGain { norm: g.norm, limit: settings.max_gain_norm });
@@ -69,8 +72,8 @@ pub fn findings(s: &Synthesis, dt: f64, beta_at_range_end: Option<f64>, settings
     if let Some(cond) = cond_p(s).filter(|&c| c > settings.max_cond_p) {
         out.push(Finding::IllConditionedP { cond, limit: settings.max_cond_p });
     }
-    if let Some(beta) = beta_at_range_end {
-        out.push(Finding::BetaAtRangeEnd { beta });
+    for &(coordinate, beta) in range_end {
+        out.push(Finding::BetaAtRangeEnd { coordinate, beta });
     }
     out
 }
@@ -99,10 +102,11 @@ impl fmt::Display for Finding {
                 num(*product),
                 num(*limit)
             ),
-            Self::BetaAtRangeEnd { beta } => write!(
+            Self::BetaAtRangeEnd { coordinate, beta } => write!(
                 f,
-                "the beta search chose beta = {} at the end of its range: a wider [scaling] search range may do better",
-                num(*beta)
+                "the scaling search chose beta = {} for mask state {} at the end of its range: a wider [scaling] search range may do better",
+                num(*beta),
+                coordinate + 1
             ),
         }
     }

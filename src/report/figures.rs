@@ -2,7 +2,7 @@
 
 use super::chart::{Chart, Legend, PALETTE, RefLine, Series, svg, svg_row};
 use crate::analysis::Analysis;
-use crate::beta_search::BetaSearch;
+use crate::beta_search::{BetaSearch, DiagonalSearch};
 use crate::sim::Simulation;
 use crate::sim::detection::AttackDetection;
 use plotters::style::BLACK;
@@ -153,7 +153,105 @@ pub fn beta_search(b: &BetaSearch) -> Result<Figure, String> {
         log_y: true,
         ..Chart::default()
     };
-    fig("beta_search.svg", "The beta search: margin and delta_jw against beta", svg_row(&[margin, delta], W, H))
+    let with_gain: Vec<&crate::beta_search::BetaPoint> = b.points.iter().filter(|p| p.gain_norm.is_some()).collect();
+    if with_gain.is_empty() {
+        return fig(
+            "beta_search.svg",
+            "The beta search: margin and delta_jw against beta",
+            svg_row(&[margin, delta], W, H),
+        );
+    }
+    let gain = Chart {
+        title: "||L|| of the exported gain where the margin reaches the target".into(),
+        x_label: "beta".into(),
+        y_label: "||L||".into(),
+        series: vec![Series::new(
+            "||L||",
+            with_gain.iter().map(|p| p.beta).collect(),
+            with_gain.iter().filter_map(|p| p.gain_norm).collect(),
+            PALETTE[4],
+        )],
+        vlines: vec![RefLine { at: b.beta, label: format!("chosen beta = {:.4}", b.beta), color: PALETTE[1] }],
+        log_x: true,
+        log_y: true,
+        ..Chart::default()
+    };
+    fig(
+        "beta_search.svg",
+        "The beta search: margin, delta_jw and the exported gain's norm against beta",
+        svg_row(&[margin, delta, gain], W, H),
+    )
+}
+
+/// The full-diagonal search: the objective after each step.
+pub fn diagonal_search(d: &DiagonalSearch) -> Result<Figure, String> {
+    let step: Vec<f64> = (1..=d.lines.len()).map(|k| k as f64).collect();
+    let mut margin = d.start_margin;
+    let current: Vec<f64> = d
+        .lines
+        .iter()
+        .map(|l| {
+            if l.accepted {
+                margin = l.search.margin;
+            }
+            margin
+        })
+        .collect();
+    let chart = Chart {
+        title: "Verified margin after each step of the coordinate search".into(),
+        x_label: "step (one coordinate searched, the others held)".into(),
+        y_label: "ell_max / ell".into(),
+        series: vec![
+            Series::new("margin at the current S", step.clone(), current, PALETTE[0]),
+            Series::new(
+                "margin the step chose",
+                step.clone(),
+                d.lines.iter().map(|l| l.search.margin).collect(),
+                PALETTE[1],
+            )
+            .dashed(),
+        ],
+        hlines: vec![RefLine { at: 1.0, label: "margin = 1".into(), color: BLACK }],
+        log_y: true,
+        ..Chart::default()
+    };
+    let mut gain = d.start_gain_norm;
+    let norms: Vec<(f64, f64)> = d
+        .lines
+        .iter()
+        .zip(&step)
+        .filter_map(|(l, &k)| {
+            if l.accepted {
+                gain = l.search.gain_norm;
+            }
+            gain.map(|g| (k, g))
+        })
+        .collect();
+    if norms.is_empty() {
+        return fig(
+            "diagonal_search.svg",
+            "The full-diagonal scaling search: margin after each step",
+            svg_row(&[chart], W, H),
+        );
+    }
+    let norm_chart = Chart {
+        title: "||L|| of the exported gain at the current S (once the target margin is met)".into(),
+        x_label: "step".into(),
+        y_label: "||L||".into(),
+        series: vec![Series::new(
+            "||L||",
+            norms.iter().map(|p| p.0).collect(),
+            norms.iter().map(|p| p.1).collect(),
+            PALETTE[4],
+        )],
+        log_y: true,
+        ..Chart::default()
+    };
+    fig(
+        "diagonal_search.svg",
+        "The full-diagonal scaling search: margin and exported gain after each step",
+        svg_row(&[chart, norm_chart], W, H),
+    )
 }
 
 /// Paper Fig. 4: the mask states and their estimates, and the estimation error.

@@ -5,6 +5,8 @@ use super::blocks::{eig_fmt, figure, table};
 use super::figures::Figure;
 use super::inputs::{Ctx, ReportInputs};
 use super::{lmi_section, sim_section};
+use crate::beta_search::BetaSearch;
+use crate::design::SearchObjective;
 use crate::tables::{analysis_table, fmt_num, fmt_vec};
 use crate::text;
 use std::fmt::Write as _;
@@ -19,7 +21,7 @@ pub fn render(i: &ReportInputs<'_>, figs: &[Figure]) -> String {
     let _ = writeln!(
         o,
         "Contents: the design; attractor box; Lipschitz bound and distance to unobservability;{} observer LMI and its independent verification; verification by simulation; provenance.\n",
-        if r.beta_search.is_some() { " beta search;" } else { "" }
+        if r.beta_search.is_some() || r.diagonal_search.is_some() { " scaling search;" } else { "" }
     );
     match r.evidence_gap() {
         None => {
@@ -191,7 +193,50 @@ fn analysis_section(o: &mut String, c: &Ctx<'_>) {
     figure(o, fig_of("distance.svg"));
 }
 
-/// The beta search, when one ran.
+/// The points of a one-coordinate search as table rows (a `||L||` column for the gain objective).
+fn beta_rows(bs: &BetaSearch) -> (Vec<&'static str>, Vec<Vec<String>>) {
+    let gain = matches!(bs.objective, SearchObjective::Gain { .. });
+    let rows = bs
+        .points
+        .iter()
+        .map(|p| {
+            let mut row = vec![
+                fmt_num(p.beta),
+                fmt_num(p.ell),
+                format!(
+                    "{}{}{}",
+                    fmt_num(p.margin),
+                    if p.limited_by_eps { " (>=, eps floor)" } else { "" },
+                    if p.resolved || p.limited_by_eps { "" } else { " (loose)" }
+                ),
+                fmt_num(p.margin_estimate),
+                fmt_num(p.delta_upper),
+            ];
+            if gain {
+                row.push(p.gain_norm.map_or("-".into(), fmt_num));
+            }
+            row
+        })
+        .collect();
+    let mut head = vec!["beta", "ell", "verified margin", "estimated margin", "delta_jw"];
+    if gain {
+        head.push("exported ||L||");
+    }
+    (head, rows)
+}
+
+/// What the search optimised, in words.
+fn objective_words(o: SearchObjective) -> String {
+    match o {
+        SearchObjective::Margin => "the largest verified margin".into(),
+        SearchObjective::Gain { target_margin } => format!(
+            "the smallest exported ||L|| among the points whose verified margin is at least {}",
+            fmt_num(target_margin)
+        ),
+    }
+}
+
+/// The scaling search, when one ran.
 fn beta_search_section(o: &mut String, c: &Ctx<'_>) {
     let (d, r) = (c.i.design, c.i.synth);
     let fig_of = |name: &str| c.figure(name);
@@ -199,35 +244,48 @@ fn beta_search_section(o: &mut String, c: &Ctx<'_>) {
         let _ = writeln!(o, "## Beta search\n");
         let _ = writeln!(
             o,
-            "S = diag(1, .., 1/beta, .., 1) on {} ({} mode); margin and ell recomputed at each beta. Chosen beta = {} with margin {} ({} points, {} s).\n",
+            "S = diag(1, .., 1/beta, .., 1) on {} ({} mode), searched for {}; margin and ell recomputed at each beta. Chosen beta = {} with margin {}{} ({} points, {} s).\n",
             d.mask.states[bs.coordinate],
             bs.mode.as_str(),
+            objective_words(bs.objective),
             fmt_num(bs.beta),
             fmt_num(bs.margin),
+            bs.gain_norm.map_or(String::new(), |g| format!(" and ||L|| = {}", fmt_num(g))),
             bs.points.len(),
             fmt_num(bs.seconds)
         );
-        let rows: Vec<Vec<String>> = bs
-            .points
+        let (head, rows) = beta_rows(bs);
+        table(o, &head, &rows);
+        let _ = writeln!(o, "How beta was chosen: {}.\n", text::markdown_inline(&bs.choice_note()));
+        figure(o, fig_of("beta_search.svg"));
+    }
+    if let Some(ds) = &r.diagonal_search {
+        let _ = writeln!(o, "## Diagonal scaling search\n");
+        let _ = writeln!(
+            o,
+            "S = diag(1/beta_1, .., 1/beta_n) ({} mode), searched for {} by cyclic coordinate search from S = I: each step searches one coordinate's beta with the others held, and moves it only when the objective improves by more than {:.0} %. {}.\n",
+            ds.mode.as_str(),
+            objective_words(ds.objective),
+            100.0 * ds.lines.first().map_or(0.0, |l| l.search.choice_tol),
+            text::markdown_inline(&ds.note())
+        );
+        let rows: Vec<Vec<String>> = ds
+            .lines
             .iter()
-            .map(|p| {
+            .map(|l| {
+                let b = &l.search;
                 vec![
-                    fmt_num(p.beta),
-                    fmt_num(p.ell),
-                    format!(
-                        "{}{}{}",
-                        fmt_num(p.margin),
-                        if p.limited_by_eps { " (>=, eps floor)" } else { "" },
-                        if p.resolved || p.limited_by_eps { "" } else { " (loose)" }
-                    ),
-                    fmt_num(p.margin_estimate),
-                    fmt_num(p.delta_upper),
+                    l.sweep.to_string(),
+                    text::markdown_name(&d.mask.states[b.coordinate]),
+                    fmt_num(b.beta),
+                    fmt_num(b.margin),
+                    b.gain_norm.map_or("-".into(), fmt_num),
+                    if l.accepted { "moved".into() } else { "kept".into() },
                 ]
             })
             .collect();
-        table(o, &["beta", "ell", "verified margin", "estimated margin", "delta_jw"], &rows);
-        let _ = writeln!(o, "How beta was chosen: {}.\n", text::markdown_inline(&bs.choice_note()));
-        figure(o, fig_of("beta_search.svg"));
+        table(o, &["pass", "coordinate", "beta chosen", "verified margin", "exported ||L||", "step"], &rows);
+        figure(o, fig_of("diagonal_search.svg"));
     }
 }
 

@@ -51,6 +51,9 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
     if let Some(b) = &i.synth.beta_search {
         figs.push(figures::beta_search(b).map_err(ReportError::Figure)?);
     }
+    if let Some(d) = &i.synth.diagonal_search {
+        figs.push(figures::diagonal_search(d).map_err(ReportError::Figure)?);
+    }
     if let Some(sim) = i.sim {
         figs.push(figures::no_attack(sim, names).map_err(ReportError::Figure)?);
         figs.push(figures::eavesdrop(sim).map_err(ReportError::Figure)?);
