@@ -13,6 +13,7 @@ use chaosmask::pipeline::synth;
 use chaosmask::pipeline::{simulate, simulation_model};
 use chaosmask::sim::SimOptions;
 use chaosmask::sim::run::{Plan, RunConfig, run};
+use chaosmask::sim::settings::Receiver;
 use chaosmask::unobservability::{Method, SingularValueCurve, delta_jw, eising_distance};
 use chaosmask::{Quiet, SynthReport};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -102,17 +103,21 @@ fn simulation_stages(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));
-    let mut loop_only = chaosmask::sim::engine::MaskedLoop::new(&model, false);
-    let maps = chaosmask::sim::engine::StepMaps::new(&model, 1e-3);
     let r0 = vec![0.0; model.ny()];
     let u0 = vec![0.0; model.nu()];
-    g.bench_function("60 s at dt 1e-3, masked loop alone", |b| {
-        b.iter(|| {
-            for k in 0..60_000 {
-                loop_only.step(&model, &maps, k as f64 * 1e-3, &r0, &u0);
-            }
-        })
-    });
+    for receiver in [Receiver::Exact, Receiver::Hold] {
+        let mut m = model.clone();
+        m.settings.receiver = receiver;
+        let mut loop_only = chaosmask::sim::engine::MaskedLoop::new(&m, false);
+        let maps = chaosmask::sim::engine::StepMaps::new(&m, 1e-3);
+        g.bench_function(format!("60 s at dt 1e-3, masked loop alone, {} receiver", receiver.as_str()), |b| {
+            b.iter(|| {
+                for k in 0..60_000 {
+                    loop_only.step(&m, &maps, k as f64 * 1e-3, &r0, true, &u0, None);
+                }
+            })
+        });
+    }
     g.sample_size(10).measurement_time(Duration::from_secs(30));
     let noisy = std::fs::read_to_string("designs/b747-rossler-noisy.toml").unwrap();
     let dn = chaosmask::design::parse_design(noisy.as_bytes(), Path::new("noisy.toml")).unwrap();

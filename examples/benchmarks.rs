@@ -14,13 +14,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// (criterion id, target in ms, what a Python user would run, for comparison)
-const TARGETS: [(&str, f64, &str); 12] = [
+const TARGETS: [(&str, f64, &str); 13] = [
     ("analysis/delta_jw 1e-8 hamiltonian", 1.0, "8001-point numpy SVD sweep with refinement: about 140 ms"),
     ("lmi/paper feasibility", 5.0, "the paper's LMI through cvxpy + Clarabel: about 13 ms"),
     ("lmi/paper margin", 5.0, ""),
     ("lmi/structured feasibility", 2.0, ""),
     ("lmi/structured margin", 2.0, ""),
-    ("simulation/60 s at dt 1e-3, masked loop alone", 10.0, "RK4 in Python: about 7 s"),
+    ("simulation/60 s at dt 1e-3, masked loop alone, exact receiver", 14.6, "RK4 in Python: about 7 s"),
+    ("simulation/60 s at dt 1e-3, masked loop alone, hold receiver", 10.0, ""),
     ("simulation/60 s at dt 1e-3, masked and unprotected loops", f64::NAN, ""),
     ("analysis/attractor box 2000 s at 1e-9", 20.0, "scipy solve_ivp: about 1.1 s"),
     ("process/chaosmask synth designs/b747-rossler.toml", 50.0, ""),

@@ -108,15 +108,17 @@ fn extended_observer_converges() {
 }
 
 #[test]
-fn residual_error_is_the_receivers_hold_and_halves_with_dt() {
-    // The received signal is held over each step; the observer then tracks a signal delayed by
-    // about dt/2, so the steady residual is O(dt): halving dt halves it.
-    let (_, _, s) = reference();
-    let fine = reference_with("dt = 1e-3", "dt = 5e-4");
-    let (d, r) = synthesised(&fine);
-    let sf =
-        simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() }, &mut Quiet)
-            .unwrap();
+fn residual_error_of_the_held_receiver_halves_with_dt() {
+    // With receiver = "hold" the received signal is held over each step; the observer then
+    // tracks a signal delayed by about dt/2, so the steady residual is O(dt): halving dt halves
+    // it. (The exact receiver has no such floor: tests/exact_loop.rs.)
+    let run = |dt: &str| {
+        let text = reference_with("dt = 1e-3", &format!("dt = {dt}\nreceiver = \"hold\""));
+        let (d, r) = synthesised(&text);
+        let opts = SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() };
+        simulate(&d, &r, &opts, &mut Quiet).unwrap()
+    };
+    let (s, sf) = (run("1e-3"), run("5e-4"));
     let ratio = s.no_attack.final_error / sf.no_attack.final_error;
     assert!((ratio - 2.0).abs() < 0.2, "ratio {ratio}");
 }

@@ -21,9 +21,10 @@ fn opt(v: Option<f64>) -> String {
 
 fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     outln!(
-        "{name}: simulation over {} s at dt = {} s{}",
+        "{name}: simulation over {} s at dt = {} s, {} receiver{}",
         s.t_end,
         s.dt,
+        s.receiver.as_str(),
         if s.plain_gain_designed { " (unprotected gain designed by chaosmask)" } else { "" }
     );
     let n = &s.no_attack;

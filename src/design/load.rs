@@ -5,6 +5,7 @@ use super::reader::{Item, Num, Table};
 use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettings};
 use crate::numerics::linalg::mat_from_rows;
 use crate::poly::{self, PolyMap};
+use crate::sim::settings::Receiver;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
@@ -696,8 +697,18 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
         return Err(t.err("false_alarm", format!("{false_alarm} is not a small probability (use e.g. 0.01)")));
     }
     let threshold = t.num_or("threshold", Num::Positive, d.threshold)?;
-    t.finish(&["t_end", "dt", "noise_std", "seed", "runs", "false_alarm", "threshold"])?;
-    Ok(SimulationSettings { t_end, dt, noise_std, seed, runs, false_alarm, threshold, ..d })
+    let receiver = match t.get("receiver") {
+        Some(i) => match i.as_str()? {
+            "exact" => Receiver::Exact,
+            "hold" => Receiver::Hold,
+            other => {
+                return Err(i.err(format!("expected \"exact\" or \"hold\", found \"{}\"", shown(other, 40))));
+            }
+        },
+        None => d.receiver,
+    };
+    t.finish(&["t_end", "dt", "receiver", "noise_std", "seed", "runs", "false_alarm", "threshold"])?;
+    Ok(SimulationSettings { t_end, dt, receiver, noise_std, seed, runs, false_alarm, threshold, ..d })
 }
 
 fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<Vec<Attack>, DesignError> {

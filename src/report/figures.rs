@@ -274,7 +274,12 @@ pub fn no_attack(s: &Simulation, names: &[String]) -> Result<Figure, String> {
         ..Chart::default()
     };
     let err = Chart {
-        title: "Estimation error decays to the receiver-hold floor".into(),
+        title: match s.receiver {
+            crate::sim::settings::Receiver::Exact => "Estimation error decays to rounding (exact receiver)".into(),
+            crate::sim::settings::Receiver::Hold => {
+                "Estimation error decays to the floor of the held receiver (a sampling effect)".into()
+            }
+        },
         x_label: "t (s)".into(),
         y_label: "error norm".into(),
         series: vec![

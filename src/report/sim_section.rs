@@ -16,9 +16,15 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
         (Some(sim), _) => {
             let _ = writeln!(
                 o,
-                "Fixed-step RK4 at dt = {} s over {} s, received signal and input held over each step. The unprotected loop (plain estimator with gain L{}) runs beside the masked loop.\n",
+                "Fixed-step RK4 at dt = {} s over {} s; {}. The unprotected loop (plain estimator with gain L{}) runs beside the masked loop.\n",
                 fmt_num(sim.dt),
                 fmt_num(sim.t_end),
+                match sim.receiver {
+                    crate::sim::settings::Receiver::Exact =>
+                        "the exact receiver: plant, mask, observer and eavesdropper integrated as one system, the received signal and the feedback evaluated at every stage, only noise, injections and replayed recordings held over a step, so without noise the estimation error falls to rounding",
+                    crate::sim::settings::Receiver::Hold =>
+                        "the held receiver ([simulation] receiver = \"hold\"): the received signal and the input held over each step, as a sampled receiver of this continuous design would, so the estimation error settles at a floor that grows with dt: a sampling effect, not the design's",
+                },
                 if sim.plain_gain_designed { " designed by chaosmask, decay rate 0.5" } else { " of the design" }
             );
             let n = &sim.no_attack;

@@ -1,9 +1,12 @@
 //! The time loop: the masked loop (plant, mask, extended observer with `sat_sigma`, and the
 //! eavesdropper's estimator on the received signal) and the unprotected loop (plant and plain
-//! Luenberger estimator), stepped by fixed-step RK4 with the received signal and the commanded
-//! input held over each step (sample and hold, like a digital receiver).
+//! Luenberger estimator), stepped by fixed-step RK4. Two receivers ([`Receiver`],
+//! docs/method.md §7.1): the exact one ([`super::exact`]) integrates each loop as one system
+//! with `u = -K xhat` and the received signal evaluated at every stage; the held one (this
+//! file's `step`s) holds the received signal and the commanded input over each step (sample and
+//! hold, like a digital receiver).
 //!
-//! Equations (docs/method.md §1, §7), with `u = -K xhat` computed at the sample:
+//! Equations (docs/method.md §1, §7), with `u = -K xhat`:
 //!   plant       x'    = A x + B (u + u_attack)
 //!   mask        xi'   = Phi xi + phi(xi),             ybar = C x + Lambda xi
 //!               (phi(sat(xi)) when the design saturates the sensor's mask)
@@ -17,7 +20,9 @@
 //! ([`crate::numerics::ode::rk4_linear_maps`]); only the mask and the extended observer, which
 //! carry `phi`, run the four stages. Nothing is allocated per step.
 
-use super::model::{Dense, SimModel};
+use super::exact::{ExactCopy, ExactPlainMaps, ExactWork, masked_step};
+use super::model::{Dense, SimModel, commanded, saturate};
+use super::settings::Receiver;
 use crate::numerics::ode::{Rk4Work, rk4_linear_maps, rk4_step};
 use faer::Mat;
 
@@ -25,26 +30,13 @@ fn bounded(s: &[f64], bound: f64) -> bool {
     s.iter().all(|v| v.is_finite() && v.abs() < bound)
 }
 
-/// `out = sat_sigma(x)`: each coordinate clipped to `[-sigma_i, sigma_i]`.
-#[inline]
-fn saturate(x: &[f64], sigma: &[f64], out: &mut [f64]) {
-    for ((o, v), bound) in out.iter_mut().zip(x).zip(sigma) {
-        *o = v.clamp(-bound, *bound);
-    }
-}
-
-/// `u = -K xhat_plant`.
-#[inline]
-fn commanded(m: &SimModel, xhat_plant: &[f64], u: &mut [f64]) {
-    m.k.mv(xhat_plant, u);
-    u.iter_mut().for_each(|v| *v = -*v);
-}
-
 /// RK4's exact step maps of the linear blocks at step `dt`.
 #[derive(Clone, Debug)]
 pub struct StepMaps {
     /// Step (s).
     pub dt: f64,
+    /// The receiver the maps are for.
+    pub receiver: Receiver,
     plant_phi: Dense,
     plant_gamma: Dense,
     eav_phi: Dense,
@@ -52,10 +44,12 @@ pub struct StepMaps {
     eav_gamma_r: Dense,
     plain_phi: Dense,
     plain_gamma: Dense,
+    /// The exact receiver's unprotected loop, tracking the plant and replayed.
+    exact_plain: Option<ExactPlainMaps>,
 }
 
 impl StepMaps {
-    /// The maps of `m` at step `dt`.
+    /// The maps of `m` at step `dt` for the model's receiver.
     pub fn new(m: &SimModel, dt: f64) -> Self {
         let mm = &m.mats;
         let (nx, nu, ny) = (m.nx(), m.nu(), m.ny());
@@ -83,8 +77,11 @@ impl StepMaps {
         let cols = |g: &Mat<f64>, from: usize, to: usize| {
             Dense::from_mat(&Mat::from_fn(g.nrows(), to - from, |i, j| g[(i, from + j)]))
         };
+        let receiver = m.settings.receiver;
         Self {
             dt,
+            receiver,
+            exact_plain: (receiver == Receiver::Exact).then(|| ExactPlainMaps::new(m, dt)),
             plant_phi: Dense::from_mat(&pp),
             plant_gamma: Dense::from_mat(&pg),
             eav_phi: Dense::from_mat(&ep),
@@ -113,6 +110,8 @@ pub struct MaskedLoop {
     /// Steps after which the mask's state lay outside the box `sigma` in some coordinate.
     pub outside_steps: u64,
     work: Rk4Work,
+    /// The exact receiver's work space.
+    exact: Option<ExactWork>,
 }
 
 impl MaskedLoop {
@@ -135,6 +134,7 @@ impl MaskedLoop {
             sat_xi: vec![0.0; nxi],
             outside_steps: 0,
             work: Rk4Work::new(nxi + n),
+            exact: (m.settings.receiver == Receiver::Exact).then(|| ExactWork::new(m, len, eavesdropper)),
         }
     }
 
@@ -194,8 +194,50 @@ impl MaskedLoop {
         bounded(&self.s, m.settings.divergence_bound)
     }
 
-    /// One step of `maps.dt` with `r` received and `u_attack` added at the actuator.
-    pub fn step(&mut self, m: &SimModel, maps: &StepMaps, t: f64, r: &[f64], u_attack: &[f64]) {
+    /// One step of `maps.dt` with `r` received at the sample and `u_attack` added at the
+    /// actuator. `track`: the received signal follows the transmitted one within the step (the
+    /// exact receiver adds `r - ybar` at the sample to `ybar` at each stage); false while a
+    /// recording is replayed (`r` itself, held).
+    /// `stage` (4 ny, exact receiver only): what a continuous injection adds to `r` at each RK4
+    /// stage beyond its value at the sample.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        m: &SimModel,
+        maps: &StepMaps,
+        t: f64,
+        r: &[f64],
+        track: bool,
+        u_attack: &[f64],
+        stage: Option<&[f64]>,
+    ) {
+        if maps.receiver == Receiver::Exact {
+            self.step_exact(m, maps, t, (r, track), u_attack, stage);
+        } else {
+            self.step_held(m, maps, t, r, u_attack);
+        }
+        if self.mask_state(m).iter().zip(&m.sigma).any(|(x, b)| x.abs() > *b) {
+            self.outside_steps += 1;
+        }
+    }
+
+    /// The exact receiver's step (docs/method.md §7.1).
+    fn step_exact(
+        &mut self,
+        m: &SimModel,
+        maps: &StepMaps,
+        t: f64,
+        (r, track): (&[f64], bool),
+        u_attack: &[f64],
+        stage: Option<&[f64]>,
+    ) {
+        commanded(m, &self.s[m.nx() + 2 * m.nxi()..m.nx() + m.nxi() + m.n()], &mut self.u);
+        let work = self.exact.as_mut().expect("an exact-receiver loop has its work space");
+        masked_step(m, &mut self.s, work, t, maps.dt, r, track, u_attack, stage);
+    }
+
+    /// The held receiver's step: `r` and `u = -K xhat` held over the step.
+    fn step_held(&mut self, m: &SimModel, maps: &StepMaps, t: f64, r: &[f64], u_attack: &[f64]) {
         let (nx, nxi, n) = (m.nx(), m.nxi(), m.n());
         let (oxi, oxh, oxa) = (nx, nx + nxi, nx + nxi + n);
         commanded(m, &self.s[oxh + nxi..oxa], &mut self.u);
@@ -236,9 +278,6 @@ impl MaskedLoop {
             &mut self.s[oxi..oxa],
             &mut self.work,
         );
-        if self.s[oxi..oxh].iter().zip(&m.sigma).any(|(x, b)| x.abs() > *b) {
-            self.outside_steps += 1;
-        }
     }
 }
 
@@ -251,6 +290,8 @@ pub struct PlainLoop {
     pub u: Vec<f64>,
     inputs: Vec<f64>,
     scratch: Vec<f64>,
+    /// The exact receiver's held offset and stage input (2 ny).
+    stage_work: Vec<f64>,
 }
 
 impl PlainLoop {
@@ -259,7 +300,13 @@ impl PlainLoop {
         let nx = m.nx();
         let mut s = vec![0.0; 2 * nx];
         s[..nx].copy_from_slice(&m.x0);
-        Self { s, u: vec![0.0; m.nu()], inputs: vec![0.0; 2 * m.nu() + m.ny()], scratch: vec![0.0; 2 * nx] }
+        Self {
+            s,
+            u: vec![0.0; m.nu()],
+            inputs: vec![0.0; 2 * m.nu() + m.ny()],
+            scratch: vec![0.0; 2 * nx],
+            stage_work: vec![0.0; 2 * m.ny()],
+        }
     }
 
     /// A copy at rest (all states zero), e.g. for the FDI attacker's model of the loop.
@@ -303,9 +350,22 @@ impl PlainLoop {
         bounded(&self.s, m.settings.divergence_bound)
     }
 
-    /// One step of `maps.dt` (RK4's exact map: the loop is linear) with `r` received and
-    /// `u_attack` at the actuator.
-    pub fn step(&mut self, m: &SimModel, maps: &StepMaps, r: &[f64], u_attack: &[f64]) {
+    /// One step of `maps.dt` (RK4's exact map: the loop is linear) with `r` received at the
+    /// sample and `u_attack` at the actuator; `track` and `stage` as for [`MaskedLoop::step`].
+    pub fn step(
+        &mut self,
+        m: &SimModel,
+        maps: &StepMaps,
+        r: &[f64],
+        track: bool,
+        u_attack: &[f64],
+        stage: Option<&[f64]>,
+    ) {
+        if let Some(exact) = &maps.exact_plain {
+            let (offset, tmp) = self.stage_work.split_at_mut(m.ny());
+            exact.step(m, &mut self.s, r, track, u_attack, stage, (offset, tmp, &mut self.scratch));
+            return;
+        }
         let (nx, nu) = (m.nx(), m.nu());
         commanded(m, &self.s[nx..], &mut self.u);
         for (j, (&u, &att)) in self.u.iter().zip(u_attack).enumerate() {
@@ -321,20 +381,41 @@ impl PlainLoop {
 /// The FDI attacker's copy of the unprotected estimator's deviation (docs/method.md §7): a
 /// copy of the unprotected loop started at rest and driven by the injection alone. With
 /// `e = x - xhat` of the copy, `dx = -e` obeys `dx' = (A - L C) dx + L a`, and the injection
-/// `a = C dx + phi_a` makes the copy's innovation exactly `phi_a`. Simulated with the receiver's
-/// own sample-and-hold discretization, so that stealth against the unprotected estimator is
+/// `a = C dx + phi_a` makes the copy's innovation exactly `phi_a`. The injection is computed at
+/// the sample and held over the step; the copy is simulated with the receiver's own
+/// discretization (either receiver), so that stealth against the unprotected estimator is
 /// exact at the samples (by superposition: the loop is linear).
 #[derive(Clone, Debug)]
 pub struct FdiFilter {
     copy: PlainLoop,
     r: Vec<f64>,
     zero_u: Vec<f64>,
+    /// The exact receiver's continuous attacker (its injection evaluated at every RK4 stage).
+    exact: Option<ExactCopy>,
 }
 
 impl FdiFilter {
     /// Starts at rest.
     pub fn new(m: &SimModel) -> Self {
-        Self { copy: PlainLoop::at_rest(m), r: vec![0.0; m.ny()], zero_u: vec![0.0; m.nu()] }
+        Self {
+            copy: PlainLoop::at_rest(m),
+            r: vec![0.0; m.ny()],
+            zero_u: vec![0.0; m.nu()],
+            exact: (m.settings.receiver == Receiver::Exact).then(|| ExactCopy::new(m)),
+        }
+    }
+
+    /// Whether the injection is continuous (the exact receiver): then [`FdiFilter::prepare`]
+    /// gives it at the four RK4 stages of the next step.
+    pub fn continuous(&self) -> bool {
+        self.exact.is_some()
+    }
+
+    /// The continuous injection at the next step's four stages (`a`, 4 ny) from `phi_a` there
+    /// (`phi`, 4 ny); the first is [`FdiFilter::injection`]'s.
+    pub fn prepare(&mut self, m: &SimModel, dt: f64, phi: &[f64], a: &mut [f64]) {
+        let exact = self.exact.as_mut().expect("prepare needs the exact receiver");
+        exact.prepare(m, &self.copy.s, dt, phi, a);
     }
 
     /// The injection `a = C (xhat - x) + phi_a` of the copy now.
@@ -347,12 +428,17 @@ impl FdiFilter {
         }
     }
 
-    /// Advances the copy over one step with the injection `a` received on top of its own output.
+    /// Advances the copy over one step with the injection `a` received on top of its own output
+    /// (the exact receiver: the step [`FdiFilter::prepare`] computed).
     pub fn step(&mut self, m: &SimModel, maps: &StepMaps, a: &[f64]) {
+        if let Some(exact) = &self.exact {
+            exact.commit(&mut self.copy.s);
+            return;
+        }
         self.copy.transmitted(m, &mut self.r);
         for (r, a) in self.r.iter_mut().zip(a) {
             *r += a;
         }
-        self.copy.step(m, maps, &self.r, &self.zero_u);
+        self.copy.step(m, maps, &self.r, true, &self.zero_u, None);
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod detection;
 pub mod engine;
+pub mod exact;
 pub mod model;
 pub mod run;
 pub mod sampled;
@@ -205,6 +206,8 @@ pub struct Simulation {
     pub t_end: f64,
     /// Step (s).
     pub dt: f64,
+    /// How the receiver saw the transmitted signal (docs/method.md §7.1).
+    pub receiver: settings::Receiver,
     /// The unprotected (and eavesdropper's) gain used.
     #[serde(serialize_with = "crate::serialize::mat")]
     pub plain_gain: Mat<f64>,
@@ -367,6 +370,7 @@ pub fn simulate(
     Ok(Simulation {
         t_end: s.t_end,
         dt: s.dt,
+        receiver: s.receiver,
         plain_gain: model.mats.l_plain.clone(),
         plain_gain_designed: model.plain_gain_designed,
         no_attack,

@@ -192,6 +192,21 @@ pub struct SimModel {
     pub settings: SimulationSettings,
 }
 
+/// `out = sat_sigma(x)`: each coordinate clipped to `[-sigma_i, sigma_i]`.
+#[inline]
+pub fn saturate(x: &[f64], sigma: &[f64], out: &mut [f64]) {
+    for ((o, v), bound) in out.iter_mut().zip(x).zip(sigma) {
+        *o = v.clamp(-bound, *bound);
+    }
+}
+
+/// `u = -K xhat_plant`.
+#[inline]
+pub fn commanded(m: &SimModel, xhat_plant: &[f64], u: &mut [f64]) {
+    m.k.mv(xhat_plant, u);
+    u.iter_mut().for_each(|v| *v = -*v);
+}
+
 /// The gains the simulated loops run with.
 #[derive(Clone, Copy, Debug)]
 pub struct LoopGains<'a> {

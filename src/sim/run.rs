@@ -2,6 +2,7 @@
 //! with optional sensor noise, window statistics for the detector and thinned traces.
 
 use super::engine::{FdiFilter, MaskedLoop, PlainLoop, StepMaps};
+use super::exact::STAGES;
 use super::model::SimModel;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -180,8 +181,8 @@ pub struct RunOutput {
     pub error_initial: f64,
     /// `||xbar - xhat||` at the end.
     pub error_final: f64,
-    /// Last time (s) with `||xbar - xhat|| > settle_fraction ||xbar(0) - xhat(0)||` (the settle
-    /// time).
+    /// The settle time: from this time (s) on `||xbar - xhat|| <= settle_fraction ||xbar(0) -
+    /// xhat(0)||` at every sample to the end; `None` when the run ends above that level.
     pub settle_time: Option<f64>,
     /// RMS of the eavesdropper's error over the last third, masked and unmasked.
     pub eavesdrop_rms: [f64; 2],
@@ -215,6 +216,10 @@ struct Workspace {
     /// The FDI injection `a` and its term `phi_a`.
     a: Vec<f64>,
     phi_a: Vec<f64>,
+    /// A continuous injection: `phi_a` and `a` at the next step's four RK4 stages, and `a_i - a_1`.
+    phi_stages: Vec<f64>,
+    a_stages: Vec<f64>,
+    stage_extra: Vec<f64>,
     /// Innovations (attacked and nominal).
     z: Vec<f64>,
     zr: Vec<f64>,
@@ -236,6 +241,9 @@ impl Workspace {
             rp: v(),
             a: v(),
             phi_a: v(),
+            phi_stages: vec![0.0; 4 * ny],
+            a_stages: vec![0.0; 4 * ny],
+            stage_extra: vec![0.0; 4 * ny],
             z: v(),
             zr: v(),
             nominal: v(),
@@ -267,12 +275,15 @@ struct Stepper<'a> {
     eav_ss: [f64; 2],
     eav_n: usize,
     settle_level: f64,
+    /// The last sample at which the estimation error was above `settle_level`.
+    last_above: Option<usize>,
 }
 
 /// What one step measured and attacked.
 struct Sample {
-    /// The actuator attack held over the next step.
-    u_attack: bool,
+    /// A recording replaces the received signal (and the actuator attack is on) over the next
+    /// step.
+    replaying: bool,
     /// Whether the FDI is on at this sample.
     attacking: bool,
 }
@@ -310,6 +321,7 @@ impl<'a> Stepper<'a> {
             eav_ss: [0.0; 2],
             eav_n: 0,
             settle_level: m.settings.settle_fraction * out.error_initial,
+            last_above: None,
             out,
         }
     }
@@ -327,7 +339,7 @@ impl<'a> Stepper<'a> {
             ws.rm[i] = ws.ybar[i] + ws.noise[i];
             ws.rp[i] = ws.y[i] + ws.noise[i];
         }
-        let mut sample = Sample { u_attack: false, attacking: false };
+        let mut sample = Sample { replaying: false, attacking: false };
         match &self.cfg.plan {
             Plan::None => {}
             Plan::Replay { start, len, .. } => {
@@ -339,14 +351,27 @@ impl<'a> Stepper<'a> {
                     let j = k - start;
                     ws.rm.copy_from_slice(&ws.buf_m[j * ny..(j + 1) * ny]);
                     ws.rp.copy_from_slice(&ws.buf_p[j * ny..(j + 1) * ny]);
-                    sample.u_attack = true;
+                    sample.replaying = true;
                 }
             }
             Plan::Fdi { start, end, phi_a: shape } => {
                 if k >= *start && k < *end {
                     sample.attacking = true;
-                    shape.eval((k - start) as f64 * self.cfg.dt, &mut ws.phi_a);
-                    self.filter.as_ref().expect("fdi filter").injection(m, &ws.phi_a, &mut ws.a);
+                    let (tau, dt) = ((k - start) as f64 * self.cfg.dt, self.cfg.dt);
+                    shape.eval(tau, &mut ws.phi_a);
+                    let filter = self.filter.as_mut().expect("fdi filter");
+                    filter.injection(m, &ws.phi_a, &mut ws.a);
+                    if filter.continuous() {
+                        for (i, c) in STAGES.iter().enumerate() {
+                            shape.eval(tau + c * dt, &mut ws.phi_stages[i * ny..(i + 1) * ny]);
+                        }
+                        filter.prepare(m, dt, &ws.phi_stages, &mut ws.a_stages);
+                        for (e, (a_i, a_1)) in
+                            ws.stage_extra.iter_mut().zip(ws.a_stages.iter().zip(ws.a_stages[..ny].iter().cycle()))
+                        {
+                            *e = a_i - a_1;
+                        }
+                    }
                     for i in 0..ny {
                         ws.rm[i] += ws.a[i];
                         ws.rp[i] += ws.a[i];
@@ -365,7 +390,7 @@ impl<'a> Stepper<'a> {
         let t = k as f64 * cfg.dt;
         let e = self.masked.estimation_error(m);
         if e > self.settle_level {
-            self.out.settle_time = Some(t);
+            self.last_above = Some(k);
         }
         if k >= self.third && cfg.eavesdropper {
             self.eav_ss[0] += self.masked.eavesdrop_error(m).powi(2);
@@ -447,23 +472,26 @@ impl<'a> Stepper<'a> {
         let (m, maps, ny) = (self.m, &self.maps, self.m.ny());
         let t = k as f64 * self.cfg.dt;
         let ws = &mut self.ws;
-        let u_att: &[f64] = match (&self.cfg.plan, sample.u_attack) {
+        let track = !sample.replaying;
+        let continuous = self.filter.as_ref().is_some_and(FdiFilter::continuous);
+        let stage = (sample.attacking && continuous).then_some(&ws.stage_extra[..]);
+        let u_att: &[f64] = match (&self.cfg.plan, sample.replaying) {
             (Plan::Replay { input, .. }, true) => input,
             _ => &ws.zero_u,
         };
-        self.masked.step(m, maps, t, &ws.rm, u_att);
-        self.plain.step(m, maps, &ws.rp, u_att);
+        self.masked.step(m, maps, t, &ws.rm, track, u_att, stage);
+        self.plain.step(m, maps, &ws.rp, track, u_att, stage);
         if let (Some(mr), Some(pr)) = (self.masked_ref.as_mut(), self.plain_ref.as_mut()) {
             mr.transmitted(m, &mut ws.nominal);
             for i in 0..ny {
                 ws.nominal[i] += ws.noise[i];
             }
-            mr.step(m, maps, t, &ws.nominal, &ws.zero_u);
+            mr.step(m, maps, t, &ws.nominal, true, &ws.zero_u, None);
             pr.transmitted(m, &mut ws.nominal);
             for i in 0..ny {
                 ws.nominal[i] += ws.noise[i];
             }
-            pr.step(m, maps, &ws.nominal, &ws.zero_u);
+            pr.step(m, maps, &ws.nominal, true, &ws.zero_u, None);
         }
         if let Some(f) = self.filter.as_mut()
             && sample.attacking
@@ -480,6 +508,12 @@ impl<'a> Stepper<'a> {
     }
 
     fn finish(mut self) -> RunOutput {
+        // Settled: below the level from the sample after the last one above it to the end;
+        // never, when the run ends above it (or diverged).
+        self.out.settle_time = match self.out.error_final <= self.settle_level {
+            true => Some(self.last_above.map_or(0.0, |k| (k + 1) as f64 * self.cfg.dt)),
+            false => None,
+        };
         let n = self.eav_n.max(1) as f64;
         self.out.eavesdrop_rms = [(self.eav_ss[0] / n).sqrt(), (self.eav_ss[1] / n).sqrt()];
         self.out.traces = self.traces;

@@ -1,5 +1,6 @@
 //! The sampled-data counterpart of `T(s)`: the exact discrete-time transfer from `phi_a` to the
-//! masked innovation difference of the SIMULATED loops (sample and hold at `dt`, RK4 steps),
+//! masked innovation difference of the SIMULATED loops (RK4 steps at `dt`, the injection held
+//! over each step, and with the held receiver the received signal and the input too),
 //! linearised by dropping the mask nonlinearity's variation. It predicts what the simulator
 //! measures, including the effect of the receiver's hold, which matters in the near-cancelling
 //! directions where `T(jw)` is small.
@@ -7,7 +8,9 @@
 //! For `s' = M s + N w` with `w` held, one RK4 step is exactly `s+ = Phi s + Gamma w`
 //! ([`rk4_linear_maps`]).
 
+use super::exact::{STAGES, stage_gains};
 use super::model::SimModel;
+use super::settings::Receiver;
 use crate::numerics::ode::rk4_linear_maps;
 use faer::prelude::*;
 use faer::{Mat, c64};
@@ -31,13 +34,62 @@ fn put(dst: &mut Mat<f64>, r: usize, c: usize, src: &Mat<f64>, scale: f64) {
 pub struct SampledT {
     ad: Mat<f64>,
     bd: Mat<f64>,
+    /// The exact receiver's stage gains `G_1..G_4` of `phi_a` (`None`: `phi_a` held, `bd`).
+    stage_bd: Option<[Mat<f64>; 4]>,
     cd: Mat<f64>,
     h: f64,
 }
 
 impl SampledT {
-    /// Builds the system for the model at step `h`.
+    /// Builds the system for the model at step `h`, for the model's receiver.
     pub fn new(model: &SimModel, h: f64) -> Self {
+        match model.settings.receiver {
+            Receiver::Exact => Self::exact(model, h),
+            Receiver::Hold => Self::held(model, h),
+        }
+    }
+
+    /// The exact receiver's loops: a continuous attacker, `a = C (xh_s - x_s) + phi` at every
+    /// stage, so the only input is `phi_a`, evaluated at the four stages as the simulator does
+    /// (`Bd(w) = sum_i G_i e^{j w c_i h}`, [`stage_gains`]).
+    fn exact(model: &SimModel, h: f64) -> Self {
+        let mm = &model.mats;
+        let (a, b, c, k) = (&mm.a, &mm.b, &mm.c, &mm.k);
+        let (ab, bb, cb, lb, l) = (&mm.a_bar, &mm.b_bar, &mm.c_bar, &mm.l_bar, &mm.l_plain);
+        let (nx, n, ny, nxi) = (model.nx(), model.n(), model.ny(), model.nxi());
+        let dim = 3 * nx + n;
+        let (o_xs, o_xhs, o_dx, o_dxh) = (0, nx, 2 * nx, 3 * nx);
+        let mut mc = Mat::<f64>::zeros(dim, dim);
+        // Attacker's copy: x_s' = A x_s - B K xh_s, xh_s' = (A - B K) xh_s + L phi.
+        put(&mut mc, o_xs, o_xs, a, 1.0);
+        put(&mut mc, o_xs, o_xhs, &(b * k), -1.0);
+        put(&mut mc, o_xhs, o_xhs, &(a - b * k), 1.0);
+        // Masked deviation: dx' = A dx - B K dxh_p,
+        // dxh' = (Abar - Lbar Cbar) dxh - Bbar K dxh_p + Lbar (C dx + C (xh_s - x_s) + phi).
+        put(&mut mc, o_dx, o_dx, a, 1.0);
+        put(&mut mc, o_dx, o_dxh + nxi, &(b * k), -1.0);
+        put(&mut mc, o_dxh, o_dxh, &(ab - lb * cb), 1.0);
+        put(&mut mc, o_dxh, o_dxh + nxi, &(bb * k), -1.0);
+        let lbc = lb * c;
+        put(&mut mc, o_dxh, o_dx, &lbc, 1.0);
+        put(&mut mc, o_dxh, o_xhs, &lbc, 1.0);
+        put(&mut mc, o_dxh, o_xs, &lbc, -1.0);
+        let mut nc = Mat::<f64>::zeros(dim, ny);
+        put(&mut nc, o_xhs, 0, l, 1.0);
+        put(&mut nc, o_dxh, 0, lb, 1.0);
+        let (ad, bd) = rk4_maps(&mc, &nc, h);
+        let stage_bd = Some(stage_gains(&mc, &nc, h));
+        // dz = C dx + a - Cbar dxh with a = C (xh_s - x_s) + phi.
+        let mut cd = Mat::<f64>::zeros(ny, dim);
+        put(&mut cd, 0, o_xs, c, -1.0);
+        put(&mut cd, 0, o_xhs, c, 1.0);
+        put(&mut cd, 0, o_dx, c, 1.0);
+        put(&mut cd, 0, o_dxh, cb, -1.0);
+        Self { ad, bd, stage_bd, cd, h }
+    }
+
+    /// The held receiver's loops: `r` and `u` held over each step.
+    fn held(model: &SimModel, h: f64) -> Self {
         let mm = &model.mats;
         let (a, b, c, k) = (&mm.a, &mm.b, &mm.c, &mm.k);
         let (ab, bb, cb, lb, l) = (&mm.a_bar, &mm.b_bar, &mm.c_bar, &mm.l_bar, &mm.l_plain);
@@ -89,7 +141,7 @@ impl SampledT {
         put(&mut cd, 0, o_xhs, c, 1.0);
         put(&mut cd, 0, o_xs, c, -1.0);
         put(&mut cd, 0, o_dxh, cb, -1.0);
-        Self { ad, bd, cd, h }
+        Self { ad, bd, stage_bd: None, cd, h }
     }
 
     /// `T_d(e^{j w h}) = Cd (zI - Ad)^-1 Bd + I`.
@@ -97,7 +149,15 @@ impl SampledT {
         let d = self.ad.nrows();
         let z = c64::new((w * self.h).cos(), (w * self.h).sin());
         let m = Mat::from_fn(d, d, |i, j| if i == j { z } else { c64::new(0.0, 0.0) } - c64::new(self.ad[(i, j)], 0.0));
-        let bc = Mat::from_fn(d, self.bd.ncols(), |i, j| c64::new(self.bd[(i, j)], 0.0));
+        let bc = match &self.stage_bd {
+            None => Mat::from_fn(d, self.bd.ncols(), |i, j| c64::new(self.bd[(i, j)], 0.0)),
+            Some(g) => {
+                let phase = |c: f64| c64::new((w * c * self.h).cos(), (w * c * self.h).sin());
+                Mat::from_fn(d, self.bd.ncols(), |i, j| {
+                    STAGES.iter().zip(g).map(|(&c, gi)| phase(c) * gi[(i, j)]).fold(c64::new(0.0, 0.0), |a, b| a + b)
+                })
+            }
+        };
         let x = m.partial_piv_lu().solve(&bc);
         let cc = Mat::from_fn(self.cd.nrows(), d, |i, j| c64::new(self.cd[(i, j)], 0.0));
         let mut t = &cc * &x;

@@ -14,6 +14,31 @@ pub const TRACE_POINTS: usize = 2000;
 /// (s; the default of [`WorstCaseSettings::max_settle`]).
 pub const MAX_WORST_CASE_SECONDS: f64 = 600.0;
 
+/// How the simulated receiver sees the transmitted signal (docs/method.md §7.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Receiver {
+    /// The continuous design as it is: plant, mask, observer and eavesdropper integrated as one
+    /// system, the received signal and the feedback evaluated at every RK4 stage. Only what
+    /// arrives from outside (noise, an injection, a replayed recording) is held over a step.
+    #[default]
+    Exact,
+    /// A continuous design run by a sampled receiver: the received signal and the commanded
+    /// input held over each step (zero-order hold). The estimation error then settles at a
+    /// floor that grows with the step: a sampling effect, not the design's.
+    Hold,
+}
+
+impl Receiver {
+    /// The design file's name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Exact => "exact",
+            Self::Hold => "hold",
+        }
+    }
+}
+
 /// Settings of the verification simulator.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimulationSettings {
@@ -21,6 +46,8 @@ pub struct SimulationSettings {
     pub t_end: f64,
     /// Fixed RK4 step (s; design file, default 1e-3).
     pub dt: f64,
+    /// How the receiver sees the transmitted signal (design file, default exact).
+    pub receiver: Receiver,
     /// Standard deviation of white Gaussian sensor noise (0: none; design file, default 0).
     pub noise_std: f64,
     /// Seed of the noise generator (design file, default 1).
@@ -52,6 +79,7 @@ impl Default for SimulationSettings {
         Self {
             t_end: 60.0,
             dt: 1e-3,
+            receiver: Receiver::Exact,
             noise_std: 0.0,
             seed: 1,
             runs: 200,
