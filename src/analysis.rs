@@ -19,7 +19,15 @@ pub enum AnalysisError {
     Attractor(#[from] AttractorError),
     /// A dense decomposition failed to converge.
     #[error("numerical failure: {0}")]
-    Numerics(#[from] NoConvergence),
+    Numerics(NoConvergence),
+}
+
+/// The message carries the cause's text, so the cause is not also exposed as `source` (an error
+/// chain would print it twice).
+impl From<NoConvergence> for AnalysisError {
+    fn from(e: NoConvergence) -> Self {
+        Self::Numerics(e)
+    }
 }
 
 /// Settings of the analysis stages.

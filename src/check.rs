@@ -124,6 +124,8 @@ pub fn check_design(design: &Design) -> CheckResult {
         out
     )];
     let mut failures = Vec::new();
+    // A simulation the design's own input makes impossible (the step) makes the design invalid.
+    let mut invalid = false;
     match spec.expect {
         Expectation::Infeasible => {
             details.push("expect = \"infeasible\": no verified gain may be found".into());
@@ -214,7 +216,10 @@ pub fn check_design(design: &Design) -> CheckResult {
                             ));
                         }
                     }
-                    Err(e) => failures.push(format!("simulation: {e}")),
+                    Err(e) => {
+                        invalid |= e.is_input();
+                        failures.push(format!("simulation: {e}"));
+                    }
                 }
             }
         }
@@ -222,7 +227,11 @@ pub fn check_design(design: &Design) -> CheckResult {
     CheckResult {
         path: path.clone(),
         design: design.name.clone(),
-        verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
+        verdict: match (invalid, failures.is_empty()) {
+            (true, _) => Verdict::Invalid,
+            (false, true) => Verdict::Pass,
+            (false, false) => Verdict::Fail,
+        },
         lmi_status: Some(out.status()),
         margin: Some(margin),
         margin_kind: Some(kind),

@@ -107,7 +107,8 @@ pub fn simulation_model(design: &Design, report: &SynthReport) -> Result<SimMode
     let coords = report.analysis.design_coordinates();
     let (plain, plain_designed) = plain_gain(design)?;
     let gains = LoopGains { observer: &gain.l, observer_poles: &gain.poles, plain: &plain, plain_designed };
-    Ok(SimModel::new(design, &coords.mask, &coords.system, &coords.attractor.sigma, gains))
+    let box_bound = (&coords.attractor.sigma[..], coords.lipschitz.upper);
+    Ok(SimModel::new(design, &coords.mask, &coords.system, box_bound, gains))
 }
 
 /// Runs the simulation scenarios of `design` with the gain of `report`.

@@ -1,7 +1,8 @@
 //! The exact receiver (docs/method.md §7.1): the masked loop of a continuous design integrated
 //! as one system, so the no-attack error falls to rounding; the held receiver as an explicit
 //! option, with its floor that grows with the step; the settle time "never" when the run ends
-//! above its level; and the simulated loops' discrete transfer against the continuous `T(jw)`.
+//! above its level; the simulated loops' discrete transfer against the continuous `T(jw)`; and
+//! the step check before a run.
 
 mod common;
 
@@ -12,8 +13,9 @@ use chaosmask::pipeline::{simulate, simulation_model, synth};
 use chaosmask::sim::sampled::SampledT;
 use chaosmask::sim::settings::Receiver;
 use chaosmask::sim::visibility::TransferT;
-use chaosmask::sim::{SimOptions, Simulation};
+use chaosmask::sim::{SimError, SimOptions, Simulation};
 use common::reference_with;
+use faer::c64;
 use std::path::Path;
 
 /// The reference design with `[simulation]` edited by `from -> to`, simulated.
@@ -87,4 +89,92 @@ fn the_exact_loops_discrete_transfer_is_the_continuous_t_of_jw() {
             }
         }
     }
+}
+
+/// `|R(z)|` of RK4, written out here (a second implementation for the check).
+fn rk4_abs(re: f64, im: f64) -> f64 {
+    let z = c64::new(re, im);
+    let r = c64::new(1.0, 0.0) + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0;
+    r.norm()
+}
+
+#[test]
+fn a_step_outside_rk4s_region_is_refused_before_the_run_with_the_largest_step_that_would_do() {
+    let text = reference_with("dt = 1e-3", "dt = 5e-2");
+    let d = parse_design(text.as_bytes(), Path::new("big-step.toml")).unwrap();
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    let limit = match simulate(&d, &r, &SimOptions::default(), &mut Quiet) {
+        Err(SimError::Step { dt, limit }) => {
+            assert_eq!(dt, 5e-2);
+            limit
+        }
+        other => panic!("expected a step refusal, got {:?}", other.map(|s| s.no_attack)),
+    };
+    assert!(limit.block.contains("observer"), "{limit:?}");
+    // Brute force over the observer poles: the first h (grid 1e-7 s) where RK4 amplifies.
+    let poles = &r.synthesis.gain().unwrap().poles;
+    let first_growth = |p: c64| (1..2_000_000).map(|k| k as f64 * 1e-7).find(|h| rk4_abs(h * p.re, h * p.im) > 1.0);
+    let brute = poles.iter().filter(|p| p.re < 0.0).filter_map(|&p| first_growth(p)).fold(f64::INFINITY, f64::min);
+    assert!((limit.largest - brute).abs() <= 2e-7, "{} against {brute}", limit.largest);
+    // Just inside the limit the step is accepted.
+    let inside = reference_with("dt = 1e-3", &format!("dt = {:e}", 0.98 * limit.largest));
+    let d = parse_design(inside.as_bytes(), Path::new("inside.toml")).unwrap();
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    let opts = SimOptions { scenario: chaosmask::sim::Scenario::None, ..SimOptions::default() };
+    assert!(!matches!(simulate(&d, &r, &opts, &mut Quiet), Err(SimError::Step { .. })));
+    // The CLI refuses with exit 2, naming the file and the key, for simulate and report alike.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("big-step.toml");
+    std::fs::write(&file, &text).unwrap();
+    for args in [vec!["simulate"], vec!["report", "-o"]] {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask"));
+        cmd.args(&args);
+        if args[0] == "report" {
+            cmd.arg(dir.path().join("out"));
+        }
+        let out = cmd.arg(&file).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("big-step.toml") && err.contains("simulation.dt") && err.contains("largest step"),
+            "{err}"
+        );
+    }
+    assert!(!dir.path().join("out").exists(), "no report folder is written");
+    // check, asked to simulate, calls the design invalid (exit 2), naming the key.
+    let gated = dir.path().join("gated.toml");
+    std::fs::write(&gated, common::replace_once(&text, "[check]\n", "[check]\nsimulate = true\n")).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("check").arg(&gated).output().unwrap();
+    let all = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "{all}");
+    assert!(all.contains("simulation.dt"), "{all}");
+}
+
+#[test]
+fn the_replay_figures_beyond_the_jump_agree_with_the_trace() {
+    // Traces at every sample (60 000 steps).
+    let mut d = common::reference_design();
+    d.simulation.trace_points = 100_000;
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    let opts = SimOptions { scenario: chaosmask::sim::Scenario::Replay, ..SimOptions::default() };
+    let s = simulate(&d, &r, &opts, &mut Quiet).unwrap();
+    let rp = &s.replay[0];
+    let tr = s.traces.replay[0].as_ref().unwrap();
+    let (t0, t1) = (rp.window[0], rp.window[1]);
+    // Recomputed from the trace: the share of the window's samples with z'z above the
+    // threshold, and the last of them.
+    let inside: Vec<(f64, f64)> =
+        tr.t.iter().zip(&tr.innovation_masked).filter(|(t, _)| **t >= t0 && **t < t1).map(|(t, z)| (*t - t0, *z)).collect();
+    let above: Vec<f64> = inside.iter().filter(|(_, z)| z * z > rp.threshold).map(|(t, _)| *t).collect();
+    let share = above.len() as f64 / inside.len() as f64;
+    assert!((share - rp.alarm_fraction_masked).abs() < 1e-9, "{share} against {}", rp.alarm_fraction_masked);
+    let last = above.last().copied().expect("the mask exposes the replay");
+    let relock = rp.relock_time_masked.expect("re-locks within the window");
+    let stride = tr.t[1] - tr.t[0];
+    assert!((stride - 1e-3).abs() < 1e-12, "a trace point per step");
+    assert!((relock - (last + 1e-3)).abs() < 1e-9, "{relock} against {last} + dt");
+    // The alarms all lie before the re-lock, and the replay stays silent without the mask.
+    assert!(rp.alarm_fraction_masked * (t1 - t0) <= relock + 1e-9);
+    assert!(rp.alarm_fraction_masked > 0.1 && relock > 1.0 && relock < t1 - t0, "{rp:?}");
+    assert_eq!((rp.alarm_fraction_unmasked, rp.relock_time_unmasked), (0.0, Some(0.0)));
 }

@@ -48,7 +48,15 @@ pub enum AttractorError {
     Setting(&'static str),
     /// The integrator failed.
     #[error("integration of the mask failed: {0}")]
-    Integration(#[from] OdeError),
+    Integration(OdeError),
+}
+
+/// The message carries the cause's text, so the cause is not also exposed as `source` (an error
+/// chain would print it twice).
+impl From<OdeError> for AttractorError {
+    fn from(e: OdeError) -> Self {
+        Self::Integration(e)
+    }
 }
 
 /// A uniformly sampled trajectory for plots.

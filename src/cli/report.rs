@@ -52,6 +52,13 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
                     .context(format!("{}: analysis failed; no report written", chaosmask::text::path(p))),
             )
         })?;
+        if let Err(e) = &full.sim
+            && e.is_input()
+        {
+            let file = chaosmask::text::path(p);
+            // The message starts with the key path.
+            return Err(Failure::input(anyhow::anyhow!("{file}: {e}; no report written")));
+        }
         bar.begin_stage("rendering the report");
         let inputs = ReportInputs::from_full(&d, &full);
         let report = build(&inputs).map_err(|e| {

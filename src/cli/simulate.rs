@@ -44,14 +44,18 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     );
     for r in &s.replay {
         outln!(
-            "  replay over [{}, {}] s: max ||z|| {:.4e} with the mask, {:.4e} without; alarm (z'z > {:e}): {} with, {} without",
+            "  replay over [{}, {}] s: max ||z|| {:.4e} with the mask, {:.4e} without; alarm (z'z > {:e}): {} with, {} without; in alarm {:.1} % of the window with, {:.1} % without; silent again (re-lock) from {} with, {} without",
             r.window[0],
             r.window[1],
             r.max_innovation_masked,
             r.max_innovation_unmasked,
             r.threshold,
             opt(r.alarm_time_masked),
-            opt(r.alarm_time_unmasked)
+            opt(r.alarm_time_unmasked),
+            100.0 * r.alarm_fraction_masked,
+            100.0 * r.alarm_fraction_unmasked,
+            r.relock_time_masked.map_or("never".into(), |t| format!("{t:.3} s")),
+            r.relock_time_unmasked.map_or("never".into(), |t| format!("{t:.3} s"))
         );
     }
     for f in &s.fdi {
@@ -103,6 +107,17 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     Ok(())
 }
 
+/// A simulation error as the CLI reports it: a refused input (the step) exits 2 naming the
+/// file and the key, anything else exits 1.
+pub fn sim_failure(p: &std::path::Path, e: chaosmask::sim::SimError) -> Failure {
+    let file = chaosmask::text::path(p);
+    match e.key() {
+        // The message starts with the key path.
+        Some(_) => Failure::input(anyhow::anyhow!("{file}: {e}; nothing was simulated")),
+        None => Failure::failed(anyhow::Error::new(e).context(format!("{file}: simulation not completed"))),
+    }
+}
+
 /// Runs the simulation of each design.
 pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     let mut all = Vec::new();
@@ -113,11 +128,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
         })?;
         let so = SimOptions { scenario: opts.scenario, runs: opts.runs, ..SimOptions::default() };
-        let s = pipeline::simulate(&d, &report, &so, &mut bar).map_err(|e| {
-            Failure::failed(
-                anyhow::Error::new(e).context(format!("{}: simulation not completed", chaosmask::text::path(p))),
-            )
-        })?;
+        let s = pipeline::simulate(&d, &report, &so, &mut bar).map_err(|e| sim_failure(p, e))?;
         bar.finish();
         if !opts.json {
             print_text(&d.name, &s)?;

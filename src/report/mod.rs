@@ -39,7 +39,15 @@ pub enum ReportError {
     Figure(String),
     /// The summary failed.
     #[error("numerical failure: {0}")]
-    Numerics(#[from] crate::numerics::linalg::NoConvergence),
+    Numerics(crate::numerics::linalg::NoConvergence),
+}
+
+/// The message carries the cause's text, so the cause is not also exposed as `source` (an error
+/// chain would print it twice).
+impl From<crate::numerics::linalg::NoConvergence> for ReportError {
+    fn from(e: crate::numerics::linalg::NoConvergence) -> Self {
+        Self::Numerics(e)
+    }
 }
 
 /// Renders report.md, the figures and gains.json in memory.

@@ -57,6 +57,17 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     format!("{name}: first alarm z'z > {} with / without mask", fmt_num(rp.threshold)),
                     format!("{} / {}", opt_t(rp.alarm_time_masked), opt_t(rp.alarm_time_unmasked)),
                 ]);
+                rows.push(vec![
+                    format!("{name}: share of the window in alarm, with / without mask"),
+                    format!("{:.1} % / {:.1} %", 100.0 * rp.alarm_fraction_masked, 100.0 * rp.alarm_fraction_unmasked),
+                ]);
+                let relock = |t: Option<f64>| {
+                    t.map_or("still alarming at the window's end".into(), |t| format!("{} s", fmt_num(t)))
+                };
+                rows.push(vec![
+                    format!("{name}: detector silent from (re-lock onto the replayed data), with / without mask"),
+                    format!("{} / {}", relock(rp.relock_time_masked), relock(rp.relock_time_unmasked)),
+                ]);
             }
             for (k, f) in sim.fdi.iter().enumerate() {
                 let name = label("FDI", k, sim.fdi.len());

@@ -14,6 +14,7 @@ pub mod model;
 pub mod run;
 pub mod sampled;
 pub mod settings;
+pub mod step_check;
 pub mod visibility;
 
 use crate::design::{Attack, Design, FdiSignal};
@@ -22,7 +23,7 @@ use crate::progress::Progress;
 use detection::{AttackDetection, loop_detection, run_parallel};
 use faer::Mat;
 pub use model::{LoopGains, SimModel};
-use run::{PhiA, Plan, RunConfig, RunOutput, Traces, run};
+use run::{PhiA, Plan, RunConfig, RunOutput, Traces, WindowStats, run};
 use serde::Serialize;
 use std::time::Instant;
 use visibility::{TransferT, Visibility, visibility};
@@ -33,9 +34,9 @@ pub enum SimError {
     /// There is no gain to simulate.
     #[error("no gain to simulate: the design is {0} (synthesise a feasible gain first)")]
     NoGain(&'static str),
-    /// A loop left every bound: the gain does not stabilise it.
+    /// A loop left every bound, with the most likely cause.
     #[error(
-        "the {scenario} run diverged: the {which} left the bound |state| < 1e8 at t = {t:.3} s; the gain does not stabilise the loop, so no metrics or files are produced"
+        "the {scenario} run diverged: the {which} left the bound |state| < 1e8 at t = {t:.3} s; {cause}; no metrics or files are produced"
     )]
     Diverged {
         /// Scenario.
@@ -44,13 +45,50 @@ pub enum SimError {
         which: &'static str,
         /// Time (s).
         t: f64,
+        /// The cause, as far as the run shows it: the mask leaving the box, or the gain (the
+        /// step passed the check before the run).
+        cause: String,
+    },
+    /// The step lies outside RK4's stability region for a decaying mode of the loops: the run
+    /// would diverge for the simulator's reason, not the design's (unusable input, exit 2).
+    #[error(
+        "simulation.dt = {dt} s is outside RK4's stability region for the mode {} of the {}: the largest step that would do is {largest:.4e} s (RK4 multiplies that mode by more than 1 per step beyond it)", crate::text::eigenvalue(limit.eigenvalue), limit.block, largest = limit.largest
+    )]
+    Step {
+        /// The design's step (s).
+        dt: f64,
+        /// The binding block.
+        limit: step_check::StepLimit,
     },
     /// No unprotected gain could be designed.
     #[error("the design has no [eavesdropper] L and none could be designed: {0}")]
     NoPlainGain(String),
     /// A dense decomposition failed.
     #[error("numerical failure: {0}")]
-    Numerics(#[from] NoConvergence),
+    Numerics(NoConvergence),
+}
+
+/// The message carries the cause's text, so the cause is not also exposed as `source` (an error
+/// chain would print it twice).
+impl From<NoConvergence> for SimError {
+    fn from(e: NoConvergence) -> Self {
+        Self::Numerics(e)
+    }
+}
+
+impl SimError {
+    /// Whether the design's input is what is wrong (exit 2): the step.
+    pub fn is_input(&self) -> bool {
+        matches!(self, Self::Step { .. })
+    }
+
+    /// The design-file key the error is about, when it is the input's.
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            Self::Step { .. } => Some("simulation.dt"),
+            _ => None,
+        }
+    }
 }
 
 /// Which scenarios to run.
@@ -132,6 +170,16 @@ pub struct Replay {
     pub alarm_time_masked: Option<f64>,
     /// First alarm without the mask.
     pub alarm_time_unmasked: Option<f64>,
+    /// The fraction of the replay window's samples at which the detector alarms, with the mask.
+    pub alarm_fraction_masked: f64,
+    /// The same without the mask.
+    pub alarm_fraction_unmasked: f64,
+    /// Re-lock: the time (s after the replay starts) from which the masked detector stays
+    /// silent to the end of the window, as the observer locks onto the replayed trajectory;
+    /// 0 when it never alarmed, `None` when it still alarms at the window's end.
+    pub relock_time_masked: Option<f64>,
+    /// The same without the mask.
+    pub relock_time_unmasked: Option<f64>,
 }
 
 /// FDI figures.
@@ -252,9 +300,29 @@ fn steps_of(t: f64, dt: f64) -> usize {
     (t / dt).round() as usize
 }
 
-fn check(out: &RunOutput, scenario: &'static str) -> Result<(), SimError> {
+fn check(model: &SimModel, out: &RunOutput, scenario: &'static str) -> Result<(), SimError> {
     match out.diverged {
-        Some((t, which)) => Err(SimError::Diverged { scenario, which, t }),
+        Some((t, which)) => {
+            let cause = if out.mask_outside_box > 0.0 {
+                format!(
+                    "the sensor's mask left the box the observer clips to for {:.3} s before, where the observer's guarantee no longer holds ([mask] saturate = true keeps it inside)",
+                    out.mask_outside_box
+                )
+            } else if let Some(p) =
+                model.observer_poles.iter().filter(|z| z.re >= 0.0).max_by(|a, b| a.re.total_cmp(&b.re))
+                && which == "masked loop"
+            {
+                format!(
+                    "the gain does not stabilise the observer: Abar - Lbar Cbar has the pole {}",
+                    crate::text::eigenvalue([p.re, p.im])
+                )
+            } else if which == "unprotected loop" {
+                "the unprotected estimator's gain L does not stabilise its loop".to_string()
+            } else {
+                "the step is inside RK4's stability region for every linear block (checked before the run), so the gain does not hold the nonlinear loop at this amplitude".to_string()
+            };
+            Err(SimError::Diverged { scenario, which, t, cause })
+        }
         None => Ok(()),
     }
 }
@@ -327,6 +395,9 @@ pub fn simulate(
 ) -> Result<Simulation, SimError> {
     let started = Instant::now();
     let s = &design.simulation;
+    if let Some(limit) = step_check::step_limit(model, model.ell)?.filter(|l| s.dt > l.largest) {
+        return Err(SimError::Step { dt: s.dt, limit });
+    }
     let steps = steps_of(s.t_end, s.dt);
     let sel = opts.scenario;
     let want = |which: Scenario| sel == Scenario::All || sel == which;
@@ -386,7 +457,7 @@ pub fn simulate(
 /// The attack-free run, which carries the eavesdropper.
 fn attack_free(model: &SimModel, base: &RunConfig, traces: &mut SimTraces) -> Result<(NoAttack, Eavesdrop), SimError> {
     let none = run(model, &RunConfig { eavesdropper: true, ..base.clone() });
-    check(&none, "attack-free")?;
+    check(model, &none, "attack-free")?;
     let no_attack = NoAttack {
         initial_error: none.error_initial,
         final_error: none.error_final,
@@ -414,7 +485,7 @@ fn replay_run(
     let w = plan.window;
     let run_plan = Plan::Replay { start: w.0, len: w.1 - w.0, input: plan.input.clone() };
     let r = run(model, &RunConfig { plan: run_plan, windows: vec![w], ..base.clone() });
-    check(&r, "replay")?;
+    check(model, &r, "replay")?;
     let ws = &r.windows[0];
     traces.replay.push(r.traces.clone());
     Ok(Replay {
@@ -427,7 +498,22 @@ fn replay_run(
         detected_unmasked: ws.first_alarm[1].is_some(),
         alarm_time_masked: ws.first_alarm[0],
         alarm_time_unmasked: ws.first_alarm[1],
+        alarm_fraction_masked: ws.alarm_fraction(0),
+        alarm_fraction_unmasked: ws.alarm_fraction(1),
+        relock_time_masked: relock(ws, 0, base.dt),
+        relock_time_unmasked: relock(ws, 1, base.dt),
     })
+}
+
+/// The re-lock time of loop `k` in a window: silent from the sample after its last alarm to the
+/// window's end (0 without alarms); `None` when the last sample alarms.
+fn relock(ws: &WindowStats, k: usize, dt: f64) -> Option<f64> {
+    let end = (ws.samples.max(1) - 1) as f64 * dt;
+    match ws.last_alarm[k] {
+        None => Some(0.0),
+        Some(t) if t >= end - 0.5 * dt => None,
+        Some(t) => Some(t + dt),
+    }
 }
 
 /// The FDI visibility of `T(jw)` and what the worst-case sinusoid's run needs, for every FDI
@@ -486,7 +572,7 @@ fn fdi_run(
     let (phi_a, signal_text) = phi_a_of(m, &plan.direction, &plan.signal);
     let r =
         run(model, &RunConfig { plan: Plan::Fdi { start: w.0, end: w.1, phi_a }, windows: vec![w], ..base.clone() });
-    check(&r, "FDI")?;
+    check(model, &r, "FDI")?;
     traces.fdi.push(r.traces.clone());
     let vis = &worst.vis;
     let phasor = PhiA::Phasor {
@@ -504,7 +590,7 @@ fn fdi_run(
         ..base.clone()
     };
     let wr = run(model, &wcfg);
-    check(&wr, "worst-case FDI")?;
+    check(model, &wr, "worst-case FDI")?;
     traces.worst_case.push(wr.traces.clone());
     Ok(Fdi {
         window: [plan.start, w.1 as f64 * dt],
@@ -589,7 +675,7 @@ fn detection_study(
     progress.begin("Monte Carlo detection study", configs.len() as u64);
     let outs = run_parallel(model, &configs, opts.threads, || progress.advance(1));
     for o in &outs {
-        check(o, "Monte Carlo")?;
+        check(model, o, "Monte Carlo")?;
     }
     let (calib, rest) = outs.split_at(runs);
     let (valid, mut rest) = rest.split_at(runs);

@@ -176,6 +176,8 @@ pub struct SimModel {
     pub a_cl: Dense,
     /// Box the observer clips `xihat` to (and the sensor's mask `xi`, when `saturate`).
     pub sigma: Vec<f64>,
+    /// The certified Lipschitz bound of the mask's nonlinearity over `sigma`.
+    pub ell: f64,
     /// The sensor's mask evaluates `phi` at `sat_sigma(xi)` (the design's `[mask] saturate`).
     pub saturate: bool,
     /// Initial mask state (scaled).
@@ -245,8 +247,14 @@ pub struct ModelMats {
 
 impl SimModel {
     /// Builds the model from the design, the mask and system in the observer's coordinates,
-    /// the box there, and the gains.
-    pub fn new(design: &Design, mask: &MaskModel, sys: &ExtendedSystem, sigma: &[f64], gains: LoopGains<'_>) -> Self {
+    /// the box there with the Lipschitz bound `ell` over it, and the gains.
+    pub fn new(
+        design: &Design,
+        mask: &MaskModel,
+        sys: &ExtendedSystem,
+        (sigma, ell): (&[f64], f64),
+        gains: LoopGains<'_>,
+    ) -> Self {
         let (l_bar, l_plain) = (gains.observer, gains.plain);
         let p = &design.plant;
         let a_cl_bar = &sys.a_bar - l_bar * &sys.c_bar;
@@ -267,6 +275,7 @@ impl SimModel {
             a_cl_bar: Dense::from_mat(&a_cl_bar),
             a_cl: Dense::from_mat(&a_cl),
             sigma: sigma.to_vec(),
+            ell,
             saturate: design.mask.saturate,
             xi0: mask.xi0.clone(),
             x0: p.x0.clone(),

@@ -118,6 +118,19 @@ pub struct WindowStats {
     pub first_alarm: [Option<f64>; 2],
     /// Records of the running maximum of `g`: `(time from window start, g)` each time it grows.
     pub records: [Vec<(f64, f64)>; 2],
+    /// Samples in the window, and those with `g > threshold`.
+    pub samples: usize,
+    /// Samples with `g > threshold`.
+    pub alarms: [usize; 2],
+    /// Last time (s, from the window start) with `g > threshold`.
+    pub last_alarm: [Option<f64>; 2],
+}
+
+impl WindowStats {
+    /// The fraction of the window's samples at which loop `k` alarmed.
+    pub fn alarm_fraction(&self, k: usize) -> f64 {
+        self.alarms[k] as f64 / self.samples.max(1) as f64
+    }
 }
 
 impl WindowStats {
@@ -405,7 +418,12 @@ impl<'a> Stepper<'a> {
         for w in self.out.windows.iter_mut() {
             if k >= w.window.0 && k < w.window.1 {
                 let tw = (k - w.window.0) as f64 * cfg.dt;
+                w.samples += 1;
                 for (idx, g) in [g_m, g_p].into_iter().enumerate() {
+                    if g > cfg.threshold {
+                        w.alarms[idx] += 1;
+                        w.last_alarm[idx] = Some(tw);
+                    }
                     if g > w.max_g[idx] {
                         w.max_g[idx] = g;
                         w.records[idx].push((tw, g));
