@@ -164,7 +164,11 @@ fn the_replay_figures_beyond_the_jump_agree_with_the_trace() {
     // Recomputed from the trace: the share of the window's samples with z'z above the
     // threshold, and the last of them.
     let inside: Vec<(f64, f64)> =
-        tr.t.iter().zip(&tr.innovation_masked).filter(|(t, _)| **t >= t0 && **t < t1).map(|(t, z)| (*t - t0, *z)).collect();
+        tr.t.iter()
+            .zip(&tr.innovation_masked)
+            .filter(|(t, _)| **t >= t0 && **t < t1)
+            .map(|(t, z)| (*t - t0, *z))
+            .collect();
     let above: Vec<f64> = inside.iter().filter(|(_, z)| z * z > rp.threshold).map(|(t, _)| *t).collect();
     let share = above.len() as f64 / inside.len() as f64;
     assert!((share - rp.alarm_fraction_masked).abs() < 1e-9, "{share} against {}", rp.alarm_fraction_masked);

@@ -164,7 +164,10 @@ fn the_paper_gain_leaves_the_papers_own_fdi_below_m() {
 /// sampled-data prediction.
 fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
     let peak = phasor_peak(v, w);
-    let (steps, start, steady) = (240_000, 30_000, 200_000);
+    // The steady part: the last whole periods within 40 s (the lock-in needs whole periods).
+    let (steps, start) = (240_000, 30_000);
+    let period = std::f64::consts::TAU / w;
+    let steady = steps - ((40.0 / period).floor() * period / 1e-3).round() as usize;
     let cfg = RunConfig {
         steps,
         dt: 1e-3,
@@ -185,10 +188,17 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
         steady_from: Some(steady),
         eavesdropper: false,
     };
-    let simulated = run(model, &cfg).dz_max_steady[0];
+    let out = run(model, &cfg);
     let t = SampledT::new(model, 1e-3).at(w);
     let tv: Vec<c64> = (0..2).map(|i| (0..2).map(|j| t[(i, j)] * v[j]).sum()).collect();
-    (simulated, m * phasor_peak(&tv, w) / peak)
+    // The lock-in amplitude at w is the complex response itself: (M / peak) T v, phase included.
+    let lockin = out.steady_phasor.expect("a phasor FDI measures its steady amplitude");
+    let want: Vec<c64> = tv.iter().map(|z| z * (m / peak)).collect();
+    let size = phasor_peak(&want, w);
+    for (a, b) in lockin.iter().zip(&want) {
+        assert!((a - b).norm() < 0.02 * size, "w = {w}: lock-in {a:?} against (M / peak) T v = {b:?}");
+    }
+    (out.dz_max_steady[0], m * phasor_peak(&tv, w) / peak)
 }
 
 #[test]

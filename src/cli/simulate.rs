@@ -69,11 +69,12 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
             f.estimate_deviation
         );
         outln!(
-            "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), simulated {:.4e} against M = {}",
+            "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), simulated {:.4e} at w (steady amplitude), {:.4e} peak (all frequencies) against M = {}",
             f.visibility,
             f.visibility_omega,
             f.worst_case_predicted,
             f.worst_case_predicted_sampled,
+            f.worst_case_steady_dz,
             f.worst_case_max_dz,
             f.m
         );

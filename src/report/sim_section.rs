@@ -96,11 +96,14 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     ]);
                 }
                 rows.push(vec![
-                    format!("{name}: worst-case sinusoid at its M: predicted T(jw) / sampled loop / simulated"),
                     format!(
-                        "{} / {} / {}",
+                        "{name}: worst-case sinusoid at its M: predicted T(jw) / sampled loop / simulated steady amplitude at w* (lock-in over whole periods after the transient) / simulated peak over all frequencies"
+                    ),
+                    format!(
+                        "{} / {} / {} / {}",
                         fmt_num(f.worst_case_predicted),
                         fmt_num(f.worst_case_predicted_sampled),
+                        fmt_num(f.worst_case_steady_dz),
                         fmt_num(f.worst_case_max_dz)
                     ),
                 ]);

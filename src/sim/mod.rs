@@ -214,6 +214,11 @@ pub struct Fdi {
     pub worst_case_predicted_sampled: f64,
     /// Simulated steady-state peak `||dz||` of the worst-case sinusoid (nonlinear loop).
     pub worst_case_max_dz: f64,
+    /// The simulated steady response at the worst-case frequency alone: the peak of the
+    /// complex amplitude of `dz` at `omega` over the steady part (a lock-in measurement that
+    /// rejects the switch-on transient's slow modes and the mask's other frequencies), the figure
+    /// the predictions describe.
+    pub worst_case_steady_dz: f64,
     /// The visibility analysis.
     #[serde(skip)]
     pub analysis: Visibility,
@@ -606,6 +611,7 @@ fn fdi_run(
         worst_case_predicted: m * vis.predicted_ratio,
         worst_case_predicted_sampled: m * worst.sampled_ratio,
         worst_case_max_dz: wr.dz_max_steady[0],
+        worst_case_steady_dz: wr.steady_phasor.as_ref().map_or(f64::NAN, |c| visibility::phasor_peak(c, vis.omega)),
         analysis: vis.clone(),
     })
 }

@@ -203,6 +203,10 @@ pub struct RunOutput {
     pub dz_max: [f64; 2],
     /// Largest `||dz||` over the steady-state part of the FDI window.
     pub dz_max_steady: [f64; 2],
+    /// For a phasor FDI (a sinusoid at `omega`): the steady part's complex amplitude of the
+    /// masked `dz` at `omega`, `(2 / N) sum_k dz_k e^(-j omega tau_k)` over its `N` samples (`tau`
+    /// from the attack start), which rejects the slow transients and the other frequencies.
+    pub steady_phasor: Option<Vec<faer::c64>>,
     /// Largest deviation `||xhat^a - xhat||` of the unprotected estimator (FDI).
     pub estimate_deviation: f64,
     /// Detector statistics per configured window.
@@ -290,6 +294,9 @@ struct Stepper<'a> {
     settle_level: f64,
     /// The last sample at which the estimation error was above `settle_level`.
     last_above: Option<usize>,
+    /// The steady part's running sum of `dz e^(-j omega tau)`, and its sample count.
+    phasor: Option<Vec<faer::c64>>,
+    phasor_n: usize,
 }
 
 /// What one step measured and attacked.
@@ -335,6 +342,8 @@ impl<'a> Stepper<'a> {
             eav_n: 0,
             settle_level: m.settings.settle_fraction * out.error_initial,
             last_above: None,
+            phasor: None,
+            phasor_n: 0,
             out,
         }
     }
@@ -444,6 +453,18 @@ impl<'a> Stepper<'a> {
             }
             mr.innovation(m, &ws.nominal, &mut ws.zr);
             dzm = (0..ny).map(|i| (ws.z[i] - ws.zr[i]).powi(2)).sum::<f64>().sqrt();
+            if let Plan::Fdi { start, end, phi_a: PhiA::Phasor { omega, .. } } = &cfg.plan
+                && sample.attacking
+                && k >= cfg.steady_from.unwrap_or(start + (end - start) / 2)
+            {
+                let tau = (k - start) as f64 * cfg.dt;
+                let e = faer::c64::new((omega * tau).cos(), -(omega * tau).sin());
+                let acc = self.phasor.get_or_insert_with(|| vec![faer::c64::new(0.0, 0.0); ny]);
+                for (a, i) in acc.iter_mut().zip(0..ny) {
+                    *a += e * (ws.z[i] - ws.zr[i]);
+                }
+                self.phasor_n += 1;
+            }
             self.plain.innovation(m, &ws.rp, &mut ws.z);
             pr.transmitted(m, &mut ws.nominal);
             for i in 0..ny {
@@ -526,6 +547,8 @@ impl<'a> Stepper<'a> {
     }
 
     fn finish(mut self) -> RunOutput {
+        let scale = 2.0 / self.phasor_n.max(1) as f64;
+        self.out.steady_phasor = self.phasor.take().map(|v| v.into_iter().map(|a| a * scale).collect());
         // Settled: below the level from the sample after the last one above it to the end;
         // never, when the run ends above it (or diverged).
         self.out.settle_time = match self.out.error_final <= self.settle_level {
