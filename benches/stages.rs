@@ -100,6 +100,7 @@ fn simulation_stages(c: &mut Criterion) {
         trace: false,
         steady_from: None,
         eavesdropper: true,
+        record_plain: false,
     };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));

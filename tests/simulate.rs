@@ -187,6 +187,7 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
         trace: false,
         steady_from: Some(steady),
         eavesdropper: false,
+        record_plain: false,
     };
     let out = run(model, &cfg);
     let t = SampledT::new(model, 1e-3).at(w);

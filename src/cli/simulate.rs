@@ -102,6 +102,19 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
                         l.threshold
                     );
                 }
+                if let Some(st) = &a.stealth {
+                    outln!(
+                        "    fdi at the stealthy M = {:.4e} (the largest M whose unprotected alarm rate stays within [{:.3}, {:.3}]; at the design's M = {} it is {:.3}): unmasked rate {:.3}, masked rate {:.3}, delay {}",
+                        st.m,
+                        st.false_alarm_ci[0],
+                        st.false_alarm_ci[1],
+                        st.design_m,
+                        st.unprotected_rate_at_design_m,
+                        st.unprotected.rate,
+                        st.masked.rate,
+                        opt(st.masked.delay)
+                    );
+                }
             }
         }
     }

@@ -159,6 +159,40 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                                 ),
                             ]);
                         }
+                        if let Some(st) = &ad.stealth {
+                            for (lname, l) in [("with mask", &st.masked), ("without", &st.unprotected)] {
+                                rows.push(vec![
+                                    format!("{name} at the stealthy M = {}, {lname}", fmt_num(st.m)),
+                                    format!("[{}, {}] s", fmt_num(ad.window[0]), fmt_num(ad.window[1])),
+                                    fmt_num(l.threshold),
+                                    fmt_num(l.rate),
+                                    opt_t(l.delay),
+                                    fmt_num(l.roc.auc),
+                                    format!(
+                                        "{} [{}, {}]",
+                                        fmt_num(l.false_alarm),
+                                        fmt_num(l.false_alarm_ci[0]),
+                                        fmt_num(l.false_alarm_ci[1])
+                                    ),
+                                ]);
+                            }
+                        }
+                    }
+                }
+                for (name, ad) in det.fdi.iter().enumerate().map(|(k, a)| (label("FDI", k, det.fdi.len()), a)) {
+                    if let Some(st) = &ad.stealth {
+                        let _ = writeln!(
+                            o,
+                            "{name} sized against the unprotected detector (docs/method.md §7.8): at the design's M = {} the unprotected detector alarms in {} of the runs, so the attack is not stealthy there; the largest M whose unprotected alarm rate stays within the false-alarm interval [{}, {}] is M = {}. At that M the unprotected detector alarms in {} of the runs and the masked one in {} (mean delay {}).\n",
+                            fmt_num(st.design_m),
+                            fmt_num(st.unprotected_rate_at_design_m),
+                            fmt_num(st.false_alarm_ci[0]),
+                            fmt_num(st.false_alarm_ci[1]),
+                            fmt_num(st.m),
+                            fmt_num(st.unprotected.rate),
+                            fmt_num(st.masked.rate),
+                            opt_t(st.masked.delay)
+                        );
                     }
                 }
                 table(

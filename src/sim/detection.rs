@@ -40,6 +40,26 @@ pub struct LoopDetection {
     pub roc: Roc,
 }
 
+/// The FDI at the largest size the unprotected detector does not tell from noise.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stealth {
+    /// The design's M.
+    pub design_m: f64,
+    /// The calibrated M: the largest size whose unprotected alarm rate stays within the
+    /// false-alarm rate's interval.
+    #[serde(rename = "M")]
+    pub m: f64,
+    /// The unprotected alarm rate at the design's M (by superposition).
+    pub unprotected_rate_at_design_m: f64,
+    /// The interval the unprotected alarm rate must stay in (its upper end is the bound).
+    pub false_alarm_ci: [f64; 2],
+    /// The unprotected loop at the calibrated M (simulated): rate, delay, ROC.
+    pub unprotected: LoopDetection,
+    /// The masked loop at the calibrated M (simulated): what the mask adds against a stealthy
+    /// attacker.
+    pub masked: LoopDetection,
+}
+
 /// Detection figures of one attack.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AttackDetection {
@@ -55,6 +75,8 @@ pub struct AttackDetection {
     pub masked: LoopDetection,
     /// Without the mask.
     pub unmasked: LoopDetection,
+    /// An FDI sized against the unprotected detector (docs/method.md §7.8); `None` for a replay.
+    pub stealth: Option<Stealth>,
 }
 
 /// Empirical `(1 - alpha)` quantile used as a threshold: the smallest sample value `nu` with at

@@ -14,6 +14,7 @@ pub mod model;
 pub mod run;
 pub mod sampled;
 pub mod settings;
+pub mod stealth;
 pub mod step_check;
 pub mod visibility;
 
@@ -417,6 +418,7 @@ pub fn simulate(
         trace: true,
         steady_from: None,
         eavesdropper: false,
+        record_plain: false,
     };
     let mut traces = SimTraces::default();
 
@@ -616,6 +618,27 @@ fn fdi_run(
     })
 }
 
+/// The FDI term `phi_a` of `plan` at its design size at every sample of its window (`ny` each).
+fn fdi_terms(plan: &FdiPlan, w: Window, dt: f64, ny: usize) -> Vec<f64> {
+    let shape = phi_a_of(plan.m, &plan.direction, &plan.signal).0;
+    let mut out = vec![0.0; (w.1 - w.0) * ny];
+    for (k, chunk) in out.chunks_exact_mut(ny).enumerate() {
+        shape.eval(k as f64 * dt, chunk);
+    }
+    out
+}
+
+/// The largest FDI size whose unprotected alarm rate stays within the false-alarm rate's
+/// interval, from the attack runs' recorded attack-free innovations (docs/method.md §7.8).
+fn stealthy_m(model: &SimModel, plan: &FdiPlan, d: &AttackDetection, attack: &[RunOutput]) -> f64 {
+    let ny = model.ny();
+    let w = plan.window;
+    let phi0 = fdi_terms(plan, w, model.settings.dt, ny);
+    let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
+    let scale = stealth::largest_stealthy_scale(&free, &phi0, ny, d.unmasked.threshold, d.unmasked.false_alarm_ci[1]);
+    scale * plan.m
+}
+
 /// Seed of run `i` of set `set` (0: calibration, 1: validation, 2: replay, 3: FDI).
 fn seed(base: u64, set: u64, i: usize) -> u64 {
     // SplitMix64 of a combined key: independent streams per set and run.
@@ -675,6 +698,7 @@ fn detection_study(
             plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
             windows: vec![w],
             noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
+            record_plain: true,
             ..quiet.clone()
         }));
     }
@@ -695,13 +719,45 @@ fn detection_study(
             auc: masked.roc.auc,
             unmasked: loop_detection(calib, valid, attack, idx, 1, alpha, &s.detector),
             masked,
+            stealth: None,
         }
     };
     let mut detections = Vec::with_capacity(windows.len());
     for (idx, &w) in windows.iter().enumerate() {
         let (attack, tail) = rest.split_at(runs);
         rest = tail;
-        detections.push(figures(idx, w, attack));
+        let mut d = figures(idx, w, attack);
+        if let Some(k) = idx.checked_sub(replays.len()) {
+            let p = &fdis[k];
+            let m_star = stealthy_m(model, p, &d, attack);
+            progress.begin("Monte Carlo detection study: FDI at the stealthy size", runs as u64);
+            let phi_a = phi_a_of(m_star, &p.direction, &p.signal).0;
+            let configs: Vec<RunConfig> = (0..runs)
+                .map(|i| RunConfig {
+                    plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
+                    windows: vec![w],
+                    noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
+                    ..quiet.clone()
+                })
+                .collect();
+            let at_star = run_parallel(model, &configs, opts.threads, || progress.advance(1));
+            for o in &at_star {
+                check(model, o, "Monte Carlo")?;
+            }
+            let by = |loop_k: usize| loop_detection(calib, valid, &at_star, idx, loop_k, alpha, &s.detector);
+            let ny = model.ny();
+            let phi0 = fdi_terms(p, w, s.dt, ny);
+            let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
+            d.stealth = Some(detection::Stealth {
+                design_m: p.m,
+                m: m_star,
+                unprotected_rate_at_design_m: stealth::unprotected_rate(&free, &phi0, ny, 1.0, d.unmasked.threshold),
+                false_alarm_ci: d.unmasked.false_alarm_ci,
+                unprotected: by(1),
+                masked: by(0),
+            });
+        }
+        detections.push(d);
     }
     let fdi = detections.split_off(replays.len());
     Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, replay: detections, fdi })

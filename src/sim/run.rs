@@ -105,6 +105,9 @@ pub struct RunConfig {
     pub steady_from: Option<usize>,
     /// Run the eavesdropper's estimator on the masked signal (the attack-free scenario).
     pub eavesdropper: bool,
+    /// Keep the unprotected loop's attack-free innovation `z - phi_a` at every FDI sample (for
+    /// the detector-relative stealth calibration, docs/method.md §7.8).
+    pub record_plain: bool,
 }
 
 /// Detector statistics in one window, for the masked `[0]` and unprotected `[1]` loop.
@@ -207,6 +210,9 @@ pub struct RunOutput {
     /// masked `dz` at `omega`, `(2 / N) sum_k dz_k e^(-j omega tau_k)` over its `N` samples (`tau`
     /// from the attack start), which rejects the slow transients and the other frequencies.
     pub steady_phasor: Option<Vec<faer::c64>>,
+    /// With `record_plain`: the unprotected loop's innovation minus `phi_a` at every FDI sample
+    /// (ny per sample), which is its attack-free innovation (the injection is exactly stealthy).
+    pub plain_free: Vec<f32>,
     /// Largest deviation `||xhat^a - xhat||` of the unprotected estimator (FDI).
     pub estimate_deviation: f64,
     /// Detector statistics per configured window.
@@ -424,6 +430,9 @@ impl<'a> Stepper<'a> {
         let g_m = ws.z.iter().map(|v| v * v).sum::<f64>();
         self.plain.innovation(m, &ws.rp, &mut ws.z);
         let g_p = ws.z.iter().map(|v| v * v).sum::<f64>();
+        if cfg.record_plain && sample.attacking {
+            self.out.plain_free.extend(ws.z.iter().zip(&ws.phi_a).map(|(z, p)| (z - p) as f32));
+        }
         for w in self.out.windows.iter_mut() {
             if k >= w.window.0 && k < w.window.1 {
                 let tw = (k - w.window.0) as f64 * cfg.dt;
