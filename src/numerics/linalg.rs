@@ -9,6 +9,15 @@ use faer::{Mat, MatRef, Side};
 #[error("{0} did not converge")]
 pub struct NoConvergence(pub &'static str);
 
+/// `dst[r.., c..] += scale * src`: one block of a block matrix assembled in place.
+pub fn add_block(dst: &mut Mat<f64>, r: usize, c: usize, src: &Mat<f64>, scale: f64) {
+    for j in 0..src.ncols() {
+        for i in 0..src.nrows() {
+            dst[(r + i, c + j)] += scale * src[(i, j)];
+        }
+    }
+}
+
 /// Builds a matrix from rows (all rows must have the same length; `rows` may be empty).
 pub fn mat_from_rows(rows: &[Vec<f64>]) -> Mat<f64> {
     let nr = rows.len();

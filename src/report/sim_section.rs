@@ -4,6 +4,7 @@
 use super::blocks::{figure, opt_t, table};
 use super::figures::attack_file;
 use super::inputs::Ctx;
+use crate::sim::detection::LoopDetection;
 use crate::tables::fmt_num;
 use std::fmt::Write as _;
 
@@ -141,41 +142,29 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                         .into_iter()
                         .flat_map(|(kind, v)| v.iter().enumerate().map(move |(k, a)| (label(kind, k, v.len()), a)))
                         .collect();
+                let row = |label: String, ad: &crate::sim::detection::AttackDetection, l: &LoopDetection| {
+                    vec![
+                        label,
+                        format!("[{}, {}] s", fmt_num(ad.window[0]), fmt_num(ad.window[1])),
+                        fmt_num(l.threshold),
+                        fmt_num(l.rate),
+                        opt_t(l.delay),
+                        fmt_num(l.roc.auc),
+                        format!(
+                            "{} [{}, {}]",
+                            fmt_num(l.false_alarm),
+                            fmt_num(l.false_alarm_ci[0]),
+                            fmt_num(l.false_alarm_ci[1])
+                        ),
+                    ]
+                };
                 for (name, ad) in named {
-                    {
-                        for (lname, l) in [("with mask", &ad.masked), ("without", &ad.unmasked)] {
-                            rows.push(vec![
-                                format!("{name}, {lname}"),
-                                format!("[{}, {}] s", fmt_num(ad.window[0]), fmt_num(ad.window[1])),
-                                fmt_num(l.threshold),
-                                fmt_num(l.rate),
-                                opt_t(l.delay),
-                                fmt_num(l.roc.auc),
-                                format!(
-                                    "{} [{}, {}]",
-                                    fmt_num(l.false_alarm),
-                                    fmt_num(l.false_alarm_ci[0]),
-                                    fmt_num(l.false_alarm_ci[1])
-                                ),
-                            ]);
-                        }
-                        if let Some(st) = &ad.stealth {
-                            for (lname, l) in [("with mask", &st.masked), ("without", &st.unprotected)] {
-                                rows.push(vec![
-                                    format!("{name} at the stealthy M = {}, {lname}", fmt_num(st.m)),
-                                    format!("[{}, {}] s", fmt_num(ad.window[0]), fmt_num(ad.window[1])),
-                                    fmt_num(l.threshold),
-                                    fmt_num(l.rate),
-                                    opt_t(l.delay),
-                                    fmt_num(l.roc.auc),
-                                    format!(
-                                        "{} [{}, {}]",
-                                        fmt_num(l.false_alarm),
-                                        fmt_num(l.false_alarm_ci[0]),
-                                        fmt_num(l.false_alarm_ci[1])
-                                    ),
-                                ]);
-                            }
+                    for (lname, l) in [("with mask", &ad.masked), ("without", &ad.unmasked)] {
+                        rows.push(row(format!("{name}, {lname}"), ad, l));
+                    }
+                    if let Some(st) = &ad.stealth {
+                        for (lname, l) in [("with mask", &st.masked), ("without", &st.unprotected)] {
+                            rows.push(row(format!("{name} at the stealthy M = {}, {lname}", fmt_num(st.m)), ad, l));
                         }
                     }
                 }
@@ -183,9 +172,14 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     if let Some(st) = &ad.stealth {
                         let _ = writeln!(
                             o,
-                            "{name} sized against the unprotected detector (docs/method.md §7.8): at the design's M = {} the unprotected detector alarms in {} of the runs, so the attack is not stealthy there; the largest M whose unprotected alarm rate stays within the false-alarm interval [{}, {}] is M = {}. At that M the unprotected detector alarms in {} of the runs and the masked one in {} (mean delay {}).\n",
+                            "{name} sized against the unprotected detector (docs/method.md §7.8): at the design's M = {} the unprotected detector alarms in {} of the runs, {}; the largest M whose unprotected alarm rate stays within the false-alarm interval [{}, {}] is M = {}. At that M the unprotected detector alarms in {} of the runs and the masked one in {} (mean delay {}).\n",
                             fmt_num(st.design_m),
                             fmt_num(st.unprotected_rate_at_design_m),
+                            if st.unprotected_rate_at_design_m > st.false_alarm_ci[1] {
+                                "above the false-alarm interval, so the attack is not stealthy there"
+                            } else {
+                                "within the false-alarm interval, so it is stealthy there already"
+                            },
                             fmt_num(st.false_alarm_ci[0]),
                             fmt_num(st.false_alarm_ci[1]),
                             fmt_num(st.m),

@@ -17,6 +17,7 @@
 //!   x' = A x - B K xhat + B u_attack,  xhat' = track L C x + (A - L C - B K) xhat + L offset
 
 use super::model::{Dense, SimModel, saturate};
+use crate::numerics::linalg::add_block;
 use crate::numerics::ode::{Rk4Work, rk4_linear_maps, rk4_step};
 use faer::Mat;
 
@@ -107,13 +108,11 @@ impl ExactPlainMaps {
         offset.copy_from_slice(r);
         if track {
             // offset = r_k - C x_k
-            for (i, o) in offset.iter_mut().enumerate() {
-                *o -= (0..nx).map(|j| m.c.at(i, j) * s[j]).sum::<f64>();
-            }
+            m.c.mv(&s[..nx], tmp);
+            offset.iter_mut().zip(tmp.iter()).for_each(|(o, y)| *o -= y);
         }
         let map = if track { &self.track } else { &self.replay };
-        scratch[..2 * nx].copy_from_slice(s);
-        map.phi.mv(&scratch[..2 * nx], s);
+        map.phi.mv_in_place(s, scratch);
         map.gamma_u.mv_add(u_attack, s);
         match stage {
             None => map.g_sum.mv_add(offset, s),
@@ -138,8 +137,7 @@ pub struct ExactCopy {
     n_l: Dense,
     /// The state after the step being prepared.
     next: Vec<f64>,
-    k: [Vec<f64>; 4],
-    y: Vec<f64>,
+    rk4: Rk4Work,
 }
 
 impl ExactCopy {
@@ -155,30 +153,38 @@ impl ExactCopy {
             (false, false) => mm.a[(i - nx, j - nx)] - bk[(i - nx, j - nx)],
         });
         let n_l = Mat::from_fn(2 * nx, ny, |i, j| if i < nx { 0.0 } else { mm.l_plain[(i - nx, j)] });
-        let v = || vec![0.0; 2 * nx];
-        Self { m_copy: Dense::from_mat(&big), n_l: Dense::from_mat(&n_l), next: v(), k: [v(), v(), v(), v()], y: v() }
+        Self {
+            m_copy: Dense::from_mat(&big),
+            n_l: Dense::from_mat(&n_l),
+            next: vec![0.0; 2 * nx],
+            rk4: Rk4Work::new(2 * nx),
+        }
     }
 
     /// From the copy's state `s` and `phi_a` at the four stages (`phi`, 4 ny), the injections
-    /// `a_i` (into `a`, 4 ny); the state after the step is kept for [`ExactCopy::commit`].
+    /// `a_i` at the RK4 stage states (into `a`, 4 ny); the state after the step is kept for
+    /// [`ExactCopy::commit`].
     pub fn prepare(&mut self, m: &SimModel, s: &[f64], dt: f64, phi: &[f64], a: &mut [f64]) {
         let (nx, ny) = (m.nx(), m.ny());
-        for i in 0..4 {
-            // Stage state y_i = s + c_i dt k_{i-1}.
-            for (j, y) in self.y.iter_mut().enumerate() {
-                *y = if i == 0 { s[j] } else { s[j] + STAGES[i] * dt * self.k[i - 1][j] };
-            }
-            let p = &phi[i * ny..(i + 1) * ny];
-            for (r, out) in a[i * ny..(i + 1) * ny].iter_mut().enumerate() {
-                let cx: f64 = (0..nx).map(|j| m.c.at(r, j) * (self.y[nx + j] - self.y[j])).sum();
-                *out = cx + p[r];
-            }
-            self.m_copy.mv(&self.y, &mut self.k[i]);
-            self.n_l.mv_add(p, &mut self.k[i]);
-        }
-        for (j, nv) in self.next.iter_mut().enumerate() {
-            *nv = s[j] + dt / 6.0 * (self.k[0][j] + 2.0 * self.k[1][j] + 2.0 * self.k[2][j] + self.k[3][j]);
-        }
+        let (m_copy, n_l) = (&self.m_copy, &self.n_l);
+        self.next.copy_from_slice(s);
+        // rk4_step evaluates the four stages in order: the counter picks each stage's phi_a.
+        let mut call = 0;
+        rk4_step(
+            |_, y, dy| {
+                let (p, out) = (&phi[call * ny..(call + 1) * ny], &mut a[call * ny..(call + 1) * ny]);
+                call += 1;
+                for (r, o) in out.iter_mut().enumerate() {
+                    *o = p[r] + (0..nx).map(|j| m.c.at(r, j) * (y[nx + j] - y[j])).sum::<f64>();
+                }
+                m_copy.mv(y, dy);
+                n_l.mv_add(p, dy);
+            },
+            0.0,
+            dt,
+            &mut self.next,
+            &mut self.rk4,
+        );
     }
 
     /// Writes the state after the prepared step into `s`.
@@ -219,25 +225,18 @@ impl ExactWork {
         let a_cl = &mm.a - &mm.l_plain * &mm.c;
         let build = |w: f64| {
             let mut big = Mat::<f64>::zeros(len, len);
-            let mut put = |r: usize, c: usize, src: &Mat<f64>, scale: f64| {
-                for j in 0..src.ncols() {
-                    for i in 0..src.nrows() {
-                        big[(r + i, c + j)] += scale * src[(i, j)];
-                    }
-                }
-            };
-            put(ox, ox, &mm.a, 1.0);
-            put(ox, oxp, &(&mm.b * &mm.k), -1.0);
-            put(oxi, oxi, &phi_lin, 1.0);
-            put(oxh, oxh, &a_cl_bar, 1.0);
-            put(oxh, oxp, &(&mm.b_bar * &mm.k), -1.0);
-            put(oxh, ox, &(&mm.l_bar * &mm.c), w);
-            put(oxh, oxi, &(&mm.l_bar * &lambda), w);
+            add_block(&mut big, ox, ox, &mm.a, 1.0);
+            add_block(&mut big, ox, oxp, &(&mm.b * &mm.k), -1.0);
+            add_block(&mut big, oxi, oxi, &phi_lin, 1.0);
+            add_block(&mut big, oxh, oxh, &a_cl_bar, 1.0);
+            add_block(&mut big, oxh, oxp, &(&mm.b_bar * &mm.k), -1.0);
+            add_block(&mut big, oxh, ox, &(&mm.l_bar * &mm.c), w);
+            add_block(&mut big, oxh, oxi, &(&mm.l_bar * &lambda), w);
             if eavesdropper {
-                put(oxa, oxa, &a_cl, 1.0);
-                put(oxa, oxp, &(&mm.b * &mm.k), -1.0);
-                put(oxa, ox, &(&mm.l_plain * &mm.c), w);
-                put(oxa, oxi, &(&mm.l_plain * &lambda), w);
+                add_block(&mut big, oxa, oxa, &a_cl, 1.0);
+                add_block(&mut big, oxa, oxp, &(&mm.b * &mm.k), -1.0);
+                add_block(&mut big, oxa, ox, &(&mm.l_plain * &mm.c), w);
+                add_block(&mut big, oxa, oxi, &(&mm.l_plain * &lambda), w);
             }
             Dense::from_mat(&big)
         };

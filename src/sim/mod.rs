@@ -628,17 +628,6 @@ fn fdi_terms(plan: &FdiPlan, w: Window, dt: f64, ny: usize) -> Vec<f64> {
     out
 }
 
-/// The largest FDI size whose unprotected alarm rate stays within the false-alarm rate's
-/// interval, from the attack runs' recorded attack-free innovations (docs/method.md §7.8).
-fn stealthy_m(model: &SimModel, plan: &FdiPlan, d: &AttackDetection, attack: &[RunOutput]) -> f64 {
-    let ny = model.ny();
-    let w = plan.window;
-    let phi0 = fdi_terms(plan, w, model.settings.dt, ny);
-    let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
-    let scale = stealth::largest_stealthy_scale(&free, &phi0, ny, d.unmasked.threshold, d.unmasked.false_alarm_ci[1]);
-    scale * plan.m
-}
-
 /// Seed of run `i` of set `set` (0: calibration, 1: validation, 2: replay, 3: FDI).
 fn seed(base: u64, set: u64, i: usize) -> u64 {
     // SplitMix64 of a combined key: independent streams per set and run.
@@ -729,7 +718,13 @@ fn detection_study(
         let mut d = figures(idx, w, attack);
         if let Some(k) = idx.checked_sub(replays.len()) {
             let p = &fdis[k];
-            let m_star = stealthy_m(model, p, &d, attack);
+            // The largest size whose unprotected alarm rate stays within the false-alarm
+            // interval, from the attack runs' recorded attack-free innovations (§7.8).
+            let ny = model.ny();
+            let phi0 = fdi_terms(p, w, s.dt, ny);
+            let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
+            let (nu, bound) = (d.unmasked.threshold, d.unmasked.false_alarm_ci[1]);
+            let m_star = p.m * stealth::largest_stealthy_scale(&free, &phi0, ny, (nu, bound), &s.detector);
             progress.begin("Monte Carlo detection study: FDI at the stealthy size", runs as u64);
             let phi_a = phi_a_of(m_star, &p.direction, &p.signal).0;
             let configs: Vec<RunConfig> = (0..runs)
@@ -745,13 +740,10 @@ fn detection_study(
                 check(model, o, "Monte Carlo")?;
             }
             let by = |loop_k: usize| loop_detection(calib, valid, &at_star, idx, loop_k, alpha, &s.detector);
-            let ny = model.ny();
-            let phi0 = fdi_terms(p, w, s.dt, ny);
-            let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
             d.stealth = Some(detection::Stealth {
                 design_m: p.m,
                 m: m_star,
-                unprotected_rate_at_design_m: stealth::unprotected_rate(&free, &phi0, ny, 1.0, d.unmasked.threshold),
+                unprotected_rate_at_design_m: stealth::unprotected_rate(&free, &phi0, ny, 1.0, nu),
                 false_alarm_ci: d.unmasked.false_alarm_ci,
                 unprotected: by(1),
                 masked: by(0),

@@ -453,6 +453,13 @@ impl<'a> Stepper<'a> {
             }
         }
         let (mut dzm, mut dzp) = (0.0, 0.0);
+        // The steady-state part of an FDI window: from steady_from (default its second half).
+        let steady = match &cfg.plan {
+            Plan::Fdi { start, end, .. } => {
+                sample.attacking && k >= cfg.steady_from.unwrap_or(start + (end - start) / 2)
+            }
+            _ => false,
+        };
         if let (Some(mr), Some(pr)) = (self.masked_ref.as_ref(), self.plain_ref.as_ref()) {
             // Nominal loops receive the same noise, no attack.
             self.masked.innovation(m, &ws.rm, &mut ws.z);
@@ -462,9 +469,8 @@ impl<'a> Stepper<'a> {
             }
             mr.innovation(m, &ws.nominal, &mut ws.zr);
             dzm = (0..ny).map(|i| (ws.z[i] - ws.zr[i]).powi(2)).sum::<f64>().sqrt();
-            if let Plan::Fdi { start, end, phi_a: PhiA::Phasor { omega, .. } } = &cfg.plan
-                && sample.attacking
-                && k >= cfg.steady_from.unwrap_or(start + (end - start) / 2)
+            if let Plan::Fdi { start, phi_a: PhiA::Phasor { omega, .. }, .. } = &cfg.plan
+                && steady
             {
                 let tau = (k - start) as f64 * cfg.dt;
                 let e = faer::c64::new((omega * tau).cos(), -(omega * tau).sin());
@@ -481,13 +487,11 @@ impl<'a> Stepper<'a> {
             }
             pr.innovation(m, &ws.nominal, &mut ws.zr);
             dzp = (0..ny).map(|i| (ws.z[i] - ws.zr[i]).powi(2)).sum::<f64>().sqrt();
-            if let Plan::Fdi { start, end, .. } = &cfg.plan
-                && sample.attacking
-            {
+            if matches!(cfg.plan, Plan::Fdi { .. }) && sample.attacking {
                 let out = &mut self.out;
                 out.dz_max[0] = out.dz_max[0].max(dzm);
                 out.dz_max[1] = out.dz_max[1].max(dzp);
-                if k >= cfg.steady_from.unwrap_or(start + (end - start) / 2) {
+                if steady {
                     out.dz_max_steady[0] = out.dz_max_steady[0].max(dzm);
                     out.dz_max_steady[1] = out.dz_max_steady[1].max(dzp);
                 }

@@ -11,6 +11,7 @@
 use super::exact::{STAGES, stage_gains};
 use super::model::SimModel;
 use super::settings::Receiver;
+use crate::numerics::linalg::add_block as put;
 use crate::numerics::ode::rk4_linear_maps;
 use faer::prelude::*;
 use faer::{Mat, c64};
@@ -18,14 +19,6 @@ use faer::{Mat, c64};
 /// The RK4 step maps `(Phi, Gamma)` of `s' = M s + N w` (see [`rk4_linear_maps`]).
 pub fn rk4_maps(m: &Mat<f64>, n: &Mat<f64>, h: f64) -> (Mat<f64>, Mat<f64>) {
     rk4_linear_maps(m, n, h)
-}
-
-fn put(dst: &mut Mat<f64>, r: usize, c: usize, src: &Mat<f64>, scale: f64) {
-    for j in 0..src.ncols() {
-        for i in 0..src.nrows() {
-            dst[(r + i, c + j)] += scale * src[(i, j)];
-        }
-    }
 }
 
 /// The discrete-time system `X+ = Ad X + Bd phi`, `dz = Cd X + phi` of the simulated loops:

@@ -144,11 +144,27 @@ pub struct DetectorSettings {
     pub confidence_z: f64,
     /// At most about this many thresholds on each ROC curve (default 200).
     pub roc_points: usize,
+    /// The stealthy FDI size (docs/method.md §7.8): doublings of the upper end at most, from the
+    /// design's M (default 60).
+    pub stealth_doublings: usize,
+    /// Its bisection steps (default 50: the bracket shrinks by 2^-50).
+    pub stealth_bisections: usize,
+    /// The size found is backed off by this fraction from the crossing, so that the recorded
+    /// innovations (f32) and the simulation (f64) agree on every run's alarm: at the crossing a
+    /// run's window maximum changes by about twice this fraction, far above f32's 6e-8
+    /// (default 1e-5).
+    pub stealth_back_off: f64,
 }
 
 impl Default for DetectorSettings {
     fn default() -> Self {
-        Self { confidence_z: 1.96, roc_points: 200 }
+        Self {
+            confidence_z: 1.96,
+            roc_points: 200,
+            stealth_doublings: 60,
+            stealth_bisections: 50,
+            stealth_back_off: 1e-5,
+        }
     }
 }
 
@@ -166,7 +182,7 @@ impl SimulationSettings {
     /// Checks every field against its range.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(bool, &'static str, &'static str); 16] = [
+        let checks: [(bool, &'static str, &'static str); 17] = [
             (pos(self.t_end), "t_end", "must be > 0"),
             (pos(self.dt) && self.dt <= self.t_end, "dt", "must be in (0, t_end]"),
             (self.noise_std.is_finite() && self.noise_std >= 0.0, "noise_std", "must be >= 0"),
@@ -187,6 +203,11 @@ impl SimulationSettings {
             (pos(self.worst_case.max_settle) && pos(self.worst_case.periods), "worst_case", "must be > 0"),
             (pos(self.detector.confidence_z), "detector.confidence_z", "must be > 0"),
             (self.detector.roc_points >= 2, "detector.roc_points", "must be at least 2"),
+            (
+                (0.0..1e-3).contains(&self.detector.stealth_back_off),
+                "detector.stealth_back_off",
+                "must be in [0, 1e-3)",
+            ),
         ];
         match checks.into_iter().find(|(ok, _, _)| !ok) {
             Some((_, field, reason)) => Err(SettingsError { field, reason }),

@@ -9,15 +9,7 @@
 //! `rate(M)` at most the interval's upper end is found by doubling, then bisection. The masked
 //! loop (nonlinear) is then simulated at that `M` on the same seeds ([`super::detection::Stealth`]).
 
-/// Bisection steps on `M` (the bracket shrinks by 2^-50).
-pub const BISECTION_STEPS: usize = 50;
-/// Doublings of the upper end at most (from the design's M).
-pub const MAX_DOUBLINGS: usize = 60;
-/// The calibrated scale is backed off by this fraction from the crossing bisection finds, so
-/// that the recorded innovations (f32) and the simulation (f64) agree on every run's alarm: at
-/// the crossing a run's window maximum changes by about twice this fraction, far above f32's
-/// 6e-8.
-pub const BACK_OFF: f64 = 1e-5;
+use super::settings::DetectorSettings;
 
 /// `max_k ||z_k + s phi_k||^2` over one run's samples (`ny` per sample).
 fn window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64) -> f64 {
@@ -34,16 +26,22 @@ pub fn unprotected_rate(runs: &[&[f32]], phi: &[f64], ny: usize, s: f64, nu: f64
     runs.iter().filter(|z| window_max(z, phi, ny, s) > nu).count() as f64 / runs.len().max(1) as f64
 }
 
-/// The largest scale `s` of `phi` with `unprotected_rate(s) <= bound`, less [`BACK_OFF`] (0 when
-/// even the attack-free runs exceed it); the rate is searched from 0 up, doubling from 1, then
-/// bisected.
-pub fn largest_stealthy_scale(runs: &[&[f32]], phi: &[f64], ny: usize, nu: f64, bound: f64) -> f64 {
+/// The largest scale `s` of `phi` with `unprotected_rate(s) <= bound`, less the settings'
+/// back-off (0 when even the attack-free runs exceed it); the rate is searched from 0 up,
+/// doubling from 1, then bisected.
+pub fn largest_stealthy_scale(
+    runs: &[&[f32]],
+    phi: &[f64],
+    ny: usize,
+    (nu, bound): (f64, f64),
+    settings: &DetectorSettings,
+) -> f64 {
     let ok = |s: f64| unprotected_rate(runs, phi, ny, s, nu) <= bound;
     if !ok(0.0) {
         return 0.0;
     }
     let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..MAX_DOUBLINGS {
+    for _ in 0..settings.stealth_doublings {
         if !ok(hi) {
             break;
         }
@@ -53,11 +51,11 @@ pub fn largest_stealthy_scale(runs: &[&[f32]], phi: &[f64], ny: usize, nu: f64, 
     if ok(hi) {
         return hi;
     }
-    for _ in 0..BISECTION_STEPS {
+    for _ in 0..settings.stealth_bisections {
         let mid = 0.5 * (lo + hi);
         if ok(mid) { lo = mid } else { hi = mid }
     }
-    lo * (1.0 - BACK_OFF)
+    lo * (1.0 - settings.stealth_back_off)
 }
 
 #[cfg(test)]
@@ -72,17 +70,18 @@ mod tests {
         let r2 = [0.5f32, -0.3, 0.0];
         let runs: Vec<&[f32]> = vec![&r1, &r2];
         let phi = [0.0, 1.0, 0.0];
-        let nu = 1.0;
+        let (nu, d) = (1.0, DetectorSettings::default());
+        let back_off = d.stealth_back_off;
         // Rate 0 up to s = 0.8 (run 1 reaches 1 there), 1/2 up to s = 1.3 (run 2), then 1.
         assert_eq!(unprotected_rate(&runs, &phi, 1, 0.79, nu), 0.0);
         assert_eq!(unprotected_rate(&runs, &phi, 1, 1.0, nu), 0.5);
         assert_eq!(unprotected_rate(&runs, &phi, 1, 1.31, nu), 1.0);
         // The crossings less the back-off (f32's 0.2 and 0.3 move them by about 1e-8).
-        let s0 = largest_stealthy_scale(&runs, &phi, 1, nu, 0.0);
-        assert!((s0 / (1.0 - BACK_OFF) - 0.8).abs() < 1e-7, "{s0}");
-        let s1 = largest_stealthy_scale(&runs, &phi, 1, nu, 0.5);
-        assert!((s1 / (1.0 - BACK_OFF) - 1.3).abs() < 1e-7, "{s1}");
+        let s0 = largest_stealthy_scale(&runs, &phi, 1, (nu, 0.0), &d);
+        assert!((s0 / (1.0 - back_off) - 0.8).abs() < 1e-7, "{s0}");
+        let s1 = largest_stealthy_scale(&runs, &phi, 1, (nu, 0.5), &d);
+        assert!((s1 / (1.0 - back_off) - 1.3).abs() < 1e-7, "{s1}");
         // Attack-free runs already above the bound: no stealthy size.
-        assert_eq!(largest_stealthy_scale(&runs, &phi, 1, 0.01, 0.0), 0.0);
+        assert_eq!(largest_stealthy_scale(&runs, &phi, 1, (0.01, 0.0), &d), 0.0);
     }
 }

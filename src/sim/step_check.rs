@@ -19,8 +19,12 @@ use serde::Serialize;
 /// Where RK4's stability region crosses the negative real axis: `R(-x) = 1` at x = 2.7853.
 pub const REAL_AXIS_LIMIT: f64 = 2.785_293_563_405_282;
 
-/// Samples along a ray before the crossing is bisected (the region is within |z| < 3).
+/// How far along a ray the march goes: RK4's stability region lies within |z| < 2.83.
+const RAY_RADIUS: f64 = 3.0;
+/// Samples along a ray before the crossing is bisected.
 const RAY_SAMPLES: usize = 3000;
+/// Bisection steps on the crossing (its bracket of 1e-3 shrinks to below f64's resolution).
+const RAY_BISECTIONS: usize = 60;
 
 /// `|R(z)|` of RK4.
 fn amplification(z: c64) -> f64 {
@@ -36,14 +40,14 @@ pub fn largest_stable_step(lambda: c64) -> Option<f64> {
         return None;
     }
     let r = lambda.norm();
-    // March along the ray z = s lambda, |z| in (0, 3], to the first growth, then bisect.
+    // March along the ray z = s lambda, |z| in (0, RAY_RADIUS], to the first growth, then bisect.
     let at = |x: f64| amplification(lambda * (x / r));
     let mut lo = 0.0;
     for k in 1..=RAY_SAMPLES {
-        let x = 3.0 * k as f64 / RAY_SAMPLES as f64;
+        let x = RAY_RADIUS * k as f64 / RAY_SAMPLES as f64;
         if at(x) > 1.0 {
             let mut hi = x;
-            for _ in 0..60 {
+            for _ in 0..RAY_BISECTIONS {
                 let mid = 0.5 * (lo + hi);
                 if at(mid) > 1.0 { hi = mid } else { lo = mid }
             }
@@ -51,7 +55,7 @@ pub fn largest_stable_step(lambda: c64) -> Option<f64> {
         }
         lo = x;
     }
-    Some(3.0 / r)
+    Some(RAY_RADIUS / r)
 }
 
 /// The binding mode of the step check.
