@@ -218,6 +218,48 @@ fn linear_prediction_agrees_with_the_nonlinear_simulation() {
     assert!((f.worst_case_max_dz - f.worst_case_predicted_sampled).abs() < 0.01 * f.m);
 }
 
+/// The worst-case sinusoid (docs/method.md §7.7). T(jw) leaves out the mask's time-varying
+/// Jacobian in the observer, and where T nearly cancels that is the whole answer: the simulated
+/// steady amplitude is 3.5x the T(jw) prediction. With the Jacobian's mean over the measured
+/// window added to Abar (a frequency-domain computation) the prediction matches the lock-in of
+/// the linear-regime run (a time-domain one) within the 10 % (measured 0.8 %; the
+/// lock-in's own standard error over its 8 blocks, 9 %, is reported beside it). The linear
+/// regime is linear: the design's M / 100 gives the same amplitude per unit M to 1e-3; at M
+/// itself the attack's amplitude effect lowers it by about 14 %, reported as a separate figure.
+#[test]
+fn the_worst_case_prediction_with_the_masks_mean_jacobian_matches_the_linear_regime() {
+    let (_, _, s) = reference();
+    let f = s.fdi.first().unwrap();
+    let se = f.worst_case_linear_dz_se.expect("8 blocks of 5 periods");
+    assert!(se > 0.0 && se < 0.2 * f.worst_case_linear_dz, "{se} against {}", f.worst_case_linear_dz);
+    assert!(
+        f.worst_case_linear_dz > 2.0 * f.worst_case_predicted,
+        "{} vs {}",
+        f.worst_case_linear_dz,
+        f.worst_case_predicted
+    );
+    let gap = f.worst_case_predicted_mean_jacobian / f.worst_case_linear_dz - 1.0;
+    assert!(
+        gap.abs() < 0.1,
+        "mean-Jacobian prediction {} vs linear regime {}",
+        f.worst_case_predicted_mean_jacobian,
+        f.worst_case_linear_dz
+    );
+    let amplitude_effect = f.worst_case_steady_dz / f.worst_case_linear_dz - 1.0;
+    assert!((-0.3..-0.05).contains(&amplitude_effect), "{amplitude_effect}");
+    let (d, r) = synthesised(&reference_with("\nM = 0.5", "\nM = 0.005"));
+    let small =
+        simulate(&d, &r, &SimOptions { scenario: chaosmask::sim::Scenario::Fdi, ..SimOptions::default() }, &mut Quiet)
+            .unwrap();
+    let g = small.fdi.first().unwrap();
+    let per_m = |x: &chaosmask::sim::Fdi| x.worst_case_linear_dz / x.m;
+    assert!((per_m(g) / per_m(f) - 1.0).abs() < 1e-3, "{} vs {} per unit M", per_m(g), per_m(f));
+    assert!((g.worst_case_steady_dz / g.worst_case_linear_dz - 1.0).abs() < 1e-3, "M = 0.005 is linear");
+    assert!(
+        (g.worst_case_predicted_mean_jacobian / g.m / (f.worst_case_predicted_mean_jacobian / f.m) - 1.0).abs() < 1e-12
+    );
+}
+
 #[test]
 fn a_gain_that_does_not_stabilise_is_reported_as_diverging() {
     // docs/method.md §4: in "coordinates" mode the printed gain is not stabilising.

@@ -68,13 +68,18 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
             f.max_dz_unmasked,
             f.estimate_deviation
         );
+        let pm = |se: Option<f64>| se.map_or(String::new(), |se| format!(" +- {se:.1e}"));
         outln!(
-            "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), simulated {:.4e} at w (steady amplitude), {:.4e} peak (all frequencies) against M = {}",
+            "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), {:.4e} (with the mask's mean Jacobian); simulated steady amplitude at w (lock-in) {:.4e}{} in the linear regime, {:.4e}{} at M; peak {:.4e} over all frequencies, against M = {}",
             f.visibility,
             f.visibility_omega,
             f.worst_case_predicted,
             f.worst_case_predicted_sampled,
+            f.worst_case_predicted_mean_jacobian,
+            f.worst_case_linear_dz,
+            pm(f.worst_case_linear_dz_se),
             f.worst_case_steady_dz,
+            pm(f.worst_case_steady_dz_se),
             f.worst_case_max_dz,
             f.m
         );

@@ -96,15 +96,29 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                         format!("{} at {} rad/s", fmt_num(f.visibility), fmt_num(f.visibility_omega)),
                     ]);
                 }
+                let pm = |v: f64, se: Option<f64>| match se {
+                    Some(se) => format!("{} +- {}", fmt_num(v), fmt_num(se)),
+                    None => fmt_num(v),
+                };
                 rows.push(vec![
                     format!(
-                        "{name}: worst-case sinusoid at its M: predicted T(jw) / sampled loop / simulated steady amplitude at w* (lock-in over whole periods after the transient) / simulated peak over all frequencies"
+                        "{name}: worst-case sinusoid, predicted steady amplitude at w*: T(jw) / sampled loop / T(jw) with the mask's mean Jacobian over the measured window"
                     ),
                     format!(
-                        "{} / {} / {} / {}",
+                        "{} / {} / {}",
                         fmt_num(f.worst_case_predicted),
                         fmt_num(f.worst_case_predicted_sampled),
-                        fmt_num(f.worst_case_steady_dz),
+                        fmt_num(f.worst_case_predicted_mean_jacobian),
+                    ),
+                ]);
+                rows.push(vec![
+                    format!(
+                        "{name}: worst-case sinusoid, simulated steady amplitude at w* (lock-in over whole periods after the transient, +- its standard error over blocks): linear regime / at M; peak over all frequencies at M"
+                    ),
+                    format!(
+                        "{} / {}; {}",
+                        pm(f.worst_case_linear_dz, f.worst_case_linear_dz_se),
+                        pm(f.worst_case_steady_dz, f.worst_case_steady_dz_se),
                         fmt_num(f.worst_case_max_dz)
                     ),
                 ]);

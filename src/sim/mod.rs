@@ -10,6 +10,7 @@
 pub mod detection;
 pub mod engine;
 pub mod exact;
+pub mod mask_mean;
 pub mod model;
 pub mod run;
 pub mod sampled;
@@ -213,6 +214,9 @@ pub struct Fdi {
     /// The same from the sampled-data transfer of the simulated loops (hold at dt, RK4): what
     /// the simulator should measure up to the mask nonlinearity.
     pub worst_case_predicted_sampled: f64,
+    /// The same from `T(jw)` with the mask nonlinearity's Jacobian averaged over the measured
+    /// window added to `Abar` (its time-invariant part; docs/method.md §7.7): an estimate.
+    pub worst_case_predicted_mean_jacobian: f64,
     /// Simulated steady-state peak `||dz||` of the worst-case sinusoid (nonlinear loop).
     pub worst_case_max_dz: f64,
     /// The simulated steady response at the worst-case frequency alone: the peak of the
@@ -220,6 +224,16 @@ pub struct Fdi {
     /// rejects the switch-on transient's slow modes and the mask's other frequencies), the figure
     /// the predictions describe.
     pub worst_case_steady_dz: f64,
+    /// Standard error of that amplitude: the spread of the per-block amplitudes (blocks of
+    /// `worst_case.block_periods` periods) over the square root of their number; `None` with
+    /// fewer than two blocks.
+    pub worst_case_steady_dz_se: Option<f64>,
+    /// The steady amplitude in the linear regime: the same run at `worst_case.linear_fraction`
+    /// of M, its lock-in amplitude divided by that fraction (what the linear predictions
+    /// describe; the difference from `worst_case_steady_dz` is the attack's amplitude effect).
+    pub worst_case_linear_dz: f64,
+    /// Its standard error over blocks.
+    pub worst_case_linear_dz_se: Option<f64>,
     /// The visibility analysis.
     #[serde(skip)]
     pub analysis: Visibility,
@@ -547,7 +561,7 @@ impl WorstCase {
         let (dir, _) = t.worst_direction(vis.omega)?;
         let peak = visibility::phasor_peak(&dir, vis.omega);
         let td = sampled::SampledT::new(model, dt).at(vis.omega);
-        let tdv: Vec<faer::c64> = (0..td.nrows()).map(|i| (0..td.ncols()).map(|j| td[(i, j)] * dir[j]).sum()).collect();
+        let tdv = visibility::mul_vec(&td, &dir);
         let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
         // Long enough for every transient to die out, then the peak over the last periods.
         let plant = &design.plant;
@@ -564,6 +578,17 @@ impl WorstCase {
         let settle = (ss.worst_case.time_constants / decay).min(ss.worst_case.max_settle);
         let span = settle + ss.worst_case.periods * period;
         Ok(Self { vis, dir, peak, sampled_ratio, settle, span })
+    }
+
+    /// `peak(T_mean v) / peak(v)` for `T` with `Abar + G jbar E` in place of `Abar`: the
+    /// prediction with the mask's mean Jacobian `jbar` over the measured window.
+    fn mean_jacobian_ratio(&self, model: &SimModel, jbar: &Mat<f64>) -> Result<f64, SimError> {
+        let mm = &model.mats;
+        let mut a_mean = mm.a_bar.clone();
+        linalg::add_block(&mut a_mean, 0, 0, jbar, 1.0);
+        let t = TransferT::new(&a_mean, &mm.c_bar, &mm.l_bar, &mm.a, &mm.c, &mm.l_plain);
+        let tv = t.apply(self.vis.omega, &self.dir);
+        Ok(visibility::phasor_peak(&tv, self.vis.omega) / self.peak)
     }
 }
 
@@ -582,23 +607,41 @@ fn fdi_run(
     check(model, &r, "FDI")?;
     traces.fdi.push(r.traces.clone());
     let vis = &worst.vis;
-    let phasor = PhiA::Phasor {
-        vr: worst.dir.iter().map(|z| z.re).collect(),
-        vi: worst.dir.iter().map(|z| z.im).collect(),
-        omega: vis.omega,
-        scale: m / worst.peak,
+    let sinusoid = |scale: f64| {
+        let phasor = PhiA::Phasor {
+            vr: worst.dir.iter().map(|z| z.re).collect(),
+            vi: worst.dir.iter().map(|z| z.im).collect(),
+            omega: vis.omega,
+            scale: scale * m / worst.peak,
+        };
+        let wsteps = w.0 + steps_of(worst.span, dt);
+        let wcfg = RunConfig {
+            steps: wsteps,
+            plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: phasor },
+            windows: vec![(w.0, wsteps + 1)],
+            steady_from: Some(w.0 + steps_of(worst.settle, dt)),
+            trace: base.trace && scale == 1.0,
+            ..base.clone()
+        };
+        let wr = run(model, &wcfg);
+        check(model, &wr, "worst-case FDI").map(|()| wr)
     };
-    let wsteps = w.0 + steps_of(worst.span, dt);
-    let wcfg = RunConfig {
-        steps: wsteps,
-        plan: Plan::Fdi { start: w.0, end: wsteps + 1, phi_a: phasor },
-        windows: vec![(w.0, wsteps + 1)],
-        steady_from: Some(w.0 + steps_of(worst.settle, dt)),
-        ..base.clone()
-    };
-    let wr = run(model, &wcfg);
-    check(model, &wr, "worst-case FDI")?;
+    let wr = sinusoid(1.0)?;
     traces.worst_case.push(wr.traces.clone());
+    let eps = model.settings.worst_case.linear_fraction;
+    let lin = sinusoid(eps)?;
+    // The lock-in amplitude over the steady part and its standard error over blocks, divided by
+    // the run's fraction of M.
+    let lock_in = |r: &RunOutput, frac: f64| {
+        let amp = r.steady_phasor.as_ref().map_or(f64::NAN, |c| visibility::phasor_peak(c, vis.omega)) / frac;
+        let blocks: Vec<f64> =
+            r.steady_phasor_blocks.iter().map(|c| visibility::phasor_peak(c, vis.omega) / frac).collect();
+        (amp, standard_error(&blocks))
+    };
+    let (steady, steady_se) = lock_in(&wr, 1.0);
+    let (linear, linear_se) = lock_in(&lin, eps);
+    let t0 = w.0 as f64 * dt;
+    let jbar = mask_mean::mean_mask_jacobian(model, t0 + worst.settle, t0 + worst.span, dt);
     Ok(Fdi {
         window: [plan.start, w.1 as f64 * dt],
         m,
@@ -612,9 +655,23 @@ fn fdi_run(
         visibility_direction: vis.direction.clone(),
         worst_case_predicted: m * vis.predicted_ratio,
         worst_case_predicted_sampled: m * worst.sampled_ratio,
+        worst_case_predicted_mean_jacobian: m * worst.mean_jacobian_ratio(model, &jbar)?,
         worst_case_max_dz: wr.dz_max_steady[0],
-        worst_case_steady_dz: wr.steady_phasor.as_ref().map_or(f64::NAN, |c| visibility::phasor_peak(c, vis.omega)),
+        worst_case_steady_dz: steady,
+        worst_case_steady_dz_se: steady_se,
+        worst_case_linear_dz: linear,
+        worst_case_linear_dz_se: linear_se,
         analysis: vis.clone(),
+    })
+}
+
+/// The standard error of the mean of `v` (sample standard deviation over `sqrt(n)`); `None`
+/// for fewer than two values.
+fn standard_error(v: &[f64]) -> Option<f64> {
+    let n = v.len() as f64;
+    (v.len() >= 2).then(|| {
+        let mean = v.iter().sum::<f64>() / n;
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
     })
 }
 

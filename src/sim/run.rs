@@ -210,6 +210,9 @@ pub struct RunOutput {
     /// masked `dz` at `omega`, `(2 / N) sum_k dz_k e^(-j omega tau_k)` over its `N` samples (`tau`
     /// from the attack start), which rejects the slow transients and the other frequencies.
     pub steady_phasor: Option<Vec<faer::c64>>,
+    /// The same over each whole block of `worst_case.block_periods` periods of the steady part,
+    /// in order (an incomplete last block left out): their spread is the estimate's.
+    pub steady_phasor_blocks: Vec<Vec<faer::c64>>,
     /// With `record_plain`: the unprotected loop's innovation minus `phi_a` at every FDI sample
     /// (ny per sample), which is its attack-free innovation (the injection is exactly stealthy).
     pub plain_free: Vec<f32>,
@@ -300,9 +303,12 @@ struct Stepper<'a> {
     settle_level: f64,
     /// The last sample at which the estimation error was above `settle_level`.
     last_above: Option<usize>,
-    /// The steady part's running sum of `dz e^(-j omega tau)`, and its sample count.
-    phasor: Option<Vec<faer::c64>>,
-    phasor_n: usize,
+    /// The steady part's running sums of `dz e^(-j omega tau)` per block of
+    /// `worst_case.block_periods` periods, with their sample counts.
+    phasor_blocks: Vec<(Vec<faer::c64>, usize)>,
+    /// The first steady sample, and the samples per block.
+    phasor_start: usize,
+    phasor_block: usize,
 }
 
 /// What one step measured and attacked.
@@ -348,8 +354,9 @@ impl<'a> Stepper<'a> {
             eav_n: 0,
             settle_level: m.settings.settle_fraction * out.error_initial,
             last_above: None,
-            phasor: None,
-            phasor_n: 0,
+            phasor_blocks: Vec::new(),
+            phasor_start: 0,
+            phasor_block: 1,
             out,
         }
     }
@@ -474,11 +481,21 @@ impl<'a> Stepper<'a> {
             {
                 let tau = (k - start) as f64 * cfg.dt;
                 let e = faer::c64::new((omega * tau).cos(), -(omega * tau).sin());
-                let acc = self.phasor.get_or_insert_with(|| vec![faer::c64::new(0.0, 0.0); ny]);
+                if self.phasor_blocks.is_empty() {
+                    let period = if *omega > 0.0 { 2.0 * std::f64::consts::PI / omega } else { 1.0 };
+                    self.phasor_start = k;
+                    self.phasor_block =
+                        ((m.settings.worst_case.block_periods * period / cfg.dt).round() as usize).max(1);
+                }
+                let b = (k - self.phasor_start) / self.phasor_block;
+                if b == self.phasor_blocks.len() {
+                    self.phasor_blocks.push((vec![faer::c64::new(0.0, 0.0); ny], 0));
+                }
+                let (acc, n) = &mut self.phasor_blocks[b];
                 for (a, i) in acc.iter_mut().zip(0..ny) {
                     *a += e * (ws.z[i] - ws.zr[i]);
                 }
-                self.phasor_n += 1;
+                *n += 1;
             }
             self.plain.innovation(m, &ws.rp, &mut ws.z);
             pr.transmitted(m, &mut ws.nominal);
@@ -560,8 +577,21 @@ impl<'a> Stepper<'a> {
     }
 
     fn finish(mut self) -> RunOutput {
-        let scale = 2.0 / self.phasor_n.max(1) as f64;
-        self.out.steady_phasor = self.phasor.take().map(|v| v.into_iter().map(|a| a * scale).collect());
+        // The lock-in amplitude: (2 / N) sum over the steady samples, overall and per whole block.
+        let blocks = std::mem::take(&mut self.phasor_blocks);
+        if let Some((first, _)) = blocks.first() {
+            let total: usize = blocks.iter().map(|(_, n)| n).sum();
+            let sum = blocks.iter().fold(vec![faer::c64::new(0.0, 0.0); first.len()], |mut acc, (v, _)| {
+                acc.iter_mut().zip(v).for_each(|(a, b)| *a += b);
+                acc
+            });
+            self.out.steady_phasor = Some(sum.into_iter().map(|a| a * (2.0 / total as f64)).collect());
+            self.out.steady_phasor_blocks = blocks
+                .into_iter()
+                .filter(|(_, n)| *n == self.phasor_block)
+                .map(|(v, n)| v.into_iter().map(|a| a * (2.0 / n as f64)).collect())
+                .collect();
+        }
         // Settled: below the level from the sample after the last one above it to the end;
         // never, when the run ends above it (or diverged).
         self.out.settle_time = match self.out.error_final <= self.settle_level {

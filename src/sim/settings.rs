@@ -127,13 +127,26 @@ pub struct WorstCaseSettings {
     pub min_decay: f64,
     /// Settling time at most (s, default [`MAX_WORST_CASE_SECONDS`]).
     pub max_settle: f64,
-    /// Periods of the sinusoid measured after settling (default 5).
+    /// Periods of the sinusoid measured after settling (default 40).
     pub periods: f64,
+    /// Periods per block of the lock-in estimate, whose block-to-block spread gives its
+    /// standard error (default 5: 8 blocks).
+    pub block_periods: f64,
+    /// The linear-regime run: the same sinusoid at this fraction of M, its lock-in amplitude
+    /// divided by it, the figure the linear predictions describe (default 1e-2).
+    pub linear_fraction: f64,
 }
 
 impl Default for WorstCaseSettings {
     fn default() -> Self {
-        Self { time_constants: 14.0, min_decay: 1e-3, max_settle: MAX_WORST_CASE_SECONDS, periods: 5.0 }
+        Self {
+            time_constants: 14.0,
+            min_decay: 1e-3,
+            max_settle: MAX_WORST_CASE_SECONDS,
+            periods: 40.0,
+            block_periods: 5.0,
+            linear_fraction: 1e-2,
+        }
     }
 }
 
@@ -182,7 +195,7 @@ impl SimulationSettings {
     /// Checks every field against its range.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(bool, &'static str, &'static str); 17] = [
+        let checks: [(bool, &'static str, &'static str); 19] = [
             (pos(self.t_end), "t_end", "must be > 0"),
             (pos(self.dt) && self.dt <= self.t_end, "dt", "must be in (0, t_end]"),
             (self.noise_std.is_finite() && self.noise_std >= 0.0, "noise_std", "must be >= 0"),
@@ -201,6 +214,16 @@ impl SimulationSettings {
             ),
             (pos(self.worst_case.time_constants) && pos(self.worst_case.min_decay), "worst_case", "must be > 0"),
             (pos(self.worst_case.max_settle) && pos(self.worst_case.periods), "worst_case", "must be > 0"),
+            (
+                pos(self.worst_case.block_periods) && self.worst_case.block_periods <= self.worst_case.periods,
+                "worst_case.block_periods",
+                "must be in (0, periods]",
+            ),
+            (
+                pos(self.worst_case.linear_fraction) && self.worst_case.linear_fraction <= 1.0,
+                "worst_case.linear_fraction",
+                "must be in (0, 1]",
+            ),
             (pos(self.detector.confidence_z), "detector.confidence_z", "must be > 0"),
             (self.detector.roc_points >= 2, "detector.roc_points", "must be at least 2"),
             (

@@ -78,6 +78,11 @@ impl TransferT {
         rt.partial_piv_lu().solve(&lt).transpose().to_owned()
     }
 
+    /// `T(jw) v`.
+    pub fn apply(&self, w: f64, v: &[c64]) -> Vec<c64> {
+        mul_vec(&self.at(w), v)
+    }
+
     /// Singular values of `T(jw)`, non-increasing.
     pub fn singular_values(&self, w: f64) -> Result<Vec<f64>, NoConvergence> {
         self.at(w).singular_values().map_err(|_| NoConvergence("complex SVD"))
@@ -98,9 +103,14 @@ impl TransferT {
         let big = (0..dir.len()).max_by(|&a, &b| dir[a].norm().total_cmp(&dir[b].norm())).expect("ny >= 1");
         let phase = dir[big].conj() / dir[big].norm();
         dir.iter_mut().for_each(|z| *z *= phase);
-        let tv: Vec<c64> = (0..t.nrows()).map(|i| (0..t.ncols()).map(|j| t[(i, j)] * dir[j]).sum()).collect();
+        let tv = mul_vec(&t, &dir);
         Ok((dir, tv))
     }
+}
+
+/// `t v` for a complex matrix and vector.
+pub fn mul_vec(t: &Mat<c64>, v: &[c64]) -> Vec<c64> {
+    (0..t.nrows()).map(|i| (0..t.ncols()).map(|j| t[(i, j)] * v[j]).sum()).collect()
 }
 
 /// Peak over t of `||Re(v e^{jwt})||` = largest singular value of `[Re v, -Im v]` (for w > 0),
