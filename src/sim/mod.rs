@@ -9,89 +9,32 @@
 
 pub mod detection;
 pub mod engine;
+pub mod error;
 pub mod exact;
 pub mod mask_mean;
 pub mod model;
+mod plans;
 pub mod run;
 pub mod sampled;
 pub mod settings;
 pub mod stealth;
 pub mod step_check;
+mod study;
 pub mod visibility;
+mod worst_case;
 
-use crate::design::{Attack, Design, FdiSignal};
-use crate::numerics::linalg::{self, NoConvergence};
+use crate::design::Design;
 use crate::progress::Progress;
-use detection::{AttackDetection, loop_detection, run_parallel};
+pub use error::SimError;
 use faer::Mat;
 pub use model::{LoopGains, SimModel};
+use plans::{FdiPlan, ReplayPlan, attack_plans, check, phi_a_of, steps_of};
 use run::{PhiA, Plan, RunConfig, RunOutput, Traces, WindowStats, run};
 use serde::Serialize;
 use std::time::Instant;
-use visibility::{TransferT, Visibility, visibility};
-
-/// Why a simulation could not be completed.
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    /// There is no gain to simulate.
-    #[error("no gain to simulate: the design is {0} (synthesise a feasible gain first)")]
-    NoGain(&'static str),
-    /// A loop left every bound, with the most likely cause.
-    #[error(
-        "the {scenario} run diverged: the {which} left the bound |state| < 1e8 at t = {t:.3} s; {cause}; no metrics or files are produced"
-    )]
-    Diverged {
-        /// Scenario.
-        scenario: &'static str,
-        /// Which loop.
-        which: &'static str,
-        /// Time (s).
-        t: f64,
-        /// The cause, as far as the run shows it: the mask leaving the box, or the gain (the
-        /// step passed the check before the run).
-        cause: String,
-    },
-    /// The step lies outside RK4's stability region for a decaying mode of the loops: the run
-    /// would diverge for the simulator's reason, not the design's (unusable input, exit 2).
-    #[error(
-        "simulation.dt = {dt} s is outside RK4's stability region for the mode {} of the {}: the largest step that would do is {largest:.4e} s (RK4 multiplies that mode by more than 1 per step beyond it)", crate::text::eigenvalue(limit.eigenvalue), limit.block, largest = limit.largest
-    )]
-    Step {
-        /// The design's step (s).
-        dt: f64,
-        /// The binding block.
-        limit: step_check::StepLimit,
-    },
-    /// No unprotected gain could be designed.
-    #[error("the design has no [eavesdropper] L and none could be designed: {0}")]
-    NoPlainGain(String),
-    /// A dense decomposition failed.
-    #[error("numerical failure: {0}")]
-    Numerics(NoConvergence),
-}
-
-/// The message carries the cause's text, so the cause is not also exposed as `source` (an error
-/// chain would print it twice).
-impl From<NoConvergence> for SimError {
-    fn from(e: NoConvergence) -> Self {
-        Self::Numerics(e)
-    }
-}
-
-impl SimError {
-    /// Whether the design's input is what is wrong (exit 2): the step.
-    pub fn is_input(&self) -> bool {
-        matches!(self, Self::Step { .. })
-    }
-
-    /// The design-file key the error is about, when it is the input's.
-    pub fn key(&self) -> Option<&'static str> {
-        match self {
-            Self::Step { .. } => Some("simulation.dt"),
-            _ => None,
-        }
-    }
-}
+pub use study::DetectionStudy;
+use visibility::Visibility;
+use worst_case::{WorstCase, standard_error};
 
 /// Which scenarios to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -252,21 +195,6 @@ pub struct SimTraces {
     pub worst_case: Vec<Option<Traces>>,
 }
 
-/// Detection study (noise runs).
-#[derive(Clone, Debug, Serialize)]
-pub struct DetectionStudy {
-    /// Runs per set.
-    pub runs: usize,
-    /// Noise standard deviation.
-    pub noise_std: f64,
-    /// Target false-alarm probability per window.
-    pub target_false_alarm: f64,
-    /// Replay figures, one per replay attack, in the design's order.
-    pub replay: Vec<AttackDetection>,
-    /// FDI figures, one per FDI attack, in the design's order.
-    pub fdi: Vec<AttackDetection>,
-}
-
 /// Everything the simulator measured.
 #[derive(Clone, Debug, Serialize)]
 pub struct Simulation {
@@ -314,95 +242,6 @@ impl Default for SimOptions {
         let threads = crate::parallel::available_threads();
         Self { scenario: Scenario::All, runs: None, threads }
     }
-}
-
-fn steps_of(t: f64, dt: f64) -> usize {
-    (t / dt).round() as usize
-}
-
-fn check(model: &SimModel, out: &RunOutput, scenario: &'static str) -> Result<(), SimError> {
-    match out.diverged {
-        Some((t, which)) => {
-            let cause = if out.mask_outside_box > 0.0 {
-                format!(
-                    "the sensor's mask left the box the observer clips to for {:.3} s before, where the observer's guarantee no longer holds ([mask] saturate = true keeps it inside)",
-                    out.mask_outside_box
-                )
-            } else if let Some(p) =
-                model.observer_poles.iter().filter(|z| z.re >= 0.0).max_by(|a, b| a.re.total_cmp(&b.re))
-                && which == "masked loop"
-            {
-                format!(
-                    "the gain does not stabilise the observer: Abar - Lbar Cbar has the pole {}",
-                    crate::text::eigenvalue([p.re, p.im])
-                )
-            } else if which == "unprotected loop" {
-                "the unprotected estimator's gain L does not stabilise its loop".to_string()
-            } else {
-                "the step is inside RK4's stability region for every linear block (checked before the run), so the gain does not hold the nonlinear loop at this amplitude".to_string()
-            };
-            Err(SimError::Diverged { scenario, which, t, cause })
-        }
-        None => Ok(()),
-    }
-}
-
-fn phi_a_of(m: f64, direction: &[f64], signal: &FdiSignal) -> (PhiA, String) {
-    match signal {
-        FdiSignal::Sine { omega } => (
-            PhiA::Sine { m, direction: direction.to_vec(), omega: *omega },
-            format!("M d sin({omega} (t - start)), d = {direction:.3?}"),
-        ),
-        FdiSignal::Constant => {
-            (PhiA::Constant { m, direction: direction.to_vec() }, format!("M d, d = {direction:.3?}"))
-        }
-    }
-}
-
-/// A detection window `[k0, k1)` in steps.
-type Window = (usize, usize);
-
-/// The replay attack the design lists, with its window in steps.
-struct ReplayPlan {
-    start: f64,
-    duration: f64,
-    input: Vec<f64>,
-    window: Window,
-}
-
-/// The FDI attack the design lists, with its window in steps.
-struct FdiPlan {
-    start: f64,
-    m: f64,
-    direction: Vec<f64>,
-    signal: FdiSignal,
-    window: Window,
-}
-
-/// Every replay and every FDI attack of `design`, in its order, their windows clipped to
-/// `steps + 1`.
-fn attack_plans(design: &Design, steps: usize) -> (Vec<ReplayPlan>, Vec<FdiPlan>) {
-    let dt = design.simulation.dt;
-    let replay = design.attacks.iter().filter_map(|a| match a {
-        Attack::Replay { start, duration, input } => Some(ReplayPlan {
-            start: *start,
-            duration: *duration,
-            input: input.clone(),
-            window: (steps_of(*start, dt), steps_of(start + duration, dt).min(steps + 1)),
-        }),
-        _ => None,
-    });
-    let fdi = design.attacks.iter().filter_map(|a| match a {
-        Attack::Fdi { start, duration, m, direction, signal } => Some(FdiPlan {
-            start: *start,
-            m: *m,
-            direction: direction.clone(),
-            signal: signal.clone(),
-            window: (steps_of(*start, dt), duration.map_or(steps + 1, |d| steps_of(start + d, dt).min(steps + 1))),
-        }),
-        _ => None,
-    });
-    (replay.collect(), fdi.collect())
 }
 
 /// Runs the simulation scenarios of `design` on the loops of `model` (the observer's gain, the
@@ -455,7 +294,14 @@ pub fn simulate(
         }
     }
     let detection = if s.noise_std > 0.0 && sel == Scenario::All {
-        Some(detection_study(model, design, opts, &base, (&replay_plan, &fdi_plan), progress)?)
+        Some(study::detection_study(
+            model,
+            design,
+            (opts.runs, opts.threads),
+            &base,
+            (&replay_plan, &fdi_plan),
+            progress,
+        )?)
     } else {
         None
     };
@@ -537,61 +383,6 @@ fn relock(ws: &WindowStats, k: usize, dt: f64) -> Option<f64> {
     }
 }
 
-/// The FDI visibility of `T(jw)` and what the worst-case sinusoid's run needs, for every FDI
-/// attack (they differ only in M).
-struct WorstCase {
-    vis: Visibility,
-    /// Worst-case direction at `vis.omega` and its phasor peak.
-    dir: Vec<faer::c64>,
-    peak: f64,
-    /// Peak gain of the sampled-data transfer along `dir`, relative to `peak`.
-    sampled_ratio: f64,
-    /// Settling time before the steady-state peak is measured, and the span of the run (s).
-    settle: f64,
-    span: f64,
-}
-
-impl WorstCase {
-    fn new(design: &Design, model: &SimModel, dt: f64) -> Result<Self, SimError> {
-        let mm = &model.mats;
-        let t = TransferT::new(&mm.a_bar, &mm.c_bar, &mm.l_bar, &design.plant.a, &design.plant.c, &mm.l_plain);
-        let ss = &model.settings;
-        let w_max = ss.visibility.w_max_factor * model.observer_poles.iter().map(|z| z.norm()).fold(1.0, f64::max);
-        let vis = visibility(&t, w_max, &ss.visibility)?;
-        let (dir, _) = t.worst_direction(vis.omega)?;
-        let peak = visibility::phasor_peak(&dir, vis.omega);
-        let td = sampled::SampledT::new(model, dt).at(vis.omega);
-        let tdv = visibility::mul_vec(&td, &dir);
-        let sampled_ratio = visibility::phasor_peak(&tdv, vis.omega) / peak;
-        // Long enough for every transient to die out, then the peak over the last periods.
-        let plant = &design.plant;
-        let decay = [
-            &model.observer_poles,
-            &linalg::eigenvalues((&plant.a - &plant.b * &plant.k).as_ref())?,
-            &linalg::eigenvalues((&plant.a - &mm.l_plain * &plant.c).as_ref())?,
-        ]
-        .iter()
-        .flat_map(|p| p.iter().map(|z| -z.re))
-        .fold(f64::INFINITY, f64::min)
-        .max(ss.worst_case.min_decay);
-        let period = if vis.omega > 0.0 { 2.0 * std::f64::consts::PI / vis.omega } else { 1.0 };
-        let settle = (ss.worst_case.time_constants / decay).min(ss.worst_case.max_settle);
-        let span = settle + ss.worst_case.periods * period;
-        Ok(Self { vis, dir, peak, sampled_ratio, settle, span })
-    }
-
-    /// `peak(T_mean v) / peak(v)` for `T` with `Abar + G jbar E` in place of `Abar`: the
-    /// prediction with the mask's mean Jacobian `jbar` over the measured window.
-    fn mean_jacobian_ratio(&self, model: &SimModel, jbar: &Mat<f64>) -> Result<f64, SimError> {
-        let mm = &model.mats;
-        let mut a_mean = mm.a_bar.clone();
-        linalg::add_block(&mut a_mean, 0, 0, jbar, 1.0);
-        let t = TransferT::new(&a_mean, &mm.c_bar, &mm.l_bar, &mm.a, &mm.c, &mm.l_plain);
-        let tv = t.apply(self.vis.omega, &self.dir);
-        Ok(visibility::phasor_peak(&tv, self.vis.omega) / self.peak)
-    }
-}
-
 /// One FDI attack's run and the worst-case sinusoid at its M through the nonlinear loop.
 fn fdi_run(
     model: &SimModel,
@@ -663,151 +454,4 @@ fn fdi_run(
         worst_case_linear_dz_se: linear_se,
         analysis: vis.clone(),
     })
-}
-
-/// The standard error of the mean of `v` (sample standard deviation over `sqrt(n)`); `None`
-/// for fewer than two values.
-fn standard_error(v: &[f64]) -> Option<f64> {
-    let n = v.len() as f64;
-    (v.len() >= 2).then(|| {
-        let mean = v.iter().sum::<f64>() / n;
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-    })
-}
-
-/// The FDI term `phi_a` of `plan` at its design size at every sample of its window (`ny` each).
-fn fdi_terms(plan: &FdiPlan, w: Window, dt: f64, ny: usize) -> Vec<f64> {
-    let shape = phi_a_of(plan.m, &plan.direction, &plan.signal).0;
-    let mut out = vec![0.0; (w.1 - w.0) * ny];
-    for (k, chunk) in out.chunks_exact_mut(ny).enumerate() {
-        shape.eval(k as f64 * dt, chunk);
-    }
-    out
-}
-
-/// Seed of run `i` of set `set` (0: calibration, 1: validation, 2: replay, 3: FDI).
-fn seed(base: u64, set: u64, i: usize) -> u64 {
-    // SplitMix64 of a combined key: independent streams per set and run.
-    let mut z = base ^ (set << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-fn detection_study(
-    model: &SimModel,
-    design: &Design,
-    opts: &SimOptions,
-    base: &RunConfig,
-    (replays, fdis): (&[ReplayPlan], &[FdiPlan]),
-    progress: &mut dyn Progress,
-) -> Result<DetectionStudy, SimError> {
-    let s = &design.simulation;
-    let runs = opts.runs.unwrap_or(s.runs);
-    // One detection window per attack: the replays' first, then the FDIs'.
-    let windows: Vec<Window> = replays.iter().map(|p| p.window).chain(fdis.iter().map(|p| p.window)).collect();
-    let quiet = RunConfig { trace: false, ..base.clone() };
-    let free = |set: u64| -> Vec<RunConfig> {
-        (0..runs)
-            .map(|i| RunConfig {
-                windows: windows.clone(),
-                noise: Some((s.noise_std, seed(s.seed, set, i))),
-                ..quiet.clone()
-            })
-            .collect()
-    };
-    let mut configs = free(0);
-    configs.extend(free(1));
-    // Attack k's runs use the seed set 2 + k (the first replay and the first FDI keep the sets
-    // 2 and 3 they had when a design could list only one of each).
-    let set_of = |k: usize, is_fdi: bool| -> u64 {
-        match (k, is_fdi) {
-            (0, false) => 2,
-            (0, true) => 3,
-            (k, false) => 2 + 2 * k as u64,
-            (k, true) => 3 + 2 * k as u64,
-        }
-    };
-    for (k, p) in replays.iter().enumerate() {
-        let w = p.window;
-        configs.extend((0..runs).map(|i| RunConfig {
-            plan: Plan::Replay { start: w.0, len: w.1 - w.0, input: p.input.clone() },
-            windows: vec![w],
-            noise: Some((s.noise_std, seed(s.seed, set_of(k, false), i))),
-            ..quiet.clone()
-        }));
-    }
-    for (k, p) in fdis.iter().enumerate() {
-        let w = p.window;
-        let phi_a = phi_a_of(p.m, &p.direction, &p.signal).0;
-        configs.extend((0..runs).map(|i| RunConfig {
-            plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
-            windows: vec![w],
-            noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
-            record_plain: true,
-            ..quiet.clone()
-        }));
-    }
-    progress.begin("Monte Carlo detection study", configs.len() as u64);
-    let outs = run_parallel(model, &configs, opts.threads, || progress.advance(1));
-    for o in &outs {
-        check(model, o, "Monte Carlo")?;
-    }
-    let (calib, rest) = outs.split_at(runs);
-    let (valid, mut rest) = rest.split_at(runs);
-    let alpha = s.false_alarm;
-    let figures = |idx: usize, w: Window, attack: &[RunOutput]| {
-        let masked = loop_detection(calib, valid, attack, idx, 0, alpha, &s.detector);
-        AttackDetection {
-            window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
-            rate: masked.rate,
-            delay: masked.delay,
-            auc: masked.roc.auc,
-            unmasked: loop_detection(calib, valid, attack, idx, 1, alpha, &s.detector),
-            masked,
-            stealth: None,
-        }
-    };
-    let mut detections = Vec::with_capacity(windows.len());
-    for (idx, &w) in windows.iter().enumerate() {
-        let (attack, tail) = rest.split_at(runs);
-        rest = tail;
-        let mut d = figures(idx, w, attack);
-        if let Some(k) = idx.checked_sub(replays.len()) {
-            let p = &fdis[k];
-            // The largest size whose unprotected alarm rate stays within the false-alarm
-            // interval, from the attack runs' recorded attack-free innovations (§7.8).
-            let ny = model.ny();
-            let phi0 = fdi_terms(p, w, s.dt, ny);
-            let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
-            let (nu, bound) = (d.unmasked.threshold, d.unmasked.false_alarm_ci[1]);
-            let m_star = p.m * stealth::largest_stealthy_scale(&free, &phi0, ny, (nu, bound), &s.detector);
-            progress.begin("Monte Carlo detection study: FDI at the stealthy size", runs as u64);
-            let phi_a = phi_a_of(m_star, &p.direction, &p.signal).0;
-            let configs: Vec<RunConfig> = (0..runs)
-                .map(|i| RunConfig {
-                    plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
-                    windows: vec![w],
-                    noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
-                    ..quiet.clone()
-                })
-                .collect();
-            let at_star = run_parallel(model, &configs, opts.threads, || progress.advance(1));
-            for o in &at_star {
-                check(model, o, "Monte Carlo")?;
-            }
-            let by = |loop_k: usize| loop_detection(calib, valid, &at_star, idx, loop_k, alpha, &s.detector);
-            d.stealth = Some(detection::Stealth {
-                design_m: p.m,
-                m: m_star,
-                unprotected_rate_at_design_m: stealth::unprotected_rate(&free, &phi0, ny, 1.0, nu),
-                false_alarm_ci: d.unmasked.false_alarm_ci,
-                unprotected: by(1),
-                masked: by(0),
-            });
-        }
-        detections.push(d);
-    }
-    let fdi = detections.split_off(replays.len());
-    Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, replay: detections, fdi })
 }
