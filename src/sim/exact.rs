@@ -205,7 +205,8 @@ pub struct ExactWork {
     offset: Vec<f64>,
     ybar: Vec<f64>,
     tmp: Vec<f64>,
-    /// The forcing `N_off (offset + extra_i) + N_u u_attack` at each of the four stages.
+    /// The forcing `N_off (offset + extra_i) + N_u u_attack` at each of the four stages (only
+    /// the first is written when the step has no stage inputs: it holds for all four).
     consts: Vec<f64>,
     sat: Vec<f64>,
     sat_xi: Vec<f64>,
@@ -286,7 +287,9 @@ pub fn masked_step(
         m.lambda.mv_add(&s[nx..nx + nxi], &mut w.ybar);
         w.offset.iter_mut().zip(&w.ybar).for_each(|(o, y)| *o -= y);
     }
-    for i in 0..4 {
+    // The forcing at each stage; one value for all four when nothing varies within the step.
+    let forcings = if stage.is_some() { 4 } else { 1 };
+    for i in 0..forcings {
         let c = &mut w.consts[i * len..(i + 1) * len];
         match stage {
             Some(e) => {
@@ -303,7 +306,8 @@ pub fn masked_step(
     let mut call = 0;
     rk4_step(
         |_, y, dy| {
-            big.mv_offset(y, &consts[call * len..(call + 1) * len], dy);
+            let i = if forcings == 4 { call } else { 0 };
+            big.mv_offset(y, &consts[i * len..(i + 1) * len], dy);
             call += 1;
             let xi = &y[nx..nx + nxi];
             if m.saturate {
