@@ -101,6 +101,7 @@ fn simulation_stages(c: &mut Criterion) {
         steady_from: None,
         eavesdropper: true,
         record_plain: false,
+        cusum: None,
     };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));

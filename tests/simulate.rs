@@ -188,6 +188,7 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
         steady_from: Some(steady),
         eavesdropper: false,
         record_plain: false,
+        cusum: None,
     };
     let out = run(model, &cfg);
     let t = SampledT::new(model, 1e-3).at(w);

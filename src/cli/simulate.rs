@@ -93,9 +93,16 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
         );
         for (name, a) in [("replay", &d.replay), ("fdi", &d.fdi)] {
             for a in a {
-                for (loop_name, l) in [("masked", &a.masked), ("unmasked", &a.unmasked)] {
+                let loops = [
+                    ("masked", "chi2", Some(&a.masked)),
+                    ("masked", "CUSUM", a.cusum_masked.as_ref()),
+                    ("unmasked", "chi2", Some(&a.unmasked)),
+                    ("unmasked", "CUSUM", a.cusum_unmasked.as_ref()),
+                ];
+                for (loop_name, det, l) in loops {
+                    let Some(l) = l else { continue };
                     outln!(
-                        "    {name:<6} {loop_name:<8} window [{:.1}, {:.1}] s: rate {:.3}, delay {}, AUC {:.3}, measured false alarm {:.3} [{:.3}, {:.3}], nu = {:.4e}",
+                        "    {name:<6} {loop_name:<8} {det:<5} window [{:.1}, {:.1}] s: rate {:.3}, delay {}, AUC {:.3}, measured false alarm {:.3} [{:.3}, {:.3}], threshold {:.4e}",
                         a.window[0],
                         a.window[1],
                         l.rate,
@@ -108,22 +115,53 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
                     );
                 }
                 if let Some(st) = &a.stealth {
+                    let z = &st.design;
                     outln!(
-                        "    fdi at the stealthy M = {:.4e} (the largest M whose unprotected alarm rate stays within [{:.3}, {:.3}]; at the design's M = {} it is {:.3}): unmasked rate {:.3}, masked rate {:.3}, delay {}",
-                        st.m,
+                        "    fdi at the stealthy M = {:.4e} (the largest M whose unprotected chi2 alarm rate stays within [{:.3}, {:.3}]; at the design's M = {} it is {:.3}): unmasked rate {:.3}, masked rate {:.3}, delay {}{}",
+                        z.m,
                         st.false_alarm_ci[0],
                         st.false_alarm_ci[1],
                         st.design_m,
-                        st.unprotected_rate_at_design_m,
-                        st.unprotected.rate,
-                        st.masked.rate,
-                        opt(st.masked.delay)
+                        z.unprotected_rate_at_design_m,
+                        z.unprotected.rate,
+                        z.masked.rate,
+                        opt(z.masked.delay),
+                        cusum_rates(z)
                     );
+                    if let Some(b) = &st.against_both {
+                        outln!(
+                            "    fdi sized against both unprotected detectors (chi2 and CUSUM) at M = {:.4e}: unmasked rate {:.3}, masked rate {:.3}, delay {}{}",
+                            b.m,
+                            b.unprotected.rate,
+                            b.masked.rate,
+                            opt(b.masked.delay),
+                            cusum_rates(b)
+                        );
+                    }
+                    if let Some(w) = &st.worst_case {
+                        outln!(
+                            "    fdi worst-case sinusoid (w = {:.4} rad/s) at its stealthy M = {:.4e}: unmasked rate {:.3}, masked rate {:.3}, delay {}{}",
+                            w.omega,
+                            w.sized.m,
+                            w.sized.unprotected.rate,
+                            w.sized.masked.rate,
+                            opt(w.sized.masked.delay),
+                            cusum_rates(&w.sized)
+                        );
+                    }
                 }
             }
         }
     }
     Ok(())
+}
+
+/// The CUSUM rates at a stealthy size, as a suffix.
+fn cusum_rates(z: &chaosmask::sim::detection::StealthyFdi) -> String {
+    match (&z.cusum_unprotected, &z.cusum_masked) {
+        (Some(u), Some(m)) => format!("; CUSUM: unmasked rate {:.3}, masked rate {:.3}", u.rate, m.rate),
+        _ => String::new(),
+    }
 }
 
 /// A simulation error as the CLI reports it: a refused input (the step) exits 2 naming the

@@ -4,8 +4,8 @@ use super::chart::{Chart, Legend, PALETTE, RefLine, Series, svg, svg_row};
 use crate::analysis::Analysis;
 use crate::beta_search::{BetaSearch, DiagonalSearch};
 use crate::sim::Simulation;
-use crate::sim::detection::AttackDetection;
-use plotters::style::BLACK;
+use crate::sim::detection::LoopDetection;
+use plotters::style::{BLACK, RGBColor};
 
 /// A rendered figure: file name, alt text, SVG document.
 #[derive(Clone, Debug)]
@@ -430,43 +430,94 @@ pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
     fig("visibility.svg", "FDI visibility: singular values of T(jw)", svg(&c, W, H)).map(Some)
 }
 
-/// ROC curves of the detection study.
-pub fn roc(s: &Simulation) -> Result<Option<Figure>, String> {
-    let Some(d) = s.detection.as_ref() else { return Ok(None) };
-    let mut series = Vec::new();
-    let mut add = |name: String, a: &AttackDetection, c: usize| {
-        series.push(Series::new(
-            format!("{name}, with the mask (AUC {:.3})", a.masked.roc.auc),
-            a.masked.roc.false_alarm.clone(),
-            a.masked.roc.detection.clone(),
-            PALETTE[c],
-        ));
-        series.push(
-            Series::new(
-                format!("{name}, without (AUC {:.3})", a.unmasked.roc.auc),
-                a.unmasked.roc.false_alarm.clone(),
-                a.unmasked.roc.detection.clone(),
-                PALETTE[c],
-            )
-            .dashed(),
-        );
-    };
-    let label = |kind: &str, k: usize, n: usize| if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() };
-    for (k, a) in d.replay.iter().enumerate() {
-        add(label("replay", k, d.replay.len()), a, if k == 0 { 1 } else { (2 * k + 1) % PALETTE.len() });
-    }
-    for (k, a) in d.fdi.iter().enumerate() {
-        add(label("FDI", k, d.fdi.len()), a, if k == 0 { 0 } else { (2 * k + 2) % PALETTE.len() });
-    }
+/// One ROC curve's series: solid with the mask, dashed without.
+fn roc_series(name: String, l: &LoopDetection, color: RGBColor, masked: bool) -> Series {
+    let s = Series::new(
+        format!("{name} (AUC {:.3})", l.roc.auc),
+        l.roc.false_alarm.clone(),
+        l.roc.detection.clone(),
+        color,
+    );
+    if masked { s } else { s.dashed() }
+}
+
+/// The ROC chart of `series` plus the chance diagonal.
+fn roc_chart(title: &str, mut series: Vec<Series>) -> Chart {
     series.push(Series::new("chance", vec![0.0, 1.0], vec![0.0, 1.0], PALETTE[5]).dashed());
-    let c = Chart {
-        title: "ROC of the detector z'z > nu: the further above the diagonal, the better".into(),
+    Chart {
+        title: title.into(),
         x_label: "false-alarm rate".into(),
         y_label: "detection rate".into(),
         series,
         y_range: Some((0.0, 1.02)),
         legend: Legend::LowerRight,
         ..Chart::default()
-    };
-    fig("roc.svg", "ROC curves of the detector under sensor noise", svg(&c, W, H)).map(Some)
+    }
+}
+
+/// Both detectors' curves of one attack, with the mask and without: chi-square in `colors.0`,
+/// CUSUM in `colors.1`.
+fn add_both(
+    series: &mut Vec<Series>,
+    name: &str,
+    loops: [(&LoopDetection, Option<&LoopDetection>); 2],
+    colors: (RGBColor, RGBColor),
+) {
+    for ((chi, cusum), masked) in loops.into_iter().zip([true, false]) {
+        let which = if masked { "with the mask" } else { "without" };
+        series.push(roc_series(format!("{name}, {which}, chi-square"), chi, colors.0, masked));
+        if let Some(c) = cusum {
+            series.push(roc_series(format!("{name}, {which}, CUSUM"), c, colors.1, masked));
+        }
+    }
+}
+
+/// ROC curves of the detection study at the design's attack sizes, both detectors.
+pub fn roc(s: &Simulation) -> Result<Option<Figure>, String> {
+    let Some(d) = s.detection.as_ref() else { return Ok(None) };
+    let mut series = Vec::new();
+    let label = |kind: &str, k: usize, n: usize| if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() };
+    let attacks = d.replay.iter().enumerate().map(|(k, a)| (label("replay", k, d.replay.len()), a, 2 * k + 1));
+    let attacks = attacks.chain(d.fdi.iter().enumerate().map(|(k, a)| (label("FDI", k, d.fdi.len()), a, 2 * k + 2)));
+    for (name, a, c) in attacks {
+        let loops = [(&a.masked, a.cusum_masked.as_ref()), (&a.unmasked, a.cusum_unmasked.as_ref())];
+        add_both(&mut series, &name, loops, (PALETTE[c % 5], PALETTE[(c + 1) % 5]));
+    }
+    let c = roc_chart(
+        "ROC of chi-square (z'z > nu) and CUSUM (S > tau): the further above the diagonal, the better",
+        series,
+    );
+    fig("roc.svg", "ROC curves of both detectors under sensor noise, at the design's attack sizes", svg(&c, W, H))
+        .map(Some)
+}
+
+/// ROC curves at the stealthy FDI sizes (the design's direction and the worst-case sinusoid).
+pub fn roc_stealthy(s: &Simulation) -> Result<Option<Figure>, String> {
+    let Some(d) = s.detection.as_ref() else { return Ok(None) };
+    let mut series = Vec::new();
+    for (k, st) in d.fdi.iter().filter_map(|a| a.stealth.as_ref()).enumerate() {
+        let sized = std::iter::once(("design's direction", &st.design, 0))
+            .chain(st.against_both.as_ref().map(|b| ("against both detectors", b, 4)))
+            .chain(st.worst_case.as_ref().map(|w| ("worst-case sinusoid", &w.sized, 2)));
+        for (which, z, c) in sized {
+            let name = format!(
+                "{}{which}, M = {:.3}",
+                if d.fdi.len() > 1 { format!("FDI {}, ", k + 1) } else { String::new() },
+                z.m
+            );
+            let loops = [(&z.masked, z.cusum_masked.as_ref()), (&z.unprotected, z.cusum_unprotected.as_ref())];
+            add_both(&mut series, &name, loops, (PALETTE[(c + 2 * k) % 5], PALETTE[(c + 1 + 2 * k) % 5]));
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let c =
+        roc_chart("ROC at the stealthy FDI sizes: the unprotected chi-square curve stays near the diagonal", series);
+    fig(
+        "roc_stealthy.svg",
+        "ROC curves at the FDI sizes the unprotected detector does not tell from noise",
+        svg(&c, W, H),
+    )
+    .map(Some)
 }

@@ -67,7 +67,7 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
         figs.push(figures::eavesdrop(sim).map_err(ReportError::Figure)?);
         figs.extend(figures::replay(sim).map_err(ReportError::Figure)?);
         figs.extend(figures::fdi(sim).map_err(ReportError::Figure)?);
-        for f in [figures::visibility(sim), figures::roc(sim)] {
+        for f in [figures::visibility(sim), figures::roc(sim), figures::roc_stealthy(sim)] {
             if let Some(f) = f.map_err(ReportError::Figure)? {
                 figs.push(f);
             }

@@ -150,6 +150,14 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     det.runs,
                     fmt_num(det.target_false_alarm)
                 );
+                if let Some(c) = &det.cusum {
+                    let _ = writeln!(
+                        o,
+                        "Beside chi-square, a CUSUM detector on the normalised innovation (docs/method.md §7.8): S_k = max(0, S_(k-1) + z_k' W z_k - b) from 0 at each window's start, W the inverse of each loop's attack-free innovation covariance measured on a pilot run ({} samples), bias b = {}; its threshold tau is calibrated for the same false-alarm probability per window, on the same runs.\n",
+                        c.pilot_samples,
+                        fmt_num(c.bias)
+                    );
+                }
                 let mut rows = Vec::new();
                 let named: Vec<(String, &crate::sim::detection::AttackDetection)> =
                     [("replay", &det.replay), ("FDI", &det.fdi)]
@@ -172,43 +180,93 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                         ),
                     ]
                 };
-                for (name, ad) in named {
-                    for (lname, l) in [("with mask", &ad.masked), ("without", &ad.unmasked)] {
-                        rows.push(row(format!("{name}, {lname}"), ad, l));
+                // Each loop with both detectors: (loop name, chi-square, CUSUM).
+                type Loops<'a> = [(&'static str, &'a LoopDetection, Option<&'a LoopDetection>); 2];
+                let mut push = |what: String, ad, loops: Loops<'_>| {
+                    for (lname, chi, cusum) in loops {
+                        rows.push(row(format!("{what}, {lname}, chi-square"), ad, chi));
+                        if let Some(c) = cusum {
+                            rows.push(row(format!("{what}, {lname}, CUSUM"), ad, c));
+                        }
                     }
+                };
+                for (name, ad) in &named {
+                    push(
+                        name.clone(),
+                        ad,
+                        [
+                            ("with mask", &ad.masked, ad.cusum_masked.as_ref()),
+                            ("without", &ad.unmasked, ad.cusum_unmasked.as_ref()),
+                        ],
+                    );
                     if let Some(st) = &ad.stealth {
-                        for (lname, l) in [("with mask", &st.masked), ("without", &st.unprotected)] {
-                            rows.push(row(format!("{name} at the stealthy M = {}, {lname}", fmt_num(st.m)), ad, l));
+                        let sized = std::iter::once(("design's direction", &st.design))
+                            .chain(st.against_both.as_ref().map(|b| ("design's direction against both detectors", b)))
+                            .chain(st.worst_case.as_ref().map(|w| ("worst-case sinusoid", &w.sized)));
+                        for (which, z) in sized {
+                            push(
+                                format!("{name}, {which} at the stealthy M = {}", fmt_num(z.m)),
+                                ad,
+                                [
+                                    ("with mask", &z.masked, z.cusum_masked.as_ref()),
+                                    ("without", &z.unprotected, z.cusum_unprotected.as_ref()),
+                                ],
+                            );
                         }
                     }
                 }
                 for (name, ad) in det.fdi.iter().enumerate().map(|(k, a)| (label("FDI", k, det.fdi.len()), a)) {
                     if let Some(st) = &ad.stealth {
+                        let z = &st.design;
                         let _ = writeln!(
                             o,
-                            "{name} sized against the unprotected detector (docs/method.md §7.8): at the design's M = {} the unprotected detector alarms in {} of the runs, {}; the largest M whose unprotected alarm rate stays within the false-alarm interval [{}, {}] is M = {}. At that M the unprotected detector alarms in {} of the runs and the masked one in {} (mean delay {}).\n",
+                            "{name} sized against the unprotected chi-square detector (docs/method.md §7.8): at the design's M = {} the unprotected detector alarms in {} of the runs, {}; the largest M whose unprotected alarm rate stays within the false-alarm interval [{}, {}] is M = {}. At that M the unprotected detector alarms in {} of the runs and the masked one in {} (mean delay {}).",
                             fmt_num(st.design_m),
-                            fmt_num(st.unprotected_rate_at_design_m),
-                            if st.unprotected_rate_at_design_m > st.false_alarm_ci[1] {
+                            fmt_num(z.unprotected_rate_at_design_m),
+                            if z.unprotected_rate_at_design_m > st.false_alarm_ci[1] {
                                 "above the false-alarm interval, so the attack is not stealthy there"
                             } else {
                                 "within the false-alarm interval, so it is stealthy there already"
                             },
                             fmt_num(st.false_alarm_ci[0]),
                             fmt_num(st.false_alarm_ci[1]),
-                            fmt_num(st.m),
-                            fmt_num(st.unprotected.rate),
-                            fmt_num(st.masked.rate),
-                            opt_t(st.masked.delay)
+                            fmt_num(z.m),
+                            fmt_num(z.unprotected.rate),
+                            fmt_num(z.masked.rate),
+                            opt_t(z.masked.delay)
                         );
+                        if let Some(b) = &st.against_both {
+                            let _ = writeln!(
+                                o,
+                                "An attacker who knows the CUSUM detector too sizes the same signal against both unprotected detectors: M = {}; the unprotected detectors alarm in {} (chi-square) and {} (CUSUM) of the runs, the masked ones in {} and {} (mean delay {}).",
+                                fmt_num(b.m),
+                                fmt_num(b.unprotected.rate),
+                                b.cusum_unprotected.as_ref().map_or("-".into(), |l| fmt_num(l.rate)),
+                                fmt_num(b.masked.rate),
+                                b.cusum_masked.as_ref().map_or("-".into(), |l| fmt_num(l.rate)),
+                                opt_t(b.masked.delay)
+                            );
+                        }
+                        if let Some(w) = &st.worst_case {
+                            let _ = writeln!(
+                                o,
+                                "The worst-case sinusoid of the visibility analysis (w* = {} rad/s, the direction above), sized the same way: M = {}; the unprotected detector alarms in {} of the runs and the masked one in {} (mean delay {}).",
+                                fmt_num(w.omega),
+                                fmt_num(w.sized.m),
+                                fmt_num(w.sized.unprotected.rate),
+                                fmt_num(w.sized.masked.rate),
+                                opt_t(w.sized.masked.delay)
+                            );
+                        }
+                        let _ = writeln!(o);
                     }
                 }
                 table(
                     o,
                     &[
-                        "attack, loop",
+                        "attack, loop, detector",
                         "window",
-                        "nu",
+                        "threshold (nu or tau)",
                         "detection rate",
                         "mean delay",
                         "AUC",
@@ -217,6 +275,7 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     &rows,
                 );
                 figure(o, fig_of("roc.svg"));
+                figure(o, fig_of("roc_stealthy.svg"));
             }
         }
         (None, Some(e)) => {

@@ -5,12 +5,66 @@
 //! of the window maxima of `g` over attack-free calibration runs; the false-alarm rate is then
 //! measured on an independent set of attack-free runs. Detection rate and mean delay are
 //! measured on attack runs, and the ROC curve (detection against false-alarm rate as nu varies)
-//! with its exact area (the Mann-Whitney statistic).
+//! with its exact area (the Mann-Whitney statistic). The CUSUM detector on the normalised
+//! innovation runs beside it, calibrated the same way: its threshold is the `(1 - target)`
+//! quantile of its window maxima.
 
 use super::model::SimModel;
-use super::run::{RunConfig, RunOutput, run};
+use super::run::{CusumWeights, RunConfig, RunOutput, WindowStats, run};
 use super::settings::DetectorSettings;
+use faer::Mat;
+use faer::prelude::*;
 use serde::Serialize;
+
+/// Which detector's statistic a figure is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Detector {
+    /// `g = z'z` against `nu`.
+    ChiSquare,
+    /// The CUSUM statistic `S` against `tau` ([`CusumWeights`]).
+    Cusum,
+}
+
+impl Detector {
+    /// The window maximum of this detector's statistic for loop `k`.
+    fn max(self, w: &WindowStats, k: usize) -> f64 {
+        match self {
+            Self::ChiSquare => w.max_g[k],
+            Self::Cusum => w.cusum_max[k],
+        }
+    }
+
+    /// The first time in the window this detector's statistic exceeds `level`, for loop `k`.
+    fn first_passage(self, w: &WindowStats, k: usize, level: f64) -> Option<f64> {
+        match self {
+            Self::ChiSquare => w.first_passage(k, level),
+            Self::Cusum => w.first_passage_cusum(k, level),
+        }
+    }
+}
+
+/// The CUSUM's normalisation from a pilot run's attack-free innovation moments: `W` is the
+/// inverse of each loop's covariance `sum z z' / n`, and the bias is
+/// `b = ny + cusum_bias_sd sqrt(2 ny)` (the mean of `z' W z` is `ny` by construction; its
+/// standard deviation is `sqrt(2 ny)` when `z` is Gaussian and white). `None` when a covariance
+/// is singular or the pilot has no samples.
+pub fn cusum_weights(pilot: &RunOutput, ny: usize, settings: &DetectorSettings) -> Option<CusumWeights> {
+    let n = pilot.moment_samples as f64;
+    let inverse = |acc: &[f64]| -> Option<Vec<f64>> {
+        if pilot.moment_samples == 0 || acc.len() != ny * ny {
+            return None;
+        }
+        let cov = Mat::from_fn(ny, ny, |i, j| acc[i * ny + j] / n);
+        let inv = cov.partial_piv_lu().solve(Mat::<f64>::identity(ny, ny));
+        let w: Vec<f64> = (0..ny * ny).map(|k| inv[(k / ny, k % ny)]).collect();
+        w.iter().all(|v| v.is_finite()).then_some(w)
+    };
+    let bias = ny as f64 + settings.cusum_bias_sd * (2.0 * ny as f64).sqrt();
+    Some(CusumWeights {
+        inv_cov: [inverse(&pilot.innovation_moments[0])?, inverse(&pilot.innovation_moments[1])?],
+        bias,
+    })
+}
 
 /// One ROC curve.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -40,24 +94,55 @@ pub struct LoopDetection {
     pub roc: Roc,
 }
 
-/// The FDI at the largest size the unprotected detector does not tell from noise.
+/// One FDI signal at the largest size the unprotected chi-square detector does not tell from
+/// noise, simulated there on the attack set's seeds.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Stealth {
-    /// The design's M.
-    pub design_m: f64,
+pub struct StealthyFdi {
     /// The calibrated M: the largest size whose unprotected alarm rate stays within the
     /// false-alarm rate's interval.
     #[serde(rename = "M")]
     pub m: f64,
     /// The unprotected alarm rate at the design's M (by superposition).
     pub unprotected_rate_at_design_m: f64,
-    /// The interval the unprotected alarm rate must stay in (its upper end is the bound).
-    pub false_alarm_ci: [f64; 2],
     /// The unprotected loop at the calibrated M (simulated): rate, delay, ROC.
     pub unprotected: LoopDetection,
     /// The masked loop at the calibrated M (simulated): what the mask adds against a stealthy
     /// attacker.
     pub masked: LoopDetection,
+    /// The CUSUM detector on the unprotected loop at the calibrated M.
+    pub cusum_unprotected: Option<LoopDetection>,
+    /// The CUSUM detector on the masked loop at the calibrated M.
+    pub cusum_masked: Option<LoopDetection>,
+}
+
+/// The worst-case sinusoid of the visibility analysis (docs/method.md §7.7), sized the same way.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct WorstCaseStealth {
+    /// Its frequency (rad/s).
+    pub omega: f64,
+    /// Its direction, `[re, im]` per output.
+    pub direction: Vec<[f64; 2]>,
+    /// The sized attack and its detection.
+    #[serde(flatten)]
+    pub sized: StealthyFdi,
+}
+
+/// An FDI sized against the unprotected detector: the design's signal, and the worst-case
+/// sinusoid of the visibility analysis.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stealth {
+    /// The design's M.
+    pub design_m: f64,
+    /// The interval the unprotected alarm rate must stay in (its upper end is the bound).
+    pub false_alarm_ci: [f64; 2],
+    /// The design's signal and direction at its stealthy size.
+    #[serde(flatten)]
+    pub design: StealthyFdi,
+    /// The same signal sized against both unprotected detectors, chi-square and CUSUM (the
+    /// attacker who knows both; `None` without the CUSUM).
+    pub against_both: Option<StealthyFdi>,
+    /// The worst-case sinusoid at its stealthy size (`None` without the visibility analysis).
+    pub worst_case: Option<WorstCaseStealth>,
 }
 
 /// Detection figures of one attack.
@@ -75,6 +160,10 @@ pub struct AttackDetection {
     pub masked: LoopDetection,
     /// Without the mask.
     pub unmasked: LoopDetection,
+    /// The CUSUM detector with the mask (`None` when its normalisation could not be measured).
+    pub cusum_masked: Option<LoopDetection>,
+    /// The CUSUM detector without the mask.
+    pub cusum_unmasked: Option<LoopDetection>,
     /// An FDI sized against the unprotected detector (docs/method.md §7.8); `None` for a replay.
     pub stealth: Option<Stealth>,
 }
@@ -138,23 +227,27 @@ pub fn run_parallel(m: &SimModel, configs: &[RunConfig], threads: usize, mut don
     crate::parallel::map_ordered(configs, threads, |c| run(m, c), |_| done())
 }
 
-/// Detection figures for one window index `w` and loop `k` from the three sets of runs.
+/// The calibration and validation sets of attack-free runs.
+pub type FreeSets<'a> = (&'a [RunOutput], &'a [RunOutput]);
+
+/// Detection figures of `detector` for one window index `w` and loop `k` from the three sets
+/// of runs (the attack runs hold that window as their window 0).
 pub fn loop_detection(
-    calib: &[RunOutput],
-    valid: &[RunOutput],
+    (calib, valid): FreeSets<'_>,
     attack: &[RunOutput],
-    w: usize,
-    k: usize,
+    (w, k): (usize, usize),
+    detector: Detector,
     alpha: f64,
     settings: &DetectorSettings,
 ) -> LoopDetection {
-    let maxima = |runs: &[RunOutput], w: usize| runs.iter().map(|r| r.windows[w].max_g[k]).collect::<Vec<f64>>();
+    let maxima =
+        |runs: &[RunOutput], w: usize| runs.iter().map(|r| detector.max(&r.windows[w], k)).collect::<Vec<f64>>();
     let c = maxima(calib, w);
     let v = maxima(valid, w);
-    let a: Vec<f64> = attack.iter().map(|r| r.windows[0].max_g[k]).collect();
+    let a = maxima(attack, 0);
     let nu = calibrate(&c, alpha);
     let false_alarms = v.iter().filter(|&&x| x > nu).count();
-    let detected: Vec<f64> = attack.iter().filter_map(|r| r.windows[0].first_passage(k, nu)).collect();
+    let detected: Vec<f64> = attack.iter().filter_map(|r| detector.first_passage(&r.windows[0], k, nu)).collect();
     LoopDetection {
         threshold: nu,
         rate: detected.len() as f64 / a.len() as f64,
@@ -192,7 +285,8 @@ mod tests {
             run_with(1, 0.0, vec![(1.0, 30.0)]),
             run_with(1, 0.0, vec![(0.3, 2.0)]),
         ];
-        let d = loop_detection(&calib, &valid, &attack, 1, 0, 0.2, &DetectorSettings::default());
+        let d =
+            loop_detection((&calib, &valid), &attack, (1, 0), Detector::ChiSquare, 0.2, &DetectorSettings::default());
         assert!((8.0..9.0).contains(&d.threshold), "{}", d.threshold);
         assert!((d.false_alarm - 0.6).abs() < 1e-15, "{}", d.false_alarm);
         assert!((d.rate - 2.0 / 3.0).abs() < 1e-15, "{}", d.rate);
@@ -201,7 +295,8 @@ mod tests {
         assert_eq!(d.false_alarm_ci, lo_hi);
         // No attack passes a threshold above every record: no delay, rate 0.
         let quiet = vec![run_with(1, 0.0, vec![(0.3, 2.0)])];
-        let d = loop_detection(&calib, &valid, &quiet, 1, 0, 0.2, &DetectorSettings::default());
+        let d =
+            loop_detection((&calib, &valid), &quiet, (1, 0), Detector::ChiSquare, 0.2, &DetectorSettings::default());
         assert_eq!((d.rate, d.delay), (0.0, None));
     }
 

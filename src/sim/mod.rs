@@ -272,6 +272,7 @@ pub fn simulate(
         steady_from: None,
         eavesdropper: false,
         record_plain: false,
+        cusum: None,
     };
     let mut traces = SimTraces::default();
 
@@ -285,12 +286,13 @@ pub fn simulate(
         }
     }
     let mut fdi = Vec::new();
+    let mut worst = None;
     if want(Scenario::Fdi) && !fdi_plan.is_empty() {
         progress.begin("simulation: FDI visibility", 0);
-        let worst = WorstCase::new(design, model, base.dt)?;
+        let wc = worst.insert(WorstCase::new(design, model, base.dt)?);
         for plan in &fdi_plan {
             progress.begin("simulation: FDI", 0);
-            fdi.push(fdi_run(model, &base, plan, &worst, &mut traces)?);
+            fdi.push(fdi_run(model, &base, plan, wc, &mut traces)?);
         }
     }
     let detection = if s.noise_std > 0.0 && sel == Scenario::All {
@@ -298,7 +300,7 @@ pub fn simulate(
             model,
             design,
             (opts.runs, opts.threads),
-            &base,
+            (&base, worst.as_ref()),
             (&replay_plan, &fdi_plan),
             progress,
         )?)

@@ -98,9 +98,8 @@ pub(super) fn attack_plans(design: &Design, steps: usize) -> (Vec<ReplayPlan>, V
     (replay.collect(), fdi.collect())
 }
 
-/// The FDI term `phi_a` of `plan` at its design size at every sample of its window (`ny` each).
-pub(super) fn fdi_terms(plan: &FdiPlan, w: Window, dt: f64, ny: usize) -> Vec<f64> {
-    let shape = phi_a_of(plan.m, &plan.direction, &plan.signal).0;
+/// The FDI term `shape` at every sample of the window `w` (`ny` each).
+pub(super) fn fdi_terms(shape: &PhiA, w: Window, dt: f64, ny: usize) -> Vec<f64> {
     let mut out = vec![0.0; (w.1 - w.0) * ny];
     for (k, chunk) in out.chunks_exact_mut(ny).enumerate() {
         shape.eval(k as f64 * dt, chunk);

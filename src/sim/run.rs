@@ -108,6 +108,28 @@ pub struct RunConfig {
     /// Keep the unprotected loop's attack-free innovation `z - phi_a` at every FDI sample (for
     /// the detector-relative stealth calibration, docs/method.md §7.8).
     pub record_plain: bool,
+    /// The CUSUM detector's normalisation and bias, when it runs beside chi-square.
+    pub cusum: Option<CusumWeights>,
+}
+
+/// The CUSUM detector on the normalised innovation (docs/method.md §7.8):
+/// `S_k = max(0, S_(k-1) + z_k' W z_k - b)` per loop, from 0 at each window's start, with `W`
+/// the inverse of the attack-free innovation covariance and `b` above its mean `ny`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CusumWeights {
+    /// `W` per loop (masked `[0]`, unprotected `[1]`), row-major `ny x ny`.
+    pub inv_cov: [Vec<f64>; 2],
+    /// The bias `b` (the same for both loops).
+    pub bias: f64,
+}
+
+impl CusumWeights {
+    /// `z' W z` for loop `k`.
+    fn distance(&self, k: usize, z: &[f64]) -> f64 {
+        let n = z.len();
+        let w = &self.inv_cov[k];
+        (0..n).map(|i| z[i] * (0..n).map(|j| w[i * n + j] * z[j]).sum::<f64>()).sum()
+    }
 }
 
 /// Detector statistics in one window, for the masked `[0]` and unprotected `[1]` loop.
@@ -127,6 +149,12 @@ pub struct WindowStats {
     pub alarms: [usize; 2],
     /// Last time (s, from the window start) with `g > threshold`.
     pub last_alarm: [Option<f64>; 2],
+    /// The CUSUM statistic at the last sample.
+    pub cusum: [f64; 2],
+    /// Its largest value in the window.
+    pub cusum_max: [f64; 2],
+    /// Records of its running maximum: `(time from window start, S)` each time it grows.
+    pub cusum_records: [Vec<(f64, f64)>; 2],
 }
 
 impl WindowStats {
@@ -140,6 +168,11 @@ impl WindowStats {
     /// First time (s from the window start) at which `g` exceeded `nu`, for loop `k`.
     pub fn first_passage(&self, k: usize, nu: f64) -> Option<f64> {
         self.records[k].iter().find(|(_, g)| *g > nu).map(|(t, _)| *t)
+    }
+
+    /// First time (s from the window start) at which the CUSUM statistic exceeded `tau`.
+    pub fn first_passage_cusum(&self, k: usize, tau: f64) -> Option<f64> {
+        self.cusum_records[k].iter().find(|(_, v)| *v > tau).map(|(t, _)| *t)
     }
 }
 
@@ -216,6 +249,11 @@ pub struct RunOutput {
     /// With `record_plain`: the unprotected loop's innovation minus `phi_a` at every FDI sample
     /// (ny per sample), which is its attack-free innovation (the injection is exactly stealthy).
     pub plain_free: Vec<f32>,
+    /// With noise: the sum of `z z'` (row-major, per loop) over the samples of the last two
+    /// thirds, and their number: the attack-free innovation covariance a pilot run measures.
+    pub innovation_moments: [Vec<f64>; 2],
+    /// The number of samples in those sums.
+    pub moment_samples: usize,
     /// Largest deviation `||xhat^a - xhat||` of the unprotected estimator (FDI).
     pub estimate_deviation: f64,
     /// Detector statistics per configured window.
@@ -433,10 +471,25 @@ impl<'a> Stepper<'a> {
             self.eav_n += 1;
         }
         let ws = &mut self.ws;
+        let moments = cfg.noise.is_some() && k >= self.third;
+        let mut r = [0.0; 2];
         self.masked.innovation(m, &ws.rm, &mut ws.z);
         let g_m = ws.z.iter().map(|v| v * v).sum::<f64>();
+        if let Some(c) = &cfg.cusum {
+            r[0] = c.distance(0, &ws.z);
+        }
+        if moments {
+            add_outer(&mut self.out.innovation_moments[0], &ws.z);
+        }
         self.plain.innovation(m, &ws.rp, &mut ws.z);
         let g_p = ws.z.iter().map(|v| v * v).sum::<f64>();
+        if let Some(c) = &cfg.cusum {
+            r[1] = c.distance(1, &ws.z);
+        }
+        if moments {
+            add_outer(&mut self.out.innovation_moments[1], &ws.z);
+            self.out.moment_samples += 1;
+        }
         if cfg.record_plain && sample.attacking {
             self.out.plain_free.extend(ws.z.iter().zip(&ws.phi_a).map(|(z, p)| (z - p) as f32));
         }
@@ -455,6 +508,13 @@ impl<'a> Stepper<'a> {
                     }
                     if g > cfg.threshold && w.first_alarm[idx].is_none() {
                         w.first_alarm[idx] = Some(tw);
+                    }
+                    if let Some(c) = &cfg.cusum {
+                        w.cusum[idx] = (w.cusum[idx] + r[idx] - c.bias).max(0.0);
+                        if w.cusum[idx] > w.cusum_max[idx] {
+                            w.cusum_max[idx] = w.cusum[idx];
+                            w.cusum_records[idx].push((tw, w.cusum[idx]));
+                        }
                     }
                 }
             }
@@ -603,6 +663,17 @@ impl<'a> Stepper<'a> {
         self.out.traces = self.traces;
         self.out.mask_outside_box = self.masked.outside_steps as f64 * self.cfg.dt;
         self.out
+    }
+}
+
+/// `acc += z z'` (row-major; `acc` starts empty and is sized on first use).
+fn add_outer(acc: &mut Vec<f64>, z: &[f64]) {
+    let n = z.len();
+    acc.resize(n * n, 0.0);
+    for i in 0..n {
+        for j in 0..n {
+            acc[i * n + j] += z[i] * z[j];
+        }
     }
 }
 

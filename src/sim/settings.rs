@@ -167,6 +167,9 @@ pub struct DetectorSettings {
     /// run's window maximum changes by about twice this fraction, far above f32's 6e-8
     /// (default 1e-5).
     pub stealth_back_off: f64,
+    /// The CUSUM's bias in standard deviations of the normalised distance above its mean:
+    /// `b = ny + cusum_bias_sd sqrt(2 ny)` (default 0.5; docs/method.md §7.8).
+    pub cusum_bias_sd: f64,
 }
 
 impl Default for DetectorSettings {
@@ -177,6 +180,7 @@ impl Default for DetectorSettings {
             stealth_doublings: 60,
             stealth_bisections: 50,
             stealth_back_off: 1e-5,
+            cusum_bias_sd: 0.5,
         }
     }
 }
@@ -195,7 +199,7 @@ impl SimulationSettings {
     /// Checks every field against its range.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(bool, &'static str, &'static str); 19] = [
+        let checks: [(bool, &'static str, &'static str); 20] = [
             (pos(self.t_end), "t_end", "must be > 0"),
             (pos(self.dt) && self.dt <= self.t_end, "dt", "must be in (0, t_end]"),
             (self.noise_std.is_finite() && self.noise_std >= 0.0, "noise_std", "must be >= 0"),
@@ -230,6 +234,11 @@ impl SimulationSettings {
                 (0.0..1e-3).contains(&self.detector.stealth_back_off),
                 "detector.stealth_back_off",
                 "must be in [0, 1e-3)",
+            ),
+            (
+                self.detector.cusum_bias_sd.is_finite() && self.detector.cusum_bias_sd > 0.0,
+                "detector.cusum_bias_sd",
+                "must be > 0",
             ),
         ];
         match checks.into_iter().find(|(ok, _, _)| !ok) {

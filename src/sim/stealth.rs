@@ -9,7 +9,40 @@
 //! `rate(M)` at most the interval's upper end is found by doubling, then bisection. The masked
 //! loop (nonlinear) is then simulated at that `M` on the same seeds ([`super::detection::Stealth`]).
 
+use super::run::CusumWeights;
 use super::settings::DetectorSettings;
+
+/// The unprotected loop's detectors the attacker sizes against: chi-square `(nu, bound)`, and
+/// optionally the CUSUM (its weights, threshold `tau` and bound), each rate at most its bound.
+#[derive(Clone, Copy, Debug)]
+pub struct Unprotected<'a> {
+    /// The chi-square threshold and the upper end of its false-alarm interval.
+    pub chi: (f64, f64),
+    /// The CUSUM's weights (the unprotected loop's, index 1), threshold and bound.
+    pub cusum: Option<(&'a CusumWeights, f64, f64)>,
+}
+
+/// The largest CUSUM statistic over one run's samples when `phi` is scaled by `s` (the
+/// statistic from 0 at the window's start, as the simulator runs it).
+pub fn cusum_window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64, c: &CusumWeights) -> f64 {
+    let w = &c.inv_cov[1];
+    let mut z = vec![0.0; ny];
+    let (mut stat, mut max) = (0.0f64, 0.0f64);
+    for (zf, p) in z_free.chunks_exact(ny).zip(phi.chunks_exact(ny)) {
+        for i in 0..ny {
+            z[i] = f64::from(zf[i]) + s * p[i];
+        }
+        let r: f64 = (0..ny).map(|i| z[i] * (0..ny).map(|j| w[i * ny + j] * z[j]).sum::<f64>()).sum();
+        stat = (stat + r - c.bias).max(0.0);
+        max = max.max(stat);
+    }
+    max
+}
+
+/// The unprotected CUSUM's alarm rate over `runs` at scale `s` of `phi`, threshold `tau`.
+pub fn unprotected_cusum_rate(runs: &[&[f32]], phi: &[f64], ny: usize, s: f64, (c, tau): (&CusumWeights, f64)) -> f64 {
+    runs.iter().filter(|z| cusum_window_max(z, phi, ny, s, c) > tau).count() as f64 / runs.len().max(1) as f64
+}
 
 /// `max_k ||z_k + s phi_k||^2` over one run's samples (`ny` per sample).
 fn window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64) -> f64 {
@@ -26,17 +59,21 @@ pub fn unprotected_rate(runs: &[&[f32]], phi: &[f64], ny: usize, s: f64, nu: f64
     runs.iter().filter(|z| window_max(z, phi, ny, s) > nu).count() as f64 / runs.len().max(1) as f64
 }
 
-/// The largest scale `s` of `phi` with `unprotected_rate(s) <= bound`, less the settings'
-/// back-off (0 when even the attack-free runs exceed it); the rate is searched from 0 up,
-/// doubling from 1, then bisected.
+/// The largest scale `s` of `phi` at which every detector of `det` alarms at most at its bound,
+/// less the settings' back-off (0 when even the attack-free runs exceed it); searched from 0
+/// up, doubling from 1, then bisected.
 pub fn largest_stealthy_scale(
     runs: &[&[f32]],
     phi: &[f64],
     ny: usize,
-    (nu, bound): (f64, f64),
+    det: Unprotected<'_>,
     settings: &DetectorSettings,
 ) -> f64 {
-    let ok = |s: f64| unprotected_rate(runs, phi, ny, s, nu) <= bound;
+    let (nu, bound) = det.chi;
+    let ok = |s: f64| {
+        unprotected_rate(runs, phi, ny, s, nu) <= bound
+            && det.cusum.is_none_or(|(c, tau, b)| unprotected_cusum_rate(runs, phi, ny, s, (c, tau)) <= b)
+    };
     if !ok(0.0) {
         return 0.0;
     }
@@ -77,11 +114,35 @@ mod tests {
         assert_eq!(unprotected_rate(&runs, &phi, 1, 1.0, nu), 0.5);
         assert_eq!(unprotected_rate(&runs, &phi, 1, 1.31, nu), 1.0);
         // The crossings less the back-off (f32's 0.2 and 0.3 move them by about 1e-8).
-        let s0 = largest_stealthy_scale(&runs, &phi, 1, (nu, 0.0), &d);
+        let chi = |bound: f64| Unprotected { chi: (nu, bound), cusum: None };
+        let s0 = largest_stealthy_scale(&runs, &phi, 1, chi(0.0), &d);
         assert!((s0 / (1.0 - back_off) - 0.8).abs() < 1e-7, "{s0}");
-        let s1 = largest_stealthy_scale(&runs, &phi, 1, (nu, 0.5), &d);
+        let s1 = largest_stealthy_scale(&runs, &phi, 1, chi(0.5), &d);
         assert!((s1 / (1.0 - back_off) - 1.3).abs() < 1e-7, "{s1}");
         // Attack-free runs already above the bound: no stealthy size.
-        assert_eq!(largest_stealthy_scale(&runs, &phi, 1, (0.01, 0.0), &d), 0.0);
+        let low = Unprotected { chi: (0.01, 0.0), cusum: None };
+        assert_eq!(largest_stealthy_scale(&runs, &phi, 1, low, &d), 0.0);
+    }
+
+    #[test]
+    fn the_cusum_by_hand_and_as_a_second_constraint() {
+        // One output, W = 1, bias 0.5; run z = (0.5, 0.5, 0.5, 0.5), phi = (0, 1, 1, 0).
+        // At s: r = (0.25, (0.5 + s)^2, (0.5 + s)^2, 0.25); S = 0, then (0.5 + s)^2 - 0.5 twice
+        // (when positive), then - 0.25: the maximum is 2 ((0.5 + s)^2 - 0.5) for s >= 0.21.
+        let z = [0.5f32; 4];
+        let runs: Vec<&[f32]> = vec![&z];
+        let phi = [0.0, 1.0, 1.0, 0.0];
+        let c = CusumWeights { inv_cov: [vec![1.0], vec![1.0]], bias: 0.5 };
+        assert!((cusum_window_max(&z, &phi, 1, 0.5, &c) - 1.0).abs() < 1e-12);
+        assert_eq!(unprotected_cusum_rate(&runs, &phi, 1, 0.5, (&c, 0.99)), 1.0);
+        assert_eq!(unprotected_cusum_rate(&runs, &phi, 1, 0.5, (&c, 1.01)), 0.0);
+        // tau = 1: S_max = 2 (0.5 + s)^2 - 1 = 1 at s = 1 - 0.5 = 0.5; chi-square alone (nu = 4,
+        // (0.5 + s)^2 = 4 at s = 1.5) allows three times more.
+        let d = DetectorSettings::default();
+        let alone = largest_stealthy_scale(&runs, &phi, 1, Unprotected { chi: (4.0, 0.0), cusum: None }, &d);
+        assert!((alone / (1.0 - d.stealth_back_off) - 1.5).abs() < 1e-7, "{alone}");
+        let both = Unprotected { chi: (4.0, 0.0), cusum: Some((&c, 1.0, 0.0)) };
+        let s = largest_stealthy_scale(&runs, &phi, 1, both, &d);
+        assert!((s / (1.0 - d.stealth_back_off) - 0.5).abs() < 1e-7, "{s}");
     }
 }

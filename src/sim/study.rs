@@ -2,12 +2,17 @@
 //! validation sets, every attack's set, and each FDI again at the size the unprotected detector
 //! does not tell from noise.
 
-use super::detection::{self, AttackDetection, loop_detection, run_parallel};
+use super::detection::{
+    self, AttackDetection, Detector, FreeSets, LoopDetection, StealthyFdi, WorstCaseStealth, loop_detection,
+    run_parallel,
+};
 use super::error::SimError;
 use super::model::SimModel;
 use super::plans::{FdiPlan, ReplayPlan, Window, check, fdi_terms, phi_a_of, seed};
-use super::run::{Plan, RunConfig, RunOutput};
+use super::run::{CusumWeights, PhiA, Plan, RunConfig, RunOutput};
+use super::settings::DetectorSettings;
 use super::stealth;
+use super::worst_case::WorstCase;
 use crate::design::Design;
 use crate::progress::Progress;
 use serde::Serialize;
@@ -21,18 +26,127 @@ pub struct DetectionStudy {
     pub noise_std: f64,
     /// Target false-alarm probability per window.
     pub target_false_alarm: f64,
+    /// The CUSUM detector's normalisation and bias, measured on a pilot run (`None` when a
+    /// covariance was singular).
+    pub cusum: Option<CusumSummary>,
     /// Replay figures, one per replay attack, in the design's order.
     pub replay: Vec<AttackDetection>,
     /// FDI figures, one per FDI attack, in the design's order.
     pub fdi: Vec<AttackDetection>,
 }
 
-/// Runs the study for the attacks of `design` (the replays' windows first, then the FDIs').
+/// What the CUSUM detector was tuned with.
+#[derive(Clone, Debug, Serialize)]
+pub struct CusumSummary {
+    /// The bias `b`.
+    pub bias: f64,
+    /// The pilot run's attack-free innovation covariance per loop (masked, unprotected),
+    /// row-major.
+    pub covariance: [Vec<f64>; 2],
+    /// Samples the pilot measured.
+    pub pilot_samples: usize,
+}
+
+/// Seed set of the pilot run that measures the innovation covariance.
+const PILOT_SET: u64 = 62;
+
+/// Attack `k`'s seed set (the first replay and the first FDI keep the sets 2 and 3 they had when
+/// a design could list only one of each).
+fn set_of(k: usize, is_fdi: bool) -> u64 {
+    match (k, is_fdi) {
+        (0, false) => 2,
+        (0, true) => 3,
+        (k, false) => 2 + 2 * k as u64,
+        (k, true) => 3 + 2 * k as u64,
+    }
+}
+
+/// Both detectors' figures of loop `k` for window index `idx`.
+struct Figures<'a> {
+    free: FreeSets<'a>,
+    alpha: f64,
+    settings: &'a DetectorSettings,
+    cusum: bool,
+}
+
+impl Figures<'_> {
+    fn chi(&self, attack: &[RunOutput], idx: usize, k: usize) -> LoopDetection {
+        loop_detection(self.free, attack, (idx, k), Detector::ChiSquare, self.alpha, self.settings)
+    }
+
+    fn cusum(&self, attack: &[RunOutput], idx: usize, k: usize) -> Option<LoopDetection> {
+        self.cusum.then(|| loop_detection(self.free, attack, (idx, k), Detector::Cusum, self.alpha, self.settings))
+    }
+}
+
+/// One FDI set's seeds and window, for sizing a signal against the unprotected detector.
+struct FdiSet<'a> {
+    model: &'a SimModel,
+    quiet: &'a RunConfig,
+    window: Window,
+    set: u64,
+    noise_std: f64,
+    base_seed: u64,
+    runs: usize,
+    threads: usize,
+    /// The attack runs' recorded attack-free unprotected innovations.
+    free: Vec<&'a [f32]>,
+    /// The unprotected chi-square threshold and the false-alarm interval's upper end.
+    nu_bound: (f64, f64),
+    /// The unprotected CUSUM's weights, threshold and false-alarm interval's upper end.
+    cusum: Option<(&'a CusumWeights, f64, f64)>,
+}
+
+impl FdiSet<'_> {
+    /// The largest size of `shape_at(m)` the unprotected chi-square detector (and, with
+    /// `with_cusum`, its CUSUM too) does not tell from noise (docs/method.md §7.8), from
+    /// `design_m` up, and both loops' detection there (simulated on the set's seeds).
+    fn sized(
+        &self,
+        (shape_at, design_m): (&dyn Fn(f64) -> PhiA, f64),
+        with_cusum: bool,
+        (fig, idx): (&Figures<'_>, usize),
+        progress: &mut dyn Progress,
+    ) -> Result<StealthyFdi, SimError> {
+        let (model, w, ny) = (self.model, self.window, self.model.ny());
+        let dt = self.quiet.dt;
+        let phi0 = fdi_terms(&shape_at(design_m), w, dt, ny);
+        let settings = fig.settings;
+        let det = stealth::Unprotected { chi: self.nu_bound, cusum: self.cusum.filter(|_| with_cusum) };
+        let m = design_m * stealth::largest_stealthy_scale(&self.free, &phi0, ny, det, settings);
+        progress.begin("Monte Carlo detection study: FDI at the stealthy size", self.runs as u64);
+        let phi_a = shape_at(m);
+        let configs: Vec<RunConfig> = (0..self.runs)
+            .map(|i| RunConfig {
+                plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
+                windows: vec![w],
+                noise: Some((self.noise_std, seed(self.base_seed, self.set, i))),
+                ..self.quiet.clone()
+            })
+            .collect();
+        let at = run_parallel(model, &configs, self.threads, || progress.advance(1));
+        for o in &at {
+            check(model, o, "Monte Carlo")?;
+        }
+        Ok(StealthyFdi {
+            m,
+            unprotected_rate_at_design_m: stealth::unprotected_rate(&self.free, &phi0, ny, 1.0, self.nu_bound.0),
+            unprotected: fig.chi(&at, idx, 1),
+            masked: fig.chi(&at, idx, 0),
+            cusum_unprotected: fig.cusum(&at, idx, 1),
+            cusum_masked: fig.cusum(&at, idx, 0),
+        })
+    }
+}
+
+/// Runs the study for the attacks of `design` (the replays' windows first, then the FDIs'),
+/// with both detectors; each FDI is also sized against the unprotected detector, along its own
+/// direction and along the worst-case sinusoid of `worst`.
 pub(super) fn detection_study(
     model: &SimModel,
     design: &Design,
     (runs, threads): (Option<usize>, usize),
-    base: &RunConfig,
+    (base, worst): (&RunConfig, Option<&WorstCase>),
     (replays, fdis): (&[ReplayPlan], &[FdiPlan]),
     progress: &mut dyn Progress,
 ) -> Result<DetectionStudy, SimError> {
@@ -40,7 +154,13 @@ pub(super) fn detection_study(
     let runs = runs.unwrap_or(s.runs);
     // One detection window per attack: the replays' first, then the FDIs'.
     let windows: Vec<Window> = replays.iter().map(|p| p.window).chain(fdis.iter().map(|p| p.window)).collect();
-    let quiet = RunConfig { trace: false, ..base.clone() };
+    // The pilot: one attack-free run whose innovation covariance normalises the CUSUM.
+    progress.begin("Monte Carlo detection study: pilot run", 0);
+    let pilot_cfg = RunConfig { trace: false, noise: Some((s.noise_std, seed(s.seed, PILOT_SET, 0))), ..base.clone() };
+    let pilot = super::run::run(model, &pilot_cfg);
+    check(model, &pilot, "Monte Carlo pilot")?;
+    let weights: Option<CusumWeights> = detection::cusum_weights(&pilot, model.ny(), &s.detector);
+    let quiet = RunConfig { trace: false, cusum: weights.clone(), ..base.clone() };
     let free = |set: u64| -> Vec<RunConfig> {
         (0..runs)
             .map(|i| RunConfig {
@@ -52,16 +172,6 @@ pub(super) fn detection_study(
     };
     let mut configs = free(0);
     configs.extend(free(1));
-    // Attack k's runs use the seed set 2 + k (the first replay and the first FDI keep the sets
-    // 2 and 3 they had when a design could list only one of each).
-    let set_of = |k: usize, is_fdi: bool| -> u64 {
-        match (k, is_fdi) {
-            (0, false) => 2,
-            (0, true) => 3,
-            (k, false) => 2 + 2 * k as u64,
-            (k, true) => 3 + 2 * k as u64,
-        }
-    };
     for (k, p) in replays.iter().enumerate() {
         let w = p.window;
         configs.extend((0..runs).map(|i| RunConfig {
@@ -90,58 +200,78 @@ pub(super) fn detection_study(
     let (calib, rest) = outs.split_at(runs);
     let (valid, mut rest) = rest.split_at(runs);
     let alpha = s.false_alarm;
-    let figures = |idx: usize, w: Window, attack: &[RunOutput]| {
-        let masked = loop_detection(calib, valid, attack, idx, 0, alpha, &s.detector);
-        AttackDetection {
-            window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
-            rate: masked.rate,
-            delay: masked.delay,
-            auc: masked.roc.auc,
-            unmasked: loop_detection(calib, valid, attack, idx, 1, alpha, &s.detector),
-            masked,
-            stealth: None,
-        }
-    };
+    let fig = Figures { free: (calib, valid), alpha, settings: &s.detector, cusum: weights.is_some() };
     let mut detections = Vec::with_capacity(windows.len());
     for (idx, &w) in windows.iter().enumerate() {
         let (attack, tail) = rest.split_at(runs);
         rest = tail;
-        let mut d = figures(idx, w, attack);
+        let masked = fig.chi(attack, idx, 0);
+        let mut d = AttackDetection {
+            window: [w.0 as f64 * s.dt, w.1 as f64 * s.dt],
+            rate: masked.rate,
+            delay: masked.delay,
+            auc: masked.roc.auc,
+            unmasked: fig.chi(attack, idx, 1),
+            masked,
+            cusum_masked: fig.cusum(attack, idx, 0),
+            cusum_unmasked: fig.cusum(attack, idx, 1),
+            stealth: None,
+        };
         if let Some(k) = idx.checked_sub(replays.len()) {
             let p = &fdis[k];
-            // The largest size whose unprotected alarm rate stays within the false-alarm
-            // interval, from the attack runs' recorded attack-free innovations (§7.8).
-            let ny = model.ny();
-            let phi0 = fdi_terms(p, w, s.dt, ny);
-            let free: Vec<&[f32]> = attack.iter().map(|r| &r.plain_free[..]).collect();
-            let (nu, bound) = (d.unmasked.threshold, d.unmasked.false_alarm_ci[1]);
-            let m_star = p.m * stealth::largest_stealthy_scale(&free, &phi0, ny, (nu, bound), &s.detector);
-            progress.begin("Monte Carlo detection study: FDI at the stealthy size", runs as u64);
-            let phi_a = phi_a_of(m_star, &p.direction, &p.signal).0;
-            let configs: Vec<RunConfig> = (0..runs)
-                .map(|i| RunConfig {
-                    plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
-                    windows: vec![w],
-                    noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
-                    ..quiet.clone()
-                })
-                .collect();
-            let at_star = run_parallel(model, &configs, threads, || progress.advance(1));
-            for o in &at_star {
-                check(model, o, "Monte Carlo")?;
-            }
-            let by = |loop_k: usize| loop_detection(calib, valid, &at_star, idx, loop_k, alpha, &s.detector);
+            let set = FdiSet {
+                model,
+                quiet: &quiet,
+                window: w,
+                set: set_of(k, true),
+                noise_std: s.noise_std,
+                base_seed: s.seed,
+                runs,
+                threads,
+                free: attack.iter().map(|r| &r.plain_free[..]).collect(),
+                nu_bound: (d.unmasked.threshold, d.unmasked.false_alarm_ci[1]),
+                cusum: weights
+                    .as_ref()
+                    .zip(d.cusum_unmasked.as_ref())
+                    .map(|(c, l)| (c, l.threshold, l.false_alarm_ci[1])),
+            };
+            let along = |m: f64| phi_a_of(m, &p.direction, &p.signal).0;
+            let design_sized = set.sized((&along, p.m), false, (&fig, idx), progress)?;
+            let both = match set.cusum {
+                Some(_) => Some(set.sized((&along, p.m), true, (&fig, idx), progress)?),
+                None => None,
+            };
+            let worst_sized = match worst {
+                Some(wc) => {
+                    let sinusoid = |m: f64| PhiA::Phasor {
+                        vr: wc.dir.iter().map(|z| z.re).collect(),
+                        vi: wc.dir.iter().map(|z| z.im).collect(),
+                        omega: wc.vis.omega,
+                        scale: m / wc.peak,
+                    };
+                    Some(WorstCaseStealth {
+                        omega: wc.vis.omega,
+                        direction: wc.vis.direction.clone(),
+                        sized: set.sized((&sinusoid, p.m), false, (&fig, idx), progress)?,
+                    })
+                }
+                None => None,
+            };
             d.stealth = Some(detection::Stealth {
                 design_m: p.m,
-                m: m_star,
-                unprotected_rate_at_design_m: stealth::unprotected_rate(&free, &phi0, ny, 1.0, nu),
                 false_alarm_ci: d.unmasked.false_alarm_ci,
-                unprotected: by(1),
-                masked: by(0),
+                design: design_sized,
+                against_both: both,
+                worst_case: worst_sized,
             });
         }
         detections.push(d);
     }
     let fdi = detections.split_off(replays.len());
-    Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, replay: detections, fdi })
+    let cusum = weights.map(|w| CusumSummary {
+        bias: w.bias,
+        covariance: pilot.innovation_moments.map(|m| m.iter().map(|v| v / pilot.moment_samples as f64).collect()),
+        pilot_samples: pilot.moment_samples,
+    });
+    Ok(DetectionStudy { runs, noise_std: s.noise_std, target_false_alarm: alpha, cusum, replay: detections, fdi })
 }
