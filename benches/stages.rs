@@ -102,6 +102,7 @@ fn simulation_stages(c: &mut Criterion) {
         eavesdropper: true,
         record_plain: false,
         cusum: None,
+        record_transmitted: false,
     };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));

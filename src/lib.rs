@@ -52,6 +52,7 @@ pub mod record;
 // Presentation.
 pub mod export;
 pub mod junit;
+pub mod key;
 pub mod report;
 pub mod summary;
 pub mod tables;

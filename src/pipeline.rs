@@ -122,6 +122,42 @@ pub fn simulate(
     crate::sim::simulate(design, &model, opts, progress)
 }
 
+/// Runs the known-structure adversary's study (docs/method.md §11) of `design` with the gain of
+/// `report`, on `threads` workers.
+pub fn adversary(
+    design: &Design,
+    report: &SynthReport,
+    threads: usize,
+    progress: &mut dyn Progress,
+) -> Result<crate::key::KeyStudy, AdversaryError> {
+    let model = simulation_model(design, report)?;
+    let mask = &report.analysis.design_coordinates().mask;
+    Ok(crate::key::key_study(design, &model, mask, threads, progress)?)
+}
+
+/// Why the adversary's study could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum AdversaryError {
+    /// No simulation model (no gain).
+    #[error("{0}")]
+    Sim(SimError),
+    /// The study itself.
+    #[error("{0}")]
+    Key(crate::key::KeyError),
+}
+
+impl From<SimError> for AdversaryError {
+    fn from(e: SimError) -> Self {
+        Self::Sim(e)
+    }
+}
+
+impl From<crate::key::KeyError> for AdversaryError {
+    fn from(e: crate::key::KeyError) -> Self {
+        Self::Key(e)
+    }
+}
+
 /// Runs the whole pipeline for the report: synthesis, then the simulation, the decay-rate
 /// trade-off and the box's check against a longer run side by side (they are independent).
 pub fn full(

@@ -28,6 +28,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("stages 1-4 together", &["analysis"]),
     ("stage 5: LMI", &["lmi"]),
     ("stage 7: simulator", &["sim"]),
+    ("stage 8: known-structure adversary", &["key"]),
     ("driver: beta search", &["beta_search"]),
     ("driver record", &["record"]),
     ("driver: pipeline", &["pipeline"]),

@@ -89,6 +89,7 @@ fn the_cusum_in_the_loop_matches_a_second_computation_from_the_recorded_innovati
         eavesdropper: false,
         record_plain: false,
         cusum: None,
+        record_transmitted: false,
     };
     let pilot = run(&model, &base);
     let w = cusum_weights(&pilot, 2, &d.simulation.detector).expect("a regular covariance");

@@ -25,6 +25,7 @@ macro_rules! errln {
     };
 }
 
+mod adversary;
 mod analyze;
 mod check;
 mod interrupt;
@@ -140,6 +141,16 @@ enum Command {
         /// working directory, a folder holding it or a design file).
         #[arg(long)]
         force: bool,
+    },
+    /// The known-structure adversary: key sensitivity and a parameter-recovery attack on the
+    /// mask's secret parameters (the design's [key] section; its defaults without one).
+    Adversary {
+        /// Design files (TOML).
+        #[arg(required = true)]
+        designs: Vec<PathBuf>,
+        /// Print machine-readable JSON on stdout.
+        #[arg(long)]
+        json: bool,
     },
     /// The verification simulator: attack-free loop, eavesdropping, replay, FDI and its
     /// visibility, and the detection study when the design has sensor noise.
@@ -339,6 +350,7 @@ pub fn run() -> ExitCode {
         Command::Report { designs, output, json, force } => {
             report::run(&designs, &report::Options { output, quiet, json, force })
         }
+        Command::Adversary { designs, json } => adversary::run(&designs, json, quiet),
         Command::Simulate { designs, scenario, runs, json } => {
             simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }

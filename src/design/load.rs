@@ -59,6 +59,7 @@ const ROOT_KEYS: &[&str] = &[
     "simulation",
     "attack",
     "check",
+    "key",
 ];
 
 /// Largest design file read, in bytes (1 MiB). The largest design within every other limit
@@ -261,6 +262,10 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         Some(c) => check(&c)?,
         None => CheckSpec::default(),
     };
+    let key = match t.table("key")? {
+        Some(k) => super::key::key(&k, simulation.t_end)?,
+        None => crate::key::settings::KeySettings::default(),
+    };
     Ok(Design {
         name,
         description,
@@ -274,6 +279,7 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         eavesdropper_gain,
         simulation,
         attacks,
+        key,
         check,
     })
 }

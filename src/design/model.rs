@@ -346,6 +346,8 @@ pub struct Design {
     pub attacks: Vec<Attack>,
     /// CI requirements.
     pub check: CheckSpec,
+    /// The known-structure adversary's settings (`[key]`; the study runs when it is present).
+    pub key: crate::key::settings::KeySettings,
 }
 
 impl Design {

@@ -273,6 +273,7 @@ pub fn simulate(
         eavesdropper: false,
         record_plain: false,
         cusum: None,
+        record_transmitted: false,
     };
     let mut traces = SimTraces::default();
 

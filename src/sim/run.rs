@@ -3,7 +3,7 @@
 
 use super::engine::{FdiFilter, MaskedLoop, PlainLoop, StepMaps};
 use super::exact::STAGES;
-use super::model::SimModel;
+use super::model::{SimModel, commanded};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -110,6 +110,9 @@ pub struct RunConfig {
     pub record_plain: bool,
     /// The CUSUM detector's normalisation and bias, when it runs beside chi-square.
     pub cusum: Option<CusumWeights>,
+    /// Keep what an eavesdropper intercepts at every sample (the received `ybar` and the
+    /// commanded `u`) and the receiver's plant estimate beside it.
+    pub record_transmitted: bool,
 }
 
 /// The CUSUM detector on the normalised innovation (docs/method.md §7.8):
@@ -254,6 +257,9 @@ pub struct RunOutput {
     pub innovation_moments: [Vec<f64>; 2],
     /// The number of samples in those sums.
     pub moment_samples: usize,
+    /// With `record_transmitted`: the received `ybar`, the commanded `u` and the receiver's
+    /// plant estimate `xhat` at every sample, concatenated per kind.
+    pub transmitted: [Vec<f64>; 3],
     /// Largest deviation `||xhat^a - xhat||` of the unprotected estimator (FDI).
     pub estimate_deviation: f64,
     /// Detector statistics per configured window.
@@ -289,6 +295,8 @@ struct Workspace {
     zr: Vec<f64>,
     nominal: Vec<f64>,
     zero_u: Vec<f64>,
+    /// The commanded input recorded at a sample.
+    u_rec: Vec<f64>,
     /// The replay's recordings of both loops.
     buf_m: Vec<f64>,
     buf_p: Vec<f64>,
@@ -312,6 +320,7 @@ impl Workspace {
             zr: v(),
             nominal: v(),
             zero_u: vec![0.0; nu],
+            u_rec: vec![0.0; nu],
             buf_m: vec![0.0; replay_len * ny],
             buf_p: vec![0.0; replay_len * ny],
         }
@@ -471,6 +480,14 @@ impl<'a> Stepper<'a> {
             self.eav_n += 1;
         }
         let ws = &mut self.ws;
+        if cfg.record_transmitted {
+            let xh = self.masked.estimate(m);
+            commanded(m, &xh[m.nxi()..], &mut ws.u_rec);
+            let rec = &mut self.out.transmitted;
+            rec[0].extend_from_slice(&ws.rm);
+            rec[1].extend_from_slice(&ws.u_rec);
+            rec[2].extend_from_slice(&xh[m.nxi()..]);
+        }
         let moments = cfg.noise.is_some() && k >= self.third;
         let mut r = [0.0; 2];
         self.masked.innovation(m, &ws.rm, &mut ws.z);

@@ -1,0 +1,89 @@
+//! The design file's `[key]` section: which mask parameters are secret, the key-sensitivity
+//! sweep and the recovery attack (docs/design-file.md, docs/method.md §11).
+
+use super::DesignError;
+use super::reader::{Num, Table};
+use crate::key::settings::{KeySettings, RecoverySettings, Secret};
+
+/// Longest recovery budget accepted per start (evaluations), and most starts.
+const MAX_EVALUATIONS: usize = 1_000_000;
+const MAX_STARTS: usize = 1024;
+
+/// `[key]`, its ranges checked; `t_end` bounds the intercepted window.
+pub(super) fn key(t: &Table<'_>, t_end: f64) -> Result<KeySettings, DesignError> {
+    let d = KeySettings::default();
+    let secret = match t.get("secret") {
+        Some(i) => match i.as_str() {
+            Ok("all") => Secret::All,
+            Ok(other) => Secret::Named(vec![other.to_string()]),
+            Err(_) => Secret::Named(i.as_string_array()?),
+        },
+        None => Secret::All,
+    };
+    let prior = t.num_or("prior", Num::Positive, d.prior)?;
+    if prior >= 1.0 {
+        return Err(t.err("prior", format!("must be below 1 (a relative half-width), found {prior}")));
+    }
+    let tolerance_fraction = t.num_or("tolerance", Num::Positive, d.tolerance_fraction)?;
+    if tolerance_fraction >= 1.0 {
+        return Err(t.err(
+            "tolerance",
+            format!("must be below 1 (a fraction of the plant state's RMS), found {tolerance_fraction}"),
+        ));
+    }
+    let count = |key: &str, default: usize, range: std::ops::RangeInclusive<usize>| match t.get(key) {
+        Some(i) => {
+            let v = i.as_usize()?;
+            if range.contains(&v) {
+                Ok(v)
+            } else {
+                Err(i.err(format!("must be between {} and {}, found {v}", range.start(), range.end())))
+            }
+        }
+        None => Ok(default),
+    };
+    let deltas = count("deltas", d.deltas, 2..=200)?;
+    let directions = count("directions", d.directions, 0..=64)?;
+    let seed = count("seed", d.seed as usize, 0..=usize::MAX)? as u64;
+    let recovery = match t.table("recovery")? {
+        Some(r) => {
+            let dr = RecoverySettings::default();
+            let window = r.num_or("window", Num::Positive, dr.window)?;
+            if window > t_end {
+                return Err(r.err(
+                    "window",
+                    format!("{window} s is longer than the simulated run (simulation.t_end = {t_end} s)"),
+                ));
+            }
+            let starts = match r.get("starts") {
+                Some(i) => i.as_usize().and_then(|v| {
+                    if (1..=MAX_STARTS).contains(&v) {
+                        Ok(v)
+                    } else {
+                        Err(i.err(format!("must be between 1 and {MAX_STARTS}, found {v}")))
+                    }
+                })?,
+                None => dr.starts,
+            };
+            let evaluations = match r.get("evaluations") {
+                Some(i) => i.as_usize().and_then(|v| {
+                    if (1..=MAX_EVALUATIONS).contains(&v) {
+                        Ok(v)
+                    } else {
+                        Err(i.err(format!("must be between 1 and {MAX_EVALUATIONS}, found {v}")))
+                    }
+                })?,
+                None => dr.evaluations,
+            };
+            let burn_in = r.num_or("burn_in", Num::NonNegative, dr.burn_in)?;
+            if burn_in >= 0.9 {
+                return Err(r.err("burn_in", format!("must be below 0.9 (a fraction of the window), found {burn_in}")));
+            }
+            r.finish(&["window", "starts", "evaluations", "burn_in"])?;
+            RecoverySettings { window, starts, evaluations, burn_in, ..dr }
+        }
+        None => RecoverySettings { window: d.recovery.window.min(t_end), ..d.recovery },
+    };
+    t.finish(&["secret", "prior", "tolerance", "deltas", "directions", "seed", "recovery"])?;
+    Ok(KeySettings { enabled: true, secret, prior, tolerance_fraction, deltas, directions, seed, recovery, ..d })
+}

@@ -1,0 +1,58 @@
+//! The known-structure adversary (docs/method.md §11) on the reference design: the
+//! eavesdropper's observer with the exact key reproduces the receiver's estimate (a second
+//! implementation of the same observer, driven by the recording); its error grows linearly
+//! with a small key error; a one-parameter key whose innovation landscape is unimodal is
+//! recovered; and a tiny budget reports failure.
+
+mod common;
+
+use chaosmask::Quiet;
+use chaosmask::analysis::AnalysisSettings;
+use chaosmask::design::parse_design;
+use chaosmask::key::KeyStudy;
+use chaosmask::pipeline::{adversary, synth};
+use common::REFERENCE;
+use std::path::Path;
+
+/// The reference design with `key` as its `[key]` section, studied.
+fn study(key: &str) -> KeyStudy {
+    let text = format!("{REFERENCE}\n[key]\n{key}\n");
+    let d = parse_design(text.as_bytes(), Path::new("ref-key.toml")).unwrap();
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    adversary(&d, &r, 2, &mut Quiet).unwrap()
+}
+
+#[test]
+fn a_one_parameter_key_with_a_unimodal_landscape_is_recovered_and_a_tiny_budget_is_not() {
+    let k = study("secret = [\"Lambda(2,2)\"]\ndirections = 0\n[key.recovery]\nstarts = 4\nevaluations = 60");
+    assert_eq!(k.parameters, ["Lambda(2,2)"]);
+    assert_eq!(k.values, [2.0]);
+    // With the exact key the eavesdropper's observer is the receiver's: it reproduces the
+    // receiver's estimate to the recording's interpolation (measured 4e-6 of its RMS).
+    assert!(k.floor < 1e-4, "{}", k.floor);
+    // A small key error moves the estimate in proportion (first order): doubling delta doubles
+    // the error, where the error is well above the floor and below saturation.
+    let c = &k.curves[0];
+    let pairs: Vec<(f64, f64)> = k.deltas.iter().copied().zip(c.relative_error.iter().copied()).collect();
+    let (d1, e1) = pairs.iter().copied().find(|&(_, e)| e > 100.0 * k.floor).expect("above the floor");
+    let (d2, e2) = pairs.iter().copied().find(|&(d, _)| d > 1.9 * d1).unwrap();
+    let slope = (e2 / e1).ln() / (d2 / d1).ln();
+    assert!((slope - 1.0).abs() < 0.1, "error ~ delta^{slope} between {d1} and {d2}");
+    // The landscape along the parameter is unimodal on its grid with its minimum at the truth
+    // (below -10 % the eavesdropper's observer is unstable: an infinite cost).
+    let (name, axis, cost) = &k.recovery.landscape;
+    assert_eq!(name, "Lambda(2,2)");
+    let kmin = (0..cost.len()).min_by(|&a, &b| cost[a].total_cmp(&cost[b])).unwrap();
+    assert!(axis[kmin].abs() <= 1.01 * (axis[1] - axis[0]), "minimum at {}", axis[kmin]);
+    assert!(cost[..=kmin].windows(2).all(|w| w[0] >= w[1]), "{cost:?}");
+    assert!(cost[kmin..].windows(2).all(|w| w[0] <= w[1]), "{cost:?}");
+    let r = &k.recovery;
+    assert!(r.parameters_recovered && r.parameter_error < 1e-2, "{r:?}");
+    assert!(r.state_recovered, "{}", r.plant_error);
+    assert!(r.evaluations <= r.starts * r.budget);
+    // One evaluation per start: the starts themselves, nowhere near the truth.
+    let tiny = study("secret = [\"Lambda(2,2)\"]\ndirections = 0\n[key.recovery]\nstarts = 2\nevaluations = 1");
+    let r = &tiny.recovery;
+    assert_eq!(r.evaluations, 2);
+    assert!(!r.parameters_recovered && r.parameter_error > 1e-2, "{r:?}");
+}
