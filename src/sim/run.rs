@@ -372,6 +372,7 @@ impl<'a> Stepper<'a> {
         let masked = MaskedLoop::new(m, cfg.eavesdropper);
         let plain = PlainLoop::new(m);
         let fdi = matches!(cfg.plan, Plan::Fdi { .. });
+        let nominal = fdi && cfg.noise.is_none();
         let replay_len = match &cfg.plan {
             Plan::Replay { len, .. } => *len,
             _ => 0,
@@ -386,8 +387,10 @@ impl<'a> Stepper<'a> {
             m,
             cfg,
             maps: StepMaps::new(m, cfg.dt),
-            masked_ref: fdi.then(|| masked.clone()),
-            plain_ref: fdi.then(|| plain.clone()),
+            // The nominal loops measure dz, which only the noise-free FDI runs report; the
+            // detection study's noise runs count alarms and need none (half the work).
+            masked_ref: nominal.then(|| masked.clone()),
+            plain_ref: nominal.then(|| plain.clone()),
             filter: fdi.then(|| FdiFilter::new(m)),
             masked,
             plain,
