@@ -200,6 +200,35 @@ pub fn check_design(design: &Design) -> CheckResult {
                     }
                 }
             }
+            if spec.max_key_tolerance.is_some() || spec.recovery_fails {
+                match crate::pipeline::adversary(design, &report, 1, &mut Quiet) {
+                    Ok(k) => {
+                        details.push(format!(
+                            "adversary: key tolerance {}, recovery {}",
+                            k.key_tolerance.map_or("none".into(), |t| format!("{t:.3e}")),
+                            if k.recovery.parameters_recovered { "succeeded" } else { "failed" }
+                        ));
+                        if let Some(max) = spec.max_key_tolerance
+                            && k.key_tolerance.is_none_or(|t| t > max)
+                        {
+                            failures.push(format!(
+                                "the key tolerance is {}, above max_key_tolerance = {max}",
+                                k.key_tolerance
+                                    .map_or("not reached on the grid (every key unmasks)".into(), |t| format!(
+                                        "{t:.3e}"
+                                    ))
+                            ));
+                        }
+                        if spec.recovery_fails && k.recovery.parameters_recovered {
+                            failures.push(format!(
+                                "recovery_fails: the recovery attack found every parameter within {} ({} evaluations)",
+                                design.key.recovery.parameter_tolerance, k.recovery.evaluations
+                            ));
+                        }
+                    }
+                    Err(e) => failures.push(format!("adversary: {e}")),
+                }
+            }
             if spec.simulate {
                 match simulate(design, &report, &SimOptions { threads: 1, ..SimOptions::default() }, &mut Quiet) {
                     Ok(s) => {

@@ -146,6 +146,17 @@ pub enum AdversaryError {
     Key(crate::key::KeyError),
 }
 
+impl AdversaryError {
+    /// Whether the design's input is what is wrong (exit 2): a secret the mask does not have,
+    /// or a simulation step outside RK4's region.
+    pub fn is_input(&self) -> bool {
+        match self {
+            Self::Sim(e) => e.is_input(),
+            Self::Key(e) => matches!(e, crate::key::KeyError::Unknown(_) | crate::key::KeyError::Empty),
+        }
+    }
+}
+
 impl From<SimError> for AdversaryError {
     fn from(e: SimError) -> Self {
         Self::Sim(e)
@@ -197,5 +208,9 @@ pub fn full(
         )
     });
     let design_summary = summarize(design)?;
-    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary, long_run })
+    let key = design.key.enabled.then(|| {
+        progress.begin("known-structure adversary", 0);
+        adversary(design, &synth_report, crate::parallel::available_threads(), &mut Quiet).map_err(|e| e.to_string())
+    });
+    Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary, long_run, key })
 }

@@ -71,4 +71,6 @@ pub struct FullRun {
     pub design_summary: DesignSummary,
     /// The box estimate against a much longer run of the mask, or why that run failed.
     pub long_run: Result<LongRunCheck, AttractorError>,
+    /// The known-structure adversary's study (when the design has `[key]`), or why it failed.
+    pub key: Option<Result<crate::key::KeyStudy, String>>,
 }

@@ -56,3 +56,25 @@ fn a_one_parameter_key_with_a_unimodal_landscape_is_recovered_and_a_tiny_budget_
     assert_eq!(r.evaluations, 2);
     assert!(!r.parameters_recovered && r.parameter_error > 1e-2, "{r:?}");
 }
+
+/// The gate and the report read the same study: `max_key_tolerance` below the measured
+/// tolerance fails, `recovery_fails` fails when the attack succeeds, and the report has the
+/// section with both figures.
+#[test]
+fn check_gates_on_the_study_and_the_report_renders_it() {
+    let key = "[key]\nsecret = [\"Lambda(2,2)\"]\ndirections = 0\n[key.recovery]\nstarts = 4\nevaluations = 60\n";
+    let gate = "[check]\nmax_key_tolerance = 1e-3\nrecovery_fails = true\n";
+    let text = common::replace_once(REFERENCE, "[check]\n", &format!("{key}{gate}"));
+    let d = parse_design(text.as_bytes(), Path::new("gate.toml")).unwrap();
+    let c = chaosmask::check::check_design(&d);
+    let msg = c.failures.join("; ");
+    assert!(msg.contains("above max_key_tolerance = 0.001") && msg.contains("recovery_fails"), "{msg}");
+    let full = chaosmask::pipeline::full(&d, &AnalysisSettings::default(), &Default::default(), &mut Quiet).unwrap();
+    let inputs = chaosmask::report::ReportInputs::from_full(&d, &full);
+    let rep = chaosmask::report::build(&inputs).unwrap();
+    assert!(rep.markdown.contains("## Known-structure adversary"), "no section");
+    assert!(rep.markdown.contains("; recovery: recovered in "), "no verdict");
+    for f in ["key_sensitivity.svg", "key_landscape.svg"] {
+        assert!(rep.figures.iter().any(|g| g.file == f), "{f}");
+    }
+}

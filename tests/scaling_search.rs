@@ -157,6 +157,7 @@ fn the_full_diagonal_search_with_the_gain_objective_finds_a_smaller_gain() {
         tradeoff: &[],
         summary: &summary,
         long_run: Err("not run".into()),
+        key: None,
     };
     let rep = chaosmask::report::build(&inputs).unwrap();
     assert!(rep.markdown.contains("## Diagonal scaling search"));

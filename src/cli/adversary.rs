@@ -65,7 +65,12 @@ pub fn run(paths: &[PathBuf], json: bool, quiet: bool) -> Result<u8, Failure> {
         })?;
         let threads = chaosmask::parallel::available_threads();
         let k = pipeline::adversary(&d, &report, threads, &mut bar).map_err(|e| {
-            Failure::failed(anyhow::anyhow!("{}: the adversary's study failed: {e}", chaosmask::text::path(p)))
+            let file = chaosmask::text::path(p);
+            if e.is_input() {
+                Failure::input(anyhow::anyhow!("{file}: {e}"))
+            } else {
+                Failure::failed(anyhow::anyhow!("{file}: the adversary's study failed: {e}"))
+            }
         })?;
         bar.finish();
         if !json {

@@ -838,7 +838,14 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         Some(i) => i.as_bool()?,
         None => false,
     };
+    let max_key_tolerance = t.get("max_key_tolerance").map(|i| i.as_positive()).transpose()?;
+    let recovery_fails = match t.get("recovery_fails") {
+        Some(i) => i.as_bool()?,
+        None => false,
+    };
     t.finish(&[
+        "max_key_tolerance",
+        "recovery_fails",
         "min_margin",
         "max_gain_norm",
         "max_cond_p",
@@ -857,6 +864,8 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         require_verified,
         expect,
         simulate,
+        max_key_tolerance,
+        recovery_fails,
         ..CheckSpec::default()
     })
 }

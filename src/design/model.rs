@@ -289,6 +289,11 @@ pub struct CheckSpec {
     /// With `simulate`, the attack-free estimation error must end below this fraction of its
     /// initial value (default 1e-2).
     pub simulated_decay: f64,
+    /// Largest acceptable key tolerance of the known-structure study (a minimum key
+    /// sensitivity; runs the study, docs/method.md §11).
+    pub max_key_tolerance: Option<f64>,
+    /// The recovery attack must fail within its budget (runs the study).
+    pub recovery_fails: bool,
 }
 
 impl Default for CheckSpec {
@@ -300,6 +305,8 @@ impl Default for CheckSpec {
             max_pole_step: None,
             beta_inside_range: false,
             require_verified: true,
+            max_key_tolerance: None,
+            recovery_fails: false,
             expect: Expectation::Feasible,
             simulate: false,
             simulated_decay: 1e-2,

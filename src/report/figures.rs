@@ -18,10 +18,10 @@ pub struct Figure {
     pub svg: String,
 }
 
-const W: u32 = 1000;
-const H: u32 = 460;
+pub(super) const W: u32 = 1000;
+pub(super) const H: u32 = 460;
 
-fn fig(file: &str, caption: &str, svg: Result<String, String>) -> Result<Figure, String> {
+pub(super) fn fig(file: &str, caption: &str, svg: Result<String, String>) -> Result<Figure, String> {
     Ok(Figure { file: file.into(), caption: caption.into(), svg: svg.map_err(|e| format!("{file}: {e}"))? })
 }
 

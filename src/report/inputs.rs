@@ -23,6 +23,8 @@ pub struct ReportInputs<'a> {
     pub summary: &'a DesignSummary,
     /// The box estimate against a much longer run, or why that run failed.
     pub long_run: Result<&'a crate::attractor::LongRunCheck, String>,
+    /// The known-structure adversary's study, when the design has `[key]`, or why it failed.
+    pub key: Option<Result<&'a crate::key::KeyStudy, String>>,
 }
 
 impl<'a> ReportInputs<'a> {
@@ -36,6 +38,7 @@ impl<'a> ReportInputs<'a> {
             tradeoff: &full.tradeoff,
             summary: &full.design_summary,
             long_run: full.long_run.as_ref().map_err(ToString::to_string),
+            key: full.key.as_ref().map(|k| k.as_ref().map_err(Clone::clone)),
         }
     }
 }

@@ -40,13 +40,14 @@ pub fn render(i: &ReportInputs<'_>, figs: &[Figure]) -> String {
     if !description.is_empty() {
         let _ = writeln!(o, "The design file's description, quoted as literal text:\n\n{description}\n");
     }
-    let sections: [fn(&mut String, &Ctx<'_>); 7] = [
+    let sections: [fn(&mut String, &Ctx<'_>); 8] = [
         design_section,
         attractor_section,
         analysis_section,
         beta_search_section,
         lmi_section::lmi_section,
         sim_section::simulation_section,
+        super::key_section::key_section,
         provenance_section,
     ];
     for section in sections {

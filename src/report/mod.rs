@@ -7,6 +7,7 @@ mod blocks;
 pub mod chart;
 pub mod figures;
 mod inputs;
+mod key_section;
 mod lmi_section;
 mod markdown;
 mod sim_section;
@@ -72,6 +73,9 @@ pub fn build(i: &ReportInputs<'_>) -> Result<Report, ReportError> {
                 figs.push(f);
             }
         }
+    }
+    if let Some(Ok(k)) = &i.key {
+        figs.extend(key_section::key_figures(k).map_err(ReportError::Figure)?);
     }
     let markdown = markdown::render(i, &figs);
     let gains_json = gain_file(i.design, i.synth).ok().map(|g| render(&g, i.design, i.synth, GainFormat::Json));
