@@ -103,6 +103,7 @@ fn simulation_stages(c: &mut Criterion) {
         record_plain: false,
         cusum: None,
         record_transmitted: false,
+        masked_only: false,
     };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));

@@ -241,5 +241,8 @@ fn an_unknown_secret_is_an_input_error() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("adversary").arg(&p).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("k.toml") && err.contains("key.secret") && err.contains("Phi(9,9)") && err.contains("Lambda(2,3)"), "{err}");
+    assert!(
+        err.contains("k.toml") && err.contains("key.secret") && err.contains("Phi(9,9)") && err.contains("Lambda(2,3)"),
+        "{err}"
+    );
 }

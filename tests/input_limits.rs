@@ -287,7 +287,8 @@ fn keys_that_are_not_bare_are_quoted_in_the_key_path() {
     );
     let long = "k".repeat(1000);
     let e = load(&reference_with("min_margin = 1.0", &format!("min_margin = 1.0\n{long} = 1"))).unwrap_err();
-    assert!(e.to_string().len() < 200, "{e}");
+    // The 1000-byte key is cut to 32 characters; the rest is the list of the 12 known keys.
+    assert!(e.to_string().len() < 300 && !e.to_string().contains(&"k".repeat(40)), "{e}");
 }
 
 #[test]

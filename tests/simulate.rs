@@ -190,6 +190,7 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
         record_plain: false,
         cusum: None,
         record_transmitted: false,
+        masked_only: false,
     };
     let out = run(model, &cfg);
     let t = SampledT::new(model, 1e-3).at(w);

@@ -90,6 +90,7 @@ fn the_cusum_in_the_loop_matches_a_second_computation_from_the_recorded_innovati
         record_plain: false,
         cusum: None,
         record_transmitted: false,
+        masked_only: false,
     };
     let pilot = run(&model, &base);
     let w = cusum_weights(&pilot, 2, &d.simulation.detector).expect("a regular covariance");

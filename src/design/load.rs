@@ -844,8 +844,6 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         None => false,
     };
     t.finish(&[
-        "max_key_tolerance",
-        "recovery_fails",
         "min_margin",
         "max_gain_norm",
         "max_cond_p",
@@ -854,6 +852,8 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         "require_verified",
         "expect",
         "simulate",
+        "max_key_tolerance",
+        "recovery_fails",
     ])?;
     Ok(CheckSpec {
         min_margin,

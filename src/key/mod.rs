@@ -153,6 +153,7 @@ pub fn key_study(
         record_plain: false,
         cusum: None,
         record_transmitted: true,
+        masked_only: false,
     };
     let out = run(model, &cfg);
     if let Some((t, _)) = out.diverged {

@@ -166,8 +166,9 @@ mod tests {
         let (m, names) = rossler();
         let k = KeyParams::select(&m, &names, &Secret::Named(vec!["Phi(1,3)".into(), "phi".into()])).unwrap();
         let p = k.perturbed(&m, &[0.1, -0.5]);
-        assert_eq!(p.phi_linear[(0, 2)], -110.0);
-        assert_eq!(p.phi.components()[2].terms()[0].coef, -0.0025);
+        // v (1 + r) in floating point: -100 * 1.1 and -0.005 * 0.5.
+        assert_eq!(p.phi_linear[(0, 2)], -100.0 * (1.0 + 0.1));
+        assert_eq!(p.phi.components()[2].terms()[0].coef, -0.005 * (1.0 - 0.5));
         assert_eq!(p.phi_linear[(0, 1)], -1.0);
         assert_eq!(p.lambda, m.lambda);
     }

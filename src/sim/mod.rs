@@ -274,6 +274,7 @@ pub fn simulate(
         record_plain: false,
         cusum: None,
         record_transmitted: false,
+        masked_only: false,
     };
     let mut traces = SimTraces::default();
 

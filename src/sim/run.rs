@@ -113,6 +113,9 @@ pub struct RunConfig {
     /// Keep what an eavesdropper intercepts at every sample (the received `ybar` and the
     /// commanded `u`) and the receiver's plant estimate beside it.
     pub record_transmitted: bool,
+    /// Run the masked loop alone: the unprotected loop stays at rest and its statistics at
+    /// zero (the detection study's runs at a stealthy size get them by superposition instead).
+    pub masked_only: bool,
 }
 
 /// The CUSUM detector on the normalised innovation (docs/method.md §7.8):
@@ -447,8 +450,15 @@ impl<'a> Stepper<'a> {
                     let filter = self.filter.as_mut().expect("fdi filter");
                     filter.injection(m, &ws.phi_a, &mut ws.a);
                     if filter.continuous() {
+                        // Stage 1 is the sample itself and stages 2 and 3 share their time.
                         for (i, c) in STAGES.iter().enumerate() {
-                            shape.eval(tau + c * dt, &mut ws.phi_stages[i * ny..(i + 1) * ny]);
+                            let (done, rest) = ws.phi_stages.split_at_mut(i * ny);
+                            let out = &mut rest[..ny];
+                            match i {
+                                0 => out.copy_from_slice(&ws.phi_a),
+                                2 => out.copy_from_slice(&done[ny..2 * ny]),
+                                _ => shape.eval(tau + c * dt, out),
+                            }
                         }
                         filter.prepare(m, dt, &ws.phi_stages, &mut ws.a_stages);
                         for (e, (a_i, a_1)) in
@@ -473,7 +483,10 @@ impl<'a> Stepper<'a> {
         let (m, cfg) = (self.m, self.cfg);
         let ny = m.ny();
         let t = k as f64 * cfg.dt;
-        let e = self.masked.estimation_error(m);
+        // The estimation error: every sample when it is traced or settles the run; the detection
+        // study's noise runs (no trace) need it only at the end.
+        let e =
+            if cfg.trace || cfg.noise.is_none() || k == cfg.steps { self.masked.estimation_error(m) } else { f64::NAN };
         if e > self.settle_level {
             self.last_above = Some(k);
         }
@@ -501,17 +514,20 @@ impl<'a> Stepper<'a> {
         if moments {
             add_outer(&mut self.out.innovation_moments[0], &ws.z);
         }
-        self.plain.innovation(m, &ws.rp, &mut ws.z);
-        let g_p = ws.z.iter().map(|v| v * v).sum::<f64>();
-        if let Some(c) = &cfg.cusum {
-            r[1] = c.distance(1, &ws.z);
-        }
-        if moments {
-            add_outer(&mut self.out.innovation_moments[1], &ws.z);
-            self.out.moment_samples += 1;
-        }
-        if cfg.record_plain && sample.attacking {
-            self.out.plain_free.extend(ws.z.iter().zip(&ws.phi_a).map(|(z, p)| (z - p) as f32));
+        let mut g_p = 0.0;
+        if !cfg.masked_only {
+            self.plain.innovation(m, &ws.rp, &mut ws.z);
+            g_p = ws.z.iter().map(|v| v * v).sum::<f64>();
+            if let Some(c) = &cfg.cusum {
+                r[1] = c.distance(1, &ws.z);
+            }
+            if moments {
+                add_outer(&mut self.out.innovation_moments[1], &ws.z);
+                self.out.moment_samples += 1;
+            }
+            if cfg.record_plain && sample.attacking {
+                self.out.plain_free.extend(ws.z.iter().zip(&ws.phi_a).map(|(z, p)| (z - p) as f32));
+            }
         }
         for w in self.out.windows.iter_mut() {
             if k >= w.window.0 && k < w.window.1 {
@@ -629,7 +645,9 @@ impl<'a> Stepper<'a> {
             _ => &ws.zero_u,
         };
         self.masked.step(m, maps, t, &ws.rm, track, u_att, stage);
-        self.plain.step(m, maps, &ws.rp, track, u_att, stage);
+        if !self.cfg.masked_only {
+            self.plain.step(m, maps, &ws.rp, track, u_att, stage);
+        }
         if let (Some(mr), Some(pr)) = (self.masked_ref.as_mut(), self.plain_ref.as_mut()) {
             mr.transmitted(m, &mut ws.nominal);
             for i in 0..ny {
@@ -674,7 +692,9 @@ impl<'a> Stepper<'a> {
         }
         // Settled: below the level from the sample after the last one above it to the end;
         // never, when the run ends above it (or diverged).
-        self.out.settle_time = match self.out.error_final <= self.settle_level {
+        // Untracked (noise runs without a trace measure the error at the end only): no settle time.
+        let tracked = self.cfg.trace || self.cfg.noise.is_none();
+        self.out.settle_time = match tracked && self.out.error_final <= self.settle_level {
             true => Some(self.last_above.map_or(0.0, |k| (k + 1) as f64 * self.cfg.dt)),
             false => None,
         };

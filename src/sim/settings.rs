@@ -160,7 +160,7 @@ pub struct DetectorSettings {
     /// The stealthy FDI size (docs/method.md §7.8): doublings of the upper end at most, from the
     /// design's M (default 60).
     pub stealth_doublings: usize,
-    /// Its bisection steps (default 50: the bracket shrinks by 2^-50).
+    /// Its bisection steps (default 32: the bracket shrinks by 2^-32, far below the back-off).
     pub stealth_bisections: usize,
     /// The size found is backed off by this fraction from the crossing, so that the recorded
     /// innovations (f32) and the simulation (f64) agree on every run's alarm: at the crossing a
@@ -178,7 +178,7 @@ impl Default for DetectorSettings {
             confidence_z: 1.96,
             roc_points: 200,
             stealth_doublings: 60,
-            stealth_bisections: 50,
+            stealth_bisections: 32,
             stealth_back_off: 1e-5,
             cusum_bias_sd: 0.5,
         }

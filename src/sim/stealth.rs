@@ -9,7 +9,7 @@
 //! `rate(M)` at most the interval's upper end is found by doubling, then bisection. The masked
 //! loop (nonlinear) is then simulated at that `M` on the same seeds ([`super::detection::Stealth`]).
 
-use super::run::CusumWeights;
+use super::run::{CusumWeights, WindowStats};
 use super::settings::DetectorSettings;
 
 /// The unprotected loop's detectors the attacker sizes against: chi-square `(nu, bound)`, and
@@ -39,9 +39,51 @@ pub fn cusum_window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64, c: &Cusu
     max
 }
 
+/// Fills the unprotected loop's (index 1) detector statistics of a window as the time loop
+/// keeps them (`max_g` and its records, the CUSUM's maximum and its records), from one run's
+/// attack-free innovations with `phi` scaled by `s` added: what simulating the unprotected loop
+/// at that size would record, by superposition (docs/method.md §7.8).
+pub fn fill_unprotected(
+    w: &mut WindowStats,
+    (z_free, phi): (&[f32], &[f64]),
+    ny: usize,
+    s: f64,
+    dt: f64,
+    cusum: Option<&CusumWeights>,
+) {
+    let mut z = vec![0.0; ny];
+    let mut stat = 0.0f64;
+    for (j, (zf, p)) in z_free.chunks_exact(ny).zip(phi.chunks_exact(ny)).enumerate() {
+        for i in 0..ny {
+            z[i] = f64::from(zf[i]) + s * p[i];
+        }
+        let tw = j as f64 * dt;
+        let g: f64 = z.iter().map(|v| v * v).sum();
+        if g > w.max_g[1] {
+            w.max_g[1] = g;
+            w.records[1].push((tw, g));
+        }
+        if let Some(c) = cusum {
+            let w1 = &c.inv_cov[1];
+            let r: f64 = (0..ny).map(|i| z[i] * (0..ny).map(|k| w1[i * ny + k] * z[k]).sum::<f64>()).sum();
+            stat = (stat + r - c.bias).max(0.0);
+            if stat > w.cusum_max[1] {
+                w.cusum_max[1] = stat;
+                w.cusum_records[1].push((tw, stat));
+            }
+        }
+    }
+}
+
 /// The unprotected CUSUM's alarm rate over `runs` at scale `s` of `phi`, threshold `tau`.
 pub fn unprotected_cusum_rate(runs: &[&[f32]], phi: &[f64], ny: usize, s: f64, (c, tau): (&CusumWeights, f64)) -> f64 {
-    runs.iter().filter(|z| cusum_window_max(z, phi, ny, s, c) > tau).count() as f64 / runs.len().max(1) as f64
+    let above = crate::parallel::map_ordered(
+        runs,
+        crate::parallel::available_threads(),
+        |z| cusum_window_max(z, phi, ny, s, c) > tau,
+        |_| {},
+    );
+    above.iter().filter(|a| **a).count() as f64 / runs.len().max(1) as f64
 }
 
 /// `max_k ||z_k + s phi_k||^2` over one run's samples (`ny` per sample).
@@ -56,7 +98,13 @@ fn window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64) -> f64 {
 /// The unprotected alarm rate over `runs` (each its attack-free innovations) when `phi` (the
 /// injection's term at the design's size, `ny` per sample) is scaled by `s`.
 pub fn unprotected_rate(runs: &[&[f32]], phi: &[f64], ny: usize, s: f64, nu: f64) -> f64 {
-    runs.iter().filter(|z| window_max(z, phi, ny, s) > nu).count() as f64 / runs.len().max(1) as f64
+    let above = crate::parallel::map_ordered(
+        runs,
+        crate::parallel::available_threads(),
+        |z| window_max(z, phi, ny, s) > nu,
+        |_| {},
+    );
+    above.iter().filter(|a| **a).count() as f64 / runs.len().max(1) as f64
 }
 
 /// The largest scale `s` of `phi` at which every detector of `det` alarms at most at its bound,

@@ -116,17 +116,24 @@ impl FdiSet<'_> {
         let m = design_m * stealth::largest_stealthy_scale(&self.free, &phi0, ny, det, settings);
         progress.begin("Monte Carlo detection study: FDI at the stealthy size", self.runs as u64);
         let phi_a = shape_at(m);
+        // The masked loop is simulated; the unprotected one is linear and its statistics follow
+        // from the recorded attack-free innovations by superposition, as the sizing used them.
         let configs: Vec<RunConfig> = (0..self.runs)
             .map(|i| RunConfig {
                 plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
                 windows: vec![w],
                 noise: Some((self.noise_std, seed(self.base_seed, self.set, i))),
+                masked_only: true,
                 ..self.quiet.clone()
             })
             .collect();
-        let at = run_parallel(model, &configs, self.threads, || progress.advance(1));
+        let mut at = run_parallel(model, &configs, self.threads, || progress.advance(1));
         for o in &at {
             check(model, o, "Monte Carlo")?;
+        }
+        let scale = m / design_m;
+        for (o, z) in at.iter_mut().zip(&self.free) {
+            stealth::fill_unprotected(&mut o.windows[0], (z, &phi0), ny, scale, dt, self.cusum.map(|c| c.0));
         }
         Ok(StealthyFdi {
             m,
