@@ -162,5 +162,30 @@ fn processes(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, analysis_stages, lmi_stages, simulation_stages, processes);
+/// The known-structure adversary on the reference design (docs/method.md §11): the issue's
+/// sweep (20 deltas x 8 random directions, 60 s each; the recovery reduced to one evaluation)
+/// and the recovery attack (32 starts x 2000 evaluations over 20 s intercepted).
+fn adversary_stages(c: &mut Criterion) {
+    let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap();
+    let with = |key: &str| {
+        let d = chaosmask::design::parse_design(format!("{text}\n[key]\n{key}\n").as_bytes(), Path::new("key.toml"))
+            .unwrap();
+        let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+        (d, r)
+    };
+    let mut g = c.benchmark_group("adversary");
+    g.sample_size(10).measurement_time(Duration::from_secs(30));
+    // The sweep: 8 random directions over every parameter, no one-at-a-time curves.
+    let (d, r) = with("secret = \"all\"\ndirections = 8\n[key.recovery]\nstarts = 1\nevaluations = 1");
+    g.bench_function("key sensitivity, 9 one-at-a-time + 8 random directions x 20 deltas", |b| {
+        b.iter(|| chaosmask::pipeline::adversary(&d, &r, 2, &mut Quiet).unwrap())
+    });
+    let (d, r) = with("directions = 0\n[key.recovery]\nstarts = 32\nevaluations = 2000");
+    g.bench_function("recovery attack, 32 starts x 2000 evaluations", |b| {
+        b.iter(|| chaosmask::pipeline::adversary(&d, &r, 2, &mut Quiet).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, analysis_stages, lmi_stages, simulation_stages, processes, adversary_stages);
 criterion_main!(benches);

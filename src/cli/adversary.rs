@@ -14,7 +14,7 @@ fn opt(v: Option<f64>) -> String {
 fn print_text(name: &str, k: &KeyStudy) -> Result<(), Failure> {
     outln!("{name}: known-structure adversary, {} secret parameters: {}", k.parameters.len(), k.parameters.join(", "));
     outln!(
-        "  key sensitivity: unmasked means the eavesdropper's plant-state RMS error below {} of the plant state's RMS; with the exact key it is {:.3e}",
+        "  key sensitivity: unmasked means the eavesdropper's plant estimate within {} (RMS) of the receiver's; with the exact key it is {:.3e}",
         k.tolerance_fraction,
         k.floor
     );
@@ -34,9 +34,10 @@ fn print_text(name: &str, k: &KeyStudy) -> Result<(), Failure> {
     }
     let r = &k.recovery;
     outln!(
-        "  recovery from [{:.1}, {:.1}] s intercepted, {} starts x {} evaluations ({} used) in {:.2} s: {}; largest parameter error {:.3e}, plant-state error {:.3e} of its RMS; innovation energy {:.4e} (true key {:.4e})",
+        "  recovery from [{:.1}, {:.1}] s intercepted (the first {:.1} s left out), {} starts x {} evaluations ({} used) in {:.2} s: {}; largest parameter error {:.3e}, plant-state error {:.3e} of its RMS; innovation energy {:.4e} (true key {:.4e})",
         r.window[0],
         r.window[1],
+        r.burn_in,
         r.starts,
         r.budget,
         r.evaluations,

@@ -55,6 +55,8 @@ pub struct KeyCurve {
 pub struct Recovery {
     /// The intercepted window (s).
     pub window: [f64; 2],
+    /// The burn-in at its start left out of the innovation energy (s).
+    pub burn_in: f64,
     /// Starts and evaluations allowed per start.
     pub starts: usize,
     /// Evaluations allowed per start.
@@ -221,7 +223,11 @@ pub fn key_study(
     let (key_tolerance, weakest) = (weakest.and_then(|c| c.tolerance), weakest.map(|c| c.label.clone()));
     let sweep_seconds = started.elapsed().as_secs_f64();
 
-    let recovery = recover(&setting, &rec, s, (&curves, scale), threads, progress);
+    // The burn-in: the design's fraction of the window, but at least the time the observer's
+    // slowest pole takes to forget the zero start by 1e-3 (the attacker knows the gain).
+    let decay = model.observer_poles.iter().map(|z| -z.re).fold(f64::INFINITY, f64::min);
+    let settle = if decay > 0.0 && decay.is_finite() { 1e3f64.ln() / decay } else { 0.0 };
+    let recovery = recover(&setting, &rec, s, (&curves, scale, settle), threads, progress);
     Ok(KeyStudy {
         parameters: key.names.clone(),
         values: key.values.clone(),
@@ -242,7 +248,7 @@ fn recover(
     setting: &Setting<'_>,
     rec: &Recording,
     s: &KeySettings,
-    (curves, scale): (&[KeyCurve], f64),
+    (curves, scale, settle): (&[KeyCurve], f64, f64),
     threads: usize,
     progress: &mut dyn Progress,
 ) -> Recovery {
@@ -251,7 +257,8 @@ fn recover(
     let n = rec.len();
     let w = ((r.window / rec.dt).round() as usize).clamp(2, n);
     let from = n - w;
-    let samples = (from, from + (r.burn_in * w as f64) as usize, n);
+    let burn = (r.burn_in * r.window).max(settle).min(0.9 * r.window);
+    let samples = (from, from + ((burn / rec.dt) as usize).min(w - 1), n);
     let np = setting.key.len();
     let starts = recovery::starts(np, s);
     progress.begin("known-structure adversary: parameter recovery", starts.len() as u64);
@@ -284,6 +291,7 @@ fn recover(
     );
     Recovery {
         window: [from as f64 * rec.dt, n as f64 * rec.dt],
+        burn_in: (samples.1 - from) as f64 * rec.dt,
         starts: starts.len(),
         budget: r.evaluations,
         evaluations: results.iter().map(|s| s.evaluations).sum(),

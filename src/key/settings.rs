@@ -63,7 +63,8 @@ pub struct RecoverySettings {
     /// Cost evaluations allowed per start (default 2000).
     pub evaluations: usize,
     /// Leading fraction of the window left out of the innovation energy while the attacker's
-    /// observer forgets its zero initial state (default 0.25).
+    /// observer forgets its zero initial state (default 0.25); at least the time the slowest
+    /// observer pole takes to decay by 1e-3 (the attacker knows the gain), at most 0.9.
     pub burn_in: f64,
     /// Parameters count as recovered when every relative error is below this (default 1e-2).
     pub parameter_tolerance: f64,

@@ -104,7 +104,15 @@ pub(super) fn key_section(o: &mut String, c: &Ctx<'_>) {
             "sweep: curves x deltas, seed, time".into(),
             format!("{} x {}, seed {}, {} s", k.curves.len(), k.deltas.len(), s.seed, fmt_num(k.sweep_seconds)),
         ],
-        vec!["recovery: intercepted window".into(), format!("[{}, {}] s", fmt_num(r.window[0]), fmt_num(r.window[1]))],
+        vec![
+            "recovery: intercepted window, burn-in".into(),
+            format!(
+                "[{}, {}] s, the first {} s left out",
+                fmt_num(r.window[0]),
+                fmt_num(r.window[1]),
+                fmt_num(r.burn_in)
+            ),
+        ],
         vec![
             "recovery: starts x budget (used), time".into(),
             format!("{} x {} ({}), {} s", r.starts, r.budget, r.evaluations, fmt_num(r.seconds)),
@@ -119,11 +127,13 @@ pub(super) fn key_section(o: &mut String, c: &Ctx<'_>) {
         ],
     ]);
     table(o, &["quantity", "value"], &rows);
-    if r.best.cost < r.true_cost {
-        let _ = writeln!(
-            o,
-            "The best innovation energy found is below the true key's: over this window the innovation energy does not identify the key, so a larger budget would not help this attack.\n"
-        );
+    if !r.parameters_recovered {
+        let why = if r.best.cost < r.true_cost {
+            "The best innovation energy found is below the true key's: over this window the innovation energy does not identify the key, so a larger budget would not help this attack."
+        } else {
+            "The true key's innovation energy is below the best found: the energy identifies the key over this window, and the search did not reach it within the budget; a larger budget or a better search might."
+        };
+        let _ = writeln!(o, "{why}\n");
     }
     figure(o, c.figure("key_sensitivity.svg"));
     figure(o, c.figure("key_landscape.svg"));
