@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// (criterion id, target in ms, what a Python user would run, for comparison)
-const TARGETS: [(&str, f64, &str); 13] = [
+const TARGETS: [(&str, f64, &str); 15] = [
     ("analysis/delta_jw 1e-8 hamiltonian", 1.0, "8001-point numpy SVD sweep with refinement: about 140 ms"),
     ("lmi/paper feasibility", 5.0, "the paper's LMI through cvxpy + Clarabel: about 13 ms"),
     ("lmi/paper margin", 5.0, ""),
@@ -28,6 +28,8 @@ const TARGETS: [(&str, f64, &str); 13] = [
     ("process/chaosmask analyze designs/b747-rossler.toml", 500.0, ""),
     ("process/chaosmask analyze designs/lorenz-b747.toml", 500.0, ""),
     ("process/chaosmask report designs/b747-rossler.toml", 3000.0, ""),
+    ("adversary/key sensitivity, 9 one-at-a-time + 8 random directions x 20 deltas", 5000.0, ""),
+    ("adversary/recovery attack, 32 starts x 2000 evaluations", 60000.0, ""),
 ];
 
 /// The scaling study's targets for `synth` as a process on the worst plant of a size: 0.7 s at

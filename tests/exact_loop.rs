@@ -182,3 +182,20 @@ fn the_replay_figures_beyond_the_jump_agree_with_the_trace() {
     assert!(rp.alarm_fraction_masked > 0.1 && relock > 1.0 && relock < t1 - t0, "{rp:?}");
     assert_eq!((rp.alarm_fraction_unmasked, rp.relock_time_unmasked), (0.0, Some(0.0)));
 }
+
+/// An error whose message carries its cause prints it once (the issue's "more than 50000000
+/// steps ...: more than 50000000 steps ..."): a diverging run through the CLI, whose error is
+/// wrapped with the file's context, names the divergence and its cause a single time.
+#[test]
+fn a_failure_message_names_its_cause_once() {
+    let paper = include_str!("../designs/b747-rossler-paper-gain.toml");
+    let text = common::replace_once(paper, "mode = \"mask\"", "mode = \"coordinates\"");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("diverges.toml");
+    std::fs::write(&file, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("simulate").arg(&file).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches("diverged").count(), 1, "{err}");
+    assert_eq!(err.matches("does not stabilise").count(), 1, "{err}");
+}
