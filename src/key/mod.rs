@@ -305,3 +305,29 @@ fn recover(
         seconds: started.elapsed().as_secs_f64(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_is_log_spaced_between_its_ends() {
+        let s = KeySettings { deltas: 5, delta_range: [1e-4, 1.0], ..KeySettings::default() };
+        let g = grid(&s);
+        let want = [1e-4, 1e-3, 1e-2, 1e-1, 1.0];
+        assert!(g.iter().zip(want).all(|(a, b)| (a / b - 1.0).abs() < 1e-12), "{g:?}");
+    }
+
+    #[test]
+    fn the_tolerance_is_the_last_delta_before_the_first_crossing() {
+        let d = [1.0, 2.0, 3.0, 4.0];
+        // Below 0.1 up to 2, above at 3 (and below again at 4, which does not count).
+        assert_eq!(tolerance(&d, &[0.01, 0.05, 0.2, 0.05], 0.1), Some(2.0));
+        // Above from the start: no tolerance; never above: the whole grid.
+        assert_eq!(tolerance(&d, &[0.5, 0.5, 0.5, 0.5], 0.1), None);
+        assert_eq!(tolerance(&d, &[0.0; 4], 0.1), Some(4.0));
+        // A diverged eavesdropper (NaN or infinite error) has not unmasked anything.
+        assert_eq!(tolerance(&d, &[0.01, f64::NAN, 0.0, 0.0], 0.1), Some(1.0));
+        assert_eq!(tolerance(&d, &[0.01, 0.02, f64::INFINITY, 0.0], 0.1), Some(2.0));
+    }
+}
