@@ -12,7 +12,7 @@ use chaosmask::lmi::{LmiSettings, ObserverLmi, lipschitz_margin};
 use chaosmask::pipeline::synth;
 use chaosmask::pipeline::{simulate, simulation_model};
 use chaosmask::sim::SimOptions;
-use chaosmask::sim::run::{Plan, RunConfig, run};
+use chaosmask::sim::run::{RunConfig, run};
 use chaosmask::sim::settings::Receiver;
 use chaosmask::unobservability::{Method, SingularValueCurve, delta_jw, eising_distance};
 use chaosmask::{Quiet, SynthReport};
@@ -90,21 +90,7 @@ fn lmi_stages(c: &mut Criterion) {
 fn simulation_stages(c: &mut Criterion) {
     let (d, r) = reference();
     let model = simulation_model(&d, &r).unwrap();
-    let cfg = RunConfig {
-        steps: 60_000,
-        dt: 1e-3,
-        plan: Plan::None,
-        windows: vec![],
-        noise: None,
-        threshold: 1e-4,
-        trace: false,
-        steady_from: None,
-        eavesdropper: true,
-        record_plain: false,
-        cusum: None,
-        record_transmitted: false,
-        masked_only: false,
-    };
+    let cfg = RunConfig { eavesdropper: true, ..RunConfig::new(60_000, 1e-3, 1e-4) };
     let mut g = c.benchmark_group("simulation");
     g.bench_function("60 s at dt 1e-3, masked and unprotected loops", |b| b.iter(|| run(&model, &cfg)));
     let r0 = vec![0.0; model.ny()];

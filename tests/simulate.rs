@@ -169,8 +169,6 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
     let period = std::f64::consts::TAU / w;
     let steady = steps - ((40.0 / period).floor() * period / 1e-3).round() as usize;
     let cfg = RunConfig {
-        steps,
-        dt: 1e-3,
         plan: Plan::Fdi {
             start,
             end: steps + 1,
@@ -181,16 +179,8 @@ fn fdi_response(model: &SimModel, v: &[c64], w: f64, m: f64) -> (f64, f64) {
                 scale: m / peak,
             },
         },
-        windows: vec![],
-        noise: None,
-        threshold: 1e-4,
-        trace: false,
         steady_from: Some(steady),
-        eavesdropper: false,
-        record_plain: false,
-        cusum: None,
-        record_transmitted: false,
-        masked_only: false,
+        ..RunConfig::new(steps, 1e-3, 1e-4)
     };
     let out = run(model, &cfg);
     let t = SampledT::new(model, 1e-3).at(w);

@@ -77,21 +77,7 @@ fn the_cusum_in_the_loop_matches_a_second_computation_from_the_recorded_innovati
     let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
     let model = simulation_model(&d, &r).unwrap();
     let (dt, std) = (d.simulation.dt, d.simulation.noise_std);
-    let base = RunConfig {
-        steps: 40_000,
-        dt,
-        plan: Plan::None,
-        windows: Vec::new(),
-        noise: Some((std, 7)),
-        threshold: 1.0,
-        trace: false,
-        steady_from: None,
-        eavesdropper: false,
-        record_plain: false,
-        cusum: None,
-        record_transmitted: false,
-        masked_only: false,
-    };
+    let base = RunConfig { noise: Some((std, 7)), record_moments: true, ..RunConfig::new(40_000, dt, 1.0) };
     let pilot = run(&model, &base);
     let w = cusum_weights(&pilot, 2, &d.simulation.detector).expect("a regular covariance");
     assert_eq!(w.bias, 3.0);
@@ -111,6 +97,7 @@ fn the_cusum_in_the_loop_matches_a_second_computation_from_the_recorded_innovati
         windows: vec![(start, end)],
         noise: Some((std, 8)),
         record_plain: true,
+        record_moments: false,
         cusum: Some(w.clone()),
         ..base
     };

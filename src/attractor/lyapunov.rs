@@ -257,10 +257,8 @@ pub fn largest_lyapunov(mask: &MaskModel, settings: &AttractorSettings) -> Resul
         marks.push(y[s_index]);
     }
     let rates: Vec<f64> = marks.windows(2).map(|w| (w[1] - w[0]) / block).collect();
-    let mean = rates.iter().sum::<f64>() / rates.len() as f64;
-    let var = rates.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (rates.len() - 1) as f64;
+    let (mean, std_error) = crate::numerics::stats::mean_and_standard_error(&rates);
     let diameter = 2.0 * sigma.iter().map(|s| s * s).sum::<f64>().sqrt();
-    let std_error = (var / rates.len() as f64).sqrt();
     let crossings = if diameter > 0.0 { path / diameter } else { 0.0 };
     let thresholds = Thresholds::of(settings);
     Ok(LyapunovEstimate {

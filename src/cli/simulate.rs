@@ -117,36 +117,27 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
                 if let Some(st) = &a.stealth {
                     let z = &st.design;
                     outln!(
-                        "    fdi at the stealthy M = {:.4e} (the largest M whose unprotected chi2 alarm rate stays within [{:.3}, {:.3}]; at the design's M = {} it is {:.3}): unmasked rate {:.3}, masked rate {:.3}, delay {}{}",
+                        "    fdi at the stealthy M = {:.4e} (the largest M whose unprotected chi2 alarm rate stays within [{:.3}, {:.3}]; at the design's M = {} it is {:.3}): {}",
                         z.m,
                         st.false_alarm_ci[0],
                         st.false_alarm_ci[1],
                         st.design_m,
                         z.unprotected_rate_at_design_m,
-                        z.unprotected.rate,
-                        z.masked.rate,
-                        opt(z.masked.delay),
-                        cusum_rates(z)
+                        sized_rates(z)
                     );
                     if let Some(b) = &st.against_both {
                         outln!(
-                            "    fdi sized against both unprotected detectors (chi2 and CUSUM) at M = {:.4e}: unmasked rate {:.3}, masked rate {:.3}, delay {}{}",
+                            "    fdi sized against both unprotected detectors (chi2 and CUSUM) at M = {:.4e}: {}",
                             b.m,
-                            b.unprotected.rate,
-                            b.masked.rate,
-                            opt(b.masked.delay),
-                            cusum_rates(b)
+                            sized_rates(b)
                         );
                     }
                     if let Some(w) = &st.worst_case {
                         outln!(
-                            "    fdi worst-case sinusoid (w = {:.4} rad/s) at its stealthy M = {:.4e}: unmasked rate {:.3}, masked rate {:.3}, delay {}{}",
+                            "    fdi worst-case sinusoid (w = {:.4} rad/s) at its stealthy M = {:.4e}: {}",
                             w.omega,
                             w.sized.m,
-                            w.sized.unprotected.rate,
-                            w.sized.masked.rate,
-                            opt(w.sized.masked.delay),
-                            cusum_rates(&w.sized)
+                            sized_rates(&w.sized)
                         );
                     }
                 }
@@ -156,12 +147,18 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The CUSUM rates at a stealthy size, as a suffix.
-fn cusum_rates(z: &chaosmask::sim::detection::StealthyFdi) -> String {
-    match (&z.cusum_unprotected, &z.cusum_masked) {
+/// Both loops' rates at a stealthy size, the masked delay, and the CUSUM's rates when it ran.
+fn sized_rates(z: &chaosmask::sim::detection::StealthyFdi) -> String {
+    let cusum = match (&z.cusum_unprotected, &z.cusum_masked) {
         (Some(u), Some(m)) => format!("; CUSUM: unmasked rate {:.3}, masked rate {:.3}", u.rate, m.rate),
         _ => String::new(),
-    }
+    };
+    format!(
+        "unmasked rate {:.3}, masked rate {:.3}, delay {}{cusum}",
+        z.unprotected.rate,
+        z.masked.rate,
+        opt(z.masked.delay)
+    )
 }
 
 /// A simulation error as the CLI reports it: a refused input (the step) exits 2 naming the

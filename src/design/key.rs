@@ -28,23 +28,12 @@ pub(super) fn key(t: &Table<'_>, t_end: f64) -> Result<KeySettings, DesignError>
     if tolerance_fraction >= 1.0 {
         return Err(t.err(
             "tolerance",
-            format!("must be below 1 (a fraction of the plant state's RMS), found {tolerance_fraction}"),
+            format!("must be below 1 (a fraction of the receiver's estimate's RMS), found {tolerance_fraction}"),
         ));
     }
-    let count = |key: &str, default: usize, range: std::ops::RangeInclusive<usize>| match t.get(key) {
-        Some(i) => {
-            let v = i.as_usize()?;
-            if range.contains(&v) {
-                Ok(v)
-            } else {
-                Err(i.err(format!("must be between {} and {}, found {v}", range.start(), range.end())))
-            }
-        }
-        None => Ok(default),
-    };
-    let deltas = count("deltas", d.deltas, 2..=200)?;
-    let directions = count("directions", d.directions, 0..=64)?;
-    let seed = count("seed", d.seed as usize, 0..=usize::MAX)? as u64;
+    let deltas = t.count_or("deltas", d.deltas, 2..=200)?;
+    let directions = t.count_or("directions", d.directions, 0..=64)?;
+    let seed = t.count_or("seed", d.seed as usize, 0..=usize::MAX)? as u64;
     let recovery = match t.table("recovery")? {
         Some(r) => {
             let dr = RecoverySettings::default();
@@ -55,26 +44,8 @@ pub(super) fn key(t: &Table<'_>, t_end: f64) -> Result<KeySettings, DesignError>
                     format!("{window} s is longer than the simulated run (simulation.t_end = {t_end} s)"),
                 ));
             }
-            let starts = match r.get("starts") {
-                Some(i) => i.as_usize().and_then(|v| {
-                    if (1..=MAX_STARTS).contains(&v) {
-                        Ok(v)
-                    } else {
-                        Err(i.err(format!("must be between 1 and {MAX_STARTS}, found {v}")))
-                    }
-                })?,
-                None => dr.starts,
-            };
-            let evaluations = match r.get("evaluations") {
-                Some(i) => i.as_usize().and_then(|v| {
-                    if (1..=MAX_EVALUATIONS).contains(&v) {
-                        Ok(v)
-                    } else {
-                        Err(i.err(format!("must be between 1 and {MAX_EVALUATIONS}, found {v}")))
-                    }
-                })?,
-                None => dr.evaluations,
-            };
+            let starts = r.count_or("starts", dr.starts, 1..=MAX_STARTS)?;
+            let evaluations = r.count_or("evaluations", dr.evaluations, 1..=MAX_EVALUATIONS)?;
             let burn_in = r.num_or("burn_in", Num::NonNegative, dr.burn_in)?;
             if burn_in >= 0.9 {
                 return Err(r.err("burn_in", format!("must be below 0.9 (a fraction of the window), found {burn_in}")));

@@ -549,27 +549,9 @@ fn search(s: &Table<'_>, nxi: usize, mode: ScalingMode) -> Result<SearchSpec, De
     if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
         return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
     }
-    let points = match s.get("points") {
-        Some(p) => {
-            let v = p.as_usize()?;
-            if !(3..=200).contains(&v) {
-                return Err(p.err(format!("must be between 3 and 200, found {v}")));
-            }
-            v
-        }
-        None => 13,
-    };
+    let points = s.count_or("points", 13, 3..=200)?;
     let coordinates = if all {
-        let sweeps = match s.get("sweeps") {
-            Some(p) => {
-                let v = p.as_usize()?;
-                if !(1..=MAX_SWEEPS).contains(&v) {
-                    return Err(p.err(format!("must be between 1 and {MAX_SWEEPS}, found {v}")));
-                }
-                v
-            }
-            None => DEFAULT_SWEEPS,
-        };
+        let sweeps = s.count_or("sweeps", DEFAULT_SWEEPS, 1..=MAX_SWEEPS)?;
         SearchCoordinates::All { sweeps }
     } else {
         if let Some(i) = s.get("sweeps") {
@@ -688,16 +670,7 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
         Some(i) => i.as_usize()? as u64,
         None => d.seed,
     };
-    let runs = match t.get("runs") {
-        Some(i) => {
-            let r = i.as_usize()?;
-            if !(10..=100_000).contains(&r) {
-                return Err(i.err(format!("must be between 10 and 100000, found {r}")));
-            }
-            r
-        }
-        None => d.runs,
-    };
+    let runs = t.count_or("runs", d.runs, 10..=100_000)?;
     let false_alarm = t.num_or("false_alarm", Num::Positive, d.false_alarm)?;
     if false_alarm >= 0.5 {
         return Err(t.err("false_alarm", format!("{false_alarm} is not a small probability (use e.g. 0.01)")));

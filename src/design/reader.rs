@@ -325,6 +325,26 @@ impl Table<'_> {
             None => Ok(default),
         }
     }
+
+    /// The count at `key` within `range`, or `default` when absent.
+    pub(crate) fn count_or(
+        &self,
+        key: &str,
+        default: usize,
+        range: std::ops::RangeInclusive<usize>,
+    ) -> Result<usize, DesignError> {
+        match self.get(key) {
+            Some(i) => {
+                let v = i.as_usize()?;
+                if range.contains(&v) {
+                    Ok(v)
+                } else {
+                    Err(i.err(format!("must be between {} and {}, found {v}", range.start(), range.end())))
+                }
+            }
+            None => Ok(default),
+        }
+    }
 }
 
 /// A matrix or vector entry: a finite number of magnitude at most [`MAX_ENTRY`].

@@ -12,7 +12,7 @@ pub mod settings;
 use crate::design::Design;
 use crate::progress::Progress;
 use crate::sim::SimModel;
-use crate::sim::run::{Plan, RunConfig, run};
+use crate::sim::run::{RunConfig, run};
 use crate::system::MaskModel;
 use observer::{Recording, Scored};
 use params::{KeyParams, UnknownParameter};
@@ -143,19 +143,9 @@ pub fn key_study(
     progress.begin("known-structure adversary: the intercepted run", 0);
     let steps = (sim.t_end / sim.dt).round() as usize;
     let cfg = RunConfig {
-        steps,
-        dt: sim.dt,
-        plan: Plan::None,
-        windows: Vec::new(),
         noise: (sim.noise_std > 0.0).then_some((sim.noise_std, sim.seed)),
-        threshold: sim.threshold,
-        trace: false,
-        steady_from: None,
-        eavesdropper: false,
-        record_plain: false,
-        cusum: None,
         record_transmitted: true,
-        masked_only: false,
+        ..RunConfig::new(steps, sim.dt, sim.threshold)
     };
     let out = run(model, &cfg);
     if let Some((t, _)) = out.diverged {
@@ -163,8 +153,7 @@ pub fn key_study(
     }
     let [ybar, u, xhat] = out.transmitted;
     let rec = Recording { dt: sim.dt, ybar, u, xhat, dims: (model.ny(), model.nu(), model.nx()) };
-    let p = &design.plant;
-    let setting = Setting { mask, key: &key, plant: (&p.a, &p.b, &p.c), l_bar: &model.mats.l_bar, sigma: &model.sigma };
+    let setting = Setting { mask, key: &key, plant: &design.plant, l_bar: &model.mats.l_bar, sigma: &model.sigma };
     let n = rec.len();
     // Scored over the whole run against what the receiver knows: the eavesdropper starts from
     // zero as the receiver does, and a regulated plant's state has decayed long before the end

@@ -3,10 +3,11 @@
 //! `ybar` and `u`, interpolated linearly between the samples (docs/method.md §11: a hold
 //! would leave a floor of order dt in the innovation that hides the parameters).
 
+use crate::design::Plant;
 use crate::numerics::ode::{Rk4Work, rk4_step};
 use crate::poly::CompiledPolyMap;
 use crate::sim::model::{Dense, saturate};
-use crate::system::MaskModel;
+use crate::system::{ExtendedSystem, MaskModel};
 use faer::Mat;
 
 /// What the eavesdropper intercepted, sample by sample at `dt`, with the truth beside it.
@@ -60,23 +61,11 @@ pub struct Scored {
 }
 
 impl Eavesdropper {
-    /// The observer for the guessed `mask` with the plant `(a, b, c)`, the gain `l_bar` and the
-    /// box `sigma` the receiver clips to.
-    pub fn new(
-        mask: &MaskModel,
-        (a, b, c): (&Mat<f64>, &Mat<f64>, &Mat<f64>),
-        l_bar: &Mat<f64>,
-        sigma: &[f64],
-    ) -> Self {
-        let (nxi, nx) = (mask.nxi(), a.nrows());
-        let n = nxi + nx;
-        let a_bar = Mat::from_fn(n, n, |i, j| match (i < nxi, j < nxi) {
-            (true, true) => mask.phi_linear[(i, j)],
-            (false, false) => a[(i - nxi, j - nxi)],
-            _ => 0.0,
-        });
-        let c_bar = Mat::from_fn(c.nrows(), n, |i, j| if j < nxi { mask.lambda[(i, j)] } else { c[(i, j - nxi)] });
-        let b_bar = Mat::from_fn(n, b.ncols(), |i, j| if i < nxi { 0.0 } else { b[(i - nxi, j)] });
+    /// The observer for the guessed `mask` with the `plant`, the gain `l_bar` and the box
+    /// `sigma` the receiver clips to.
+    pub fn new(mask: &MaskModel, plant: &Plant, l_bar: &Mat<f64>, sigma: &[f64]) -> Self {
+        let sys = ExtendedSystem::new(plant, mask);
+        let (a_bar, b_bar, c_bar, nxi) = (sys.a_bar, sys.b_bar, sys.c_bar, sys.nxi);
         Self {
             a_cl: Dense::from_mat(&(&a_bar - l_bar * &c_bar)),
             c_bar: Dense::from_mat(&c_bar),

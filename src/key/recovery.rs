@@ -5,6 +5,7 @@
 use super::observer::{Eavesdropper, Recording};
 use super::params::KeyParams;
 use super::settings::{KeySettings, RecoverySettings};
+use crate::design::Plant;
 use crate::system::MaskModel;
 use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::neldermead::NelderMead;
@@ -19,8 +20,8 @@ pub struct Setting<'a> {
     pub mask: &'a MaskModel,
     /// The secret parameters.
     pub key: &'a KeyParams,
-    /// Plant `(A, B, C)`.
-    pub plant: (&'a Mat<f64>, &'a Mat<f64>, &'a Mat<f64>),
+    /// The plant.
+    pub plant: &'a Plant,
     /// The receiver's gain.
     pub l_bar: &'a Mat<f64>,
     /// The box the receiver clips to.

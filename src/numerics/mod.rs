@@ -12,3 +12,4 @@ pub mod ode;
 pub mod optimize;
 pub mod pbh;
 pub mod riccati;
+pub mod stats;

@@ -17,6 +17,7 @@ pub fn mean_mask_jacobian(m: &SimModel, from: f64, to: f64, dt: f64) -> Mat<f64>
     let mut xi = m.xi0.clone();
     let mut work = Rk4Work::new(n);
     let (mut sat, mut j, mut sum) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
+    let mut sat_stage = vec![0.0; n];
     let mut count = 0usize;
     let steps = (to / dt).round() as usize;
     let first = (from / dt).round() as usize;
@@ -36,9 +37,8 @@ pub fn mean_mask_jacobian(m: &SimModel, from: f64, to: f64, dt: f64) -> Mat<f64>
                 |_, x, dx| {
                     m.phi_linear.mv(x, dx);
                     if m.saturate {
-                        let mut s = vec![0.0; n];
-                        saturate(x, &m.sigma, &mut s);
-                        m.phi_compiled.eval_add(&s, dx);
+                        saturate(x, &m.sigma, &mut sat_stage);
+                        m.phi_compiled.eval_add(&sat_stage, dx);
                     } else {
                         m.phi_compiled.eval_add(x, dx);
                     }

@@ -261,21 +261,7 @@ pub fn simulate(
     let sel = opts.scenario;
     let want = |which: Scenario| sel == Scenario::All || sel == which;
     let (replay_plan, fdi_plan) = attack_plans(design, steps);
-    let base = RunConfig {
-        steps,
-        dt: s.dt,
-        plan: Plan::None,
-        windows: Vec::new(),
-        noise: None,
-        threshold: s.threshold,
-        trace: true,
-        steady_from: None,
-        eavesdropper: false,
-        record_plain: false,
-        cusum: None,
-        record_transmitted: false,
-        masked_only: false,
-    };
+    let base = RunConfig { trace: true, ..RunConfig::new(steps, s.dt, s.threshold) };
     let mut traces = SimTraces::default();
 
     progress.begin("simulation: attack-free run", 0);

@@ -113,9 +113,36 @@ pub struct RunConfig {
     /// Keep what an eavesdropper intercepts at every sample (the received `ybar` and the
     /// commanded `u`) and the receiver's plant estimate beside it.
     pub record_transmitted: bool,
+    /// Accumulate both loops' innovation moments `sum z z'` over the last two thirds (the
+    /// detection study's pilot run, which normalises the CUSUM).
+    pub record_moments: bool,
     /// Run the masked loop alone: the unprotected loop stays at rest and its statistics at
     /// zero (the detection study's runs at a stealthy size get them by superposition instead).
     pub masked_only: bool,
+}
+
+impl RunConfig {
+    /// `steps` steps of `dt` with the detector threshold `threshold`, and nothing else: no
+    /// attack, noise, windows, trace, eavesdropper, CUSUM or recording (the base a run set
+    /// starts from with struct update).
+    pub fn new(steps: usize, dt: f64, threshold: f64) -> Self {
+        Self {
+            steps,
+            dt,
+            plan: Plan::None,
+            windows: Vec::new(),
+            noise: None,
+            threshold,
+            trace: false,
+            steady_from: None,
+            eavesdropper: false,
+            record_plain: false,
+            cusum: None,
+            record_transmitted: false,
+            record_moments: false,
+            masked_only: false,
+        }
+    }
 }
 
 /// The CUSUM detector on the normalised innovation (docs/method.md §7.8):
@@ -131,10 +158,15 @@ pub struct CusumWeights {
 
 impl CusumWeights {
     /// `z' W z` for loop `k`.
-    fn distance(&self, k: usize, z: &[f64]) -> f64 {
+    pub fn distance(&self, k: usize, z: &[f64]) -> f64 {
         let n = z.len();
         let w = &self.inv_cov[k];
         (0..n).map(|i| z[i] * (0..n).map(|j| w[i * n + j] * z[j]).sum::<f64>()).sum()
+    }
+
+    /// The statistic after one sample of distance `r`: `max(0, stat + r - b)`.
+    pub fn update(&self, stat: f64, r: f64) -> f64 {
+        (stat + r - self.bias).max(0.0)
     }
 }
 
@@ -255,8 +287,8 @@ pub struct RunOutput {
     /// With `record_plain`: the unprotected loop's innovation minus `phi_a` at every FDI sample
     /// (ny per sample), which is its attack-free innovation (the injection is exactly stealthy).
     pub plain_free: Vec<f32>,
-    /// With noise: the sum of `z z'` (row-major, per loop) over the samples of the last two
-    /// thirds, and their number: the attack-free innovation covariance a pilot run measures.
+    /// With `record_moments`: the sum of `z z'` (row-major, per loop) over the samples of the
+    /// last two thirds: the attack-free innovation covariance a pilot run measures.
     pub innovation_moments: [Vec<f64>; 2],
     /// The number of samples in those sums.
     pub moment_samples: usize,
@@ -504,7 +536,7 @@ impl<'a> Stepper<'a> {
             rec[1].extend_from_slice(&ws.u_rec);
             rec[2].extend_from_slice(&xh[m.nxi()..]);
         }
-        let moments = cfg.noise.is_some() && k >= self.third;
+        let moments = cfg.record_moments && k >= self.third;
         let mut r = [0.0; 2];
         self.masked.innovation(m, &ws.rm, &mut ws.z);
         let g_m = ws.z.iter().map(|v| v * v).sum::<f64>();
@@ -546,7 +578,7 @@ impl<'a> Stepper<'a> {
                         w.first_alarm[idx] = Some(tw);
                     }
                     if let Some(c) = &cfg.cusum {
-                        w.cusum[idx] = (w.cusum[idx] + r[idx] - c.bias).max(0.0);
+                        w.cusum[idx] = c.update(w.cusum[idx], r[idx]);
                         if w.cusum[idx] > w.cusum_max[idx] {
                             w.cusum_max[idx] = w.cusum[idx];
                             w.cusum_records[idx].push((tw, w.cusum[idx]));

@@ -22,20 +22,26 @@ pub struct Unprotected<'a> {
     pub cusum: Option<(&'a CusumWeights, f64, f64)>,
 }
 
-/// The largest CUSUM statistic over one run's samples when `phi` is scaled by `s` (the
-/// statistic from 0 at the window's start, as the simulator runs it).
-pub fn cusum_window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64, c: &CusumWeights) -> f64 {
-    let w = &c.inv_cov[1];
+/// Calls `f(j, z_j)` with `z_j = z_free_j + s phi_j` for every sample `j` of one run (`ny`
+/// per sample): the unprotected innovation at scale `s`, by superposition.
+fn for_each_superposed(z_free: &[f32], phi: &[f64], ny: usize, s: f64, mut f: impl FnMut(usize, &[f64])) {
     let mut z = vec![0.0; ny];
-    let (mut stat, mut max) = (0.0f64, 0.0f64);
-    for (zf, p) in z_free.chunks_exact(ny).zip(phi.chunks_exact(ny)) {
+    for (j, (zf, p)) in z_free.chunks_exact(ny).zip(phi.chunks_exact(ny)).enumerate() {
         for i in 0..ny {
             z[i] = f64::from(zf[i]) + s * p[i];
         }
-        let r: f64 = (0..ny).map(|i| z[i] * (0..ny).map(|j| w[i * ny + j] * z[j]).sum::<f64>()).sum();
-        stat = (stat + r - c.bias).max(0.0);
-        max = max.max(stat);
+        f(j, &z);
     }
+}
+
+/// The largest CUSUM statistic over one run's samples when `phi` is scaled by `s` (the
+/// statistic from 0 at the window's start, as the simulator runs it).
+pub fn cusum_window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64, c: &CusumWeights) -> f64 {
+    let (mut stat, mut max) = (0.0f64, 0.0f64);
+    for_each_superposed(z_free, phi, ny, s, |_, z| {
+        stat = c.update(stat, c.distance(1, z));
+        max = max.max(stat);
+    });
     max
 }
 
@@ -51,12 +57,8 @@ pub fn fill_unprotected(
     dt: f64,
     cusum: Option<&CusumWeights>,
 ) {
-    let mut z = vec![0.0; ny];
     let mut stat = 0.0f64;
-    for (j, (zf, p)) in z_free.chunks_exact(ny).zip(phi.chunks_exact(ny)).enumerate() {
-        for i in 0..ny {
-            z[i] = f64::from(zf[i]) + s * p[i];
-        }
+    for_each_superposed(z_free, phi, ny, s, |j, z| {
         let tw = j as f64 * dt;
         let g: f64 = z.iter().map(|v| v * v).sum();
         if g > w.max_g[1] {
@@ -64,15 +66,13 @@ pub fn fill_unprotected(
             w.records[1].push((tw, g));
         }
         if let Some(c) = cusum {
-            let w1 = &c.inv_cov[1];
-            let r: f64 = (0..ny).map(|i| z[i] * (0..ny).map(|k| w1[i * ny + k] * z[k]).sum::<f64>()).sum();
-            stat = (stat + r - c.bias).max(0.0);
+            stat = c.update(stat, c.distance(1, z));
             if stat > w.cusum_max[1] {
                 w.cusum_max[1] = stat;
                 w.cusum_records[1].push((tw, stat));
             }
         }
-    }
+    });
 }
 
 /// The unprotected CUSUM's alarm rate over `runs` at scale `s` of `phi`, threshold `tau`.
@@ -88,11 +88,9 @@ pub fn unprotected_cusum_rate(runs: &[&[f32]], phi: &[f64], ny: usize, s: f64, (
 
 /// `max_k ||z_k + s phi_k||^2` over one run's samples (`ny` per sample).
 fn window_max(z_free: &[f32], phi: &[f64], ny: usize, s: f64) -> f64 {
-    z_free
-        .chunks_exact(ny)
-        .zip(phi.chunks_exact(ny))
-        .map(|(z, p)| z.iter().zip(p).map(|(&z, &p)| (f64::from(z) + s * p).powi(2)).sum::<f64>())
-        .fold(0.0, f64::max)
+    let mut max = 0.0f64;
+    for_each_superposed(z_free, phi, ny, s, |_, z| max = max.max(z.iter().map(|v| v * v).sum::<f64>()));
+    max
 }
 
 /// The unprotected alarm rate over `runs` (each its attack-free innovations) when `phi` (the

@@ -61,6 +61,25 @@ fn set_of(k: usize, is_fdi: bool) -> u64 {
     }
 }
 
+/// `runs` copies of `template`, run `i` with the noise `std` seeded by `seed(base, set, i)`.
+fn seeded(template: RunConfig, runs: usize, (std, base, set): (f64, u64, u64)) -> impl Iterator<Item = RunConfig> {
+    (0..runs).map(move |i| RunConfig { noise: Some((std, seed(base, set, i))), ..template.clone() })
+}
+
+/// Runs `configs` on `threads` workers, advancing `progress` per run; `Err` names a diverged run.
+fn run_checked(
+    model: &SimModel,
+    configs: &[RunConfig],
+    threads: usize,
+    progress: &mut dyn Progress,
+) -> Result<Vec<RunOutput>, SimError> {
+    let outs = run_parallel(model, configs, threads, || progress.advance(1));
+    for o in &outs {
+        check(model, o, "Monte Carlo")?;
+    }
+    Ok(outs)
+}
+
 /// Both detectors' figures of loop `k` for window index `idx`.
 struct Figures<'a> {
     free: FreeSets<'a>,
@@ -118,19 +137,14 @@ impl FdiSet<'_> {
         let phi_a = shape_at(m);
         // The masked loop is simulated; the unprotected one is linear and its statistics follow
         // from the recorded attack-free innovations by superposition, as the sizing used them.
-        let configs: Vec<RunConfig> = (0..self.runs)
-            .map(|i| RunConfig {
-                plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
-                windows: vec![w],
-                noise: Some((self.noise_std, seed(self.base_seed, self.set, i))),
-                masked_only: true,
-                ..self.quiet.clone()
-            })
-            .collect();
-        let mut at = run_parallel(model, &configs, self.threads, || progress.advance(1));
-        for o in &at {
-            check(model, o, "Monte Carlo")?;
-        }
+        let template = RunConfig {
+            plan: Plan::Fdi { start: w.0, end: w.1, phi_a },
+            windows: vec![w],
+            masked_only: true,
+            ..self.quiet.clone()
+        };
+        let configs: Vec<RunConfig> = seeded(template, self.runs, (self.noise_std, self.base_seed, self.set)).collect();
+        let mut at = run_checked(model, &configs, self.threads, progress)?;
         let scale = m / design_m;
         for (o, z) in at.iter_mut().zip(&self.free) {
             stealth::fill_unprotected(&mut o.windows[0], (z, &phi0), ny, scale, dt, self.cusum.map(|c| c.0));
@@ -163,47 +177,33 @@ pub(super) fn detection_study(
     let windows: Vec<Window> = replays.iter().map(|p| p.window).chain(fdis.iter().map(|p| p.window)).collect();
     // The pilot: one attack-free run whose innovation covariance normalises the CUSUM.
     progress.begin("Monte Carlo detection study: pilot run", 0);
-    let pilot_cfg = RunConfig { trace: false, noise: Some((s.noise_std, seed(s.seed, PILOT_SET, 0))), ..base.clone() };
+    let pilot_cfg = RunConfig {
+        trace: false,
+        noise: Some((s.noise_std, seed(s.seed, PILOT_SET, 0))),
+        record_moments: true,
+        ..base.clone()
+    };
     let pilot = super::run::run(model, &pilot_cfg);
     check(model, &pilot, "Monte Carlo pilot")?;
     let weights: Option<CusumWeights> = detection::cusum_weights(&pilot, model.ny(), &s.detector);
     let quiet = RunConfig { trace: false, cusum: weights.clone(), ..base.clone() };
-    let free = |set: u64| -> Vec<RunConfig> {
-        (0..runs)
-            .map(|i| RunConfig {
-                windows: windows.clone(),
-                noise: Some((s.noise_std, seed(s.seed, set, i))),
-                ..quiet.clone()
-            })
-            .collect()
-    };
-    let mut configs = free(0);
-    configs.extend(free(1));
+    let noise = |set: u64| (s.noise_std, s.seed, set);
+    let free = RunConfig { windows: windows.clone(), ..quiet.clone() };
+    let mut configs: Vec<RunConfig> =
+        seeded(free.clone(), runs, noise(0)).chain(seeded(free, runs, noise(1))).collect();
     for (k, p) in replays.iter().enumerate() {
         let w = p.window;
-        configs.extend((0..runs).map(|i| RunConfig {
-            plan: Plan::Replay { start: w.0, len: w.1 - w.0, input: p.input.clone() },
-            windows: vec![w],
-            noise: Some((s.noise_std, seed(s.seed, set_of(k, false), i))),
-            ..quiet.clone()
-        }));
+        let plan = Plan::Replay { start: w.0, len: w.1 - w.0, input: p.input.clone() };
+        configs.extend(seeded(RunConfig { plan, windows: vec![w], ..quiet.clone() }, runs, noise(set_of(k, false))));
     }
     for (k, p) in fdis.iter().enumerate() {
         let w = p.window;
-        let phi_a = phi_a_of(p.m, &p.direction, &p.signal).0;
-        configs.extend((0..runs).map(|i| RunConfig {
-            plan: Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a.clone() },
-            windows: vec![w],
-            noise: Some((s.noise_std, seed(s.seed, set_of(k, true), i))),
-            record_plain: true,
-            ..quiet.clone()
-        }));
+        let plan = Plan::Fdi { start: w.0, end: w.1, phi_a: phi_a_of(p.m, &p.direction, &p.signal).0 };
+        let template = RunConfig { plan, windows: vec![w], record_plain: true, ..quiet.clone() };
+        configs.extend(seeded(template, runs, noise(set_of(k, true))));
     }
     progress.begin("Monte Carlo detection study", configs.len() as u64);
-    let outs = run_parallel(model, &configs, threads, || progress.advance(1));
-    for o in &outs {
-        check(model, o, "Monte Carlo")?;
-    }
+    let outs = run_checked(model, &configs, threads, progress)?;
     let (calib, rest) = outs.split_at(runs);
     let (valid, mut rest) = rest.split_at(runs);
     let alpha = s.false_alarm;

@@ -68,9 +68,5 @@ impl WorstCase {
 /// The standard error of the mean of `v` (sample standard deviation over `sqrt(n)`); `None`
 /// for fewer than two values.
 pub(super) fn standard_error(v: &[f64]) -> Option<f64> {
-    let n = v.len() as f64;
-    (v.len() >= 2).then(|| {
-        let mean = v.iter().sum::<f64>() / n;
-        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-    })
+    (v.len() >= 2).then(|| crate::numerics::stats::mean_and_standard_error(v).1)
 }
