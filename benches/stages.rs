@@ -153,9 +153,12 @@ fn processes(c: &mut Criterion) {
 /// and the recovery attack (32 starts x 2000 evaluations over 20 s intercepted).
 fn adversary_stages(c: &mut Criterion) {
     let text = std::fs::read_to_string("designs/b747-rossler.toml").unwrap();
+    // The reference's own [key] section (up to [check]) gives way to the benchmark's.
+    let (head, tail) = text.split_at(text.find("\n[key]\n").expect("the reference has [key]"));
+    let rest = &tail[tail.find("\n[check]\n").expect("[check] follows [key]")..];
     let with = |key: &str| {
-        let d = chaosmask::design::parse_design(format!("{text}\n[key]\n{key}\n").as_bytes(), Path::new("key.toml"))
-            .unwrap();
+        let t = format!("{head}\n[key]\n{key}\n{rest}");
+        let d = chaosmask::design::parse_design(t.as_bytes(), Path::new("key.toml")).unwrap();
         let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
         (d, r)
     };

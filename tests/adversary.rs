@@ -11,12 +11,11 @@ use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::parse_design;
 use chaosmask::key::KeyStudy;
 use chaosmask::pipeline::{adversary, synth};
-use common::REFERENCE;
 use std::path::Path;
 
 /// The reference design with `key` as its `[key]` section, studied.
 fn study(key: &str) -> KeyStudy {
-    let text = format!("{REFERENCE}\n[key]\n{key}\n");
+    let text = common::reference_with_key(&format!("[key]\n{key}\n"));
     let d = parse_design(text.as_bytes(), Path::new("ref-key.toml")).unwrap();
     let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
     adversary(&d, &r, 2, &mut Quiet).unwrap()
@@ -64,7 +63,7 @@ fn a_one_parameter_key_with_a_unimodal_landscape_is_recovered_and_a_tiny_budget_
 fn check_gates_on_the_study_and_the_report_renders_it() {
     let key = "[key]\nsecret = [\"Lambda(2,2)\"]\ndirections = 0\n[key.recovery]\nstarts = 4\nevaluations = 60\n";
     let gate = "[check]\nmax_key_tolerance = 1e-3\nrecovery_fails = true\n";
-    let text = common::replace_once(REFERENCE, "[check]\n", &format!("{key}{gate}"));
+    let text = common::replace_once(&common::reference_with_key(key), "[check]\n", gate);
     let d = parse_design(text.as_bytes(), Path::new("gate.toml")).unwrap();
     let c = chaosmask::check::check_design(&d);
     let msg = c.failures.join("; ");
@@ -77,4 +76,24 @@ fn check_gates_on_the_study_and_the_report_renders_it() {
     for f in ["key_sensitivity.svg", "key_landscape.svg"] {
         assert!(rep.figures.iter().any(|g| g.file == f), "{f}");
     }
+}
+
+/// The gradient method (L-BFGS on central differences) on the same one-parameter key: it
+/// recovers the parameter as the simplex does, and a one-evaluation budget stops it at its
+/// start (the gradient's first difference would be the second evaluation).
+#[test]
+fn the_gradient_method_recovers_the_one_parameter_key_within_its_budget() {
+    let k = study(
+        "secret = [\"Lambda(2,2)\"]\ndirections = 0\n[key.recovery]\nstarts = 4\nevaluations = 60\nmethod = \"lbfgs\"",
+    );
+    let r = &k.recovery;
+    assert!(r.parameters_recovered && r.parameter_error < 1e-2, "{r:?}");
+    assert!(r.state_recovered, "{}", r.plant_error);
+    assert!(r.evaluations <= r.starts * r.budget, "{} evaluations over {} x {}", r.evaluations, r.starts, r.budget);
+    let tiny = study(
+        "secret = [\"Lambda(2,2)\"]\ndirections = 0\n[key.recovery]\nstarts = 2\nevaluations = 1\nmethod = \"lbfgs\"",
+    );
+    let r = &tiny.recovery;
+    assert_eq!(r.evaluations, 2);
+    assert!(!r.parameters_recovered && r.parameter_error > 1e-2, "{r:?}");
 }

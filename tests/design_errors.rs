@@ -222,13 +222,18 @@ fn replace_once_refuses_a_missing_repeated_or_overlapping_pattern() {
 
 #[test]
 fn the_key_section_is_checked_with_its_key_paths() {
-    let with = |k: &str| format!("{REFERENCE}\n[key]\n{k}\n");
+    let with = |k: &str| common::reference_with_key(&format!("[key]\n{k}\n"));
     assert_refused(&with("prior = 1.5"), "key.prior", &["must be below 1"]);
     assert_refused(&with("tolerance = 0.0"), "key.tolerance", &["positive"]);
     assert_refused(&with("deltas = 1"), "key.deltas", &["between 2 and 200"]);
     assert_refused(&with("colour = 1"), "key.colour", &[]);
     assert_refused(&with("[key.recovery]\nwindow = 100.0"), "key.recovery.window", &["longer than the simulated run"]);
     assert_refused(&with("[key.recovery]\nstarts = 0"), "key.recovery.starts", &["between 1 and 1024"]);
+    assert_refused(
+        &with("[key.recovery]\nmethod = \"bfgs\""),
+        "key.recovery.method",
+        &["\"nelder-mead\" or \"lbfgs\""],
+    );
 }
 
 /// A secret the mask does not have is refused by `adversary` with exit 2, the file, the key
@@ -237,7 +242,7 @@ fn the_key_section_is_checked_with_its_key_paths() {
 fn an_unknown_secret_is_an_input_error() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("k.toml");
-    std::fs::write(&p, format!("{REFERENCE}\n[key]\nsecret = [\"Phi(9,9)\"]\n")).unwrap();
+    std::fs::write(&p, common::reference_with_key("[key]\nsecret = [\"Phi(9,9)\"]\n")).unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("adversary").arg(&p).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");

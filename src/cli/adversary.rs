@@ -34,10 +34,11 @@ fn print_text(name: &str, k: &KeyStudy) -> Result<(), Failure> {
     }
     let r = &k.recovery;
     outln!(
-        "  recovery from [{:.1}, {:.1}] s intercepted (the first {:.1} s left out), {} starts x {} evaluations ({} used) in {:.2} s: {}; largest parameter error {:.3e}, plant-state error {:.3e} of its RMS; innovation energy {:.4e} (true key {:.4e})",
+        "  recovery from [{:.1}, {:.1}] s intercepted (the first {:.1} s left out), {} from {} starts x {} evaluations ({} used) in {:.2} s: {}; largest parameter error {:.3e}, plant-state error {:.3e} of its RMS; innovation energy {:.4e} (true key {:.4e})",
         r.window[0],
         r.window[1],
         r.burn_in,
+        r.method.name(),
         r.starts,
         r.budget,
         r.evaluations,

@@ -2,8 +2,8 @@
 //! sweep and the recovery attack (docs/design-file.md, docs/method.md §11).
 
 use super::DesignError;
-use super::reader::{Num, Table};
-use crate::key::settings::{KeySettings, RecoverySettings, Secret};
+use super::reader::{Num, Table, shown};
+use crate::key::settings::{KeySettings, Method, RecoverySettings, Secret};
 
 /// Longest recovery budget accepted per start (evaluations), and most starts.
 const MAX_EVALUATIONS: usize = 1_000_000;
@@ -50,8 +50,20 @@ pub(super) fn key(t: &Table<'_>, t_end: f64) -> Result<KeySettings, DesignError>
             if burn_in >= 0.9 {
                 return Err(r.err("burn_in", format!("must be below 0.9 (a fraction of the window), found {burn_in}")));
             }
-            r.finish(&["window", "starts", "evaluations", "burn_in"])?;
-            RecoverySettings { window, starts, evaluations, burn_in, ..dr }
+            let method = match r.get("method") {
+                Some(i) => match i.as_str()? {
+                    "nelder-mead" => Method::NelderMead,
+                    "lbfgs" => Method::Lbfgs,
+                    other => {
+                        return Err(
+                            i.err(format!("expected \"nelder-mead\" or \"lbfgs\", found \"{}\"", shown(other, 40)))
+                        );
+                    }
+                },
+                None => dr.method,
+            };
+            r.finish(&["window", "starts", "evaluations", "burn_in", "method"])?;
+            RecoverySettings { window, starts, evaluations, burn_in, method, ..dr }
         }
         None => RecoverySettings { window: d.recovery.window.min(t_end), ..d.recovery },
     };

@@ -1,7 +1,7 @@
 //! Reading a design file into a validated [`Design`].
 
 use super::model::*;
-use super::reader::{Item, Num, Table};
+use super::reader::{Item, Num, Table, shown};
 use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettings};
 use crate::numerics::linalg::mat_from_rows;
 use crate::poly::{self, PolyMap};
@@ -178,14 +178,6 @@ pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
     let design = build(&t, Source { path: path.to_path_buf(), sha256 })?;
     t.finish(ROOT_KEYS)?;
     Ok(design)
-}
-
-/// `s` for an error message: cut to `n` characters and with control characters escaped, so a
-/// message stays one short line whatever the file contains.
-fn shown(s: &str, n: usize) -> String {
-    let cut: String = s.chars().take(n).collect();
-    let more = if cut.len() < s.len() { "..." } else { "" };
-    format!("{}{more}", crate::text::visible(&cut))
 }
 
 /// Whether `s` is a design name: 1 to [`MAX_NAME_LENGTH`] bytes of `[A-Za-z0-9._-]`, not only

@@ -366,3 +366,11 @@ fn number(v: &Value) -> Result<f64, String> {
         other => Err(format!("expected a number, found {}", type_name(other))),
     }
 }
+
+/// `s` for an error message: cut to `n` characters and with control characters escaped, so a
+/// message stays one short line whatever the file contains.
+pub(crate) fn shown(s: &str, n: usize) -> String {
+    let cut: String = s.chars().take(n).collect();
+    let more = if cut.len() < s.len() { "..." } else { "" };
+    format!("{}{more}", crate::text::visible(&cut))
+}

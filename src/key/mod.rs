@@ -57,7 +57,9 @@ pub struct Recovery {
     pub window: [f64; 2],
     /// The burn-in at its start left out of the innovation energy (s).
     pub burn_in: f64,
-    /// Starts and evaluations allowed per start.
+    /// The minimiser.
+    pub method: settings::Method,
+    /// Seeded starts, uniform in the prior box.
     pub starts: usize,
     /// Evaluations allowed per start.
     pub budget: usize,
@@ -153,7 +155,9 @@ pub fn key_study(
     }
     let [ybar, u, xhat] = out.transmitted;
     let rec = Recording { dt: sim.dt, ybar, u, xhat, dims: (model.ny(), model.nu(), model.nx()) };
-    let setting = Setting { mask, key: &key, plant: &design.plant, l_bar: &model.mats.l_bar, sigma: &model.sigma };
+    let drive = observer::Drive::new(&rec, &design.plant, &model.mats.l_bar, mask.phi_linear.nrows());
+    let setting =
+        Setting { mask, key: &key, plant: &design.plant, l_bar: &model.mats.l_bar, sigma: &model.sigma, drive: &drive };
     let n = rec.len();
     // Scored over the whole run against what the receiver knows: the eavesdropper starts from
     // zero as the receiver does, and a regulated plant's state has decayed long before the end
@@ -180,11 +184,11 @@ pub fn key_study(
         threads,
         |&(d, e)| {
             let r: Vec<f64> = dirs[d].1.iter().map(|v| v * e).collect();
-            rel(setting.observer(&r).run(&rec, full))
+            rel(setting.score(&r, &rec, full))
         },
         |_| progress.advance(1),
     );
-    let floor = rel(setting.observer(&vec![0.0; key.len()]).run(&rec, full));
+    let floor = rel(setting.score(&vec![0.0; key.len()], &rec, full));
     let curves: Vec<KeyCurve> = dirs
         .iter()
         .enumerate()
@@ -258,8 +262,8 @@ fn recover(
         |_| progress.advance(1),
     );
     let best = results.iter().min_by(|a, b| a.cost.total_cmp(&b.cost)).cloned().expect("at least one start");
-    let scored = setting.observer(&best.relative_error).run(rec, (0, 0, n));
-    let true_cost = setting.observer(&vec![0.0; np]).run(rec, samples).innovation_energy;
+    let scored = setting.score(&best.relative_error, rec, (0, 0, n));
+    let true_cost = setting.score(&vec![0.0; np], rec, samples).innovation_energy;
     let parameter_error = best.relative_error.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let plant_error = scored.plant_error / scale;
     // The landscape along the parameter whose one-at-a-time curve crosses the tolerance first.
@@ -274,13 +278,14 @@ fn recover(
         |&v| {
             let mut rel = vec![0.0; np];
             rel[sensitive] = v;
-            setting.observer(&rel).run(rec, samples).innovation_energy
+            setting.score(&rel, rec, samples).innovation_energy
         },
         |_| {},
     );
     Recovery {
         window: [from as f64 * rec.dt, n as f64 * rec.dt],
         burn_in: (samples.1 - from) as f64 * rec.dt,
+        method: r.method,
         starts: starts.len(),
         budget: r.evaluations,
         evaluations: results.iter().map(|s| s.evaluations).sum(),

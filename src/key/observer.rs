@@ -4,6 +4,7 @@
 //! would leave a floor of order dt in the innovation that hides the parameters).
 
 use crate::design::Plant;
+use crate::numerics::linalg::eigenvalues;
 use crate::numerics::ode::{Rk4Work, rk4_step};
 use crate::poly::CompiledPolyMap;
 use crate::sim::model::{Dense, saturate};
@@ -38,13 +39,46 @@ impl Recording {
     }
 }
 
+/// The observer's forcing `f_k = Bbar u_k + Lbar ybar_k` at every sample of a recording and its
+/// slope `(f_{k+1} - f_k) / dt` (zero over the last sample): it does not depend on the guessed
+/// mask (`Bbar = [0; B]`, the receiver's gain), so every guess shares it.
+pub struct Drive {
+    f: Vec<f64>,
+    df: Vec<f64>,
+    n: usize,
+}
+
+impl Drive {
+    /// The forcing of `rec` with the `plant` and the gain `l_bar` for `nxi` mask states.
+    pub fn new(rec: &Recording, plant: &Plant, l_bar: &Mat<f64>, nxi: usize) -> Self {
+        let (ny, nu, nx) = rec.dims;
+        let n = nxi + nx;
+        let (b, l) = (Dense::from_mat(&plant.b), Dense::from_mat(l_bar));
+        let len = rec.len();
+        let mut f = vec![0.0; len * n];
+        let mut tmp = vec![0.0; n];
+        for k in 0..len {
+            let fk = &mut f[k * n..(k + 1) * n];
+            b.mv(&rec.u[k * nu..(k + 1) * nu], &mut fk[nxi..]);
+            l.mv(&rec.ybar[k * ny..(k + 1) * ny], &mut tmp);
+            fk.iter_mut().zip(&tmp).for_each(|(a, t)| *a += t);
+        }
+        let mut df = vec![0.0; len * n];
+        for k in 0..len.saturating_sub(1) {
+            for i in 0..n {
+                df[k * n + i] = (f[(k + 1) * n + i] - f[k * n + i]) / rec.dt;
+            }
+        }
+        Self { f, df, n }
+    }
+}
+
 /// The eavesdropper's observer for one guess of the mask: `z' = (Abar - Lbar Cbar) z + Bbar u +
 /// Lbar ybar + G phi(sat xi)`, with `Abar = diag(Phi, A)`, `Cbar = [Lambda C]` from the guess.
 pub struct Eavesdropper {
+    a_cl_mat: Mat<f64>,
     a_cl: Dense,
     c_bar: Dense,
-    b_bar: Dense,
-    l_bar: Dense,
     phi: CompiledPolyMap,
     sigma: Vec<f64>,
     nxi: usize,
@@ -65,39 +99,36 @@ impl Eavesdropper {
     /// `sigma` the receiver clips to.
     pub fn new(mask: &MaskModel, plant: &Plant, l_bar: &Mat<f64>, sigma: &[f64]) -> Self {
         let sys = ExtendedSystem::new(plant, mask);
-        let (a_bar, b_bar, c_bar, nxi) = (sys.a_bar, sys.b_bar, sys.c_bar, sys.nxi);
+        let (a_bar, c_bar, nxi) = (sys.a_bar, sys.c_bar, sys.nxi);
+        let a_cl = &a_bar - l_bar * &c_bar;
         Self {
-            a_cl: Dense::from_mat(&(&a_bar - l_bar * &c_bar)),
+            a_cl: Dense::from_mat(&a_cl),
+            a_cl_mat: a_cl,
             c_bar: Dense::from_mat(&c_bar),
-            b_bar: Dense::from_mat(&b_bar),
-            l_bar: Dense::from_mat(l_bar),
             phi: CompiledPolyMap::new(&mask.phi),
             sigma: sigma.to_vec(),
             nxi,
         }
     }
 
-    /// The forcing `Bbar u_k + Lbar ybar_k` of sample `k`.
-    fn forcing(&self, rec: &Recording, k: usize, out: &mut [f64], tmp: &mut [f64]) {
-        let (ny, nu, _) = rec.dims;
-        self.b_bar.mv(&rec.u[k * nu..(k + 1) * nu], out);
-        self.l_bar.mv(&rec.ybar[k * ny..(k + 1) * ny], tmp);
-        out.iter_mut().zip(tmp.iter()).for_each(|(f, t)| *f += t);
+    /// The spectral abscissa of the guessed `Abar - Lbar Cbar` (infinite when the eigenvalue
+    /// iteration fails): positive when the guess makes the observer's linear part unstable.
+    pub fn abscissa(&self) -> f64 {
+        eigenvalues(self.a_cl_mat.as_ref())
+            .map_or(f64::INFINITY, |ev| ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max))
     }
 
-    /// Runs from `z = 0` at sample `from` to sample `to` of `rec`, scoring the samples in
-    /// `[score_from, to)`; the forcing is interpolated linearly between samples (held over the
-    /// last one).
-    pub fn run(&self, rec: &Recording, (from, score_from, to): (usize, usize, usize)) -> Scored {
+    /// Runs from `z = 0` at sample `from` to sample `to` of `rec` (whose forcing is `drive`),
+    /// scoring the samples in `[score_from, to)`; the forcing is interpolated linearly between
+    /// samples (held over the last one).
+    pub fn run(&self, rec: &Recording, drive: &Drive, (from, score_from, to): (usize, usize, usize)) -> Scored {
         let (ny, _, nx) = rec.dims;
         let (nxi, n) = (self.nxi, self.nxi + nx);
+        debug_assert_eq!(n, drive.n);
         let mut z = vec![0.0; n];
-        let (mut f0, mut f1, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        let (mut df, mut sat, mut innov) = (vec![0.0; n], vec![0.0; nxi], vec![0.0; ny]);
+        let (mut sat, mut innov) = (vec![0.0; nxi], vec![0.0; ny]);
         let mut work = Rk4Work::new(n);
         let (mut energy, mut err, mut count) = (0.0, 0.0, 0usize);
-        let last = rec.len() - 1;
-        self.forcing(rec, from, &mut f1, &mut tmp);
         for k in from..to {
             let y = &rec.ybar[k * ny..(k + 1) * ny];
             if k >= score_from {
@@ -107,13 +138,11 @@ impl Eavesdropper {
                 err += x.iter().zip(&z[nxi..]).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
                 count += 1;
             }
-            std::mem::swap(&mut f0, &mut f1);
-            self.forcing(rec, (k + 1).min(last), &mut f1, &mut tmp);
-            df.iter_mut().zip(f1.iter().zip(&f0)).for_each(|(d, (b, a))| *d = (b - a) / rec.dt);
+            let (f0, df) = (&drive.f[k * n..(k + 1) * n], &drive.df[k * n..(k + 1) * n]);
             rk4_step(
                 |t, s, ds| {
-                    self.a_cl.mv_offset(s, &f0, ds);
-                    ds.iter_mut().zip(&df).for_each(|(d, g)| *d += t * g);
+                    self.a_cl.mv_offset(s, f0, ds);
+                    ds.iter_mut().zip(df).for_each(|(d, g)| *d += t * g);
                     saturate(&s[..nxi], &self.sigma, &mut sat);
                     self.phi.eval_add(&sat, &mut ds[..nxi]);
                 },

@@ -53,7 +53,27 @@ impl Default for KeySettings {
     }
 }
 
-/// The parameter-recovery attack: Nelder-Mead on the innovation energy from seeded starts.
+/// The recovery attack's minimiser (both argmin's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Derivative-free simplex search.
+    NelderMead,
+    /// Limited-memory BFGS with a More-Thuente line search on central-difference gradients.
+    Lbfgs,
+}
+
+impl Method {
+    /// Its name in the design file and in the outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NelderMead => "nelder-mead",
+            Self::Lbfgs => "lbfgs",
+        }
+    }
+}
+
+/// The parameter-recovery attack: a minimiser of the innovation energy from seeded starts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecoverySettings {
     /// Intercepted seconds of `ybar` and `u`, the end of the simulated run (default 20).
@@ -70,6 +90,12 @@ pub struct RecoverySettings {
     pub parameter_tolerance: f64,
     /// Points of the innovation-energy landscape along the most sensitive parameter (default 41).
     pub landscape_points: usize,
+    /// The minimiser (design file `method`, default Nelder-Mead).
+    pub method: Method,
+    /// L-BFGS: central-difference step as a fraction of the prior half-width (default 1e-4).
+    pub gradient_step: f64,
+    /// L-BFGS: correction pairs kept (default 7).
+    pub lbfgs_memory: usize,
 }
 
 impl Default for RecoverySettings {
@@ -81,6 +107,9 @@ impl Default for RecoverySettings {
             burn_in: 0.25,
             parameter_tolerance: 1e-2,
             landscape_points: 41,
+            method: Method::NelderMead,
+            gradient_step: 1e-4,
+            lbfgs_memory: 7,
         }
     }
 }

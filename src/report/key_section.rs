@@ -114,8 +114,16 @@ pub(super) fn key_section(o: &mut String, c: &Ctx<'_>) {
             ),
         ],
         vec![
-            "recovery: starts x budget (used), time".into(),
-            format!("{} x {} ({}), {} s", r.starts, r.budget, r.evaluations, fmt_num(r.seconds)),
+            "recovery: method, starts x budget (used), seed, time".into(),
+            format!(
+                "{}, {} x {} ({}), seed {}, {} s",
+                r.method.name(),
+                r.starts,
+                r.budget,
+                r.evaluations,
+                s.seed,
+                fmt_num(r.seconds)
+            ),
         ],
         vec![
             "recovery: best innovation energy / at the true key".into(),

@@ -74,6 +74,20 @@ pub fn replace_once(text: &str, from: &str, to: &str) -> String {
     format!("{}{to}{}", &text[..first], &text[first + from.len()..])
 }
 
+/// The reference design's `[key]` section with its `[key.recovery]` (from `[key]` to the line
+/// before `[check]`).
+pub fn reference_key_section() -> &'static str {
+    let start = REFERENCE.find("\n[key]\n").expect("the reference design has a [key] section") + 1;
+    let end = start + REFERENCE[start..].find("\n[check]\n").expect("[check] follows [key]") + 1;
+    &REFERENCE[start..end]
+}
+
+/// The reference design with its `[key]` section replaced by `key` (which may be empty: no
+/// study).
+pub fn reference_with_key(key: &str) -> String {
+    replace_once(REFERENCE, reference_key_section(), key)
+}
+
 /// The reference design with `from` (which must occur exactly once) replaced by `to`.
 #[track_caller]
 pub fn reference_with(from: &str, to: &str) -> String {
