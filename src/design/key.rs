@@ -50,6 +50,10 @@ pub(super) fn key(t: &Table<'_>, t_end: f64) -> Result<KeySettings, DesignError>
             if burn_in >= 0.9 {
                 return Err(r.err("burn_in", format!("must be below 0.9 (a fraction of the window), found {burn_in}")));
             }
+            let forget = r.num_or("forget", Num::Positive, dr.forget)?;
+            if forget >= 1.0 {
+                return Err(r.err("forget", format!("must be below 1 (a decay factor), found {forget}")));
+            }
             let method = match r.get("method") {
                 Some(i) => match i.as_str()? {
                     "nelder-mead" => Method::NelderMead,
@@ -62,8 +66,8 @@ pub(super) fn key(t: &Table<'_>, t_end: f64) -> Result<KeySettings, DesignError>
                 },
                 None => dr.method,
             };
-            r.finish(&["window", "starts", "evaluations", "burn_in", "method"])?;
-            RecoverySettings { window, starts, evaluations, burn_in, method, ..dr }
+            r.finish(&["window", "starts", "evaluations", "burn_in", "forget", "method"])?;
+            RecoverySettings { window, starts, evaluations, burn_in, forget, method, ..dr }
         }
         None => RecoverySettings { window: d.recovery.window.min(t_end), ..d.recovery },
     };

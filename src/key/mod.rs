@@ -217,9 +217,9 @@ pub fn key_study(
     let sweep_seconds = started.elapsed().as_secs_f64();
 
     // The burn-in: the design's fraction of the window, but at least the time the observer's
-    // slowest pole takes to forget the zero start by 1e-3 (the attacker knows the gain).
+    // slowest pole takes to forget the zero start by `forget` (the attacker knows the gain).
     let decay = model.observer_poles.iter().map(|z| -z.re).fold(f64::INFINITY, f64::min);
-    let settle = if decay > 0.0 && decay.is_finite() { 1e3f64.ln() / decay } else { 0.0 };
+    let settle = if decay > 0.0 && decay.is_finite() { -s.recovery.forget.ln() / decay } else { 0.0 };
     let recovery = recover(&setting, &rec, s, (&curves, scale, settle), threads, progress);
     Ok(KeyStudy {
         parameters: key.names.clone(),

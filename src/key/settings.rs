@@ -84,8 +84,11 @@ pub struct RecoverySettings {
     pub evaluations: usize,
     /// Leading fraction of the window left out of the innovation energy while the attacker's
     /// observer forgets its zero initial state (default 0.25); at least the time the slowest
-    /// observer pole takes to decay by 1e-3 (the attacker knows the gain), at most 0.9.
+    /// observer pole takes to decay by `forget` (the attacker knows the gain), at most 0.9.
     pub burn_in: f64,
+    /// Factor by which the slowest observer pole must have forgotten the zero start before the
+    /// energy is scored (default 1e-3; smaller is a longer burn-in).
+    pub forget: f64,
     /// Parameters count as recovered when every relative error is below this (default 1e-2).
     pub parameter_tolerance: f64,
     /// Points of the innovation-energy landscape along the most sensitive parameter (default 41).
@@ -105,6 +108,7 @@ impl Default for RecoverySettings {
             starts: 32,
             evaluations: 2000,
             burn_in: 0.25,
+            forget: 1e-3,
             parameter_tolerance: 1e-2,
             landscape_points: 41,
             method: Method::NelderMead,

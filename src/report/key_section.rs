@@ -137,7 +137,7 @@ pub(super) fn key_section(o: &mut String, c: &Ctx<'_>) {
     table(o, &["quantity", "value"], &rows);
     if !r.parameters_recovered {
         let why = if r.best.cost < r.true_cost {
-            "The best innovation energy found is below the true key's: over this window the innovation energy does not identify the key, so a larger budget would not help this attack."
+            "The best innovation energy found is below the true key's: over this window and burn-in the energy does not single out the key. Either the data do not identify it, and a larger budget would not help this attack, or the true key's observer has not yet forgotten its zero start; a longer burn-in (`recovery.forget`, `recovery.burn_in`) tells the two apart (docs/method.md §11)."
         } else {
             "The true key's innovation energy is below the best found: the energy identifies the key over this window, and the search did not reach it within the budget; a larger budget or a better search might."
         };
