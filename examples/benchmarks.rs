@@ -27,7 +27,9 @@ const TARGETS: [(&str, f64, &str); 15] = [
     ("process/chaosmask synth designs/b747-rossler.toml", 50.0, ""),
     ("process/chaosmask analyze designs/b747-rossler.toml", 500.0, ""),
     ("process/chaosmask analyze designs/lorenz-b747.toml", 500.0, ""),
-    ("process/chaosmask report designs/b747-rossler.toml", 3000.0, ""),
+    // 3 s for the pipeline and 5 s for the known-structure study its [key] asks for (the issue's
+    // sweep target; the reference's recovery budget is smaller than the issue's).
+    ("process/chaosmask report designs/b747-rossler.toml", 8000.0, ""),
     ("adversary/key sensitivity, 9 one-at-a-time + 8 random directions x 20 deltas", 5000.0, ""),
     ("adversary/recovery attack, 32 starts x 2000 evaluations", 60000.0, ""),
 ];
