@@ -3,6 +3,7 @@
 //! H-infinity norm. Every stage calls these instead of carrying its own copy.
 
 pub mod evt;
+pub mod expm;
 pub mod hamiltonian;
 pub mod hinf;
 pub mod interval;

@@ -5,6 +5,7 @@
 //! evaluation, the exact Jacobian, interval bounds and coordinate scaling are all computed on the
 //! polynomial itself rather than on a numerical approximation.
 
+pub mod map;
 mod parse;
 mod polynomial;
 
