@@ -305,6 +305,7 @@ fn margin_with_n_eliminated_matches_a_closed_form() {
     // margin is ell_max = |b| = sqrt 5, a supremum no certificate reaches.
     let lmi = ObserverLmi {
         form: LmiForm::Paper,
+        time: chaosmask::lmi::observer_lmi::Time::Continuous,
         a_tilde: Mat::from_fn(2, 2, |i, j| [[-1.0, 0.5], [2.0, -3.0]][i][j]),
         c_bar: Mat::from_fn(1, 2, |_, j| [0.0, 1.0][j]),
         e_out: vec![0, 1],
@@ -336,6 +337,7 @@ fn margin_at_a_singular_supremum_matches_a_closed_form() {
     // p22 > p12^2 / p11 grows without bound): the supremum sits where P turns singular.
     let lmi = ObserverLmi {
         form: LmiForm::Paper,
+        time: chaosmask::lmi::observer_lmi::Time::Continuous,
         a_tilde: Mat::from_fn(2, 2, |i, j| [[1.0, 0.5], [2.0, -3.0]][i][j]),
         c_bar: Mat::from_fn(1, 2, |_, j| [0.0, 1.0][j]),
         e_out: vec![0, 1],

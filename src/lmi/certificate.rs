@@ -115,11 +115,18 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     let m = lmi.assemble(&p, n, gamma);
     let dim = m.nrows();
     let u = f64::EPSILON;
-    // Sum of the norms of the summands of M: 2||P At|| + 2||N C|| + ||E_in||^2 + 2||P E_out|| + gamma sqrt(r).
+    // Sum of the norms of the summands of M: 2||P At|| + 2||N C|| + ||E_in||^2 + 2 s ||P E_out||
+    // + gamma sqrt(r), and in discrete time the two -P blocks besides.
     let pa = frobenius((&p * &lmi.a_tilde).as_ref());
     let nc = n.map_or(0.0, |n| frobenius((n * &lmi.c_bar).as_ref()));
-    let scale =
-        2.0 * pa + 2.0 * nc + lmi.e_in.len() as f64 + 2.0 * frobenius(p.as_ref()) + gamma * (lmi.r() as f64).sqrt();
+    let fp = frobenius(p.as_ref());
+    let minus_p = if lmi.is_discrete() { 2.0 * fp } else { 0.0 };
+    let scale = 2.0 * pa
+        + 2.0 * nc
+        + lmi.e_in.len() as f64
+        + 2.0 * lmi.out_scale() * fp
+        + minus_p
+        + gamma * (lmi.r() as f64).sqrt();
     let tol_lmi = ROUNDING_FACTOR * dim as f64 * u * scale;
     let tol_p = ROUNDING_FACTOR * d as f64 * u * frobenius(p.as_ref());
     if !finite {
@@ -159,18 +166,20 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     Ok(if passed { Check::Passed(Verified(cert)) } else { Check::Failed(cert) })
 }
 
-/// The smallest `gamma` that a given `(P, N)` certifies: with `X` the upper-left block of the
-/// LMI matrix, `M < 0` holds iff `X < 0` and `gamma > lambda_max(E_out' P (-X)^-1 P E_out)`
-/// (Schur complement). `None` when `X` is not negative definite (no gamma works).
+/// The smallest `gamma` that a given `(P, N)` certifies: with `X` the LMI matrix at `gamma = 0`
+/// without its gamma block (rows and columns `n .. n + r`) and `Y` that block's columns in the
+/// other rows, `M < 0` holds iff `X < 0` and `gamma > lambda_max(Y' (-X)^-1 Y)` (Schur
+/// complement; in continuous time `X` is the upper-left block and `Y = P E_out`). `None` when
+/// `X` is not negative definite (no gamma works).
 pub fn best_gamma(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>) -> Result<Option<f64>, NoConvergence> {
-    let d = lmi.n();
-    let r = lmi.r();
+    let (d, r) = (lmi.n(), lmi.r());
     let m = lmi.assemble(p, n, 0.0);
-    let neg_x = Mat::from_fn(d, d, |i, j| -0.5 * (m[(i, j)] + m[(j, i)]));
-    let pe = Mat::from_fn(d, r, |i, q| m[(i, d + q)]);
+    let rest: Vec<usize> = (0..m.nrows()).filter(|&i| i < d || i >= d + r).collect();
+    let neg_x = Mat::from_fn(rest.len(), rest.len(), |a, b| -0.5 * (m[(rest[a], rest[b])] + m[(rest[b], rest[a])]));
+    let y = Mat::from_fn(rest.len(), r, |a, q| m[(rest[a], d + q)]);
     let Ok(llt) = neg_x.llt(Side::Lower) else { return Ok(None) };
-    let y = llt.solve(&pe);
-    let g = pe.transpose() * &y;
+    let z = llt.solve(&y);
+    let g = y.transpose() * &z;
     let ev = sym_eigenvalues(g.as_ref())?;
     Ok(ev.last().copied().map(|v| v.max(0.0)))
 }

@@ -12,6 +12,19 @@
 //! The paper's form (Proposition 1) has `E_out = I_n`, `E_in = [I_nxi; 0]`; the structured form
 //! keeps only the mask rows where `phi_i` is not zero (`E_out`) and the coordinates that occur in
 //! `phi` (`E_in`). For a given gain `L` the same LMI in `P` alone uses `At - L Cbar` and no `N`.
+//!
+//! The digital protocol's LMI (docs/method.md §12) is the same data in discrete time: with
+//! `At = Abar_d / rho`, `Ct = Cbar / rho` (spectral radius of the error dynamics at most `rho`)
+//! and `s = 1 / rho`,
+//!
+//! ```text
+//!   [ -P + E_in E_in'   0            (P At - N Ct)' ]
+//!   [  0               -gamma I       s E_out' P    ]  <= -eps I,   P >= eps I,
+//!   [  P At - N Ct      s P E_out    -P             ]
+//! ```
+//!
+//! the Schur complement of the discrete S-procedure; the paper-like form has `E_out = E_in =
+//! [I_nxi; 0]`, the structured form the rows and inputs of `phi_h`.
 
 use super::sdp::{AffineSym, MatVar, SdpProblem, SymVar};
 use crate::lmi::settings::LmiForm;
@@ -21,11 +34,26 @@ use crate::poly::PolyMap;
 use crate::system::ExtendedSystem;
 use faer::{Mat, MatRef};
 
+/// Continuous or discrete time.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Time {
+    /// `e' = (Abar - L Cbar) e + ...`: the continuous protocol.
+    Continuous,
+    /// `e+ = (Abar_d - L Cbar) e + ...` with the error's spectral radius at most `rho` (<= 1).
+    Discrete {
+        /// The bound on the spectral radius built into `a_tilde` and `c_bar`.
+        rho: f64,
+    },
+}
+
 /// The data of one observer LMI.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObserverLmi {
     /// Which form.
     pub form: LmiForm,
+    /// Continuous or discrete time.
+    pub time: Time,
     /// `At = Abar + alpha I` (or `Abar + alpha I - L Cbar` for a given gain).
     pub a_tilde: Mat<f64>,
     /// `Cbar` (absent, i.e. 0 x n, for a given gain).
@@ -70,7 +98,39 @@ impl ObserverLmi {
             LmiForm::Structured => (phi.active_rows(), phi.active_inputs()),
         };
         let a_tilde = Mat::from_fn(n, n, |i, j| sys.a_bar[(i, j)] + if i == j { decay_rate } else { 0.0 });
-        Self { form, a_tilde, c_bar: sys.c_bar.clone(), e_out, e_in, decay_rate, eps }
+        Self { form, time: Time::Continuous, a_tilde, c_bar: sys.c_bar.clone(), e_out, e_in, decay_rate, eps }
+    }
+
+    /// The discrete-time LMI for the sampled extended system `sys` (its `a_bar` is `Abar_d`)
+    /// with the map's nonlinear part `phi_d`, the error's spectral radius at most `rho`.
+    pub fn discrete(sys: &ExtendedSystem, phi_d: &PolyMap, form: LmiForm, rho: f64, eps: f64) -> Self {
+        let (e_out, e_in) = match form {
+            LmiForm::Paper => ((0..sys.nxi).collect(), (0..sys.nxi).collect()),
+            LmiForm::Structured => (phi_d.active_rows(), phi_d.active_inputs()),
+        };
+        Self {
+            form,
+            time: Time::Discrete { rho },
+            a_tilde: &sys.a_bar * (1.0 / rho),
+            c_bar: &sys.c_bar * (1.0 / rho),
+            e_out,
+            e_in,
+            decay_rate: 0.0,
+            eps,
+        }
+    }
+
+    /// The factor `s` on the `E_out` blocks: `1 / rho` in discrete time, 1 in continuous.
+    pub fn out_scale(&self) -> f64 {
+        match self.time {
+            Time::Continuous => 1.0,
+            Time::Discrete { rho } => 1.0 / rho,
+        }
+    }
+
+    /// Whether this is the discrete-time LMI.
+    pub fn is_discrete(&self) -> bool {
+        matches!(self.time, Time::Discrete { .. })
     }
 
     /// The LMI in `P` alone that certifies the given gain `l` (n x ny).
@@ -85,9 +145,10 @@ impl ObserverLmi {
         self.a_tilde.nrows()
     }
 
-    /// Dimension of the LMI's main block: `2n` in the paper's form, `n + r` in the structured.
+    /// Dimension of the LMI's main block: `n + r` in continuous time (`2n` in the paper's
+    /// form), `2n + r` in discrete time.
     pub fn dim(&self) -> usize {
-        self.n() + self.r()
+        self.n() + self.r() + if self.is_discrete() { self.n() } else { 0 }
     }
 
     /// `||E_in' (sI - a_cl)^-1 E_out||_inf` in this LMI's structure (bounded-real lemma: a
@@ -119,13 +180,30 @@ impl ObserverLmi {
     pub fn add_to(&self, prob: &mut SdpProblem, gamma: Gamma) -> LmiVars {
         let n = self.n();
         let ny = self.ny();
-        let r = self.r();
         let p = prob.sym(n);
         let nv = self.has_gain_variable().then(|| prob.mat(n, ny));
         let gv = match gamma {
             Gamma::Variable => Some(prob.scalar()),
             Gamma::Fixed(_) => None,
         };
+        let m = if self.is_discrete() {
+            self.discrete_matrix(&p, nv.as_ref(), gamma, gv)
+        } else {
+            self.continuous_matrix(&p, nv.as_ref(), gamma, gv)
+        };
+        // -M - eps I >= 0
+        let mut f = m.negated();
+        for i in 0..self.dim() {
+            f.add_const(i, i, -self.eps);
+        }
+        prob.psd(&f);
+        prob.psd(&p_minus(&p, self.eps, None));
+        LmiVars { p, n: nv, gamma: gv }
+    }
+
+    /// `M(P, N, gamma)` of the continuous LMI as an expression.
+    fn continuous_matrix(&self, p: &SymVar, nv: Option<&MatVar>, gamma: Gamma, gv: Option<usize>) -> AffineSym {
+        let (n, ny, r) = (self.n(), self.ny(), self.r());
         let a = &self.a_tilde;
         let c = &self.c_bar;
         let mut m = AffineSym::zeros(n + r);
@@ -137,7 +215,7 @@ impl ObserverLmi {
                     m.add_var(i, j, p.at(j, k), a[(k, i)]);
                 }
                 // -(N C)_ij - (N C)_ji
-                if let Some(nv) = &nv {
+                if let Some(nv) = nv {
                     for l in 0..ny {
                         m.add_var(i, j, nv.at(i, l), -c[(l, j)]);
                         m.add_var(i, j, nv.at(j, l), -c[(l, i)]);
@@ -158,19 +236,57 @@ impl ObserverLmi {
                 (Gamma::Variable, None) => unreachable!(),
             }
         }
-        // -M - eps I >= 0
-        let mut f = m.negated();
-        for i in 0..n + r {
-            f.add_const(i, i, -self.eps);
+        m
+    }
+
+    /// `M(P, N, gamma)` of the discrete LMI as an expression (upper triangle: the lower-left
+    /// block `P At - N Ct` enters transposed, at row `j < n`, column `n + r + i`).
+    fn discrete_matrix(&self, p: &SymVar, nv: Option<&MatVar>, gamma: Gamma, gv: Option<usize>) -> AffineSym {
+        let (n, ny, r) = (self.n(), self.ny(), self.r());
+        let (a, c, s) = (&self.a_tilde, &self.c_bar, self.out_scale());
+        let low = n + r;
+        let mut m = AffineSym::zeros(2 * n + r);
+        for j in 0..n {
+            for i in 0..=j {
+                m.add_var(i, j, p.at(i, j), -1.0);
+                m.add_var(low + i, low + j, p.at(i, j), -1.0);
+            }
         }
-        prob.psd(&f);
-        prob.psd(&p_minus(&p, self.eps, None));
-        LmiVars { p, n: nv, gamma: gv }
+        for &k in &self.e_in {
+            m.add_const(k, k, 1.0);
+        }
+        for i in 0..n {
+            for j in 0..n {
+                // (P At - N Ct)_ij at (j, low + i).
+                for k in 0..n {
+                    m.add_var(j, low + i, p.at(i, k), a[(k, j)]);
+                }
+                if let Some(nv) = nv {
+                    for l in 0..ny {
+                        m.add_var(j, low + i, nv.at(i, l), -c[(l, j)]);
+                    }
+                }
+            }
+        }
+        for (q, &k) in self.e_out.iter().enumerate() {
+            for i in 0..n {
+                m.add_var(n + q, low + i, p.at(i, k), s);
+            }
+            match (gamma, gv) {
+                (Gamma::Fixed(g), _) => m.add_const(n + q, n + q, -g),
+                (Gamma::Variable, Some(v)) => m.add_var(n + q, n + q, v, -1.0),
+                (Gamma::Variable, None) => unreachable!(),
+            }
+        }
+        m
     }
 
     /// The LMI matrix `M(P, N, gamma)` assembled numerically from values, by a route
     /// independent of [`ObserverLmi::add_to`] (dense products).
     pub fn assemble(&self, p: &Mat<f64>, n_mat: Option<&Mat<f64>>, gamma: f64) -> Mat<f64> {
+        if self.is_discrete() {
+            return self.assemble_discrete(p, n_mat, gamma);
+        }
         let n = self.n();
         let r = self.r();
         let pa = p * &self.a_tilde;
@@ -194,6 +310,40 @@ impl ObserverLmi {
                 }
             }
         })
+    }
+}
+
+impl ObserverLmi {
+    /// The discrete LMI matrix from values, by dense products: the blocks of the module's
+    /// formula, placed in a full matrix.
+    fn assemble_discrete(&self, p: &Mat<f64>, n_mat: Option<&Mat<f64>>, gamma: f64) -> Mat<f64> {
+        let (n, r) = (self.n(), self.r());
+        let mut off = p * &self.a_tilde;
+        if let Some(nm) = n_mat {
+            off = &off - nm * &self.c_bar;
+        }
+        let s = self.out_scale();
+        let low = n + r;
+        let mut m = Mat::zeros(2 * n + r, 2 * n + r);
+        for i in 0..n {
+            for j in 0..n {
+                m[(i, j)] = -p[(i, j)];
+                m[(low + i, low + j)] = -p[(i, j)];
+                m[(low + i, j)] = off[(i, j)];
+                m[(j, low + i)] = off[(i, j)];
+            }
+        }
+        for &k in &self.e_in {
+            m[(k, k)] += 1.0;
+        }
+        for (q, &k) in self.e_out.iter().enumerate() {
+            m[(n + q, n + q)] = -gamma;
+            for i in 0..n {
+                m[(low + i, n + q)] = s * p[(i, k)];
+                m[(n + q, low + i)] = s * p[(i, k)];
+            }
+        }
+        m
     }
 }
 

@@ -87,7 +87,7 @@ pub fn plan(lmi: &ObserverLmi, purpose: Purpose, settings: &PlanSettings) -> Pla
     let mut routes = Vec::new();
     match purpose {
         Purpose::Feasibility => {
-            if riccati_first {
+            if riccati_first && !lmi.is_discrete() {
                 routes.push(Route::Riccati);
             }
             routes.push(Route::FullSdp);
@@ -103,6 +103,12 @@ pub fn plan(lmi: &ObserverLmi, purpose: Purpose, settings: &PlanSettings) -> Pla
         Purpose::Margin | Purpose::ComparisonMargin => {
             if lmi.r() == 0 {
                 routes.push(Route::Affine);
+                return Plan { routes, resolve, probe_floor, skipped: None };
+            }
+            // The Riccati and eliminated routes are continuous-time constructions: a discrete
+            // LMI goes to the full SDP.
+            if lmi.is_discrete() {
+                routes.push(Route::FullSdp);
                 return Plan { routes, resolve, probe_floor, skipped: None };
             }
             // The eliminated routes need a gain variable and a kernel of Cbar; the routes
@@ -131,6 +137,7 @@ mod tests {
     fn lmi(n: usize, ny: usize, form: LmiForm, r: usize) -> ObserverLmi {
         ObserverLmi {
             form,
+            time: crate::lmi::observer_lmi::Time::Continuous,
             a_tilde: Mat::zeros(n, n),
             c_bar: Mat::zeros(ny, n),
             e_out: (0..r).collect(),

@@ -205,6 +205,7 @@ mod tests {
     fn scalar(a: f64) -> ObserverLmi {
         ObserverLmi {
             form: LmiForm::Structured,
+            time: crate::lmi::observer_lmi::Time::Continuous,
             a_tilde: Mat::from_fn(1, 1, |_, _| -a),
             c_bar: Mat::zeros(0, 1),
             e_out: vec![0],

@@ -262,6 +262,7 @@ mod tests {
         // unstable and unobservable, so (P A + A'P)_11 = 2 p11 > 0 whatever N is: none.
         let lmi = |a11: f64| ObserverLmi {
             form: LmiForm::Structured,
+            time: crate::lmi::observer_lmi::Time::Continuous,
             a_tilde: Mat::from_fn(2, 2, |i, j| {
                 if i != j {
                     0.0

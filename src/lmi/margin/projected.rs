@@ -256,6 +256,7 @@ pub(in crate::lmi) mod tests {
     pub(in crate::lmi) fn lmi3() -> ObserverLmi {
         ObserverLmi {
             form: LmiForm::Paper,
+            time: crate::lmi::observer_lmi::Time::Continuous,
             a_tilde: mat_from_rows(&[vec![-1.0, 2.0, 0.0], vec![0.0, -0.5, 1.0], vec![1.0, 0.0, -2.0]]),
             c_bar: mat_from_rows(&[vec![1.0, 1.0, 0.0]]),
             e_out: vec![0, 1, 2],

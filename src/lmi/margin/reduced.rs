@@ -250,6 +250,7 @@ mod tests {
     fn lmi2(a11: f64) -> ObserverLmi {
         ObserverLmi {
             form: LmiForm::Paper,
+            time: crate::lmi::observer_lmi::Time::Continuous,
             a_tilde: mat_from_rows(&[vec![a11, 0.5], vec![2.0, -3.0]]),
             c_bar: mat_from_rows(&[vec![0.0, 1.0]]),
             e_out: vec![0, 1],
