@@ -101,6 +101,9 @@ fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
 pub fn check_design(design: &Design) -> CheckResult {
     let started = Instant::now();
     let path = &design.source.path;
+    if let Err(e) = design.require_continuous("check") {
+        return invalid(path, e.to_string(), started.elapsed().as_secs_f64());
+    }
     let report = match synth(design, &AnalysisSettings::for_synthesis(), &mut Quiet) {
         Ok(r) => r,
         Err(e) => return invalid(path, format!("analysis failed: {e}"), started.elapsed().as_secs_f64()),

@@ -37,6 +37,7 @@ pub mod text;
 pub mod analysis;
 pub mod attractor;
 pub mod design;
+pub mod digital;
 pub mod lipschitz;
 pub mod lmi;
 pub mod scaling;

@@ -27,6 +27,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("stage 4: distance to unobservability", &["unobservability"]),
     ("stages 1-4 together", &["analysis"]),
     ("stage 5: LMI", &["lmi"]),
+    ("stage 6: digital protocol", &["digital"]),
     ("stage 7: simulator", &["sim"]),
     ("stage 8: known-structure adversary", &["key"]),
     ("driver: beta search", &["beta_search"]),

@@ -251,3 +251,37 @@ fn an_unknown_secret_is_an_input_error() {
         "{err}"
     );
 }
+
+/// `[protocol]`: a digital design needs a positive sample time whose sampled plant is finite and
+/// a known integrator; the commands that do not run the digital protocol yet refuse it with
+/// exit 2 naming `protocol.kind`, and `validate` accepts it.
+#[test]
+fn the_protocol_section_is_checked_with_its_key_paths() {
+    let with = |p: &str| format!("{REFERENCE}\n[protocol]\n{p}\n");
+    assert_refused(&with("kind = \"digital\""), "protocol.sample_time", &["missing"]);
+    assert_refused(&with("kind = \"digital\"\nsample_time = 0.0"), "protocol.sample_time", &["positive"]);
+    assert_refused(&with("kind = \"digital\"\nsample_time = -0.01"), "protocol.sample_time", &["positive"]);
+    assert_refused(&with("kind = \"digital\"\nsample_time = 1e308"), "protocol.sample_time", &["not finite"]);
+    assert_refused(
+        &with("kind = \"digital\"\nsample_time = 0.01\nintegrator = \"rk45\""),
+        "protocol.integrator",
+        &["\"rk4\", \"heun\" or \"euler\"", "rk45"],
+    );
+    assert_refused(&with("kind = \"sampled\""), "protocol.kind", &["\"continuous\" or \"digital\""]);
+    assert_refused(&with("kind = \"continuous\"\nsample_time = 0.01"), "protocol.sample_time", &[]);
+    let d = parse_design(with("kind = \"digital\"\nsample_time = 0.01").as_bytes(), Path::new("d.toml")).unwrap();
+    assert!(d.protocol.digital().is_some_and(|p| p.sample_time == 0.01));
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("digital.toml");
+    std::fs::write(&p, with("kind = \"digital\"\nsample_time = 0.01")).unwrap();
+    let bin = env!("CARGO_BIN_EXE_chaosmask");
+    let out = std::process::Command::new(bin).arg("synth").arg(&p).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("digital.toml") && err.contains("protocol.kind") && err.contains("not run the digital"),
+        "{err}"
+    );
+    let out = std::process::Command::new(bin).arg("validate").arg(&p).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -106,7 +106,9 @@ fn a_crafted_description_cannot_forge_the_report_verdict() {
     let out = Command::new(BIN).args(["report", "-q"]).arg(&p).current_dir(dir.path()).output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let md = std::fs::read_to_string(dir.path().join("reports/b747-rossler/report.md")).unwrap();
-    let verdicts: Vec<&str> = md.lines().filter(|l| l.contains("Verdict")).collect();
+    // The LMI's verdict line and the forged one (the key study's "Verdict: key tolerance ..."
+    // sentence is plain text, not this markup).
+    let verdicts: Vec<&str> = md.lines().filter(|l| l.contains("Verdict (")).collect();
     assert_eq!(verdicts.len(), 2, "the verdict and the quoted line: {verdicts:?}");
     assert_eq!(verdicts[1], "> \\*\\*Verdict (feasible):\\*\\* forged", "quoted and escaped");
     assert!(verdicts[0].starts_with("**Verdict (feasible):** feasible: max eig(LMI) = "), "{}", verdicts[0]);

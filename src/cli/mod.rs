@@ -375,8 +375,16 @@ pub fn run() -> ExitCode {
 }
 
 /// Loads a design, mapping its error to an input failure.
-pub fn load_design(path: &std::path::Path) -> Result<chaosmask::design::Design, Failure> {
+pub fn load_any_design(path: &std::path::Path) -> Result<chaosmask::design::Design, Failure> {
     chaosmask::design::load(path).map_err(Failure::input)
+}
+
+/// Loads a design for a command that runs the continuous protocol only: a digital design is an
+/// input failure naming `protocol.kind`.
+pub fn load_design(path: &std::path::Path) -> Result<chaosmask::design::Design, Failure> {
+    let d = load_any_design(path)?;
+    d.require_continuous("this command").map_err(Failure::input)?;
+    Ok(d)
 }
 
 /// Prints the results of the designs on the command line as JSON: the object itself for one

@@ -1,6 +1,6 @@
 //! `chaosmask validate DESIGN...`
 
-use super::{EXIT_OK, Failure, load_design, print_json_results};
+use super::{EXIT_OK, Failure, load_any_design, print_json_results};
 use chaosmask::system::{DesignSummary, summarize};
 use std::path::PathBuf;
 
@@ -48,7 +48,7 @@ fn print_text(s: &DesignSummary, names: &[String]) -> Result<(), Failure> {
 pub fn run(paths: &[PathBuf], json: bool) -> Result<u8, Failure> {
     let mut summaries = Vec::new();
     for p in paths {
-        let d = load_design(p)?;
+        let d = load_any_design(p)?;
         let s = summarize(&d).map_err(Failure::failed)?;
         if !json {
             print_text(&s, &d.extended_state_names())?;

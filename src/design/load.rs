@@ -60,6 +60,7 @@ const ROOT_KEYS: &[&str] = &[
     "attack",
     "check",
     "key",
+    "protocol",
 ];
 
 /// Largest design file read, in bytes (1 MiB). The largest design within every other limit
@@ -258,6 +259,10 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         Some(k) => super::key::key(&k, simulation.t_end)?,
         None => crate::key::settings::KeySettings::default(),
     };
+    let protocol = match t.table("protocol")? {
+        Some(p) => super::protocol::protocol(&p, (plant.a.as_ref(), plant.b.as_ref()))?,
+        None => super::Protocol::Continuous,
+    };
     Ok(Design {
         name,
         description,
@@ -273,6 +278,7 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         attacks,
         key,
         check,
+        protocol,
     })
 }
 

@@ -32,6 +32,7 @@ mod key;
 mod load;
 mod model;
 mod nesting;
+mod protocol;
 mod reader;
 
 pub use load::{
@@ -45,6 +46,6 @@ pub use crate::attractor::settings::AttractorSettings;
 pub use crate::lmi::settings::{LmiForm, LmiSettings, Objective};
 pub use crate::sim::settings::SimulationSettings;
 pub use model::{
-    Attack, CheckSpec, Design, DesignError, Expectation, FdiSignal, Mask, Plant, ScalingMode, ScalingSpec,
-    SearchCoordinates, SearchObjective, SearchSpec, Source, sanitize_name,
+    Attack, CheckSpec, Design, DesignError, DigitalProtocol, Expectation, FdiSignal, Mask, Plant, Protocol,
+    ScalingMode, ScalingSpec, SearchCoordinates, SearchObjective, SearchSpec, Source, sanitize_name,
 };

@@ -355,6 +355,8 @@ pub struct Design {
     pub check: CheckSpec,
     /// The known-structure adversary's settings (`[key]`; the study runs when it is present).
     pub key: crate::key::settings::KeySettings,
+    /// Continuous or digital (`[protocol]`, continuous by default).
+    pub protocol: Protocol,
 }
 
 impl Design {
@@ -367,6 +369,22 @@ impl Design {
     /// Dimension of the extended state `n = nxi + nx`.
     pub fn n(&self) -> usize {
         self.mask.nxi() + self.plant.nx()
+    }
+
+    /// An input error unless the design uses the continuous protocol: `what` (a command) does
+    /// not run the digital protocol yet, and running its continuous design instead would
+    /// answer a question the design did not ask.
+    pub fn require_continuous(&self, what: &str) -> Result<(), DesignError> {
+        match self.protocol {
+            Protocol::Continuous => Ok(()),
+            Protocol::Digital(_) => Err(DesignError::invalid(
+                &self.source.path,
+                "protocol.kind",
+                format!(
+                    "\"digital\": {what} does not run the digital protocol yet (the library's digital::digital_design does; docs/design-file.md)"
+                ),
+            )),
+        }
     }
 
     /// The design name made safe for use as one path component: only ASCII letters, digits,
@@ -387,4 +405,32 @@ pub fn sanitize_name(name: &str) -> String {
     }
     let s = s.trim_matches('.').to_string();
     if s.is_empty() { "design".to_string() } else { s.chars().take(100).collect() }
+}
+
+/// Which protocol the design uses.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Protocol {
+    /// Continuous time: the mask is the ODE, the receiver a continuous observer.
+    Continuous,
+    /// Digital: the mask is a map at period `sample_time`, the receiver updates per packet.
+    Digital(DigitalProtocol),
+}
+
+/// The digital protocol's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DigitalProtocol {
+    /// Sample period `h` (s), positive, with `exp(A h)` finite.
+    pub sample_time: f64,
+    /// The one-step integrator whose step is the sensor's map.
+    pub integrator: crate::poly::map::Integrator,
+}
+
+impl Protocol {
+    /// The digital settings, for a digital design.
+    pub fn digital(&self) -> Option<&DigitalProtocol> {
+        match self {
+            Self::Continuous => None,
+            Self::Digital(d) => Some(d),
+        }
+    }
 }

@@ -1,0 +1,50 @@
+//! The design file's `[protocol]` section: the continuous protocol (the default) or the digital
+//! one, whose sensor map is one step of an integrator of the mask at the network's sample period
+//! (docs/design-file.md, docs/method.md §12).
+
+use super::DesignError;
+use super::model::{DigitalProtocol, Protocol};
+use super::reader::{Num, Table, shown};
+use crate::numerics::expm::zoh;
+use crate::poly::map::Integrator;
+use faer::MatRef;
+
+/// `[protocol]`; the plant `(a, b)` is sampled at load time so that a sample time whose
+/// exponential overflows is refused here.
+pub(super) fn protocol(t: &Table<'_>, (a, b): (MatRef<'_, f64>, MatRef<'_, f64>)) -> Result<Protocol, DesignError> {
+    let kind = match t.get("kind") {
+        Some(i) => i.as_str()?,
+        None => "continuous",
+    };
+    let out = match kind {
+        "continuous" => {
+            t.finish(&["kind"])?;
+            Protocol::Continuous
+        }
+        "digital" => {
+            let sample_time = t.req("sample_time", "the sample period h in seconds")?;
+            let h = sample_time.as_num(Num::Positive)?;
+            if let Err(e) = zoh(a, b, h) {
+                return Err(
+                    sample_time.err(format!("the plant sampled at h = {h} s: {e}; choose a shorter sample time"))
+                );
+            }
+            let integrator = match t.get("integrator") {
+                Some(i) => {
+                    let s = i.as_str()?;
+                    Integrator::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+                        i.err(format!("expected \"rk4\", \"heun\" or \"euler\", found \"{}\"", shown(s, 40)))
+                    })?
+                }
+                None => Integrator::Rk4,
+            };
+            t.finish(&["kind", "sample_time", "integrator"])?;
+            Protocol::Digital(DigitalProtocol { sample_time: h, integrator })
+        }
+        other => {
+            let item = t.get("kind").expect("read above");
+            return Err(item.err(format!("expected \"continuous\" or \"digital\", found \"{}\"", shown(other, 40))));
+        }
+    };
+    Ok(out)
+}

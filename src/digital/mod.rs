@@ -1,0 +1,131 @@
+//! Stage 6: the digital protocol (docs/method.md §12). The sensor's mask runs as a map at the
+//! network's sample period `h` and the receiver is a discrete-time Lipschitz observer. From the
+//! design's coordinates this stage builds the sampled model ([`model::DiscreteModel`]), checks
+//! that the map's orbit stays in the box the receiver clips to, bounds the Lipschitz constant
+//! of the map's nonlinear part over that box (certified, by the branch and bound of stage 2 on
+//! the exact polynomial), and computes the discrete LMI's margin (one more form for the margin
+//! driver of stage 5, checked by the same independent verifier).
+
+pub mod model;
+pub mod settings;
+
+use crate::analysis::CoordinateAnalysis;
+use crate::design::{DigitalProtocol, Plant};
+use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
+use crate::lmi::observer_lmi::ObserverLmi;
+use crate::lmi::{LmiSettings, Margin, lipschitz_margin};
+use crate::numerics::linalg::NoConvergence;
+use model::{DiscreteModel, ModelError, SensorStep};
+use serde::Serialize;
+use settings::DigitalSettings;
+use std::time::Instant;
+
+/// Why the digital stage could not answer.
+#[derive(Debug, thiserror::Error)]
+pub enum DigitalError {
+    /// The model could not be built.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A decomposition did not converge.
+    #[error(transparent)]
+    Numerics(#[from] NoConvergence),
+    /// The sensor's orbit diverged.
+    #[error("the sensor's map diverges from xi0 at step {0} (h too large for the integrator?)")]
+    Diverged(usize),
+}
+
+/// The sensor's orbit against the box the receiver clips to.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BoxCheck {
+    /// Map steps taken from `xi0` (the attractor stage's transient and horizon at `h`).
+    pub steps: usize,
+    /// Largest `|xi_i|` along the orbit after the transient, per coordinate.
+    pub maxima: Vec<f64>,
+    /// `max_i maxima_i / sigma_i`: at most 1 when the orbit stayed inside.
+    pub worst_ratio: f64,
+    /// Whether it did (then the Lipschitz bound over the box holds along the orbit measured).
+    pub inside: bool,
+}
+
+/// What the digital stage found for one sample period.
+#[derive(Clone, Debug, Serialize)]
+pub struct DigitalDesign {
+    /// The sample period (s).
+    pub sample_time: f64,
+    /// The map's integrator.
+    pub integrator: crate::poly::map::Integrator,
+    /// Highest degree of `phi_h`.
+    pub map_degree: u32,
+    /// Terms of `phi_h`, over its components.
+    pub map_terms: usize,
+    /// The orbit against the box.
+    pub box_check: BoxCheck,
+    /// Certified bracket of `phi_h`'s Lipschitz constant over the box.
+    pub lipschitz: LipschitzBound,
+    /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper`.
+    pub margin: Margin,
+    /// The model (not in JSON).
+    #[serde(skip)]
+    pub model: DiscreteModel,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Runs the sensor's map from `coords.mask.xi0` over `transient + horizon` seconds and
+/// compares its maxima after the transient with `sigma`.
+fn check_box(
+    coords: &CoordinateAnalysis,
+    p: &DigitalProtocol,
+    span: (f64, f64),
+    settings: &DigitalSettings,
+) -> Result<BoxCheck, DigitalError> {
+    let h = p.sample_time;
+    let (transient, total) = ((span.0 / h).ceil() as usize, ((span.0 + span.1) / h).ceil() as usize);
+    let steps = total.min(settings.box_check_steps);
+    let mut step = SensorStep::new(&coords.mask, h, p.integrator);
+    let mut xi = coords.mask.xi0.clone();
+    let mut maxima = vec![0.0f64; xi.len()];
+    for k in 0..steps {
+        step.step(&mut xi);
+        if !xi.iter().all(|v| v.is_finite() && v.abs() < 1e12) {
+            return Err(DigitalError::Diverged(k + 1));
+        }
+        if k >= transient.min(steps / 2) {
+            maxima.iter_mut().zip(&xi).for_each(|(m, v)| *m = m.max(v.abs()));
+        }
+    }
+    let sigma = &coords.attractor.sigma;
+    let worst_ratio = maxima.iter().zip(sigma).map(|(m, s)| m / s).fold(0.0, f64::max);
+    Ok(BoxCheck { steps, maxima, worst_ratio, inside: worst_ratio <= 1.0 })
+}
+
+/// The digital stage for `plant` in the coordinates `coords` (the design's, scaled when it
+/// scales), at the protocol's sample period; `span` is the attractor stage's transient and
+/// horizon (s).
+pub fn digital_design(
+    plant: &Plant,
+    coords: &CoordinateAnalysis,
+    protocol: &DigitalProtocol,
+    span: (f64, f64),
+    lmi: &LmiSettings,
+    settings: &DigitalSettings,
+) -> Result<DigitalDesign, DigitalError> {
+    let started = Instant::now();
+    let h = protocol.sample_time;
+    let model = DiscreteModel::new(plant, &coords.mask, h, protocol.integrator, settings.map_terms)?;
+    let box_check = check_box(coords, protocol, span, settings)?;
+    let lipschitz = lipschitz_bound(&model.map.phi, &coords.attractor.sigma, &[], &LipschitzSettings::default())?;
+    let lmi_data = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, settings.rho, lmi.eps);
+    let margin = lipschitz_margin(&lmi_data, lipschitz.upper, lmi)?;
+    Ok(DigitalDesign {
+        sample_time: h,
+        integrator: protocol.integrator,
+        map_degree: model.map.phi.degree(),
+        map_terms: model.map.phi.components().iter().map(|p| p.terms().len()).sum(),
+        box_check,
+        lipschitz,
+        margin,
+        model,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,21 @@
+//! Settings of the digital protocol's analysis and synthesis (docs/method.md §12), each a
+//! documented field with its default. This file imports nothing from the crate.
+
+/// The digital stage's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DigitalSettings {
+    /// Most terms of one component of one integrator stage when the sensor's map is expanded
+    /// (default 20 000; the RK4 map of a quadratic three-state mask has at most 969).
+    pub map_terms: usize,
+    /// Bound on the error dynamics' spectral radius built into the LMI (default 1: stability;
+    /// below 1 is a guaranteed decay per sample).
+    pub rho: f64,
+    /// Most map steps of the box check along the sensor's orbit (default 5 000 000).
+    pub box_check_steps: usize,
+}
+
+impl Default for DigitalSettings {
+    fn default() -> Self {
+        Self { map_terms: 20_000, rho: 1.0, box_check_steps: 5_000_000 }
+    }
+}

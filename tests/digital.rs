@@ -1,0 +1,90 @@
+//! The digital protocol (docs/method.md §12): the discrete observer LMI against closed forms,
+//! and the reference design's digital twin against figures computed independently of this
+//! code.
+
+mod common;
+
+use chaosmask::design::{DigitalProtocol, LmiForm, LmiSettings};
+use chaosmask::digital::digital_design;
+use chaosmask::digital::settings::DigitalSettings;
+use chaosmask::lmi::lipschitz_margin;
+use chaosmask::lmi::observer_lmi::{ObserverLmi, Time};
+use chaosmask::poly::map::Integrator;
+use chaosmask::poly::{PolyMap, Polynomial};
+use chaosmask::system::ExtendedSystem;
+use faer::Mat;
+
+/// A scalar error `e+ = a e + w` with `|w| <= ell |e|` is stable for every such `w` exactly when
+/// `|a| + ell < 1` (the worst `w` is `ell e` with the sign of `a`), and the S-procedure is
+/// lossless for one constraint, so the LMI's margin is `ell_max = rho - |a|` (decay `rho`).
+#[test]
+fn the_scalar_discrete_lmi_tolerates_exactly_one_minus_the_pole() {
+    let sys = ExtendedSystem {
+        a_bar: Mat::from_fn(1, 1, |_, _| 2.0),
+        b_bar: Mat::zeros(1, 0),
+        c_bar: Mat::from_fn(1, 1, |_, _| 1.0),
+        nxi: 1,
+    };
+    let x2 = Polynomial::variable(1, 0).mul(&Polynomial::variable(1, 0));
+    let phi = PolyMap::new(vec![x2]);
+    let settings = LmiSettings::default();
+    for (rho, l) in [(1.0, 1.5), (1.0, 2.3), (0.9, 1.8)] {
+        let lmi = ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, rho, 1e-9).for_gain(&Mat::from_fn(1, 1, |_, _| l));
+        let m = lipschitz_margin(&lmi, 0.1, &settings).unwrap();
+        let exact = rho - (2.0f64 - l).abs();
+        // The verified end is below the supremum (strict LMI, eps margins) and close to it.
+        assert!(m.ell_max_verified <= exact * (1.0 + 1e-9), "rho {rho}, l {l}: {} > {exact}", m.ell_max_verified);
+        assert!(m.ell_max_verified >= exact * (1.0 - 1e-3), "rho {rho}, l {l}: {} << {exact}", m.ell_max_verified);
+    }
+    // Synthesised: the deadbeat gain l = 2 makes the pole 0, so the supremum is 1 (not attained).
+    let lmi = ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, 1.0, 1e-9);
+    let m = lipschitz_margin(&lmi, 0.1, &settings).unwrap();
+    assert!(m.ell_max_verified < 1.0 && m.ell_max_verified > 0.99, "{}", m.ell_max_verified);
+}
+
+/// The reference design's digital twin: the Rossler mask as its RK4 map (beta = 100, "mask"
+/// mode), the paper-like discrete form (`E_out = E_in = [I_3; 0]`). Two independent figures:
+/// - as h -> 0 the discrete LMI with `ell_h ~ h ell` tends to the continuous LMI with the same
+///   `E_out`, `E_in`, solved here by the continuous form of the same builder (a different
+///   matrix, no map, no sampling); at h = 3 ms the two differ by O(h ||Abar||) = 3 %;
+/// - an independent implementation (other language, other solver) found the margin at h = 200
+///   ms to be about 1.1: feasible, with little room.
+#[test]
+fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_with_h() {
+    let d = common::reference_design();
+    let (_, scaled) = common::reference_coordinates();
+    let digital = |h: f64| {
+        let p = DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
+        let span = (d.attractor.transient, d.attractor.horizon);
+        digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap()
+    };
+    let continuous = ObserverLmi {
+        form: LmiForm::Paper,
+        time: Time::Continuous,
+        a_tilde: scaled.system.a_bar.clone(),
+        c_bar: scaled.system.c_bar.clone(),
+        e_out: (0..3).collect(),
+        e_in: (0..3).collect(),
+        decay_rate: 0.0,
+        eps: d.lmi.eps,
+    };
+    let limit = lipschitz_margin(&continuous, scaled.lipschitz.upper, &d.lmi).unwrap().margin_estimate;
+    let small = digital(3e-3);
+    let rel = small.margin.margin_estimate / limit - 1.0;
+    assert!(rel.abs() < 0.05, "h = 3 ms: {} against the continuous limit {limit}", small.margin.margin_estimate);
+    // ell_h = h ell (1 + O(h)): measured 1.2 % above at 3 ms.
+    assert!((small.lipschitz.upper / (3e-3 * scaled.lipschitz.upper) - 1.0).abs() < 0.05);
+    let margins: Vec<f64> = [1e-2, 3e-2, 0.1, 0.2]
+        .into_iter()
+        .map(|h| {
+            let r = digital(h);
+            // The sensor's orbit stays in the box the receiver clips to.
+            assert!(r.box_check.inside, "h = {h}: {:?}", r.box_check);
+            assert!(r.margin.margin <= r.margin.margin_estimate * (1.0 + 1e-9));
+            r.margin.margin
+        })
+        .collect();
+    assert!(margins.windows(2).all(|w| w[0] > w[1]), "{margins:?}");
+    let last = margins[3];
+    assert!(last > 1.0 && last < 1.2, "h = 200 ms: margin {last}, expected about 1.1 and feasible");
+}
