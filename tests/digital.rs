@@ -6,6 +6,7 @@ mod common;
 
 use chaosmask::design::{DigitalProtocol, LmiForm, LmiSettings};
 use chaosmask::digital::digital_design;
+use chaosmask::digital::h_max::{h_max, margin_curve};
 use chaosmask::digital::settings::DigitalSettings;
 use chaosmask::lmi::lipschitz_margin;
 use chaosmask::lmi::observer_lmi::{ObserverLmi, Time};
@@ -28,18 +29,38 @@ fn the_scalar_discrete_lmi_tolerates_exactly_one_minus_the_pole() {
     let x2 = Polynomial::variable(1, 0).mul(&Polynomial::variable(1, 0));
     let phi = PolyMap::new(vec![x2]);
     let settings = LmiSettings::default();
-    for (rho, l) in [(1.0, 1.5), (1.0, 2.3), (0.9, 1.8)] {
-        let lmi = ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, rho, 1e-9).for_gain(&Mat::from_fn(1, 1, |_, _| l));
-        let m = lipschitz_margin(&lmi, 0.1, &settings).unwrap();
-        let exact = rho - (2.0f64 - l).abs();
+    // The delta form's ell is ell_h / h: at h = 1 the two agree, at h = 0.1 ell_max = (rho - |a|) / h.
+    for (rho, l, h) in [(1.0, 1.5, 1.0), (1.0, 2.3, 1.0), (0.9, 1.8, 1.0), (1.0, 1.5, 0.1), (0.9, 2.2, 0.01)] {
+        let lmi =
+            ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, (rho, h), 1e-9).for_gain(&Mat::from_fn(1, 1, |_, _| l));
+        let m = lipschitz_margin(&lmi, 0.1 / h, &settings).unwrap();
+        let exact = (rho - (2.0f64 - l).abs()) / h;
         // The verified end is below the supremum (strict LMI, eps margins) and close to it.
         assert!(m.ell_max_verified <= exact * (1.0 + 1e-9), "rho {rho}, l {l}: {} > {exact}", m.ell_max_verified);
         assert!(m.ell_max_verified >= exact * (1.0 - 1e-3), "rho {rho}, l {l}: {} << {exact}", m.ell_max_verified);
     }
     // Synthesised: the deadbeat gain l = 2 makes the pole 0, so the supremum is 1 (not attained).
-    let lmi = ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, 1.0, 1e-9);
+    let lmi = ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, (1.0, 1.0), 1e-9);
     let m = lipschitz_margin(&lmi, 0.1, &settings).unwrap();
     assert!(m.ell_max_verified < 1.0 && m.ell_max_verified > 0.99, "{}", m.ell_max_verified);
+}
+
+/// The margin of the continuous LMI with the discrete paper-like form's `E_out = E_in = [I_3;
+/// 0]` on the reference design's scaled coordinates: the limit of the discrete margin as h -> 0.
+fn continuous_limit() -> f64 {
+    let d = common::reference_design();
+    let (_, scaled) = common::reference_coordinates();
+    let continuous = ObserverLmi {
+        form: LmiForm::Paper,
+        time: Time::Continuous,
+        a_tilde: scaled.system.a_bar.clone(),
+        c_bar: scaled.system.c_bar.clone(),
+        e_out: (0..3).collect(),
+        e_in: (0..3).collect(),
+        decay_rate: 0.0,
+        eps: d.lmi.eps,
+    };
+    lipschitz_margin(&continuous, scaled.lipschitz.upper, &d.lmi).unwrap().margin_estimate
 }
 
 /// The reference design's digital twin: the Rossler mask as its RK4 map (beta = 100, "mask"
@@ -58,17 +79,7 @@ fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_wi
         let span = (d.attractor.transient, d.attractor.horizon);
         digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap()
     };
-    let continuous = ObserverLmi {
-        form: LmiForm::Paper,
-        time: Time::Continuous,
-        a_tilde: scaled.system.a_bar.clone(),
-        c_bar: scaled.system.c_bar.clone(),
-        e_out: (0..3).collect(),
-        e_in: (0..3).collect(),
-        decay_rate: 0.0,
-        eps: d.lmi.eps,
-    };
-    let limit = lipschitz_margin(&continuous, scaled.lipschitz.upper, &d.lmi).unwrap().margin_estimate;
+    let limit = continuous_limit();
     let small = digital(3e-3);
     let rel = small.margin.margin_estimate / limit - 1.0;
     assert!(rel.abs() < 0.05, "h = 3 ms: {} against the continuous limit {limit}", small.margin.margin_estimate);
@@ -87,4 +98,31 @@ fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_wi
     assert!(margins.windows(2).all(|w| w[0] > w[1]), "{margins:?}");
     let last = margins[3];
     assert!(last > 1.0 && last < 1.2, "h = 200 ms: margin {last}, expected about 1.1 and feasible");
+}
+
+/// The largest sample period: the bisection's bracket is tight, the design verifies at its
+/// lower end and not at its upper end (evaluated again here), and it lies where the margin
+/// curve crosses 1 (above 187 ms, where the curve's margin is 1.27, below 433 ms, where
+/// nothing verifies). The curve tends to the continuous limit as h shrinks (the delta form).
+#[test]
+fn h_max_brackets_the_largest_verified_sample_period() {
+    let d = common::reference_design();
+    let (_, scaled) = common::reference_coordinates();
+    let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
+    let span = (d.attractor.transient, d.attractor.horizon);
+    let s = DigitalSettings::default();
+    let hm = h_max(&d.plant, scaled, &p, span, &d.lmi, &s);
+    let (good, bad) = (hm.verified.unwrap(), hm.fails.unwrap());
+    assert!(bad / good <= s.h_max.ratio, "[{good}, {bad}]");
+    let at = |h: f64| digital_design(&d.plant, scaled, &DigitalProtocol { sample_time: h, ..p }, span, &d.lmi, &s);
+    assert!(at(good).unwrap().feasible);
+    assert!(at(bad).map_or(true, |r| !r.feasible));
+    let curve = margin_curve(&d.plant, scaled, &p, span, &d.lmi, &s);
+    let last_ok = curve.iter().rposition(|c| c.feasible).unwrap();
+    assert!(curve[last_ok].h <= good && good < curve[last_ok + 1].h, "{curve:?}");
+    assert!(curve[..=last_ok].iter().all(|c| c.feasible), "a gap below h_max: {curve:?}");
+    // The smallest period's margin is within 0.2 % of the continuous form with the same
+    // E_out, E_in: O(h ||Abar||) = 1e-3 at 0.1 ms.
+    let limit = continuous_limit();
+    assert!((curve[0].margin / limit - 1.0).abs() < 2e-3, "{} against {limit}", curve[0].margin);
 }

@@ -6,6 +6,7 @@
 //! the exact polynomial), and computes the discrete LMI's margin (one more form for the margin
 //! driver of stage 5, checked by the same independent verifier).
 
+pub mod h_max;
 pub mod model;
 pub mod settings;
 
@@ -13,8 +14,10 @@ use crate::analysis::CoordinateAnalysis;
 use crate::design::{DigitalProtocol, Plant};
 use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
 use crate::lmi::observer_lmi::ObserverLmi;
+use crate::lmi::verdict::gain_of;
 use crate::lmi::{LmiSettings, Margin, lipschitz_margin};
-use crate::numerics::linalg::NoConvergence;
+use crate::numerics::linalg::{NoConvergence, eigenvalues, spectral_norm};
+use faer::Mat;
 use model::{DiscreteModel, ModelError, SensorStep};
 use serde::Serialize;
 use settings::DigitalSettings;
@@ -47,6 +50,21 @@ pub struct BoxCheck {
     pub inside: bool,
 }
 
+/// The receiver's gain from the margin's verified certificate, `L = P^-1 N`.
+#[derive(Clone, Debug, Serialize)]
+pub struct DigitalGain {
+    /// `Lbar` (n x ny).
+    #[serde(rename = "L", serialize_with = "crate::serialize::mat")]
+    pub l: Mat<f64>,
+    /// `||Lbar||_2`.
+    pub norm: f64,
+    /// Spectral radius of `Abar_d - Lbar Cbar` (below 1: the linear part of the error decays),
+    /// computed from the eigenvalues, a check beside the LMI's.
+    pub spectral_radius: f64,
+    /// The Lipschitz constant `ell_h` the certificate covers (`h margin.ell_max_verified`).
+    pub ell_certified: f64,
+}
+
 /// What the digital stage found for one sample period.
 #[derive(Clone, Debug, Serialize)]
 pub struct DigitalDesign {
@@ -62,8 +80,14 @@ pub struct DigitalDesign {
     pub box_check: BoxCheck,
     /// Certified bracket of `phi_h`'s Lipschitz constant over the box.
     pub lipschitz: LipschitzBound,
-    /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper`.
+    /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper` (its
+    /// `ell` fields are in the delta form's units, `ell_h / h`).
     pub margin: Margin,
+    /// The gain of the margin's certificate, when one passed the independent check.
+    pub gain: Option<DigitalGain>,
+    /// Verified: a certificate at `ell >= ell_h` passed the independent check and the orbit
+    /// stayed in the box.
+    pub feasible: bool,
     /// The model (not in JSON).
     #[serde(skip)]
     pub model: DiscreteModel,
@@ -115,8 +139,19 @@ pub fn digital_design(
     let model = DiscreteModel::new(plant, &coords.mask, h, protocol.integrator, settings.map_terms)?;
     let box_check = check_box(coords, protocol, span, settings)?;
     let lipschitz = lipschitz_bound(&model.map.phi, &coords.attractor.sigma, &[], &LipschitzSettings::default())?;
-    let lmi_data = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, settings.rho, lmi.eps);
-    let margin = lipschitz_margin(&lmi_data, lipschitz.upper, lmi)?;
+    // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
+    let lmi_data = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (settings.rho, h), lmi.eps);
+    let margin = lipschitz_margin(&lmi_data, lipschitz.upper / h, lmi)?;
+    let gain = match margin.certificate.as_ref().and_then(gain_of) {
+        Some(l) => {
+            let a_cl = &model.system.a_bar - &l * &model.system.c_bar;
+            let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            let ell_certified = margin.ell_max_verified * h;
+            Some(DigitalGain { norm: spectral_norm(l.as_ref())?, l, spectral_radius, ell_certified })
+        }
+        None => None,
+    };
+    let feasible = box_check.inside && margin.ell_max_verified * h >= lipschitz.upper && gain.is_some();
     Ok(DigitalDesign {
         sample_time: h,
         integrator: protocol.integrator,
@@ -125,6 +160,8 @@ pub fn digital_design(
         box_check,
         lipschitz,
         margin,
+        gain,
+        feasible,
         model,
         seconds: started.elapsed().as_secs_f64(),
     })

@@ -12,10 +12,29 @@ pub struct DigitalSettings {
     pub rho: f64,
     /// Most map steps of the box check along the sensor's orbit (default 5 000 000).
     pub box_check_steps: usize,
+    /// The largest-sample-period search.
+    pub h_max: HMaxSettings,
+}
+
+/// The bisection for the largest sample period with a verified design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HMaxSettings {
+    /// The range searched (s), default [1e-4, 1].
+    pub range: [f64; 2],
+    /// Stop when the bracket's ends are within this ratio (default 1.01: 1 %).
+    pub ratio: f64,
+    /// Points of the margin and gain-norm curve, log-spaced on the range (default 12).
+    pub curve_points: usize,
+}
+
+impl Default for HMaxSettings {
+    fn default() -> Self {
+        Self { range: [1e-4, 1.0], ratio: 1.01, curve_points: 12 }
+    }
 }
 
 impl Default for DigitalSettings {
     fn default() -> Self {
-        Self { map_terms: 20_000, rho: 1.0, box_check_steps: 5_000_000 }
+        Self { map_terms: 20_000, rho: 1.0, box_check_steps: 5_000_000, h_max: HMaxSettings::default() }
     }
 }

@@ -116,16 +116,18 @@ pub fn verify(lmi: &ObserverLmi, p: &Mat<f64>, n: Option<&Mat<f64>>, gamma: f64)
     let dim = m.nrows();
     let u = f64::EPSILON;
     // Sum of the norms of the summands of M: 2||P At|| + 2||N C|| + ||E_in||^2 + 2 s ||P E_out||
-    // + gamma sqrt(r), and in discrete time the two -P blocks besides.
+    // + gamma sqrt(r).
     let pa = frobenius((&p * &lmi.a_tilde).as_ref());
     let nc = n.map_or(0.0, |n| frobenius((n * &lmi.c_bar).as_ref()));
+    // The delta form's last block row adds 2 sqrt(h) (||P At|| + ||N Ct|| + s ||P||) + ||P||.
     let fp = frobenius(p.as_ref());
-    let minus_p = if lmi.is_discrete() { 2.0 * fp } else { 0.0 };
+    let w = lmi.delta_weight();
+    let delta = if lmi.is_discrete() { 2.0 * w * (pa + nc + lmi.out_scale() * fp) + fp } else { 0.0 };
     let scale = 2.0 * pa
         + 2.0 * nc
         + lmi.e_in.len() as f64
         + 2.0 * lmi.out_scale() * fp
-        + minus_p
+        + delta
         + gamma * (lmi.r() as f64).sqrt();
     let tol_lmi = ROUNDING_FACTOR * dim as f64 * u * scale;
     let tol_p = ROUNDING_FACTOR * d as f64 * u * frobenius(p.as_ref());

@@ -13,18 +13,21 @@
 //! keeps only the mask rows where `phi_i` is not zero (`E_out`) and the coordinates that occur in
 //! `phi` (`E_in`). For a given gain `L` the same LMI in `P` alone uses `At - L Cbar` and no `N`.
 //!
-//! The digital protocol's LMI (docs/method.md §12) is the same data in discrete time: with
-//! `At = Abar_d / rho`, `Ct = Cbar / rho` (spectral radius of the error dynamics at most `rho`)
-//! and `s = 1 / rho`,
+//! The digital protocol's LMI (docs/method.md §12) is the same data in discrete time, written
+//! in the delta operator so that it stays well conditioned as the sample period `h` shrinks
+//! (the plain Schur form subtracts `P` from `A' P A`, two numbers of size `||P||` whose
+//! difference is of size `h ||P||`). With `At = (Abar_d / rho - I) / h`, `Ct = Cbar / (rho h)`,
+//! `s = 1 / rho`, `gamma = (ell_h / h)^-2` and `N = P L`,
 //!
 //! ```text
-//!   [ -P + E_in E_in'   0            (P At - N Ct)' ]
-//!   [  0               -gamma I       s E_out' P    ]  <= -eps I,   P >= eps I,
-//!   [  P At - N Ct      s P E_out    -P             ]
+//!   [ P At + At' P - N Ct - Ct' N' + E_in E_in'   s P E_out      sqrt(h) (P At - N Ct)' ]
+//!   [ s E_out' P                                 -gamma I        sqrt(h) s E_out' P      ]  <= -eps I,
+//!   [ sqrt(h) (P At - N Ct)                       sqrt(h) s P E_out   -P                  ]
 //! ```
 //!
-//! the Schur complement of the discrete S-procedure; the paper-like form has `E_out = E_in =
-//! [I_nxi; 0]`, the structured form the rows and inputs of `phi_h`.
+//! exactly the discrete S-procedure `(Acl e + w)' P (Acl e + w) - rho^2 e' P e + ... < 0`
+//! divided by `h` (with `w = h v`); as `h -> 0` it is the continuous LMI. The paper-like form
+//! has `E_out = E_in = [I_nxi; 0]`, the structured form the rows and inputs of `phi_h`.
 
 use super::sdp::{AffineSym, MatVar, SdpProblem, SymVar};
 use crate::lmi::settings::LmiForm;
@@ -40,10 +43,13 @@ use faer::{Mat, MatRef};
 pub enum Time {
     /// `e' = (Abar - L Cbar) e + ...`: the continuous protocol.
     Continuous,
-    /// `e+ = (Abar_d - L Cbar) e + ...` with the error's spectral radius at most `rho` (<= 1).
+    /// `e+ = (Abar_d - L Cbar) e + ...` with the error's spectral radius at most `rho` (<= 1),
+    /// in the delta operator at sample period `h`; `ell` is then `ell_h / h`.
     Discrete {
         /// The bound on the spectral radius built into `a_tilde` and `c_bar`.
         rho: f64,
+        /// The sample period (s).
+        h: f64,
     },
 }
 
@@ -101,18 +107,21 @@ impl ObserverLmi {
         Self { form, time: Time::Continuous, a_tilde, c_bar: sys.c_bar.clone(), e_out, e_in, decay_rate, eps }
     }
 
-    /// The discrete-time LMI for the sampled extended system `sys` (its `a_bar` is `Abar_d`)
-    /// with the map's nonlinear part `phi_d`, the error's spectral radius at most `rho`.
-    pub fn discrete(sys: &ExtendedSystem, phi_d: &PolyMap, form: LmiForm, rho: f64, eps: f64) -> Self {
+    /// The discrete-time LMI (delta form) for the sampled extended system `sys` (its `a_bar`
+    /// is `Abar_d`) at period `h` with the map's nonlinear part `phi_d`, the error's spectral
+    /// radius at most `rho`. Its `ell` is `ell_h / h`.
+    pub fn discrete(sys: &ExtendedSystem, phi_d: &PolyMap, form: LmiForm, (rho, h): (f64, f64), eps: f64) -> Self {
         let (e_out, e_in) = match form {
             LmiForm::Paper => ((0..sys.nxi).collect(), (0..sys.nxi).collect()),
             LmiForm::Structured => (phi_d.active_rows(), phi_d.active_inputs()),
         };
+        let n = sys.n();
+        let a_tilde = Mat::from_fn(n, n, |i, j| (sys.a_bar[(i, j)] / rho - f64::from(u8::from(i == j))) / h);
         Self {
             form,
-            time: Time::Discrete { rho },
-            a_tilde: &sys.a_bar * (1.0 / rho),
-            c_bar: &sys.c_bar * (1.0 / rho),
+            time: Time::Discrete { rho, h },
+            a_tilde,
+            c_bar: &sys.c_bar * (1.0 / (rho * h)),
             e_out,
             e_in,
             decay_rate: 0.0,
@@ -124,7 +133,15 @@ impl ObserverLmi {
     pub fn out_scale(&self) -> f64 {
         match self.time {
             Time::Continuous => 1.0,
-            Time::Discrete { rho } => 1.0 / rho,
+            Time::Discrete { rho, .. } => 1.0 / rho,
+        }
+    }
+
+    /// `sqrt(h)` on the delta form's last block row (0 in continuous time).
+    pub fn delta_weight(&self) -> f64 {
+        match self.time {
+            Time::Continuous => 0.0,
+            Time::Discrete { h, .. } => h.sqrt(),
         }
     }
 
@@ -146,7 +163,7 @@ impl ObserverLmi {
     }
 
     /// Dimension of the LMI's main block: `n + r` in continuous time (`2n` in the paper's
-    /// form), `2n + r` in discrete time.
+    /// form), `2n + r` in discrete time (the delta form's extra block row).
     pub fn dim(&self) -> usize {
         self.n() + self.r() + if self.is_discrete() { self.n() } else { 0 }
     }
@@ -186,11 +203,7 @@ impl ObserverLmi {
             Gamma::Variable => Some(prob.scalar()),
             Gamma::Fixed(_) => None,
         };
-        let m = if self.is_discrete() {
-            self.discrete_matrix(&p, nv.as_ref(), gamma, gv)
-        } else {
-            self.continuous_matrix(&p, nv.as_ref(), gamma, gv)
-        };
+        let m = self.lmi_matrix(&p, nv.as_ref(), gamma, gv);
         // -M - eps I >= 0
         let mut f = m.negated();
         for i in 0..self.dim() {
@@ -201,12 +214,15 @@ impl ObserverLmi {
         LmiVars { p, n: nv, gamma: gv }
     }
 
-    /// `M(P, N, gamma)` of the continuous LMI as an expression.
-    fn continuous_matrix(&self, p: &SymVar, nv: Option<&MatVar>, gamma: Gamma, gv: Option<usize>) -> AffineSym {
-        let (n, ny, r) = (self.n(), self.ny(), self.r());
+    /// `M(P, N, gamma)` as an expression: the continuous blocks, and in discrete time the
+    /// delta form's last block row and column besides (upper triangle: that row's blocks enter
+    /// transposed, at rows `j < n + r`, columns `n + r + i`).
+    fn lmi_matrix(&self, p: &SymVar, nv: Option<&MatVar>, gamma: Gamma, gv: Option<usize>) -> AffineSym {
+        let (n, ny) = (self.n(), self.ny());
         let a = &self.a_tilde;
         let c = &self.c_bar;
-        let mut m = AffineSym::zeros(n + r);
+        let s = self.out_scale();
+        let mut m = AffineSym::zeros(self.dim());
         for j in 0..n {
             for i in 0..=j {
                 // (P At)_ij + (P At)_ji
@@ -228,119 +244,91 @@ impl ObserverLmi {
         }
         for (q, &k) in self.e_out.iter().enumerate() {
             for i in 0..n {
-                m.add_var(i, n + q, p.at(i, k), 1.0);
+                m.add_var(i, n + q, p.at(i, k), s);
             }
             match (gamma, gv) {
                 (Gamma::Fixed(g), _) => m.add_const(n + q, n + q, -g),
                 (Gamma::Variable, Some(v)) => m.add_var(n + q, n + q, v, -1.0),
                 (Gamma::Variable, None) => unreachable!(),
             }
+        }
+        if self.is_discrete() {
+            self.add_delta_blocks(&mut m, p, nv);
         }
         m
     }
 
-    /// `M(P, N, gamma)` of the discrete LMI as an expression (upper triangle: the lower-left
-    /// block `P At - N Ct` enters transposed, at row `j < n`, column `n + r + i`).
-    fn discrete_matrix(&self, p: &SymVar, nv: Option<&MatVar>, gamma: Gamma, gv: Option<usize>) -> AffineSym {
+    /// The delta form's last block row `[sqrt(h) (P At - N Ct), sqrt(h) s P E_out, -P]`.
+    fn add_delta_blocks(&self, m: &mut AffineSym, p: &SymVar, nv: Option<&MatVar>) {
         let (n, ny, r) = (self.n(), self.ny(), self.r());
-        let (a, c, s) = (&self.a_tilde, &self.c_bar, self.out_scale());
+        let (a, c, s, w) = (&self.a_tilde, &self.c_bar, self.out_scale(), self.delta_weight());
         let low = n + r;
-        let mut m = AffineSym::zeros(2 * n + r);
         for j in 0..n {
             for i in 0..=j {
-                m.add_var(i, j, p.at(i, j), -1.0);
                 m.add_var(low + i, low + j, p.at(i, j), -1.0);
             }
         }
-        for &k in &self.e_in {
-            m.add_const(k, k, 1.0);
-        }
         for i in 0..n {
             for j in 0..n {
-                // (P At - N Ct)_ij at (j, low + i).
+                // w (P At - N Ct)_ij at (j, low + i).
                 for k in 0..n {
-                    m.add_var(j, low + i, p.at(i, k), a[(k, j)]);
+                    m.add_var(j, low + i, p.at(i, k), w * a[(k, j)]);
                 }
                 if let Some(nv) = nv {
                     for l in 0..ny {
-                        m.add_var(j, low + i, nv.at(i, l), -c[(l, j)]);
+                        m.add_var(j, low + i, nv.at(i, l), -w * c[(l, j)]);
                     }
                 }
             }
-        }
-        for (q, &k) in self.e_out.iter().enumerate() {
-            for i in 0..n {
-                m.add_var(n + q, low + i, p.at(i, k), s);
-            }
-            match (gamma, gv) {
-                (Gamma::Fixed(g), _) => m.add_const(n + q, n + q, -g),
-                (Gamma::Variable, Some(v)) => m.add_var(n + q, n + q, v, -1.0),
-                (Gamma::Variable, None) => unreachable!(),
+            for (q, &k) in self.e_out.iter().enumerate() {
+                m.add_var(n + q, low + i, p.at(i, k), w * s);
             }
         }
-        m
     }
 
     /// The LMI matrix `M(P, N, gamma)` assembled numerically from values, by a route
     /// independent of [`ObserverLmi::add_to`] (dense products).
     pub fn assemble(&self, p: &Mat<f64>, n_mat: Option<&Mat<f64>>, gamma: f64) -> Mat<f64> {
-        if self.is_discrete() {
-            return self.assemble_discrete(p, n_mat, gamma);
-        }
         let n = self.n();
         let r = self.r();
         let pa = p * &self.a_tilde;
         let mut x = &pa + pa.transpose();
+        let mut off = pa.clone();
         if let Some(nm) = n_mat {
             let nc = nm * &self.c_bar;
             x = &x - &nc - nc.transpose();
+            off = &off - &nc;
         }
         for &k in &self.e_in {
             x[(k, k)] += 1.0;
         }
-        Mat::from_fn(n + r, n + r, |i, j| match (i < n, j < n) {
-            (true, true) => x[(i, j)],
-            (true, false) => p[(i, self.e_out[j - n])],
-            (false, true) => p[(self.e_out[i - n], j)],
-            (false, false) => {
-                if i == j {
-                    -gamma
-                } else {
-                    0.0
-                }
-            }
-        })
-    }
-}
-
-impl ObserverLmi {
-    /// The discrete LMI matrix from values, by dense products: the blocks of the module's
-    /// formula, placed in a full matrix.
-    fn assemble_discrete(&self, p: &Mat<f64>, n_mat: Option<&Mat<f64>>, gamma: f64) -> Mat<f64> {
-        let (n, r) = (self.n(), self.r());
-        let mut off = p * &self.a_tilde;
-        if let Some(nm) = n_mat {
-            off = &off - nm * &self.c_bar;
-        }
-        let s = self.out_scale();
+        let (s, w) = (self.out_scale(), self.delta_weight());
         let low = n + r;
-        let mut m = Mat::zeros(2 * n + r, 2 * n + r);
+        let mut m = Mat::zeros(self.dim(), self.dim());
         for i in 0..n {
             for j in 0..n {
-                m[(i, j)] = -p[(i, j)];
-                m[(low + i, low + j)] = -p[(i, j)];
-                m[(low + i, j)] = off[(i, j)];
-                m[(j, low + i)] = off[(i, j)];
+                m[(i, j)] = x[(i, j)];
+            }
+            for (q, &k) in self.e_out.iter().enumerate() {
+                m[(i, n + q)] = s * p[(i, k)];
+                m[(n + q, i)] = s * p[(i, k)];
             }
         }
-        for &k in &self.e_in {
-            m[(k, k)] += 1.0;
-        }
-        for (q, &k) in self.e_out.iter().enumerate() {
+        for q in 0..r {
             m[(n + q, n + q)] = -gamma;
+        }
+        if self.is_discrete() {
+            // The last block row [w (P At - N Ct), w s P E_out, -P] and its transpose.
             for i in 0..n {
-                m[(low + i, n + q)] = s * p[(i, k)];
-                m[(n + q, low + i)] = s * p[(i, k)];
+                for j in 0..n {
+                    m[(low + i, j)] = w * off[(i, j)];
+                    m[(j, low + i)] = w * off[(i, j)];
+                    m[(low + i, low + j)] = -p[(i, j)];
+                }
+                for (q, &k) in self.e_out.iter().enumerate() {
+                    m[(low + i, n + q)] = w * s * p[(i, k)];
+                    m[(n + q, low + i)] = w * s * p[(i, k)];
+                }
             }
         }
         m

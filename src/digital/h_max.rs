@@ -1,0 +1,131 @@
+//! The largest sample period with a verified digital design (docs/method.md §12): bisection
+//! on `ln h` between a period that verifies and one that does not, and the curve of the margin
+//! and the gain's norm against `h` for the figure.
+
+use super::digital_design;
+use super::settings::DigitalSettings;
+use crate::analysis::CoordinateAnalysis;
+use crate::design::{DigitalProtocol, Plant};
+use crate::lmi::LmiSettings;
+use serde::Serialize;
+
+/// One point of the curve.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HPoint {
+    /// The sample period (s).
+    pub h: f64,
+    /// The verified margin (0 when nothing verified).
+    pub margin: f64,
+    /// `||L||_2` of the verified gain (NaN when none).
+    pub gain_norm: f64,
+    /// Whether the design verified at this `h`.
+    pub feasible: bool,
+}
+
+/// The search's answer.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HMax {
+    /// The largest `h` found to verify (`None`: not even the range's lower end).
+    pub verified: Option<f64>,
+    /// The smallest `h` found not to verify above it (`None`: the range's upper end verifies).
+    pub fails: Option<f64>,
+    /// Digital designs evaluated.
+    pub evaluations: usize,
+}
+
+/// Whether the design verifies at `h` (a period at which the map or the sampling fails does
+/// not), with its point of the curve.
+fn point(
+    plant: &Plant,
+    coords: &CoordinateAnalysis,
+    protocol: &DigitalProtocol,
+    span: (f64, f64),
+    lmi: &LmiSettings,
+    settings: &DigitalSettings,
+    h: f64,
+) -> HPoint {
+    match digital_design(plant, coords, &DigitalProtocol { sample_time: h, ..*protocol }, span, lmi, settings) {
+        Ok(d) => HPoint {
+            h,
+            margin: if d.feasible { d.margin.margin } else { 0.0 },
+            gain_norm: d.gain.as_ref().map_or(f64::NAN, |g| g.norm),
+            feasible: d.feasible,
+        },
+        Err(_) => HPoint { h, margin: 0.0, gain_norm: f64::NAN, feasible: false },
+    }
+}
+
+/// `h_max` for the design's integrator: from the design's own `h`, doubled (or halved) within
+/// the range until the verdict changes, then bisected on `ln h` to the settings' ratio; `span`
+/// is the attractor stage's transient and horizon.
+pub fn h_max(
+    plant: &Plant,
+    coords: &CoordinateAnalysis,
+    protocol: &DigitalProtocol,
+    span: (f64, f64),
+    lmi: &LmiSettings,
+    settings: &DigitalSettings,
+) -> HMax {
+    let s = &settings.h_max;
+    let [lo, hi] = s.range;
+    let mut evaluations = 0;
+    let mut ok = |h: f64| {
+        evaluations += 1;
+        point(plant, coords, protocol, span, lmi, settings, h).feasible
+    };
+    let start = protocol.sample_time.clamp(lo, hi);
+    let (mut good, mut bad) = if ok(start) {
+        let mut g = start;
+        loop {
+            if g >= hi {
+                return HMax { verified: Some(hi), fails: None, evaluations };
+            }
+            let next = (2.0 * g).min(hi);
+            if !ok(next) {
+                break (g, next);
+            }
+            g = next;
+        }
+    } else {
+        let mut b = start;
+        loop {
+            if b <= lo {
+                return HMax { verified: None, fails: Some(lo), evaluations };
+            }
+            let next = (0.5 * b).max(lo);
+            if ok(next) {
+                break (next, b);
+            }
+            b = next;
+        }
+    };
+    while bad / good > s.ratio {
+        let mid = (good * bad).sqrt();
+        if ok(mid) {
+            good = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    HMax { verified: Some(good), fails: Some(bad), evaluations }
+}
+
+/// The margin and the gain's norm at `settings.h_max.curve_points` periods log-spaced over the
+/// range, for the figure.
+pub fn margin_curve(
+    plant: &Plant,
+    coords: &CoordinateAnalysis,
+    protocol: &DigitalProtocol,
+    span: (f64, f64),
+    lmi: &LmiSettings,
+    settings: &DigitalSettings,
+) -> Vec<HPoint> {
+    let [lo, hi] = settings.h_max.range;
+    let n = settings.h_max.curve_points.max(2);
+    (0..n)
+        .map(|k| {
+            let h = (lo.ln() + (hi.ln() - lo.ln()) * k as f64 / (n - 1) as f64).exp();
+            point(plant, coords, protocol, span, lmi, settings, h)
+        })
+        .collect()
+}
