@@ -8,6 +8,7 @@ use chaosmask::design::{DigitalProtocol, LmiForm, LmiSettings};
 use chaosmask::digital::digital_design;
 use chaosmask::digital::h_max::{h_max, margin_curve};
 use chaosmask::digital::settings::DigitalSettings;
+use chaosmask::digital::sim::simulate;
 use chaosmask::lmi::lipschitz_margin;
 use chaosmask::lmi::observer_lmi::{ObserverLmi, Time};
 use chaosmask::poly::map::Integrator;
@@ -125,4 +126,24 @@ fn h_max_brackets_the_largest_verified_sample_period() {
     // E_out, E_in: O(h ||Abar||) = 1e-3 at 0.1 ms.
     let limit = continuous_limit();
     assert!((curve[0].margin / limit - 1.0).abs() < 2e-3, "{} against {limit}", curve[0].margin);
+}
+
+/// The digital loop with no attack: the receiver's map is the sensor's, so the estimation error
+/// at the samples falls to rounding (the continuous design run by a sampled receiver keeps a
+/// floor that grows with h instead).
+#[test]
+fn the_digital_twin_unmasks_to_machine_precision() {
+    let d = common::reference_design();
+    let (_, scaled) = common::reference_coordinates();
+    let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
+    let span = (d.attractor.transient, d.attractor.horizon);
+    let r = digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap();
+    let g = r.gain.as_ref().expect("verified");
+    assert!(g.spectral_radius < 1.0);
+    // 200 s: the slowest error mode (spectral radius 0.996 per 10 ms) falls below rounding
+    // after about 90 s.
+    let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, 20_000);
+    let first = run.error[0];
+    let tail = run.error[18_000..].iter().fold(0.0f64, |m, v| m.max(*v));
+    assert!(tail < 1e-13 * first, "the last 20 s: {tail:e} of {first:e}");
 }

@@ -9,13 +9,14 @@
 pub mod h_max;
 pub mod model;
 pub mod settings;
+pub mod sim;
 
 use crate::analysis::CoordinateAnalysis;
 use crate::design::{DigitalProtocol, Plant};
 use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
 use crate::lmi::observer_lmi::ObserverLmi;
 use crate::lmi::verdict::gain_of;
-use crate::lmi::{LmiSettings, Margin, lipschitz_margin};
+use crate::lmi::{LmiSettings, Margin, lipschitz_margin, solve_feasibility};
 use crate::numerics::linalg::{NoConvergence, eigenvalues, spectral_norm};
 use faer::Mat;
 use model::{DiscreteModel, ModelError, SensorStep};
@@ -50,7 +51,8 @@ pub struct BoxCheck {
     pub inside: bool,
 }
 
-/// The receiver's gain from the margin's verified certificate, `L = P^-1 N`.
+/// The receiver's gain `L = P^-1 N` from a verified certificate of the LMI at the design's
+/// `ell_h`.
 #[derive(Clone, Debug, Serialize)]
 pub struct DigitalGain {
     /// `Lbar` (n x ny).
@@ -61,7 +63,7 @@ pub struct DigitalGain {
     /// Spectral radius of `Abar_d - Lbar Cbar` (below 1: the linear part of the error decays),
     /// computed from the eigenvalues, a check beside the LMI's.
     pub spectral_radius: f64,
-    /// The Lipschitz constant `ell_h` the certificate covers (`h margin.ell_max_verified`).
+    /// The Lipschitz constant `ell_h` its certificate covers (the certified bound's upper end).
     pub ell_certified: f64,
 }
 
@@ -83,10 +85,10 @@ pub struct DigitalDesign {
     /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper` (its
     /// `ell` fields are in the delta form's units, `ell_h / h`).
     pub margin: Margin,
-    /// The gain of the margin's certificate, when one passed the independent check.
+    /// The gain, when the certificate at `ell_h` passed the independent check.
     pub gain: Option<DigitalGain>,
-    /// Verified: a certificate at `ell >= ell_h` passed the independent check and the orbit
-    /// stayed in the box.
+    /// Verified: the certificate at `ell_h` passed the independent check and the orbit stayed
+    /// in the box.
     pub feasible: bool,
     /// The model (not in JSON).
     #[serde(skip)]
@@ -142,16 +144,21 @@ pub fn digital_design(
     // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
     let lmi_data = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (settings.rho, h), lmi.eps);
     let margin = lipschitz_margin(&lmi_data, lipschitz.upper / h, lmi)?;
-    let gain = match margin.certificate.as_ref().and_then(gain_of) {
+    // The gain: a feasibility solve at the design's own ell_h (the interior point's central
+    // solution, as the continuous synthesis does), not the margin's certificate, which sits
+    // at the boundary of the feasible set with the slowest error decay.
+    let gamma = (lipschitz.upper / h).powi(-2);
+    let solved = solve_feasibility(&lmi_data, gamma, lmi)?;
+    let certificate = solved.found.into_verified();
+    let gain = match certificate.as_ref().and_then(gain_of) {
         Some(l) => {
             let a_cl = &model.system.a_bar - &l * &model.system.c_bar;
             let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
-            let ell_certified = margin.ell_max_verified * h;
-            Some(DigitalGain { norm: spectral_norm(l.as_ref())?, l, spectral_radius, ell_certified })
+            Some(DigitalGain { norm: spectral_norm(l.as_ref())?, l, spectral_radius, ell_certified: lipschitz.upper })
         }
         None => None,
     };
-    let feasible = box_check.inside && margin.ell_max_verified * h >= lipschitz.upper && gain.is_some();
+    let feasible = box_check.inside && gain.is_some();
     Ok(DigitalDesign {
         sample_time: h,
         integrator: protocol.integrator,

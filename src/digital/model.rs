@@ -88,9 +88,11 @@ impl SensorStep {
         }
     }
 
+    /// `Phi x + phi(x)`: each row summed from 0 with `j` ascending, then `phi`'s terms added
+    /// in order (the generated C code's order).
     fn field(phi_linear: &Mat<f64>, phi: &CompiledPolyMap, x: &[f64], out: &mut [f64]) {
         for (i, o) in out.iter_mut().enumerate() {
-            *o = (0..x.len()).map(|j| phi_linear[(i, j)] * x[j]).sum();
+            *o = (0..x.len()).fold(0.0, |a, j| a + phi_linear[(i, j)] * x[j]);
         }
         phi.eval_add(x, out);
     }
