@@ -52,6 +52,7 @@ pub mod record;
 
 // Presentation.
 pub mod export;
+pub mod firmware;
 pub mod junit;
 pub mod key;
 pub mod report;

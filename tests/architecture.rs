@@ -34,7 +34,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     ("driver record", &["record"]),
     ("driver: pipeline", &["pipeline"]),
     ("driver: CI gate", &["check"]),
-    ("presentation", &["export", "junit", "report", "summary", "tables"]),
+    ("presentation", &["export", "firmware", "junit", "report", "summary", "tables"]),
 ];
 
 struct Source {

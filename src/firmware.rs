@@ -1,0 +1,166 @@
+//! C code for both ends of the digital protocol (docs/method.md §12): a sensor module (the
+//! mask's state, its step, `ybar = y + Lambda xi`) and a receiver module (the discrete
+//! observer's step from `ybar` and `u`, its innovation and detector statistic). C99, `double`
+//! only, no allocation, one header and one source file each, documented at the top with the
+//! design's hash and its verification figures. The arithmetic is the simulator's
+//! ([`crate::digital::sim`]), operation for operation, so that the two agree to rounding.
+
+use crate::digital::DigitalDesign;
+use crate::poly::PolyMap;
+use crate::system::MaskModel;
+use faer::Mat;
+use std::fmt::Write;
+
+/// One generated file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CFile {
+    /// File name (no directory).
+    pub name: String,
+    /// Its text.
+    pub text: String,
+}
+
+/// What the files' headers say about the design.
+pub struct Provenance<'a> {
+    /// The design's name.
+    pub name: &'a str,
+    /// SHA-256 of the design file.
+    pub sha256: &'a str,
+}
+
+/// A C literal that reads back as exactly `v` (Rust's shortest round-trip form).
+fn lit(v: f64) -> String {
+    let s = format!("{v:e}");
+    if s.contains('e') { s } else { format!("{s}e0") }
+}
+
+fn matrix(out: &mut String, name: &str, m: &Mat<f64>) {
+    let _ = writeln!(out, "static const double {name}[{}][{}] = {{", m.nrows().max(1), m.ncols().max(1));
+    for i in 0..m.nrows() {
+        let row: Vec<String> = (0..m.ncols()).map(|j| lit(m[(i, j)])).collect();
+        let _ = writeln!(out, "    {{{}}},", if row.is_empty() { "0.0".into() } else { row.join(", ") });
+    }
+    if m.nrows() == 0 {
+        let _ = writeln!(out, "    {{0.0}},");
+    }
+    let _ = writeln!(out, "}};");
+}
+
+fn vector(out: &mut String, name: &str, v: &[f64]) {
+    let items: Vec<String> = v.iter().map(|x| lit(*x)).collect();
+    let body = if items.is_empty() { "0.0".to_string() } else { items.join(", ") };
+    let _ = writeln!(out, "static const double {name}[{}] = {{{body}}};", v.len().max(1));
+}
+
+/// `out[i] += term` for every term of `phi`, as `CompiledPolyMap::eval_add` does it.
+fn phi_terms(out: &mut String, phi: &PolyMap, x: &str, dst: &str, indent: &str) {
+    for (i, p) in phi.components().iter().enumerate() {
+        for t in p.terms() {
+            let _ = write!(out, "{indent}{{ double v = {};", lit(t.coef));
+            for (k, &e) in t.powers.iter().enumerate().filter(|(_, e)| **e > 0) {
+                let f = match e {
+                    1 => format!("{x}[{k}]"),
+                    2 => format!("{x}[{k}] * {x}[{k}]"),
+                    3 => format!("{x}[{k}] * {x}[{k}] * {x}[{k}]"),
+                    _ => format!("cm_powi({x}[{k}], {e})"),
+                };
+                let _ = write!(out, " v *= ({f});");
+            }
+            let _ = writeln!(out, " {dst}[{i}] += v; }}");
+        }
+    }
+}
+
+/// Whether `phi` has a power above 3 (then the C code needs [`POWI`]).
+fn needs_powi(phi: &PolyMap) -> bool {
+    phi.components().iter().any(|p| p.terms().iter().any(|t| t.powers.iter().any(|&e| e > 3)))
+}
+
+/// `__powidf2`'s binary powering, which Rust's `powi` calls for a run-time exponent.
+const POWI: &str = "static double cm_powi(double a, int b)\n{\n    double r = 1.0;\n    for (;;) {\n        if (b & 1) {\n            r *= a;\n        }\n        b /= 2;\n        if (b == 0) {\n            break;\n        }\n        a *= a;\n    }\n    return r;\n}\n";
+
+fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
+    let g = d.gain.as_ref();
+    format!(
+        "/* chaosmask: {what}\n * design {} (design file SHA-256 {})\n * digital protocol: h = {} s, sensor map = one {} step of the mask (observer coordinates)\n * verification: {}; Lipschitz bound of phi_h over the box {}; LMI margin {}; spectral radius of Abar_d - L Cbar {}\n * Generated code: C99, double only, no allocation. Do not edit; regenerate with `chaosmask export`.\n */\n",
+        crate::text::visible(p.name),
+        p.sha256,
+        lit(d.sample_time),
+        d.integrator.name(),
+        if d.feasible {
+            "verified (independent eigenvalue check of the LMI certificate passed)"
+        } else {
+            "NOT VERIFIED"
+        },
+        lit(d.lipschitz.upper),
+        lit(d.margin.margin),
+        g.map_or("n/a".into(), |g| lit(g.spectral_radius)),
+    )
+}
+
+/// The sensor module: `chaosmask_sensor.h` and `chaosmask_sensor.c`.
+pub fn sensor(p: &Provenance<'_>, d: &DigitalDesign, mask: &MaskModel) -> [CFile; 2] {
+    let (nxi, ny) = (mask.nxi(), mask.lambda.nrows());
+    let top = banner(p, d, "sensor module (the chaotic mask)");
+    let h = format!(
+        "{top}#ifndef CHAOSMASK_SENSOR_H\n#define CHAOSMASK_SENSOR_H\n\n#define CM_SENSOR_NXI {nxi}\n#define CM_SENSOR_NY {ny}\n\n/* The mask's state. */\ntypedef struct {{\n    double xi[CM_SENSOR_NXI];\n}} cm_sensor;\n\n/* Starts the mask at the design's xi0. */\nvoid cm_sensor_init(cm_sensor *s);\n\n/* One sample: ybar = y + Lambda xi (CM_SENSOR_NY values each), then xi <- F_h(xi). */\nvoid cm_sensor_transmit(cm_sensor *s, const double *y, double *ybar);\n\n#endif\n"
+    );
+    let mut c = format!("{top}#include \"chaosmask_sensor.h\"\n\n#define H {}\n", lit(d.sample_time));
+    matrix(&mut c, "PHI", &mask.phi_linear);
+    matrix(&mut c, "LAMBDA", &mask.lambda);
+    vector(&mut c, "XI0", &mask.xi0);
+    c.push('\n');
+    if needs_powi(&mask.phi) {
+        c.push_str(POWI);
+    }
+    c.push_str("\n/* Phi x + phi(x). */\nstatic void field(const double x[CM_SENSOR_NXI], double out[CM_SENSOR_NXI])\n{\n    int i, j;\n    for (i = 0; i < CM_SENSOR_NXI; i++) {\n        double acc = 0.0;\n        for (j = 0; j < CM_SENSOR_NXI; j++) {\n            acc = acc + PHI[i][j] * x[j];\n        }\n        out[i] = acc;\n    }\n");
+    phi_terms(&mut c, &mask.phi, "x", "out", "    ");
+    c.push_str("}\n\nvoid cm_sensor_init(cm_sensor *s)\n{\n    int i;\n    for (i = 0; i < CM_SENSOR_NXI; i++) {\n        s->xi[i] = XI0[i];\n    }\n}\n\n");
+    let step = match d.integrator {
+        crate::poly::map::Integrator::Rk4 => {
+            "    double k1[CM_SENSOR_NXI], k2[CM_SENSOR_NXI], k3[CM_SENSOR_NXI], k4[CM_SENSOR_NXI], t[CM_SENSOR_NXI];\n    const double h6 = H / 6.0;\n    field(s->xi, k1);\n    for (i = 0; i < CM_SENSOR_NXI; i++) t[i] = s->xi[i] + 0.5 * H * k1[i];\n    field(t, k2);\n    for (i = 0; i < CM_SENSOR_NXI; i++) t[i] = s->xi[i] + 0.5 * H * k2[i];\n    field(t, k3);\n    for (i = 0; i < CM_SENSOR_NXI; i++) t[i] = s->xi[i] + H * k3[i];\n    field(t, k4);\n    for (i = 0; i < CM_SENSOR_NXI; i++) s->xi[i] = s->xi[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);\n"
+        }
+        crate::poly::map::Integrator::Heun => {
+            "    double k1[CM_SENSOR_NXI], k2[CM_SENSOR_NXI], t[CM_SENSOR_NXI];\n    field(s->xi, k1);\n    for (i = 0; i < CM_SENSOR_NXI; i++) t[i] = s->xi[i] + H * k1[i];\n    field(t, k2);\n    for (i = 0; i < CM_SENSOR_NXI; i++) s->xi[i] = s->xi[i] + 0.5 * H * (k1[i] + k2[i]);\n"
+        }
+        crate::poly::map::Integrator::Euler => {
+            "    double k1[CM_SENSOR_NXI];\n    field(s->xi, k1);\n    for (i = 0; i < CM_SENSOR_NXI; i++) s->xi[i] = s->xi[i] + H * k1[i];\n"
+        }
+    };
+    let _ = write!(
+        c,
+        "void cm_sensor_transmit(cm_sensor *s, const double *y, double *ybar)\n{{\n    int i, j;\n    for (i = 0; i < CM_SENSOR_NY; i++) {{\n        double acc = 0.0;\n        for (j = 0; j < CM_SENSOR_NXI; j++) {{\n            acc = acc + LAMBDA[i][j] * s->xi[j];\n        }}\n        ybar[i] = y[i] + acc;\n    }}\n    {{\n{step}    }}\n}}\n"
+    );
+    [CFile { name: "chaosmask_sensor.h".into(), text: h }, CFile { name: "chaosmask_sensor.c".into(), text: c }]
+}
+
+/// The receiver module: `chaosmask_receiver.h` and `chaosmask_receiver.c`; `None` without a
+/// verified gain.
+pub fn receiver(p: &Provenance<'_>, d: &DigitalDesign, sigma: &[f64]) -> Option<[CFile; 2]> {
+    let g = d.gain.as_ref()?;
+    let sys = &d.model.system;
+    let (n, nxi, ny, nu) = (sys.n(), sys.nxi, sys.ny(), sys.b_bar.ncols());
+    let top = banner(p, d, "receiver module (the discrete Lipschitz observer)");
+    let h = format!(
+        "{top}#ifndef CHAOSMASK_RECEIVER_H\n#define CHAOSMASK_RECEIVER_H\n\n#define CM_RECEIVER_N {n}\n#define CM_RECEIVER_NXI {nxi}\n#define CM_RECEIVER_NX {}\n#define CM_RECEIVER_NY {ny}\n#define CM_RECEIVER_NU {nu}\n\n/* The extended estimate zhat = (xihat, xhat). */\ntypedef struct {{\n    double z[CM_RECEIVER_N];\n}} cm_receiver;\n\n/* Starts the estimate at zero. */\nvoid cm_receiver_init(cm_receiver *r);\n\n/* One packet (ybar: CM_RECEIVER_NY values, u: CM_RECEIVER_NU): writes the plant estimate xhat\n * (CM_RECEIVER_NX, before the update) and the innovation (CM_RECEIVER_NY) r = ybar - Cbar zhat, updates zhat <- Abar_d zhat + Bbar_d u + G phi_h(sat xihat) + L r, and\n * returns the detector statistic r'r (the chi-square statistic of a noise-free design). */\ndouble cm_receiver_step(cm_receiver *r, const double *ybar, const double *u, double *xhat, double *innovation);\n\n#endif\n",
+        n - nxi
+    );
+    let mut c = format!("{top}#include \"chaosmask_receiver.h\"\n\n");
+    matrix(&mut c, "ABAR", &sys.a_bar);
+    matrix(&mut c, "BBAR", &sys.b_bar);
+    matrix(&mut c, "CBAR", &sys.c_bar);
+    matrix(&mut c, "L", &g.l);
+    vector(&mut c, "SIGMA", sigma);
+    c.push('\n');
+    if needs_powi(&d.model.map.phi) {
+        c.push_str(POWI);
+    }
+    c.push_str("\nvoid cm_receiver_init(cm_receiver *r)\n{\n    int i;\n    for (i = 0; i < CM_RECEIVER_N; i++) {\n        r->z[i] = 0.0;\n    }\n}\n\n");
+    c.push_str("double cm_receiver_step(cm_receiver *r, const double *ybar, const double *u, double *xhat, double *innovation)\n{\n    double sat[CM_RECEIVER_NXI], phi[CM_RECEIVER_NXI], next[CM_RECEIVER_N], stat = 0.0;\n    int i, j;\n    for (i = 0; i < CM_RECEIVER_NX; i++) {\n        xhat[i] = r->z[CM_RECEIVER_NXI + i];\n    }\n    for (i = 0; i < CM_RECEIVER_NY; i++) {\n        double acc = 0.0;\n        for (j = 0; j < CM_RECEIVER_N; j++) {\n            acc = acc + CBAR[i][j] * r->z[j];\n        }\n        innovation[i] = ybar[i] - acc;\n        stat = stat + innovation[i] * innovation[i];\n    }\n    for (i = 0; i < CM_RECEIVER_NXI; i++) {\n        double v = r->z[i];\n        sat[i] = v < -SIGMA[i] ? -SIGMA[i] : (v > SIGMA[i] ? SIGMA[i] : v);\n        phi[i] = 0.0;\n    }\n");
+    phi_terms(&mut c, &d.model.map.phi, "sat", "phi", "    ");
+    c.push_str("    for (i = 0; i < CM_RECEIVER_N; i++) {\n        double acc = 0.0;\n        for (j = 0; j < CM_RECEIVER_N; j++) {\n            acc = acc + ABAR[i][j] * r->z[j];\n        }\n        for (j = 0; j < CM_RECEIVER_NU; j++) {\n            acc = acc + BBAR[i][j] * u[j];\n        }\n        for (j = 0; j < CM_RECEIVER_NY; j++) {\n            acc = acc + L[i][j] * innovation[j];\n        }\n        if (i < CM_RECEIVER_NXI) {\n            acc += phi[i];\n        }\n        next[i] = acc;\n    }\n    for (i = 0; i < CM_RECEIVER_N; i++) {\n        r->z[i] = next[i];\n    }\n    return stat;\n}\n");
+    Some([
+        CFile { name: "chaosmask_receiver.h".into(), text: h },
+        CFile { name: "chaosmask_receiver.c".into(), text: c },
+    ])
+}

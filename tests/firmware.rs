@@ -1,0 +1,105 @@
+//! The generated C code for both ends of the digital protocol (docs/method.md §12), compiled
+//! with the system C compiler (C99, pedantic, warnings as errors) and driven by the inputs the
+//! Rust simulator used: its `ybar` and `xhat` agree with the simulator's to 1e-12 relative over
+//! 10^4 steps.
+
+mod common;
+
+use chaosmask::design::DigitalProtocol;
+use chaosmask::digital::digital_design;
+use chaosmask::digital::settings::DigitalSettings;
+use chaosmask::digital::sim::simulate;
+use chaosmask::firmware::{Provenance, receiver, sensor};
+use chaosmask::poly::map::Integrator;
+use std::fmt::Write as _;
+use std::process::Command;
+
+const HARNESS: &str = r#"#include <stdio.h>
+#include <stdlib.h>
+#include "chaosmask_sensor.h"
+#include "chaosmask_receiver.h"
+
+int main(void)
+{
+    cm_sensor s;
+    cm_receiver r;
+    long k, steps;
+    int i;
+    double y[CM_SENSOR_NY], u[CM_RECEIVER_NU + 1], ybar[CM_SENSOR_NY], xhat[CM_RECEIVER_NX], inn[CM_RECEIVER_NY];
+    if (scanf("%ld", &steps) != 1) return 2;
+    cm_sensor_init(&s);
+    cm_receiver_init(&r);
+    for (k = 0; k < steps; k++) {
+        for (i = 0; i < CM_SENSOR_NY; i++) if (scanf("%lf", &y[i]) != 1) return 2;
+        for (i = 0; i < CM_RECEIVER_NU; i++) if (scanf("%lf", &u[i]) != 1) return 2;
+        cm_sensor_transmit(&s, y, ybar);
+        (void)cm_receiver_step(&r, ybar, u, xhat, inn);
+        for (i = 0; i < CM_SENSOR_NY; i++) printf("%.17g ", ybar[i]);
+        for (i = 0; i < CM_RECEIVER_NX; i++) printf("%.17g ", xhat[i]);
+        printf("\n");
+    }
+    return 0;
+}
+"#;
+
+#[test]
+fn the_generated_sensor_and_receiver_match_the_simulator() {
+    let d = common::reference_design();
+    let (_, scaled) = common::reference_coordinates();
+    let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
+    let span = (d.attractor.transient, d.attractor.horizon);
+    let r = digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap();
+    let g = r.gain.as_ref().expect("verified");
+    let steps = 10_000;
+    let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, steps);
+    let prov = Provenance { name: &d.name, sha256: &d.source.sha256 };
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = sensor(&prov, &r, &scaled.mask).to_vec();
+    files.extend(receiver(&prov, &r, &scaled.attractor.sigma).expect("a verified gain"));
+    for f in &files {
+        assert!(f.text.contains(&d.source.sha256), "{} names the design's hash", f.name);
+        std::fs::write(dir.path().join(&f.name), &f.text).unwrap();
+    }
+    std::fs::write(dir.path().join("main.c"), HARNESS).unwrap();
+    let cc = Command::new("cc")
+        .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-o", "harness"])
+        .args(["main.c", "chaosmask_sensor.c", "chaosmask_receiver.c", "-lm"])
+        .current_dir(dir.path())
+        .output()
+        .expect("a C compiler (cc)");
+    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    let (ny, nu, nx) = (d.plant.ny(), d.plant.nu(), d.plant.nx());
+    let mut input = format!("{steps}\n");
+    for k in 0..steps {
+        for v in run.y[k * ny..(k + 1) * ny].iter().chain(&run.u[k * nu..(k + 1) * nu]) {
+            let _ = write!(input, "{v:e} ");
+        }
+        input.push('\n');
+    }
+    let input_path = dir.path().join("input.txt");
+    std::fs::write(&input_path, input).unwrap();
+    let out =
+        Command::new(dir.path().join("harness")).stdin(std::fs::File::open(&input_path).unwrap()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<Vec<f64>> =
+        text.lines().map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), steps);
+    // Relative to each signal's largest magnitude over the run (an estimate passing through
+    // zero has no relative error of its own there).
+    let scale = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (sy, sx) = (scale(&run.ybar), scale(&run.xhat));
+    assert!(sy > 0.1 && sx > 0.1, "the signals move: {sy}, {sx}");
+    let mut worst = (0.0f64, 0.0f64);
+    for (k, row) in rows.iter().enumerate() {
+        let (c_ybar, c_xhat) = row.split_at(ny);
+        for (c, r) in c_ybar.iter().zip(&run.ybar[k * ny..(k + 1) * ny]) {
+            worst.0 = worst.0.max((c - r).abs() / sy);
+        }
+        for (c, r) in c_xhat.iter().zip(&run.xhat[k * nx..(k + 1) * nx]) {
+            worst.1 = worst.1.max((c - r).abs() / sx);
+        }
+    }
+    assert!(worst.0 <= 1e-12 && worst.1 <= 1e-12, "ybar {:e}, xhat {:e} relative", worst.0, worst.1);
+    eprintln!("C against Rust over {steps} steps: ybar {:e}, xhat {:e}", worst.0, worst.1);
+}
