@@ -101,8 +101,8 @@ fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
 pub fn check_design(design: &Design) -> CheckResult {
     let started = Instant::now();
     let path = &design.source.path;
-    if let Err(e) = design.require_continuous("check") {
-        return invalid(path, e.to_string(), started.elapsed().as_secs_f64());
+    if design.protocol.digital().is_some() {
+        return check_digital(design, started);
     }
     let report = match synth(design, &AnalysisSettings::for_synthesis(), &mut Quiet) {
         Ok(r) => r,
@@ -270,6 +270,82 @@ pub fn check_design(design: &Design) -> CheckResult {
         lmi_headroom: Some(headroom.margin),
         margin_lower_bound: lower_bound,
         gain_norm,
+        expect: Some(spec.expect),
+        details,
+        failures,
+        seconds: started.elapsed().as_secs_f64(),
+    }
+}
+
+/// The digital protocol's gate: the design verifies at its sample period, and `min_margin`,
+/// `max_gain_norm` and `min_h_max` when given; the continuous-only requirements are refused
+/// rather than skipped.
+fn check_digital(design: &Design, started: Instant) -> CheckResult {
+    let path = &design.source.path;
+    let spec = &design.check;
+    let r = match crate::pipeline::digital(design, &mut Quiet) {
+        Ok(r) => r,
+        Err(e) => return invalid(path, format!("analysis failed: {e}"), started.elapsed().as_secs_f64()),
+    };
+    let d = &r.digital;
+    let mut details = vec![format!(
+        "digital protocol, h = {} s: {}; discrete LMI margin {:.4}",
+        d.sample_time,
+        if d.feasible { "verified" } else { "not verified" },
+        d.margin.margin
+    )];
+    let mut failures = Vec::new();
+    match (spec.expect, d.feasible) {
+        (Expectation::Feasible, false) => failures.push(format!(
+            "not verified at h = {} s{}",
+            d.sample_time,
+            if d.box_check.inside { "" } else { " (the sensor's orbit leaves the box)" }
+        )),
+        (Expectation::Infeasible, true) => failures.push("expected infeasible, but a verified design exists".into()),
+        _ => {}
+    }
+    if let Some(min) = spec.min_margin
+        && d.feasible
+        && d.margin.margin < min
+    {
+        failures.push(format!("the discrete LMI's margin {:.4} is below min_margin = {min}", d.margin.margin));
+    }
+    let norm = d.gain.as_ref().map(|g| g.norm);
+    if let (Some(max), Some(n)) = (spec.max_gain_norm, norm)
+        && n > max
+    {
+        failures.push(format!("||L||_2 = {n:.4} is above max_gain_norm = {max}"));
+    }
+    if let Some(min) = spec.min_h_max {
+        let h = r.h_max.verified;
+        details.push(format!("h_max {}", h.map_or("none in the range".into(), |h| format!(">= {h:.6} s"))));
+        if h.is_none_or(|h| h < min) {
+            failures.push(format!("the largest verified sample period is below min_h_max = {min} s"));
+        }
+    }
+    let unsupported: Vec<&str> = [
+        (spec.max_cond_p.is_some(), "max_cond_p"),
+        (spec.max_pole_step.is_some(), "max_pole_step"),
+        (spec.simulate, "simulate"),
+        (spec.max_key_tolerance.is_some(), "max_key_tolerance"),
+        (spec.recovery_fails, "recovery_fails"),
+    ]
+    .into_iter()
+    .filter_map(|(set, k)| set.then_some(k))
+    .collect();
+    if !unsupported.is_empty() {
+        failures.push(format!("not gated for the digital protocol yet: {}", unsupported.join(", ")));
+    }
+    CheckResult {
+        path: path.clone(),
+        design: design.name.clone(),
+        verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
+        lmi_status: Some(if d.feasible { LmiStatus::Feasible } else { LmiStatus::Unverified }),
+        margin: Some(d.margin.margin),
+        margin_kind: Some(MarginKind::LmiHeadroom),
+        lmi_headroom: Some(d.margin.margin),
+        margin_lower_bound: d.margin.limited_by_eps,
+        gain_norm: norm,
         expect: Some(spec.expect),
         details,
         failures,

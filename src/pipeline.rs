@@ -214,3 +214,54 @@ pub fn full(
     });
     Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary, long_run, key })
 }
+
+/// What the digital protocol's `synth` computes: stages 1-4 (the continuous box and scaling),
+/// then the digital stage at the design's sample period and the largest sample period.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DigitalReport {
+    /// The design's name.
+    pub design: String,
+    /// The digital stage at the design's `h`.
+    pub digital: crate::digital::DigitalDesign,
+    /// The largest sample period with a verified design.
+    pub h_max: crate::digital::h_max::HMax,
+    /// The box the receiver clips to (observer coordinates).
+    pub sigma: Vec<f64>,
+    /// The mask in the observer's coordinates, which the generated sensor runs (not in JSON).
+    #[serde(skip)]
+    pub mask: MaskModel,
+}
+
+/// Why the digital pipeline stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum DigitalPipelineError {
+    /// Stages 1-4.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// The digital stage.
+    #[error(transparent)]
+    Digital(#[from] crate::digital::DigitalError),
+    /// The design is not digital.
+    #[error("the design's protocol is continuous ([protocol] kind = \"digital\" asks for the digital one)")]
+    NotDigital,
+}
+
+/// Stages 1-4, the digital stage and `h_max` for a digital design.
+pub fn digital(design: &Design, progress: &mut dyn Progress) -> Result<DigitalReport, DigitalPipelineError> {
+    let protocol = design.protocol.digital().ok_or(DigitalPipelineError::NotDigital)?;
+    let (analysis, _) = scaled_analysis(design, &AnalysisSettings::for_synthesis(), progress)?;
+    progress.begin("digital protocol: map, Lipschitz bound, discrete LMI", 0);
+    let coords = analysis.design_coordinates();
+    let span = (design.attractor.transient, design.attractor.horizon);
+    let settings = crate::digital::settings::DigitalSettings::default();
+    let digital = crate::digital::digital_design(&design.plant, coords, protocol, span, &design.lmi, &settings)?;
+    progress.begin("digital protocol: the largest sample period", 0);
+    let h_max = crate::digital::h_max::h_max(&design.plant, coords, protocol, span, &design.lmi, &settings);
+    Ok(DigitalReport {
+        design: design.name.clone(),
+        digital,
+        h_max,
+        sigma: coords.attractor.sigma.clone(),
+        mask: coords.mask.clone(),
+    })
+}

@@ -253,8 +253,8 @@ fn an_unknown_secret_is_an_input_error() {
 }
 
 /// `[protocol]`: a digital design needs a positive sample time whose sampled plant is finite and
-/// a known integrator; the commands that do not run the digital protocol yet refuse it with
-/// exit 2 naming `protocol.kind`, and `validate` accepts it.
+/// a known integrator; the commands that do not run the digital protocol yet (`simulate`)
+/// refuse it with exit 2 naming `protocol.kind`, and `validate` accepts it.
 #[test]
 fn the_protocol_section_is_checked_with_its_key_paths() {
     let with = |p: &str| format!("{REFERENCE}\n[protocol]\n{p}\n");
@@ -275,7 +275,7 @@ fn the_protocol_section_is_checked_with_its_key_paths() {
     let p = dir.path().join("digital.toml");
     std::fs::write(&p, with("kind = \"digital\"\nsample_time = 0.01")).unwrap();
     let bin = env!("CARGO_BIN_EXE_chaosmask");
-    let out = std::process::Command::new(bin).arg("synth").arg(&p).output().unwrap();
+    let out = std::process::Command::new(bin).arg("simulate").arg(&p).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(

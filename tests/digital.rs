@@ -147,3 +147,47 @@ fn the_digital_twin_unmasks_to_machine_precision() {
     let tail = run.error[18_000..].iter().fold(0.0f64, |m, v| m.max(*v));
     assert!(tail < 1e-13 * first, "the last 20 s: {tail:e} of {first:e}");
 }
+
+/// The shipped digital twin through the commands: `synth --json` verifies it with `h_max`
+/// bracketed, `check` passes it and fails a `min_h_max` above the bracket, `export --c` writes
+/// four files that compile, and refuses a continuous design with exit 2.
+#[test]
+fn the_shipped_digital_twin_through_the_commands() {
+    let bin = env!("CARGO_BIN_EXE_chaosmask");
+    let design = "designs/b747-rossler-digital.toml";
+    let out = std::process::Command::new(bin).args(["synth", "--json", design]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["digital"]["feasible"], true);
+    let (good, bad) = (v["h_max"]["verified"].as_f64().unwrap(), v["h_max"]["fails"].as_f64().unwrap());
+    assert!(good > 0.1 && bad > good, "[{good}, {bad}]");
+    let out = std::process::Command::new(bin).args(["check", design]).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stdout));
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(design).unwrap().replace("min_h_max = 0.1", "min_h_max = 0.5");
+    let strict = dir.path().join("strict.toml");
+    std::fs::write(&strict, text).unwrap();
+    let out = std::process::Command::new(bin).arg("check").arg(&strict).output().unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{said}");
+    assert!(said.contains("min_h_max = 0.5"), "{said}");
+    let fw = dir.path().join("fw");
+    let out = std::process::Command::new(bin).args(["export", "-q", design, "--c"]).arg(&fw).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["chaosmask_sensor.c", "chaosmask_receiver.c"] {
+        let cc = std::process::Command::new("cc")
+            .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-c", f])
+            .current_dir(&fw)
+            .output()
+            .unwrap();
+        assert!(cc.status.success(), "{f}: {}", String::from_utf8_lossy(&cc.stderr));
+    }
+    let out = std::process::Command::new(bin)
+        .args(["export", "-q", "designs/b747-rossler.toml", "--c"])
+        .arg(dir.path().join("fw2"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("protocol.kind"));
+    assert!(!dir.path().join("fw2").exists(), "nothing written for a refused design");
+}

@@ -20,6 +20,11 @@ fn a_feasible_verdict_implies_a_gain_margin_of_at_least_one_on_every_shipped_des
     let mut feasible = 0;
     for p in paths.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
         let d = chaosmask::design::load(p).unwrap();
+        // The exported gain's own margin is the continuous protocol's (the digital one's
+        // bounded-real check on the unit circle is not built).
+        if d.protocol.digital().is_some() {
+            continue;
+        }
         let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut chaosmask::Quiet).unwrap();
         let s = &r.synthesis;
         let Some((_, gain)) = s.outcome.feasible() else {

@@ -28,6 +28,7 @@ macro_rules! errln {
 mod adversary;
 mod analyze;
 mod check;
+mod export;
 mod interrupt;
 mod progress;
 mod report;
@@ -124,6 +125,20 @@ enum Command {
         format: CheckFormatArg,
         /// Print machine-readable JSON on stdout (the same as --format json).
         #[arg(long, conflicts_with = "format")]
+        json: bool,
+    },
+    /// C code for the sensor and the receiver of a verified digital design.
+    Export {
+        /// The design file (TOML), with [protocol] kind = "digital".
+        design: PathBuf,
+        /// Output folder for chaosmask_sensor.[ch] and chaosmask_receiver.[ch].
+        #[arg(long = "c", value_name = "DIR")]
+        c: PathBuf,
+        /// Replace DIR even when it holds files chaosmask did not write.
+        #[arg(long)]
+        force: bool,
+        /// List the files written as JSON on stdout.
+        #[arg(long)]
         json: bool,
     },
     /// The whole pipeline and a design report (report.md, SVG figures, gains.json).
@@ -351,6 +366,7 @@ pub fn run() -> ExitCode {
             report::run(&designs, &report::Options { output, quiet, json, force })
         }
         Command::Adversary { designs, json } => adversary::run(&designs, json, quiet),
+        Command::Export { design, c, force, json } => export::run(&design, &c, force, json, quiet),
         Command::Simulate { designs, scenario, runs, json } => {
             simulate::run(&designs, &simulate::Options { scenario: scenario.into(), runs, json, quiet })
         }

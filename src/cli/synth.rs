@@ -1,7 +1,7 @@
 //! `chaosmask synth DESIGN [-o FILE] [--format json|toml|c] [--json]`
 
 use super::progress::Bar;
-use super::{EXIT_FAILED, EXIT_OK, Failure, fmt_vec, load_design, print_json_results};
+use super::{EXIT_FAILED, EXIT_OK, Failure, fmt_vec, print_json_results};
 use chaosmask::SynthReport;
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::export::{GainFormat, gain_file, render};
@@ -137,8 +137,32 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     }
     let mut code = EXIT_OK;
     let mut summaries = Vec::new();
+    let mut digital = Vec::new();
     for p in paths {
-        let d = load_design(p)?;
+        let d = super::load_any_design(p)?;
+        if d.protocol.digital().is_some() {
+            if opts.output.is_some() {
+                return Err(Failure::input(anyhow::anyhow!(
+                    "{}: -o writes a continuous gain file; the digital protocol's code is written by `chaosmask export --c DIR`",
+                    chaosmask::text::path(p)
+                )));
+            }
+            let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
+            let r = pipeline::digital(&d, &mut bar).map_err(|e| {
+                Failure::failed(
+                    anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))),
+                )
+            })?;
+            bar.finish();
+            if !r.digital.feasible {
+                code = EXIT_FAILED;
+            }
+            if !opts.json {
+                print_digital(&r)?;
+            }
+            digital.push(r);
+            continue;
+        }
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
             Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
@@ -172,7 +196,58 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         summaries.push(s);
     }
     if opts.json {
-        print_json_results(&summaries)?;
+        match (summaries.is_empty(), digital.is_empty()) {
+            (false, true) => print_json_results(&summaries)?,
+            (true, false) => print_json_results(&digital)?,
+            _ => {
+                return Err(Failure::input(anyhow::anyhow!(
+                    "--json: continuous and digital designs in one run have different records; run them separately"
+                )));
+            }
+        }
     }
     Ok(code)
+}
+
+/// The digital protocol's `synth` as text.
+fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
+    let d = &r.digital;
+    outln!(
+        "{}: {} (digital protocol, h = {} s, sensor map = one {} step)",
+        r.design,
+        if d.feasible { "feasible, verified" } else { "not verified" },
+        d.sample_time,
+        d.integrator.name()
+    );
+    outln!(
+        "  sensor orbit over {} steps: largest |xi_i| / sigma_i = {:.4} ({})",
+        d.box_check.steps,
+        d.box_check.worst_ratio,
+        if d.box_check.inside { "inside the box" } else { "OUTSIDE the box: no bound holds along it" }
+    );
+    outln!(
+        "  phi_h: degree {}, {} terms; certified ell_h in [{:.6e}, {:.6e}]",
+        d.map_degree,
+        d.map_terms,
+        d.lipschitz.lower,
+        d.lipschitz.upper
+    );
+    outln!(
+        "  discrete LMI ({} form): margin {:.4} verified (estimate {:.4}){}",
+        d.margin.form.as_str(),
+        d.margin.margin,
+        d.margin.margin_estimate,
+        if d.margin.limited_by_eps { ", a lower bound" } else { "" }
+    );
+    if let Some(g) = &d.gain {
+        outln!("  ||L||_2 = {:.6}; spectral radius of Abar_d - L Cbar = {:.6}", g.norm, g.spectral_radius);
+    }
+    match (r.h_max.verified, r.h_max.fails) {
+        (Some(a), Some(b)) => {
+            outln!("  largest sample period h_max in [{a:.6}, {b:.6}] s ({} designs)", r.h_max.evaluations)
+        }
+        (Some(a), None) => outln!("  largest sample period h_max >= {a} s (the search's upper end)"),
+        (None, _) => outln!("  no sample period in the search's range verifies"),
+    }
+    Ok(())
 }

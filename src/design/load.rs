@@ -810,6 +810,7 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         None => false,
     };
     let max_key_tolerance = t.get("max_key_tolerance").map(|i| i.as_positive()).transpose()?;
+    let min_h_max = t.get("min_h_max").map(|i| i.as_positive()).transpose()?;
     let recovery_fails = match t.get("recovery_fails") {
         Some(i) => i.as_bool()?,
         None => false,
@@ -825,6 +826,7 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         "simulate",
         "max_key_tolerance",
         "recovery_fails",
+        "min_h_max",
     ])?;
     Ok(CheckSpec {
         min_margin,
@@ -836,6 +838,7 @@ fn check(t: &Table<'_>) -> Result<CheckSpec, DesignError> {
         expect,
         simulate,
         max_key_tolerance,
+        min_h_max,
         recovery_fails,
         ..CheckSpec::default()
     })

@@ -292,6 +292,8 @@ pub struct CheckSpec {
     /// Largest acceptable key tolerance of the known-structure study (a minimum key
     /// sensitivity; runs the study, docs/method.md §11).
     pub max_key_tolerance: Option<f64>,
+    /// Digital protocol: the largest verified sample period must be at least this (s).
+    pub min_h_max: Option<f64>,
     /// The recovery attack must fail within its budget (runs the study).
     pub recovery_fails: bool,
 }
@@ -306,6 +308,7 @@ impl Default for CheckSpec {
             beta_inside_range: false,
             require_verified: true,
             max_key_tolerance: None,
+            min_h_max: None,
             recovery_fails: false,
             expect: Expectation::Feasible,
             simulate: false,

@@ -2,8 +2,8 @@
 //! on `ln h` between a period that verifies and one that does not, and the curve of the margin
 //! and the gain's norm against `h` for the figure.
 
-use super::digital_design;
 use super::settings::DigitalSettings;
+use super::{digital_design, verifies};
 use crate::analysis::CoordinateAnalysis;
 use crate::design::{DigitalProtocol, Plant};
 use crate::lmi::LmiSettings;
@@ -69,9 +69,11 @@ pub fn h_max(
     let s = &settings.h_max;
     let [lo, hi] = s.range;
     let mut evaluations = 0;
+    // A period at which the map or the sampling fails does not verify.
     let mut ok = |h: f64| {
         evaluations += 1;
-        point(plant, coords, protocol, span, lmi, settings, h).feasible
+        let at = DigitalProtocol { sample_time: h, ..*protocol };
+        verifies(plant, coords, &at, span, lmi, settings).unwrap_or(false)
     };
     let start = protocol.sample_time.clamp(lo, hi);
     let (mut good, mut bad) = if ok(start) {

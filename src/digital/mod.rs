@@ -125,6 +125,58 @@ fn check_box(
     Ok(BoxCheck { steps, maxima, worst_ratio, inside: worst_ratio <= 1.0 })
 }
 
+/// The parts of a digital design that do not need an SDP: the model, the box check, the
+/// Lipschitz bound and the LMI's data.
+struct Prepared {
+    model: DiscreteModel,
+    box_check: BoxCheck,
+    lipschitz: LipschitzBound,
+    lmi: ObserverLmi,
+}
+
+fn prepare(
+    plant: &Plant,
+    coords: &CoordinateAnalysis,
+    protocol: &DigitalProtocol,
+    span: (f64, f64),
+    lmi: &LmiSettings,
+    settings: &DigitalSettings,
+) -> Result<Prepared, DigitalError> {
+    let h = protocol.sample_time;
+    let model = DiscreteModel::new(plant, &coords.mask, h, protocol.integrator, settings.map_terms)?;
+    let box_check = check_box(coords, protocol, span, settings)?;
+    let lipschitz = lipschitz_bound(&model.map.phi, &coords.attractor.sigma, &[], &LipschitzSettings::default())?;
+    // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
+    let lmi = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (settings.rho, h), lmi.eps);
+    Ok(Prepared { model, box_check, lipschitz, lmi })
+}
+
+/// The gain of a verified certificate of `p`'s LMI at its own `ell_h`: a feasibility solve
+/// (the interior point's central solution, as the continuous synthesis does), not the margin's
+/// certificate, which sits at the boundary of the feasible set with the slowest error decay.
+fn design_gain(p: &Prepared, h: f64, lmi: &LmiSettings) -> Result<Option<DigitalGain>, DigitalError> {
+    let gamma = (p.lipschitz.upper / h).powi(-2);
+    let certificate = solve_feasibility(&p.lmi, gamma, lmi)?.found.into_verified();
+    let Some(l) = certificate.as_ref().and_then(gain_of) else { return Ok(None) };
+    let a_cl = &p.model.system.a_bar - &l * &p.model.system.c_bar;
+    let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    Ok(Some(DigitalGain { norm: spectral_norm(l.as_ref())?, l, spectral_radius, ell_certified: p.lipschitz.upper }))
+}
+
+/// Whether a digital design at `protocol`'s period verifies (the box check and the
+/// certificate at `ell_h`; no margin), for the `h_max` search.
+pub fn verifies(
+    plant: &Plant,
+    coords: &CoordinateAnalysis,
+    protocol: &DigitalProtocol,
+    span: (f64, f64),
+    lmi: &LmiSettings,
+    settings: &DigitalSettings,
+) -> Result<bool, DigitalError> {
+    let p = prepare(plant, coords, protocol, span, lmi, settings)?;
+    Ok(p.box_check.inside && design_gain(&p, protocol.sample_time, lmi)?.is_some())
+}
+
 /// The digital stage for `plant` in the coordinates `coords` (the design's, scaled when it
 /// scales), at the protocol's sample period; `span` is the attractor stage's transient and
 /// horizon (s).
@@ -138,38 +190,21 @@ pub fn digital_design(
 ) -> Result<DigitalDesign, DigitalError> {
     let started = Instant::now();
     let h = protocol.sample_time;
-    let model = DiscreteModel::new(plant, &coords.mask, h, protocol.integrator, settings.map_terms)?;
-    let box_check = check_box(coords, protocol, span, settings)?;
-    let lipschitz = lipschitz_bound(&model.map.phi, &coords.attractor.sigma, &[], &LipschitzSettings::default())?;
-    // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
-    let lmi_data = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (settings.rho, h), lmi.eps);
-    let margin = lipschitz_margin(&lmi_data, lipschitz.upper / h, lmi)?;
-    // The gain: a feasibility solve at the design's own ell_h (the interior point's central
-    // solution, as the continuous synthesis does), not the margin's certificate, which sits
-    // at the boundary of the feasible set with the slowest error decay.
-    let gamma = (lipschitz.upper / h).powi(-2);
-    let solved = solve_feasibility(&lmi_data, gamma, lmi)?;
-    let certificate = solved.found.into_verified();
-    let gain = match certificate.as_ref().and_then(gain_of) {
-        Some(l) => {
-            let a_cl = &model.system.a_bar - &l * &model.system.c_bar;
-            let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
-            Some(DigitalGain { norm: spectral_norm(l.as_ref())?, l, spectral_radius, ell_certified: lipschitz.upper })
-        }
-        None => None,
-    };
-    let feasible = box_check.inside && gain.is_some();
+    let p = prepare(plant, coords, protocol, span, lmi, settings)?;
+    let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
+    let gain = design_gain(&p, h, lmi)?;
+    let feasible = p.box_check.inside && gain.is_some();
     Ok(DigitalDesign {
         sample_time: h,
         integrator: protocol.integrator,
-        map_degree: model.map.phi.degree(),
-        map_terms: model.map.phi.components().iter().map(|p| p.terms().len()).sum(),
-        box_check,
-        lipschitz,
+        map_degree: p.model.map.phi.degree(),
+        map_terms: p.model.map.phi.components().iter().map(|q| q.terms().len()).sum(),
+        box_check: p.box_check,
+        lipschitz: p.lipschitz,
         margin,
         gain,
         feasible,
-        model,
+        model: p.model,
         seconds: started.elapsed().as_secs_f64(),
     })
 }
