@@ -176,5 +176,39 @@ fn adversary_stages(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, analysis_stages, lmi_stages, simulation_stages, processes, adversary_stages);
+/// The digital protocol on the reference design's twin (docs/method.md §12): one digital design
+/// at h = 10 ms, the h_max search, the exact digital loop over 60 s at h = 1 ms, and `synth` on
+/// the shipped twin as a process (it runs the h_max search too).
+fn digital_stages(c: &mut Criterion) {
+    use chaosmask::design::DigitalProtocol;
+    use chaosmask::digital::settings::DigitalSettings;
+    use chaosmask::digital::{digital_design, h_max::h_max, sim::simulate as digital_simulate};
+    use chaosmask::poly::map::Integrator;
+    let (d, r) = reference();
+    let coords = r.analysis.design_coordinates();
+    let span = (d.attractor.transient, d.attractor.horizon);
+    let s = DigitalSettings::default();
+    let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
+    let mut g = c.benchmark_group("digital");
+    g.sample_size(10);
+    g.bench_function("digital design at h = 10 ms", |b| {
+        b.iter(|| digital_design(&d.plant, coords, &at(0.01), span, &d.lmi, &s).unwrap())
+    });
+    g.bench_function("h_max search from 10 ms", |b| b.iter(|| h_max(&d.plant, coords, &at(0.01), span, &d.lmi, &s)));
+    let one = digital_design(&d.plant, coords, &at(1e-3), span, &d.lmi, &s).unwrap();
+    let l = one.gain.as_ref().expect("verified at 1 ms").l.clone();
+    g.bench_function("60 s at h = 1 ms, the exact digital loop", |b| {
+        b.iter(|| digital_simulate(&one.model, &d.plant, &coords.mask, &l, &coords.attractor.sigma, 60_000))
+    });
+    let bin = env!("CARGO_BIN_EXE_chaosmask");
+    g.bench_function("process: chaosmask synth designs/b747-rossler-digital.toml", |b| {
+        b.iter(|| {
+            let out = Command::new(bin).args(["synth", "-q", "designs/b747-rossler-digital.toml"]).output().unwrap();
+            assert!(out.status.success());
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, analysis_stages, lmi_stages, simulation_stages, processes, adversary_stages, digital_stages);
 criterion_main!(benches);

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// (criterion id, target in ms, what a Python user would run, for comparison)
-const TARGETS: [(&str, f64, &str); 15] = [
+const TARGETS: [(&str, f64, &str); 18] = [
     ("analysis/delta_jw 1e-8 hamiltonian", 1.0, "8001-point numpy SVD sweep with refinement: about 140 ms"),
     ("lmi/paper feasibility", 5.0, "the paper's LMI through cvxpy + Clarabel: about 13 ms"),
     ("lmi/paper margin", 5.0, ""),
@@ -32,6 +32,11 @@ const TARGETS: [(&str, f64, &str); 15] = [
     ("process/chaosmask report designs/b747-rossler.toml", 8000.0, ""),
     ("adversary/key sensitivity, 9 one-at-a-time + 8 random directions x 20 deltas", 5000.0, ""),
     ("adversary/recovery attack, 32 starts x 2000 evaluations", 60000.0, ""),
+    // The digital protocol's issue: its synth within 1.5 x the continuous synth's 50 ms target
+    // (the process also runs the h_max search), the search under 1 s, 60 s at 1 ms under 5 ms.
+    ("digital/process: chaosmask synth designs/b747-rossler-digital.toml", 75.0, ""),
+    ("digital/h_max search from 10 ms", 1000.0, ""),
+    ("digital/60 s at h = 1 ms, the exact digital loop", 5.0, ""),
 ];
 
 /// The scaling study's targets for `synth` as a process on the worst plant of a size: 0.7 s at

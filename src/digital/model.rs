@@ -63,10 +63,30 @@ impl DiscreteModel {
     }
 }
 
+/// A matrix stored row by row for the loop's products.
+#[derive(Clone, Debug)]
+pub struct Rows {
+    cols: usize,
+    data: Vec<f64>,
+}
+
+impl Rows {
+    /// `m` row by row.
+    pub fn new(m: &Mat<f64>) -> Self {
+        Self { cols: m.ncols(), data: (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect() }
+    }
+
+    /// `acc + sum_j m[i][j] x[j]`, `j` ascending (the generated C code's order).
+    #[inline]
+    pub fn row(&self, i: usize, x: &[f64], acc: f64) -> f64 {
+        self.data[i * self.cols..(i + 1) * self.cols].iter().zip(x).fold(acc, |a, (m, v)| a + m * v)
+    }
+}
+
 /// The sensor's step computed numerically, as its firmware does: one step of `integrator` on
 /// `xi' = Phi xi + phi(xi)` (a second route to the expanded map, equal to it up to rounding).
 pub struct SensorStep {
-    phi_linear: Mat<f64>,
+    phi_linear: Rows,
     phi: CompiledPolyMap,
     h: f64,
     integrator: Integrator,
@@ -79,7 +99,7 @@ impl SensorStep {
     pub fn new(mask: &MaskModel, h: f64, integrator: Integrator) -> Self {
         let n = mask.nxi();
         Self {
-            phi_linear: mask.phi_linear.clone(),
+            phi_linear: Rows::new(&mask.phi_linear),
             phi: CompiledPolyMap::new(&mask.phi),
             h,
             integrator,
@@ -90,9 +110,9 @@ impl SensorStep {
 
     /// `Phi x + phi(x)`: each row summed from 0 with `j` ascending, then `phi`'s terms added
     /// in order (the generated C code's order).
-    fn field(phi_linear: &Mat<f64>, phi: &CompiledPolyMap, x: &[f64], out: &mut [f64]) {
+    fn field(phi_linear: &Rows, phi: &CompiledPolyMap, x: &[f64], out: &mut [f64]) {
         for (i, o) in out.iter_mut().enumerate() {
-            *o = (0..x.len()).fold(0.0, |a, j| a + phi_linear[(i, j)] * x[j]);
+            *o = phi_linear.row(i, x, 0.0);
         }
         phi.eval_add(x, out);
     }

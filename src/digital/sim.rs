@@ -3,25 +3,20 @@
 //! discrete observer and the state feedback on its estimate. Every product is a plain loop in a
 //! fixed order (the generated C code does the same arithmetic in the same order).
 
-use super::model::{DiscreteModel, SensorStep};
+use super::model::{DiscreteModel, Rows, SensorStep};
 use crate::design::Plant;
 use crate::poly::CompiledPolyMap;
 use crate::system::MaskModel;
 use faer::Mat;
 use serde::Serialize;
 
-/// `acc + sum_j m[i][j] x[j]`, `j` ascending.
-fn row(m: &Mat<f64>, i: usize, x: &[f64], acc: f64) -> f64 {
-    (0..m.ncols()).fold(acc, |a, j| a + m[(i, j)] * x[j])
-}
-
 /// The discrete Lipschitz observer `z+ = Abar_d z + Bbar_d u + G phi_h(sat xi) + L (ybar -
 /// Cbar z)`.
 pub struct Receiver {
-    a: Mat<f64>,
-    b: Mat<f64>,
-    c: Mat<f64>,
-    l: Mat<f64>,
+    a: Rows,
+    b: Rows,
+    c: Rows,
+    l: Rows,
     phi: CompiledPolyMap,
     sigma: Vec<f64>,
     nxi: usize,
@@ -39,10 +34,10 @@ impl Receiver {
         let n = model.system.n();
         let nxi = model.system.nxi;
         Self {
-            a: model.system.a_bar.clone(),
-            b: model.system.b_bar.clone(),
-            c: model.system.c_bar.clone(),
-            l: l.clone(),
+            a: Rows::new(&model.system.a_bar),
+            b: Rows::new(&model.system.b_bar),
+            c: Rows::new(&model.system.c_bar),
+            l: Rows::new(l),
             phi: CompiledPolyMap::new(&model.map.phi),
             sigma: sigma.to_vec(),
             nxi,
@@ -56,16 +51,16 @@ impl Receiver {
     /// One packet: the innovation `r = ybar - Cbar zhat` into `r`, then the update with `u`.
     pub fn step(&mut self, ybar: &[f64], u: &[f64], r: &mut [f64]) {
         for (i, ri) in r.iter_mut().enumerate() {
-            *ri = ybar[i] - row(&self.c, i, &self.z, 0.0);
+            *ri = ybar[i] - self.c.row(i, &self.z, 0.0);
         }
         for k in 0..self.nxi {
             self.sat[k] = self.z[k].clamp(-self.sigma[k], self.sigma[k]);
         }
         self.phi.eval_into(&self.sat, &mut self.phi_out);
         for i in 0..self.z.len() {
-            let mut acc = row(&self.a, i, &self.z, 0.0);
-            acc = row(&self.b, i, u, acc);
-            acc = row(&self.l, i, r, acc);
+            let mut acc = self.a.row(i, &self.z, 0.0);
+            acc = self.b.row(i, u, acc);
+            acc = self.l.row(i, r, acc);
             if i < self.nxi {
                 acc += self.phi_out[i];
             }
@@ -114,6 +109,13 @@ pub fn simulate(
     let mut sensor = SensorStep::new(mask, model.sample_time, model.integrator);
     let mut receiver = Receiver::new(model, l, sigma);
     let (mut xi, mut x) = (mask.xi0.clone(), plant.x0.clone());
+    let (c, lambda, k, a_d, b_d) = (
+        Rows::new(&plant.c),
+        Rows::new(&mask.lambda),
+        Rows::new(&plant.k),
+        Rows::new(&model.a_d),
+        Rows::new(&model.b_d),
+    );
     let (mut y, mut ybar, mut u, mut r, mut xn) =
         (vec![0.0; ny], vec![0.0; ny], vec![0.0; nu], vec![0.0; ny], vec![0.0; nx]);
     let mut run = DigitalRun {
@@ -133,11 +135,11 @@ pub fn simulate(
         run.error.push(e2.sqrt());
         run.plant_error.push(p2.sqrt());
         for i in 0..ny {
-            y[i] = row(&plant.c, i, &x, 0.0);
-            ybar[i] = y[i] + row(&mask.lambda, i, &xi, 0.0);
+            y[i] = c.row(i, &x, 0.0);
+            ybar[i] = y[i] + lambda.row(i, &xi, 0.0);
         }
         for (i, ui) in u.iter_mut().enumerate() {
-            *ui = -row(&plant.k, i, xhat, 0.0);
+            *ui = -k.row(i, xhat, 0.0);
         }
         run.y.extend_from_slice(&y);
         run.u.extend_from_slice(&u);
@@ -145,7 +147,7 @@ pub fn simulate(
         run.xhat.extend_from_slice(xhat);
         receiver.step(&ybar, &u, &mut r);
         for (i, v) in xn.iter_mut().enumerate() {
-            *v = row(&model.b_d, i, &u, row(&model.a_d, i, &x, 0.0));
+            *v = b_d.row(i, &u, a_d.row(i, &x, 0.0));
         }
         std::mem::swap(&mut x, &mut xn);
         sensor.step(&mut xi);
