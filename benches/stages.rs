@@ -182,20 +182,19 @@ fn adversary_stages(c: &mut Criterion) {
 fn digital_stages(c: &mut Criterion) {
     use chaosmask::design::DigitalProtocol;
     use chaosmask::digital::settings::DigitalSettings;
-    use chaosmask::digital::{digital_design, h_max::h_max, sim::simulate as digital_simulate};
+    use chaosmask::digital::{Context, digital_design, h_max::h_max, sim::simulate as digital_simulate};
     use chaosmask::poly::map::Integrator;
     let (d, r) = reference();
     let coords = r.analysis.design_coordinates();
     let span = (d.attractor.transient, d.attractor.horizon);
-    let s = DigitalSettings::default();
+    let settings = DigitalSettings::default();
+    let cx = Context { plant: &d.plant, coords, span, lmi: &d.lmi, settings: &settings };
     let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
     let mut g = c.benchmark_group("digital");
     g.sample_size(10);
-    g.bench_function("digital design at h = 10 ms", |b| {
-        b.iter(|| digital_design(&d.plant, coords, &at(0.01), span, &d.lmi, &s).unwrap())
-    });
-    g.bench_function("h_max search from 10 ms", |b| b.iter(|| h_max(&d.plant, coords, &at(0.01), span, &d.lmi, &s)));
-    let one = digital_design(&d.plant, coords, &at(1e-3), span, &d.lmi, &s).unwrap();
+    g.bench_function("digital design at h = 10 ms", |b| b.iter(|| digital_design(&cx, &at(0.01)).unwrap()));
+    g.bench_function("h_max search from 10 ms", |b| b.iter(|| h_max(&cx, &at(0.01))));
+    let one = digital_design(&cx, &at(1e-3)).unwrap();
     let l = one.gain.as_ref().expect("verified at 1 ms").l.clone();
     g.bench_function("60 s at h = 1 ms, the exact digital loop", |b| {
         b.iter(|| digital_simulate(&one.model, &d.plant, &coords.mask, &l, &coords.attractor.sigma, 60_000))

@@ -254,9 +254,10 @@ pub fn digital(design: &Design, progress: &mut dyn Progress) -> Result<DigitalRe
     let coords = analysis.design_coordinates();
     let span = (design.attractor.transient, design.attractor.horizon);
     let settings = crate::digital::settings::DigitalSettings::default();
-    let digital = crate::digital::digital_design(&design.plant, coords, protocol, span, &design.lmi, &settings)?;
+    let cx = crate::digital::Context { plant: &design.plant, coords, span, lmi: &design.lmi, settings: &settings };
+    let digital = crate::digital::digital_design(&cx, protocol)?;
     progress.begin("digital protocol: the largest sample period", 0);
-    let h_max = crate::digital::h_max::h_max(&design.plant, coords, protocol, span, &design.lmi, &settings);
+    let h_max = crate::digital::h_max::h_max(&cx, protocol);
     Ok(DigitalReport {
         design: design.name.clone(),
         digital,

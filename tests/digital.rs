@@ -5,10 +5,10 @@
 mod common;
 
 use chaosmask::design::{DigitalProtocol, LmiForm, LmiSettings};
-use chaosmask::digital::digital_design;
 use chaosmask::digital::h_max::{h_max, margin_curve};
 use chaosmask::digital::settings::DigitalSettings;
 use chaosmask::digital::sim::simulate;
+use chaosmask::digital::{Context, digital_design};
 use chaosmask::lmi::lipschitz_margin;
 use chaosmask::lmi::observer_lmi::{ObserverLmi, Time};
 use chaosmask::poly::map::Integrator;
@@ -78,7 +78,9 @@ fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_wi
     let digital = |h: f64| {
         let p = DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
         let span = (d.attractor.transient, d.attractor.horizon);
-        digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap()
+        let settings = DigitalSettings::default();
+        let cx = Context { plant: &d.plant, coords: scaled, span, lmi: &d.lmi, settings: &settings };
+        digital_design(&cx, &p).unwrap()
     };
     let limit = continuous_limit();
     let small = digital(3e-3);
@@ -111,14 +113,15 @@ fn h_max_brackets_the_largest_verified_sample_period() {
     let (_, scaled) = common::reference_coordinates();
     let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
     let span = (d.attractor.transient, d.attractor.horizon);
-    let s = DigitalSettings::default();
-    let hm = h_max(&d.plant, scaled, &p, span, &d.lmi, &s);
+    let settings = DigitalSettings::default();
+    let cx = Context { plant: &d.plant, coords: scaled, span, lmi: &d.lmi, settings: &settings };
+    let hm = h_max(&cx, &p);
     let (good, bad) = (hm.verified.unwrap(), hm.fails.unwrap());
-    assert!(bad / good <= s.h_max.ratio, "[{good}, {bad}]");
-    let at = |h: f64| digital_design(&d.plant, scaled, &DigitalProtocol { sample_time: h, ..p }, span, &d.lmi, &s);
+    assert!(bad / good <= settings.h_max.ratio, "[{good}, {bad}]");
+    let at = |h: f64| digital_design(&cx, &DigitalProtocol { sample_time: h, ..p });
     assert!(at(good).unwrap().feasible);
     assert!(at(bad).map_or(true, |r| !r.feasible));
-    let curve = margin_curve(&d.plant, scaled, &p, span, &d.lmi, &s);
+    let curve = margin_curve(&cx, &p);
     let last_ok = curve.iter().rposition(|c| c.feasible).unwrap();
     assert!(curve[last_ok].h <= good && good < curve[last_ok + 1].h, "{curve:?}");
     assert!(curve[..=last_ok].iter().all(|c| c.feasible), "a gap below h_max: {curve:?}");
@@ -133,11 +136,8 @@ fn h_max_brackets_the_largest_verified_sample_period() {
 /// floor that grows with h instead).
 #[test]
 fn the_digital_twin_unmasks_to_machine_precision() {
-    let d = common::reference_design();
+    let (d, r) = common::reference_digital(0.01);
     let (_, scaled) = common::reference_coordinates();
-    let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
-    let span = (d.attractor.transient, d.attractor.horizon);
-    let r = digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap();
     let g = r.gain.as_ref().expect("verified");
     assert!(g.spectral_radius < 1.0);
     // 200 s: the slowest error mode (spectral radius 0.996 per 10 ms) falls below rounding

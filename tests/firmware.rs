@@ -5,12 +5,8 @@
 
 mod common;
 
-use chaosmask::design::DigitalProtocol;
-use chaosmask::digital::digital_design;
-use chaosmask::digital::settings::DigitalSettings;
 use chaosmask::digital::sim::simulate;
 use chaosmask::firmware::{Provenance, receiver, sensor};
-use chaosmask::poly::map::Integrator;
 use std::fmt::Write as _;
 use std::process::Command;
 
@@ -44,11 +40,8 @@ int main(void)
 
 #[test]
 fn the_generated_sensor_and_receiver_match_the_simulator() {
-    let d = common::reference_design();
+    let (d, r) = common::reference_digital(0.01);
     let (_, scaled) = common::reference_coordinates();
-    let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
-    let span = (d.attractor.transient, d.attractor.horizon);
-    let r = digital_design(&d.plant, scaled, &p, span, &d.lmi, &DigitalSettings::default()).unwrap();
     let g = r.gain.as_ref().expect("verified");
     let steps = 10_000;
     let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, steps);

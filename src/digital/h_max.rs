@@ -2,11 +2,8 @@
 //! on `ln h` between a period that verifies and one that does not, and the curve of the margin
 //! and the gain's norm against `h` for the figure.
 
-use super::settings::DigitalSettings;
-use super::{digital_design, verifies};
-use crate::analysis::CoordinateAnalysis;
-use crate::design::{DigitalProtocol, Plant};
-use crate::lmi::LmiSettings;
+use super::{Context, digital_design, verifies};
+use crate::design::DigitalProtocol;
 use serde::Serialize;
 
 /// One point of the curve.
@@ -35,16 +32,8 @@ pub struct HMax {
 
 /// Whether the design verifies at `h` (a period at which the map or the sampling fails does
 /// not), with its point of the curve.
-fn point(
-    plant: &Plant,
-    coords: &CoordinateAnalysis,
-    protocol: &DigitalProtocol,
-    span: (f64, f64),
-    lmi: &LmiSettings,
-    settings: &DigitalSettings,
-    h: f64,
-) -> HPoint {
-    match digital_design(plant, coords, &DigitalProtocol { sample_time: h, ..*protocol }, span, lmi, settings) {
+fn point(cx: &Context<'_>, protocol: &DigitalProtocol, h: f64) -> HPoint {
+    match digital_design(cx, &DigitalProtocol { sample_time: h, ..*protocol }) {
         Ok(d) => HPoint {
             h,
             margin: if d.feasible { d.margin.margin } else { 0.0 },
@@ -56,24 +45,16 @@ fn point(
 }
 
 /// `h_max` for the design's integrator: from the design's own `h`, doubled (or halved) within
-/// the range until the verdict changes, then bisected on `ln h` to the settings' ratio; `span`
-/// is the attractor stage's transient and horizon.
-pub fn h_max(
-    plant: &Plant,
-    coords: &CoordinateAnalysis,
-    protocol: &DigitalProtocol,
-    span: (f64, f64),
-    lmi: &LmiSettings,
-    settings: &DigitalSettings,
-) -> HMax {
-    let s = &settings.h_max;
+/// the range until the verdict changes, then bisected on `ln h` to the settings' ratio.
+pub fn h_max(cx: &Context<'_>, protocol: &DigitalProtocol) -> HMax {
+    let s = &cx.settings.h_max;
     let [lo, hi] = s.range;
     let mut evaluations = 0;
     // A period at which the map or the sampling fails does not verify.
     let mut ok = |h: f64| {
         evaluations += 1;
         let at = DigitalProtocol { sample_time: h, ..*protocol };
-        verifies(plant, coords, &at, span, lmi, settings).unwrap_or(false)
+        verifies(cx, &at).unwrap_or(false)
     };
     let start = protocol.sample_time.clamp(lo, hi);
     let (mut good, mut bad) = if ok(start) {
@@ -114,20 +95,13 @@ pub fn h_max(
 
 /// The margin and the gain's norm at `settings.h_max.curve_points` periods log-spaced over the
 /// range, for the figure.
-pub fn margin_curve(
-    plant: &Plant,
-    coords: &CoordinateAnalysis,
-    protocol: &DigitalProtocol,
-    span: (f64, f64),
-    lmi: &LmiSettings,
-    settings: &DigitalSettings,
-) -> Vec<HPoint> {
-    let [lo, hi] = settings.h_max.range;
-    let n = settings.h_max.curve_points.max(2);
+pub fn margin_curve(cx: &Context<'_>, protocol: &DigitalProtocol) -> Vec<HPoint> {
+    let [lo, hi] = cx.settings.h_max.range;
+    let n = cx.settings.h_max.curve_points.max(2);
     (0..n)
         .map(|k| {
             let h = (lo.ln() + (hi.ln() - lo.ln()) * k as f64 / (n - 1) as f64).exp();
-            point(plant, coords, protocol, span, lmi, settings, h)
+            point(cx, protocol, h)
         })
         .collect()
 }

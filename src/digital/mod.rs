@@ -97,6 +97,23 @@ pub struct DigitalDesign {
     pub seconds: f64,
 }
 
+/// Everything a digital design reads besides its protocol: the plant, the design's coordinates
+/// (the scaled ones when it scales), the attractor stage's transient and horizon (s), and the
+/// settings.
+#[derive(Clone, Copy)]
+pub struct Context<'a> {
+    /// The plant.
+    pub plant: &'a Plant,
+    /// The coordinates' analysis (mask, box, system).
+    pub coords: &'a CoordinateAnalysis,
+    /// The attractor stage's transient and horizon (s), the box check's span.
+    pub span: (f64, f64),
+    /// The LMI settings (form, eps, solver).
+    pub lmi: &'a LmiSettings,
+    /// The digital stage's settings.
+    pub settings: &'a DigitalSettings,
+}
+
 /// Runs the sensor's map from `coords.mask.xi0` over `transient + horizon` seconds and
 /// compares its maxima after the transient with `sigma`.
 fn check_box(
@@ -134,14 +151,8 @@ struct Prepared {
     lmi: ObserverLmi,
 }
 
-fn prepare(
-    plant: &Plant,
-    coords: &CoordinateAnalysis,
-    protocol: &DigitalProtocol,
-    span: (f64, f64),
-    lmi: &LmiSettings,
-    settings: &DigitalSettings,
-) -> Result<Prepared, DigitalError> {
+fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, DigitalError> {
+    let Context { plant, coords, span, lmi, settings } = *cx;
     let h = protocol.sample_time;
     let model = DiscreteModel::new(plant, &coords.mask, h, protocol.integrator, settings.map_terms)?;
     let box_check = check_box(coords, protocol, span, settings)?;
@@ -165,32 +176,16 @@ fn design_gain(p: &Prepared, h: f64, lmi: &LmiSettings) -> Result<Option<Digital
 
 /// Whether a digital design at `protocol`'s period verifies (the box check and the
 /// certificate at `ell_h`; no margin), for the `h_max` search.
-pub fn verifies(
-    plant: &Plant,
-    coords: &CoordinateAnalysis,
-    protocol: &DigitalProtocol,
-    span: (f64, f64),
-    lmi: &LmiSettings,
-    settings: &DigitalSettings,
-) -> Result<bool, DigitalError> {
-    let p = prepare(plant, coords, protocol, span, lmi, settings)?;
-    Ok(p.box_check.inside && design_gain(&p, protocol.sample_time, lmi)?.is_some())
+pub fn verifies(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<bool, DigitalError> {
+    let p = prepare(cx, protocol)?;
+    Ok(p.box_check.inside && design_gain(&p, protocol.sample_time, cx.lmi)?.is_some())
 }
 
-/// The digital stage for `plant` in the coordinates `coords` (the design's, scaled when it
-/// scales), at the protocol's sample period; `span` is the attractor stage's transient and
-/// horizon (s).
-pub fn digital_design(
-    plant: &Plant,
-    coords: &CoordinateAnalysis,
-    protocol: &DigitalProtocol,
-    span: (f64, f64),
-    lmi: &LmiSettings,
-    settings: &DigitalSettings,
-) -> Result<DigitalDesign, DigitalError> {
+/// The digital stage in the context `cx` at the protocol's sample period.
+pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<DigitalDesign, DigitalError> {
     let started = Instant::now();
-    let h = protocol.sample_time;
-    let p = prepare(plant, coords, protocol, span, lmi, settings)?;
+    let (h, lmi) = (protocol.sample_time, cx.lmi);
+    let p = prepare(cx, protocol)?;
     let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
     let gain = design_gain(&p, h, lmi)?;
     let feasible = p.box_check.inside && gain.is_some();

@@ -2,7 +2,8 @@
 //! by benches/scaling.rs (`#[path = "../tests/common/mod.rs"] mod common;`):
 //!
 //! - the reference design, designs/b747-rossler.toml: its text [`REFERENCE`], the loaded
-//!   [`reference_design`] and its analysis unscaled and at beta = 100 ([`reference_coordinates`]);
+//!   [`reference_design`] and its analysis unscaled and at beta = 100 ([`reference_coordinates`]),
+//!   and its digital twin at a sample period ([`reference_digital`]);
 //! - [`replace_once`] (and [`reference_with`]), the only way the tests edit design text: it
 //!   panics when the pattern does not occur exactly once, so an edit can never silently leave
 //!   the design unchanged;
@@ -55,6 +56,21 @@ pub fn reference_coordinates() -> &'static (CoordinateAnalysis, CoordinateAnalys
         let a = analyze(&d, Some(&sc), &AnalysisSettings::default()).unwrap();
         (a.unscaled.clone(), a.scaled.clone().expect("beta = 100 gives a scaled analysis"))
     })
+}
+
+/// The reference design's digital twin at period `h` (RK4 map, the design's scaled coordinates,
+/// default digital settings), with the design.
+pub fn reference_digital(h: f64) -> (Design, chaosmask::digital::DigitalDesign) {
+    use chaosmask::design::DigitalProtocol;
+    use chaosmask::digital::{Context, digital_design, settings::DigitalSettings};
+    let d = reference_design();
+    let (_, scaled) = reference_coordinates();
+    let p = DigitalProtocol { sample_time: h, integrator: chaosmask::poly::map::Integrator::Rk4 };
+    let settings = DigitalSettings::default();
+    let span = (d.attractor.transient, d.attractor.horizon);
+    let cx = Context { plant: &d.plant, coords: scaled, span, lmi: &d.lmi, settings: &settings };
+    let r = digital_design(&cx, &p).unwrap_or_else(|e| panic!("the digital twin at h = {h}: {e}"));
+    (d, r)
 }
 
 // ---------------------------------------------------------------------------------------------
