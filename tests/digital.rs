@@ -191,3 +191,26 @@ fn the_shipped_digital_twin_through_the_commands() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("protocol.kind"));
     assert!(!dir.path().join("fw2").exists(), "nothing written for a refused design");
 }
+
+/// The discrete distance to unobservability against closed forms: with `C = 0` it is the
+/// distance of the eigenvalues to the unit circle, `min_i | |lambda_i| - 1 |`, attained at the
+/// eigenvalue's angle; for a scalar pair it is `sqrt((1 - |a|)^2 + c^2)`.
+#[test]
+fn the_circle_distance_matches_closed_forms() {
+    use chaosmask::numerics::linalg::mat_from_rows;
+    use chaosmask::unobservability::circle_distance;
+    let tol = 1e-9;
+    let check = |a: Mat<f64>, c: Mat<f64>, exact: f64, at: Option<f64>| {
+        let b = circle_distance(a.as_ref(), c.as_ref(), tol).unwrap();
+        assert!(b.lower <= exact + 1e-12 && exact <= b.upper + 1e-12, "{b:?} against {exact}");
+        assert!(b.upper - b.lower <= tol * 1.01, "{b:?}");
+        if let Some(t) = at {
+            assert!((b.argmin - t).abs() < 1e-4, "{b:?} at {t}");
+        }
+    };
+    check(mat_from_rows(&[vec![0.5, 0.0], vec![0.0, -0.8]]), Mat::zeros(1, 2), 0.2, Some(std::f64::consts::PI));
+    check(mat_from_rows(&[vec![-0.6]]), mat_from_rows(&[vec![0.3]]), 0.5, Some(std::f64::consts::PI));
+    let (r, phi) = (0.7f64, 1.1f64);
+    let rot = mat_from_rows(&[vec![r * phi.cos(), -r * phi.sin()], vec![r * phi.sin(), r * phi.cos()]]);
+    check(rot, Mat::zeros(1, 2), 0.3, Some(phi));
+}

@@ -232,6 +232,14 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         d.lipschitz.lower,
         d.lipschitz.upper
     );
+    let u = &d.unobservability;
+    outln!(
+        "  discrete distance to unobservability in [{:.7}, {:.7}] (at theta = {:.6} rad); screening: {}",
+        u.lower,
+        u.upper,
+        u.argmin,
+        if u.lower > d.lipschitz.upper { "above ell_h" } else { "not above ell_h" }
+    );
     outln!(
         "  discrete LMI ({} form): margin {:.4} verified (estimate {:.4}){}",
         d.margin.form.as_str(),

@@ -82,6 +82,10 @@ pub struct DigitalDesign {
     pub box_check: BoxCheck,
     /// Certified bracket of `phi_h`'s Lipschitz constant over the box.
     pub lipschitz: LipschitzBound,
+    /// Certified bracket on the discrete distance to unobservability of `(Abar_d, Cbar)`,
+    /// `min over |z| = 1 of sigma_min([z I - Abar_d; Cbar])` (a screening figure, as in
+    /// continuous time: the LMI decides).
+    pub unobservability: crate::numerics::lipschitz1d::Bracket1d,
     /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper` (its
     /// `ell` fields are in the delta form's units, `ell_h / h`).
     pub margin: Margin,
@@ -186,6 +190,9 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
     let started = Instant::now();
     let (h, lmi) = (protocol.sample_time, cx.lmi);
     let p = prepare(cx, protocol)?;
+    let sys = &p.model.system;
+    let unobservability =
+        crate::unobservability::circle_distance(sys.a_bar.as_ref(), sys.c_bar.as_ref(), cx.settings.distance_tol)?;
     let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
     let gain = design_gain(&p, h, lmi)?;
     let feasible = p.box_check.inside && gain.is_some();
@@ -196,6 +203,7 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         map_terms: p.model.map.phi.components().iter().map(|q| q.terms().len()).sum(),
         box_check: p.box_check,
         lipschitz: p.lipschitz,
+        unobservability,
         margin,
         gain,
         feasible,

@@ -12,6 +12,9 @@ pub struct DigitalSettings {
     pub rho: f64,
     /// Most map steps of the box check along the sensor's orbit (default 5 000 000).
     pub box_check_steps: usize,
+    /// Width of the certified bracket on the discrete distance to unobservability (default
+    /// 1e-6).
+    pub distance_tol: f64,
     /// The largest-sample-period search.
     pub h_max: HMaxSettings,
 }
@@ -35,6 +38,12 @@ impl Default for HMaxSettings {
 
 impl Default for DigitalSettings {
     fn default() -> Self {
-        Self { map_terms: 20_000, rho: 1.0, box_check_steps: 5_000_000, h_max: HMaxSettings::default() }
+        Self {
+            map_terms: 20_000,
+            rho: 1.0,
+            box_check_steps: 5_000_000,
+            distance_tol: 1e-6,
+            h_max: HMaxSettings::default(),
+        }
     }
 }

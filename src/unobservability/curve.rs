@@ -65,9 +65,15 @@ impl SingularValueCurve {
 
     /// All singular values of `[j w I - (A - shift I); C]`, non-increasing.
     pub fn singular_values(&mut self, w: f64) -> Result<Vec<f64>, NoConvergence> {
+        self.singular_values_at(c64::new(0.0, w))
+    }
+
+    /// All singular values of `[z I - (A - shift I); C]` for a complex `z` (the unit circle's
+    /// `z = e^{j theta}` for the digital protocol's distance), non-increasing.
+    pub fn singular_values_at(&mut self, z: c64) -> Result<Vec<f64>, NoConvergence> {
         let n = self.a.nrows();
         for i in 0..n {
-            self.m.set(i, i, c64::new(self.shift - self.a[(i, i)], w));
+            self.m.set(i, i, c64::new(z.re + self.shift - self.a[(i, i)], z.im));
         }
         let Some(mut sv) = self.m.singular_values() else { return Err(NoConvergence("complex SVD")) };
         if sv.iter().any(|v| !v.is_finite()) {
