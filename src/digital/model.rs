@@ -4,6 +4,7 @@
 //! `z+ = Abar_d z + Bbar_d u + G phi_h(xi)`, `ybar = Cbar z`.
 
 use crate::design::Plant;
+use crate::numerics::dense::Dense;
 use crate::numerics::expm::{ExpmOverflow, zoh};
 use crate::numerics::linalg::{block_diag, hcat, vcat};
 use crate::numerics::ode::{Rk4Work, rk4_step};
@@ -63,35 +64,16 @@ impl DiscreteModel {
     }
 }
 
-/// A matrix stored row by row for the loop's products.
-#[derive(Clone, Debug)]
-pub struct Rows {
-    cols: usize,
-    data: Vec<f64>,
-}
-
-impl Rows {
-    /// `m` row by row.
-    pub fn new(m: &Mat<f64>) -> Self {
-        Self { cols: m.ncols(), data: (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| m[(i, j)])).collect() }
-    }
-
-    /// `acc + sum_j m[i][j] x[j]`, `j` ascending (the generated C code's order).
-    #[inline]
-    pub fn row(&self, i: usize, x: &[f64], acc: f64) -> f64 {
-        self.data[i * self.cols..(i + 1) * self.cols].iter().zip(x).fold(acc, |a, (m, v)| a + m * v)
-    }
-}
-
 /// The sensor's step computed numerically, as its firmware does: one step of `integrator` on
 /// `xi' = Phi xi + phi(xi)` (a second route to the expanded map, equal to it up to rounding).
 pub struct SensorStep {
-    phi_linear: Rows,
+    phi_linear: Dense,
     phi: CompiledPolyMap,
     h: f64,
     integrator: Integrator,
     work: Rk4Work,
-    k: [Vec<f64>; 2],
+    /// Heun's and Euler's stages and Heun's predictor.
+    k: [Vec<f64>; 3],
 }
 
 impl SensorStep {
@@ -99,21 +81,19 @@ impl SensorStep {
     pub fn new(mask: &MaskModel, h: f64, integrator: Integrator) -> Self {
         let n = mask.nxi();
         Self {
-            phi_linear: Rows::new(&mask.phi_linear),
+            phi_linear: Dense::from_mat(&mask.phi_linear),
             phi: CompiledPolyMap::new(&mask.phi),
             h,
             integrator,
             work: Rk4Work::new(n),
-            k: [vec![0.0; n], vec![0.0; n]],
+            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
         }
     }
 
     /// `Phi x + phi(x)`: each row summed from 0 with `j` ascending, then `phi`'s terms added
     /// in order (the generated C code's order).
-    fn field(phi_linear: &Rows, phi: &CompiledPolyMap, x: &[f64], out: &mut [f64]) {
-        for (i, o) in out.iter_mut().enumerate() {
-            *o = phi_linear.row(i, x, 0.0);
-        }
+    fn field(phi_linear: &Dense, phi: &CompiledPolyMap, x: &[f64], out: &mut [f64]) {
+        phi_linear.mv(x, out);
         phi.eval_add(x, out);
     }
 
@@ -127,10 +107,10 @@ impl SensorStep {
                 xi.iter_mut().zip(&self.k[0]).for_each(|(x, k)| *x += h * k);
             }
             Integrator::Heun => {
-                let [k1, k2] = &mut self.k;
+                let [k1, k2, pred] = &mut self.k;
                 Self::field(pl, phi, xi, k1);
-                let pred: Vec<f64> = xi.iter().zip(k1.iter()).map(|(x, k)| x + h * k).collect();
-                Self::field(pl, phi, &pred, k2);
+                pred.iter_mut().zip(xi.iter().zip(k1.iter())).for_each(|(p, (x, k))| *p = x + h * k);
+                Self::field(pl, phi, pred, k2);
                 xi.iter_mut().zip(k1.iter().zip(k2.iter())).for_each(|(x, (a, b))| *x += 0.5 * h * (a + b));
             }
         }

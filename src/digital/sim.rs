@@ -1,10 +1,12 @@
 //! The digital protocol simulated exactly at the samples (docs/method.md §12): the sensor's map
 //! (computed numerically, as firmware does), the plant sampled with its zero-order hold, the
-//! discrete observer and the state feedback on its estimate. Every product is a plain loop in a
-//! fixed order (the generated C code does the same arithmetic in the same order).
+//! discrete observer and the state feedback on its estimate. Every product is a
+//! [`crate::numerics::dense::Dense`] product, each entry summed over `j` ascending from its start
+//! value (the generated C code does the same arithmetic in the same order).
 
-use super::model::{DiscreteModel, Rows, SensorStep};
+use super::model::{DiscreteModel, SensorStep};
 use crate::design::Plant;
+use crate::numerics::dense::{Dense, saturate};
 use crate::poly::CompiledPolyMap;
 use crate::system::MaskModel;
 use faer::Mat;
@@ -13,10 +15,10 @@ use serde::Serialize;
 /// The discrete Lipschitz observer `z+ = Abar_d z + Bbar_d u + G phi_h(sat xi) + L (ybar -
 /// Cbar z)`.
 pub struct Receiver {
-    a: Rows,
-    b: Rows,
-    c: Rows,
-    l: Rows,
+    a: Dense,
+    b: Dense,
+    c: Dense,
+    l: Dense,
     phi: CompiledPolyMap,
     sigma: Vec<f64>,
     nxi: usize,
@@ -34,10 +36,10 @@ impl Receiver {
         let n = model.system.n();
         let nxi = model.system.nxi;
         Self {
-            a: Rows::new(&model.system.a_bar),
-            b: Rows::new(&model.system.b_bar),
-            c: Rows::new(&model.system.c_bar),
-            l: Rows::new(l),
+            a: Dense::from_mat(&model.system.a_bar),
+            b: Dense::from_mat(&model.system.b_bar),
+            c: Dense::from_mat(&model.system.c_bar),
+            l: Dense::from_mat(l),
             phi: CompiledPolyMap::new(&model.map.phi),
             sigma: sigma.to_vec(),
             nxi,
@@ -50,22 +52,14 @@ impl Receiver {
 
     /// One packet: the innovation `r = ybar - Cbar zhat` into `r`, then the update with `u`.
     pub fn step(&mut self, ybar: &[f64], u: &[f64], r: &mut [f64]) {
-        for (i, ri) in r.iter_mut().enumerate() {
-            *ri = ybar[i] - self.c.row(i, &self.z, 0.0);
-        }
-        for k in 0..self.nxi {
-            self.sat[k] = self.z[k].clamp(-self.sigma[k], self.sigma[k]);
-        }
+        self.c.mv(&self.z, r);
+        r.iter_mut().zip(ybar).for_each(|(ri, y)| *ri = y - *ri);
+        saturate(&self.z[..self.nxi], &self.sigma, &mut self.sat);
         self.phi.eval_into(&self.sat, &mut self.phi_out);
-        for i in 0..self.z.len() {
-            let mut acc = self.a.row(i, &self.z, 0.0);
-            acc = self.b.row(i, u, acc);
-            acc = self.l.row(i, r, acc);
-            if i < self.nxi {
-                acc += self.phi_out[i];
-            }
-            self.next[i] = acc;
-        }
+        self.a.mv(&self.z, &mut self.next);
+        self.b.mv_add(u, &mut self.next);
+        self.l.mv_add(r, &mut self.next);
+        self.next.iter_mut().zip(&self.phi_out).for_each(|(v, p)| *v += p);
         std::mem::swap(&mut self.z, &mut self.next);
     }
 }
@@ -109,15 +103,11 @@ pub fn simulate(
     let mut sensor = SensorStep::new(mask, model.sample_time, model.integrator);
     let mut receiver = Receiver::new(model, l, sigma);
     let (mut xi, mut x) = (mask.xi0.clone(), plant.x0.clone());
-    let (c, lambda, k, a_d, b_d) = (
-        Rows::new(&plant.c),
-        Rows::new(&mask.lambda),
-        Rows::new(&plant.k),
-        Rows::new(&model.a_d),
-        Rows::new(&model.b_d),
-    );
-    let (mut y, mut ybar, mut u, mut r, mut xn) =
-        (vec![0.0; ny], vec![0.0; ny], vec![0.0; nu], vec![0.0; ny], vec![0.0; nx]);
+    let dense = Dense::from_mat;
+    let (c, lambda, k) = (dense(&plant.c), dense(&mask.lambda), dense(&plant.k));
+    let (a_d, b_d) = (dense(&model.a_d), dense(&model.b_d));
+    let (mut y, mut d, mut ybar, mut u, mut r, mut xn) =
+        (vec![0.0; ny], vec![0.0; ny], vec![0.0; ny], vec![0.0; nu], vec![0.0; ny], vec![0.0; nx]);
     let mut run = DigitalRun {
         steps,
         h: model.sample_time,
@@ -134,21 +124,18 @@ pub fn simulate(
         let p2: f64 = x.iter().zip(xhat).map(|(a, b)| (a - b).powi(2)).sum();
         run.error.push(e2.sqrt());
         run.plant_error.push(p2.sqrt());
-        for i in 0..ny {
-            y[i] = c.row(i, &x, 0.0);
-            ybar[i] = y[i] + lambda.row(i, &xi, 0.0);
-        }
-        for (i, ui) in u.iter_mut().enumerate() {
-            *ui = -k.row(i, xhat, 0.0);
-        }
+        c.mv(&x, &mut y);
+        lambda.mv(&xi, &mut d);
+        ybar.iter_mut().zip(y.iter().zip(&d)).for_each(|(b, (y, d))| *b = y + d);
+        k.mv(xhat, &mut u);
+        u.iter_mut().for_each(|v| *v = -*v);
         run.y.extend_from_slice(&y);
         run.u.extend_from_slice(&u);
         run.ybar.extend_from_slice(&ybar);
         run.xhat.extend_from_slice(xhat);
         receiver.step(&ybar, &u, &mut r);
-        for (i, v) in xn.iter_mut().enumerate() {
-            *v = b_d.row(i, &u, a_d.row(i, &x, 0.0));
-        }
+        a_d.mv(&x, &mut xn);
+        b_d.mv_add(&u, &mut xn);
         std::mem::swap(&mut x, &mut xn);
         sensor.step(&mut xi);
     }

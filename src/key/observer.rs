@@ -4,10 +4,10 @@
 //! would leave a floor of order dt in the innovation that hides the parameters).
 
 use crate::design::Plant;
+use crate::numerics::dense::{Dense, saturate};
 use crate::numerics::linalg::eigenvalues;
 use crate::numerics::ode::{Rk4Work, rk4_step};
 use crate::poly::CompiledPolyMap;
-use crate::sim::model::{Dense, saturate};
 use crate::system::{ExtendedSystem, MaskModel};
 use faer::Mat;
 

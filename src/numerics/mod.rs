@@ -2,6 +2,7 @@
 //! Hamiltonian imaginary-axis test used by the distance to unobservability and the
 //! H-infinity norm. Every stage calls these instead of carrying its own copy.
 
+pub mod dense;
 pub mod evt;
 pub mod expm;
 pub mod hamiltonian;

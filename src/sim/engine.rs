@@ -21,8 +21,9 @@
 //! carry `phi`, run the four stages. Nothing is allocated per step.
 
 use super::exact::{ExactCopy, ExactPlainMaps, ExactWork, masked_step};
-use super::model::{Dense, SimModel, commanded, saturate};
+use super::model::{SimModel, commanded};
 use super::settings::Receiver;
+use crate::numerics::dense::{Dense, saturate};
 use crate::numerics::ode::{Rk4Work, rk4_linear_maps, rk4_step};
 use faer::Mat;
 

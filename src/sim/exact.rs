@@ -16,7 +16,8 @@
 //! `[u_attack, offset]` (one map while tracking, one while replaying):
 //!   x' = A x - B K xhat + B u_attack,  xhat' = track L C x + (A - L C - B K) xhat + L offset
 
-use super::model::{Dense, SimModel, saturate};
+use super::model::SimModel;
+use crate::numerics::dense::{Dense, saturate};
 use crate::numerics::linalg::add_block;
 use crate::numerics::ode::{Rk4Work, rk4_linear_maps, rk4_step};
 use faer::Mat;

@@ -3,7 +3,8 @@
 //! the mask's state is `G J(t) e` with a time-varying `J(t)`; its mean over the window a
 //! lock-in measures is the linear time-invariant part of that term, which `T(jw)` leaves out.
 
-use super::model::{SimModel, saturate};
+use super::model::SimModel;
+use crate::numerics::dense::saturate;
 use crate::numerics::ode::{Rk4Work, rk4_step};
 use faer::Mat;
 
