@@ -188,7 +188,14 @@ fn digital_stages(c: &mut Criterion) {
     let coords = r.analysis.design_coordinates();
     let span = (d.attractor.transient, d.attractor.horizon);
     let settings = DigitalSettings::default();
-    let cx = Context { plant: &d.plant, coords, span, lmi: &d.lmi, settings: &settings };
+    let cx = Context {
+        plant: &d.plant,
+        mask: &coords.mask,
+        sigma: &coords.attractor.sigma,
+        span,
+        lmi: &d.lmi,
+        settings: &settings,
+    };
     let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
     let mut g = c.benchmark_group("digital");
     g.sample_size(10);

@@ -82,11 +82,14 @@ const POWI: &str = "static double cm_powi(double a, int b)\n{\n    double r = 1.
 fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
     let g = d.gain.as_ref();
     format!(
-        "/* chaosmask: {what}\n * design {} (design file SHA-256 {})\n * digital protocol: h = {} s, sensor map = one {} step of the mask (observer coordinates)\n * verification: {}; Lipschitz bound of phi_h over the box {}; LMI margin {}; spectral radius of Abar_d - L Cbar {}\n * Generated code: C99, double only, no allocation. Do not edit; regenerate with `chaosmask export`.\n */\n",
+        "/* chaosmask: {what}\n * design {} (design file SHA-256 {})\n * digital protocol: h = {} s, sensor map = {} (observer coordinates)\n * verification: {}; Lipschitz bound of phi_h over the box {}; LMI margin {}; spectral radius of Abar_d - L Cbar {}\n * Generated code: C99, double only, no allocation. Do not edit; regenerate with `chaosmask export`.\n */\n",
         crate::text::visible(p.name),
         p.sha256,
         lit(d.sample_time),
-        d.integrator.name(),
+        match d.integrator {
+            crate::poly::map::Integrator::Map => "the mask's own map".to_string(),
+            i => format!("one {} step of the mask", i.name()),
+        },
         if d.feasible {
             "verified (independent eigenvalue check of the LMI certificate passed)"
         } else {
@@ -125,6 +128,9 @@ pub fn sensor(p: &Provenance<'_>, d: &DigitalDesign, mask: &MaskModel) -> [CFile
         }
         crate::poly::map::Integrator::Euler => {
             "    double k1[CM_SENSOR_NXI];\n    field(s->xi, k1);\n    for (i = 0; i < CM_SENSOR_NXI; i++) s->xi[i] = s->xi[i] + H * k1[i];\n"
+        }
+        crate::poly::map::Integrator::Map => {
+            "    double k1[CM_SENSOR_NXI];\n    field(s->xi, k1);\n    for (i = 0; i < CM_SENSOR_NXI; i++) s->xi[i] = k1[i];\n"
         }
     };
     let _ = write!(

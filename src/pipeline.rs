@@ -225,6 +225,8 @@ pub struct DigitalReport {
     pub digital: crate::digital::DigitalDesign,
     /// The largest sample period with a verified design.
     pub h_max: crate::digital::h_max::HMax,
+    /// A map mask's measured box (`None` for a flow, whose box is stage 2's).
+    pub map_box: Option<crate::digital::map_box::MapBox>,
     /// The box the receiver clips to (observer coordinates).
     pub sigma: Vec<f64>,
     /// The mask in the observer's coordinates, which the generated sensor runs (not in JSON).
@@ -249,20 +251,30 @@ pub enum DigitalPipelineError {
 /// Stages 1-4, the digital stage and `h_max` for a digital design.
 pub fn digital(design: &Design, progress: &mut dyn Progress) -> Result<DigitalReport, DigitalPipelineError> {
     let protocol = design.protocol.digital().ok_or(DigitalPipelineError::NotDigital)?;
-    let (analysis, _) = scaled_analysis(design, &AnalysisSettings::for_synthesis(), progress)?;
-    progress.begin("digital protocol: map, Lipschitz bound, discrete LMI", 0);
-    let coords = analysis.design_coordinates();
-    let span = (design.attractor.transient, design.attractor.horizon);
     let settings = crate::digital::settings::DigitalSettings::default();
-    let cx = crate::digital::Context { plant: &design.plant, coords, span, lmi: &design.lmi, settings: &settings };
+    // A map mask is iterated for its box; a flow's box and scaling come from stages 1-4.
+    let (mask, sigma, map_box) = if protocol.integrator == crate::poly::map::Integrator::Map {
+        progress.begin("map box", 0);
+        let mask = MaskModel::from_mask(&design.mask);
+        let b = crate::digital::map_box::map_box(&mask, protocol.sample_time, &design.attractor, &settings)?;
+        (mask, b.sigma.clone(), Some(b))
+    } else {
+        let (analysis, _) = scaled_analysis(design, &AnalysisSettings::for_synthesis(), progress)?;
+        let coords = analysis.design_coordinates();
+        (coords.mask.clone(), coords.attractor.sigma.clone(), None)
+    };
+    progress.begin("digital protocol: map, Lipschitz bound, discrete LMI", 0);
+    let span = (design.attractor.transient, design.attractor.horizon);
+    let cx = crate::digital::Context {
+        plant: &design.plant,
+        mask: &mask,
+        sigma: &sigma,
+        span,
+        lmi: &design.lmi,
+        settings: &settings,
+    };
     let digital = crate::digital::digital_design(&cx, protocol)?;
     progress.begin("digital protocol: the largest sample period", 0);
     let h_max = crate::digital::h_max::h_max(&cx, protocol);
-    Ok(DigitalReport {
-        design: design.name.clone(),
-        digital,
-        h_max,
-        sigma: coords.attractor.sigma.clone(),
-        mask: coords.mask.clone(),
-    })
+    Ok(DigitalReport { design: design.name.clone(), digital, h_max, map_box, sigma, mask })
 }

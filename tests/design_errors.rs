@@ -265,7 +265,7 @@ fn the_protocol_section_is_checked_with_its_key_paths() {
     assert_refused(
         &with("kind = \"digital\"\nsample_time = 0.01\nintegrator = \"rk45\""),
         "protocol.integrator",
-        &["\"rk4\", \"heun\" or \"euler\"", "rk45"],
+        &["\"rk4\", \"heun\", \"euler\"", "rk45"],
     );
     assert_refused(&with("kind = \"sampled\""), "protocol.kind", &["\"continuous\" or \"digital\""]);
     assert_refused(&with("kind = \"continuous\"\nsample_time = 0.01"), "protocol.sample_time", &[]);
@@ -284,4 +284,44 @@ fn the_protocol_section_is_checked_with_its_key_paths() {
     );
     let out = std::process::Command::new(bin).arg("validate").arg(&p).output().unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// `[mask] map`: a discrete map is one expression per state, never beside `Phi`/`phi`, runs
+/// only as the digital protocol, has no integrator and no `[scaling]`.
+#[test]
+fn a_map_mask_is_checked_with_its_key_paths() {
+    let henon = include_str!("../designs/b747-henon-digital.toml");
+    let edit = |from: &str, to: &str| common::replace_once(henon, from, to);
+    let map = "map = [\"1 - 1.4*x^2 + y\", \"0.3*x\"]\n";
+    assert_refused(&edit(map, &format!("{map}Phi = [[0.0, 1.0], [0.3, 0.0]]\n")), "mask.Phi", &["not both"]);
+    assert_refused(&edit(map, "map = [\"1 - 1.4*x^2 + y\"]\n"), "mask.map", &["expected 2 expressions"]);
+    assert_refused(&edit(map, "map = [\"1 - 1.4*x^2 + y\", \"sqrt(x)\"]\n"), "mask.map[2]", &["sqrt"]);
+    assert_refused(
+        &edit("kind = \"digital\"\nsample_time = 0.01\n", "kind = \"continuous\"\n"),
+        "mask.map",
+        &["digital protocol"],
+    );
+    assert_refused(
+        &edit("[protocol]\nkind = \"digital\"\nsample_time = 0.01\n", ""),
+        "mask.map",
+        &["digital protocol"],
+    );
+    assert_refused(
+        &edit("sample_time = 0.01\n", "sample_time = 0.01\nintegrator = \"rk4\"\n"),
+        "protocol.integrator",
+        &["no integrator"],
+    );
+    assert_refused(
+        &format!("{henon}\n[scaling]\nbeta = 10.0\ncoordinate = 1\nmode = \"mask\"\n"),
+        "scaling",
+        &["own coordinates"],
+    );
+    let d = parse_design(henon.as_bytes(), Path::new("h.toml")).unwrap();
+    // The split of the map: degree one into Phi, the rest (the constant and the square) into phi.
+    assert_eq!(
+        [d.mask.phi_linear[(0, 0)], d.mask.phi_linear[(0, 1)], d.mask.phi_linear[(1, 0)], d.mask.phi_linear[(1, 1)]],
+        [0.0, 1.0, 0.3, 0.0]
+    );
+    assert_eq!(d.mask.phi.components()[0].eval(&[2.0, 5.0]), 1.0 - 1.4 * 4.0);
+    assert!(d.mask.phi.components()[1].terms().is_empty());
 }

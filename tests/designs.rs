@@ -211,6 +211,10 @@ fn no_shipped_designs_box_estimate_is_exceeded_by_a_100x_longer_run() {
             continue;
         }
         let d = load(&path).unwrap();
+        // A map mask's box is iterated, not integrated (tests/digital_maps.rs checks it).
+        if d.protocol.digital().is_some_and(|p| p.integrator == chaosmask::poly::map::Integrator::Map) {
+            continue;
+        }
         let key = (format!("{:?}", d.mask), format!("{:?}", d.attractor));
         if seen.contains(&key) {
             continue;

@@ -79,7 +79,14 @@ fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_wi
         let p = DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
         let span = (d.attractor.transient, d.attractor.horizon);
         let settings = DigitalSettings::default();
-        let cx = Context { plant: &d.plant, coords: scaled, span, lmi: &d.lmi, settings: &settings };
+        let cx = Context {
+            plant: &d.plant,
+            mask: &scaled.mask,
+            sigma: &scaled.attractor.sigma,
+            span,
+            lmi: &d.lmi,
+            settings: &settings,
+        };
         digital_design(&cx, &p).unwrap()
     };
     let limit = continuous_limit();
@@ -114,7 +121,14 @@ fn h_max_brackets_the_largest_verified_sample_period() {
     let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
     let span = (d.attractor.transient, d.attractor.horizon);
     let settings = DigitalSettings::default();
-    let cx = Context { plant: &d.plant, coords: scaled, span, lmi: &d.lmi, settings: &settings };
+    let cx = Context {
+        plant: &d.plant,
+        mask: &scaled.mask,
+        sigma: &scaled.attractor.sigma,
+        span,
+        lmi: &d.lmi,
+        settings: &settings,
+    };
     let hm = h_max(&cx, &p);
     let (good, bad) = (hm.verified.unwrap(), hm.fails.unwrap());
     assert!(bad / good <= settings.h_max.ratio, "[{good}, {bad}]");

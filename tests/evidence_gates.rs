@@ -73,6 +73,12 @@ fn every_shipped_mask_is_shown_chaotic() {
     for entry in std::fs::read_dir("designs").unwrap() {
         let p = entry.unwrap().path();
         let d = chaosmask::design::load(&p).unwrap();
+        // A map mask's exponent is the map's, per step (tests/digital_maps.rs against Henon's).
+        if d.protocol.digital().is_some_and(|p| p.integrator == chaosmask::poly::map::Integrator::Map) {
+            let r = chaosmask::pipeline::digital(&d, &mut chaosmask::Quiet).unwrap();
+            assert!(r.map_box.is_some_and(|b| b.lyapunov.chaotic), "{}", p.display());
+            continue;
+        }
         let l = chaosmask::analysis::measure_box(&d).unwrap().lyapunov;
         assert_eq!(l.dynamics, MaskDynamics::Chaotic, "{}: {l}", p.display());
         assert!(l.exponent - 3.0 * l.std_error > 0.0 && l.lyapunov_times >= 20.0, "{}: {l}", p.display());

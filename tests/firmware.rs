@@ -42,13 +42,34 @@ int main(void)
 fn the_generated_sensor_and_receiver_match_the_simulator() {
     let (d, r) = common::reference_digital(0.01);
     let (_, scaled) = common::reference_coordinates();
+    c_matches_simulator(&d, &r, &scaled.mask, &scaled.attractor.sigma);
+}
+
+/// A map mask's sensor is the map itself (no integrator stages in the C code).
+#[test]
+fn a_map_masks_generated_code_matches_the_simulator() {
+    let d = common::euler_map_twin();
+    let r = chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap();
+    let files = sensor(&Provenance { name: &d.name, sha256: &d.source.sha256 }, &r.digital, &r.mask);
+    assert!(!files[1].text.contains("k2[") && files[1].text.contains("s->xi[i] = k1[i]"), "one map step");
+    c_matches_simulator(&d, &r.digital, &r.mask, &r.sigma);
+}
+
+/// Compiles both modules of `r` with a harness and compares their `ybar` and `xhat` with the
+/// simulator's over 10^4 steps.
+fn c_matches_simulator(
+    d: &chaosmask::design::Design,
+    r: &chaosmask::digital::DigitalDesign,
+    mask: &chaosmask::system::MaskModel,
+    sigma: &[f64],
+) {
     let g = r.gain.as_ref().expect("verified");
     let steps = 10_000;
-    let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, steps);
+    let run = simulate(&r.model, &d.plant, mask, &g.l, sigma, steps);
     let prov = Provenance { name: &d.name, sha256: &d.source.sha256 };
     let dir = tempfile::tempdir().unwrap();
-    let mut files = sensor(&prov, &r, &scaled.mask).to_vec();
-    files.extend(receiver(&prov, &r, &scaled.attractor.sigma).expect("a verified gain"));
+    let mut files = sensor(&prov, r, mask).to_vec();
+    files.extend(receiver(&prov, r, sigma).expect("a verified gain"));
     for f in &files {
         assert!(f.text.contains(&d.source.sha256), "{} names the design's hash", f.name);
         std::fs::write(dir.path().join(&f.name), &f.text).unwrap();

@@ -212,13 +212,33 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
 /// The digital protocol's `synth` as text.
 fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
     let d = &r.digital;
+    let map = match d.integrator {
+        chaosmask::poly::map::Integrator::Map => "the mask's own map".to_string(),
+        i => format!("one {} step", i.name()),
+    };
     outln!(
-        "{}: {} (digital protocol, h = {} s, sensor map = one {} step)",
+        "{}: {} (digital protocol, h = {} s, sensor map = {map})",
         r.design,
         if d.feasible { "feasible, verified" } else { "not verified" },
         d.sample_time,
-        d.integrator.name()
     );
+    if let Some(b) = &r.map_box {
+        outln!(
+            "  map box: {} orbits x {} steps after {} (not the one from xi0), measured maxima {:?}, inflated by {:.0} %",
+            b.orbits,
+            b.measured_steps,
+            b.transient_steps,
+            b.measured.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>(),
+            100.0 * b.margin
+        );
+        let l = &b.lyapunov;
+        outln!(
+            "  largest Lyapunov exponent of the map: {:.4} +- {:.4} per step ({})",
+            l.per_step,
+            l.std_error,
+            if l.chaotic { "chaotic" } else { "NOT shown chaotic: the box may not be an attractor's" }
+        );
+    }
     outln!(
         "  sensor orbit over {} steps: largest |xi_i| / sigma_i = {:.4} ({})",
         d.box_check.steps,
@@ -249,6 +269,14 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
     );
     if let Some(g) = &d.gain {
         outln!("  ||L||_2 = {:.6}; spectral radius of Abar_d - L Cbar = {:.6}", g.norm, g.spectral_radius);
+    }
+    if let Some(o) = &d.obstruction {
+        outln!(
+            "  no gain can pass this LMI: ell_h = {:.6} >= rho = {} and phi_h's rows are among its inputs (docs/method.md §12){}",
+            o.ell_h,
+            o.rho,
+            if o.attained { "; the attained lower end is above rho too" } else { "" }
+        );
     }
     match (r.h_max.verified, r.h_max.fails) {
         (Some(a), Some(b)) => {

@@ -4,7 +4,7 @@ use super::model::*;
 use super::reader::{Item, Num, Table, shown};
 use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettings};
 use crate::numerics::linalg::mat_from_rows;
-use crate::poly::{self, PolyMap};
+use crate::poly::{self, PolyMap, Polynomial};
 use crate::sim::settings::Receiver;
 use sha2::{Digest, Sha256};
 use std::path::Path;
@@ -259,10 +259,26 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         Some(k) => super::key::key(&k, simulation.t_end)?,
         None => crate::key::settings::KeySettings::default(),
     };
+    // A map mask (`[mask] map`) runs only as the digital protocol, in its own coordinates.
+    let map_mask = mask_t.get("map").is_some();
     let protocol = match t.table("protocol")? {
-        Some(p) => super::protocol::protocol(&p, (plant.a.as_ref(), plant.b.as_ref()))?,
+        Some(p) => super::protocol::protocol(&p, (plant.a.as_ref(), plant.b.as_ref()), map_mask)?,
         None => super::Protocol::Continuous,
     };
+    if map_mask {
+        if protocol.digital().is_none() {
+            return Err(mask_t.err(
+                "map",
+                "a discrete map needs the digital protocol: [protocol] kind = \"digital\" with its sample_time",
+            ));
+        }
+        if scaling != ScalingSpec::None {
+            return Err(t.err(
+                "scaling",
+                "a map mask (mask.map) is designed in its own coordinates: [scaling] is not supported for it",
+            ));
+        }
+    }
     Ok(Design {
         name,
         description,
@@ -360,32 +376,38 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
         }
     }
     let nxi = states.len();
-    let phi_lin = t.req("Phi", "the linear part, nxi x nxi")?.as_matrix_dims(nxi, nxi, "nxi x nxi")?;
-    let phi_item = t.req("phi", "one polynomial expression per state")?;
-    let phi_source = phi_item.as_string_array()?;
-    if phi_source.len() != nxi {
-        return Err(phi_item.err(format!("expected {nxi} expressions (one per state), found {}", phi_source.len())));
-    }
-    let components = phi_source
-        .iter()
-        .enumerate()
-        .map(|(i, src)| {
-            poly::parse(src, &states).map_err(|e| phi_item.err_at(i, format!("in \"{}\": {e}", shown(src, 80))))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let work = phi_work(&components);
-    if work > MAX_PHI_WORK {
-        return Err(phi_item.err(format!(
-            "the expressions and their derivatives have {work} terms in all, more than the supported maximum of {MAX_PHI_WORK} (every integrator step of the attractor stage evaluates them)"
-        )));
-    }
+    // A flow (Phi and phi) or a discrete map (map), never both.
+    let (phi_lin, components, phi_source) = match t.get("map") {
+        Some(map_item) => {
+            if let Some(k) = ["Phi", "phi"].into_iter().find(|k| t.get(k).is_some()) {
+                return Err(t.err(
+                    k,
+                    "a mask is either a flow (Phi and phi) or a discrete map (map), not both; this one has map",
+                ));
+            }
+            let (components, source) = expressions(&map_item, &states)?;
+            let split = poly::map::split(components);
+            let a = (0..nxi).map(|i| (0..nxi).map(|j| split.a[(i, j)]).collect()).collect();
+            (a, split.phi.components().to_vec(), source)
+        }
+        None => {
+            let phi_lin = t.req("Phi", "the linear part, nxi x nxi (or map, for a discrete map)")?.as_matrix_dims(
+                nxi,
+                nxi,
+                "nxi x nxi",
+            )?;
+            let phi_item = t.req("phi", "one polynomial expression per state")?;
+            let (components, source) = expressions(&phi_item, &states)?;
+            (phi_lin, components, source)
+        }
+    };
     let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
     let xi0 = t.req("xi0", "the mask's initial state")?.as_vector_len(nxi, "nxi")?;
     let saturate = match t.get("saturate") {
         Some(i) => i.as_bool()?,
         None => false,
     };
-    t.finish(&["states", "Phi", "phi", "Lambda", "xi0", "saturate"])?;
+    t.finish(&["states", "Phi", "phi", "map", "Lambda", "xi0", "saturate"])?;
     Ok(Mask {
         states,
         phi_linear: mat_from_rows(&phi_lin),
@@ -395,6 +417,26 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
         xi0,
         saturate,
     })
+}
+
+/// One polynomial expression per state (`phi` or `map`), parsed, with the sources as written.
+fn expressions(item: &Item<'_>, states: &[String]) -> Result<(Vec<Polynomial>, Vec<String>), DesignError> {
+    let source = item.as_string_array()?;
+    if source.len() != states.len() {
+        return Err(item.err(format!("expected {} expressions (one per state), found {}", states.len(), source.len())));
+    }
+    let components = source
+        .iter()
+        .enumerate()
+        .map(|(i, src)| poly::parse(src, states).map_err(|e| item.err_at(i, format!("in \"{}\": {e}", shown(src, 80)))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let work = phi_work(&components);
+    if work > MAX_PHI_WORK {
+        return Err(item.err(format!(
+            "the expressions and their derivatives have {work} terms in all, more than the supported maximum of {MAX_PHI_WORK} (every integrator step of the attractor stage evaluates them)"
+        )));
+    }
+    Ok((components, source))
 }
 
 /// The terms of `phi` and of its Jacobian, counted from the expanded expressions: each term

@@ -10,8 +10,12 @@ use crate::poly::map::Integrator;
 use faer::MatRef;
 
 /// `[protocol]`; the plant `(a, b)` is sampled at load time so that a sample time whose
-/// exponential overflows is refused here.
-pub(super) fn protocol(t: &Table<'_>, (a, b): (MatRef<'_, f64>, MatRef<'_, f64>)) -> Result<Protocol, DesignError> {
+/// exponential overflows is refused here. A map mask (`map_mask`) has no integrator.
+pub(super) fn protocol(
+    t: &Table<'_>,
+    (a, b): (MatRef<'_, f64>, MatRef<'_, f64>),
+    map_mask: bool,
+) -> Result<Protocol, DesignError> {
     let kind = match t.get("kind") {
         Some(i) => i.as_str()?,
         None => "continuous",
@@ -30,10 +34,15 @@ pub(super) fn protocol(t: &Table<'_>, (a, b): (MatRef<'_, f64>, MatRef<'_, f64>)
                 );
             }
             let integrator = match t.get("integrator") {
+                Some(i) if map_mask => {
+                    return Err(i.err("the mask is a discrete map (mask.map): it has no integrator; remove this key"));
+                }
+                None if map_mask => Integrator::Map,
                 Some(i) => {
                     let s = i.as_str()?;
                     Integrator::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-                        i.err(format!("expected \"rk4\", \"heun\" or \"euler\", found \"{}\"", shown(s, 40)))
+                        let names: Vec<String> = Integrator::ALL.iter().map(|m| format!("\"{}\"", m.name())).collect();
+                        i.err(format!("expected one of {}, found \"{}\"", names.join(", "), shown(s, 40)))
                     })?
                 }
                 None => Integrator::Rk4,

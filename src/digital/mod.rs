@@ -7,17 +7,18 @@
 //! driver of stage 5, checked by the same independent verifier).
 
 pub mod h_max;
+pub mod map_box;
 pub mod model;
 pub mod settings;
 pub mod sim;
 
-use crate::analysis::CoordinateAnalysis;
 use crate::design::{DigitalProtocol, Plant};
 use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
 use crate::lmi::observer_lmi::ObserverLmi;
 use crate::lmi::verdict::gain_of;
 use crate::lmi::{LmiSettings, Margin, lipschitz_margin, solve_feasibility};
 use crate::numerics::linalg::{NoConvergence, eigenvalues, spectral_norm};
+use crate::system::MaskModel;
 use faer::Mat;
 use model::{DiscreteModel, ModelError, SensorStep};
 use serde::Serialize;
@@ -67,6 +68,31 @@ pub struct DigitalGain {
     pub ell_certified: f64,
 }
 
+/// A closed-form reason why the discrete LMI has no solution for any gain (docs/method.md §12):
+/// when every row the nonlinearity enters (`E_out`) is also one of its inputs (`E_in`), a
+/// decrease `|e+|_P < rho |e|_P` against every `|w| <= ell_h |E_in' e|` needs `ell_h < rho`, in
+/// both forms, whatever `P` and `L`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Obstruction {
+    /// The certified Lipschitz bound the LMI uses.
+    pub ell_h: f64,
+    /// The spectral-radius bound.
+    pub rho: f64,
+    /// The attained lower end of the Lipschitz bracket is at least `rho` too: no tighter
+    /// Lipschitz bound over this box can remove the obstruction.
+    pub attained: bool,
+}
+
+/// The obstruction of `lmi` at the bracket `lipschitz`, if any.
+fn obstruction(lmi: &ObserverLmi, lipschitz: &LipschitzBound, rho: f64) -> Option<Obstruction> {
+    let nested = lmi.e_out.iter().all(|i| lmi.e_in.contains(i));
+    (nested && lipschitz.upper >= rho).then_some(Obstruction {
+        ell_h: lipschitz.upper,
+        rho,
+        attained: lipschitz.lower >= rho,
+    })
+}
+
 /// What the digital stage found for one sample period.
 #[derive(Clone, Debug, Serialize)]
 pub struct DigitalDesign {
@@ -89,6 +115,8 @@ pub struct DigitalDesign {
     /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper` (its
     /// `ell` fields are in the delta form's units, `ell_h / h`).
     pub margin: Margin,
+    /// Set when the LMI cannot be feasible for any gain ([`Obstruction`]).
+    pub obstruction: Option<Obstruction>,
     /// The gain, when the certificate at `ell_h` passed the independent check.
     pub gain: Option<DigitalGain>,
     /// Verified: the certificate at `ell_h` passed the independent check and the orbit stayed
@@ -101,15 +129,17 @@ pub struct DigitalDesign {
     pub seconds: f64,
 }
 
-/// Everything a digital design reads besides its protocol: the plant, the design's coordinates
-/// (the scaled ones when it scales), the attractor stage's transient and horizon (s), and the
-/// settings.
+/// Everything a digital design reads besides its protocol: the plant, the mask in the design's
+/// coordinates (the scaled ones when it scales) and the box the receiver clips to, the attractor
+/// stage's transient and horizon (s), and the settings.
 #[derive(Clone, Copy)]
 pub struct Context<'a> {
     /// The plant.
     pub plant: &'a Plant,
-    /// The coordinates' analysis (mask, box, system).
-    pub coords: &'a CoordinateAnalysis,
+    /// The mask (a flow, or for [`crate::poly::map::Integrator::Map`] the map itself).
+    pub mask: &'a MaskModel,
+    /// The box's half-widths.
+    pub sigma: &'a [f64],
     /// The attractor stage's transient and horizon (s), the box check's span.
     pub span: (f64, f64),
     /// The LMI settings (form, eps, solver).
@@ -118,10 +148,10 @@ pub struct Context<'a> {
     pub settings: &'a DigitalSettings,
 }
 
-/// Runs the sensor's map from `coords.mask.xi0` over `transient + horizon` seconds and
-/// compares its maxima after the transient with `sigma`.
+/// Runs the sensor's map from `mask.xi0` over `transient + horizon` seconds and compares its
+/// maxima after the transient with `sigma`.
 fn check_box(
-    coords: &CoordinateAnalysis,
+    (mask, sigma): (&MaskModel, &[f64]),
     p: &DigitalProtocol,
     span: (f64, f64),
     settings: &DigitalSettings,
@@ -129,8 +159,8 @@ fn check_box(
     let h = p.sample_time;
     let (transient, total) = ((span.0 / h).ceil() as usize, ((span.0 + span.1) / h).ceil() as usize);
     let steps = total.min(settings.box_check_steps);
-    let mut step = SensorStep::new(&coords.mask, h, p.integrator);
-    let mut xi = coords.mask.xi0.clone();
+    let mut step = SensorStep::new(mask, h, p.integrator);
+    let mut xi = mask.xi0.clone();
     let mut maxima = vec![0.0f64; xi.len()];
     for k in 0..steps {
         step.step(&mut xi);
@@ -141,7 +171,6 @@ fn check_box(
             maxima.iter_mut().zip(&xi).for_each(|(m, v)| *m = m.max(v.abs()));
         }
     }
-    let sigma = &coords.attractor.sigma;
     let worst_ratio = maxima.iter().zip(sigma).map(|(m, s)| m / s).fold(0.0, f64::max);
     Ok(BoxCheck { steps, maxima, worst_ratio, inside: worst_ratio <= 1.0 })
 }
@@ -156,11 +185,11 @@ struct Prepared {
 }
 
 fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, DigitalError> {
-    let Context { plant, coords, span, lmi, settings } = *cx;
+    let Context { plant, mask, sigma, span, lmi, settings } = *cx;
     let h = protocol.sample_time;
-    let model = DiscreteModel::new(plant, &coords.mask, h, protocol.integrator, settings.map_terms)?;
-    let box_check = check_box(coords, protocol, span, settings)?;
-    let lipschitz = lipschitz_bound(&model.map.phi, &coords.attractor.sigma, &[], &LipschitzSettings::default())?;
+    let model = DiscreteModel::new(plant, mask, h, protocol.integrator, settings.map_terms)?;
+    let box_check = check_box((mask, sigma), protocol, span, settings)?;
+    let lipschitz = lipschitz_bound(&model.map.phi, sigma, &[], &LipschitzSettings::default())?;
     // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
     let lmi = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (settings.rho, h), lmi.eps);
     Ok(Prepared { model, box_check, lipschitz, lmi })
@@ -196,6 +225,7 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
     let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
     let gain = design_gain(&p, h, lmi)?;
     let feasible = p.box_check.inside && gain.is_some();
+    let obstruction = obstruction(&p.lmi, &p.lipschitz, cx.settings.rho);
     Ok(DigitalDesign {
         sample_time: h,
         integrator: protocol.integrator,
@@ -205,6 +235,7 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         lipschitz: p.lipschitz,
         unobservability,
         margin,
+        obstruction,
         gain,
         feasible,
         model: p.model,

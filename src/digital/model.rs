@@ -65,7 +65,8 @@ impl DiscreteModel {
 }
 
 /// The sensor's step computed numerically, as its firmware does: one step of `integrator` on
-/// `xi' = Phi xi + phi(xi)` (a second route to the expanded map, equal to it up to rounding).
+/// `xi' = Phi xi + phi(xi)` (a second route to the expanded map, equal to it up to rounding),
+/// or for a map mask `xi <- Phi xi + phi(xi)` itself.
 pub struct SensorStep {
     phi_linear: Dense,
     phi: CompiledPolyMap,
@@ -102,6 +103,10 @@ impl SensorStep {
         let (pl, phi, h) = (&self.phi_linear, &self.phi, self.h);
         match self.integrator {
             Integrator::Rk4 => rk4_step(|_, s, ds| Self::field(pl, phi, s, ds), 0.0, h, xi, &mut self.work),
+            Integrator::Map => {
+                Self::field(pl, phi, xi, &mut self.k[0]);
+                xi.copy_from_slice(&self.k[0]);
+            }
             Integrator::Euler => {
                 Self::field(pl, phi, xi, &mut self.k[0]);
                 xi.iter_mut().zip(&self.k[0]).for_each(|(x, k)| *x += h * k);

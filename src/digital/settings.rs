@@ -15,6 +15,9 @@ pub struct DigitalSettings {
     /// Width of the certified bracket on the discrete distance to unobservability (default
     /// 1e-6).
     pub distance_tol: f64,
+    /// Relative inflation of a map mask's measured box when the design gives no
+    /// `attractor.margin` (default 0.05: 5 %).
+    pub map_box_margin: f64,
     /// The largest-sample-period search.
     pub h_max: HMaxSettings,
 }
@@ -43,6 +46,7 @@ impl Default for DigitalSettings {
             rho: 1.0,
             box_check_steps: 5_000_000,
             distance_tol: 1e-6,
+            map_box_margin: 0.05,
             h_max: HMaxSettings::default(),
         }
     }

@@ -15,6 +15,9 @@ pub enum Integrator {
     Heun,
     /// Explicit Euler.
     Euler,
+    /// No integrator: the mask is itself a discrete map (`[mask] map`), `Phi` its degree-1
+    /// part and `phi` the rest (constants and higher degrees).
+    Map,
 }
 
 impl Integrator {
@@ -24,10 +27,12 @@ impl Integrator {
             Self::Rk4 => "rk4",
             Self::Heun => "heun",
             Self::Euler => "euler",
+            Self::Map => "map",
         }
     }
 
-    /// Every integrator, for messages.
+    /// Every integrator a design file may name (not [`Integrator::Map`], which a map mask
+    /// implies).
     pub const ALL: [Self; 3] = [Self::Rk4, Self::Heun, Self::Euler];
 }
 
@@ -110,7 +115,8 @@ fn apply(f: &[Polynomial], subs: &[Polynomial], limit: usize) -> Result<Vec<Poly
 }
 
 /// One step of `integrator` at period `h` on `xi' = Phi xi + phi(xi)`, expanded exactly (to
-/// rounding of the coefficients) and split; at most `limit` terms per component and stage.
+/// rounding of the coefficients) and split; at most `limit` terms per component and stage. For
+/// [`Integrator::Map`] the mask is already the map: `(Phi, phi)` is returned as it is.
 pub fn integrator_map(
     phi_linear: MatRef<'_, f64>,
     phi: &PolyMap,
@@ -129,6 +135,7 @@ pub fn integrator_map(
             let k2 = apply(&f, &shifted(&k1, h), limit)?;
             (vec![k1, k2], vec![0.5, 0.5])
         }
+        Integrator::Map => return Ok(SplitMap { a: phi_linear.to_owned(), phi: phi.clone() }),
         Integrator::Rk4 => {
             let k2 = apply(&f, &shifted(&k1, 0.5 * h), limit)?;
             let k3 = apply(&f, &shifted(&k2, 0.5 * h), limit)?;

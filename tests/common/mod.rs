@@ -68,9 +68,35 @@ pub fn reference_digital(h: f64) -> (Design, chaosmask::digital::DigitalDesign) 
     let p = DigitalProtocol { sample_time: h, integrator: chaosmask::poly::map::Integrator::Rk4 };
     let settings = DigitalSettings::default();
     let span = (d.attractor.transient, d.attractor.horizon);
-    let cx = Context { plant: &d.plant, coords: scaled, span, lmi: &d.lmi, settings: &settings };
+    let cx = Context {
+        plant: &d.plant,
+        mask: &scaled.mask,
+        sigma: &scaled.attractor.sigma,
+        span,
+        lmi: &d.lmi,
+        settings: &settings,
+    };
     let r = digital_design(&cx, &p).unwrap_or_else(|e| panic!("the digital twin at h = {h}: {e}"));
     (d, r)
+}
+
+/// The text of the shipped digital twin, designs/b747-rossler-digital.toml.
+pub const DIGITAL_TWIN: &str = include_str!("../../designs/b747-rossler-digital.toml");
+
+/// The digital twin at h = 1 ms with its mask written as a map by hand: one explicit Euler step
+/// at 1 ms (at 10 ms Euler's orbit escapes) of the twin's scaled mask (`S = diag(1, 1, 1/100)`, so `S Phi S^-1` has -100 at (1, 3)
+/// and 0.005 at (3, 2), and `phi_3 = -0.005 xi2^2`), expanded on paper:
+/// `xi+ = xi + h (S Phi S^-1 xi + phi(xi))`. No `[scaling]` (the map is in those coordinates).
+pub fn euler_map_twin() -> Design {
+    let mask = "[mask]\nstates = [\"xi1\", \"xi2\", \"xi3\"]\nmap = [\"xi1 - 0.001*xi2 - 0.1*xi3\", \"0.001*xi1 + xi2\", \"0.9995*xi3 + 0.000005*xi2 - 0.000005*xi2^2\"]\nLambda = [[1.0, 0.0, 0.0], [0.0, 2.0, 1.0]]\nxi0 = [0.1, 0.3, 0.0]\n\n";
+    let start = DIGITAL_TWIN.find("[mask]").expect("a [mask] section");
+    let end = DIGITAL_TWIN.find("[attractor]").expect("an [attractor] section");
+    let text = format!("{}{mask}{}", &DIGITAL_TWIN[..start], &DIGITAL_TWIN[end..]);
+    let text = replace_once(&text, "[scaling]\nbeta = 100.0\ncoordinate = 3\nmode = \"mask\"\n", "");
+    let text = replace_once(&text, "integrator = \"rk4\"\n", "");
+    let text = replace_once(&text, "sample_time = 0.01\n", "sample_time = 0.001\n");
+    chaosmask::design::parse_design(text.as_bytes(), Path::new("euler-map-twin.toml"))
+        .unwrap_or_else(|e| panic!("the Euler-map twin does not load: {e}"))
 }
 
 // ---------------------------------------------------------------------------------------------
