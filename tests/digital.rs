@@ -154,6 +154,8 @@ fn the_digital_twin_unmasks_to_machine_precision() {
     let (_, scaled) = common::reference_coordinates();
     let g = r.gain.as_ref().expect("verified");
     assert!(g.spectral_radius < 1.0);
+    // The discrete distance's two methods agree on the twin.
+    assert_eq!(r.unobservability_agree, Some(true), "{:?} vs {:?}", r.unobservability, r.unobservability_level_set);
     // 200 s: the slowest error mode (spectral radius 0.996 per 10 ms) falls below rounding
     // after about 90 s.
     let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, 20_000);
@@ -208,23 +210,35 @@ fn the_shipped_digital_twin_through_the_commands() {
 
 /// The discrete distance to unobservability against closed forms: with `C = 0` it is the
 /// distance of the eigenvalues to the unit circle, `min_i | |lambda_i| - 1 |`, attained at the
-/// eigenvalue's angle; for a scalar pair it is `sqrt((1 - |a|)^2 + c^2)`.
+/// eigenvalue's angle; for a scalar pair it is `sqrt((1 - |a|)^2 + c^2)`. Both methods, the
+/// branch and bound over the angle and the level sets of the Cayley-transformed pencil, each
+/// bracket the exact value (the minima at `theta = pi` are the Cayley map's point at infinity).
 #[test]
 fn the_circle_distance_matches_closed_forms() {
     use chaosmask::numerics::linalg::mat_from_rows;
-    use chaosmask::unobservability::circle_distance;
+    use chaosmask::unobservability::{circle_distance, circle_distance_level_set};
     let tol = 1e-9;
     let check = |a: Mat<f64>, c: Mat<f64>, exact: f64, at: Option<f64>| {
-        let b = circle_distance(a.as_ref(), c.as_ref(), tol).unwrap();
-        assert!(b.lower <= exact + 1e-12 && exact <= b.upper + 1e-12, "{b:?} against {exact}");
-        assert!(b.upper - b.lower <= tol * 1.01, "{b:?}");
-        if let Some(t) = at {
-            assert!((b.argmin - t).abs() < 1e-4, "{b:?} at {t}");
+        let by_bnb = circle_distance(a.as_ref(), c.as_ref(), tol).unwrap();
+        let by_level_set = circle_distance_level_set(a.as_ref(), c.as_ref(), tol).unwrap().expect("resolved");
+        for b in [by_bnb, by_level_set] {
+            assert!(b.lower <= exact + 1e-12 && exact <= b.upper + 1e-12, "{b:?} against {exact}");
+            assert!(b.upper - b.lower <= tol * 1.01, "{b:?}");
+            if let Some(t) = at {
+                assert!((b.argmin - t).abs() < 1e-4, "{b:?} at {t}");
+            }
         }
     };
     check(mat_from_rows(&[vec![0.5, 0.0], vec![0.0, -0.8]]), Mat::zeros(1, 2), 0.2, Some(std::f64::consts::PI));
     check(mat_from_rows(&[vec![-0.6]]), mat_from_rows(&[vec![0.3]]), 0.5, Some(std::f64::consts::PI));
     let (r, phi) = (0.7f64, 1.1f64);
     let rot = mat_from_rows(&[vec![r * phi.cos(), -r * phi.sin()], vec![r * phi.sin(), r * phi.cos()]]);
-    check(rot, Mat::zeros(1, 2), 0.3, Some(phi));
+    check(rot.clone(), Mat::zeros(1, 2), 0.3, Some(phi));
+    // The rotation seen through its first coordinate: no closed form, but the two methods'
+    // brackets overlap, and stacking rows can only raise sigma_min above the C = 0 value 0.3.
+    let c = mat_from_rows(&[vec![0.2, 0.0]]);
+    let a = circle_distance(rot.as_ref(), c.as_ref(), tol).unwrap();
+    let b = circle_distance_level_set(rot.as_ref(), c.as_ref(), tol).unwrap().expect("resolved");
+    assert!(a.lower <= b.upper + 1e-12 && b.lower <= a.upper + 1e-12, "{a:?} against {b:?}");
+    assert!(b.lower > 0.3 && a.lower > 0.3, "{a:?}, {b:?}");
 }

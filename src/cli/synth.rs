@@ -260,6 +260,15 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         u.argmin,
         if u.lower > d.lipschitz.upper { "above ell_h" } else { "not above ell_h" }
     );
+    match (&d.unobservability_level_set, d.unobservability_agree) {
+        (Some(b), Some(true)) => outln!("    level-set method: [{:.7}, {:.7}], agrees", b.lower, b.upper),
+        (Some(b), _) => {
+            outln!("    level-set method: [{:.7}, {:.7}], DISAGREES: the pair may be ill-conditioned", b.lower, b.upper)
+        }
+        (None, _) => {
+            outln!("    level-set method: unit-circle test not resolved numerically (the bracket above stands alone)")
+        }
+    }
     outln!(
         "  discrete LMI ({} form): margin {:.4} verified (estimate {:.4}){}",
         d.margin.form.as_str(),

@@ -112,6 +112,11 @@ pub struct DigitalDesign {
     /// `min over |z| = 1 of sigma_min([z I - Abar_d; Cbar])` (a screening figure, as in
     /// continuous time: the LMI decides).
     pub unobservability: crate::numerics::lipschitz1d::Bracket1d,
+    /// The same by the second, independent method (level sets of the Cayley-transformed
+    /// pencil); `None` when its unit-circle test could not be resolved numerically.
+    pub unobservability_level_set: Option<crate::numerics::lipschitz1d::Bracket1d>,
+    /// Whether the two brackets overlap (they must, up to rounding).
+    pub unobservability_agree: Option<bool>,
     /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper` (its
     /// `ell` fields are in the delta form's units, `ell_h / h`).
     pub margin: Margin,
@@ -220,8 +225,14 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
     let (h, lmi) = (protocol.sample_time, cx.lmi);
     let p = prepare(cx, protocol)?;
     let sys = &p.model.system;
-    let unobservability =
-        crate::unobservability::circle_distance(sys.a_bar.as_ref(), sys.c_bar.as_ref(), cx.settings.distance_tol)?;
+    let (a_d, c_bar, tol) = (sys.a_bar.as_ref(), sys.c_bar.as_ref(), cx.settings.distance_tol);
+    let unobservability = crate::unobservability::circle_distance(a_d, c_bar, tol)?;
+    // A numerical failure of the second method leaves it unresolved, not the design failed.
+    let unobservability_level_set = crate::unobservability::circle_distance_level_set(a_d, c_bar, tol).ok().flatten();
+    let unobservability_agree = unobservability_level_set.as_ref().map(|b| {
+        let slack = 1e-12 * (1.0 + b.upper);
+        b.lower <= unobservability.upper + slack && unobservability.lower <= b.upper + slack
+    });
     let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
     let gain = design_gain(&p, h, lmi)?;
     let feasible = p.box_check.inside && gain.is_some();
@@ -234,6 +245,8 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         box_check: p.box_check,
         lipschitz: p.lipschitz,
         unobservability,
+        unobservability_level_set,
+        unobservability_agree,
         margin,
         obstruction,
         gain,

@@ -8,11 +8,13 @@
 //! SVD and eigenvalue routines (a relative error near machine precision of `||[A; C]||`).
 
 mod bnb;
+mod circle;
 mod curve;
 mod eising;
 mod level_set;
 mod minimum;
 
+pub use circle::{circle_distance, circle_distance_level_set};
 pub use curve::SingularValueCurve;
 pub use eising::{EisingBracket, eising_distance};
 pub use minimum::Method;
@@ -216,31 +218,4 @@ pub fn distance_to_unobservability(
     };
     let sweep = sweep(a, c, omega_max, settings.sweep_points)?;
     Ok(Unobservability { delta_jw: primary, cross_check, methods_agree, delta_c, omega_max, sweep, warnings })
-}
-
-/// The digital protocol's distance to unobservability, `min over |z| = 1 of sigma_min([z I - A;
-/// C])`, as a certified bracket: `z = e^{j theta}` moves at unit speed, so the curve is
-/// 1-Lipschitz in `theta` (Weyl), and for a real pair it is even in `theta`, so the branch and
-/// bound of the continuous distance runs over `[0, pi]` with `tol` as its bracket width.
-pub fn circle_distance(
-    a: MatRef<'_, f64>,
-    c: MatRef<'_, f64>,
-    tol: f64,
-) -> Result<crate::numerics::lipschitz1d::Bracket1d, NoConvergence> {
-    let mut curve = curve::SingularValueCurve::new(a, c, 0.0);
-    // The eigenvalues' angles, where the curve dips, seed the search.
-    let seeds: Vec<f64> = crate::numerics::linalg::eigenvalues(a)?.iter().map(|z| z.im.atan2(z.re).abs()).collect();
-    crate::numerics::lipschitz1d::minimize(
-        |t: f64| {
-            let s = *curve.singular_values_at(faer::c64::new(t.cos(), t.sin()))?.last().expect("n >= 1");
-            Ok::<_, NoConvergence>((s, s))
-        },
-        0.0,
-        std::f64::consts::PI,
-        1.0,
-        tol,
-        64,
-        &seeds,
-        bnb::MAX_EVALUATIONS,
-    )
 }
