@@ -195,6 +195,7 @@ fn digital_stages(c: &mut Criterion) {
         span,
         lmi: &d.lmi,
         settings: &settings,
+        gain: None,
     };
     let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
     let mut g = c.benchmark_group("digital");

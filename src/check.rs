@@ -289,10 +289,11 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
     };
     let d = &r.digital;
     let mut details = vec![format!(
-        "digital protocol, h = {} s: {}; discrete LMI margin {:.4}",
+        "digital protocol, h = {} s: {}; discrete LMI margin {:.4}; the exported gain's margin {}",
         d.sample_time,
         if d.feasible { "verified" } else { "not verified" },
-        d.margin.margin
+        d.margin.margin,
+        d.gain.as_ref().map_or("n/a".into(), |g| format!("{:.4}", g.gain_margin))
     )];
     let mut failures = Vec::new();
     match (spec.expect, d.feasible) {
@@ -304,11 +305,13 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
         (Expectation::Infeasible, true) => failures.push("expected infeasible, but a verified design exists".into()),
         _ => {}
     }
+    // As in continuous time, min_margin gates the exported gain's own margin (its discrete
+    // bounded-real norm), not the LMI's headroom.
     if let Some(min) = spec.min_margin
-        && d.feasible
-        && d.margin.margin < min
+        && let Some(g) = d.gain.as_ref().filter(|_| d.feasible)
+        && g.gain_margin < min
     {
-        failures.push(format!("the discrete LMI's margin {:.4} is below min_margin = {min}", d.margin.margin));
+        failures.push(format!("the exported gain's margin {:.4} is below min_margin = {min}", g.gain_margin));
     }
     let norm = d.gain.as_ref().map(|g| g.norm);
     if let (Some(max), Some(n)) = (spec.max_gain_norm, norm)
@@ -341,8 +344,8 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
         design: design.name.clone(),
         verdict: if failures.is_empty() { Verdict::Pass } else { Verdict::Fail },
         lmi_status: Some(if d.feasible { LmiStatus::Feasible } else { LmiStatus::Unverified }),
-        margin: Some(d.margin.margin),
-        margin_kind: Some(MarginKind::LmiHeadroom),
+        margin: Some(d.gain.as_ref().map_or(d.margin.margin, |g| g.gain_margin)),
+        margin_kind: Some(if d.gain.is_some() { MarginKind::Gain } else { MarginKind::LmiHeadroom }),
         lmi_headroom: Some(d.margin.margin),
         margin_lower_bound: d.margin.limited_by_eps,
         gain_norm: norm,

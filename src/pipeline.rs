@@ -272,6 +272,7 @@ pub fn digital(design: &Design, progress: &mut dyn Progress) -> Result<DigitalRe
         span,
         lmi: &design.lmi,
         settings: &settings,
+        gain: design.observer_gain.as_ref(),
     };
     let digital = crate::digital::digital_design(&cx, protocol)?;
     progress.begin("digital protocol: the largest sample period", 0);

@@ -39,6 +39,12 @@ fn the_scalar_discrete_lmi_tolerates_exactly_one_minus_the_pole() {
         // The verified end is below the supremum (strict LMI, eps margins) and close to it.
         assert!(m.ell_max_verified <= exact * (1.0 + 1e-9), "rho {rho}, l {l}: {} > {exact}", m.ell_max_verified);
         assert!(m.ell_max_verified >= exact * (1.0 - 1e-3), "rho {rho}, l {l}: {} << {exact}", m.ell_max_verified);
+        // The bounded-real lemma on the unit circle, without the LMI: the closed loop 2 - l
+        // with decay rho has ||(z - (2 - l) / rho)^-1 / rho||_inf = 1 / (rho - |2 - l|) (ell_h units).
+        let a_cl = Mat::from_fn(1, 1, |_, _| 2.0 - l);
+        let br = lmi.bounded_real_norm_discrete(a_cl.as_ref(), 1e-10).unwrap();
+        let inv = 1.0 / (exact * h);
+        assert!(br.lower <= inv * (1.0 + 1e-9) && inv <= br.upper * (1.0 + 1e-9), "rho {rho}, l {l}: {br:?} vs {inv}");
     }
     // Synthesised: the deadbeat gain l = 2 makes the pole 0, so the supremum is 1 (not attained).
     let lmi = ObserverLmi::discrete(&sys, &phi, LmiForm::Paper, (1.0, 1.0), 1e-9);
@@ -86,6 +92,7 @@ fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_wi
             span,
             lmi: &d.lmi,
             settings: &settings,
+            gain: None,
         };
         digital_design(&cx, &p).unwrap()
     };
@@ -128,6 +135,7 @@ fn h_max_brackets_the_largest_verified_sample_period() {
         span,
         lmi: &d.lmi,
         settings: &settings,
+        gain: None,
     };
     let hm = h_max(&cx, &p);
     let (good, bad) = (hm.verified.unwrap(), hm.fails.unwrap());
@@ -156,6 +164,19 @@ fn the_digital_twin_unmasks_to_machine_precision() {
     assert!(g.spectral_radius < 1.0);
     // The discrete distance's two methods agree on the twin.
     assert_eq!(r.unobservability_agree, Some(true), "{:?} vs {:?}", r.unobservability, r.unobservability_level_set);
+    // The exported gain's own margin two ways: the bounded-real norm on the unit circle (level
+    // sets, no SDP) and the LMI in P alone for that gain (Clarabel and the verifier); the
+    // S-procedure with one block is lossless, so they agree up to the LMI's eps and the
+    // margin driver's bisection.
+    let lmi = ObserverLmi::discrete(&r.model.system, &r.model.map.phi, d.lmi.form, (1.0, 0.01), d.lmi.eps);
+    let m = lipschitz_margin(&lmi.for_gain(&g.l), g.ell_certified / 0.01, &d.lmi).unwrap();
+    assert!(
+        g.gain_margin > 1.0 && g.gain_margin < r.margin.margin,
+        "{} vs the LMI's {}",
+        g.gain_margin,
+        r.margin.margin
+    );
+    assert!((m.margin / g.gain_margin - 1.0).abs() < 1e-3, "LMI {} vs bounded-real {}", m.margin, g.gain_margin);
     // 200 s: the slowest error mode (spectral radius 0.996 per 10 ms) falls below rounding
     // after about 90 s.
     let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, 20_000);
@@ -241,4 +262,30 @@ fn the_circle_distance_matches_closed_forms() {
     let b = circle_distance_level_set(rot.as_ref(), c.as_ref(), tol).unwrap().expect("resolved");
     assert!(a.lower <= b.upper + 1e-12 && b.lower <= a.upper + 1e-12, "{a:?} against {b:?}");
     assert!(b.lower > 0.3 && a.lower > 0.3, "{a:?}, {b:?}");
+}
+
+/// `[observer] L` on a digital design is checked, not replaced: the twin's own synthesised gain
+/// given back verifies with the same bounded-real margin, and `L = 0` (the open loop, whose
+/// B747 phugoid pole lies outside the unit circle once sampled) does not.
+#[test]
+fn a_given_digital_gain_is_checked_by_the_lmi_and_the_bounded_real_norm() {
+    let (_, r) = common::reference_digital(0.01);
+    let g = r.gain.as_ref().expect("verified");
+    let rows = |m: &Mat<f64>| {
+        let r: Vec<String> = (0..m.nrows())
+            .map(|i| format!("[{}]", (0..m.ncols()).map(|j| format!("{:e}", m[(i, j)])).collect::<Vec<_>>().join(", ")))
+            .collect();
+        format!("[observer]\nL = [{}]\n", r.join(", "))
+    };
+    let load = |l: &Mat<f64>| {
+        let text = format!("{}\n{}", common::DIGITAL_TWIN, rows(l));
+        let d = chaosmask::design::parse_design(text.as_bytes(), std::path::Path::new("given.toml")).unwrap();
+        chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap()
+    };
+    let back = load(&g.l);
+    let given = back.digital.gain.as_ref().expect("the given gain verifies");
+    assert!(given.given && back.digital.feasible);
+    assert!((given.gain_margin / g.gain_margin - 1.0).abs() < 1e-9, "{} vs {}", given.gain_margin, g.gain_margin);
+    let open = load(&Mat::zeros(g.l.nrows(), g.l.ncols()));
+    assert!(!open.digital.feasible && open.digital.gain.is_none());
 }

@@ -277,7 +277,19 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         if d.margin.limited_by_eps { ", a lower bound" } else { "" }
     );
     if let Some(g) = &d.gain {
-        outln!("  ||L||_2 = {:.6}; spectral radius of Abar_d - L Cbar = {:.6}", g.norm, g.spectral_radius);
+        outln!(
+            "  {} gain: ||L||_2 = {:.6}; spectral radius of Abar_d - L Cbar = {:.6}",
+            if g.given { "given" } else { "exported" },
+            g.norm,
+            g.spectral_radius
+        );
+        outln!(
+            "  its own margin {:.4} (ell up to that multiple of ell_h): discrete bounded-real norm in [{:.6}, {:.6}] at theta = {:.6} rad",
+            g.gain_margin,
+            g.bounded_real.lower,
+            g.bounded_real.upper,
+            g.bounded_real.omega
+        );
     }
     if let Some(o) = &d.obstruction {
         outln!(

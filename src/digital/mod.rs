@@ -66,6 +66,14 @@ pub struct DigitalGain {
     pub spectral_radius: f64,
     /// The Lipschitz constant `ell_h` its certificate covers (the certified bound's upper end).
     pub ell_certified: f64,
+    /// The gain's own discrete bounded-real norm `||E_in' (zI - Acl / rho)^-1 E_out / rho||_inf`
+    /// on the unit circle, a certified bracket computed without the LMI.
+    pub bounded_real: crate::numerics::hinf::HinfNorm,
+    /// The exported gain's margin, `1 / (ell_h ||.||_inf upper)`: it tolerates any Lipschitz
+    /// constant up to this multiple of `ell_h` (certified lower end; 0 when not stable).
+    pub gain_margin: f64,
+    /// The gain was given by the design (`[observer] L`) rather than synthesised.
+    pub given: bool,
 }
 
 /// A closed-form reason why the discrete LMI has no solution for any gain (docs/method.md §12):
@@ -151,6 +159,8 @@ pub struct Context<'a> {
     pub lmi: &'a LmiSettings,
     /// The digital stage's settings.
     pub settings: &'a DigitalSettings,
+    /// A given extended gain to check instead of synthesising (`[observer] L`).
+    pub gain: Option<&'a Mat<f64>>,
 }
 
 /// Runs the sensor's map from `mask.xi0` over `transient + horizon` seconds and compares its
@@ -190,7 +200,7 @@ struct Prepared {
 }
 
 fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, DigitalError> {
-    let Context { plant, mask, sigma, span, lmi, settings } = *cx;
+    let Context { plant, mask, sigma, span, lmi, settings, .. } = *cx;
     let h = protocol.sample_time;
     let model = DiscreteModel::new(plant, mask, h, protocol.integrator, settings.map_terms)?;
     let box_check = check_box((mask, sigma), protocol, span, settings)?;
@@ -203,20 +213,52 @@ fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, Dig
 /// The gain of a verified certificate of `p`'s LMI at its own `ell_h`: a feasibility solve
 /// (the interior point's central solution, as the continuous synthesis does), not the margin's
 /// certificate, which sits at the boundary of the feasible set with the slowest error decay.
-fn design_gain(p: &Prepared, h: f64, lmi: &LmiSettings) -> Result<Option<DigitalGain>, DigitalError> {
+/// A given gain is checked instead: the LMI in `P` alone for it must verify.
+fn design_gain(
+    p: &Prepared,
+    h: f64,
+    (lmi, given): (&LmiSettings, Option<&Mat<f64>>),
+    settings: &DigitalSettings,
+) -> Result<Option<DigitalGain>, DigitalError> {
     let gamma = (p.lipschitz.upper / h).powi(-2);
-    let certificate = solve_feasibility(&p.lmi, gamma, lmi)?.found.into_verified();
-    let Some(l) = certificate.as_ref().and_then(gain_of) else { return Ok(None) };
+    let l = match given {
+        Some(l) => {
+            let certificate = solve_feasibility(&p.lmi.for_gain(l), gamma, lmi)?.found.into_verified();
+            if certificate.is_none() {
+                return Ok(None);
+            }
+            l.clone()
+        }
+        None => {
+            let certificate = solve_feasibility(&p.lmi, gamma, lmi)?.found.into_verified();
+            let Some(l) = certificate.as_ref().and_then(gain_of) else { return Ok(None) };
+            l
+        }
+    };
     let a_cl = &p.model.system.a_bar - &l * &p.model.system.c_bar;
     let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
-    Ok(Some(DigitalGain { norm: spectral_norm(l.as_ref())?, l, spectral_radius, ell_certified: p.lipschitz.upper }))
+    let bounded_real = p.lmi.bounded_real_norm_discrete(a_cl.as_ref(), settings.hinf_rel_tol)?;
+    let gain_margin = if bounded_real.upper.is_finite() && bounded_real.upper > 0.0 {
+        1.0 / (p.lipschitz.upper * bounded_real.upper)
+    } else {
+        0.0
+    };
+    Ok(Some(DigitalGain {
+        norm: spectral_norm(l.as_ref())?,
+        l,
+        spectral_radius,
+        ell_certified: p.lipschitz.upper,
+        bounded_real,
+        gain_margin,
+        given: given.is_some(),
+    }))
 }
 
 /// Whether a digital design at `protocol`'s period verifies (the box check and the
 /// certificate at `ell_h`; no margin), for the `h_max` search.
 pub fn verifies(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<bool, DigitalError> {
     let p = prepare(cx, protocol)?;
-    Ok(p.box_check.inside && design_gain(&p, protocol.sample_time, cx.lmi)?.is_some())
+    Ok(p.box_check.inside && design_gain(&p, protocol.sample_time, (cx.lmi, cx.gain), cx.settings)?.is_some())
 }
 
 /// The digital stage in the context `cx` at the protocol's sample period.
@@ -234,7 +276,7 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         b.lower <= unobservability.upper + slack && unobservability.lower <= b.upper + slack
     });
     let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
-    let gain = design_gain(&p, h, lmi)?;
+    let gain = design_gain(&p, h, (lmi, cx.gain), cx.settings)?;
     let feasible = p.box_check.inside && gain.is_some();
     let obstruction = obstruction(&p.lmi, &p.lipschitz, cx.settings.rho);
     Ok(DigitalDesign {

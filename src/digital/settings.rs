@@ -15,6 +15,8 @@ pub struct DigitalSettings {
     /// Width of the certified bracket on the discrete distance to unobservability (default
     /// 1e-6).
     pub distance_tol: f64,
+    /// Relative width of the bracket on the gain's discrete bounded-real norm (default 1e-6).
+    pub hinf_rel_tol: f64,
     /// Relative inflation of a map mask's measured box when the design gives no
     /// `attractor.margin` (default 0.05: 5 %).
     pub map_box_margin: f64,
@@ -47,6 +49,7 @@ impl Default for DigitalSettings {
             box_check_steps: 5_000_000,
             distance_tol: 1e-6,
             map_box_margin: 0.05,
+            hinf_rel_tol: 1e-6,
             h_max: HMaxSettings::default(),
         }
     }

@@ -177,6 +177,22 @@ impl ObserverLmi {
         hinf_norm(a_cl, e_out.as_ref(), e_in_t.as_ref(), rel_tol)
     }
 
+    /// The discrete bounded-real norm `||E_in' (z I - a_cl_d / rho)^-1 E_out / rho||` on the unit
+    /// circle for the plain closed loop `a_cl_d = Abar_d - L Cbar` (not the delta form): with
+    /// `e_k = rho^k et_k` the error tolerates any `ell_h < 1 / upper` with decay `rho` per sample
+    /// (`rho = 1` for a continuous LMI).
+    pub fn bounded_real_norm_discrete(&self, a_cl_d: MatRef<'_, f64>, rel_tol: f64) -> Result<HinfNorm, NoConvergence> {
+        let rho = match self.time {
+            Time::Discrete { rho, .. } => rho,
+            Time::Continuous => 1.0,
+        };
+        let n = self.n();
+        let a = Mat::from_fn(n, n, |i, j| a_cl_d[(i, j)] / rho);
+        let e_out = Mat::from_fn(n, self.r(), |i, q| f64::from(u8::from(self.e_out[q] == i)) / rho);
+        let e_in_t = Mat::from_fn(self.e_in.len(), n, |q, i| f64::from(u8::from(self.e_in[q] == i)));
+        crate::numerics::hinf::hinf_norm_discrete(a.as_ref(), e_out.as_ref(), e_in_t.as_ref(), rel_tol)
+    }
+
     /// Number of outputs (0 for a given gain).
     pub fn ny(&self) -> usize {
         self.c_bar.nrows()

@@ -139,3 +139,33 @@ where
     }
     Ok(None)
 }
+
+/// A level set on the unit circle, `theta = 2 atan(w)` for `w >= 0` (`theta in [0, pi)`):
+/// [`level_set_extremum`] of `curve(theta)` where `pencil(g) = (L, M)` has `e^{j theta}` as a
+/// generalized eigenvalue exactly when the curve family reaches `g` at `theta`. The Cayley map
+/// `z = (1 + s) / (1 - s)` takes the circle to the imaginary axis and the pencil to the matrix
+/// `(L + M)^-1 (L - M)`; `theta = pi`, the map's point at infinity, is seeded within 1e-8 rad.
+/// `seeds` are angles; the bracket's `argmin` is an angle.
+pub fn circle_level_set_extremum<F, P>(
+    mut curve: F,
+    pencil: P,
+    seeds: &[f64],
+    tol: f64,
+    which: Extremum,
+) -> Result<Option<Bracket1d>, NoConvergence>
+where
+    F: FnMut(f64) -> Result<f64, NoConvergence>,
+    P: Fn(f64) -> (Mat<f64>, Mat<f64>),
+{
+    const NEAR_PI: f64 = 1e8;
+    let mut w_seeds: Vec<f64> = seeds.iter().map(|t| (0.5 * t.abs()).tan().clamp(0.0, NEAR_PI)).collect();
+    w_seeds.extend([0.0, NEAR_PI]);
+    let cayley = |g: f64| {
+        let (l, m) = pencil(g);
+        let plus = &l + &m;
+        let minus = &l - &m;
+        super::linalg::solve(plus.as_ref(), minus.as_ref())
+    };
+    let found = level_set_extremum(|w| curve(2.0 * w.atan()), cayley, &w_seeds, tol, which)?;
+    Ok(found.map(|b| Bracket1d { argmin: 2.0 * b.argmin.atan(), ..b }))
+}

@@ -7,14 +7,13 @@
 //! - Level sets: `g` is a singular value of `[z I - A; C]` at a `z` on the circle exactly when
 //!   `z` is an eigenvalue of the pencil `L - z M`, `L = [[A, I], [0, I]]`, `M = [[I, 0], [g^2 I -
 //!   C'C, A']]` (from `(zI - A) u = w / g`, `(z^-1 I - A') w = (g^2 I - C'C) u`, with `z^-1 =
-//!   conj z` on the circle). The Cayley map `z = (1 + s) / (1 - s)` takes the circle to the
-//!   imaginary axis, `s = j tan(theta / 2)`, and the pencil to the matrix `(L + M)^-1 (L - M)`,
-//!   so the level-set iteration of the continuous distance runs unchanged in `w = tan(theta/2)`.
+//!   conj z` on the circle), run by [`circle_level_set_extremum`] (a Cayley map to the
+//!   imaginary axis and the level-set iteration of the continuous distance).
 
 use super::bnb::MAX_EVALUATIONS;
 use super::curve::SingularValueCurve;
-use crate::numerics::hamiltonian::{Extremum, level_set_extremum};
-use crate::numerics::linalg::{NoConvergence, eigenvalues, solve};
+use crate::numerics::hamiltonian::{Extremum, circle_level_set_extremum};
+use crate::numerics::linalg::{NoConvergence, eigenvalues};
 use crate::numerics::lipschitz1d::{Bracket1d, minimize};
 use faer::{Mat, MatRef, c64};
 use std::f64::consts::PI;
@@ -49,27 +48,24 @@ pub fn circle_distance(a: MatRef<'_, f64>, c: MatRef<'_, f64>, tol: f64) -> Resu
     )
 }
 
-/// `(L + M)^-1 (L - M)` for the level `g`: its imaginary-axis eigenvalues `j w` are the circle's
-/// points `theta = 2 atan(w)` where `g` is a singular value.
-fn cayley_pencil(a: &Mat<f64>, ctc: &Mat<f64>, g: f64) -> Mat<f64> {
+/// The pencil `(L, M)` for the level `g`: `e^{j theta}` is an eigenvalue exactly where `g` is a
+/// singular value.
+fn pencil(a: &Mat<f64>, ctc: &Mat<f64>, g: f64) -> (Mat<f64>, Mat<f64>) {
     let n = a.nrows();
     let id = |i: usize, j: usize| f64::from(u8::from(i == j));
-    // L = [[A, I], [0, I]] and M = [[I, 0], [g^2 I - C'C, A']], entry by entry.
-    let l = |i: usize, j: usize| match (i < n, j < n) {
+    let l = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
         (true, true) => a[(i, j)],
         (true, false) => id(i, j - n),
         (false, true) => 0.0,
         (false, false) => id(i - n, j - n),
-    };
-    let m = |i: usize, j: usize| match (i < n, j < n) {
+    });
+    let m = Mat::from_fn(2 * n, 2 * n, |i, j| match (i < n, j < n) {
         (true, true) => id(i, j),
         (true, false) => 0.0,
         (false, true) => g * g * id(i - n, j) - ctc[(i - n, j)],
         (false, false) => a[(j - n, i - n)],
-    };
-    let plus = Mat::from_fn(2 * n, 2 * n, |i, j| l(i, j) + m(i, j));
-    let minus = Mat::from_fn(2 * n, 2 * n, |i, j| l(i, j) - m(i, j));
-    solve(plus.as_ref(), minus.as_ref())
+    });
+    (l, m)
 }
 
 /// The distance by level sets to a certified bracket of width `tol` (`argmin` is the angle in
@@ -82,15 +78,6 @@ pub fn circle_distance_level_set(
     let mut curve = SingularValueCurve::new(a, c, 0.0);
     let (a, c) = (a.to_owned(), c.to_owned());
     let ctc = c.transpose() * &c;
-    // theta = pi is w = infinity: seeded by a w whose angle is within 1e-8 of it.
-    let mut seeds: Vec<f64> = eigen_angles(a.as_ref())?.iter().map(|t| (0.5 * t).tan().min(1e8)).collect();
-    seeds.extend([0.0, 1e8]);
-    let found = level_set_extremum(
-        |w| at_angle(&mut curve, 2.0 * w.atan()),
-        |g| cayley_pencil(&a, &ctc, g),
-        &seeds,
-        tol,
-        Extremum::Min,
-    )?;
-    Ok(found.map(|b| Bracket1d { argmin: 2.0 * b.argmin.atan(), ..b }))
+    let seeds = eigen_angles(a.as_ref())?;
+    circle_level_set_extremum(|t| at_angle(&mut curve, t), |g| pencil(&a, &ctc, g), &seeds, tol, Extremum::Min)
 }

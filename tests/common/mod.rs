@@ -75,6 +75,7 @@ pub fn reference_digital(h: f64) -> (Design, chaosmask::digital::DigitalDesign) 
         span,
         lmi: &d.lmi,
         settings: &settings,
+        gain: None,
     };
     let r = digital_design(&cx, &p).unwrap_or_else(|e| panic!("the digital twin at h = {h}: {e}"));
     (d, r)
