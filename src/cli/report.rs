@@ -1,7 +1,7 @@
 //! `chaosmask report DESIGN... [-o DIR] [--force] [--json]`
 
 use super::progress::Bar;
-use super::{EXIT_FAILED, EXIT_OK, Failure, load_design};
+use super::{EXIT_FAILED, EXIT_OK, Failure, load_any_design};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::design::Design;
 use chaosmask::output::{FolderOptions, WriteError, WriteErrorKind, check_folder};
@@ -23,7 +23,7 @@ pub struct Options {
 fn plan(paths: &[PathBuf], opts: &Options, folder: &FolderOptions) -> Result<Vec<(Design, PathBuf)>, Failure> {
     let mut planned: Vec<(Design, PathBuf)> = Vec::new();
     for (i, p) in paths.iter().enumerate() {
-        let d = load_design(p)?;
+        let d = load_any_design(p)?;
         let dir = opts.output.clone().unwrap_or_else(|| Path::new("reports").join(d.file_stem()));
         if let Some(j) = planned.iter().position(|(_, other)| *other == dir) {
             let (first, second) = (chaosmask::text::path(&paths[j]), chaosmask::text::path(&paths[i]));
@@ -46,6 +46,24 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     let mut failed = false;
     for ((d, dir), p) in plan(paths, opts, &folder)?.into_iter().zip(paths) {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
+        if d.protocol.digital().is_some() {
+            let (files, verified) = digital_report(&d, p, &dir, &folder, &mut bar)?;
+            bar.finish();
+            failed |= !verified;
+            let verdict = if verified { "feasible" } else { "not verified" };
+            if opts.json {
+                listing
+                    .push(serde_json::json!({ "design": d.name, "status": verdict, "directory": dir, "files": files }));
+            } else {
+                outln!(
+                    "{}: {verdict} (digital protocol); report written to {}/report.md ({} files)",
+                    d.name,
+                    chaosmask::text::path(&dir),
+                    files.len()
+                );
+            }
+            continue;
+        }
         let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar).map_err(|e| {
             Failure::failed(
                 anyhow::Error::new(e)
@@ -87,4 +105,24 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         super::print_json(&listing)?;
     }
     Ok(if failed { EXIT_FAILED } else { EXIT_OK })
+}
+
+/// The report of a digital design: its run, then the files; returns them and whether the
+/// design verified.
+fn digital_report(
+    d: &Design,
+    p: &Path,
+    dir: &Path,
+    folder: &FolderOptions,
+    bar: &mut Bar,
+) -> Result<(Vec<PathBuf>, bool), Failure> {
+    let file = chaosmask::text::path(p);
+    let full = pipeline::digital_full(d, bar).map_err(|e| {
+        Failure::failed(anyhow::Error::new(e).context(format!("{file}: analysis failed; no report written")))
+    })?;
+    bar.begin_stage("rendering the report");
+    let report = chaosmask::report::build_digital(d, &full)
+        .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{file}: no report written"))))?;
+    let files = write(&report, dir, folder).map_err(Failure::write)?;
+    Ok((files, full.report.digital.feasible))
 }

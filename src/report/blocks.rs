@@ -3,6 +3,7 @@
 
 use super::figures::Figure;
 use crate::tables::{Cell, Table, fmt_complex, fmt_num};
+use crate::text;
 use std::fmt::Write as _;
 
 pub(super) fn eig_fmt(v: &[[f64; 2]]) -> String {
@@ -26,4 +27,30 @@ pub(super) fn figure(out: &mut String, f: Option<&Figure>) {
 
 pub(super) fn opt_t(v: Option<f64>) -> String {
     v.map_or("never".into(), |t| format!("{} s", fmt_num(t)))
+}
+
+/// The provenance table: the design file, its hash, the versions.
+pub(super) fn provenance(o: &mut String, d: &crate::design::Design) {
+    let _ = writeln!(o, "## Provenance\n");
+    table(
+        o,
+        &["item", "value"],
+        &[
+            vec!["design file".into(), text::markdown_inline(&d.source.path.to_string_lossy())],
+            vec!["design SHA-256".into(), format!("`{}`", d.source.sha256)],
+            vec!["chaosmask".into(), env!("CARGO_PKG_VERSION").into()],
+            vec![
+                "faer / clarabel / nalgebra / argmin / plotters".into(),
+                format!(
+                    "{} / {} / {} / {} / {}",
+                    env!("CHAOSMASK_DEP_FAER"),
+                    env!("CHAOSMASK_DEP_CLARABEL"),
+                    env!("CHAOSMASK_DEP_NALGEBRA"),
+                    env!("CHAOSMASK_DEP_ARGMIN"),
+                    env!("CHAOSMASK_DEP_PLOTTERS")
+                ),
+            ],
+            vec!["compiler".into(), env!("CHAOSMASK_RUSTC").into()],
+        ],
+    );
 }

@@ -292,27 +292,5 @@ fn beta_search_section(o: &mut String, c: &Ctx<'_>) {
 
 /// Provenance: file, hash, versions.
 fn provenance_section(o: &mut String, c: &Ctx<'_>) {
-    let d = c.i.design;
-    let _ = writeln!(o, "## Provenance\n");
-    table(
-        o,
-        &["item", "value"],
-        &[
-            vec!["design file".into(), text::markdown_inline(&d.source.path.to_string_lossy())],
-            vec!["design SHA-256".into(), format!("`{}`", d.source.sha256)],
-            vec!["chaosmask".into(), env!("CARGO_PKG_VERSION").into()],
-            vec![
-                "faer / clarabel / nalgebra / argmin / plotters".into(),
-                format!(
-                    "{} / {} / {} / {} / {}",
-                    env!("CHAOSMASK_DEP_FAER"),
-                    env!("CHAOSMASK_DEP_CLARABEL"),
-                    env!("CHAOSMASK_DEP_NALGEBRA"),
-                    env!("CHAOSMASK_DEP_ARGMIN"),
-                    env!("CHAOSMASK_DEP_PLOTTERS")
-                ),
-            ],
-            vec!["compiler".into(), env!("CHAOSMASK_RUSTC").into()],
-        ],
-    );
+    super::blocks::provenance(o, c.i.design);
 }

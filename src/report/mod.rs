@@ -5,6 +5,7 @@
 
 mod blocks;
 pub mod chart;
+mod digital;
 pub mod figures;
 mod inputs;
 mod key_section;
@@ -12,6 +13,7 @@ mod lmi_section;
 mod markdown;
 mod sim_section;
 
+pub use digital::build_digital;
 pub use inputs::ReportInputs;
 
 pub use crate::tables::{fmt_num, fmt_precise};

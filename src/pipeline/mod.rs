@@ -13,6 +13,11 @@ use crate::sim::{LoopGains, SimError, SimModel, SimOptions, Simulation};
 use crate::system::{MaskModel, summarize};
 use faer::Mat;
 
+mod digital_run;
+pub use digital_run::{
+    DigitalFull, DigitalPipelineError, DigitalReport, HeldComparison, LoopSummary, digital, digital_full,
+};
+
 /// Stages 1-4 at the design's scaling; for a beta search, at the beta the search chooses.
 pub fn analysis(design: &Design, settings: &AnalysisSettings) -> Result<Analysis, AnalysisError> {
     Ok(scaled_analysis(design, settings, &mut Quiet)?.0)
@@ -213,69 +218,4 @@ pub fn full(
         adversary(design, &synth_report, crate::parallel::available_threads(), &mut Quiet).map_err(|e| e.to_string())
     });
     Ok(FullRun { synth: synth_report, sim: sim_result, tradeoff: tradeoff?, design_summary, long_run, key })
-}
-
-/// What the digital protocol's `synth` computes: stages 1-4 (the continuous box and scaling),
-/// then the digital stage at the design's sample period and the largest sample period.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct DigitalReport {
-    /// The design's name.
-    pub design: String,
-    /// The digital stage at the design's `h`.
-    pub digital: crate::digital::DigitalDesign,
-    /// The largest sample period with a verified design.
-    pub h_max: crate::digital::h_max::HMax,
-    /// A map mask's measured box (`None` for a flow, whose box is stage 2's).
-    pub map_box: Option<crate::digital::map_box::MapBox>,
-    /// The box the receiver clips to (observer coordinates).
-    pub sigma: Vec<f64>,
-    /// The mask in the observer's coordinates, which the generated sensor runs (not in JSON).
-    #[serde(skip)]
-    pub mask: MaskModel,
-}
-
-/// Why the digital pipeline stopped.
-#[derive(Debug, thiserror::Error)]
-pub enum DigitalPipelineError {
-    /// Stages 1-4.
-    #[error(transparent)]
-    Analysis(#[from] AnalysisError),
-    /// The digital stage.
-    #[error(transparent)]
-    Digital(#[from] crate::digital::DigitalError),
-    /// The design is not digital.
-    #[error("the design's protocol is continuous ([protocol] kind = \"digital\" asks for the digital one)")]
-    NotDigital,
-}
-
-/// Stages 1-4, the digital stage and `h_max` for a digital design.
-pub fn digital(design: &Design, progress: &mut dyn Progress) -> Result<DigitalReport, DigitalPipelineError> {
-    let protocol = design.protocol.digital().ok_or(DigitalPipelineError::NotDigital)?;
-    let settings = crate::digital::settings::DigitalSettings::default();
-    // A map mask is iterated for its box; a flow's box and scaling come from stages 1-4.
-    let (mask, sigma, map_box) = if protocol.integrator == crate::poly::map::Integrator::Map {
-        progress.begin("map box", 0);
-        let mask = MaskModel::from_mask(&design.mask);
-        let b = crate::digital::map_box::map_box(&mask, protocol.sample_time, &design.attractor, &settings)?;
-        (mask, b.sigma.clone(), Some(b))
-    } else {
-        let (analysis, _) = scaled_analysis(design, &AnalysisSettings::for_synthesis(), progress)?;
-        let coords = analysis.design_coordinates();
-        (coords.mask.clone(), coords.attractor.sigma.clone(), None)
-    };
-    progress.begin("digital protocol: map, Lipschitz bound, discrete LMI", 0);
-    let span = (design.attractor.transient, design.attractor.horizon);
-    let cx = crate::digital::Context {
-        plant: &design.plant,
-        mask: &mask,
-        sigma: &sigma,
-        span,
-        lmi: &design.lmi,
-        settings: &settings,
-        gain: design.observer_gain.as_ref(),
-    };
-    let digital = crate::digital::digital_design(&cx, protocol)?;
-    progress.begin("digital protocol: the largest sample period", 0);
-    let h_max = crate::digital::h_max::h_max(&cx, protocol);
-    Ok(DigitalReport { design: design.name.clone(), digital, h_max, map_box, sigma, mask })
 }
