@@ -6,6 +6,7 @@
 //! the exact polynomial), and computes the discrete LMI's margin (one more form for the margin
 //! driver of stage 5, checked by the same independent verifier).
 
+pub mod attacks;
 pub mod h_max;
 pub mod map_box;
 pub mod model;

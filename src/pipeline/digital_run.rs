@@ -3,7 +3,7 @@
 //! margin curve over `h`, the exact digital loop, and the design's continuous twin run by a held
 //! receiver at the same `h` (what the digital design buys).
 
-use super::{scaled_analysis, simulate, synth};
+use super::{plain_gain, scaled_analysis, simulate, synth};
 use crate::analysis::{AnalysisError, AnalysisSettings};
 use crate::design::{Design, DigitalProtocol, Protocol};
 use crate::digital::h_max::{HMax, HPoint, h_max, margin_curve};
@@ -157,6 +157,9 @@ pub struct DigitalFull {
     pub digital_loop: Option<LoopSummary>,
     /// The continuous twin with a held receiver, or why it could not run.
     pub held: Result<HeldComparison, String>,
+    /// The eavesdropper, replays and injections in discrete time, or why they could not run
+    /// (`None` without a verified gain).
+    pub attacks: Option<Result<crate::digital::attacks::DigitalAttacks, String>>,
 }
 
 /// The report's run of a digital design.
@@ -180,12 +183,26 @@ pub fn digital_full(design: &Design, progress: &mut dyn Progress) -> Result<Digi
         );
         LoopSummary::new((0..steps).map(|k| k as f64 * h).collect(), run.error, h)
     });
+    let attacks = report.digital.gain.as_ref().map(|g| {
+        let (plain, _) = plain_gain(design).map_err(|e| e.to_string())?;
+        let inputs = crate::digital::attacks::AttackInputs {
+            model: &report.digital.model,
+            plant: &design.plant,
+            mask: &report.mask,
+            l: &g.l,
+            sigma: &report.sigma,
+            plain_gain: &plain,
+            t_end: design.simulation.t_end,
+            threshold: design.simulation.threshold,
+        };
+        crate::digital::attacks::digital_attacks(&inputs, &design.attacks).map_err(|e| e.to_string())
+    });
     let held = if is_map {
         Err("a map mask has no continuous design to compare with".to_string())
     } else {
         held_comparison(design, h)
     };
-    Ok(DigitalFull { report, curve, digital_loop, held })
+    Ok(DigitalFull { report, curve, digital_loop, held, attacks })
 }
 
 /// The continuous twin at `h` with a held receiver, attack-free.

@@ -270,9 +270,65 @@ fn loop_section(o: &mut String, design: &Design, full: &DigitalFull, figs: &[Fig
         o.push('\n');
     }
     figure(o, fig_named(figs, "digital_loop.svg"));
+    attack_section(o, full);
+}
+
+/// The eavesdropper, replays and injections in discrete time.
+fn attack_section(o: &mut String, full: &DigitalFull) {
     let _ = writeln!(
         o,
-        "Not simulated in discrete time yet: the attacks, the detectors and the eavesdropper (the continuous report's sections); the intersample error.\n"
+        "## Attacks in discrete time
+"
+    );
+    let a = match &full.attacks {
+        None => {
+            let _ = writeln!(o, "No verified gain, so no attack is simulated.\n");
+            return;
+        }
+        Some(Err(e)) => {
+            let _ = writeln!(o, "The attacks could not run: {}.\n", text::markdown_inline(e));
+            return;
+        }
+        Some(Ok(a)) => a,
+    };
+    let e = &a.eavesdrop;
+    let _ = writeln!(
+        o,
+        "Noise-free, one run each, the chi-square detector r'r > {} on the receiver's innovation (docs/method.md §12). The eavesdropper is the unprotected estimator run as a sampled receiver (spectral radius {}): over the last tenth of the run its plant-estimate error is {} on the masked packets and {} on the plain outputs, against a state of size {}.\n",
+        fmt_num(a.threshold),
+        fmt_num(e.spectral_radius),
+        fmt_num(e.masked_floor),
+        fmt_num(e.unmasked_floor),
+        fmt_num(e.state_scale)
+    );
+    let mut rows = Vec::new();
+    for r in &a.replay {
+        rows.push(vec![
+            format!("replay at {} s for {} s", fmt_num(r.start), fmt_num(r.duration)),
+            r.detected_at.map_or("not detected".into(), |t| format!("detected at {} s", fmt_num(t))),
+            fmt_num(r.max_statistic),
+            format!("attack-free max r'r over the window {}", fmt_num(r.attack_free_max)),
+        ]);
+    }
+    for f in &a.fdi {
+        rows.push(vec![
+            format!("FDI at {} s, M = {} (design {})", fmt_num(f.start), fmt_num(f.m_used), fmt_num(f.m_design)),
+            f.detected_at.map_or("not detected".into(), |t| format!("detected at {} s", fmt_num(t))),
+            fmt_num(f.max_statistic),
+            format!(
+                "unprotected r'r at most M^2 = {}; plant deviation {}",
+                fmt_num(f.m_used * f.m_used),
+                fmt_num(f.plant_deviation)
+            ),
+        ]);
+    }
+    if !rows.is_empty() {
+        table(o, &["scenario", "protected receiver", "largest r'r", "beside it"], &rows);
+        o.push('\n');
+    }
+    let _ = writeln!(
+        o,
+        "Not simulated in discrete time yet: sensor noise, the Monte Carlo detection study (CUSUM, ROC), and the intersample error.\n"
     );
 }
 
