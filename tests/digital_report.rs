@@ -36,6 +36,17 @@ fn the_digital_twins_report_shows_h_max_and_what_the_digital_design_buys() {
     assert!(md.contains(&format!("h_max lies in [{}, ", fmt_precise(h))), "{md}");
     let l = full.digital_loop.as_ref().expect("a verified gain");
     assert!(l.floor < 1e-8 * l.initial_error, "{l:?}");
+    // Between the samples the propagated estimate's error is exp(A tau) e_k, tau in [h/10, 9h/10]:
+    // within exp(+-||A|| h) of the largest error at the samples.
+    let i = l.intersample.as_ref().expect("computed with the loop");
+    let norm_a = chaosmask::numerics::linalg::spectral_norm(d.plant.a.as_ref()).unwrap();
+    let r = &full.report.digital;
+    let g = r.gain.as_ref().unwrap();
+    let run = chaosmask::digital::sim::simulate(&r.model, &d.plant, &full.report.mask, &g.l, &full.report.sigma, 6000);
+    let e_max = run.plant_error.iter().fold(0.0f64, |m, v| m.max(*v));
+    let grow = (norm_a * 0.01).exp();
+    assert!(i.predicted_max <= grow * e_max && i.predicted_max >= e_max / grow, "{i:?} vs {e_max}");
+    assert_eq!(i.points, 10);
     let held = full.held.as_ref().expect("the continuous twin runs");
     assert!(held.feasible && held.run.floor > 1e-4 && held.run.floor > 1e4 * l.floor, "{:?}", held.run);
     assert_eq!(full.curve.len(), 12);

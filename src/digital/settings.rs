@@ -15,6 +15,8 @@ pub struct DigitalSettings {
     /// Width of the certified bracket on the discrete distance to unobservability (default
     /// 1e-6).
     pub distance_tol: f64,
+    /// Points per period where the report's intersample error evaluates the plant (default 10).
+    pub intersample_points: usize,
     /// Relative width of the bracket on the gain's discrete bounded-real norm (default 1e-6).
     pub hinf_rel_tol: f64,
     /// Relative inflation of a map mask's measured box when the design gives no
@@ -50,6 +52,7 @@ impl Default for DigitalSettings {
             distance_tol: 1e-6,
             map_box_margin: 0.05,
             hinf_rel_tol: 1e-6,
+            intersample_points: 10,
             h_max: HMaxSettings::default(),
         }
     }

@@ -87,6 +87,63 @@ pub struct DigitalRun {
     /// The receiver's plant estimate before each update, `xhat_k` (not in JSON).
     #[serde(skip)]
     pub xhat: Vec<f64>,
+    /// The plant's state `x_k` (nx per sample; not in JSON).
+    #[serde(skip)]
+    pub x: Vec<f64>,
+}
+
+/// The plant between the samples, exactly, against the receiver's estimate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Intersample {
+    /// Points per period where the plant is evaluated (`t_k + j h / points`, `j = 1 .. points - 1`).
+    pub points: usize,
+    /// Largest `||x(t) - xhat_k||` over the run: the estimate held until the next packet.
+    pub held_max: f64,
+    /// Largest `||x(t) - xhat(t)||` over the run, `xhat(t)` the estimate propagated by the
+    /// plant's exponential with the held input (`exp(A tau) (x_k - xhat_k)`).
+    pub predicted_max: f64,
+    /// The same two over the last tenth of the run.
+    pub held_floor: f64,
+    /// See `held_floor`.
+    pub predicted_floor: f64,
+}
+
+/// The intersample error of `run`: the plant at `points - 1` points inside every period by its
+/// zero-order hold over the sub-period (Van Loan's exponential), the estimate held or propagated.
+pub fn intersample(
+    run: &DigitalRun,
+    plant: &Plant,
+    points: usize,
+) -> Result<Intersample, crate::numerics::expm::ExpmOverflow> {
+    let (nx, nu) = (plant.nx(), plant.nu());
+    let maps = (1..points.max(2))
+        .map(|j| {
+            let (a, b) =
+                crate::numerics::expm::zoh(plant.a.as_ref(), plant.b.as_ref(), run.h * j as f64 / points as f64)?;
+            Ok((Dense::from_mat(&a), Dense::from_mat(&b)))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let (mut xt, mut et, mut e) = (vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]);
+    let tail = run.steps - run.steps.div_ceil(10);
+    let mut out = Intersample { points, held_max: 0.0, predicted_max: 0.0, held_floor: 0.0, predicted_floor: 0.0 };
+    for k in 0..run.steps {
+        let (x, xh, u) = (&run.x[k * nx..(k + 1) * nx], &run.xhat[k * nx..(k + 1) * nx], &run.u[k * nu..(k + 1) * nu]);
+        e.iter_mut().zip(x.iter().zip(xh)).for_each(|(e, (a, b))| *e = a - b);
+        for (a, b) in &maps {
+            a.mv(x, &mut xt);
+            b.mv_add(u, &mut xt);
+            a.mv(&e, &mut et);
+            let held = xt.iter().zip(xh).map(|(p, q)| (p - q).powi(2)).sum::<f64>().sqrt();
+            let predicted = et.iter().map(|v| v * v).sum::<f64>().sqrt();
+            out.held_max = out.held_max.max(held);
+            out.predicted_max = out.predicted_max.max(predicted);
+            if k >= tail {
+                out.held_floor = out.held_floor.max(held);
+                out.predicted_floor = out.predicted_floor.max(predicted);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// `steps` samples of the loop: the sensor's mask from `mask.xi0` (observer coordinates), the
@@ -117,6 +174,7 @@ pub fn simulate(
         u: Vec::with_capacity(steps * nu),
         ybar: Vec::with_capacity(steps * ny),
         xhat: Vec::with_capacity(steps * nx),
+        x: Vec::with_capacity(steps * nx),
     };
     for _ in 0..steps {
         let xhat = &receiver.z[nxi..];
@@ -133,6 +191,7 @@ pub fn simulate(
         run.u.extend_from_slice(&u);
         run.ybar.extend_from_slice(&ybar);
         run.xhat.extend_from_slice(xhat);
+        run.x.extend_from_slice(&x);
         receiver.step(&ybar, &u, &mut r);
         a_d.mv(&x, &mut xn);
         b_d.mv_add(&u, &mut xn);

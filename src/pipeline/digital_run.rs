@@ -118,6 +118,8 @@ pub struct LoopSummary {
     pub initial_error: f64,
     /// The largest `||z - zhat||` over the last tenth of the run: the floor it settles at.
     pub floor: f64,
+    /// The plant between the samples against the estimate (the digital loop only).
+    pub intersample: Option<crate::digital::sim::Intersample>,
     /// Sample times (s; not in JSON).
     #[serde(skip)]
     pub t: Vec<f64>,
@@ -129,7 +131,14 @@ pub struct LoopSummary {
 impl LoopSummary {
     fn new(t: Vec<f64>, error: Vec<f64>, h: f64) -> Self {
         let tail = &error[error.len() - error.len().div_ceil(10)..];
-        Self { h, initial_error: error[0], floor: tail.iter().fold(0.0, |m: f64, v| m.max(*v)), t, error }
+        Self {
+            h,
+            initial_error: error[0],
+            floor: tail.iter().fold(0.0, |m: f64, v| m.max(*v)),
+            intersample: None,
+            t,
+            error,
+        }
     }
 }
 
@@ -169,20 +178,22 @@ pub fn digital_full(design: &Design, progress: &mut dyn Progress) -> Result<Digi
     let curve = margin_curve(&setup.context(), setup.protocol);
     let h = setup.protocol.sample_time;
     let is_map = setup.protocol.integrator == Integrator::Map;
+    let points = setup.settings.intersample_points;
     let report = setup.report(progress)?;
     progress.begin("digital protocol: simulation", 0);
     let steps = ((design.simulation.t_end / h).round() as usize).max(2);
-    let digital_loop = report.digital.gain.as_ref().map(|g| {
-        let run = crate::digital::sim::simulate(
-            &report.digital.model,
-            &design.plant,
-            &report.mask,
-            &g.l,
-            &report.sigma,
-            steps,
-        );
-        LoopSummary::new((0..steps).map(|k| k as f64 * h).collect(), run.error, h)
-    });
+    let digital_loop = match report.digital.gain.as_ref() {
+        Some(g) => {
+            let model = &report.digital.model;
+            let run = crate::digital::sim::simulate(model, &design.plant, &report.mask, &g.l, &report.sigma, steps);
+            let intersample = crate::digital::sim::intersample(&run, &design.plant, points)
+                .map_err(|e| DigitalPipelineError::Digital(DigitalError::Model(e.into())))?;
+            let mut l = LoopSummary::new((0..steps).map(|k| k as f64 * h).collect(), run.error, h);
+            l.intersample = Some(intersample);
+            Some(l)
+        }
+        None => None,
+    };
     let attacks = report.digital.gain.as_ref().map(|g| {
         let (plain, _) = plain_gain(design).map_err(|e| e.to_string())?;
         let inputs = crate::digital::attacks::AttackInputs {

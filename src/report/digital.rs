@@ -269,6 +269,17 @@ fn loop_section(o: &mut String, design: &Design, full: &DigitalFull, figs: &[Fig
         table(o, &["loop", "initial error", "floor (last tenth)"], &rows);
         o.push('\n');
     }
+    if let Some(i) = full.digital_loop.as_ref().and_then(|l| l.intersample.as_ref()) {
+        let _ = writeln!(
+            o,
+            "Between the samples (the plant exactly, by its zero-order hold at {} points per period): the plant estimate held until the next packet is off by at most {} over the run ({} over the last tenth); propagated over the period with the plant's exponential and the held input, by {} ({}).\n",
+            i.points - 1,
+            fmt_num(i.held_max),
+            fmt_num(i.held_floor),
+            fmt_num(i.predicted_max),
+            fmt_num(i.predicted_floor)
+        );
+    }
     figure(o, fig_named(figs, "digital_loop.svg"));
     attack_section(o, full);
 }
@@ -328,7 +339,7 @@ fn attack_section(o: &mut String, full: &DigitalFull) {
     }
     let _ = writeln!(
         o,
-        "Not simulated in discrete time yet: sensor noise, the Monte Carlo detection study (CUSUM, ROC), and the intersample error.\n"
+        "Not simulated in discrete time yet: sensor noise and the Monte Carlo detection study (CUSUM, ROC).\n"
     );
 }
 
