@@ -476,7 +476,7 @@ fn the_checker_finds_a_cycle_and_resolves_re_exports() {
     );
     // The graph is the real one: known dependencies are there, with their direction.
     let g = src.edges();
-    assert!(g[&p("pipeline")].contains(&p("lmi::synthesis")));
+    assert!(g[&p("pipeline::continuous")].contains(&p("lmi::synthesis")));
     assert!(g[&p("lmi::margin::full")].contains(&p("lmi::margin::candidate")));
     assert!(!g[&p("sim")].iter().any(|m| m[0] == "pipeline" || m[0] == "record"));
     // A stage's settings file is shared; presentation sits above the drivers.

@@ -215,27 +215,27 @@ fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, Dig
 /// (the interior point's central solution, as the continuous synthesis does), not the margin's
 /// certificate, which sits at the boundary of the feasible set with the slowest error decay.
 /// A given gain is checked instead: the LMI in `P` alone for it must verify.
+fn certified_gain(
+    p: &Prepared,
+    h: f64,
+    (lmi, given): (&LmiSettings, Option<&Mat<f64>>),
+) -> Result<Option<Mat<f64>>, DigitalError> {
+    let gamma = (p.lipschitz.upper / h).powi(-2);
+    Ok(match given {
+        Some(l) => solve_feasibility(&p.lmi.for_gain(l), gamma, lmi)?.found.into_verified().map(|_| l.clone()),
+        None => solve_feasibility(&p.lmi, gamma, lmi)?.found.into_verified().as_ref().and_then(gain_of),
+    })
+}
+
+/// [`certified_gain`] with its evidence: the norm, the spectral radius and the gain's own
+/// bounded-real margin.
 fn design_gain(
     p: &Prepared,
     h: f64,
     (lmi, given): (&LmiSettings, Option<&Mat<f64>>),
     settings: &DigitalSettings,
 ) -> Result<Option<DigitalGain>, DigitalError> {
-    let gamma = (p.lipschitz.upper / h).powi(-2);
-    let l = match given {
-        Some(l) => {
-            let certificate = solve_feasibility(&p.lmi.for_gain(l), gamma, lmi)?.found.into_verified();
-            if certificate.is_none() {
-                return Ok(None);
-            }
-            l.clone()
-        }
-        None => {
-            let certificate = solve_feasibility(&p.lmi, gamma, lmi)?.found.into_verified();
-            let Some(l) = certificate.as_ref().and_then(gain_of) else { return Ok(None) };
-            l
-        }
-    };
+    let Some(l) = certified_gain(p, h, (lmi, given))? else { return Ok(None) };
     let a_cl = &p.model.system.a_bar - &l * &p.model.system.c_bar;
     let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
     let bounded_real = p.lmi.bounded_real_norm_discrete(a_cl.as_ref(), settings.hinf_rel_tol)?;
@@ -259,7 +259,7 @@ fn design_gain(
 /// certificate at `ell_h`; no margin), for the `h_max` search.
 pub fn verifies(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<bool, DigitalError> {
     let p = prepare(cx, protocol)?;
-    Ok(p.box_check.inside && design_gain(&p, protocol.sample_time, (cx.lmi, cx.gain), cx.settings)?.is_some())
+    Ok(p.box_check.inside && certified_gain(&p, protocol.sample_time, (cx.lmi, cx.gain))?.is_some())
 }
 
 /// The digital stage in the context `cx` at the protocol's sample period.

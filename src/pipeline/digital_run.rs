@@ -3,7 +3,7 @@
 //! margin curve over `h`, the exact digital loop, and the design's continuous twin run by a held
 //! receiver at the same `h` (what the digital design buys).
 
-use super::{plain_gain, scaled_analysis, simulate, synth};
+use super::continuous::{plain_gain, scaled_analysis, simulate, synth};
 use crate::analysis::{AnalysisError, AnalysisSettings};
 use crate::design::{Design, DigitalProtocol, Protocol};
 use crate::digital::h_max::{HMax, HPoint, h_max, margin_curve};

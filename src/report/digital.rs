@@ -7,7 +7,7 @@
 use super::blocks::{figure, provenance, table};
 use super::chart::{Chart, Legend, PALETTE, RefLine, Series, svg_row};
 use super::figures::{Figure, H, W, fig};
-use super::{Report, ReportError};
+use super::rendered::{Report, ReportError};
 use crate::design::Design;
 use crate::pipeline::DigitalFull;
 use crate::poly::map::Integrator;
