@@ -214,6 +214,26 @@ fn digital_stages(c: &mut Criterion) {
             assert!(out.status.success());
         })
     });
+    // A second input: the Henon design (a map mask, infeasible: the h_max search halves down
+    // to the range's end).
+    g.bench_function("process: chaosmask synth designs/b747-henon-digital.toml", |b| {
+        b.iter(|| {
+            let out = Command::new(bin).args(["synth", "-q", "designs/b747-henon-digital.toml"]).output().unwrap();
+            assert_eq!(out.status.code(), Some(1));
+        })
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("r");
+    g.bench_function("process: chaosmask report designs/b747-rossler-digital.toml", |b| {
+        b.iter(|| {
+            let out = Command::new(bin)
+                .args(["report", "-q", "--force", "designs/b747-rossler-digital.toml", "-o"])
+                .arg(&out_dir)
+                .output()
+                .unwrap();
+            assert!(out.status.success());
+        })
+    });
     g.finish();
 }
 

@@ -37,6 +37,9 @@ const TARGETS: [(&str, f64, &str); 18] = [
     ("digital/process: chaosmask synth designs/b747-rossler-digital.toml", 75.0, ""),
     ("digital/h_max search from 10 ms", 1000.0, ""),
     ("digital/60 s at h = 1 ms, the exact digital loop", 5.0, ""),
+    ("digital/process: chaosmask synth designs/b747-henon-digital.toml", 75.0, ""),
+    // No target in the issue: the continuous report's 8 s.
+    ("digital/process: chaosmask report designs/b747-rossler-digital.toml", 8000.0, ""),
 ];
 
 /// The scaling study's targets for `synth` as a process on the worst plant of a size: 0.7 s at

@@ -289,3 +289,17 @@ fn a_given_digital_gain_is_checked_by_the_lmi_and_the_bounded_real_norm() {
     let open = load(&Mat::zeros(g.l.nrows(), g.l.ncols()));
     assert!(!open.digital.feasible && open.digital.gain.is_none());
 }
+
+/// `[lmi] objective = "min-gain"` on the twin: the min-gain search's gain is exported when it is
+/// smaller than the feasibility solve's, and it still verifies, so its own bounded-real margin
+/// (computed without the LMI) is at least 1: it tolerates the certified ell_h.
+#[test]
+fn the_min_gain_objective_exports_a_smaller_gain_that_still_tolerates_ell_h() {
+    let (_, feasibility) = common::reference_digital(0.01);
+    let text = common::replace_once(common::DIGITAL_TWIN, "objective = \"feasibility\"", "objective = \"min-gain\"");
+    let d = chaosmask::design::parse_design(text.as_bytes(), std::path::Path::new("mg.toml")).unwrap();
+    let r = chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap();
+    let (g, f) = (r.digital.gain.as_ref().expect("verified"), feasibility.gain.as_ref().unwrap());
+    assert!(g.min_gain && g.norm < 0.5 * f.norm, "{} vs {}", g.norm, f.norm);
+    assert!(g.gain_margin >= 1.0 && g.spectral_radius < 1.0, "{g:?}");
+}

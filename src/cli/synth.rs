@@ -279,7 +279,13 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
     if let Some(g) = &d.gain {
         outln!(
             "  {} gain: ||L||_2 = {:.6}; spectral radius of Abar_d - L Cbar = {:.6}",
-            if g.given { "given" } else { "exported" },
+            if g.given {
+                "given"
+            } else if g.min_gain {
+                "exported (min-gain)"
+            } else {
+                "exported"
+            },
             g.norm,
             g.spectral_radius
         );

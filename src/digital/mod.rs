@@ -15,7 +15,9 @@ pub mod sim;
 
 use crate::design::{DigitalProtocol, Plant};
 use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
+use crate::lmi::min_gain::MinGainResult;
 use crate::lmi::observer_lmi::ObserverLmi;
+use crate::lmi::settings::Objective;
 use crate::lmi::verdict::gain_of;
 use crate::lmi::{LmiSettings, Margin, lipschitz_margin, solve_feasibility};
 use crate::numerics::linalg::{NoConvergence, eigenvalues, spectral_norm};
@@ -75,6 +77,9 @@ pub struct DigitalGain {
     pub gain_margin: f64,
     /// The gain was given by the design (`[observer] L`) rather than synthesised.
     pub given: bool,
+    /// It is the min-gain search's (`[lmi] objective = "min-gain"`), smaller than the
+    /// feasibility solve's.
+    pub min_gain: bool,
 }
 
 /// A closed-form reason why the discrete LMI has no solution for any gain (docs/method.md §12):
@@ -236,6 +241,23 @@ fn design_gain(
     settings: &DigitalSettings,
 ) -> Result<Option<DigitalGain>, DigitalError> {
     let Some(l) = certified_gain(p, h, (lmi, given))? else { return Ok(None) };
+    // The design's objective: the min-gain search's gain, kept only when it is smaller.
+    let mut min_gain = false;
+    let l = if given.is_none() && lmi.objective == Objective::MinGain {
+        let gamma = (p.lipschitz.upper / h).powi(-2);
+        match crate::lmi::min_gain::min_gain(&p.lmi, gamma, lmi)? {
+            MinGainResult::Applied(found) => match gain_of(&found.0) {
+                Some(m) if spectral_norm(m.as_ref())? < spectral_norm(l.as_ref())? => {
+                    min_gain = true;
+                    m
+                }
+                _ => l,
+            },
+            MinGainResult::NotApplied(_) => l,
+        }
+    } else {
+        l
+    };
     let a_cl = &p.model.system.a_bar - &l * &p.model.system.c_bar;
     let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
     let bounded_real = p.lmi.bounded_real_norm_discrete(a_cl.as_ref(), settings.hinf_rel_tol)?;
@@ -252,6 +274,7 @@ fn design_gain(
         bounded_real,
         gain_margin,
         given: given.is_some(),
+        min_gain,
     }))
 }
 
