@@ -6,12 +6,10 @@ mod common;
 
 use chaosmask::design::{DigitalProtocol, LmiForm, LmiSettings};
 use chaosmask::digital::h_max::{h_max, margin_curve};
-use chaosmask::digital::settings::DigitalSettings;
 use chaosmask::digital::sim::simulate;
 use chaosmask::digital::{Context, digital_design};
 use chaosmask::lmi::lipschitz_margin;
 use chaosmask::lmi::observer_lmi::{ObserverLmi, Time};
-use chaosmask::poly::map::Integrator;
 use chaosmask::poly::{PolyMap, Polynomial};
 use chaosmask::system::ExtendedSystem;
 use faer::Mat;
@@ -79,23 +77,8 @@ fn continuous_limit() -> f64 {
 ///   ms to be about 1.1: feasible, with little room.
 #[test]
 fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_with_h() {
-    let d = common::reference_design();
     let (_, scaled) = common::reference_coordinates();
-    let digital = |h: f64| {
-        let p = DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
-        let span = (d.attractor.transient, d.attractor.horizon);
-        let settings = DigitalSettings::default();
-        let cx = Context {
-            plant: &d.plant,
-            mask: &scaled.mask,
-            sigma: &scaled.attractor.sigma,
-            span,
-            lmi: &d.lmi,
-            settings: &settings,
-            gain: None,
-        };
-        digital_design(&cx, &p).unwrap()
-    };
+    let digital = |h: f64| common::with_twin_context(|_, cx| digital_design(cx, &common::twin_protocol(h)).unwrap());
     let limit = continuous_limit();
     let small = digital(3e-3);
     let rel = small.margin.margin_estimate / limit - 1.0;
@@ -123,27 +106,18 @@ fn the_reference_digital_twin_tends_to_the_continuous_design_and_loses_margin_wi
 /// nothing verifies). The curve tends to the continuous limit as h shrinks (the delta form).
 #[test]
 fn h_max_brackets_the_largest_verified_sample_period() {
-    let d = common::reference_design();
-    let (_, scaled) = common::reference_coordinates();
-    let p = DigitalProtocol { sample_time: 0.01, integrator: Integrator::Rk4 };
-    let span = (d.attractor.transient, d.attractor.horizon);
-    let settings = DigitalSettings::default();
-    let cx = Context {
-        plant: &d.plant,
-        mask: &scaled.mask,
-        sigma: &scaled.attractor.sigma,
-        span,
-        lmi: &d.lmi,
-        settings: &settings,
-        gain: None,
-    };
-    let hm = h_max(&cx, &p);
+    common::with_twin_context(|_, cx| h_max_case(cx));
+}
+
+fn h_max_case(cx: &Context<'_>) {
+    let p = common::twin_protocol(0.01);
+    let hm = h_max(cx, &p);
     let (good, bad) = (hm.verified.unwrap(), hm.fails.unwrap());
-    assert!(bad / good <= settings.h_max.ratio, "[{good}, {bad}]");
-    let at = |h: f64| digital_design(&cx, &DigitalProtocol { sample_time: h, ..p });
+    assert!(bad / good <= cx.settings.h_max.ratio, "[{good}, {bad}]");
+    let at = |h: f64| digital_design(cx, &DigitalProtocol { sample_time: h, ..p });
     assert!(at(good).unwrap().feasible);
     assert!(at(bad).map_or(true, |r| !r.feasible));
-    let curve = margin_curve(&cx, &p);
+    let curve = margin_curve(cx, &p);
     let last_ok = curve.iter().rposition(|c| c.feasible).unwrap();
     assert!(curve[last_ok].h <= good && good < curve[last_ok + 1].h, "{curve:?}");
     assert!(curve[..=last_ok].iter().all(|c| c.feasible), "a gap below h_max: {curve:?}");

@@ -30,14 +30,7 @@ pub fn gain_at_angle(
     c: MatRef<'_, f64>,
     theta: f64,
 ) -> Result<f64, NoConvergence> {
-    let n = a.nrows();
-    let z = c64::new(theta.cos(), theta.sin());
-    let m = Mat::from_fn(n, n, |i, j| if i == j { z - a[(i, j)] } else { c64::new(-a[(i, j)], 0.0) });
-    let bc = Mat::from_fn(n, b.ncols(), |i, j| c64::new(b[(i, j)], 0.0));
-    let x = m.partial_piv_lu().solve(&bc);
-    let cc = Mat::from_fn(c.nrows(), n, |i, j| c64::new(c[(i, j)], 0.0));
-    let s = (&cc * &x).singular_values().map_err(|_| NoConvergence("complex SVD"))?;
-    Ok(s.first().copied().unwrap_or(0.0))
+    sigma_max_at(a, b, c, c64::new(theta.cos(), theta.sin()))
 }
 
 /// The discrete H-infinity norm `sup over |z| = 1 of sigma_max(C (z I - A)^-1 B)` to relative
@@ -89,13 +82,17 @@ pub fn hinf_norm_discrete(
 
 /// `sigma_max(C (j w I - A)^-1 B)`.
 pub fn gain_at(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>, w: f64) -> Result<f64, NoConvergence> {
+    sigma_max_at(a, b, c, c64::new(0.0, w))
+}
+
+/// `sigma_max(C (z I - A)^-1 B)` at a complex `z`.
+fn sigma_max_at(a: MatRef<'_, f64>, b: MatRef<'_, f64>, c: MatRef<'_, f64>, z: c64) -> Result<f64, NoConvergence> {
     let n = a.nrows();
-    let m = Mat::from_fn(n, n, |i, j| c64::new(-a[(i, j)], if i == j { w } else { 0.0 }));
+    let m = Mat::from_fn(n, n, |i, j| if i == j { z - a[(i, j)] } else { c64::new(-a[(i, j)], 0.0) });
     let bc = Mat::from_fn(n, b.ncols(), |i, j| c64::new(b[(i, j)], 0.0));
     let x = m.partial_piv_lu().solve(&bc);
     let cc = Mat::from_fn(c.nrows(), n, |i, j| c64::new(c[(i, j)], 0.0));
-    let g = &cc * &x;
-    let s = g.singular_values().map_err(|_| NoConvergence("complex SVD"))?;
+    let s = (&cc * &x).singular_values().map_err(|_| NoConvergence("complex SVD"))?;
     Ok(s.first().copied().unwrap_or(0.0))
 }
 

@@ -58,27 +58,35 @@ pub fn reference_coordinates() -> &'static (CoordinateAnalysis, CoordinateAnalys
     })
 }
 
-/// The reference design's digital twin at period `h` (RK4 map, the design's scaled coordinates,
-/// default digital settings), with the design.
-pub fn reference_digital(h: f64) -> (Design, chaosmask::digital::DigitalDesign) {
-    use chaosmask::design::DigitalProtocol;
-    use chaosmask::digital::{Context, digital_design, settings::DigitalSettings};
+/// `f` of the reference design and its digital context: the design's scaled coordinates
+/// (beta = 100), default digital settings, no given gain.
+pub fn with_twin_context<R>(f: impl FnOnce(&Design, &chaosmask::digital::Context<'_>) -> R) -> R {
     let d = reference_design();
     let (_, scaled) = reference_coordinates();
-    let p = DigitalProtocol { sample_time: h, integrator: chaosmask::poly::map::Integrator::Rk4 };
-    let settings = DigitalSettings::default();
-    let span = (d.attractor.transient, d.attractor.horizon);
-    let cx = Context {
+    let settings = chaosmask::digital::settings::DigitalSettings::default();
+    let cx = chaosmask::digital::Context {
         plant: &d.plant,
         mask: &scaled.mask,
         sigma: &scaled.attractor.sigma,
-        span,
+        span: (d.attractor.transient, d.attractor.horizon),
         lmi: &d.lmi,
         settings: &settings,
         gain: None,
     };
-    let r = digital_design(&cx, &p).unwrap_or_else(|e| panic!("the digital twin at h = {h}: {e}"));
-    (d, r)
+    f(&d, &cx)
+}
+
+/// The twin's protocol at period `h` (RK4 map).
+pub fn twin_protocol(h: f64) -> chaosmask::design::DigitalProtocol {
+    chaosmask::design::DigitalProtocol { sample_time: h, integrator: chaosmask::poly::map::Integrator::Rk4 }
+}
+
+/// The reference design's digital twin at period `h` (RK4 map, the design's scaled coordinates,
+/// default digital settings), with the design.
+pub fn reference_digital(h: f64) -> (Design, chaosmask::digital::DigitalDesign) {
+    let r = with_twin_context(|_, cx| chaosmask::digital::digital_design(cx, &twin_protocol(h)))
+        .unwrap_or_else(|e| panic!("the digital twin at h = {h}: {e}"));
+    (reference_design(), r)
 }
 
 /// The text of the shipped digital twin, designs/b747-rossler-digital.toml.
