@@ -197,7 +197,7 @@ fn digital_stages(c: &mut Criterion) {
         settings: &settings,
         gain: None,
     };
-    let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4 };
+    let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4, spectral_radius: 1.0 };
     let mut g = c.benchmark_group("digital");
     g.sample_size(10);
     g.bench_function("digital design at h = 10 ms", |b| b.iter(|| digital_design(&cx, &at(0.01)).unwrap()));

@@ -268,6 +268,10 @@ fn the_protocol_section_is_checked_with_its_key_paths() {
         &["\"rk4\", \"heun\", \"euler\"", "rk45"],
     );
     assert_refused(&with("kind = \"sampled\""), "protocol.kind", &["\"continuous\" or \"digital\""]);
+    for bad in ["1.5", "0.0", "-0.5"] {
+        let text = with(&format!("kind = \"digital\"\nsample_time = 0.01\nspectral_radius = {bad}"));
+        assert_refused(&text, "protocol.spectral_radius", &[]);
+    }
     assert_refused(&with("kind = \"continuous\"\nsample_time = 0.01"), "protocol.sample_time", &[]);
     let d = parse_design(with("kind = \"digital\"\nsample_time = 0.01").as_bytes(), Path::new("d.toml")).unwrap();
     assert!(d.protocol.digital().is_some_and(|p| p.sample_time == 0.01));

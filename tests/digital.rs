@@ -277,3 +277,23 @@ fn the_min_gain_objective_exports_a_smaller_gain_that_still_tolerates_ell_h() {
     assert!(g.min_gain && g.norm < 0.5 * f.norm, "{} vs {}", g.norm, f.norm);
     assert!(g.gain_margin >= 1.0 && g.spectral_radius < 1.0, "{g:?}");
 }
+
+/// `[protocol] spectral_radius = 0.99`: the LMI then certifies `V(e+) <= rho^2 V(e)` for the
+/// linear part, so the verified gain's closed loop has every eigenvalue inside the circle of
+/// radius 0.99 (checked from the eigenvalues, not the LMI), where the unconstrained design's
+/// gain has 0.996; the margin can only shrink.
+#[test]
+fn a_spectral_radius_bound_is_met_by_the_verified_gain() {
+    let (_, free) = common::reference_digital(0.01);
+    let text = common::replace_once(
+        common::DIGITAL_TWIN,
+        "sample_time = 0.01\n",
+        "sample_time = 0.01\nspectral_radius = 0.99\n",
+    );
+    let d = chaosmask::design::parse_design(text.as_bytes(), std::path::Path::new("rho.toml")).unwrap();
+    let r = chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap();
+    let g = r.digital.gain.as_ref().expect("verified with the decay");
+    assert!(g.spectral_radius < 0.99, "{}", g.spectral_radius);
+    assert!(free.gain.as_ref().unwrap().spectral_radius > 0.995);
+    assert!(r.digital.margin.margin < free.margin.margin, "{} vs {}", r.digital.margin.margin, free.margin.margin);
+}

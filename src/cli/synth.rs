@@ -270,8 +270,9 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         }
     }
     outln!(
-        "  discrete LMI ({} form): margin {:.4} verified (estimate {:.4}){}",
+        "  discrete LMI ({} form, spectral radius at most {}): margin {:.4} verified (estimate {:.4}){}",
         d.margin.form.as_str(),
+        d.spectral_radius_bound,
         d.margin.margin,
         d.margin.margin_estimate,
         if d.margin.limited_by_eps { ", a lower bound" } else { "" }

@@ -426,6 +426,9 @@ pub struct DigitalProtocol {
     pub sample_time: f64,
     /// The one-step integrator whose step is the sensor's map.
     pub integrator: crate::poly::map::Integrator,
+    /// The bound `rho` in (0, 1] on the error dynamics' spectral radius the LMI builds in
+    /// (`[protocol] spectral_radius`, default 1: stability; below 1, a decay per sample).
+    pub spectral_radius: f64,
 }
 
 impl Protocol {

@@ -47,8 +47,20 @@ pub(super) fn protocol(
                 }
                 None => Integrator::Rk4,
             };
-            t.finish(&["kind", "sample_time", "integrator"])?;
-            Protocol::Digital(DigitalProtocol { sample_time: h, integrator })
+            let spectral_radius = match t.get("spectral_radius") {
+                Some(i) => {
+                    let rho = i.as_positive()?;
+                    if rho > 1.0 {
+                        return Err(i.err(format!(
+                            "must be in (0, 1] (1: stability, below 1: a decay per sample), found {rho}"
+                        )));
+                    }
+                    rho
+                }
+                None => 1.0,
+            };
+            t.finish(&["kind", "sample_time", "integrator", "spectral_radius"])?;
+            Protocol::Digital(DigitalProtocol { sample_time: h, integrator, spectral_radius })
         }
         other => {
             let item = t.get("kind").expect("read above");

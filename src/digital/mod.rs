@@ -114,6 +114,8 @@ pub struct DigitalDesign {
     pub sample_time: f64,
     /// The map's integrator.
     pub integrator: crate::poly::map::Integrator,
+    /// The spectral-radius bound `rho` the LMI was built with (`[protocol] spectral_radius`).
+    pub spectral_radius_bound: f64,
     /// Highest degree of `phi_h`.
     pub map_degree: u32,
     /// Terms of `phi_h`, over its components.
@@ -212,7 +214,7 @@ fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, Dig
     let box_check = check_box((mask, sigma), protocol, span, settings)?;
     let lipschitz = lipschitz_bound(&model.map.phi, sigma, &[], &LipschitzSettings::default())?;
     // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
-    let lmi = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (settings.rho, h), lmi.eps);
+    let lmi = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (protocol.spectral_radius, h), lmi.eps);
     Ok(Prepared { model, box_check, lipschitz, lmi })
 }
 
@@ -302,10 +304,11 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
     let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
     let gain = design_gain(&p, h, (lmi, cx.gain), cx.settings)?;
     let feasible = p.box_check.inside && gain.is_some();
-    let obstruction = obstruction(&p.lmi, &p.lipschitz, cx.settings.rho);
+    let obstruction = obstruction(&p.lmi, &p.lipschitz, protocol.spectral_radius);
     Ok(DigitalDesign {
         sample_time: h,
         integrator: protocol.integrator,
+        spectral_radius_bound: protocol.spectral_radius,
         map_degree: p.model.map.phi.degree(),
         map_terms: p.model.map.phi.components().iter().map(|q| q.terms().len()).sum(),
         box_check: p.box_check,

@@ -7,9 +7,6 @@ pub struct DigitalSettings {
     /// Most terms of one component of one integrator stage when the sensor's map is expanded
     /// (default 20 000; the RK4 map of a quadratic three-state mask has at most 969).
     pub map_terms: usize,
-    /// Bound on the error dynamics' spectral radius built into the LMI (default 1: stability;
-    /// below 1 is a guaranteed decay per sample).
-    pub rho: f64,
     /// Most map steps of the box check along the sensor's orbit (default 5 000 000).
     pub box_check_steps: usize,
     /// Width of the certified bracket on the discrete distance to unobservability (default
@@ -47,7 +44,6 @@ impl Default for DigitalSettings {
     fn default() -> Self {
         Self {
             map_terms: 20_000,
-            rho: 1.0,
             box_check_steps: 5_000_000,
             distance_tol: 1e-6,
             map_box_margin: 0.05,

@@ -78,7 +78,11 @@ pub fn with_twin_context<R>(f: impl FnOnce(&Design, &chaosmask::digital::Context
 
 /// The twin's protocol at period `h` (RK4 map).
 pub fn twin_protocol(h: f64) -> chaosmask::design::DigitalProtocol {
-    chaosmask::design::DigitalProtocol { sample_time: h, integrator: chaosmask::poly::map::Integrator::Rk4 }
+    chaosmask::design::DigitalProtocol {
+        sample_time: h,
+        integrator: chaosmask::poly::map::Integrator::Rk4,
+        spectral_radius: 1.0,
+    }
 }
 
 /// The reference design's digital twin at period `h` (RK4 map, the design's scaled coordinates,
