@@ -13,7 +13,8 @@
 //!   with `u = -K xe`) and injects `a_k = phi_a_k - C dx_k + C dxe_k`, where `(dx, dxe)` is the
 //!   attack's own effect on that loop, so the unprotected innovation is exactly `z_free + phi_a`
 //!   (superposition). Noise-free, the unprotected detector stays silent when `||phi_a||^2 < nu`,
-//!   so the size used is `min(M, 0.99 sqrt(nu))` (the design's `M` is reported beside it).
+//!   so the size used is `min(M, f sqrt(nu))`, `f` the settings' stealth fraction (0.99 by
+//!   default; the design's `M` is reported beside it).
 
 use super::model::{DiscreteModel, SensorStep};
 use super::sim::Receiver;
@@ -43,6 +44,8 @@ pub struct AttackInputs<'a> {
     pub t_end: f64,
     /// The detector's threshold `nu` on `r'r`.
     pub threshold: f64,
+    /// The FDI's size as a fraction of `sqrt(nu)` (`DigitalSettings::fdi_stealth_fraction`).
+    pub stealth_fraction: f64,
 }
 
 /// Why the scenarios could not run.
@@ -91,7 +94,7 @@ pub struct FdiResult {
     pub start: f64,
     /// The design's stealth bound `M`.
     pub m_design: f64,
-    /// The size used, `min(M, 0.99 sqrt(nu))`: the unprotected detector's statistic is at most
+    /// The size used, `min(M, f sqrt(nu))` (`f` = 0.99 by default): the unprotected detector's statistic is at most
     /// its square, below `nu`.
     pub m_used: f64,
     /// First sample time at or after `start` with `r'r > nu` on the protected receiver.
@@ -320,7 +323,7 @@ pub fn digital_attacks(inp: &AttackInputs<'_>, attacks: &[Attack]) -> Result<Dig
             Attack::Fdi { start, duration, m, direction, signal } => {
                 let s = step_of(*start);
                 let end = duration.map_or(steps, |d| (s + step_of(d)).min(steps));
-                let m_used = m.min(0.99 * nu.sqrt());
+                let m_used = m.min(inp.stealth_fraction * nu.sqrt());
                 let phi_a: Vec<f64> = (s..end)
                     .flat_map(|k| {
                         let shape = match signal {

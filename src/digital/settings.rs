@@ -12,6 +12,9 @@ pub struct DigitalSettings {
     /// Width of the certified bracket on the discrete distance to unobservability (default
     /// 1e-6).
     pub distance_tol: f64,
+    /// The discrete FDI's size as a fraction of `sqrt(nu)`, the largest size the noise-free
+    /// unprotected detector does not see (default 0.99).
+    pub fdi_stealth_fraction: f64,
     /// Points per period where the report's intersample error evaluates the plant (default 10).
     pub intersample_points: usize,
     /// Relative width of the bracket on the gain's discrete bounded-real norm (default 1e-6).
@@ -49,6 +52,7 @@ impl Default for DigitalSettings {
             map_box_margin: 0.05,
             hinf_rel_tol: 1e-6,
             intersample_points: 10,
+            fdi_stealth_fraction: 0.99,
             h_max: HMaxSettings::default(),
         }
     }

@@ -178,7 +178,7 @@ pub fn digital_full(design: &Design, progress: &mut dyn Progress) -> Result<Digi
     let curve = margin_curve(&setup.context(), setup.protocol);
     let h = setup.protocol.sample_time;
     let is_map = setup.protocol.integrator == Integrator::Map;
-    let points = setup.settings.intersample_points;
+    let (points, stealth_fraction) = (setup.settings.intersample_points, setup.settings.fdi_stealth_fraction);
     let report = setup.report(progress)?;
     progress.begin("digital protocol: simulation", 0);
     let steps = ((design.simulation.t_end / h).round() as usize).max(2);
@@ -205,6 +205,7 @@ pub fn digital_full(design: &Design, progress: &mut dyn Progress) -> Result<Digi
             plain_gain: &plain,
             t_end: design.simulation.t_end,
             threshold: design.simulation.threshold,
+            stealth_fraction,
         };
         crate::digital::attacks::digital_attacks(&inputs, &design.attacks).map_err(|e| e.to_string())
     });
