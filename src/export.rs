@@ -171,7 +171,7 @@ pub fn gain_file(design: &Design, report: &SynthReport) -> Result<GainFile, NotF
             a_bar: mat_to_rows(sys.a_bar.as_ref()),
             b_bar: mat_to_rows(sys.b_bar.as_ref()),
             c_bar: mat_to_rows(sys.c_bar.as_ref()),
-            phi: coords.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
+            phi: (0..coords.mask.phi.dim()).map(|i| coords.mask.phi.component_text(i, &design.mask.states)).collect(),
             sigma: coords.attractor.sigma.clone(),
             saturated_mask: design.mask.saturate,
             sensor_sigma: match coords.scaling.mode {
@@ -286,6 +286,13 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
     c_vector(&mut o, &format!("{p}_S"), &file.scaling.s);
     let _ = writeln!(o, "/* phi in the observer's coordinates; xi points to {nxi} values, out receives {nxi}. */");
     let fname = format!("{}_phi", p.to_ascii_lowercase());
+    let elementary = coords.mask.phi.elementary().iter().flatten();
+    if elementary.clone().next().is_some() {
+        let _ = writeln!(o, "#include <math.h>\n");
+        if elementary.clone().any(crate::poly::Expr::needs_powi) {
+            let _ = writeln!(o, "{}", crate::poly::expr::POWI_C.replace("static double", "static inline double"));
+        }
+    }
     let _ = writeln!(o, "static inline void {fname}(const double *xi, double *out) {{");
     for (i, comp) in coords.mask.phi.components().iter().enumerate() {
         let mut terms = Vec::new();
@@ -298,6 +305,7 @@ fn c_header(file: &GainFile, design: &Design, report: &SynthReport) -> String {
             }
             terms.push(f.join(" * "));
         }
+        terms.extend(coords.mask.phi.elementary()[i].iter().map(|e| e.to_c("xi")));
         let expr = if terms.is_empty() { "0.0".to_string() } else { terms.join(" + ") };
         let _ = writeln!(o, "    out[{i}] = {expr};");
     }

@@ -6,7 +6,8 @@
 //! ([`crate::digital::sim`]), operation for operation, so that the two agree to rounding.
 
 use crate::digital::DigitalDesign;
-use crate::poly::PolyMap;
+use crate::poly::expr::POWI_C;
+use crate::poly::{Expr, PolyMap};
 use crate::system::MaskModel;
 use faer::Mat;
 use std::fmt::Write;
@@ -69,15 +70,26 @@ fn phi_terms(out: &mut String, phi: &PolyMap, x: &str, dst: &str, indent: &str) 
             let _ = writeln!(out, " {dst}[{i}] += v; }}");
         }
     }
+    for (i, terms) in phi.elementary().iter().enumerate() {
+        for e in terms {
+            let _ = writeln!(out, "{indent}{dst}[{i}] += {};", e.to_c(x));
+        }
+    }
 }
 
 /// Whether `phi` has a power above 3 (then the C code needs [`POWI`]).
 fn needs_powi(phi: &PolyMap) -> bool {
     phi.components().iter().any(|p| p.terms().iter().any(|t| t.powers.iter().any(|&e| e > 3)))
+        || phi.elementary().iter().flatten().any(Expr::needs_powi)
 }
 
 /// `__powidf2`'s binary powering, which Rust's `powi` calls for a run-time exponent.
-const POWI: &str = "static double cm_powi(double a, int b)\n{\n    double r = 1.0;\n    for (;;) {\n        if (b & 1) {\n            r *= a;\n        }\n        b /= 2;\n        if (b == 0) {\n            break;\n        }\n        a *= a;\n    }\n    return r;\n}\n";
+const POWI: &str = POWI_C;
+
+/// The `<math.h>` include a `phi` with elementary terms needs (`fabs`, `tanh`, ...).
+fn math_h(phi: &PolyMap) -> &'static str {
+    if phi.is_polynomial() { "" } else { "#include <math.h>\n" }
+}
 
 fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
     let g = d.gain.as_ref();
@@ -108,7 +120,8 @@ pub fn sensor(p: &Provenance<'_>, d: &DigitalDesign, mask: &MaskModel) -> [CFile
     let h = format!(
         "{top}#ifndef CHAOSMASK_SENSOR_H\n#define CHAOSMASK_SENSOR_H\n\n#define CM_SENSOR_NXI {nxi}\n#define CM_SENSOR_NY {ny}\n\n/* The mask's state. */\ntypedef struct {{\n    double xi[CM_SENSOR_NXI];\n}} cm_sensor;\n\n/* Starts the mask at the design's xi0. */\nvoid cm_sensor_init(cm_sensor *s);\n\n/* One sample: ybar = y + Lambda xi (CM_SENSOR_NY values each), then xi <- F_h(xi). */\nvoid cm_sensor_transmit(cm_sensor *s, const double *y, double *ybar);\n\n#endif\n"
     );
-    let mut c = format!("{top}#include \"chaosmask_sensor.h\"\n\n#define H {}\n", lit(d.sample_time));
+    let mut c =
+        format!("{top}#include \"chaosmask_sensor.h\"\n{}\n#define H {}\n", math_h(&mask.phi), lit(d.sample_time));
     matrix(&mut c, "PHI", &mask.phi_linear);
     matrix(&mut c, "LAMBDA", &mask.lambda);
     vector(&mut c, "XI0", &mask.xi0);
@@ -151,7 +164,7 @@ pub fn receiver(p: &Provenance<'_>, d: &DigitalDesign, sigma: &[f64]) -> Option<
         "{top}#ifndef CHAOSMASK_RECEIVER_H\n#define CHAOSMASK_RECEIVER_H\n\n#define CM_RECEIVER_N {n}\n#define CM_RECEIVER_NXI {nxi}\n#define CM_RECEIVER_NX {}\n#define CM_RECEIVER_NY {ny}\n#define CM_RECEIVER_NU {nu}\n\n/* The extended estimate zhat = (xihat, xhat). */\ntypedef struct {{\n    double z[CM_RECEIVER_N];\n}} cm_receiver;\n\n/* Starts the estimate at zero. */\nvoid cm_receiver_init(cm_receiver *r);\n\n/* One packet (ybar: CM_RECEIVER_NY values, u: CM_RECEIVER_NU): writes the plant estimate xhat\n * (CM_RECEIVER_NX, before the update) and the innovation (CM_RECEIVER_NY) r = ybar - Cbar zhat, updates zhat <- Abar_d zhat + Bbar_d u + G phi_h(sat xihat) + L r, and\n * returns the detector statistic r'r (the chi-square statistic of a noise-free design). */\ndouble cm_receiver_step(cm_receiver *r, const double *ybar, const double *u, double *xhat, double *innovation);\n\n#endif\n",
         n - nxi
     );
-    let mut c = format!("{top}#include \"chaosmask_receiver.h\"\n\n");
+    let mut c = format!("{top}#include \"chaosmask_receiver.h\"\n{}\n", math_h(&d.model.map.phi));
     matrix(&mut c, "ABAR", &sys.a_bar);
     matrix(&mut c, "BBAR", &sys.b_bar);
     matrix(&mut c, "CBAR", &sys.c_bar);

@@ -1,7 +1,10 @@
 //! Stage 2: a certified bracket on the Lipschitz constant of `phi` over the WHOLE box
 //! `prod [-sigma_i, sigma_i]` (the observer's clipped estimate can land anywhere in it):
-//! `ell = sup_box ||J(xi)||_2`, bounded above rigorously by interval arithmetic on the exact
-//! polynomial Jacobian with branch and bound, and below by the norm at evaluated points.
+//! `ell = sup_box ||J(xi)||_2`, bounded above rigorously by interval arithmetic on the
+//! Jacobian with branch and bound, and below by the norm at evaluated points. The Jacobian is
+//! the exact polynomial one, plus, for elementary-function terms, interval forward-mode
+//! gradients with the generalised (Clarke) derivative at kinks (docs/method.md §13); a point on
+//! a kink is never used for the lower end.
 
 use crate::numerics::interval::Interval;
 use crate::numerics::linalg::{NoConvergence, spectral_norm};
@@ -41,6 +44,9 @@ pub enum LipschitzMethod {
     Constant,
     /// Interval branch and bound on the Jacobian entries.
     BranchAndBound,
+    /// Interval branch and bound on the Jacobian entries, the elementary terms' gradients by
+    /// interval forward mode with Clarke's generalised derivative at kinks.
+    BranchAndBoundClarke,
 }
 
 /// The certified bracket with its evidence.
@@ -60,7 +66,8 @@ pub struct LipschitzBound {
     pub boxes: usize,
     /// Method used.
     pub method: LipschitzMethod,
-    /// Degree of the Jacobian entries.
+    /// Degree of the Jacobian's polynomial entries (for a `phi` with elementary terms, of its
+    /// polynomial part only).
     pub jacobian_degree: u32,
     /// Coordinates the Jacobian depends on (0-based).
     pub variables: Vec<usize>,
@@ -69,10 +76,18 @@ pub struct LipschitzBound {
 }
 
 fn norm_at(jac: &Jacobian, x: &[f64], buf: &mut [f64]) -> Result<f64, NoConvergence> {
+    Ok(smooth_norm_at(jac, x, buf)?.unwrap_or(0.0))
+}
+
+/// `||J(x)||_2`, or `None` when `x` lies on a kink of an elementary term (there the
+/// forward-mode value need not be a derivative, so it is no evidence for the lower end).
+fn smooth_norm_at(jac: &Jacobian, x: &[f64], buf: &mut [f64]) -> Result<Option<f64>, NoConvergence> {
     let n = jac.dim();
-    jac.eval_into(x, buf);
+    if !jac.eval_smooth(x, buf) {
+        return Ok(None);
+    }
     let m = Mat::from_fn(n, n, |i, k| buf[i * n + k]);
-    spectral_norm(m.as_ref())
+    spectral_norm(m.as_ref()).map(Some)
 }
 
 fn round_up(x: f64) -> f64 {
@@ -127,7 +142,7 @@ impl Ord for Node {
 pub fn vertex_sup(phi: &PolyMap, sigma: &[f64]) -> Result<Option<(f64, Vec<f64>)>, NoConvergence> {
     let jac = phi.jacobian();
     let vars = jac.variables_used();
-    if jac.degree() > 1 || vars.len() > 20 {
+    if !jac.is_polynomial() || jac.degree() > 1 || vars.len() > 20 {
         return Ok(None);
     }
     let n = jac.dim();
@@ -165,9 +180,9 @@ pub fn lipschitz_bound(
     // Lower bound: the centre, the vertices (when few), the given samples.
     let mut lower = (norm_at(&jac, &vec![0.0; n], &mut buf)?, vec![0.0; n]);
     let mut consider = |x: &[f64], lower: &mut (f64, Vec<f64>)| -> Result<(), NoConvergence> {
-        let v = norm_at(&jac, x, &mut buf)?;
-        if v > lower.0 {
-            *lower = (v, x.to_vec());
+        match smooth_norm_at(&jac, x, &mut buf)? {
+            Some(v) if v > lower.0 => *lower = (v, x.to_vec()),
+            _ => {}
         }
         Ok(())
     };
@@ -188,7 +203,11 @@ pub fn lipschitz_bound(
         consider(&inside, &mut lower)?;
     }
 
-    let method = if jac.degree() == 0 { LipschitzMethod::Constant } else { LipschitzMethod::BranchAndBound };
+    let method = match (jac.is_polynomial(), jac.degree()) {
+        (false, _) => LipschitzMethod::BranchAndBoundClarke,
+        (true, 0) => LipschitzMethod::Constant,
+        (true, _) => LipschitzMethod::BranchAndBound,
+    };
     let mut heap = BinaryHeap::new();
     heap.push(Node { upper: box_upper(&jac, &root)?, bx: root });
     let mut boxes = 1;

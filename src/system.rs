@@ -144,7 +144,7 @@ pub fn summarize(design: &Design) -> Result<DesignSummary, NoConvergence> {
         observability_rank: rank,
         observable: rank == sys.n(),
         detectability,
-        phi: design.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
+        phi: (0..design.mask.phi.dim()).map(|i| design.mask.phi.component_text(i, &design.mask.states)).collect(),
         sha256: design.source.sha256.clone(),
     })
 }

@@ -115,8 +115,24 @@ fn unknown_state_name_and_phi_syntax_error_give_the_column() {
     assert_refused(&text, "mask.phi[3]", &["column 6", "unknown state name 'xi4'"]);
     let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5**xi2\"");
     assert_refused(&text, "mask.phi[3]", &["column 5", "'**'"]);
-    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*sin(xi2)\"");
-    assert_refused(&text, "mask.phi[3]", &["column 6", "not a polynomial"]);
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*sqrt(xi2)\"");
+    assert_refused(&text, "mask.phi[3]", &["column 6", "'sqrt' is not accepted", "not Lipschitz"]);
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*sinh(xi2)\"");
+    assert_refused(
+        &text,
+        "mask.phi[3]",
+        &["column 6", "unknown function 'sinh'", "abs, min, max, clip, tanh, sin, cos, exp"],
+    );
+    let text = reference_with("\"-0.5*xi2^2\"", "\"-0.5*tanh(xi2, xi1)\"");
+    assert_refused(&text, "mask.phi[3]", &["column 6", "tanh() takes 1 argument, found 2"]);
+    let text = reference_with("\"-0.5*xi2^2\"", "\"clip(xi2, 1, -1)\"");
+    assert_refused(&text, "mask.phi[3]", &["column 1", "lo <= hi"]);
+    let text = reference_with("\"-0.5*xi2^2\"", "\"clip(xi2, xi1, 1)\"");
+    assert_refused(&text, "mask.phi[3]", &["column 1", "constant bounds"]);
+    let text = reference_with("\"-0.5*xi2^2\"", "\"xi2/tanh(xi1)\"");
+    assert_refused(&text, "mask.phi[3]", &["column 5", "divide by constants only"]);
+    let text = reference_with("\"-0.5*xi2^2\"", "\"log(xi1)\"");
+    assert_refused(&text, "mask.phi[3]", &["column 1", "'log' is not accepted"]);
 }
 
 #[test]

@@ -262,7 +262,9 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
     // A map mask (`[mask] map`) runs only as the digital protocol, in its own coordinates.
     let map_mask = mask_t.get("map").is_some();
     let protocol = match t.table("protocol")? {
-        Some(p) => super::protocol::protocol(&p, (plant.a.as_ref(), plant.b.as_ref()), map_mask)?,
+        Some(p) => {
+            super::protocol::protocol(&p, (plant.a.as_ref(), plant.b.as_ref()), map_mask, !mask.phi.is_polynomial())?
+        }
         None => super::Protocol::Continuous,
     };
     if map_mask {
@@ -377,7 +379,7 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
     }
     let nxi = states.len();
     // A flow (Phi and phi) or a discrete map (map), never both.
-    let (phi_lin, components, phi_source) = match t.get("map") {
+    let (phi_lin, phi, phi_source) = match t.get("map") {
         Some(map_item) => {
             if let Some(k) = ["Phi", "phi"].into_iter().find(|k| t.get(k).is_some()) {
                 return Err(t.err(
@@ -385,10 +387,10 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
                     "a mask is either a flow (Phi and phi) or a discrete map (map), not both; this one has map",
                 ));
             }
-            let (components, source) = expressions(&map_item, &states)?;
-            let split = poly::map::split(components);
+            let (map, source) = expressions(&map_item, &states)?;
+            let split = poly::map::split_map(&map);
             let a = (0..nxi).map(|i| (0..nxi).map(|j| split.a[(i, j)]).collect()).collect();
-            (a, split.phi.components().to_vec(), source)
+            (a, split.phi, source)
         }
         None => {
             let phi_lin = t.req("Phi", "the linear part, nxi x nxi (or map, for a discrete map)")?.as_matrix_dims(
@@ -396,9 +398,9 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
                 nxi,
                 "nxi x nxi",
             )?;
-            let phi_item = t.req("phi", "one polynomial expression per state")?;
-            let (components, source) = expressions(&phi_item, &states)?;
-            (phi_lin, components, source)
+            let phi_item = t.req("phi", "one expression per state")?;
+            let (phi, source) = expressions(&phi_item, &states)?;
+            (phi_lin, phi, source)
         }
     };
     let lambda = t.req("Lambda", "the mask's output matrix, ny x nxi")?.as_matrix_dims(ny, nxi, "ny x nxi")?;
@@ -411,7 +413,7 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
     Ok(Mask {
         states,
         phi_linear: mat_from_rows(&phi_lin),
-        phi: PolyMap::new(components),
+        phi,
         phi_source,
         lambda: mat_from_rows(&lambda),
         xi0,
@@ -420,29 +422,43 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
 }
 
 /// One polynomial expression per state (`phi` or `map`), parsed, with the sources as written.
-fn expressions(item: &Item<'_>, states: &[String]) -> Result<(Vec<Polynomial>, Vec<String>), DesignError> {
+fn expressions(item: &Item<'_>, states: &[String]) -> Result<(PolyMap, Vec<String>), DesignError> {
     let source = item.as_string_array()?;
     if source.len() != states.len() {
         return Err(item.err(format!("expected {} expressions (one per state), found {}", states.len(), source.len())));
     }
-    let components = source
+    let parsed = source
         .iter()
         .enumerate()
-        .map(|(i, src)| poly::parse(src, states).map_err(|e| item.err_at(i, format!("in \"{}\": {e}", shown(src, 80)))))
+        .map(|(i, src)| {
+            poly::parse_elementary(src, states).map_err(|e| item.err_at(i, format!("in \"{}\": {e}", shown(src, 80))))
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    let work = phi_work(&components);
+    let (components, elementary): (Vec<Polynomial>, Vec<Vec<poly::Expr>>) = parsed.into_iter().unzip();
+    let phi = PolyMap::with_elementary(components, elementary);
+    let work = phi_work(&phi);
     if work > MAX_PHI_WORK {
         return Err(item.err(format!(
             "the expressions and their derivatives have {work} terms in all, more than the supported maximum of {MAX_PHI_WORK} (every integrator step of the attractor stage evaluates them)"
         )));
     }
-    Ok((components, source))
+    Ok((phi, source))
 }
 
 /// The terms of `phi` and of its Jacobian, counted from the expanded expressions: each term
-/// is evaluated once for `phi` and once per variable it involves for the Jacobian.
-fn phi_work(components: &[poly::Polynomial]) -> usize {
-    components.iter().flat_map(|c| c.terms()).map(|m| 1 + m.powers.iter().filter(|&&p| p > 0).count()).sum()
+/// is evaluated once for `phi` and once per variable it involves for the Jacobian; an
+/// elementary term counts its length as parsed, once per variable it involves.
+fn phi_work(phi: &PolyMap) -> usize {
+    let n = phi.dim();
+    let poly: usize =
+        phi.components().iter().flat_map(|c| c.terms()).map(|m| 1 + m.powers.iter().filter(|&&p| p > 0).count()).sum();
+    let elementary: usize = phi
+        .elementary()
+        .iter()
+        .flatten()
+        .map(|e| e.display(&vec![String::new(); n]).to_string().len() * (1 + e.variables_used(n).len()))
+        .sum();
+    poly + elementary
 }
 
 fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {

@@ -10,11 +10,13 @@ use crate::poly::map::Integrator;
 use faer::MatRef;
 
 /// `[protocol]`; the plant `(a, b)` is sampled at load time so that a sample time whose
-/// exponential overflows is refused here. A map mask (`map_mask`) has no integrator.
+/// exponential overflows is refused here. A map mask (`map_mask`) has no integrator; a mask
+/// with elementary functions (`elementary`) has only the Euler step, whose expansion is exact.
 pub(super) fn protocol(
     t: &Table<'_>,
     (a, b): (MatRef<'_, f64>, MatRef<'_, f64>),
     map_mask: bool,
+    elementary: bool,
 ) -> Result<Protocol, DesignError> {
     let kind = match t.get("kind") {
         Some(i) => i.as_str()?,
@@ -47,6 +49,16 @@ pub(super) fn protocol(
                 }
                 None => Integrator::Rk4,
             };
+            if elementary && matches!(integrator, Integrator::Rk4 | Integrator::Heun) {
+                let why = format!(
+                    "the mask calls elementary functions (abs, tanh, ...), and its {} step has no exact expansion into Phi_h and phi_h; set integrator = \"euler\", or write the sensor's map itself with [mask] map",
+                    integrator.name()
+                );
+                return Err(match t.get("integrator") {
+                    Some(i) => i.err(why),
+                    None => t.err("integrator", format!("{why} (the default integrator is rk4)")),
+                });
+            }
             let spectral_radius = match t.get("spectral_radius") {
                 Some(i) => {
                     let rho = i.as_positive()?;

@@ -113,7 +113,8 @@ impl KeyParams {
             }
         }
         let nvars = mask.nxi();
-        out.phi = PolyMap::new(comps.into_iter().map(|t| Polynomial::from_terms(nvars, t)).collect());
+        let comps = comps.into_iter().map(|t| Polynomial::from_terms(nvars, t)).collect();
+        out.phi = PolyMap::with_elementary(comps, mask.phi.elementary().to_vec());
         out
     }
 }

@@ -8,6 +8,7 @@ pub mod expm;
 pub mod hamiltonian;
 pub mod hinf;
 pub mod interval;
+pub mod interval_elementary;
 pub mod linalg;
 pub mod lipschitz1d;
 pub mod ode;

@@ -2,6 +2,7 @@
 //! `xi' = Phi xi + phi(xi)` at period `h`, expanded exactly into a polynomial map and split into
 //! its linear part and the rest, `F_h(xi) = A_h xi + phi_h(xi)` (docs/method.md §12).
 
+use super::expr::Expr;
 use super::polynomial::{Monomial, PolyMap, Polynomial};
 use faer::{Mat, MatRef};
 
@@ -36,14 +37,20 @@ impl Integrator {
     pub const ALL: [Self; 3] = [Self::Rk4, Self::Heun, Self::Euler];
 }
 
-/// The expansion would exceed the term limit.
+/// Why the step could not be expanded into a map.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("the expanded map has more than {limit} terms (reached while expanding component {component})")]
-pub struct MapTooLarge {
-    /// The limit.
-    pub limit: usize,
-    /// 1-based component where it was reached.
-    pub component: usize,
+pub enum MapTooLarge {
+    /// The expansion would exceed the term limit.
+    #[error("the expanded map has more than {limit} terms (reached while expanding component {component})")]
+    Terms {
+        /// The limit.
+        limit: usize,
+        /// 1-based component where it was reached.
+        component: usize,
+    },
+    /// A higher-order step of a mask with elementary functions has no exact expansion.
+    #[error("the {0} step of a mask with elementary functions has no exact expansion; use euler or a map mask")]
+    Elementary(&'static str),
 }
 
 /// A polynomial discrete map split as `F(xi) = A xi + phi_d(xi)`.
@@ -110,7 +117,7 @@ fn shifted(k: &[Polynomial], c: f64) -> Vec<Polynomial> {
 fn apply(f: &[Polynomial], subs: &[Polynomial], limit: usize) -> Result<Vec<Polynomial>, MapTooLarge> {
     f.iter()
         .enumerate()
-        .map(|(i, fi)| compose(fi, subs, limit).ok_or(MapTooLarge { limit, component: i + 1 }))
+        .map(|(i, fi)| compose(fi, subs, limit).ok_or(MapTooLarge::Terms { limit, component: i + 1 }))
         .collect()
 }
 
@@ -124,6 +131,9 @@ pub fn integrator_map(
     integrator: Integrator,
     limit: usize,
 ) -> Result<SplitMap, MapTooLarge> {
+    if !phi.is_polynomial() {
+        return elementary_map(phi_linear, phi, h, integrator, limit);
+    }
     let n = phi.dim();
     let f = field(phi_linear, phi);
     let id: Vec<Polynomial> = (0..n).map(|i| Polynomial::variable(n, i)).collect();
@@ -146,6 +156,36 @@ pub fn integrator_map(
     let full: Vec<Polynomial> =
         (0..n).map(|i| ks.iter().zip(&w).fold(id[i].clone(), |acc, (k, &wi)| acc.add(&k[i].scale(h * wi)))).collect();
     Ok(split(full))
+}
+
+/// [`integrator_map`] for a mask with elementary terms: the Euler step
+/// `xi + h (Phi xi + p(xi) + e(xi))` expands exactly, its polynomial part as for a polynomial
+/// mask and the elementary terms `e` scaled by `h`. The higher-order steps compose `phi` with
+/// itself and have no such expansion; the design file refuses them, and they are refused here.
+fn elementary_map(
+    phi_linear: MatRef<'_, f64>,
+    phi: &PolyMap,
+    h: f64,
+    integrator: Integrator,
+    limit: usize,
+) -> Result<SplitMap, MapTooLarge> {
+    match integrator {
+        Integrator::Map => Ok(SplitMap { a: phi_linear.to_owned(), phi: phi.clone() }),
+        Integrator::Euler => {
+            let poly = integrator_map(phi_linear, &PolyMap::new(phi.components().to_vec()), h, integrator, limit)?;
+            let elementary =
+                phi.elementary().iter().map(|ts| ts.iter().map(|e| Expr::scale(h, e.clone())).collect()).collect();
+            Ok(SplitMap { a: poly.a, phi: PolyMap::with_elementary(poly.phi.components().to_vec(), elementary) })
+        }
+        Integrator::Rk4 | Integrator::Heun => Err(MapTooLarge::Elementary(integrator.name())),
+    }
+}
+
+/// Splits a map into the degree-1 coefficients of its polynomial part and the rest (its
+/// elementary terms stay in the rest).
+pub fn split_map(map: &PolyMap) -> SplitMap {
+    let s = split(map.components().to_vec());
+    SplitMap { a: s.a, phi: PolyMap::with_elementary(s.phi.components().to_vec(), map.elementary().to_vec()) }
 }
 
 /// Splits polynomial components into the degree-1 coefficients and the rest.
@@ -265,6 +305,6 @@ mod tests {
         let zero = Mat::<f64>::zeros(1, 1);
         let sq = PolyMap::new(vec![Polynomial::variable(1, 0).mul(&Polynomial::variable(1, 0))]);
         let e = integrator_map(zero.as_ref(), &sq, 0.1, Integrator::Rk4, 5).unwrap_err();
-        assert_eq!((e.limit, e.component), (5, 1));
+        assert_eq!(e, MapTooLarge::Terms { limit: 5, component: 1 });
     }
 }

@@ -9,6 +9,7 @@
 //! (it is tested on a 256 KiB thread), and the most expensive accepted expression takes about
 //! 20 ms in 200 variables (release build).
 
+use super::expr::{Expr, Func, REFUSED};
 use super::polynomial::{Monomial, Polynomial};
 use std::fmt;
 
@@ -48,6 +49,7 @@ enum Tok {
     Caret,
     LParen,
     RParen,
+    Comma,
     End,
 }
 
@@ -63,6 +65,7 @@ impl fmt::Display for Tok {
             Tok::Caret => write!(f, "'^'"),
             Tok::LParen => write!(f, "'('"),
             Tok::RParen => write!(f, "')'"),
+            Tok::Comma => write!(f, "','"),
             Tok::End => write!(f, "end of expression"),
         }
     }
@@ -87,6 +90,7 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ParseError> {
             b'^' => Some(Tok::Caret),
             b'(' => Some(Tok::LParen),
             b')' => Some(Tok::RParen),
+            b',' => Some(Tok::Comma),
             b'*' if bytes.get(i + 1) == Some(&b'*') => {
                 return Err(err(col, "'**' is not accepted; write powers with '^'"));
             }
@@ -147,6 +151,7 @@ struct Parser<'a> {
     names: &'a [String],
     depth: usize,
     work: usize,
+    first_call: Option<(usize, Func)>,
 }
 
 impl Parser<'_> {
@@ -219,9 +224,11 @@ impl Parser<'_> {
     //
     // The terms of a sum are collected and merged once at the end (or whenever the collection
     // grows past 4 * MAX_TERMS), so a long sum written out by hand costs linear, not quadratic, work.
-    fn expr(&mut self) -> Result<Polynomial, ParseError> {
+    fn expr(&mut self) -> Result<Val, ParseError> {
         let first = self.term()?;
         let mut pending: Option<Vec<Monomial>> = None;
+        let mut calls = first.terms;
+        let first = first.poly;
         let mut last_col = self.col();
         loop {
             let col = self.col();
@@ -232,19 +239,21 @@ impl Parser<'_> {
             };
             self.bump();
             let rhs = self.term()?;
-            self.charge(rhs.terms().len(), col)?;
+            self.charge(rhs.poly.terms().len() + rhs.terms.len(), col)?;
+            calls.extend(rhs.terms.into_iter().map(|e| if sign < 0.0 { Expr::scale(-1.0, e) } else { e }));
             let terms = pending.get_or_insert_with(|| first.terms().to_vec());
-            terms.extend(rhs.terms().iter().map(|t| Monomial { coef: sign * t.coef, powers: t.powers.clone() }));
+            terms.extend(rhs.poly.terms().iter().map(|t| Monomial { coef: sign * t.coef, powers: t.powers.clone() }));
             if terms.len() > 4 * MAX_TERMS {
                 let merged = self.merge(std::mem::take(terms), col)?;
                 *terms = merged.terms().to_vec();
             }
             last_col = col;
         }
-        match pending {
-            None => Ok(first),
-            Some(terms) => self.merge(terms, last_col),
-        }
+        let poly = match pending {
+            None => first,
+            Some(terms) => self.merge(terms, last_col)?,
+        };
+        Ok(Val { poly, terms: calls })
     }
 
     /// The canonical sum of `terms`, checked against the limits.
@@ -255,8 +264,32 @@ impl Parser<'_> {
         Ok(p)
     }
 
+    /// `v` as one expression tree (its polynomial part a leaf), charged against the work bound.
+    fn tree(&mut self, v: Val, col: usize) -> Result<Expr, ParseError> {
+        self.charge(v.poly.terms().len() * (1 + self.nvars()), col)?;
+        let Val { poly, terms } = v;
+        let mut acc = if terms.is_empty() || !poly.is_zero() { Some(Expr::poly(poly)) } else { None };
+        for t in terms {
+            acc = Some(match acc {
+                None => t,
+                Some(a) => Expr::Add(Box::new(a), Box::new(t)),
+            });
+        }
+        Ok(acc.expect("a leaf or a term"))
+    }
+
+    /// `v * c` for a constant `c`.
+    fn scaled(&mut self, v: Val, c: f64, col: usize) -> Result<Val, ParseError> {
+        self.charge(v.poly.terms().len() + v.terms.len(), col)?;
+        if c == 0.0 {
+            return Ok(Val::poly(Polynomial::zero(self.nvars())));
+        }
+        let terms = v.terms.into_iter().map(|e| Expr::scale(c, e)).collect();
+        Ok(Val { poly: v.poly.scale(c), terms })
+    }
+
     // term := unary (('*' | '/') unary)*
-    fn term(&mut self) -> Result<Polynomial, ParseError> {
+    fn term(&mut self) -> Result<Val, ParseError> {
         let mut acc = self.unary()?;
         loop {
             let col = self.col();
@@ -264,23 +297,30 @@ impl Parser<'_> {
                 Tok::Star => {
                     self.bump();
                     let rhs = self.unary()?;
-                    self.check_product(&acc, &rhs, col)?;
-                    acc = acc.mul(&rhs);
+                    acc = match (acc.constant(), rhs.constant()) {
+                        (_, Some(c)) if !acc.is_poly() => self.scaled(acc, c, col)?,
+                        (Some(c), _) if !rhs.is_poly() => self.scaled(rhs, c, col)?,
+                        _ if acc.is_poly() && rhs.is_poly() => {
+                            self.check_product(&acc.poly, &rhs.poly, col)?;
+                            Val::poly(acc.poly.mul(&rhs.poly))
+                        }
+                        _ => {
+                            let (a, b) = (self.tree(acc, col)?, self.tree(rhs, col)?);
+                            Val::call(self.nvars(), Expr::Mul(Box::new(a), Box::new(b)))
+                        }
+                    };
                 }
                 Tok::Slash => {
                     self.bump();
                     let rhs_col = self.col();
                     let rhs = self.unary()?;
-                    match rhs.as_constant() {
-                        Some(c) if c != 0.0 => {
-                            self.charge(acc.terms().len(), col)?;
-                            acc = acc.scale(1.0 / c);
-                        }
+                    match rhs.constant() {
+                        Some(c) if c != 0.0 => acc = self.scaled(acc, 1.0 / c, col)?,
                         Some(_) => return Err(err(rhs_col, "division by zero")),
                         None => {
                             return Err(err(
                                 rhs_col,
-                                "not a polynomial: division by an expression that contains a state",
+                                "division by an expression that contains a state is not accepted (1/x is not Lipschitz on a box that contains its pole); divide by constants only",
                             ));
                         }
                     }
@@ -290,20 +330,20 @@ impl Parser<'_> {
                 }
                 _ => return Ok(acc),
             }
-            self.check_size(&acc, col)?;
+            self.check_size(&acc.poly, col)?;
         }
     }
 
     // unary := ('-' | '+') unary | power
-    fn unary(&mut self) -> Result<Polynomial, ParseError> {
+    fn unary(&mut self) -> Result<Val, ParseError> {
         match self.peek() {
             Tok::Minus => {
                 self.enter()?;
                 let (_, col) = self.bump();
                 let p = self.unary()?;
-                self.charge(p.terms().len(), col)?;
+                let p = self.scaled(p, -1.0, col)?;
                 self.depth -= 1;
-                Ok(p.scale(-1.0))
+                Ok(p)
             }
             Tok::Plus => {
                 self.enter()?;
@@ -317,7 +357,7 @@ impl Parser<'_> {
     }
 
     // power := atom ('^' unsigned-integer)?
-    fn power(&mut self) -> Result<Polynomial, ParseError> {
+    fn power(&mut self) -> Result<Val, ParseError> {
         let base = self.atom()?;
         if *self.peek() != Tok::Caret {
             return Ok(base);
@@ -328,9 +368,12 @@ impl Parser<'_> {
         let e = match tok {
             Tok::Num(v) if v.fract() == 0.0 && v >= 0.0 => v,
             Tok::Num(v) => {
-                return Err(err(col, format!("not a polynomial: exponent {v} is not a non-negative integer")));
+                return Err(err(
+                    col,
+                    format!("exponent {v} is not a non-negative integer (fractional powers are not Lipschitz at 0)"),
+                ));
             }
-            Tok::Minus => return Err(err(col, "not a polynomial: negative exponent")),
+            Tok::Minus => return Err(err(col, "negative exponents are not accepted (1/x is not Lipschitz near 0)")),
             Tok::LParen => {
                 return Err(err(col, "the exponent must be a plain non-negative integer"));
             }
@@ -345,6 +388,17 @@ impl Parser<'_> {
             return Err(err(col, format!("exponent {e} exceeds the limit of {MAX_DEGREE}")));
         }
         let e = e as u32;
+        if !base.is_poly() {
+            return Ok(match e {
+                0 => Val::poly(Polynomial::constant(self.nvars(), 1.0)),
+                1 => base,
+                _ => {
+                    let b = self.tree(base, caret_col)?;
+                    Val::call(self.nvars(), Expr::Powi(Box::new(b), e))
+                }
+            });
+        }
+        let base = base.poly;
         if base.degree().saturating_mul(e) > MAX_DEGREE {
             return Err(err(caret_col, format!("degree exceeds the limit of {MAX_DEGREE}")));
         }
@@ -354,20 +408,20 @@ impl Parser<'_> {
             acc = acc.mul(&base);
             self.check_size(&acc, caret_col)?;
         }
-        Ok(acc)
+        Ok(Val::poly(acc))
     }
 
-    // atom := number | name | '(' expr ')'
-    fn atom(&mut self) -> Result<Polynomial, ParseError> {
+    // atom := number | name | name '(' expr (',' expr)* ')' | '(' expr ')'
+    fn atom(&mut self) -> Result<Val, ParseError> {
         let (tok, col) = self.bump();
         match tok {
-            Tok::Num(v) => Ok(Polynomial::constant(self.nvars(), v)),
+            Tok::Num(v) => Ok(Val::poly(Polynomial::constant(self.nvars(), v))),
             Tok::Ident(name) => {
                 if *self.peek() == Tok::LParen {
-                    return Err(err(col, format!("not a polynomial: function call '{name}(...)'")));
+                    return self.call(&name, col);
                 }
                 match self.names.iter().position(|n| *n == name) {
-                    Some(k) => Ok(Polynomial::variable(self.nvars(), k)),
+                    Some(k) => Ok(Val::poly(Polynomial::variable(self.nvars(), k))),
                     None => Err(err(
                         col,
                         format!("unknown state name '{}' (states are {})", short(&name), state_list(self.names)),
@@ -387,6 +441,99 @@ impl Parser<'_> {
             other => Err(err(col, format!("expected a number, a state name or '(', found {other}"))),
         }
     }
+
+    /// A call of `name` whose name starts at `col` (the '(' is next).
+    fn call(&mut self, name: &str, col: usize) -> Result<Val, ParseError> {
+        if let Some((_, why)) = REFUSED.iter().find(|(n, _)| *n == name) {
+            return Err(err(col, format!("'{name}' is not accepted: {why}")));
+        }
+        let Some(func) = Func::from_name(name) else {
+            let known: Vec<&str> = Func::ALL.iter().map(|f| f.name()).collect();
+            return Err(err(
+                col,
+                format!("unknown function '{}' (the functions are {})", short(name), known.join(", ")),
+            ));
+        };
+        self.first_call.get_or_insert((col, func));
+        self.enter()?;
+        let open = self.col();
+        self.bump();
+        let mut args = Vec::new();
+        loop {
+            args.push((self.expr()?, self.col()));
+            let (t, tcol) = self.bump();
+            match t {
+                Tok::Comma => continue,
+                Tok::RParen => break,
+                other => {
+                    return Err(err(
+                        tcol,
+                        format!("expected ',' or ')' to close the '(' at column {open}, found {other}"),
+                    ));
+                }
+            }
+        }
+        self.depth -= 1;
+        if args.len() != func.arity() {
+            return Err(err(
+                col,
+                format!(
+                    "{}() takes {} argument{}, found {}",
+                    func.name(),
+                    func.arity(),
+                    if func.arity() == 1 { "" } else { "s" },
+                    args.len()
+                ),
+            ));
+        }
+        if func == Func::Clip {
+            match (args[1].0.constant(), args[2].0.constant()) {
+                (Some(lo), Some(hi)) if lo <= hi => {}
+                (Some(lo), Some(hi)) => {
+                    return Err(err(col, format!("clip(x, lo, hi) needs lo <= hi, found lo = {lo}, hi = {hi}")));
+                }
+                _ => return Err(err(col, "clip(x, lo, hi) needs constant bounds lo and hi")),
+            }
+        }
+        // Constant arguments fold to a constant.
+        let consts: Option<Vec<f64>> = args.iter().map(|(a, _)| a.constant()).collect();
+        if let Some(c) = consts {
+            let v = func.apply(&c);
+            if !v.is_finite() {
+                return Err(err(col, format!("{}() of constants is not finite", func.name())));
+            }
+            return Ok(Val::poly(Polynomial::constant(self.nvars(), v)));
+        }
+        let mut trees = Vec::with_capacity(args.len());
+        for (a, acol) in args {
+            trees.push(self.tree(a, acol)?);
+        }
+        Ok(Val::call(self.nvars(), Expr::Call(func, trees)))
+    }
+}
+
+/// A parsed value: a polynomial plus a sum of terms that contain function calls.
+struct Val {
+    poly: Polynomial,
+    terms: Vec<Expr>,
+}
+
+impl Val {
+    fn poly(poly: Polynomial) -> Self {
+        Self { poly, terms: Vec::new() }
+    }
+
+    fn call(nvars: usize, e: Expr) -> Self {
+        Self { poly: Polynomial::zero(nvars), terms: vec![e] }
+    }
+
+    fn is_poly(&self) -> bool {
+        self.terms.is_empty()
+    }
+
+    fn constant(&self) -> Option<f64> {
+        if self.is_poly() { self.poly.as_constant() } else { None }
+    }
 }
 
 /// `s` cut to 40 characters for a message.
@@ -401,8 +548,28 @@ fn state_list(names: &[String]) -> String {
     if names.len() > SHOWN { format!("{}, ... ({} in all)", list.join(", "), names.len()) } else { list.join(", ") }
 }
 
-/// Parses `src` into a canonical polynomial in the variables `names` (in that order).
+/// Parses `src` into a canonical polynomial in the variables `names` (in that order); a
+/// function call is refused ("not a polynomial").
 pub fn parse(src: &str, names: &[String]) -> Result<Polynomial, ParseError> {
+    let (poly, terms, first_call) = parse_inner(src, names)?;
+    match first_call {
+        Some((col, f)) if !terms.is_empty() => {
+            Err(err(col, format!("not a polynomial: function call '{}(...)'", f.name())))
+        }
+        _ => Ok(poly),
+    }
+}
+
+/// Parses `src` into a polynomial part (exact, canonical) and the terms that call elementary
+/// functions ([`Func`]), so that `value = poly + sum(terms)`.
+pub fn parse_elementary(src: &str, names: &[String]) -> Result<(Polynomial, Vec<Expr>), ParseError> {
+    let (poly, terms, _) = parse_inner(src, names)?;
+    Ok((poly, terms))
+}
+
+type Parsed = (Polynomial, Vec<Expr>, Option<(usize, Func)>);
+
+fn parse_inner(src: &str, names: &[String]) -> Result<Parsed, ParseError> {
     if src.len() > MAX_LENGTH {
         return Err(err(MAX_LENGTH + 1, format!("expression longer than {MAX_LENGTH} bytes")));
     }
@@ -410,11 +577,12 @@ pub fn parse(src: &str, names: &[String]) -> Result<Polynomial, ParseError> {
         return Err(err(1, "empty expression (write 0 for a zero component)"));
     }
     let toks = tokenize(src)?;
-    let mut p = Parser { toks, pos: 0, names, depth: 0, work: 0 };
-    let poly = p.expr()?;
+    let mut p = Parser { toks, pos: 0, names, depth: 0, work: 0, first_call: None };
+    let v = p.expr()?;
     match p.peek() {
-        Tok::End => Ok(poly),
+        Tok::End => Ok((v.poly, v.terms, p.first_call)),
         Tok::RParen => Err(err(p.col(), "unmatched ')'")),
+        Tok::Comma => Err(err(p.col(), "',' outside a function call")),
         other => Err(err(p.col(), format!("unexpected {other}"))),
     }
 }

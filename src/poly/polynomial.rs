@@ -1,5 +1,6 @@
 //! Polynomials in canonical form, polynomial maps, their Jacobians and compiled evaluation.
 
+use super::expr::Expr;
 use crate::numerics::interval::Interval;
 use std::collections::BTreeMap;
 use std::fmt;
@@ -227,18 +228,27 @@ impl fmt::Display for Display<'_> {
     }
 }
 
-/// A polynomial vector field `phi: R^n -> R^n` (one polynomial per mask state).
+/// The mask nonlinearity `phi: R^n -> R^n`: per component, an exact polynomial plus a sum of
+/// elementary-function terms ([`Expr`]; none for a polynomial mask).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PolyMap {
     components: Vec<Polynomial>,
+    elementary: Vec<Vec<Expr>>,
 }
 
 impl PolyMap {
-    /// Builds the map from its components, which must all be in `components.len()` variables.
+    /// The polynomial map with these components, which must all be in `components.len()` variables.
     pub fn new(components: Vec<Polynomial>) -> Self {
         let n = components.len();
+        Self::with_elementary(components, vec![Vec::new(); n])
+    }
+
+    /// The map `phi_i = components[i] + sum(elementary[i])`.
+    pub fn with_elementary(components: Vec<Polynomial>, elementary: Vec<Vec<Expr>>) -> Self {
+        let n = components.len();
         assert!(components.iter().all(|p| p.nvars() == n), "phi must map R^n to R^n");
-        Self { components }
+        assert_eq!(elementary.len(), n, "one list of elementary terms per component");
+        Self { components, elementary }
     }
 
     /// Number of states (inputs = outputs).
@@ -246,57 +256,88 @@ impl PolyMap {
         self.components.len()
     }
 
-    /// The component polynomials.
+    /// The polynomial part of each component.
     pub fn components(&self) -> &[Polynomial] {
         &self.components
     }
 
+    /// The elementary-function terms of each component (all empty for a polynomial map).
+    pub fn elementary(&self) -> &[Vec<Expr>] {
+        &self.elementary
+    }
+
+    /// True when no component has an elementary-function term.
+    pub fn is_polynomial(&self) -> bool {
+        self.elementary.iter().all(Vec::is_empty)
+    }
+
     /// Writes `phi(x)` into `out`.
     pub fn eval_into(&self, x: &[f64], out: &mut [f64]) {
-        for (o, p) in out.iter_mut().zip(&self.components) {
-            *o = p.eval(x);
+        for ((o, p), e) in out.iter_mut().zip(&self.components).zip(&self.elementary) {
+            *o = p.eval(x) + e.iter().map(|t| t.eval(x)).sum::<f64>();
         }
     }
 
-    /// Highest total degree of any component.
+    /// Highest total degree of the polynomial parts.
     pub fn degree(&self) -> u32 {
         self.components.iter().map(Polynomial::degree).max().unwrap_or(0)
     }
 
-    /// The exact Jacobian as an n x n array of polynomials (`[i][k] = d phi_i / d x_k`).
+    /// The Jacobian: exact polynomial entries plus the elementary terms' forward-mode gradients.
     pub fn jacobian(&self) -> Jacobian {
         let n = self.dim();
         let entries = self.components.iter().map(|p| (0..n).map(|k| p.derivative(k)).collect()).collect();
-        Jacobian { entries }
+        Jacobian { entries, elementary: self.elementary.clone() }
     }
 
     /// Rows whose component is not identically zero (the structured LMI's `E_out`).
     pub fn active_rows(&self) -> Vec<usize> {
-        (0..self.dim()).filter(|&i| !self.components[i].is_zero()).collect()
+        (0..self.dim()).filter(|&i| !self.components[i].is_zero() || !self.elementary[i].is_empty()).collect()
     }
 
     /// Variables that occur in any component (the structured LMI's `E_in`).
     pub fn active_inputs(&self) -> Vec<usize> {
-        let mut used = vec![false; self.dim()];
+        let n = self.dim();
+        let mut used = vec![false; n];
         for p in &self.components {
             for k in p.variables_used() {
                 used[k] = true;
             }
         }
-        (0..self.dim()).filter(|&k| used[k]).collect()
+        for k in self.elementary.iter().flatten().flat_map(|e| e.variables_used(n)) {
+            used[k] = true;
+        }
+        (0..n).filter(|&k| used[k]).collect()
     }
 
     /// `phi'(y) = S phi(S^-1 y)` for diagonal `S = diag(s)`: the mask nonlinearity in scaled
     /// coordinates `y = S x`, transformed exactly on the coefficients.
     pub fn scaled(&self, s: &[f64]) -> Self {
         let components = self.components.iter().zip(s).map(|(p, &si)| p.substitute_scaled(s).scale(si)).collect();
-        Self::new(components)
+        let elementary = self
+            .elementary
+            .iter()
+            .zip(s)
+            .map(|(terms, &si)| terms.iter().map(|e| Expr::scale(si, e.substitute_scaled(s))).collect())
+            .collect();
+        Self::with_elementary(components, elementary)
+    }
+
+    /// Component `i` as parsed, with `names` for the variables (`poly + term + ...`).
+    pub fn component_text(&self, i: usize, names: &[String]) -> String {
+        let poly = &self.components[i];
+        let mut parts: Vec<String> = Vec::new();
+        if !poly.is_zero() || self.elementary[i].is_empty() {
+            parts.push(poly.display(names).to_string());
+        }
+        parts.extend(self.elementary[i].iter().map(|e| e.display(names).to_string()));
+        parts.join(" + ").replace("+ -", "- ")
     }
 }
 
 /// A [`PolyMap`] flattened for fast repeated evaluation in a time loop: one list of terms with
-/// their factors, integer powers by multiplication. Same values as [`PolyMap::eval_into`] up
-/// to rounding.
+/// their factors, integer powers by multiplication, then the elementary terms. Same values as
+/// [`PolyMap::eval_into`] up to rounding.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompiledPolyMap {
     dim: usize,
@@ -304,6 +345,8 @@ pub struct CompiledPolyMap {
     terms: Vec<(usize, f64, usize, usize)>,
     /// (variable, power >= 1)
     factors: Vec<(usize, u32)>,
+    /// (component, term)
+    elementary: Vec<(usize, Expr)>,
 }
 
 impl CompiledPolyMap {
@@ -318,7 +361,9 @@ impl CompiledPolyMap {
                 terms.push((i, t.coef, start, factors.len()));
             }
         }
-        Self { dim: phi.dim(), terms, factors }
+        let elementary =
+            phi.elementary().iter().enumerate().flat_map(|(i, ts)| ts.iter().map(move |e| (i, e.clone()))).collect();
+        Self { dim: phi.dim(), terms, factors, elementary }
     }
 
     /// Writes `phi(x)` into `out`.
@@ -328,7 +373,8 @@ impl CompiledPolyMap {
         self.eval_add(x, out);
     }
 
-    /// Adds `phi(x)` to `out` (the time loop's form: no zeroing pass, no temporary).
+    /// Adds `phi(x)` to `out` (the time loop's form: no zeroing pass, no temporary): the
+    /// polynomial terms in order, then the elementary terms in order.
     #[inline]
     pub fn eval_add(&self, x: &[f64], out: &mut [f64]) {
         for &(i, coef, a, b) in &self.terms {
@@ -344,13 +390,17 @@ impl CompiledPolyMap {
             }
             out[i] += v;
         }
+        for (i, e) in &self.elementary {
+            out[*i] += e.eval(x);
+        }
     }
 }
 
-/// The exact Jacobian of a [`PolyMap`], entry by entry.
+/// The Jacobian of a [`PolyMap`]: exact polynomial entries plus the elementary terms.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Jacobian {
     entries: Vec<Vec<Polynomial>>,
+    elementary: Vec<Vec<Expr>>,
 }
 
 impl Jacobian {
@@ -359,22 +409,41 @@ impl Jacobian {
         self.entries.len()
     }
 
-    /// Entry `(i, k)` as a polynomial.
+    /// Entry `(i, k)` of the polynomial part.
     pub fn entry(&self, i: usize, k: usize) -> &Polynomial {
         &self.entries[i][k]
     }
 
+    /// True when every entry is a polynomial (no elementary terms).
+    pub fn is_polynomial(&self) -> bool {
+        self.elementary.iter().all(Vec::is_empty)
+    }
+
     /// Writes the Jacobian at `x` into `out` (row-major, n*n).
     pub fn eval_into(&self, x: &[f64], out: &mut [f64]) {
+        self.eval_smooth(x, out);
+    }
+
+    /// Writes the Jacobian at `x` into `out` and returns whether `x` is off every kink of the
+    /// elementary terms (only then is `out` the derivative of `phi`; between kinks it always is).
+    pub fn eval_smooth(&self, x: &[f64], out: &mut [f64]) -> bool {
         let n = self.dim();
         for i in 0..n {
             for k in 0..n {
                 out[i * n + k] = self.entries[i][k].eval(x);
             }
         }
+        let mut smooth = true;
+        for (i, terms) in self.elementary.iter().enumerate() {
+            for e in terms {
+                smooth &= e.gradient(x, 1.0, &mut out[i * n..(i + 1) * n]).1;
+            }
+        }
+        smooth
     }
 
-    /// Highest degree of any entry (0 means the Jacobian is constant, 1 that it is affine).
+    /// Highest degree of any polynomial entry (0 means the polynomial part is constant, 1 that
+    /// it is affine); see [`Jacobian::is_polynomial`] for the rest.
     pub fn degree(&self) -> u32 {
         self.entries.iter().flatten().map(Polynomial::degree).max().unwrap_or(0)
     }
@@ -388,12 +457,27 @@ impl Jacobian {
                 used[k] = true;
             }
         }
+        for k in self.elementary.iter().flatten().flat_map(|e| e.variables_used(n)) {
+            used[k] = true;
+        }
         (0..n).filter(|&k| used[k]).collect()
     }
 
-    /// Rigorous enclosures of every entry over the box `x` (row-major).
+    /// Rigorous enclosures of every entry over the box `x` (row-major); at kinks of the
+    /// elementary terms they contain Clarke's generalised Jacobian.
     pub fn eval_interval(&self, x: &[Interval]) -> Vec<Interval> {
-        self.entries.iter().flatten().map(|p| p.eval_interval(x)).collect()
+        let n = self.dim();
+        let mut out: Vec<Interval> = self.entries.iter().flatten().map(|p| p.eval_interval(x)).collect();
+        let mut g = vec![Interval::point(0.0); n];
+        for (i, terms) in self.elementary.iter().enumerate() {
+            for e in terms {
+                e.gradient_interval(x, &mut g);
+                for k in 0..n {
+                    out[i * n + k] = out[i * n + k] + g[k];
+                }
+            }
+        }
+        out
     }
 }
 
