@@ -237,5 +237,41 @@ fn digital_stages(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, analysis_stages, lmi_stages, simulation_stages, processes, adversary_stages, digital_stages);
+/// Masks with elementary functions (docs/method.md §13): the certified Lipschitz bound of Chua's
+/// diode (the target: within 10x of the polynomial bound's 9.3 us) and `analyze` as a
+/// process on each shipped design with elementary functions (target 0.5 s).
+fn elementary_stages(c: &mut Criterion) {
+    let mut g = c.benchmark_group("elementary");
+    for design in ELEMENTARY_DESIGNS {
+        let d = load(Path::new(design)).unwrap();
+        let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+        let co = r.analysis.design_coordinates();
+        let sigma = co.attractor.sigma.clone();
+        g.bench_function(format!("certified Lipschitz bound, {design}"), |b| {
+            b.iter(|| lipschitz_bound(&co.mask.phi, &sigma, &[], &LipschitzSettings::default()).unwrap())
+        });
+    }
+    g.sample_size(10);
+    let bin = env!("CARGO_BIN_EXE_chaosmask");
+    for design in ELEMENTARY_DESIGNS {
+        g.bench_function(format!("process: chaosmask analyze {design}"), |b| {
+            b.iter(|| assert!(Command::new(bin).args(["analyze", "-q", design]).output().unwrap().status.success()))
+        });
+    }
+    g.finish();
+}
+
+/// The shipped designs whose masks call elementary functions.
+const ELEMENTARY_DESIGNS: [&str; 1] = ["designs/chua-dcmotor.toml"];
+
+criterion_group!(
+    benches,
+    analysis_stages,
+    lmi_stages,
+    simulation_stages,
+    processes,
+    adversary_stages,
+    digital_stages,
+    elementary_stages
+);
 criterion_main!(benches);
