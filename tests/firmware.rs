@@ -42,7 +42,7 @@ int main(void)
 fn the_generated_sensor_and_receiver_match_the_simulator() {
     let (d, r) = common::reference_digital(0.01);
     let (_, scaled) = common::reference_coordinates();
-    c_matches_simulator(&d, &r, &scaled.mask, &scaled.attractor.sigma);
+    c_matches_simulator(&d, &r, &scaled.mask, &scaled.attractor.sigma, 0.1);
 }
 
 /// A map mask's sensor is the map itself (no integrator stages in the C code).
@@ -52,16 +52,35 @@ fn a_map_masks_generated_code_matches_the_simulator() {
     let r = chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap();
     let files = sensor(&Provenance { name: &d.name, sha256: &d.source.sha256 }, &r.digital, &r.mask);
     assert!(!files[1].text.contains("k2[") && files[1].text.contains("s->xi[i] = k1[i]"), "one map step");
-    c_matches_simulator(&d, &r.digital, &r.mask, &r.sigma);
+    c_matches_simulator(&d, &r.digital, &r.mask, &r.sigma, 0.1);
+}
+
+/// A mask with elementary functions (Chua's diode, `abs`) as the Euler step of the digital
+/// protocol: the C code calls `fabs` from `<math.h>`, evaluates the terms in the simulator's
+/// order and matches it.
+#[test]
+fn an_elementary_masks_generated_code_matches_the_simulator() {
+    let text = std::fs::read_to_string("designs/chua-dcmotor.toml").unwrap();
+    let text = format!("{text}\n[protocol]\nkind = \"digital\"\nsample_time = 0.0005\nintegrator = \"euler\"\n");
+    let d = chaosmask::design::parse_design(text.as_bytes(), std::path::Path::new("chua-digital.toml")).unwrap();
+    let r = chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap();
+    assert!(r.digital.feasible, "verified at 0.5 ms");
+    let files = sensor(&Provenance { name: &d.name, sha256: &d.source.sha256 }, &r.digital, &r.mask);
+    assert!(files[1].text.contains("#include <math.h>") && files[1].text.contains("fabs("), "{}", files[1].text);
+    // The min-gain receiver is slow (||L|| = 0.03): over the 5 s compared, the plant estimate
+    // moves by about 7e-4 from its zero start.
+    c_matches_simulator(&d, &r.digital, &r.mask, &r.sigma, 1e-4);
 }
 
 /// Compiles both modules of `r` with a harness and compares their `ybar` and `xhat` with the
-/// simulator's over 10^4 steps.
+/// simulator's over 10^4 steps; `xhat` must move by more than `min_motion` for the comparison
+/// to mean something.
 fn c_matches_simulator(
     d: &chaosmask::design::Design,
     r: &chaosmask::digital::DigitalDesign,
     mask: &chaosmask::system::MaskModel,
     sigma: &[f64],
+    min_motion: f64,
 ) {
     let g = r.gain.as_ref().expect("verified");
     let steps = 10_000;
@@ -103,7 +122,7 @@ fn c_matches_simulator(
     // zero has no relative error of its own there).
     let scale = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let (sy, sx) = (scale(&run.ybar), scale(&run.xhat));
-    assert!(sy > 0.1 && sx > 0.1, "the signals move: {sy}, {sx}");
+    assert!(sy > 0.1 && sx > min_motion, "the signals move: {sy}, {sx}");
     let mut worst = (0.0f64, 0.0f64);
     for (k, row) in rows.iter().enumerate() {
         let (c_ybar, c_xhat) = row.split_at(ny);

@@ -246,9 +246,13 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         if d.box_check.inside { "inside the box" } else { "OUTSIDE the box: no bound holds along it" }
     );
     outln!(
-        "  phi_h: degree {}, {} terms; certified ell_h in [{:.6e}, {:.6e}]",
+        "  phi_h: degree {}, {} terms{}; certified ell_h in [{:.6e}, {:.6e}]",
         d.map_degree,
         d.map_terms,
+        match d.map_elementary_terms {
+            0 => String::new(),
+            k => format!(" and {k} elementary-function terms"),
+        },
         d.lipschitz.lower,
         d.lipschitz.upper
     );

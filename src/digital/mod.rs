@@ -118,8 +118,10 @@ pub struct DigitalDesign {
     pub spectral_radius_bound: f64,
     /// Highest degree of `phi_h`.
     pub map_degree: u32,
-    /// Terms of `phi_h`, over its components.
+    /// Terms of `phi_h`'s polynomial part, over its components.
     pub map_terms: usize,
+    /// Elementary-function terms of `phi_h` (abs, tanh, ...), over its components.
+    pub map_elementary_terms: usize,
     /// The orbit against the box.
     pub box_check: BoxCheck,
     /// Certified bracket of `phi_h`'s Lipschitz constant over the box.
@@ -311,6 +313,7 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         spectral_radius_bound: protocol.spectral_radius,
         map_degree: p.model.map.phi.degree(),
         map_terms: p.model.map.phi.components().iter().map(|q| q.terms().len()).sum(),
+        map_elementary_terms: p.model.map.phi.elementary().iter().map(Vec::len).sum(),
         box_check: p.box_check,
         lipschitz: p.lipschitz,
         unobservability,

@@ -87,7 +87,10 @@ fn map_section(o: &mut String, design: &Design, full: &DigitalFull) {
                 .collect::<Vec<_>>()
                 .join(", "),
         ],
-        vec!["phi_h: degree / terms".into(), format!("{} / {}", d.map_degree, d.map_terms)],
+        vec![
+            "phi_h: degree / terms / elementary terms".into(),
+            format!("{} / {} / {}", d.map_degree, d.map_terms, d.map_elementary_terms),
+        ],
         vec!["box sigma (observer coordinates)".into(), fmt_vec(&r.sigma)],
     ];
     if let Some(b) = &r.map_box {
