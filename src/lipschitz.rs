@@ -9,7 +9,7 @@
 use crate::numerics::interval::Interval;
 use crate::numerics::linalg::{NoConvergence, spectral_norm};
 use crate::poly::{Jacobian, PolyMap};
-use faer::Mat;
+use faer::{Mat, MatRef};
 use serde::Serialize;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -95,11 +95,16 @@ fn round_up(x: f64) -> f64 {
 }
 
 /// A rigorous upper bound on `||J(x)||_2` for all `x` in the box, from the entry enclosures:
-/// the smaller of `|| |J| ||_2` (entrywise magnitudes) and `||J(c)||_2 + ||R||_2` (midpoint
-/// matrix plus entrywise radius), each inflated by `NORM_SAFETY`.
-fn box_upper(jac: &Jacobian, bx: &[Interval]) -> Result<f64, NoConvergence> {
+/// the smallest of `|| |J| ||_2` (entrywise magnitudes), `||J(c)||_2 + ||R||_2` (midpoint
+/// matrix plus entrywise radius) and [`top_direction_bound`] at the centre, each inflated by
+/// `NORM_SAFETY`.
+fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64]) -> Result<f64, NoConvergence> {
     let n = jac.dim();
     let enc = jac.eval_interval(bx);
+    let centre: Vec<f64> = bx.iter().map(Interval::mid).collect();
+    jac.eval_into(&centre, buf);
+    let j0 = Mat::from_fn(n, n, |i, k| buf[i * n + k]);
+    let b3 = top_direction_bound(j0.as_ref(), &enc)?;
     let mag = Mat::from_fn(n, n, |i, k| enc[i * n + k].mag());
     let b1 = round_up(spectral_norm(mag.as_ref())? * (1.0 + NORM_SAFETY));
     let mid = Mat::from_fn(n, n, |i, k| enc[i * n + k].mid());
@@ -111,7 +116,48 @@ fn box_upper(jac: &Jacobian, bx: &[Interval]) -> Result<f64, NoConvergence> {
     let b2 = round_up(
         spectral_norm(mid.as_ref())? * (1.0 + NORM_SAFETY) + spectral_norm(rad.as_ref())? * (1.0 + NORM_SAFETY),
     );
-    Ok(b1.min(b2))
+    Ok(b1.min(b2).min(b3))
+}
+
+/// A bound on `||M||_2` over every `M` in the interval matrix `enc` (row-major) that sees the
+/// direction of `J0`'s largest stretch (docs/method.md §9): with `v` the top right singular
+/// vector of any matrix `J0`, `E = M - J0` (entrywise `|E| <= R`), `s1^2 >= ||J0 v||^2 + r`,
+/// `s2^2 >= ||J0 P||^2 + r` (`P` the projector on `v`'s complement, `r = ||P J0'J0 v||`),
+/// `a >= ||R |v| ||` and `b >= ||R||`,
+/// `||M|| <= sqrt((s1 + a)^2 + b^2 s1^2 / (s1^2 - s2^2))`. Unlike `||J0|| + ||R||`, the first-order
+/// term only counts `R` along `v`, so a maximum that is flat in other directions is not
+/// overestimated at first order. Infinite when `s1^2 - s2^2` is not clearly positive.
+fn top_direction_bound(j0: MatRef<'_, f64>, enc: &[Interval]) -> Result<f64, NoConvergence> {
+    let n = j0.nrows();
+    if n == 0 || !j0.is_all_finite() {
+        return Ok(f64::INFINITY);
+    }
+    let svd = j0.svd().map_err(|_| NoConvergence("SVD"))?;
+    let v0 = svd.V().col(0);
+    let norm = (0..n).map(|k| v0[k] * v0[k]).sum::<f64>().sqrt();
+    let v: Vec<f64> = (0..n).map(|k| v0[k] / norm).collect();
+    let jv: Vec<f64> = (0..n).map(|i| (0..n).map(|k| j0[(i, k)] * v[k]).sum()).collect();
+    let g11: f64 = jv.iter().map(|x| x * x).sum();
+    // G v - (v'G v) v with G = J0'J0: the part of G v off v.
+    let gv: Vec<f64> = (0..n).map(|k| (0..n).map(|i| j0[(i, k)] * jv[i]).sum()).collect();
+    let r = (0..n).map(|k| (gv[k] - g11 * v[k]).powi(2)).sum::<f64>().sqrt();
+    let jp = Mat::from_fn(n, n, |i, k| j0[(i, k)] - jv[i] * v[k]);
+    let mu = spectral_norm(jp.as_ref())?.powi(2);
+    let safe = 1.0 + NORM_SAFETY;
+    let s1sq = (g11 + r) * safe;
+    let s2sq = (mu + r) * safe;
+    let gap = s1sq - s2sq * safe;
+    if gap <= 1e-9 * s1sq {
+        return Ok(f64::INFINITY);
+    }
+    let rad = Mat::from_fn(n, n, |i, k| {
+        let e = enc[i * n + k];
+        round_up((e.hi - j0[(i, k)]).max(j0[(i, k)] - e.lo).max(0.0))
+    });
+    let a = (0..n).map(|i| (0..n).map(|k| rad[(i, k)] * v[k].abs()).sum::<f64>().powi(2)).sum::<f64>().sqrt() * safe;
+    let b = spectral_norm(rad.as_ref())? * safe;
+    let s1 = s1sq.sqrt() * safe;
+    Ok(round_up(((s1 + a).powi(2) + b * b * s1sq / gap).sqrt() * safe))
 }
 
 struct Node {
@@ -209,7 +255,8 @@ pub fn lipschitz_bound(
         (true, _) => LipschitzMethod::BranchAndBound,
     };
     let mut heap = BinaryHeap::new();
-    heap.push(Node { upper: box_upper(&jac, &root)?, bx: root });
+    let mut jbuf = vec![0.0; n * n];
+    heap.push(Node { upper: box_upper(&jac, &root, &mut jbuf)?, bx: root });
     let mut boxes = 1;
     let done = |upper: f64, lower: f64| upper <= lower * (1.0 + settings.rel_tol) + settings.abs_tol;
     let mut converged = false;
@@ -233,7 +280,7 @@ pub fn lipschitz_bound(
             child[k] = half;
             let centre: Vec<f64> = child.iter().map(Interval::mid).collect();
             consider(&centre, &mut lower)?;
-            let upper = box_upper(&jac, &child)?;
+            let upper = box_upper(&jac, &child, &mut jbuf)?;
             boxes += 1;
             heap.push(Node { upper, bx: child });
         }
@@ -251,4 +298,51 @@ pub fn lipschitz_bound(
         variables: vars,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic generator of numbers in [-1, 1] (no dependency on a seeded RNG crate).
+    fn next(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn the_top_direction_bound_holds_for_sampled_members_and_can_beat_weyl() {
+        // Soundness, by a second route: for random interval matrices, the norm of random members
+        // (vertices and interior points) never exceeds the bound.
+        let mut st = 7u64;
+        for _ in 0..200 {
+            let n = 3;
+            let enc: Vec<Interval> = (0..n * n)
+                .map(|_| {
+                    let (c, r) = (3.0 * next(&mut st), 0.3 * next(&mut st).abs());
+                    Interval::new(c - r, c + r)
+                })
+                .collect();
+            let j0 = Mat::from_fn(n, n, |i, k| enc[i * n + k].mid());
+            let bound = top_direction_bound(j0.as_ref(), &enc).unwrap();
+            for _ in 0..50 {
+                let m = Mat::from_fn(n, n, |i, k| {
+                    let e = enc[i * n + k];
+                    let t = next(&mut st);
+                    let t = if t.abs() > 0.5 { t.signum() } else { t };
+                    e.mid() + t * 0.5 * (e.hi - e.lo)
+                });
+                assert!(spectral_norm(m.as_ref()).unwrap() <= bound, "a member above the bound");
+            }
+        }
+        // J0 = diag(2, 1) with radius 0.01 on the second column only: Weyl's bound is
+        // 2 + ||R|| = 2.01; along J0's top direction (e1) R is zero, so a = 0 and the bound is
+        // sqrt(4 + b^2 4/3) with b = ||R|| = 0.01 * sqrt(2): 2.0000667 by hand.
+        let enc = [Interval::point(2.0), Interval::new(-0.01, 0.01), Interval::point(0.0), Interval::new(0.99, 1.01)];
+        let j0 = Mat::from_fn(2, 2, |i, k| enc[i * 2 + k].mid());
+        let bound = top_direction_bound(j0.as_ref(), &enc).unwrap();
+        let by_hand = (4.0f64 + 2e-4 * 4.0 / 3.0).sqrt();
+        assert!(bound >= by_hand && bound <= by_hand * (1.0 + 1e-9), "{bound} vs {by_hand}");
+        assert!(bound < 2.01);
+    }
 }

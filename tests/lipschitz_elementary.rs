@@ -94,13 +94,10 @@ fn a_network_of_tanh_units_has_the_norm_of_its_weights() {
         w.iter().map(|r| format!("{}*tanh(x1) + {}*tanh(x2) + {}*tanh(x3)", r[0], r[1], r[2])).collect();
     let b = bound([&phi[0], &phi[1], &phi[2]], [1.0, 2.0, 3.0]);
     let norm: f64 = nalgebra::Matrix3::from_fn(|i, j| w[i][j]).singular_values().max();
-    // The lower end is attained at 0 exactly. The upper end is sound but converges slowly here
-    // (the maximum is flat along the top singular vector's small components, which the
-    // entrywise interval radius cannot see): within 1e-3 after the 200 000 boxes of the
-    // default budget, and the bracket says it did not converge (docs/method.md §13).
-    assert!((b.lower - norm).abs() <= 1e-12 * norm, "{b:?} vs {norm}");
-    assert!(b.upper >= norm && b.upper <= norm * (1.0 + 1e-3), "{b:?} vs {norm}");
-    assert_eq!(b.converged, b.upper <= b.lower * (1.0 + 1e-6) + 1e-12);
+    // The lower end is attained at 0 exactly; the upper end needs the bound along J's top
+    // singular direction (the maximum is flat along the top singular vector's small
+    // components, where the entrywise radius alone overestimates at first order).
+    brackets(&b, norm);
 }
 
 #[test]
