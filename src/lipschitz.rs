@@ -28,11 +28,14 @@ pub struct LipschitzSettings {
     pub abs_tol: f64,
     /// Most boxes to evaluate before returning a (still certified, wider) bracket.
     pub max_boxes: usize,
+    /// Power iterations that find the direction the top-direction box bound works along (any
+    /// direction gives a valid bound; a better one a tighter bound).
+    pub top_direction_iterations: usize,
 }
 
 impl Default for LipschitzSettings {
     fn default() -> Self {
-        Self { rel_tol: 1e-6, abs_tol: 1e-12, max_boxes: 200_000 }
+        Self { rel_tol: 1e-6, abs_tol: 1e-12, max_boxes: 200_000, top_direction_iterations: 8 }
     }
 }
 
@@ -98,13 +101,13 @@ fn round_up(x: f64) -> f64 {
 /// the smallest of `|| |J| ||_2` (entrywise magnitudes), `||J(c)||_2 + ||R||_2` (midpoint
 /// matrix plus entrywise radius) and [`top_direction_bound`] at the centre, each inflated by
 /// `NORM_SAFETY`.
-fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64]) -> Result<f64, NoConvergence> {
+fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64], iterations: usize) -> Result<f64, NoConvergence> {
     let n = jac.dim();
     let enc = jac.eval_interval(bx);
     let centre: Vec<f64> = bx.iter().map(Interval::mid).collect();
     jac.eval_into(&centre, buf);
     let j0 = Mat::from_fn(n, n, |i, k| buf[i * n + k]);
-    let b3 = top_direction_bound(j0.as_ref(), &enc)?;
+    let b3 = top_direction_bound(j0.as_ref(), &enc, iterations)?;
     let mag = Mat::from_fn(n, n, |i, k| enc[i * n + k].mag());
     let b1 = round_up(spectral_norm(mag.as_ref())? * (1.0 + NORM_SAFETY));
     let mid = Mat::from_fn(n, n, |i, k| enc[i * n + k].mid());
@@ -122,27 +125,42 @@ fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64]) -> Result<f64, No
 /// A bound on `||M||_2` over every `M` in the interval matrix `enc` (row-major) that sees the
 /// direction of `J0`'s largest stretch (docs/method.md §9): with `v` the top right singular
 /// vector of any matrix `J0`, `E = M - J0` (entrywise `|E| <= R`), `s1^2 >= ||J0 v||^2 + r`,
-/// `s2^2 >= ||J0 P||^2 + r` (`P` the projector on `v`'s complement, `r = ||P J0'J0 v||`),
+/// `s2^2 >= ||J0 P||_F^2 + r >= ||J0 P||^2 + r` (`P` the projector on `v`'s complement,
+/// `r = ||P J0'J0 v||`),
 /// `a >= ||R |v| ||` and `b >= ||R||`,
 /// `||M|| <= sqrt((s1 + a)^2 + b^2 s1^2 / (s1^2 - s2^2))`. Unlike `||J0|| + ||R||`, the first-order
 /// term only counts `R` along `v`, so a maximum that is flat in other directions is not
 /// overestimated at first order. Infinite when `s1^2 - s2^2` is not clearly positive.
-fn top_direction_bound(j0: MatRef<'_, f64>, enc: &[Interval]) -> Result<f64, NoConvergence> {
+fn top_direction_bound(j0: MatRef<'_, f64>, enc: &[Interval], iterations: usize) -> Result<f64, NoConvergence> {
     let n = j0.nrows();
     if n == 0 || !j0.is_all_finite() {
         return Ok(f64::INFINITY);
     }
-    let svd = j0.svd().map_err(|_| NoConvergence("SVD"))?;
-    let v0 = svd.V().col(0);
-    let norm = (0..n).map(|k| v0[k] * v0[k]).sum::<f64>().sqrt();
-    let v: Vec<f64> = (0..n).map(|k| v0[k] / norm).collect();
+    // v: a few power iterations on J0'J0 from the all-ones vector (any unit v gives a valid
+    // bound; the closer to the top singular vector, the tighter).
+    let gram = |x: &[f64]| -> Vec<f64> {
+        let jx: Vec<f64> = (0..n).map(|i| (0..n).map(|k| j0[(i, k)] * x[k]).sum()).collect();
+        (0..n).map(|k| (0..n).map(|i| j0[(i, k)] * jx[i]).sum()).collect()
+    };
+    let unit = |x: Vec<f64>| -> Option<Vec<f64>> {
+        let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        (norm > 0.0 && norm.is_finite()).then(|| x.into_iter().map(|v| v / norm).collect())
+    };
+    let Some(mut v) = unit(vec![1.0; n]) else { return Ok(f64::INFINITY) };
+    for _ in 0..iterations {
+        match unit(gram(&v)) {
+            Some(w) => v = w,
+            None => return Ok(f64::INFINITY),
+        }
+    }
     let jv: Vec<f64> = (0..n).map(|i| (0..n).map(|k| j0[(i, k)] * v[k]).sum()).collect();
     let g11: f64 = jv.iter().map(|x| x * x).sum();
     // G v - (v'G v) v with G = J0'J0: the part of G v off v.
-    let gv: Vec<f64> = (0..n).map(|k| (0..n).map(|i| j0[(i, k)] * jv[i]).sum()).collect();
+    let gv = gram(&v);
     let r = (0..n).map(|k| (gv[k] - g11 * v[k]).powi(2)).sum::<f64>().sqrt();
-    let jp = Mat::from_fn(n, n, |i, k| j0[(i, k)] - jv[i] * v[k]);
-    let mu = spectral_norm(jp.as_ref())?.powi(2);
+    // ||J0 P||^2 <= ||J0 P||_F^2 = ||J0||_F^2 - ||J0 v||^2 (v a unit vector).
+    let frob: f64 = (0..n).flat_map(|i| (0..n).map(move |k| (i, k))).map(|(i, k)| j0[(i, k)] * j0[(i, k)]).sum();
+    let mu = (frob - g11).max(0.0) * (1.0 + 4.0 * n as f64 * f64::EPSILON) + 4.0 * n as f64 * f64::EPSILON * frob;
     let safe = 1.0 + NORM_SAFETY;
     let s1sq = (g11 + r) * safe;
     let s2sq = (mu + r) * safe;
@@ -155,7 +173,10 @@ fn top_direction_bound(j0: MatRef<'_, f64>, enc: &[Interval]) -> Result<f64, NoC
         round_up((e.hi - j0[(i, k)]).max(j0[(i, k)] - e.lo).max(0.0))
     });
     let a = (0..n).map(|i| (0..n).map(|k| rad[(i, k)] * v[k].abs()).sum::<f64>().powi(2)).sum::<f64>().sqrt() * safe;
-    let b = spectral_norm(rad.as_ref())? * safe;
+    // ||R||_2 <= sqrt(||R||_1 ||R||_inf) for the non-negative R.
+    let col = (0..n).map(|k| (0..n).map(|i| rad[(i, k)]).sum::<f64>()).fold(0.0, f64::max);
+    let row = (0..n).map(|i| (0..n).map(|k| rad[(i, k)]).sum::<f64>()).fold(0.0, f64::max);
+    let b = (col * row).sqrt() * safe;
     let s1 = s1sq.sqrt() * safe;
     Ok(round_up(((s1 + a).powi(2) + b * b * s1sq / gap).sqrt() * safe))
 }
@@ -256,7 +277,7 @@ pub fn lipschitz_bound(
     };
     let mut heap = BinaryHeap::new();
     let mut jbuf = vec![0.0; n * n];
-    heap.push(Node { upper: box_upper(&jac, &root, &mut jbuf)?, bx: root });
+    heap.push(Node { upper: box_upper(&jac, &root, &mut jbuf, settings.top_direction_iterations)?, bx: root });
     let mut boxes = 1;
     let done = |upper: f64, lower: f64| upper <= lower * (1.0 + settings.rel_tol) + settings.abs_tol;
     let mut converged = false;
@@ -280,7 +301,7 @@ pub fn lipschitz_bound(
             child[k] = half;
             let centre: Vec<f64> = child.iter().map(Interval::mid).collect();
             consider(&centre, &mut lower)?;
-            let upper = box_upper(&jac, &child, &mut jbuf)?;
+            let upper = box_upper(&jac, &child, &mut jbuf, settings.top_direction_iterations)?;
             boxes += 1;
             heap.push(Node { upper, bx: child });
         }
@@ -324,7 +345,7 @@ mod tests {
                 })
                 .collect();
             let j0 = Mat::from_fn(n, n, |i, k| enc[i * n + k].mid());
-            let bound = top_direction_bound(j0.as_ref(), &enc).unwrap();
+            let bound = top_direction_bound(j0.as_ref(), &enc, 8).unwrap();
             for _ in 0..50 {
                 let m = Mat::from_fn(n, n, |i, k| {
                     let e = enc[i * n + k];
@@ -337,12 +358,13 @@ mod tests {
         }
         // J0 = diag(2, 1) with radius 0.01 on the second column only: Weyl's bound is
         // 2 + ||R|| = 2.01; along J0's top direction (e1) R is zero, so a = 0 and the bound is
-        // sqrt(4 + b^2 4/3) with b = ||R|| = 0.01 * sqrt(2): 2.0000667 by hand.
+        // sqrt(4 + b^2 4/3) with b = ||R|| = 0.01 * sqrt(2): 2.0000667 by hand. (Eight power
+        // iterations from (1, 1) leave v about 4^-8 off e1, so the bound is 6e-6 above.)
         let enc = [Interval::point(2.0), Interval::new(-0.01, 0.01), Interval::point(0.0), Interval::new(0.99, 1.01)];
         let j0 = Mat::from_fn(2, 2, |i, k| enc[i * 2 + k].mid());
-        let bound = top_direction_bound(j0.as_ref(), &enc).unwrap();
+        let bound = top_direction_bound(j0.as_ref(), &enc, 8).unwrap();
         let by_hand = (4.0f64 + 2e-4 * 4.0 / 3.0).sqrt();
-        assert!(bound >= by_hand && bound <= by_hand * (1.0 + 1e-9), "{bound} vs {by_hand}");
+        assert!(bound >= by_hand && bound <= by_hand * (1.0 + 1e-5), "{bound} vs {by_hand}");
         assert!(bound < 2.01);
     }
 }
