@@ -1,7 +1,8 @@
 //! Reading a design file into a validated [`Design`].
 
+use super::matrix_file::{Unread, read_regular};
 use super::model::*;
-use super::reader::{Item, Num, Table, shown};
+use super::reader::{DataFiles, Item, Num, Table, shown};
 use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettings};
 use crate::numerics::linalg::mat_from_rows;
 use crate::poly::{self, PolyMap, Polynomial};
@@ -83,56 +84,20 @@ pub fn load(path: &Path) -> Result<Design, DesignError> {
 
 /// The contents of the regular file at `path`, refused when not regular or above the cap.
 fn read_capped(path: &Path) -> Result<Vec<u8>, DesignError> {
-    use std::io::Read;
-    use std::os::unix::fs::OpenOptionsExt;
-    let io = |cause| DesignError::Io { file: path.to_path_buf(), cause };
     let refuse = |reason: String| DesignError::Refused { file: path.to_path_buf(), reason };
-    let regular = |meta: &std::fs::Metadata| -> Result<(), DesignError> {
-        if !meta.is_file() {
-            return Err(refuse(format!(
-                "not a regular file ({}); a design file is read only from a regular file",
-                file_kind(meta)
-            )));
+    read_regular(path, MAX_FILE_BYTES).map_err(|e| match e {
+        Unread::Io(cause) => DesignError::Io { file: path.to_path_buf(), cause },
+        Unread::NotRegular(kind) => {
+            refuse(format!("not a regular file ({kind}); a design file is read only from a regular file"))
         }
-        if meta.len() > MAX_FILE_BYTES {
-            return Err(refuse(too_large(Some(meta.len()))));
-        }
-        Ok(())
-    };
-    regular(&std::fs::metadata(path).map_err(io)?)?;
-    let file = std::fs::OpenOptions::new().read(true).custom_flags(libc::O_NONBLOCK).open(path).map_err(io)?;
-    regular(&file.metadata().map_err(io)?)?;
-    let mut bytes = Vec::new();
-    file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes).map_err(io)?;
-    if bytes.len() as u64 > MAX_FILE_BYTES {
-        return Err(refuse(too_large(None)));
-    }
-    Ok(bytes)
+        Unread::TooLarge(len) => refuse(too_large(len)),
+    })
 }
 
 /// The reason a file of `len` bytes (`None`: more than the cap, found while reading) is refused.
 fn too_large(len: Option<u64>) -> String {
     let size = len.map_or_else(|| "it grew past that while being read".to_string(), |l| format!("{l} bytes"));
     format!("the file is larger than the supported maximum of {MAX_FILE_BYTES} bytes (1 MiB): {size}")
-}
-
-/// What kind of file `meta` describes, for a message.
-fn file_kind(meta: &std::fs::Metadata) -> &'static str {
-    use std::os::unix::fs::FileTypeExt;
-    let t = meta.file_type();
-    if t.is_dir() {
-        "a directory"
-    } else if t.is_fifo() {
-        "a FIFO"
-    } else if t.is_char_device() {
-        "a character device"
-    } else if t.is_block_device() {
-        "a block device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "not a regular file"
-    }
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -175,9 +140,11 @@ pub fn parse_design(bytes: &[u8], path: &Path) -> Result<Design, DesignError> {
         };
         DesignError::Syntax { file: path.to_path_buf(), line, column, message }
     })?;
-    let t = Table::root(path, &root);
-    let design = build(&t, Source { path: path.to_path_buf(), sha256 })?;
+    let data = DataFiles::default();
+    let t = Table::root(path, &root, &data);
+    let mut design = build(&t, Source { path: path.to_path_buf(), sha256, data_files: Vec::new() })?;
     t.finish(ROOT_KEYS)?;
+    design.source.data_files = data.take();
     Ok(design)
 }
 
@@ -303,17 +270,17 @@ fn plant(t: &Table<'_>) -> Result<Plant, DesignError> {
     let a = a_item.as_matrix()?;
     let nx = a.len();
     if a[0].len() != nx {
-        return Err(a_item.err(format!("expected a square matrix (nx x nx), found {} x {}", nx, a[0].len())));
+        return Err(a_item.matrix_err(format!("expected a square matrix (nx x nx), found {} x {}", nx, a[0].len())));
     }
+    // C and B are read once (a data file is read and recorded once), then their shape checked.
     let c_item = t.req("C", "the output matrix, ny x nx")?;
     let c = c_item.as_matrix()?;
-    let ny = c.len();
-    let c = c_item.as_matrix_dims(ny, nx, "ny x nx")?;
+    c_item.check_dims(&c, c.len(), nx, "ny x nx")?;
     let b = match t.get("B") {
         Some(i) => {
             let m = i.as_matrix()?;
-            let nu = m[0].len();
-            mat_from_rows(&i.as_matrix_dims(nx, nu, "nx x nu")?)
+            i.check_dims(&m, nx, m[0].len(), "nx x nu")?;
+            mat_from_rows(&m)
         }
         None => faer::Mat::zeros(nx, 0),
     };

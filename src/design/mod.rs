@@ -11,7 +11,9 @@
 //!   most [`MAX_FILE_BYTES`] bytes, refused before it is read;
 //! - file structure: nesting of tables, arrays and dotted keys at most [`MAX_NESTING`] levels;
 //! - matrices and vectors: at most [`MAX_MATRIX_DIM`] rows and columns (entries), each entry of
-//!   magnitude at most [`MAX_ENTRY`]; the extended
+//!   magnitude at most [`MAX_ENTRY`], whether inline or read from a data file (`{ file = "..." }`,
+//!   a regular `.npy` or `.csv` file of at most [`MAX_DATA_FILE_BYTES`] bytes, refused before it
+//!   is read); the extended
 //!   dimension `nxi + nx` at most [`MAX_STATES`], the mask's `nxi` at most [`MAX_MASK_STATES`]; mask state names at most [`MAX_NAME_LENGTH`]
 //!   bytes;
 //! - `phi` expressions: the bounds of [`crate::poly::parse`] (length [`crate::poly::MAX_LENGTH`],
@@ -30,6 +32,7 @@
 
 mod key;
 mod load;
+mod matrix_file;
 mod model;
 mod nesting;
 mod protocol;
@@ -40,12 +43,13 @@ pub use load::{
     MAX_MONTE_CARLO_WORK, MAX_NAME_LENGTH, MAX_NESTING, MAX_PHI_WORK, MAX_REPLAY_VALUES, MAX_SIM_STEPS, MAX_STATES,
     is_design_name, load, parse_design,
 };
+pub use matrix_file::MAX_DATA_FILE_BYTES;
 pub use reader::{MAX_ENTRY, MAX_MATRIX_DIM};
 
 pub use crate::attractor::settings::AttractorSettings;
 pub use crate::lmi::settings::{LmiForm, LmiSettings, Objective};
 pub use crate::sim::settings::SimulationSettings;
 pub use model::{
-    Attack, CheckSpec, Design, DesignError, DigitalProtocol, Expectation, FdiSignal, Mask, Plant, Protocol,
+    Attack, CheckSpec, DataFile, Design, DesignError, DigitalProtocol, Expectation, FdiSignal, Mask, Plant, Protocol,
     ScalingMode, ScalingSpec, SearchCoordinates, SearchObjective, SearchSpec, Source, sanitize_name,
 };

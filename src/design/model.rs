@@ -51,6 +51,27 @@ pub enum DesignError {
         /// Why the value is refused.
         reason: String,
     },
+    /// A matrix written `{ file = "..." }` names a data file the toolkit cannot use: missing,
+    /// unreadable, too large, not `.npy` or `.csv`, malformed, not float64, not 2-D, of the
+    /// wrong shape or with a non-finite entry (docs/design-file.md, "Matrices from files").
+    #[error("{}: {key}: data file {}: {reason}", crate::text::path(file), shown_path(data))]
+    DataFile {
+        /// The design file.
+        file: PathBuf,
+        /// Key path of the matrix, e.g. `plant.A`.
+        key: String,
+        /// The data file, resolved against the design file's folder.
+        data: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// A data file's path for a message: control characters escaped, cut to 200 characters.
+fn shown_path(p: &Path) -> String {
+    let s = crate::text::path(p);
+    let cut: String = s.chars().take(200).collect();
+    if cut.len() < s.len() { format!("{cut}...") } else { cut }
 }
 
 impl DesignError {
@@ -58,21 +79,37 @@ impl DesignError {
         Self::Invalid { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
     }
 
-    /// The key path of an [`DesignError::Invalid`] error.
+    /// The key path of an [`DesignError::Invalid`] or [`DesignError::DataFile`] error.
     pub fn key(&self) -> Option<&str> {
         match self {
-            Self::Invalid { key, .. } => Some(key),
+            Self::Invalid { key, .. } | Self::DataFile { key, .. } => Some(key),
             _ => None,
         }
     }
 }
 
-/// Where a design came from: path and SHA-256 of the file's bytes.
+/// Where a design came from: path and SHA-256 of the file's bytes, and of every data file
+/// its matrices were read from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Source {
     /// The path as given.
     pub path: PathBuf,
     /// Hex SHA-256 of the file contents.
+    pub sha256: String,
+    /// The data files read for `{ file = "..." }` matrices, in the order they were read; empty
+    /// when every matrix is inline.
+    pub data_files: Vec<DataFile>,
+}
+
+/// A matrix read from a data file: its key path, the file as written and the file's hash.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct DataFile {
+    /// Key path of the matrix, e.g. `plant.A`.
+    pub key: String,
+    /// The path as written in the design file (relative to the design file's folder, or
+    /// absolute).
+    pub path: PathBuf,
+    /// Hex SHA-256 of the data file's bytes, exactly the bytes the matrix was parsed from.
     pub sha256: String,
 }
 

@@ -1,7 +1,11 @@
 //! A checked walk over a parsed TOML tree that knows the key path of every value, so each
-//! error names the file, the key (`plant.C`, `attack[1].M`) and the reason.
+//! error names the file, the key (`plant.C`, `attack[1].M`) and the reason. A matrix may be
+//! written inline or as `{ file = "..." }` (read by [`super::matrix_file`]); every data file
+//! read is recorded, with its hash, for the design's provenance.
 
 use super::DesignError;
+use super::matrix_file::{self, Limits};
+use super::model::DataFile;
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -21,6 +25,7 @@ pub const MAX_ENTRY: f64 = 1e8;
 /// A table being read; keys not consumed before [`Table::finish`] are reported as unknown.
 pub(crate) struct Table<'a> {
     file: &'a Path,
+    data: &'a DataFiles,
     path: String,
     table: &'a toml::Table,
     used: RefCell<BTreeSet<String>>,
@@ -29,9 +34,13 @@ pub(crate) struct Table<'a> {
 /// One value with its key path.
 pub(crate) struct Item<'a> {
     file: &'a Path,
+    data: &'a DataFiles,
     pub(crate) path: String,
     value: &'a Value,
 }
+
+/// The data files read so far while loading one design file, in the order read.
+pub(crate) type DataFiles = RefCell<Vec<DataFile>>;
 
 /// Longest key shown as written in a key path; longer (and non-bare) keys are quoted and cut.
 const MAX_SHOWN_KEY: usize = 64;
@@ -62,9 +71,9 @@ fn type_name(v: &Value) -> &'static str {
 }
 
 impl<'a> Table<'a> {
-    /// The root table of a file.
-    pub(crate) fn root(file: &'a Path, table: &'a toml::Table) -> Self {
-        Self { file, path: String::new(), table, used: RefCell::new(BTreeSet::new()) }
+    /// The root table of a file; every data file its matrices are read from is added to `data`.
+    pub(crate) fn root(file: &'a Path, table: &'a toml::Table, data: &'a DataFiles) -> Self {
+        Self { file, data, path: String::new(), table, used: RefCell::new(BTreeSet::new()) }
     }
 
     fn child_path(&self, key: &str) -> String {
@@ -80,7 +89,7 @@ impl<'a> Table<'a> {
     /// The value at `key`, if present.
     pub(crate) fn get(&self, key: &str) -> Option<Item<'a>> {
         self.used.borrow_mut().insert(key.to_string());
-        self.table.get(key).map(|value| Item { file: self.file, path: self.child_path(key), value })
+        self.table.get(key).map(|value| Item { file: self.file, data: self.data, path: self.child_path(key), value })
     }
 
     /// The value at `key`, or an error saying it is required.
@@ -125,9 +134,13 @@ impl<'a> Item<'a> {
 
     pub(crate) fn as_table(&self) -> Result<Table<'a>, DesignError> {
         match self.value {
-            Value::Table(t) => {
-                Ok(Table { file: self.file, path: self.path.clone(), table: t, used: RefCell::new(BTreeSet::new()) })
-            }
+            Value::Table(t) => Ok(Table {
+                file: self.file,
+                data: self.data,
+                path: self.path.clone(),
+                table: t,
+                used: RefCell::new(BTreeSet::new()),
+            }),
             v => Err(self.err(format!("expected a table, found {}", type_name(v)))),
         }
     }
@@ -147,6 +160,7 @@ impl<'a> Item<'a> {
             .map(|(i, v)| match v {
                 Value::Table(t) => Ok(Table {
                     file: self.file,
+                    data: self.data,
                     path: format!("{}[{}]", self.path, i + 1),
                     table: t,
                     used: RefCell::new(BTreeSet::new()),
@@ -242,10 +256,19 @@ impl<'a> Item<'a> {
         Ok(v)
     }
 
-    /// A non-empty rectangular matrix written as an array of rows, of finite numbers.
+    /// A non-empty rectangular matrix of finite numbers, written as an array of rows or read
+    /// from a data file (`{ file = "path.npy" }` or `.csv`, relative to the design file's folder),
+    /// which is then recorded with its hash.
     pub(crate) fn as_matrix(&self) -> Result<Vec<Vec<f64>>, DesignError> {
-        let Value::Array(rows) = self.value else {
-            return Err(self.err(format!("expected a matrix (an array of rows), found {}", type_name(self.value))));
+        let rows = match self.value {
+            Value::Array(rows) => rows,
+            Value::Table(t) => return self.matrix_file(t),
+            v => {
+                return Err(self.err(format!(
+                    "expected a matrix (an array of rows, or {{ file = \"path.npy\" }} or .csv), found {}",
+                    type_name(v)
+                )));
+            }
         };
         if rows.is_empty() {
             return Err(self.err("empty matrix"));
@@ -300,12 +323,76 @@ impl<'a> Item<'a> {
     /// A matrix of the given shape; `shape` describes it for the message (e.g. "ny x nx").
     pub(crate) fn as_matrix_dims(&self, rows: usize, cols: usize, shape: &str) -> Result<Vec<Vec<f64>>, DesignError> {
         let m = self.as_matrix()?;
-        let (r, c) = (m.len(), m[0].len());
-        if r != rows || c != cols {
-            return Err(self.err(format!("expected {rows} x {cols} ({shape}), found {r} x {c}")));
-        }
+        self.check_dims(&m, rows, cols, shape)?;
         Ok(m)
     }
+
+    /// `m` (this item's matrix) has the given shape, or an error saying which it has.
+    pub(crate) fn check_dims(&self, m: &[Vec<f64>], rows: usize, cols: usize, shape: &str) -> Result<(), DesignError> {
+        let (r, c) = (m.len(), m[0].len());
+        if r != rows || c != cols {
+            return Err(self.matrix_err(format!("expected {rows} x {cols} ({shape}), found {r} x {c}")));
+        }
+        Ok(())
+    }
+
+    /// An error about this item's matrix as a whole: a [`DesignError::DataFile`] naming the data
+    /// file when the matrix was read from one, else an error at the key.
+    pub(crate) fn matrix_err(&self, reason: impl Into<String>) -> DesignError {
+        match self.value {
+            Value::Table(t) => match t.get("file") {
+                Some(Value::String(written)) => self.data_file_err(written, reason),
+                _ => self.err(reason),
+            },
+            _ => self.err(reason),
+        }
+    }
+
+    fn data_file_err(&self, written: &str, reason: impl Into<String>) -> DesignError {
+        let data = resolve(self.file, written);
+        DesignError::DataFile { file: self.file.to_path_buf(), key: self.path.clone(), data, reason: reason.into() }
+    }
+
+    /// The matrix of `{ file = "..." }`, read and recorded.
+    fn matrix_file(&self, t: &toml::Table) -> Result<Vec<Vec<f64>>, DesignError> {
+        let written = match t.get("file") {
+            Some(Value::String(s)) => s,
+            Some(v) => {
+                return Err(DesignError::invalid(
+                    self.file,
+                    format!("{}.file", self.path),
+                    format!("expected a string (the data file's path), found {}", type_name(v)),
+                ));
+            }
+            None => {
+                return Err(self.err(
+                    "expected a matrix: an array of rows, or a table { file = \"path.npy\" } (or .csv); this table has no key 'file'",
+                ));
+            }
+        };
+        if let Some(k) = t.keys().find(|k| *k != "file") {
+            return Err(self.data_file_err(
+                written,
+                format!(
+                    "unexpected key {} beside file (a matrix from a file is written {{ file = \"...\" }} alone)",
+                    key_segment(k)
+                ),
+            ));
+        }
+        let data = resolve(self.file, written);
+        let limits = Limits { max_dim: MAX_MATRIX_DIM, max_entry: MAX_ENTRY };
+        let loaded = matrix_file::read(&data, &limits).map_err(|r| self.data_file_err(written, r))?;
+        let mut files = self.data.borrow_mut();
+        files.retain(|f| f.key != self.path);
+        files.push(DataFile { key: self.path.clone(), path: written.into(), sha256: loaded.sha256 });
+        Ok(loaded.rows)
+    }
+}
+
+/// A data file's path as written, resolved against the folder of the design file `file` (an
+/// absolute path stays as it is).
+fn resolve(file: &Path, written: &str) -> std::path::PathBuf {
+    file.parent().unwrap_or(Path::new("")).join(written)
 }
 
 /// The sign constraint on a scalar setting.
