@@ -167,6 +167,9 @@ pub struct SynthSummary {
     pub design: String,
     /// SHA-256 of the design file.
     pub design_sha256: String,
+    /// The data files the design's matrices were read from (key path, path as written, SHA-256);
+    /// empty when every matrix is inline.
+    pub design_data_files: Vec<crate::design::DataFile>,
     /// The design's verdict: `lmi.status`, except "unverified" when the mask is not shown
     /// chaotic over the box's horizon (`mask`).
     pub status: LmiStatus,
@@ -226,6 +229,7 @@ pub fn synth_summary(design: &Design, r: &SynthReport) -> SynthSummary {
     SynthSummary {
         design: design.name.clone(),
         design_sha256: design.source.sha256.clone(),
+        design_data_files: design.source.data_files.clone(),
         status: r.status(),
         mask: MaskSummary {
             dynamics: lyap.dynamics,

@@ -116,6 +116,9 @@ pub struct DesignSummary {
     pub phi: Vec<String>,
     /// SHA-256 of the design file.
     pub sha256: String,
+    /// The data files the design's matrices were read from (key path, path as written, SHA-256),
+    /// in the order read; empty when every matrix is inline.
+    pub data_files: Vec<crate::design::DataFile>,
 }
 
 /// Summarises a validated design (dimensions, spectra, observability of `(Abar, Cbar)`).
@@ -146,5 +149,6 @@ pub fn summarize(design: &Design) -> Result<DesignSummary, NoConvergence> {
         detectability,
         phi: design.mask.phi.components().iter().map(|p| p.display(&design.mask.states).to_string()).collect(),
         sha256: design.source.sha256.clone(),
+        data_files: design.source.data_files.clone(),
     })
 }

@@ -41,6 +41,9 @@ fn print_text(s: &DesignSummary, names: &[String]) -> Result<(), Failure> {
         outln!("  {warn}{line}");
     }
     outln!("  sha256: {}", s.sha256);
+    for f in &s.data_files {
+        outln!("  data file {}: {}, sha256: {}", f.key, chaosmask::text::path(&f.path), f.sha256);
+    }
     Ok(())
 }
 

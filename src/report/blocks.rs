@@ -29,28 +29,33 @@ pub(super) fn opt_t(v: Option<f64>) -> String {
     v.map_or("never".into(), |t| format!("{} s", fmt_num(t)))
 }
 
-/// The provenance table: the design file, its hash, the versions.
+/// The provenance table: the design file, its hash, each data file with its hash, the versions.
 pub(super) fn provenance(o: &mut String, d: &crate::design::Design) {
     let _ = writeln!(o, "## Provenance\n");
-    table(
-        o,
-        &["item", "value"],
-        &[
-            vec!["design file".into(), text::markdown_inline(&d.source.path.to_string_lossy())],
-            vec!["design SHA-256".into(), format!("`{}`", d.source.sha256)],
-            vec!["chaosmask".into(), env!("CARGO_PKG_VERSION").into()],
-            vec![
-                "faer / clarabel / nalgebra / argmin / plotters".into(),
-                format!(
-                    "{} / {} / {} / {} / {}",
-                    env!("CHAOSMASK_DEP_FAER"),
-                    env!("CHAOSMASK_DEP_CLARABEL"),
-                    env!("CHAOSMASK_DEP_NALGEBRA"),
-                    env!("CHAOSMASK_DEP_ARGMIN"),
-                    env!("CHAOSMASK_DEP_PLOTTERS")
-                ),
-            ],
-            vec!["compiler".into(), env!("CHAOSMASK_RUSTC").into()],
+    let mut rows = vec![
+        vec!["design file".into(), text::markdown_inline(&d.source.path.to_string_lossy())],
+        vec!["design SHA-256".into(), format!("`{}`", d.source.sha256)],
+    ];
+    for f in &d.source.data_files {
+        rows.push(vec![
+            format!("data file {}", text::markdown_inline(&f.key)),
+            format!("{}, SHA-256 `{}`", text::markdown_inline(&f.path.to_string_lossy()), f.sha256),
+        ]);
+    }
+    rows.extend([
+        vec!["chaosmask".into(), env!("CARGO_PKG_VERSION").into()],
+        vec![
+            "faer / clarabel / nalgebra / argmin / plotters".into(),
+            format!(
+                "{} / {} / {} / {} / {}",
+                env!("CHAOSMASK_DEP_FAER"),
+                env!("CHAOSMASK_DEP_CLARABEL"),
+                env!("CHAOSMASK_DEP_NALGEBRA"),
+                env!("CHAOSMASK_DEP_ARGMIN"),
+                env!("CHAOSMASK_DEP_PLOTTERS")
+            ),
         ],
-    );
+        vec!["compiler".into(), env!("CHAOSMASK_RUSTC").into()],
+    ]);
+    table(o, &["item", "value"], &rows);
 }
