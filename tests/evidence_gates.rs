@@ -72,6 +72,10 @@ fn the_lorenz_exponent_matches_the_literature() {
 fn every_shipped_mask_is_shown_chaotic() {
     for entry in std::fs::read_dir("designs").unwrap() {
         let p = entry.unwrap().path();
+        // designs/data/ holds the data files of designs/b747-rossler-files.toml.
+        if p.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
         let d = chaosmask::design::load(&p).unwrap();
         // A map mask's exponent is the map's, per step (tests/digital_maps.rs against Henon's).
         if d.protocol.digital().is_some_and(|p| p.integrator == chaosmask::poly::map::Integrator::Map) {

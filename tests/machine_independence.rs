@@ -45,11 +45,16 @@ const SEEDS: [u64; 6] = [1, 2, 3, 4, 5, 6];
 const MATRICES: [(&str, &str); 6] =
     [("plant", "A"), ("plant", "B"), ("plant", "C"), ("plant", "K"), ("mask", "Phi"), ("mask", "Lambda")];
 
+/// The shipped designs with inline matrices. A design that reads its matrices from data files
+/// (designs/b747-rossler-files.toml) is left out: its perturbed copy, in a temporary folder,
+/// would not find them, and its numbers are the reference design's, which is run here
+/// (tests/matrix_files.rs holds them equal to the bit).
 fn shipped() -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir("designs")
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| chaosmask::design::load(p).unwrap().source.data_files.is_empty())
         .collect();
     v.sort();
     v
