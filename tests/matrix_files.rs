@@ -231,6 +231,30 @@ fn the_reports_provenance_table_lists_each_data_file_with_its_hash() {
     }
 }
 
+#[test]
+fn no_report_replaces_a_folder_holding_a_data_file_even_with_force() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("data")).unwrap();
+    let a = dir.path().join("data").join("A.npy");
+    let bytes = npy("<f8", false, "(4, 4)", &A);
+    std::fs::write(&a, &bytes).unwrap();
+    let design = dir.path().join("d.toml");
+    std::fs::write(&design, with_a_file("data/A.npy")).unwrap();
+    let out = Command::new(BIN)
+        .arg("report")
+        .arg("-q")
+        .arg("--force")
+        .arg(&design)
+        .arg("-o")
+        .arg(dir.path().join("data"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("holds an input") && stderr.contains("A.npy"), "{stderr}");
+    assert_eq!(std::fs::read(&a).unwrap(), bytes, "the data file is untouched");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Orders, forms and paths.
 // ---------------------------------------------------------------------------------------------

@@ -30,7 +30,9 @@ pub fn run(path: &Path, dir: &Path, force: bool, json: bool, quiet: bool) -> Res
     let mut files = sensor(&prov, &r.digital, &r.mask).to_vec();
     files.extend(rx);
     let bytes: Vec<(&str, &[u8])> = files.iter().map(|f| (f.name.as_str(), f.text.as_bytes())).collect();
-    let folder = FolderOptions { force, keep: vec![path.to_path_buf()], ..FolderOptions::default() };
+    let mut keep = vec![path.to_path_buf()];
+    keep.extend(d.source.data_file_paths());
+    let folder = FolderOptions { force, keep, ..FolderOptions::default() };
     let written: Vec<PathBuf> = write_folder(dir, &bytes, &folder).map_err(Failure::write)?;
     if json {
         print_json(&written)?;

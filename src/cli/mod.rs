@@ -153,7 +153,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Replace DIR even when it holds files chaosmask did not write (never a file, the
-        /// working directory, a folder holding it or a design file).
+        /// working directory, a folder holding it, a design file or its data files).
         #[arg(long)]
         force: bool,
     },

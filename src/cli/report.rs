@@ -20,10 +20,13 @@ pub struct Options {
 
 /// Loads every design and decides every folder before any work: two designs whose folders
 /// coincide, and a folder chaosmask will not replace, are refused (exit 2).
-fn plan(paths: &[PathBuf], opts: &Options, folder: &FolderOptions) -> Result<Vec<(Design, PathBuf)>, Failure> {
+/// Each design's data files join the inputs `folder` keeps, so that no report replaces a folder
+/// holding one.
+fn plan(paths: &[PathBuf], opts: &Options, folder: &mut FolderOptions) -> Result<Vec<(Design, PathBuf)>, Failure> {
     let mut planned: Vec<(Design, PathBuf)> = Vec::new();
     for (i, p) in paths.iter().enumerate() {
         let d = load_any_design(p)?;
+        folder.keep.extend(d.source.data_file_paths());
         let dir = opts.output.clone().unwrap_or_else(|| Path::new("reports").join(d.file_stem()));
         if let Some(j) = planned.iter().position(|(_, other)| *other == dir) {
             let (first, second) = (chaosmask::text::path(&paths[j]), chaosmask::text::path(&paths[i]));
@@ -41,10 +44,10 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     if opts.output.is_some() && paths.len() > 1 {
         return Err(Failure::input(anyhow::anyhow!("-o DIR takes a single design")));
     }
-    let folder = FolderOptions { force: opts.force, keep: paths.to_vec(), ..FolderOptions::default() };
+    let mut folder = FolderOptions { force: opts.force, keep: paths.to_vec(), ..FolderOptions::default() };
     let mut listing = Vec::new();
     let mut failed = false;
-    for ((d, dir), p) in plan(paths, opts, &folder)?.into_iter().zip(paths) {
+    for ((d, dir), p) in plan(paths, opts, &mut folder)?.into_iter().zip(paths) {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         if d.protocol.digital().is_some() {
             let (files, verified) = digital_report(&d, p, &dir, &folder, &mut bar)?;

@@ -101,6 +101,20 @@ pub struct Source {
     pub data_files: Vec<DataFile>,
 }
 
+impl Source {
+    /// The data files' paths resolved against the design file's folder (an absolute path as it
+    /// is): the files besides the design file that it was read from.
+    pub fn data_file_paths(&self) -> Vec<PathBuf> {
+        self.data_files.iter().map(|f| resolve_data_path(&self.path, &f.path)).collect()
+    }
+}
+
+/// A data file's path as written in the design file `design`, resolved against its folder (an
+/// absolute path stays as it is).
+pub(crate) fn resolve_data_path(design: &Path, written: &Path) -> PathBuf {
+    design.parent().unwrap_or(Path::new("")).join(written)
+}
+
 /// A matrix read from a data file: its key path, the file as written and the file's hash.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct DataFile {

@@ -5,7 +5,7 @@
 
 use super::DesignError;
 use super::matrix_file::{self, Limits};
-use super::model::DataFile;
+use super::model::{DataFile, resolve_data_path};
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -349,7 +349,7 @@ impl<'a> Item<'a> {
     }
 
     fn data_file_err(&self, written: &str, reason: impl Into<String>) -> DesignError {
-        let data = resolve(self.file, written);
+        let data = resolve_data_path(self.file, Path::new(written));
         DesignError::DataFile { file: self.file.to_path_buf(), key: self.path.clone(), data, reason: reason.into() }
     }
 
@@ -379,7 +379,7 @@ impl<'a> Item<'a> {
                 ),
             ));
         }
-        let data = resolve(self.file, written);
+        let data = resolve_data_path(self.file, Path::new(written));
         let limits = Limits { max_dim: MAX_MATRIX_DIM, max_entry: MAX_ENTRY };
         let loaded = matrix_file::read(&data, &limits).map_err(|r| self.data_file_err(written, r))?;
         let mut files = self.data.borrow_mut();
@@ -387,12 +387,6 @@ impl<'a> Item<'a> {
         files.push(DataFile { key: self.path.clone(), path: written.into(), sha256: loaded.sha256 });
         Ok(loaded.rows)
     }
-}
-
-/// A data file's path as written, resolved against the folder of the design file `file` (an
-/// absolute path stays as it is).
-fn resolve(file: &Path, written: &str) -> std::path::PathBuf {
-    file.parent().unwrap_or(Path::new("")).join(written)
 }
 
 /// The sign constraint on a scalar setting.
