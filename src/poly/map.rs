@@ -3,7 +3,8 @@
 //! its linear part and the rest, `F_h(xi) = A_h xi + phi_h(xi)` (docs/method.md §12).
 
 use super::expr::Expr;
-use super::polynomial::{Monomial, PolyMap, Polynomial};
+use super::phi_map::PolyMap;
+use super::polynomial::{Monomial, Polynomial};
 use faer::{Mat, MatRef};
 
 /// The one-step integrator whose step is the sensor's map.

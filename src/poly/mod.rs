@@ -8,8 +8,10 @@
 pub mod expr;
 pub mod map;
 mod parse;
+mod phi_map;
 mod polynomial;
 
 pub use expr::{Expr, Func};
 pub use parse::{MAX_DEGREE, MAX_DEPTH, MAX_LENGTH, MAX_TERMS, ParseError, parse, parse_elementary};
-pub use polynomial::{CompiledPolyMap, Display, Jacobian, Monomial, PolyMap, Polynomial};
+pub use phi_map::{CompiledPolyMap, Jacobian, PolyMap};
+pub use polynomial::{Display, Monomial, Polynomial};
