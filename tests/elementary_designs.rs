@@ -1,11 +1,10 @@
 //! The shipped designs whose mask uses elementary functions: designs/chua-dcmotor.toml (abs),
 //! designs/hopfield-tanh-dcmotor.toml (tanh) and designs/thomas-b747.toml (sin). Each has the
 //! outcome its description states; its certified Lipschitz bracket sits on a closed form derived
-//! here without the tool (by hand, and for the Hopfield network by nalgebra's SVD); its mask is
-//! chaotic by an independent Benettin estimate; and `chaosmask check` passes it.
+//! here without the tool (by hand, and by nalgebra's SVD), to the branch and bound's rel_tol; its
+//! mask is chaotic by an independent Benettin estimate; and `chaosmask check` passes it.
 //!
-//! Two tests are ignored because the tool does not meet them yet (each says why): the Hopfield
-//! bracket does not close to the branch and bound's rel_tol 1e-6 within its box budget, and the
+//! One test is ignored because the tool does not meet it yet (its reason says why): the
 //! attractor stage's Lyapunov exponent leaves out the Jacobian of the elementary terms.
 
 use chaosmask::analysis::AnalysisSettings;
@@ -75,23 +74,23 @@ fn probe_points() -> Vec<[f64; 3]> {
     pts
 }
 
-/// Asserts the certified bracket against the closed form `exact`: the lower end within
-/// `REL_TOL` of it (and never above it: the lower end is attained), the upper end never below it
-/// (soundness), and, when `upper_too`, the upper end within `REL_TOL` as well.
-fn assert_bracket(name: &str, b: &LipschitzBound, exact: f64, upper_too: bool) {
+/// Asserts the certified bracket against the closed form `exact`: both ends within the branch
+/// and bound's stopping rule of it (`upper <= lower (1 + rel_tol) + abs_tol`, so `REL_TOL` plus
+/// rounding), the lower end never above it (it is attained) and the upper end never below it
+/// (soundness).
+fn assert_bracket(name: &str, b: &LipschitzBound, exact: f64) {
+    let tol = REL_TOL + 1e-12;
     assert!(b.lower <= exact * (1.0 + 1e-12), "{name}: lower {} above the closed form {exact}", b.lower);
-    assert!(rel(b.lower, exact) <= REL_TOL, "{name}: lower {} vs closed form {exact}", b.lower);
+    assert!(rel(b.lower, exact) <= tol, "{name}: lower {} vs closed form {exact}", b.lower);
     assert!(b.upper >= exact * (1.0 - 1e-12), "{name}: upper {} below the closed form {exact}: unsound", b.upper);
-    if upper_too {
-        assert!(
-            rel(b.upper, exact) <= REL_TOL,
-            "{name}: upper {} vs closed form {exact}: relative gap {:.3e} > {REL_TOL:e} (converged: {}, {} boxes)",
-            b.upper,
-            rel(b.upper, exact),
-            b.converged,
-            b.boxes
-        );
-    }
+    assert!(
+        rel(b.upper, exact) <= tol,
+        "{name}: upper {} vs closed form {exact}: relative gap {:.3e} > {REL_TOL:e} (converged: {}, {} boxes)",
+        b.upper,
+        rel(b.upper, exact),
+        b.converged,
+        b.boxes
+    );
 }
 
 /// Asserts that `path` is infeasible for the reason its description gives: the unobservable
@@ -239,8 +238,9 @@ fn chua_bound_is_alpha_times_the_slope_change() {
     assert!(c.attractor.sigma[0] > 1.0, "the box contains (-1, 1): sigma_x = {}", c.attractor.sigma[0]);
     // Slope -alpha (m0 - m1) inside (-1, 1), 0 outside: the sup norm is alpha |m0 - m1| = 15.6 * 3/7.
     let exact = 15.6 * 3.0 / 7.0;
+    assert_eq!(LipschitzSettings::default().rel_tol, REL_TOL, "the tolerance is the stopping rule's");
     assert!(rel(CHUA_ALPHA * (CHUA_M0 - CHUA_M1).abs(), exact) < 1e-15);
-    assert_bracket("chua", &c.lipschitz, exact, true);
+    assert_bracket("chua", &c.lipschitz, exact);
     assert_eq!(r.synthesis.ell, c.lipschitz.upper, "the LMI uses the certified upper end");
 }
 
@@ -270,7 +270,7 @@ fn hopfield_is_infeasible_at_the_cap_of_its_unobservable_plane() {
 }
 
 #[test]
-fn hopfield_lower_end_is_the_norm_of_w_and_the_upper_end_is_sound() {
+fn hopfield_bound_is_the_norm_of_w() {
     let (d, r) = synthesised(HOPFIELD);
     let w = hopfield_w(2.0);
     for p in probe_points() {
@@ -294,20 +294,9 @@ fn hopfield_lower_end_is_the_norm_of_w_and_the_upper_end_is_sound() {
     let c = r.analysis.design_coordinates();
     assert!(c.attractor.sigma.iter().all(|&s| s > 0.0));
     assert!(c.lipschitz.lower_point.iter().all(|&x| x == 0.0), "attained at 0: {:?}", c.lipschitz.lower_point);
-    assert_bracket("hopfield", &c.lipschitz, exact, false);
-    // The description's bracket [5.55783, 5.56181]: loose, but a bound, and what the LMI uses.
-    assert!(c.lipschitz.upper < exact * 1.001, "upper {}", c.lipschitz.upper);
-    assert_eq!(r.synthesis.ell, c.lipschitz.upper);
-}
-
-#[test]
-#[ignore = "tool limitation: the tanh bracket stops at the 200000-box budget with upper 5.56181 vs \
-            ||W||_2 = 5.55783 (relative 7e-4, converged = false); reproduce with \
-            `cargo test --release --test elementary_designs -- --ignored hopfield_upper`"]
-fn hopfield_upper_end_meets_the_norm_of_w_to_rel_tol() {
-    let (_, r) = synthesised(HOPFIELD);
-    let exact = hopfield_w(2.0).singular_values().max();
-    assert_bracket("hopfield", &r.analysis.design_coordinates().lipschitz, exact, true);
+    assert_bracket("hopfield", &c.lipschitz, exact);
+    assert!(c.lipschitz.converged);
+    assert_eq!(r.synthesis.ell, c.lipschitz.upper, "the LMI uses the certified upper end");
 }
 
 #[test]
@@ -369,13 +358,13 @@ fn thomas_bound_is_the_largest_scaling_ratio() {
     // the sup norm over a box containing 0 is the largest ratio (1 unscaled).
     let exact = (s[0] / s[1]).max(s[1] / s[2]).max(s[2] / s[0]);
     assert!(rel(exact, thomas_scaled_norm(s)) < 1e-12);
-    assert_bracket("thomas", &c.lipschitz, exact, true);
+    assert_bracket("thomas", &c.lipschitz, exact);
     assert_eq!(r.synthesis.ell, c.lipschitz.upper);
     // Unscaled, and directly through the library on the box.
-    assert_bracket("thomas unscaled", &r.analysis.unscaled.lipschitz, 1.0, true);
+    assert_bracket("thomas unscaled", &r.analysis.unscaled.lipschitz, 1.0);
     let m = MaskModel::from_mask(&d.mask);
     let direct = lipschitz_bound(&m.phi, &r.analysis.attractor.sigma, &[], &LipschitzSettings::default()).unwrap();
-    assert_bracket("thomas direct", &direct, 1.0, true);
+    assert_bracket("thomas direct", &direct, 1.0);
 }
 
 #[test]
