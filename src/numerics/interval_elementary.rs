@@ -39,15 +39,18 @@ fn may_contain(a: f64, b: f64, offset: f64) -> bool {
     (kb + slack).floor() >= (ka - slack).ceil()
 }
 
+impl std::ops::Neg for Interval {
+    type Output = Self;
+    /// `-x` (exact).
+    fn neg(self) -> Self {
+        Self { lo: -self.hi, hi: -self.lo }
+    }
+}
+
 impl Interval {
     /// The smallest interval containing both.
     pub fn hull(self, o: Self) -> Self {
         Self { lo: self.lo.min(o.lo), hi: self.hi.max(o.hi) }
-    }
-
-    /// `-x` (exact).
-    pub fn neg(self) -> Self {
-        Self { lo: -self.hi, hi: -self.lo }
     }
 
     /// Enclosure of `|x|` (exact).
@@ -55,7 +58,7 @@ impl Interval {
         if self.lo >= 0.0 {
             self
         } else if self.hi <= 0.0 {
-            self.neg()
+            -self
         } else {
             Self { lo: 0.0, hi: (-self.lo).max(self.hi) }
         }

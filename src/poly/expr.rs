@@ -347,7 +347,7 @@ impl Expr {
                         (t, Interval::new(d.lo.max(0.0), d.hi.min(1.0)))
                     }
                     Func::Sin => (u.sin(), u.cos()),
-                    Func::Cos => (u.cos(), u.sin().neg()),
+                    Func::Cos => (u.cos(), -u.sin()),
                     Func::Exp => {
                         let e = u.exp();
                         (e, e)

@@ -185,7 +185,8 @@ fn elementary_map(
 /// Splits a map into the degree-1 coefficients of its polynomial part and the rest (its
 /// elementary terms stay in the rest).
 pub fn split_map(map: &PolyMap) -> SplitMap {
-    let s = split(map.components().to_vec());
+    let components: Vec<Polynomial> = map.components().to_vec();
+    let s = split(components);
     SplitMap { a: s.a, phi: PolyMap::with_elementary(s.phi.components().to_vec(), map.elementary().to_vec()) }
 }
 

@@ -230,7 +230,6 @@ impl fmt::Display for Display<'_> {
 #[cfg(test)]
 mod tests {
     use super::super::parse::parse;
-    use super::*;
 
     fn names(n: usize) -> Vec<String> {
         (1..=n).map(|i| format!("x{i}")).collect()
