@@ -18,7 +18,7 @@
 
 use super::settings::AttractorSettings;
 use crate::numerics::ode::{Dopri5Settings, Flow, OdeError, OdeStats, dopri5};
-use crate::poly::Polynomial;
+use crate::poly::{Expr, Polynomial};
 use crate::system::MaskModel;
 use serde::Serialize;
 
@@ -152,8 +152,11 @@ impl std::fmt::Display for LyapunovEstimate {
 /// The Jacobian of `Phi xi + phi(xi)` as its non-zero entries.
 struct TangentField<'a> {
     mask: &'a MaskModel,
-    /// `(row, column, d phi_row / d xi_column)` for every entry that is not identically zero.
+    /// `(row, column, d p_row / d xi_column)` for every entry of the polynomial part that is
+    /// not identically zero.
     entries: Vec<(usize, usize, Polynomial)>,
+    /// `(row, term)`: the elementary-function terms, whose gradients forward mode gives.
+    elementary: Vec<(usize, Expr)>,
 }
 
 impl<'a> TangentField<'a> {
@@ -169,7 +172,14 @@ impl<'a> TangentField<'a> {
                 }
             }
         }
-        Self { mask, entries }
+        let elementary = mask
+            .phi
+            .elementary()
+            .iter()
+            .enumerate()
+            .flat_map(|(i, ts)| ts.iter().map(move |e| (i, e.clone())))
+            .collect();
+        Self { mask, entries, elementary }
     }
 
     /// `y = (xi, u, s)`: writes `(f(xi), J u - q u, q)` into `dy`.
@@ -182,6 +192,14 @@ impl<'a> TangentField<'a> {
         }
         for (i, k, p) in &self.entries {
             ju[*i] += p.eval(xi) * u[*k];
+        }
+        if !self.elementary.is_empty() {
+            let mut g = vec![0.0; n];
+            for (i, e) in &self.elementary {
+                g.iter_mut().for_each(|v| *v = 0.0);
+                e.gradient(xi, 1.0, &mut g);
+                ju[*i] += g.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
+            }
         }
         let uu: f64 = u.iter().map(|v| v * v).sum();
         let q = if uu > 0.0 { u.iter().zip(ju.iter()).map(|(a, b)| a * b).sum::<f64>() / uu } else { 0.0 };
