@@ -213,11 +213,41 @@ impl Table {
     }
 }
 
+/// "1 box", "n boxes".
+fn boxes(n: usize) -> String {
+    if n == 1 { "1 box".to_string() } else { format!("{n} boxes") }
+}
+
+/// How the Lipschitz bracket was obtained, and whether it closed: "exact at a vertex",
+/// "constant Jacobian", "branch and bound, N boxes" (with ", Clarke derivatives" for a mask
+/// with elementary functions), and "NOT converged: ... wide" when the box budget ran out.
+pub fn lipschitz_evidence(l: &crate::lipschitz::LipschitzBound) -> String {
+    use crate::lipschitz::LipschitzMethod;
+    let how = match (l.method, l.vertex_exact) {
+        (LipschitzMethod::Constant, _) => "constant Jacobian".to_string(),
+        (LipschitzMethod::BranchAndBound, Some(_)) => "exact at a vertex (affine Jacobian)".to_string(),
+        (LipschitzMethod::BranchAndBound, None) => format!("branch and bound, {}", boxes(l.boxes)),
+        (LipschitzMethod::BranchAndBoundClarke, _) => {
+            format!("branch and bound, Clarke derivatives at kinks, {}", boxes(l.boxes))
+        }
+    };
+    if l.converged {
+        how
+    } else {
+        let width = if l.lower > 0.0 { (l.upper - l.lower) / l.lower } else { f64::INFINITY };
+        format!("{how}; NOT converged: bracket {} % wide (the LMI uses the upper end)", fmt_num(100.0 * width))
+    }
+}
+
 /// The column of one coordinate system in [`analysis_table`] ("-" where the analysis did not
 /// compute the distance to unobservability).
 fn coordinate_column(c: &CoordinateAnalysis) -> Vec<Cell> {
-    let mut col =
-        vec![Cell::Vector(c.attractor.sigma.clone()), Cell::Num(c.lipschitz.upper), Cell::Num(c.lipschitz.lower)];
+    let mut col = vec![
+        Cell::Vector(c.attractor.sigma.clone()),
+        Cell::Num(c.lipschitz.upper),
+        Cell::Num(c.lipschitz.lower),
+        Cell::Text(lipschitz_evidence(&c.lipschitz)),
+    ];
     let Some(u) = &c.unobservability else {
         col.extend(std::iter::repeat_n(Cell::from("-"), 6));
         return col;
@@ -265,6 +295,7 @@ pub fn analysis_table(a: &Analysis) -> Table {
         "sigma in these coordinates",
         "ell (certified upper, used by the LMI)",
         "ell (lower, attained)",
+        "ell bracket from",
         "delta_jw bracket (certified)",
         "w* (rad/s)",
         "delta_jw method",

@@ -79,16 +79,25 @@ fn an_unobservable_lorenz_mode_caps_ell_max_at_b_minus_alpha_in_both_forms() {
     }
 }
 
-/// The shipped Lorenz design sees z through Lambda: no unobservable mode, no cap.
+/// The shipped Lorenz design sees z through Lambda: no unobservable mode, no cap. Only a design
+/// kept infeasible on purpose may have one (thomas-b747.toml: two channels for Thomas' three
+/// states leave a stable mode at -b), and then it must be detectable.
 #[test]
 fn the_shipped_designs_have_no_unobservable_mode() {
     let mut designs: Vec<_> = std::fs::read_dir("designs").unwrap().map(|e| e.unwrap().path()).collect();
     designs.sort();
+    let mut with_modes = Vec::new();
     for p in designs.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
         let d = chaosmask::design::load(p).unwrap();
         let s = chaosmask::system::summarize(&d).unwrap();
+        if d.check.expect == chaosmask::design::Expectation::Infeasible && !s.detectability.modes.is_empty() {
+            assert!(s.detectability.detectable, "{}: {:?}", p.display(), s.detectability);
+            with_modes.push(p.file_name().unwrap().to_string_lossy().into_owned());
+            continue;
+        }
         assert!(s.observable && s.detectability.modes.is_empty(), "{}: {:?}", p.display(), s.detectability);
     }
+    assert_eq!(with_modes, ["thomas-b747.toml"]);
 }
 
 /// Sprott B seen through x and y: `e_z` at eigenvalue 0 is unobservable, so nothing can be

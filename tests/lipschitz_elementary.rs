@@ -12,12 +12,13 @@ fn bound(phi: [&str; 3], sigma: [f64; 3]) -> LipschitzBound {
 }
 
 /// Both ends of the bracket within the branch and bound's stopping rule (relative 1e-6) of
-/// `exact`, the upper end never below it.
+/// `exact`, the upper end never below it. `exact` is itself computed in floating point (a sine,
+/// an SVD): the ends may pass it by 1e-12 relative, far more than either computation's rounding.
 fn brackets(b: &LipschitzBound, exact: f64) {
     assert!(b.converged, "{b:?}");
-    assert!(b.upper >= exact * (1.0 - 1e-15), "upper {} below the exact {exact}", b.upper);
+    assert!(b.upper >= exact * (1.0 - 1e-12), "upper {} below the exact {exact}", b.upper);
     assert!(b.upper <= exact * (1.0 + 2e-6), "upper {} too far above {exact}", b.upper);
-    assert!(b.lower <= exact * (1.0 + 1e-15) && b.lower >= exact * (1.0 - 2e-6), "lower {} vs {exact}", b.lower);
+    assert!(b.lower <= exact * (1.0 + 1e-12) && b.lower >= exact * (1.0 - 2e-6), "lower {} vs {exact}", b.lower);
     assert_eq!(b.method, LipschitzMethod::BranchAndBoundClarke);
 }
 

@@ -168,7 +168,7 @@ fn analysis_section(o: &mut String, c: &Ctx<'_>) {
     let _ = writeln!(o, "## Lipschitz bound and distance to unobservability\n");
     let _ = writeln!(
         o,
-        "ell is the certified upper bound of sup ||J_phi|| over the whole box (interval branch and bound on the exact polynomial Jacobian); the LMI always uses it. delta_jw is the paper's Lemma 1 quantity as a certified bracket, cross-checked by the other method; delta_c is Eising's distance over the complex plane. delta_jw > ell is a screening figure only: the LMI decides.\n"
+        "ell is the certified upper bound of sup ||J_phi|| over the whole box (interval branch and bound on the exact polynomial Jacobian, with interval forward-mode gradients and Clarke's generalised derivative at kinks for elementary functions; the row \"ell bracket from\" says which, and whether the bracket closed); the LMI always uses it. delta_jw is the paper's Lemma 1 quantity as a certified bracket, cross-checked by the other method; delta_c is Eising's distance over the complex plane. delta_jw > ell is a screening figure only: the LMI decides.\n"
     );
     o.push_str(&analysis_table(a).to_markdown());
     let synthesis = &c.i.synth.synthesis;
