@@ -1,15 +1,18 @@
 //! The shipped designs whose mask uses elementary functions: designs/chua-dcmotor.toml (abs),
 //! designs/hopfield-tanh-dcmotor.toml (tanh) and designs/thomas-b747.toml (sin). Each has the
-//! outcome its description states; its certified Lipschitz bracket sits on a closed form derived
-//! here without the tool (by hand, and by nalgebra's SVD), to the branch and bound's rel_tol; its
-//! mask is chaotic by an independent Benettin estimate; and `chaosmask check` passes it.
-//!
-//! One test is ignored because the tool does not meet it yet (its reason says why): the
-//! attractor stage's Lyapunov exponent leaves out the Jacobian of the elementary terms.
+//! outcome its description states (Chua and Hopfield feasible, with an estimate that converges
+//! in simulation; Thomas infeasible at its unobservable mode's cap, and the one-channel Hopfield
+//! variant the description names infeasible at its cap); its certified Lipschitz bracket sits on
+//! a closed form derived here without the tool (by hand, and by nalgebra's SVD), to the branch
+//! and bound's rel_tol; its mask is chaotic by an independent Benettin estimate, which the
+//! tool's own Lyapunov exponent agrees with within their combined standard errors; and
+//! `chaosmask check` passes it.
 
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::attractor::lyapunov::MaskDynamics;
-use chaosmask::design::{Design, LmiForm, load};
+mod common;
+
+use chaosmask::design::{Design, LmiForm, load, parse_design};
 use chaosmask::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
 use chaosmask::lmi::LmiStatus;
 use chaosmask::pipeline::{simulate, synth};
@@ -93,11 +96,10 @@ fn assert_bracket(name: &str, b: &LipschitzBound, exact: f64) {
     );
 }
 
-/// Asserts that `path` is infeasible for the reason its description gives: the unobservable
-/// mode's cap (docs/method.md §3.5) is `cap`, the verified ell_max of both forms meets it, and a
-/// valid Farkas certificate backs the verdict.
-fn assert_infeasible_at_the_mode_cap(path: &'static str, cap: f64) {
-    let (_, r) = synthesised(path);
+/// Asserts that `path`'s report `r` is infeasible for the reason its description gives: the
+/// unobservable mode's cap (docs/method.md §3.5) is `cap`, the verified ell_max of both forms
+/// meets it, and a valid Farkas certificate backs the verdict.
+fn assert_infeasible_at_the_mode_cap(path: &str, r: &SynthReport, cap: f64) {
     let s = &r.synthesis;
     assert_eq!(s.outcome.status(), LmiStatus::Infeasible, "{path}: {}", s.outcome);
     assert_eq!(r.status(), LmiStatus::Infeasible, "{path}");
@@ -125,10 +127,26 @@ fn assert_infeasible_at_the_mode_cap(path: &'static str, cap: f64) {
     }
 }
 
+/// A Benettin estimate: the mean rate over `BENETTIN_BLOCKS` equal blocks of the horizon and its
+/// standard error (the blocks' standard deviation over the square root of their number, as the
+/// tool computes its own).
+#[derive(Clone, Copy, Debug)]
+struct Benettin {
+    exponent: f64,
+    std_error: f64,
+}
+
+const BENETTIN_BLOCKS: usize = 20;
+
 /// The largest Lyapunov exponent of `xi' = f(xi)` from `x0` by Benettin's method: RK4 of the
 /// state and one tangent vector at step `dt`, renormalised every step, averaged over `horizon`
 /// after a transient of 200 s. `fj` writes `f(x)` and `J(x) u`.
-fn benettin(fj: impl Fn(&[f64; 3], &[f64; 3]) -> ([f64; 3], [f64; 3]), x0: [f64; 3], dt: f64, horizon: f64) -> f64 {
+fn benettin(
+    fj: impl Fn(&[f64; 3], &[f64; 3]) -> ([f64; 3], [f64; 3]),
+    x0: [f64; 3],
+    dt: f64,
+    horizon: f64,
+) -> Benettin {
     let transient = 200.0;
     let field = |s: &[f64; 6]| {
         let (f, ju) = fj(&[s[0], s[1], s[2]], &[s[3], s[4], s[5]]);
@@ -138,7 +156,8 @@ fn benettin(fj: impl Fn(&[f64; 3], &[f64; 3]) -> ([f64; 3], [f64; 3]), x0: [f64;
     let mut s = [x0[0], x0[1], x0[2], 1.0, 0.0, 0.0];
     let steps = ((transient + horizon) / dt).round() as usize;
     let skip = (transient / dt).round() as usize;
-    let mut sum = 0.0;
+    let per_block = (steps - skip) / BENETTIN_BLOCKS;
+    let mut block_sums = [0.0; BENETTIN_BLOCKS];
     for k in 0..steps {
         let k1 = field(&s);
         let k2 = field(&axpy(&s, dt / 2.0, &k1));
@@ -150,13 +169,22 @@ fn benettin(fj: impl Fn(&[f64; 3], &[f64; 3]) -> ([f64; 3], [f64; 3]), x0: [f64;
             *v /= nu;
         }
         if k >= skip {
-            sum += nu.ln();
+            block_sums[((k - skip) / per_block).min(BENETTIN_BLOCKS - 1)] += nu.ln();
         }
     }
-    sum / (steps - skip) as f64 / dt
+    // The last block takes the remainder of the steps (none when they divide evenly).
+    let lengths: Vec<f64> = (0..BENETTIN_BLOCKS)
+        .map(|b| if b + 1 < BENETTIN_BLOCKS { per_block } else { steps - skip - per_block * b } as f64 * dt)
+        .collect();
+    let rates: Vec<f64> = block_sums.iter().zip(&lengths).map(|(s, t)| s / t).collect();
+    let exponent = block_sums.iter().sum::<f64>() / lengths.iter().sum::<f64>();
+    let n = BENETTIN_BLOCKS as f64;
+    let mean = rates.iter().sum::<f64>() / n;
+    let var = rates.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    Benettin { exponent, std_error: (var / n).sqrt() }
 }
 
-fn chua_lyapunov(x0: [f64; 3], horizon: f64) -> f64 {
+fn chua_lyapunov(x0: [f64; 3], horizon: f64) -> Benettin {
     let (a, m0, m1, beta) = (CHUA_ALPHA, CHUA_M0, CHUA_M1, 28.0);
     let fj = |x: &[f64; 3], u: &[f64; 3]| {
         let h = m1 * x[0] + 0.5 * (m0 - m1) * ((x[0] + 1.0).abs() - (x[0] - 1.0).abs());
@@ -168,7 +196,7 @@ fn chua_lyapunov(x0: [f64; 3], horizon: f64) -> f64 {
     benettin(fj, x0, 0.002, horizon)
 }
 
-fn hopfield_lyapunov(w: Matrix3<f64>, x0: [f64; 3], horizon: f64) -> f64 {
+fn hopfield_lyapunov(w: Matrix3<f64>, x0: [f64; 3], horizon: f64) -> Benettin {
     let fj = |x: &[f64; 3], u: &[f64; 3]| {
         let t = x.map(f64::tanh);
         let f = std::array::from_fn(|i| -x[i] + (0..3).map(|j| w[(i, j)] * t[j]).sum::<f64>());
@@ -178,7 +206,7 @@ fn hopfield_lyapunov(w: Matrix3<f64>, x0: [f64; 3], horizon: f64) -> f64 {
     benettin(fj, x0, 0.01, horizon)
 }
 
-fn thomas_lyapunov(x0: [f64; 3], horizon: f64) -> f64 {
+fn thomas_lyapunov(x0: [f64; 3], horizon: f64) -> Benettin {
     let b = THOMAS_B;
     let fj = |x: &[f64; 3], u: &[f64; 3]| {
         let f = [x[1].sin() - b * x[0], x[2].sin() - b * x[1], x[0].sin() - b * x[2]];
@@ -190,6 +218,21 @@ fn thomas_lyapunov(x0: [f64; 3], horizon: f64) -> f64 {
 
 fn xi0(d: &Design) -> [f64; 3] {
     [d.mask.xi0[0], d.mask.xi0[1], d.mask.xi0[2]]
+}
+
+/// The Benettin estimate of each design's mask from its xi0 (computed once per test binary):
+/// Chua over 5000 s, Hopfield (W21 = 2) over 20000 s, Thomas over 40000 s.
+fn independent_lyapunov(path: &'static str) -> Benettin {
+    static CELLS: [OnceLock<Benettin>; 3] = [OnceLock::new(), OnceLock::new(), OnceLock::new()];
+    let k = [CHUA, HOPFIELD, THOMAS].iter().position(|p| *p == path).expect("one of the three designs");
+    *CELLS[k].get_or_init(|| {
+        let x0 = xi0(&synthesised(path).0);
+        match k {
+            0 => chua_lyapunov(x0, 5000.0),
+            1 => hopfield_lyapunov(hopfield_w(2.0), x0, 20000.0),
+            _ => thomas_lyapunov(x0, 40000.0),
+        }
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -245,17 +288,56 @@ fn chua_bound_is_alpha_times_the_slope_change() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The Hopfield network: infeasible by the unobservable plane at -1.
+// The Hopfield network: feasible through three channels; one channel is capped by the
+// unobservable plane at -1.
 // ---------------------------------------------------------------------------------------------
 
 #[test]
-fn hopfield_is_infeasible_at_the_cap_of_its_unobservable_plane() {
+fn hopfield_is_feasible_verified_and_the_estimate_converges() {
     let (d, r) = synthesised(HOPFIELD);
+    let s = &r.synthesis;
+    assert_eq!(r.status(), LmiStatus::Feasible, "{}", s.outcome);
+    assert!(s.outcome.feasible().is_some(), "a verified certificate");
     assert!(r.analysis.scaled.is_none(), "unscaled");
-    // Phi = -I, one channel: a plane of unobservable modes at -1 caps ell_max at 1 - alpha = 1.
-    assert_infeasible_at_the_mode_cap(HOPFIELD, 1.0);
+    assert!(s.mode_cap.is_none(), "Lambda = I leaves no unobservable mode to cap ell_max");
+    // The description: structured margin 179.9 (at the eps floor), the paper's 0.300, the
+    // exported gain's own margin 1.60 (what check's min_margin = 1 gates), ||L|| = 12.43.
+    let structured = s.margin_of(LmiForm::Structured).unwrap();
+    assert!(structured.margin > 100.0, "structured margin {}", structured.margin);
+    let paper = s.margin_of(LmiForm::Paper).unwrap().margin;
+    assert!((0.25..0.35).contains(&paper), "paper margin {paper}");
+    let own = s.gain_margin.as_ref().expect("a feasible verdict has the gain's own margin");
+    assert!(own.margin >= 1.0 && own.ell_max_verified >= s.ell, "the exported gain's margin {}", own.margin);
+    assert!((1.5..1.7).contains(&own.margin), "the description's gain margin 1.60: {}", own.margin);
+    let gain = s.gain().unwrap();
+    assert!(gain.hurwitz && (12.0..13.0).contains(&gain.norm), "||L|| = {}", gain.norm);
+
+    let sim = simulate(d, r, &SimOptions { scenario: Scenario::None, ..SimOptions::default() }, &mut Quiet).unwrap();
+    let n = &sim.no_attack;
+    assert!(n.final_error < 1e-3 * n.initial_error, "the error falls by more than 1e3: {n:?}");
+    assert!(n.settle_time.is_some_and(|t| t < 5.0), "below 1e-3 of its start after 2.5 s: {n:?}");
+}
+
+/// The description's one-channel version: the plant's speed sensor alone, `Lambda = [[1, 0, 0]]`
+/// (as in the other DC-motor designs). Phi = -I and `Lambda v = 0` on a plane: unobservable modes
+/// at -1 that cap ell_max at 1 - alpha = 1 in both forms, so the margin is 1 / ||W||_2 = 0.180.
+#[test]
+fn hopfield_with_one_channel_is_infeasible_at_the_cap_of_its_unobservable_plane() {
+    let text = std::fs::read_to_string(HOPFIELD).unwrap();
+    let text = common::replace_once(&text, "C = [\n  [1.0, 0.0],\n  [0.0, 1.0],\n  [1.0, 1.0],\n]", "C = [[0.0, 1.0]]");
+    let text = common::replace_once(
+        &text,
+        "Lambda = [\n  [1.0, 0.0, 0.0],\n  [0.0, 1.0, 0.0],\n  [0.0, 0.0, 1.0],\n]",
+        "Lambda = [[1.0, 0.0, 0.0]]",
+    );
+    let d = parse_design(text.as_bytes(), Path::new("hopfield-one-channel.toml")).unwrap();
+    assert_eq!((d.plant.c.nrows(), d.mask.lambda.nrows()), (1, 1), "one channel");
+    let r = synth(&d, &AnalysisSettings::default(), &mut Quiet).unwrap();
+    assert!(r.analysis.scaled.is_none(), "unscaled");
+    assert_infeasible_at_the_mode_cap("one channel", &r, 1.0);
     let margin = r.synthesis.margin().margin;
     assert!((0.17..0.19).contains(&margin), "the description's margin 0.180: {margin}");
+    assert!(rel(margin, 1.0 / hopfield_w(2.0).singular_values().max()) < 1e-4, "1 / ||W||_2: {margin}");
     // No diagonal scaling helps: ||S W S^-1||_2 >= rho(W) > 1 for every S, and the cap stays 1.
     let rho = hopfield_w(2.0).complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
     assert!(rho > 2.9 && rho < 3.0, "rho(W) = {rho}");
@@ -265,8 +347,6 @@ fn hopfield_is_infeasible_at_the_cap_of_its_unobservable_plane() {
         let norm = (sc * hopfield_w(2.0) * inv).singular_values().max();
         assert!(norm >= rho * (1.0 - 1e-12), "S = {s:?}: {norm} < rho {rho}");
     }
-    let sim = simulate(d, r, &SimOptions::default(), &mut Quiet);
-    assert!(sim.is_err(), "an infeasible design has no gain to simulate");
 }
 
 #[test]
@@ -305,10 +385,10 @@ fn hopfield_with_w21_2_is_chaotic_and_the_printed_weights_settle() {
     // Measured outside the tool: 0.054 /s over 20000 s from xi0 with W21 = 2; with the printed
     // 1.9995 the orbit from xi0 is chaotic for about 2000 s and then periodic (0.0023 at 20000 s,
     // falling like 1/t).
-    let chaotic = hopfield_lyapunov(hopfield_w(2.0), xi0(d), 20000.0);
-    assert!((0.04..0.07).contains(&chaotic), "W21 = 2: {chaotic}");
+    let chaotic = independent_lyapunov(HOPFIELD);
+    assert!((0.04..0.07).contains(&chaotic.exponent), "W21 = 2: {chaotic:?}");
     let printed = hopfield_lyapunov(hopfield_w(1.9995), xi0(d), 20000.0);
-    assert!(printed < 0.005, "W21 = 1.9995: {printed}");
+    assert!(printed.exponent < 0.005, "W21 = 1.9995: {printed:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -326,7 +406,7 @@ fn thomas_scaled_norm(s: &[f64]) -> f64 {
 #[test]
 fn thomas_is_infeasible_at_the_cap_and_no_beta_helps() {
     let (d, r) = synthesised(THOMAS);
-    assert_infeasible_at_the_mode_cap(THOMAS, THOMAS_B);
+    assert_infeasible_at_the_mode_cap(THOMAS, r, THOMAS_B);
     let b = r.beta_search.as_ref().expect("the design searches beta");
     assert!(b.points.len() >= 9);
     for p in &b.points {
@@ -369,39 +449,50 @@ fn thomas_bound_is_the_largest_scaling_ratio() {
 
 #[test]
 fn thomas_is_chaotic_slowly() {
-    let (d, _) = synthesised(THOMAS);
     // Measured outside the tool: 0.0065 to 0.0068 /s over 40000 s from two starts.
-    let l = thomas_lyapunov(xi0(d), 40000.0);
-    assert!((0.004..0.01).contains(&l), "{l}");
+    let l = independent_lyapunov(THOMAS);
+    assert!((0.004..0.01).contains(&l.exponent), "{l:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
 // All three.
 // ---------------------------------------------------------------------------------------------
 
+/// The tool's estimate (one trajectory over the design's horizon, 20 blocks) and the Benettin
+/// estimate here (another integrator from another transient, a longer horizon, 20 blocks) are
+/// two independent samples of the same ergodic average, each with a block standard error, so
+/// their difference has about the combined standard error sqrt(se_tool^2 + se_benettin^2).
+/// Within 4 of them: a normal difference lies outside with probability 6e-5, and the margin
+/// covers the block errors' own sampling error (20 blocks) and the finite horizons' O(1/T) bias.
+/// Measured: Chua 0.4228 +- 0.0114 vs 0.4418 +- 0.0057 (1.49 combined standard errors apart),
+/// Hopfield 0.0535 +- 0.0036 vs 0.0545 +- 0.0015 (0.25), Thomas 0.0067 +- 0.0011 vs
+/// 0.0065 +- 0.0007 (0.09).
 #[test]
-#[ignore = "bug: the attractor stage's tangent equation (src/attractor/lyapunov.rs, TangentField) \
-            uses only Phi and the polynomial part of phi's Jacobian, so Hopfield reads -1 and \
-            Thomas -0.2082 (\"not chaotic\"), Chua 0.3057 (its linear part's focus) instead of \
-            about 0.44; reproduce with `chaosmask analyze designs/thomas-b747.toml`"]
 fn the_tools_lyapunov_exponent_agrees_with_benettin() {
-    for (path, independent) in [
-        (CHUA, chua_lyapunov(xi0(&synthesised(CHUA).0), 5000.0)),
-        (HOPFIELD, hopfield_lyapunov(hopfield_w(2.0), xi0(&synthesised(HOPFIELD).0), 20000.0)),
-        (THOMAS, thomas_lyapunov(xi0(&synthesised(THOMAS).0), 40000.0)),
-    ] {
+    for path in [CHUA, HOPFIELD, THOMAS] {
+        let independent = independent_lyapunov(path);
         let l = &synthesised(path).1.analysis.attractor.lyapunov;
         assert_eq!(l.dynamics, MaskDynamics::Chaotic, "{path}: {}", l.dynamics.as_str());
-        assert!(rel(l.exponent, independent) < 0.2, "{path}: tool {} vs Benettin {independent}", l.exponent);
+        assert!(l.std_error > 0.0 && independent.std_error > 0.0, "{path}: {l} vs {independent:?}");
+        let combined = l.std_error.hypot(independent.std_error);
+        let diff = (l.exponent - independent.exponent).abs();
+        assert!(
+            diff <= 4.0 * combined,
+            "{path}: tool {} +- {} vs Benettin {} +- {}: {:.2} combined standard errors apart",
+            l.exponent,
+            l.std_error,
+            independent.exponent,
+            independent.std_error,
+            diff / combined
+        );
     }
 }
 
 #[test]
 fn chua_is_chaotic_by_benettin() {
-    let (d, _) = synthesised(CHUA);
     // Measured outside the tool: 0.434 to 0.447 /s over 5000 s.
-    let l = chua_lyapunov(xi0(d), 5000.0);
-    assert!((0.38..0.5).contains(&l), "{l}");
+    let l = independent_lyapunov(CHUA);
+    assert!((0.38..0.5).contains(&l.exponent), "{l:?}");
 }
 
 #[test]
