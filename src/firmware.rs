@@ -6,7 +6,7 @@
 //! ([`crate::digital::sim`]), operation for operation, so that the two agree to rounding.
 
 use crate::digital::DigitalDesign;
-use crate::poly::expr::POWI_C;
+use crate::poly::expr::{POWI_C, c_literal, c_power};
 use crate::poly::{Expr, PolyMap};
 use crate::system::MaskModel;
 use faer::Mat;
@@ -29,16 +29,10 @@ pub struct Provenance<'a> {
     pub sha256: &'a str,
 }
 
-/// A C literal that reads back as exactly `v` (Rust's shortest round-trip form).
-fn lit(v: f64) -> String {
-    let s = format!("{v:e}");
-    if s.contains('e') { s } else { format!("{s}e0") }
-}
-
 fn matrix(out: &mut String, name: &str, m: &Mat<f64>) {
     let _ = writeln!(out, "static const double {name}[{}][{}] = {{", m.nrows().max(1), m.ncols().max(1));
     for i in 0..m.nrows() {
-        let row: Vec<String> = (0..m.ncols()).map(|j| lit(m[(i, j)])).collect();
+        let row: Vec<String> = (0..m.ncols()).map(|j| c_literal(m[(i, j)])).collect();
         let _ = writeln!(out, "    {{{}}},", if row.is_empty() { "0.0".into() } else { row.join(", ") });
     }
     if m.nrows() == 0 {
@@ -48,7 +42,7 @@ fn matrix(out: &mut String, name: &str, m: &Mat<f64>) {
 }
 
 fn vector(out: &mut String, name: &str, v: &[f64]) {
-    let items: Vec<String> = v.iter().map(|x| lit(*x)).collect();
+    let items: Vec<String> = v.iter().map(|x| c_literal(*x)).collect();
     let body = if items.is_empty() { "0.0".to_string() } else { items.join(", ") };
     let _ = writeln!(out, "static const double {name}[{}] = {{{body}}};", v.len().max(1));
 }
@@ -57,15 +51,9 @@ fn vector(out: &mut String, name: &str, v: &[f64]) {
 fn phi_terms(out: &mut String, phi: &PolyMap, x: &str, dst: &str, indent: &str) {
     for (i, p) in phi.components().iter().enumerate() {
         for t in p.terms() {
-            let _ = write!(out, "{indent}{{ double v = {};", lit(t.coef));
+            let _ = write!(out, "{indent}{{ double v = {};", c_literal(t.coef));
             for (k, &e) in t.powers.iter().enumerate().filter(|(_, e)| **e > 0) {
-                let f = match e {
-                    1 => format!("{x}[{k}]"),
-                    2 => format!("{x}[{k}] * {x}[{k}]"),
-                    3 => format!("{x}[{k}] * {x}[{k}] * {x}[{k}]"),
-                    _ => format!("cm_powi({x}[{k}], {e})"),
-                };
-                let _ = write!(out, " v *= ({f});");
+                let _ = write!(out, " v *= ({});", c_power(x, k, e));
             }
             let _ = writeln!(out, " {dst}[{i}] += v; }}");
         }
@@ -97,7 +85,7 @@ fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
         "/* chaosmask: {what}\n * design {} (design file SHA-256 {})\n * digital protocol: h = {} s, sensor map = {} (observer coordinates)\n * verification: {}; Lipschitz bound of phi_h over the box {}; LMI margin {}; spectral radius of Abar_d - L Cbar {}\n * Generated code: C99, double only, no allocation. Do not edit; regenerate with `chaosmask export`.\n */\n",
         crate::text::visible(p.name),
         p.sha256,
-        lit(d.sample_time),
+        c_literal(d.sample_time),
         match d.integrator {
             crate::poly::map::Integrator::Map => "the mask's own map".to_string(),
             i => format!("one {} step of the mask", i.name()),
@@ -107,9 +95,9 @@ fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
         } else {
             "NOT VERIFIED"
         },
-        lit(d.lipschitz.upper),
-        lit(d.margin.margin),
-        g.map_or("n/a".into(), |g| lit(g.spectral_radius)),
+        c_literal(d.lipschitz.upper),
+        c_literal(d.margin.margin),
+        g.map_or("n/a".into(), |g| c_literal(g.spectral_radius)),
     )
 }
 
@@ -120,8 +108,11 @@ pub fn sensor(p: &Provenance<'_>, d: &DigitalDesign, mask: &MaskModel) -> [CFile
     let h = format!(
         "{top}#ifndef CHAOSMASK_SENSOR_H\n#define CHAOSMASK_SENSOR_H\n\n#define CM_SENSOR_NXI {nxi}\n#define CM_SENSOR_NY {ny}\n\n/* The mask's state. */\ntypedef struct {{\n    double xi[CM_SENSOR_NXI];\n}} cm_sensor;\n\n/* Starts the mask at the design's xi0. */\nvoid cm_sensor_init(cm_sensor *s);\n\n/* One sample: ybar = y + Lambda xi (CM_SENSOR_NY values each), then xi <- F_h(xi). */\nvoid cm_sensor_transmit(cm_sensor *s, const double *y, double *ybar);\n\n#endif\n"
     );
-    let mut c =
-        format!("{top}#include \"chaosmask_sensor.h\"\n{}\n#define H {}\n", math_h(&mask.phi), lit(d.sample_time));
+    let mut c = format!(
+        "{top}#include \"chaosmask_sensor.h\"\n{}\n#define H {}\n",
+        math_h(&mask.phi),
+        c_literal(d.sample_time)
+    );
     matrix(&mut c, "PHI", &mask.phi_linear);
     matrix(&mut c, "LAMBDA", &mask.lambda);
     vector(&mut c, "XI0", &mask.xi0);

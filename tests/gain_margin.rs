@@ -45,8 +45,9 @@ fn a_feasible_verdict_implies_a_gain_margin_of_at_least_one_on_every_shipped_des
         // And it is close to that limit (the SDP's eps margins cost a few digits only).
         assert!(m.ell_max_verified >= limit * (1.0 - 1e-3), "{}: {} vs {limit}", p.display(), m.ell_max_verified);
     }
-    // b747-rossler-files.toml is the reference design's numbers read from data files.
-    assert_eq!(feasible, 6, "the six shipped feasible designs");
+    // b747-rossler-files.toml is the reference design's numbers read from data files;
+    // chua-dcmotor.toml and hopfield-tanh-dcmotor.toml have masks with elementary functions.
+    assert_eq!(feasible, 8, "the eight shipped feasible designs");
 }
 
 /// The reference design's headroom is 7.16 and its exported gain's margin 3.15: min_margin = 5

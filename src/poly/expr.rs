@@ -185,10 +185,22 @@ fn leaf_value(p: &Polynomial, x: &[f64]) -> f64 {
     acc
 }
 
-/// A double literal C reads back to the same bits.
-fn lit(v: f64) -> String {
-    let s = format!("{v:?}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") { s } else { format!("{s}.0") }
+/// `x[k]^e` in C as the time loops compute it: `x*x` and `x*x*x` for squares and cubes, the
+/// binary powering `cm_powi` ([`POWI_C`]) above.
+pub fn c_power(x: &str, k: usize, e: u32) -> String {
+    match e {
+        1 => format!("{x}[{k}]"),
+        2 => format!("{x}[{k}] * {x}[{k}]"),
+        3 => format!("{x}[{k}] * {x}[{k}] * {x}[{k}]"),
+        _ => format!("cm_powi({x}[{k}], {e})"),
+    }
+}
+
+/// A finite double as a C literal that reads back to the same bits (shortest round-trip digits
+/// in exponent form, e.g. `3.342857142857143e0`).
+pub fn c_literal(v: f64) -> String {
+    let s = format!("{v:e}");
+    if s.contains('e') { s } else { format!("{s}e0") }
 }
 
 impl Expr {
@@ -440,21 +452,15 @@ impl Expr {
             Self::Poly(l) => {
                 let mut acc = "0.0".to_string();
                 for t in l.poly.terms() {
-                    let mut v = lit(t.coef);
+                    let mut v = c_literal(t.coef);
                     for (k, &e) in t.powers.iter().enumerate().filter(|(_, e)| **e > 0) {
-                        let f = match e {
-                            1 => format!("{x}[{k}]"),
-                            2 => format!("{x}[{k}] * {x}[{k}]"),
-                            3 => format!("{x}[{k}] * {x}[{k}] * {x}[{k}]"),
-                            _ => format!("cm_powi({x}[{k}], {e})"),
-                        };
-                        v = format!("({v} * ({f}))");
+                        v = format!("({v} * ({}))", c_power(x, k, e));
                     }
                     acc = format!("({acc} + {v})");
                 }
                 acc
             }
-            Self::Scale(c, e) => format!("({} * {})", lit(*c), e.to_c(x)),
+            Self::Scale(c, e) => format!("({} * {})", c_literal(*c), e.to_c(x)),
             Self::Add(a, b) => format!("({} + {})", a.to_c(x), b.to_c(x)),
             Self::Mul(a, b) => format!("({} * {})", a.to_c(x), b.to_c(x)),
             Self::Powi(e, n) => format!("cm_powi({}, {n})", e.to_c(x)),
