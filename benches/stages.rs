@@ -262,7 +262,8 @@ fn elementary_stages(c: &mut Criterion) {
 }
 
 /// The shipped designs whose masks call elementary functions.
-const ELEMENTARY_DESIGNS: [&str; 1] = ["designs/chua-dcmotor.toml"];
+const ELEMENTARY_DESIGNS: [&str; 3] =
+    ["designs/chua-dcmotor.toml", "designs/hopfield-tanh-dcmotor.toml", "designs/thomas-b747.toml"];
 
 criterion_group!(
     benches,

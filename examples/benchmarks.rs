@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// (criterion id, target in ms, what a Python user would run, for comparison)
-const TARGETS: [(&str, f64, &str); 20] = [
+const TARGETS: [(&str, f64, &str); 24] = [
     ("analysis/delta_jw 1e-8 hamiltonian", 1.0, "8001-point numpy SVD sweep with refinement: about 140 ms"),
     ("lmi/paper feasibility", 5.0, "the paper's LMI through cvxpy + Clarabel: about 13 ms"),
     ("lmi/paper margin", 5.0, ""),
@@ -40,6 +40,13 @@ const TARGETS: [(&str, f64, &str); 20] = [
     ("digital/process: chaosmask synth designs/b747-henon-digital.toml", 75.0, ""),
     // No target in the issue: the continuous report's 8 s.
     ("digital/process: chaosmask report designs/b747-rossler-digital.toml", 8000.0, ""),
+    // Masks with elementary functions: the certified bound of Chua's mask within 10x of the
+    // polynomial bound's 9.3 us, and analyze on it within 0.5 s; the other two shipped masks
+    // with functions held to the same 0.5 s.
+    ("elementary/certified Lipschitz bound, designs/chua-dcmotor.toml", 0.093, ""),
+    ("elementary/process: chaosmask analyze designs/chua-dcmotor.toml", 500.0, ""),
+    ("elementary/process: chaosmask analyze designs/hopfield-tanh-dcmotor.toml", 500.0, ""),
+    ("elementary/process: chaosmask analyze designs/thomas-b747.toml", 500.0, ""),
 ];
 
 /// The scaling study's targets for `synth` as a process on the worst plant of a size: 0.7 s at
