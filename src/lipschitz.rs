@@ -7,7 +7,7 @@
 //! a kink is never used for the lower end.
 
 use crate::numerics::interval::Interval;
-use crate::numerics::linalg::{NoConvergence, spectral_norm};
+use crate::numerics::linalg::{NoConvergence, nonnegative_norm_upper, spectral_norm};
 use crate::poly::{Jacobian, PolyMap};
 use faer::{Mat, MatRef};
 use serde::Serialize;
@@ -28,14 +28,15 @@ pub struct LipschitzSettings {
     pub abs_tol: f64,
     /// Most boxes to evaluate before returning a (still certified, wider) bracket.
     pub max_boxes: usize,
-    /// Power iterations that find the direction the top-direction box bound works along (any
-    /// direction gives a valid bound; a better one a tighter bound).
-    pub top_direction_iterations: usize,
+    /// Power iterations of the box bounds that avoid an SVD: the direction the top-direction
+    /// bound works along and the vector of the Collatz-Wielandt norm bound (any gives a valid
+    /// bound; more iterations a tighter one).
+    pub power_iterations: usize,
 }
 
 impl Default for LipschitzSettings {
     fn default() -> Self {
-        Self { rel_tol: 1e-6, abs_tol: 1e-12, max_boxes: 200_000, top_direction_iterations: 8 }
+        Self { rel_tol: 1e-6, abs_tol: 1e-12, max_boxes: 200_000, power_iterations: 8 }
     }
 }
 
@@ -100,7 +101,8 @@ fn round_up(x: f64) -> f64 {
 /// A rigorous upper bound on `||J(x)||_2` for all `x` in the box, from the entry enclosures:
 /// the smallest of `|| |J| ||_2` (entrywise magnitudes), `||J(c)||_2 + ||R||_2` (midpoint
 /// matrix plus entrywise radius) and [`top_direction_bound`] at the centre, each inflated by
-/// `NORM_SAFETY`.
+/// `NORM_SAFETY`; the norms of the non-negative `|J|` and `R` by the Collatz-Wielandt bound
+/// (no SVD), the midpoint's by its SVD.
 fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64], iterations: usize) -> Result<f64, NoConvergence> {
     let n = jac.dim();
     let enc = jac.eval_interval(bx);
@@ -109,7 +111,7 @@ fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64], iterations: usize
     let j0 = Mat::from_fn(n, n, |i, k| buf[i * n + k]);
     let b3 = top_direction_bound(j0.as_ref(), &enc, iterations)?;
     let mag = Mat::from_fn(n, n, |i, k| enc[i * n + k].mag());
-    let b1 = round_up(spectral_norm(mag.as_ref())? * (1.0 + NORM_SAFETY));
+    let b1 = round_up(nonnegative_norm_upper(mag.as_ref(), iterations) * (1.0 + NORM_SAFETY));
     let mid = Mat::from_fn(n, n, |i, k| enc[i * n + k].mid());
     let rad = Mat::from_fn(n, n, |i, k| {
         let e = enc[i * n + k];
@@ -117,7 +119,8 @@ fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64], iterations: usize
         round_up((e.hi - m).max(m - e.lo))
     });
     let b2 = round_up(
-        spectral_norm(mid.as_ref())? * (1.0 + NORM_SAFETY) + spectral_norm(rad.as_ref())? * (1.0 + NORM_SAFETY),
+        spectral_norm(mid.as_ref())? * (1.0 + NORM_SAFETY)
+            + nonnegative_norm_upper(rad.as_ref(), iterations) * (1.0 + NORM_SAFETY),
     );
     Ok(b1.min(b2).min(b3))
 }
@@ -277,7 +280,7 @@ pub fn lipschitz_bound(
     };
     let mut heap = BinaryHeap::new();
     let mut jbuf = vec![0.0; n * n];
-    heap.push(Node { upper: box_upper(&jac, &root, &mut jbuf, settings.top_direction_iterations)?, bx: root });
+    heap.push(Node { upper: box_upper(&jac, &root, &mut jbuf, settings.power_iterations)?, bx: root });
     let mut boxes = 1;
     let done = |upper: f64, lower: f64| upper <= lower * (1.0 + settings.rel_tol) + settings.abs_tol;
     let mut converged = false;
@@ -301,7 +304,7 @@ pub fn lipschitz_bound(
             child[k] = half;
             let centre: Vec<f64> = child.iter().map(Interval::mid).collect();
             consider(&centre, &mut lower)?;
-            let upper = box_upper(&jac, &child, &mut jbuf, settings.top_direction_iterations)?;
+            let upper = box_upper(&jac, &child, &mut jbuf, settings.power_iterations)?;
             boxes += 1;
             heap.push(Node { upper, bx: child });
         }

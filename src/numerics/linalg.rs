@@ -72,6 +72,37 @@ pub fn spectral_norm(m: MatRef<'_, f64>) -> Result<f64, NoConvergence> {
     Ok(singular_values(m)?.first().copied().unwrap_or(0.0))
 }
 
+/// A rigorous upper bound on `||m||_2` for a square matrix with non-negative entries, without
+/// an SVD: the Collatz-Wielandt bound `lambda_max(G) <= max_i (G x)_i / x_i` on `G = m'm`
+/// (non-negative) for the positive vector `x` reached by `iterations` power steps from the
+/// ones vector, inflated for the rounding of the non-negative sums. Tight when the power steps
+/// have converged; never below the norm.
+pub fn nonnegative_norm_upper(m: MatRef<'_, f64>, iterations: usize) -> f64 {
+    let n = m.nrows();
+    if n == 0 {
+        return 0.0;
+    }
+    let gram = |x: &[f64]| -> Vec<f64> {
+        let mx: Vec<f64> = (0..n).map(|i| (0..m.ncols()).map(|k| m[(i, k)] * x[k]).sum()).collect();
+        (0..m.ncols()).map(|k| (0..n).map(|i| m[(i, k)] * mx[i]).sum()).collect()
+    };
+    let positive = |y: Vec<f64>| -> Vec<f64> {
+        let top = y.iter().copied().fold(0.0, f64::max);
+        if !(top > 0.0 && top.is_finite()) {
+            return vec![1.0; y.len()];
+        }
+        y.into_iter().map(|v| (v / top).max(1e-6)).collect()
+    };
+    let mut x = vec![1.0; m.ncols()];
+    for _ in 0..iterations {
+        x = positive(gram(&x));
+    }
+    let gx = gram(&x);
+    let ratio = gx.iter().zip(&x).map(|(g, xi)| g / xi).fold(0.0, f64::max);
+    let rounding = 1.0 + 8.0 * (n + m.ncols()) as f64 * f64::EPSILON;
+    (ratio * rounding).sqrt() * rounding
+}
+
 /// Eigenvalues of the symmetric part `(m + m')/2`, in non-decreasing order.
 pub fn sym_eigenvalues(m: MatRef<'_, f64>) -> Result<Vec<f64>, NoConvergence> {
     let n = m.nrows();
@@ -205,6 +236,23 @@ pub fn row_space_split(c: MatRef<'_, f64>) -> Result<Option<RowSpaceSplit>, NoCo
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_collatz_wielandt_bound_is_above_the_norm_and_tight_when_converged() {
+        // [[1, 2], [0, 3]]: m'm = [[1, 2], [2, 13]], lambda_max = 7 + sqrt(40), by hand.
+        let m = mat_from_rows(&[vec![1.0, 2.0], vec![0.0, 3.0]]);
+        let exact = (7.0 + 40f64.sqrt()).sqrt();
+        let b = nonnegative_norm_upper(m.as_ref(), 30);
+        assert!(b >= exact && b <= exact * (1.0 + 1e-12), "{b} vs {exact}");
+        // Zero iterations: the ones vector still gives a valid (looser) bound, max row of
+        // m'm [3, 15] over [1, 1]: sqrt(15).
+        let b0 = nonnegative_norm_upper(m.as_ref(), 0);
+        assert!(b0 >= 15f64.sqrt() && b0 <= 15f64.sqrt() * (1.0 + 1e-12), "{b0}");
+        // A zero column does not break it.
+        let z = mat_from_rows(&[vec![0.0, 2.0], vec![0.0, 0.0]]);
+        let bz = nonnegative_norm_upper(z.as_ref(), 5);
+        assert!((2.0..=2.0 * (1.0 + 1e-12)).contains(&bz), "{bz}");
+    }
 
     #[test]
     fn observability_of_chain() {
