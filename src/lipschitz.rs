@@ -7,7 +7,7 @@
 //! a kink is never used for the lower end.
 
 use crate::numerics::interval::Interval;
-use crate::numerics::linalg::{NoConvergence, nonnegative_norm_upper, spectral_norm};
+use crate::numerics::linalg::{NoConvergence, gram_apply, nonnegative_norm_upper, spectral_norm};
 use crate::poly::{Jacobian, PolyMap};
 use faer::{Mat, MatRef};
 use serde::Serialize;
@@ -102,13 +102,12 @@ fn round_up(x: f64) -> f64 {
 /// the smallest of `|| |J| ||_2` (entrywise magnitudes), `||J(c)||_2 + ||R||_2` (midpoint
 /// matrix plus entrywise radius) and [`top_direction_bound`] at the centre, each inflated by
 /// `NORM_SAFETY`; the norms of the non-negative `|J|` and `R` by the Collatz-Wielandt bound
-/// (no SVD), the midpoint's by its SVD.
-fn box_upper(jac: &Jacobian, bx: &[Interval], buf: &mut [f64], iterations: usize) -> Result<f64, NoConvergence> {
+/// (no SVD), the midpoint's by its SVD. `j0` is the Jacobian at the box centre (row-major),
+/// which the caller has already evaluated for the lower end.
+fn box_upper(jac: &Jacobian, bx: &[Interval], j0: &[f64], iterations: usize) -> Result<f64, NoConvergence> {
     let n = jac.dim();
     let enc = jac.eval_interval(bx);
-    let centre: Vec<f64> = bx.iter().map(Interval::mid).collect();
-    jac.eval_into(&centre, buf);
-    let j0 = Mat::from_fn(n, n, |i, k| buf[i * n + k]);
+    let j0 = Mat::from_fn(n, n, |i, k| j0[i * n + k]);
     let b3 = top_direction_bound(j0.as_ref(), &enc, iterations)?;
     let mag = Mat::from_fn(n, n, |i, k| enc[i * n + k].mag());
     let b1 = round_up(nonnegative_norm_upper(mag.as_ref(), iterations) * (1.0 + NORM_SAFETY));
@@ -141,10 +140,7 @@ fn top_direction_bound(j0: MatRef<'_, f64>, enc: &[Interval], iterations: usize)
     }
     // v: a few power iterations on J0'J0 from the all-ones vector (any unit v gives a valid
     // bound; the closer to the top singular vector, the tighter).
-    let gram = |x: &[f64]| -> Vec<f64> {
-        let jx: Vec<f64> = (0..n).map(|i| (0..n).map(|k| j0[(i, k)] * x[k]).sum()).collect();
-        (0..n).map(|k| (0..n).map(|i| j0[(i, k)] * jx[i]).sum()).collect()
-    };
+    let gram = |x: &[f64]| gram_apply(j0, x);
     let unit = |x: Vec<f64>| -> Option<Vec<f64>> {
         let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
         (norm > 0.0 && norm.is_finite()).then(|| x.into_iter().map(|v| v / norm).collect())
@@ -249,8 +245,9 @@ pub fn lipschitz_bound(
 
     // Lower bound: the centre, the vertices (when few), the given samples.
     let mut lower = (norm_at(&jac, &vec![0.0; n], &mut buf)?, vec![0.0; n]);
-    let mut consider = |x: &[f64], lower: &mut (f64, Vec<f64>)| -> Result<(), NoConvergence> {
-        match smooth_norm_at(&jac, x, &mut buf)? {
+    // Leaves the Jacobian at `x` in `buf` (box_upper reuses it at a box centre).
+    let consider = |x: &[f64], lower: &mut (f64, Vec<f64>), buf: &mut [f64]| -> Result<(), NoConvergence> {
+        match smooth_norm_at(&jac, x, buf)? {
             Some(v) if v > lower.0 => *lower = (v, x.to_vec()),
             _ => {}
         }
@@ -258,19 +255,19 @@ pub fn lipschitz_bound(
     };
     let vertex_exact = vertex_sup(phi, sigma)?;
     if let Some((_, x)) = &vertex_exact {
-        consider(x, &mut lower)?;
+        consider(x, &mut lower, &mut buf)?;
     } else if vars.len() <= 12 {
         for mask in 0u32..(1u32 << vars.len()) {
             let mut x = vec![0.0; n];
             for (b, &k) in vars.iter().enumerate() {
                 x[k] = if mask & (1 << b) != 0 { sigma[k] } else { -sigma[k] };
             }
-            consider(&x, &mut lower)?;
+            consider(&x, &mut lower, &mut buf)?;
         }
     }
     for s in samples {
         let inside: Vec<f64> = s.iter().zip(sigma).map(|(v, b)| v.clamp(-b, *b)).collect();
-        consider(&inside, &mut lower)?;
+        consider(&inside, &mut lower, &mut buf)?;
     }
 
     let method = match (jac.is_polynomial(), jac.degree()) {
@@ -279,8 +276,8 @@ pub fn lipschitz_bound(
         (true, _) => LipschitzMethod::BranchAndBound,
     };
     let mut heap = BinaryHeap::new();
-    let mut jbuf = vec![0.0; n * n];
-    heap.push(Node { upper: box_upper(&jac, &root, &mut jbuf, settings.power_iterations)?, bx: root });
+    jac.eval_into(&vec![0.0; n], &mut buf);
+    heap.push(Node { upper: box_upper(&jac, &root, &buf, settings.power_iterations)?, bx: root });
     let mut boxes = 1;
     let done = |upper: f64, lower: f64| upper <= lower * (1.0 + settings.rel_tol) + settings.abs_tol;
     let mut converged = false;
@@ -303,8 +300,8 @@ pub fn lipschitz_bound(
             let mut child = node.bx.clone();
             child[k] = half;
             let centre: Vec<f64> = child.iter().map(Interval::mid).collect();
-            consider(&centre, &mut lower)?;
-            let upper = box_upper(&jac, &child, &mut jbuf, settings.power_iterations)?;
+            consider(&centre, &mut lower, &mut buf)?;
+            let upper = box_upper(&jac, &child, &buf, settings.power_iterations)?;
             boxes += 1;
             heap.push(Node { upper, bx: child });
         }

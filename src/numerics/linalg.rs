@@ -72,6 +72,12 @@ pub fn spectral_norm(m: MatRef<'_, f64>) -> Result<f64, NoConvergence> {
     Ok(singular_values(m)?.first().copied().unwrap_or(0.0))
 }
 
+/// `m'm x` without forming `m'm` (the power step of the norm bounds).
+pub fn gram_apply(m: MatRef<'_, f64>, x: &[f64]) -> Vec<f64> {
+    let mx: Vec<f64> = (0..m.nrows()).map(|i| (0..m.ncols()).map(|k| m[(i, k)] * x[k]).sum()).collect();
+    (0..m.ncols()).map(|k| (0..m.nrows()).map(|i| m[(i, k)] * mx[i]).sum()).collect()
+}
+
 /// A rigorous upper bound on `||m||_2` for a square matrix with non-negative entries, without
 /// an SVD: the Collatz-Wielandt bound `lambda_max(G) <= max_i (G x)_i / x_i` on `G = m'm`
 /// (non-negative) for the positive vector `x` reached by `iterations` power steps from the
@@ -82,10 +88,7 @@ pub fn nonnegative_norm_upper(m: MatRef<'_, f64>, iterations: usize) -> f64 {
     if n == 0 {
         return 0.0;
     }
-    let gram = |x: &[f64]| -> Vec<f64> {
-        let mx: Vec<f64> = (0..n).map(|i| (0..m.ncols()).map(|k| m[(i, k)] * x[k]).sum()).collect();
-        (0..m.ncols()).map(|k| (0..n).map(|i| m[(i, k)] * mx[i]).sum()).collect()
-    };
+    let gram = |x: &[f64]| gram_apply(m, x);
     let positive = |y: Vec<f64>| -> Vec<f64> {
         let top = y.iter().copied().fold(0.0, f64::max);
         if !(top > 0.0 && top.is_finite()) {
