@@ -58,10 +58,8 @@ fn phi_terms(out: &mut String, phi: &PolyMap, x: &str, dst: &str, indent: &str) 
             let _ = writeln!(out, " {dst}[{i}] += v; }}");
         }
     }
-    for (i, terms) in phi.elementary().iter().enumerate() {
-        for e in terms {
-            let _ = writeln!(out, "{indent}{dst}[{i}] += {};", e.to_c(x));
-        }
+    for (i, e) in phi.elementary_terms() {
+        let _ = writeln!(out, "{indent}{dst}[{i}] += {};", e.to_c(x));
     }
 }
 

@@ -172,13 +172,7 @@ impl<'a> TangentField<'a> {
                 }
             }
         }
-        let elementary = mask
-            .phi
-            .elementary()
-            .iter()
-            .enumerate()
-            .flat_map(|(i, ts)| ts.iter().map(move |e| (i, e.clone())))
-            .collect();
+        let elementary = mask.phi.elementary_terms().map(|(i, e)| (i, e.clone())).collect();
         Self { mask, entries, elementary }
     }
 

@@ -132,6 +132,9 @@ pub fn integrator_map(
     integrator: Integrator,
     limit: usize,
 ) -> Result<SplitMap, MapTooLarge> {
+    if integrator == Integrator::Map {
+        return Ok(SplitMap { a: phi_linear.to_owned(), phi: phi.clone() });
+    }
     if !phi.is_polynomial() {
         return elementary_map(phi_linear, phi, h, integrator, limit);
     }
@@ -146,7 +149,7 @@ pub fn integrator_map(
             let k2 = apply(&f, &shifted(&k1, h), limit)?;
             (vec![k1, k2], vec![0.5, 0.5])
         }
-        Integrator::Map => return Ok(SplitMap { a: phi_linear.to_owned(), phi: phi.clone() }),
+        Integrator::Map => unreachable!("returned above"),
         Integrator::Rk4 => {
             let k2 = apply(&f, &shifted(&k1, 0.5 * h), limit)?;
             let k3 = apply(&f, &shifted(&k2, 0.5 * h), limit)?;
@@ -159,7 +162,7 @@ pub fn integrator_map(
     Ok(split(full))
 }
 
-/// [`integrator_map`] for a mask with elementary terms: the Euler step
+/// [`integrator_map`] for a mask with elementary terms (a map mask is returned before): the Euler step
 /// `xi + h (Phi xi + p(xi) + e(xi))` expands exactly, its polynomial part as for a polynomial
 /// mask and the elementary terms `e` scaled by `h`. The higher-order steps compose `phi` with
 /// itself and have no such expansion; the design file refuses them, and they are refused here.
@@ -171,14 +174,13 @@ fn elementary_map(
     limit: usize,
 ) -> Result<SplitMap, MapTooLarge> {
     match integrator {
-        Integrator::Map => Ok(SplitMap { a: phi_linear.to_owned(), phi: phi.clone() }),
         Integrator::Euler => {
             let poly = integrator_map(phi_linear, &PolyMap::new(phi.components().to_vec()), h, integrator, limit)?;
             let elementary =
                 phi.elementary().iter().map(|ts| ts.iter().map(|e| Expr::scale(h, e.clone())).collect()).collect();
             Ok(SplitMap { a: poly.a, phi: PolyMap::with_elementary(poly.phi.components().to_vec(), elementary) })
         }
-        Integrator::Rk4 | Integrator::Heun => Err(MapTooLarge::Elementary(integrator.name())),
+        Integrator::Rk4 | Integrator::Heun | Integrator::Map => Err(MapTooLarge::Elementary(integrator.name())),
     }
 }
 

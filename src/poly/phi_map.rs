@@ -43,6 +43,11 @@ impl PolyMap {
         &self.elementary
     }
 
+    /// Every elementary-function term with its component, in component order.
+    pub fn elementary_terms(&self) -> impl Iterator<Item = (usize, &Expr)> {
+        self.elementary.iter().enumerate().flat_map(|(i, ts)| ts.iter().map(move |e| (i, e)))
+    }
+
     /// True when no component has an elementary-function term.
     pub fn is_polynomial(&self) -> bool {
         self.elementary.iter().all(Vec::is_empty)
@@ -138,8 +143,7 @@ impl CompiledPolyMap {
                 terms.push((i, t.coef, start, factors.len()));
             }
         }
-        let elementary =
-            phi.elementary().iter().enumerate().flat_map(|(i, ts)| ts.iter().map(move |e| (i, e.clone()))).collect();
+        let elementary = phi.elementary_terms().map(|(i, e)| (i, e.clone())).collect();
         Self { dim: phi.dim(), terms, factors, elementary }
     }
 
