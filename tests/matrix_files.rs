@@ -339,20 +339,70 @@ fn every_matrix_key_takes_the_file_form() {
     assert_eq!(keys, ["eavesdropper.L", "mask.Phi", "observer.L", "plant.K"]);
 }
 
+/// The rule every refusal below states.
+const INSIDE: &str = "a data file is named relative to the design file's folder and stays inside it";
+
 #[test]
-fn an_absolute_path_is_read_and_recorded_as_written() {
+fn an_absolute_path_or_a_dotdot_component_is_refused_before_anything_is_read() {
     let dir = tempfile::tempdir().unwrap();
     let a = dir.path().join("A.npy");
     std::fs::write(&a, npy("<f8", false, "(4, 4)", &A)).unwrap();
-    let text = with_a_file(a.to_str().unwrap());
-    // The design file elsewhere: the path does not depend on its folder.
-    let other = tempfile::tempdir().unwrap();
-    let path = other.path().join("d.toml");
-    std::fs::write(&path, text).unwrap();
+    // An absolute path to a valid file, with the design file elsewhere or beside it.
+    let (_other, path) = folder(&with_a_file(a.to_str().unwrap()), &[]);
+    assert_refused(&path, "plant.A", "A.npy", &["an absolute path", INSIDE]);
+    let (_d, path) = folder(&with_a_file("/etc/passwd.csv"), &[]);
+    assert_refused(&path, "plant.A", "passwd.csv", &["an absolute path", INSIDE]);
+    // `..` anywhere, even when the path comes back inside the folder.
+    let sub = dir.path().join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    let design = sub.join("d.toml");
+    std::fs::write(&design, with_a_file("../A.npy")).unwrap();
+    assert_refused(&design, "plant.A", "A.npy", &["'..' component", INSIDE]);
+    std::fs::write(&design, with_a_file("x/../../sub/A.npy")).unwrap();
+    assert_refused(&design, "plant.A", "A.npy", &["'..' component", INSIDE]);
+}
+
+#[test]
+fn a_symbolic_link_out_of_the_folder_is_refused_and_one_inside_it_is_followed() {
+    let outside = tempfile::tempdir().unwrap();
+    std::fs::write(outside.path().join("A.npy"), npy("<f8", false, "(4, 4)", &A)).unwrap();
+    // A link to a valid file elsewhere, and a linked folder elsewhere.
+    let (dir, path) = folder(&with_a_file("A.npy"), &[]);
+    std::os::unix::fs::symlink(outside.path().join("A.npy"), dir.path().join("A.npy")).unwrap();
+    assert_refused(&path, "plant.A", "A.npy", &["resolves outside the design file's folder", INSIDE]);
+    let (dir, path) = folder(&with_a_file("data/A.npy"), &[]);
+    std::os::unix::fs::symlink(outside.path(), dir.path().join("data")).unwrap();
+    assert_refused(&path, "plant.A", "A.npy", &["resolves outside the design file's folder", INSIDE]);
+    // A link that stays inside the folder is read, and recorded as written.
+    let bytes = npy("<f8", false, "(4, 4)", &A);
+    let (dir, path) = folder(&with_a_file("link.npy"), &[("real.npy", &bytes)]);
+    std::os::unix::fs::symlink("real.npy", dir.path().join("link.npy")).unwrap();
     let d = load(&path).unwrap();
     assert_eq!(d.plant.a, load(Path::new(REFERENCE_PATH)).unwrap().plant.a);
-    assert_eq!(d.source.data_files[0].path, a);
-    assert_eq!(d.source.data_files[0].sha256, sha256_hex(&std::fs::read(&a).unwrap()));
+    assert_eq!(d.source.data_files[0].path, Path::new("link.npy"));
+    assert_eq!(d.source.data_files[0].sha256, sha256_hex(&bytes));
+}
+
+/// The break-it case: a pull request adds `env.csv`, a link to the process's environment, and
+/// a design that reads it; `check --format junit` must not print the CI's secrets.
+#[test]
+fn a_link_to_the_process_environment_never_reaches_the_junit_output() {
+    let (dir, path) = folder(&with_a_file("env.csv"), &[]);
+    std::os::unix::fs::symlink("/proc/self/environ", dir.path().join("env.csv")).unwrap();
+    let secret = "chaosmask-test-token-0d5c3b1f";
+    let out =
+        Command::new(BIN).args(["check", "--format", "junit"]).arg(&path).env("MY_CI_TOKEN", secret).output().unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
+    assert!(stdout.contains("resolves outside the design file&apos;s folder"), "{stdout}");
+    for text in [&stdout, &stderr] {
+        assert!(!text.contains(secret) && !text.contains("MY_CI_TOKEN"), "the environment leaked: {text}");
+    }
+    // A regular file of that text inside the folder is refused without quoting a cell.
+    let env = format!("MY_CI_TOKEN={secret}\0SHELL=/bin/bash\n");
+    let (_dir, path) = folder(&with_a_file("env.csv"), &[("env.csv", env.as_bytes())]);
+    assert_refused(&path, "plant.A", "env.csv", &["row 1, column 1: text that is not a number"]);
+    assert!(!load(&path).unwrap_err().to_string().contains(secret));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -367,9 +417,14 @@ fn a_missing_or_unreadable_file_is_refused() {
     let (dir, path) = folder(&with_a_file("sub.npy"), &[]);
     std::fs::create_dir(dir.path().join("sub.npy")).unwrap();
     assert_refused(&path, "plant.A", "sub.npy", &["not a regular file (a directory)"]);
+    let (dir, path) = folder(&with_a_file("fifo.npy"), &[]);
+    let fifo = std::ffi::CString::new(dir.path().join("fifo.npy").into_os_string().into_encoded_bytes()).unwrap();
+    assert_eq!(unsafe { libc::mkfifo(fifo.as_ptr(), 0o600) }, 0, "mkfifo");
+    assert_refused(&path, "plant.A", "fifo.npy", &["not a regular file (a FIFO)"]);
+    // A link to a device that never ends lies outside the folder.
     let (dir, path) = folder(&with_a_file("zero.npy"), &[]);
     std::os::unix::fs::symlink("/dev/zero", dir.path().join("zero.npy")).unwrap();
-    assert_refused(&path, "plant.A", "zero.npy", &["not a regular file (a character device)"]);
+    assert_refused(&path, "plant.A", "zero.npy", &["resolves outside the design file's folder"]);
 }
 
 #[test]
@@ -477,9 +532,12 @@ fn a_non_finite_or_huge_entry_is_refused_with_its_row_and_column() {
 #[test]
 fn csv_errors_name_the_row_and_column() {
     refused_a("A.csv", b"1,2,3,4\n1,2,3\n", &["ragged rows: row 1 has 4 entries, row 2 has 3"]);
-    refused_a("A.csv", b"1,2,3,4\n1,2,abc,4\n", &["row 2, column 3: 'abc' is not a number"]);
-    refused_a("A.csv", b"1,2,3,4\n1,2,,4\n", &["row 2, column 3: an empty cell is not a number"]);
-    refused_a("A.csv", b"1 2 3 4\n", &["row 1, column 1: '1 2 3 4' is not a number", "separated by commas"]);
+    refused_a("A.csv", b"1,2,3,4\n1,2,abc,4\n", &["row 2, column 3: text that is not a number"]);
+    refused_a("A.csv", b"1,2,3,4\n1,2,,4\n", &["row 2, column 3: an empty cell"]);
+    refused_a("A.csv", b"1 2 3 4\n", &["row 1, column 1: text that is not a number", "separated by commas"]);
+    // A number too large for a double is named as such (it parses to inf), not as "inf".
+    refused_a("A.csv", b"1,2,3,4\n1,2,1e309,4\n", &["row 2, column 3: a number beyond the range of a double"]);
+    refused_a("A.csv", b"1,2,3,4\n1,2,-1e400,4\n", &["row 2, column 3: a number beyond the range of a double"]);
     refused_a("A.csv", b"1,2,3,4\n\n1,2,3,4\n", &["line 2 is blank"]);
     refused_a("A.csv", b"", &["empty: no rows"]);
     refused_a("A.csv", b"\xff\xfe1,2\n", &["not UTF-8"]);
@@ -487,8 +545,11 @@ fn csv_errors_name_the_row_and_column() {
     refused_a("A.csv", tall.as_bytes(), &["more than the supported maximum of 200 rows"]);
     let wide = format!("{}1\n", "1,".repeat(300));
     refused_a("A.csv", wide.as_bytes(), &["row 1 has more than the supported maximum of 200 entries"]);
-    // A control character in a cell is shown escaped, so the message stays on one line.
-    refused_a("A.csv", b"1,2,3,4\n1,2,\x1b[31m,4\n", &["row 2, column 3: '"]);
+    // A cell's text is never quoted, a control character included.
+    let (_dir, path) = folder(&with_a_file("A.csv"), &[("A.csv", b"1,2,3,4\n1,2,\x1b[31mSECRET,4\n")]);
+    assert_refused(&path, "plant.A", "A.csv", &["row 2, column 3: text that is not a number"]);
+    let msg = load(&path).unwrap_err().to_string();
+    assert!(!msg.contains("SECRET") && !msg.contains("31m"), "{msg}");
 }
 
 #[test]

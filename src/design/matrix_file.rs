@@ -11,7 +11,7 @@
 //! shape's length.
 
 use sha2::{Digest, Sha256};
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 /// Largest data file read, in bytes (64 MiB), refused before it is read. A matrix within the
 /// dimension limit is far smaller (200 x 200 as `.npy` is 320 kB, as `np.savetxt`'s CSV 1 MB).
@@ -96,10 +96,35 @@ pub(super) struct Limits {
     pub(super) max_entry: f64,
 }
 
-/// Reads the matrix in the `.npy` or `.csv` file at `path` (the format from the extension,
-/// in any case): a non-empty matrix of finite entries within `limits`, or the reason it is not.
-pub(super) fn read(path: &Path, limits: &Limits) -> Result<Loaded, String> {
-    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+/// The data file `written` names, read from the design file's folder `dir`: a relative path
+/// without `..` that resolves, symbolic links followed, to a path inside `dir`; or why it is
+/// refused. A design file from a pull request can thus read only what the pull request holds,
+/// never `/proc/self/environ` or a file elsewhere on the machine.
+pub(super) fn contained(dir: &Path, written: &Path) -> Result<PathBuf, String> {
+    const RULE: &str = "a data file is named relative to the design file's folder and stays inside it";
+    if written.as_os_str().is_empty() {
+        return Err(format!("an empty path: {RULE}"));
+    }
+    if written.has_root() {
+        return Err(format!("an absolute path: {RULE}"));
+    }
+    if written.components().any(|c| matches!(c, Component::ParentDir | Component::Prefix(_))) {
+        return Err(format!("the path has a '..' component: {RULE}"));
+    }
+    let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+    let root = std::fs::canonicalize(dir).map_err(|e| format!("cannot resolve the design file's folder: {e}"))?;
+    let real = std::fs::canonicalize(root.join(written)).map_err(|e| format!("cannot read it: {e}"))?;
+    if !real.starts_with(&root) {
+        return Err(format!("it resolves outside the design file's folder (through a symbolic link): {RULE}"));
+    }
+    Ok(real)
+}
+
+/// Reads the matrix in the `.npy` or `.csv` file at `path` (the format from the extension of
+/// `written`, the name the design file gives it, in any case): a non-empty matrix of finite
+/// entries within `limits`, or the reason it is not.
+pub(super) fn read(path: &Path, written: &Path, limits: &Limits) -> Result<Loaded, String> {
+    let ext = written.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
     let npy = match ext.as_deref() {
         Some("npy") => true,
         Some("csv") => false,
@@ -321,7 +346,7 @@ fn header_fields(header: &[u8]) -> Result<(String, bool, Vec<u64>), String> {
             other => return Err(format!("malformed .npy header: unexpected key '{}'", cut(other, 40))),
         };
         if slot_taken {
-            return Err(format!("malformed .npy header: the key '{key}' is repeated"));
+            return Err(format!("malformed .npy header: the key '{}' is repeated", cut(&key, 40)));
         }
     }
     match (descr, fortran, shape) {
@@ -509,10 +534,18 @@ fn parse_csv(bytes: &[u8], max_dim: usize) -> Result<Dense, String> {
         }
         for (c, cell) in cells.iter().enumerate() {
             let t = cell.trim();
+            // The cell's text is never quoted: a message may reach a CI log.
             let v: f64 = t.parse().map_err(|_| {
-                let what = if t.is_empty() { "an empty cell".to_string() } else { format!("'{}'", cut(t, 40)) };
-                format!("row {rows}, column {}: {what} is not a number (cells are separated by commas)", c + 1)
+                let what = if t.is_empty() { "an empty cell" } else { "text that is not a number" };
+                format!("row {rows}, column {}: {what} (cells are numbers separated by commas)", c + 1)
             })?;
+            if v.is_infinite() && !t.to_ascii_lowercase().contains("inf") {
+                return Err(format!(
+                    "row {rows}, column {}: a number beyond the range of a double (magnitude above {:e})",
+                    c + 1,
+                    f64::MAX
+                ));
+            }
             values.push(v);
         }
     }

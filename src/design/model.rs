@@ -102,15 +102,15 @@ pub struct Source {
 }
 
 impl Source {
-    /// The data files' paths resolved against the design file's folder (an absolute path as it
-    /// is): the files besides the design file that it was read from.
+    /// The data files' paths resolved against the design file's folder: the files inside that
+    /// folder that the design was read from.
     pub fn data_file_paths(&self) -> Vec<PathBuf> {
         self.data_files.iter().map(|f| resolve_data_path(&self.path, &f.path)).collect()
     }
 }
 
-/// A data file's path as written in the design file `design`, resolved against its folder (an
-/// absolute path stays as it is).
+/// A data file's path as written in the design file `design`, joined to its folder (the loader
+/// refuses an absolute path, `..` and a path that resolves outside the folder).
 pub(crate) fn resolve_data_path(design: &Path, written: &Path) -> PathBuf {
     design.parent().unwrap_or(Path::new("")).join(written)
 }
@@ -120,8 +120,8 @@ pub(crate) fn resolve_data_path(design: &Path, written: &Path) -> PathBuf {
 pub struct DataFile {
     /// Key path of the matrix, e.g. `plant.A`.
     pub key: String,
-    /// The path as written in the design file (relative to the design file's folder, or
-    /// absolute).
+    /// The path as written in the design file, relative to the design file's folder (never
+    /// absolute, never with `..`, and resolving inside that folder).
     pub path: PathBuf,
     /// Hex SHA-256 of the data file's bytes, exactly the bytes the matrix was parsed from.
     pub sha256: String,

@@ -379,9 +379,11 @@ impl<'a> Item<'a> {
                 ),
             ));
         }
-        let data = resolve_data_path(self.file, Path::new(written));
+        let dir = self.file.parent().unwrap_or(Path::new(""));
+        let data = matrix_file::contained(dir, Path::new(written)).map_err(|r| self.data_file_err(written, r))?;
         let limits = Limits { max_dim: MAX_MATRIX_DIM, max_entry: MAX_ENTRY };
-        let loaded = matrix_file::read(&data, &limits).map_err(|r| self.data_file_err(written, r))?;
+        let loaded =
+            matrix_file::read(&data, Path::new(written), &limits).map_err(|r| self.data_file_err(written, r))?;
         let mut files = self.data.borrow_mut();
         files.retain(|f| f.key != self.path);
         files.push(DataFile { key: self.path.clone(), path: written.into(), sha256: loaded.sha256 });
