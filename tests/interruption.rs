@@ -97,12 +97,10 @@ fn an_interrupted_report_leaves_the_old_report_folder_as_it_was() {
         assert_eq!(snapshot(&dir.path().join("R")), before, "signal {sig}: the old report changed");
         assert_eq!(others(dir.path(), &["R", "long.toml"]), Vec::<String>::new(), "signal {sig}: left beside R");
     }
-    // What a SIGKILL during the folder write leaves: the temporary sibling with its manifest and
-    // a partly written file. The next report removes it and replaces R.
+    // What a SIGKILL during the folder write leaves: the temporary sibling with a partly written
+    // file and no manifest yet (it is written last). The next report removes it and replaces R.
     let tmp = dir.path().join(".R.chaosmask-tmp-Ab12Cd");
     std::fs::create_dir(&tmp).unwrap();
-    let manifest = chaosmask::output::Manifest::new(vec!["report.md".into()]);
-    std::fs::write(tmp.join(chaosmask::output::MANIFEST), manifest.to_bytes()).unwrap();
     std::fs::write(tmp.join("report.md"), b"# half a rep").unwrap();
     let out =
         Command::new(BIN).args(["report", "-q", "-o", "R"]).arg(&reference).current_dir(dir.path()).output().unwrap();

@@ -97,7 +97,7 @@ fn a_folder_that_is_not_a_report_is_replaced_only_with_force() {
     let out = run(t.path(), &[os("report"), os("-q"), d.as_os_str(), os("-o"), os("out")]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     let err = stderr(&out);
-    assert!(err.contains("out: not written") && err.contains("not a chaosmask report"), "{err}");
+    assert!(err.contains("out: not written") && err.contains("not a chaosmask output"), "{err}");
     assert!(err.contains("keep.txt") && err.contains("--force"), "{err}");
     assert_eq!(names(&out_dir), ["keep.txt"]);
     assert_eq!(fs::read_to_string(out_dir.join("keep.txt")).unwrap(), "keep\n");
@@ -151,7 +151,7 @@ fn a_report_replaces_its_own_previous_report_only() {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let m = Manifest::read(&r).expect("the report has a manifest");
     assert_eq!(
-        sorted(&m.files.iter().map(String::as_str).collect::<Vec<_>>()),
+        sorted(&m.files.iter().map(|e| e.name.as_str()).collect::<Vec<_>>()),
         sorted(&["attractor.svg", "distance.svg", "report.md"])
     );
     assert_eq!(m.version, env!("CARGO_PKG_VERSION"));
@@ -363,7 +363,7 @@ fn a_report_into_a_read_only_folder_exits_3() {
 
 /// A small report for the library-level tests.
 fn tiny(k: usize) -> Report {
-    let fig = Figure { file: "a.svg".into(), caption: "a".into(), svg: format!("<svg><!-- {k} --></svg>") };
+    let fig = Figure { file: "attractor.svg".into(), caption: "a".into(), svg: format!("<svg><!-- {k} --></svg>") };
     Report { markdown: format!("# writer {k}\n"), figures: vec![fig], gains_json: Some(format!("{{\"k\": {k}}}")) }
 }
 
@@ -394,13 +394,13 @@ fn concurrent_report_writes_all_succeed_and_leave_one_folder() {
             }
         });
         assert_eq!(names(t.path()), ["r"], "{swap:?}: one folder, no leftovers");
-        assert_eq!(names(&dir), sorted(&[MANIFEST, "a.svg", "gains.json", "report.md"]));
+        assert_eq!(names(&dir), sorted(&[MANIFEST, "attractor.svg", "gains.json", "report.md"]));
         // One writer's files, all of them.
         let md = fs::read_to_string(dir.join("report.md")).unwrap();
         let k: usize = md.trim().strip_prefix("# writer ").unwrap().parse().unwrap();
         assert!(k < 8, "{swap:?}: an old report survived");
         assert_eq!(fs::read_to_string(dir.join("gains.json")).unwrap(), format!("{{\"k\": {k}}}"));
-        assert_eq!(fs::read_to_string(dir.join("a.svg")).unwrap(), format!("<svg><!-- {k} --></svg>"));
+        assert_eq!(fs::read_to_string(dir.join("attractor.svg")).unwrap(), format!("<svg><!-- {k} --></svg>"));
     }
 }
 
@@ -446,19 +446,126 @@ fn an_interrupted_swap_is_repaired_by_the_next_write() {
             fs::write(p.join(n), text).unwrap();
         }
         if manifest {
-            let listed = files.iter().map(|(n, _)| n.to_string()).collect();
-            fs::write(p.join(MANIFEST), Manifest::new(listed).to_bytes()).unwrap();
+            let listed: Vec<(&str, &[u8])> = files.iter().map(|(n, text)| (*n, text.as_bytes())).collect();
+            fs::write(p.join(MANIFEST), Manifest::new(&listed).to_bytes()).unwrap();
         }
     };
     plant(".r.chaosmask-old-AbC123", &[("report.md", "old report\n")], true);
-    plant(".r.chaosmask-tmp-Xyz789", &[("report.md", "half")], true);
+    // A killed write: its files, no manifest yet (it is written last).
+    plant(".r.chaosmask-tmp-Xyz789", &[("report.md", "half")], false);
     plant(".r.chaosmask-tmp-mine", &[("notes", "mine\n")], false);
+    // A folder that only looks like a finished temporary: its file is not what the manifest says.
+    plant(".r.chaosmask-tmp-forged", &[("report.md", "listed\n")], true);
+    fs::write(t.path().join(".r.chaosmask-tmp-forged/report.md"), "mine too\n").unwrap();
     recover_folder(&dir).unwrap();
     assert_eq!(fs::read_to_string(dir.join("report.md")).unwrap(), "old report\n", "the old report is back");
-    assert_eq!(names(t.path()), sorted(&[".r.chaosmask-tmp-mine", "r"]));
+    assert_eq!(names(t.path()), sorted(&[".r.chaosmask-tmp-forged", ".r.chaosmask-tmp-mine", "r"]));
     let files: &[(&str, &[u8])] = &[("report.md", b"new report\n")];
     write_folder(&dir, files, &FolderOptions::default()).unwrap();
     assert_eq!(fs::read_to_string(dir.join("report.md")).unwrap(), "new report\n");
-    assert_eq!(names(t.path()), sorted(&[".r.chaosmask-tmp-mine", "r"]));
+    assert_eq!(names(t.path()), sorted(&[".r.chaosmask-tmp-forged", ".r.chaosmask-tmp-mine", "r"]));
     assert_eq!(fs::read_to_string(t.path().join(".r.chaosmask-tmp-mine/notes")).unwrap(), "mine\n");
+    assert_eq!(fs::read_to_string(t.path().join(".r.chaosmask-tmp-forged/report.md")).unwrap(), "mine too\n");
+}
+
+/// The break-it case (issue 42): a folder of the user's firmware with a hand-written manifest
+/// that lists `main.c` and the folder `src`. Before: `export` exited 0 and deleted both. Now
+/// each forged claim is refused with exit 2 and the reason, and nothing is touched: a name
+/// chaosmask never writes, a folder, a listed file whose hash is right but whose name is not
+/// chaosmask's, a manifest of the old format without hashes.
+#[test]
+fn a_forged_manifest_never_lets_export_delete_what_it_did_not_write() {
+    let digital = design("b747-rossler-digital.toml");
+    let t = tempfile::tempdir().unwrap();
+    let fw = t.path().join("fw");
+    let setup = |manifest: &str| {
+        let _ = fs::remove_dir_all(&fw);
+        fs::create_dir_all(fw.join("src")).unwrap();
+        fs::write(fw.join("main.c"), "int main(void) { return 0; }\n").unwrap();
+        fs::write(fw.join("src/driver.c"), "/* driver */\n").unwrap();
+        fs::write(fw.join(MANIFEST), manifest).unwrap();
+    };
+    let main_hash = {
+        use sha2::Digest;
+        format!("{:x}", sha2::Sha256::digest(b"int main(void) { return 0; }\n"))
+    };
+    let cases = [
+        (r#"{"written_by":"chaosmask","version":"0.1.0","files":["main.c","src"]}"#.to_string(), "no manifest"),
+        (
+            format!(
+                r#"{{"written_by":"chaosmask","version":"0.1.0","files":[{{"name":"main.c","sha256":"{main_hash}"}},{{"name":"src","sha256":"00"}}]}}"#
+            ),
+            "'main.c' (listed in the manifest, but chaosmask writes no file of that name)",
+        ),
+    ];
+    for (manifest, reason) in cases {
+        setup(&manifest);
+        let out = run(t.path(), &[os("export"), os("-q"), digital.as_os_str(), os("--c"), os("fw")]);
+        assert_no_panic(&out);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(stderr(&out).contains(reason) && stderr(&out).contains("--force"), "{}", stderr(&out));
+        assert_eq!(fs::read_to_string(fw.join("main.c")).unwrap(), "int main(void) { return 0; }\n");
+        assert_eq!(fs::read_to_string(fw.join("src/driver.c")).unwrap(), "/* driver */\n");
+        assert_eq!(names(t.path()), ["fw"], "nothing left beside it");
+    }
+    // A name chaosmask writes, but listed over a folder of the user's.
+    let _ = fs::remove_dir_all(&fw);
+    fs::create_dir_all(fw.join("chaosmask_sensor.c")).unwrap();
+    fs::write(fw.join("chaosmask_sensor.c/mine.c"), "mine\n").unwrap();
+    fs::write(
+        fw.join(MANIFEST),
+        r#"{"written_by":"chaosmask","version":"0.1.0","files":[{"name":"chaosmask_sensor.c","sha256":"00"}]}"#,
+    )
+    .unwrap();
+    let out = run(t.path(), &[os("export"), os("-q"), digital.as_os_str(), os("--c"), os("fw")]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("not a regular file"), "{}", stderr(&out));
+    assert_eq!(fs::read_to_string(fw.join("chaosmask_sensor.c/mine.c")).unwrap(), "mine\n");
+}
+
+/// A file of an earlier export that the user edited is no longer chaosmask's: refused without
+/// --force (its hash changed), replaced with it; an unedited export is replaced without it.
+#[test]
+fn an_edited_export_is_replaced_only_with_force() {
+    let digital = design("b747-rossler-digital.toml");
+    let t = tempfile::tempdir().unwrap();
+    let export = |force: bool| {
+        let mut args = vec![os("export"), os("-q"), digital.as_os_str(), os("--c"), os("fw")];
+        if force {
+            args.push(os("--force"));
+        }
+        run(t.path(), &args)
+    };
+    assert_eq!(export(false).status.code(), Some(0));
+    let fresh = fs::read(t.path().join("fw/chaosmask_sensor.c")).unwrap();
+    let again = export(false);
+    assert_eq!(again.status.code(), Some(0), "an unedited export is chaosmask's: {}", stderr(&again));
+    let mut edited = fresh.clone();
+    edited.extend_from_slice(b"/* tuned by hand */\n");
+    fs::write(t.path().join("fw/chaosmask_sensor.c"), &edited).unwrap();
+    let out = export(false);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("'chaosmask_sensor.c' (listed in the manifest, but changed since chaosmask wrote it)")
+    );
+    assert_eq!(fs::read(t.path().join("fw/chaosmask_sensor.c")).unwrap(), edited, "the edit survives");
+    assert_eq!(export(true).status.code(), Some(0));
+    assert_eq!(fs::read(t.path().join("fw/chaosmask_sensor.c")).unwrap(), fresh);
+    assert_eq!(names(t.path()), ["fw"]);
+}
+
+/// The manifest names only files chaosmask writes: the library refuses to write any other name
+/// into an output folder, so a manifest of its own can never list one.
+#[test]
+fn write_folder_writes_only_the_names_of_chaosmasks_outputs() {
+    let t = tempfile::tempdir().unwrap();
+    for name in ["main.c", "notes.txt", "replay-02.svg", "x.svg", "report.md.bak"] {
+        let files: &[(&str, &[u8])] = &[(name, b"x")];
+        let e = write_folder(&t.path().join("r"), files, &FolderOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("not a distinct file name of chaosmask's outputs"), "{name}: {e}");
+    }
+    for name in ["report.md", "replay-2.svg", "fdi-10.svg", "chaosmask_receiver.h", "gains.json"] {
+        assert!(chaosmask::output::is_output_name(name), "{name}");
+    }
+    assert!(names(t.path()).is_empty(), "nothing written");
 }

@@ -225,7 +225,7 @@ fn an_infeasible_design_gets_a_report_without_a_gain_file() {
     std::fs::create_dir(&target).unwrap();
     // An earlier chaosmask report of a feasible design (its manifest lists its gain file).
     std::fs::write(target.join("gains.json"), "{\"stale\": true}").unwrap();
-    let manifest = chaosmask::output::Manifest::new(vec!["gains.json".into()]);
+    let manifest = chaosmask::output::Manifest::new(&[("gains.json", b"{\"stale\": true}")]);
     std::fs::write(target.join(chaosmask::output::MANIFEST), manifest.to_bytes()).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_chaosmask"))
         .args(["report", "designs/b747-rossler-unscaled.toml", "-q", "-o"])

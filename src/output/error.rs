@@ -1,5 +1,6 @@
 //! Why an output was not written.
 
+use super::manifest::Foreign;
 use std::path::{Path, PathBuf};
 
 /// Why an output was not written: the path and the reason.
@@ -16,14 +17,13 @@ pub struct WriteError {
 /// failed write.
 #[derive(Debug, thiserror::Error)]
 pub enum WriteErrorKind {
-    /// A folder that holds files chaosmask did not write: no manifest, or entries its manifest
-    /// does not list (named, at most ten).
-    #[error("{}", not_ours(unlisted, *has_manifest))]
+    /// A folder that chaosmask cannot prove it wrote: no manifest, entries its manifest does
+    /// not list, or listed entries that are not files of chaosmask's names with the recorded
+    /// hashes (named with the reason, at most ten).
+    #[error("{}", not_ours(foreign))]
     NotOurs {
-        /// The entries that are not chaosmask's.
-        unlisted: Vec<String>,
-        /// Whether the folder has a chaosmask manifest at all.
-        has_manifest: bool,
+        /// The entries that are not provably chaosmask's, each with the reason.
+        foreign: Vec<(String, Foreign)>,
     },
     /// Something that is not a folder where a folder goes.
     #[error("it is {what}, not a folder")]
@@ -60,17 +60,22 @@ pub enum WriteErrorKind {
     Io(std::io::Error),
 }
 
-fn not_ours(unlisted: &[String], has_manifest: bool) -> String {
-    let mut names: Vec<String> = unlisted.iter().take(10).map(|n| format!("'{n}'")).collect();
-    if unlisted.len() > 10 {
-        names.push(format!("and {} more", unlisted.len() - 10));
+fn not_ours(foreign: &[(String, Foreign)]) -> String {
+    if foreign.iter().all(|(_, f)| *f == Foreign::NoManifest) {
+        let mut names: Vec<String> =
+            foreign.iter().take(10).map(|(n, _)| format!("'{}'", crate::text::visible(n))).collect();
+        if foreign.len() > 10 {
+            names.push(format!("and {} more", foreign.len() - 10));
+        }
+        let why = "it is a folder that is not empty and not a chaosmask output (no manifest that chaosmask wrote)";
+        return format!("{why}: {}", names.join(", "));
     }
-    let why = if has_manifest {
-        "it is a chaosmask report that also holds files chaosmask did not write"
-    } else {
-        "it is a folder that is not empty and not a chaosmask report (it has no manifest)"
-    };
-    format!("{why}: {}", names.join(", "))
+    let mut names: Vec<String> =
+        foreign.iter().take(10).map(|(n, f)| format!("'{}' ({})", crate::text::visible(n), f.describe())).collect();
+    if foreign.len() > 10 {
+        names.push(format!("and {} more", foreign.len() - 10));
+    }
+    format!("it holds files chaosmask cannot prove it wrote: {}", names.join(", "))
 }
 
 impl WriteError {

@@ -2,7 +2,7 @@
 //! manifest (see the module documentation).
 
 use super::error::{WriteError, WriteErrorKind};
-use super::manifest::{MANIFEST, Manifest, entries};
+use super::manifest::{MANIFEST, Manifest, entries, is_output_name, owned};
 use super::sys::{self, Kind};
 use std::ffi::{OsStr, OsString};
 use std::io::{ErrorKind, Write};
@@ -30,8 +30,8 @@ pub enum Swap {
 /// Options of [`write_folder`] and [`check_folder`].
 #[derive(Clone, Debug, Default)]
 pub struct FolderOptions {
-    /// Replace a folder even when it holds files chaosmask did not write (never a non-folder,
-    /// the working directory or a folder holding it or a `keep` path).
+    /// Replace a folder, with everything in it, even when chaosmask cannot prove it wrote it
+    /// (never a non-folder, the working directory or a folder holding it or a `keep` path).
     pub force: bool,
     /// Paths that must survive (e.g. the input files): a target that is or holds one is refused.
     pub keep: Vec<PathBuf>,
@@ -116,15 +116,10 @@ fn check(t: &Target, opts: &FolderOptions) -> Result<(), WriteError> {
             return Err(WriteError::new(&t.shown, WriteErrorKind::HoldsKept { what, held }));
         }
     }
-    let manifest = Manifest::read(&t.real);
-    let unlisted = match &manifest {
-        Some(m) => m.unlisted(&t.real),
-        None => entries(&t.real),
-    }
-    .map_err(|e| t.io(e))?;
-    if !unlisted.is_empty() && !opts.force {
-        let kind = WriteErrorKind::NotOurs { unlisted, has_manifest: manifest.is_some() };
-        return Err(WriteError::new(&t.shown, kind));
+    if let Err(foreign) = owned(&t.real).map_err(|e| t.io(e))?
+        && !opts.force
+    {
+        return Err(WriteError::new(&t.shown, WriteErrorKind::NotOurs { foreign }));
     }
     Ok(())
 }
@@ -139,7 +134,8 @@ pub fn check_folder(dir: &Path, opts: &FolderOptions) -> Result<(), WriteError> 
 
 /// Repairs what an interrupted write left beside `dir` (under the lock): when `dir` is missing,
 /// puts back the old folder a two-step swap moved away; removes the temporary and old folders
-/// that hold only what their manifest lists (or nothing). Anything else is left alone.
+/// whose every file is provably chaosmask's, and a killed write's temporary (no manifest yet)
+/// that holds only regular files of chaosmask's names. Anything else is left alone.
 pub fn recover_folder(dir: &Path) -> Result<(), WriteError> {
     let Some(t) = resolve(dir, false)? else { return Ok(()) };
     let _lock = sys::lock(&t.parent).map_err(|e| t.io(e))?;
@@ -169,16 +165,53 @@ fn recover(t: &Target) -> Result<(), WriteError> {
         if is_old && !present {
             std::fs::rename(&path, &t.real).map_err(|e| t.io(e))?;
             present = true;
-        } else if std::fs::remove_dir(&path).is_err() && only_listed(&path) {
-            let _ = std::fs::remove_dir_all(&path);
+        } else {
+            let _ = remove_owned(&path, is_tmp);
         }
     }
     Ok(())
 }
 
-/// Whether `dir` has a manifest and nothing it does not list.
-fn only_listed(dir: &Path) -> bool {
-    Manifest::read(dir).is_some_and(|m| m.unlisted(dir).is_ok_and(|u| u.is_empty()))
+/// Removes the folder `dir` when every entry in it is provably chaosmask's: the files its
+/// manifest lists with their hashes, or (`unfinished`, a killed write's temporary, whose
+/// manifest is written last) only regular files of chaosmask's names. Removes each file by
+/// name and then the empty folder, so nothing else is ever deleted; `Ok(false)` when `dir` is
+/// left as it was.
+fn remove_owned(dir: &Path, unfinished: bool) -> std::io::Result<bool> {
+    let files = match owned(dir)? {
+        Ok(files) => files,
+        Err(_) if unfinished && Manifest::read(dir).is_none() => {
+            let names = entries(dir)?;
+            let plain = |n: &String| {
+                is_output_name(n) && std::fs::symlink_metadata(dir.join(n)).is_ok_and(|m| m.file_type().is_file())
+            };
+            if !names.iter().all(plain) {
+                return Ok(false);
+            }
+            names
+        }
+        Err(_) => return Ok(false),
+    };
+    for f in files {
+        std::fs::remove_file(dir.join(f))?;
+    }
+    match std::fs::remove_file(dir.join(MANIFEST)) {
+        Err(e) if e.kind() != ErrorKind::NotFound => return Err(e),
+        _ => {}
+    }
+    std::fs::remove_dir(dir)?;
+    Ok(true)
+}
+
+/// Disposes of the folder a swap moved out of the target's place: with `force` everything in
+/// it, else only what [`remove_owned`] proves chaosmask's (checked again: the folder was checked
+/// before the swap, and whatever appeared since stays, in the moved-out folder).
+fn dispose(dir: &Path, force: bool) {
+    if force {
+        let _ = std::fs::remove_dir_all(dir);
+    } else {
+        let _ = remove_owned(dir, false);
+    }
 }
 
 /// Writes `files` (plain names and their bytes) and the manifest as the folder `dir`, replacing
@@ -187,8 +220,11 @@ fn only_listed(dir: &Path) -> bool {
 pub fn write_folder(dir: &Path, files: &[(&str, &[u8])], opts: &FolderOptions) -> Result<Vec<PathBuf>, WriteError> {
     for (i, (n, _)) in files.iter().enumerate() {
         let plain = Path::new(n).file_name() == Some(OsStr::new(n));
-        if !plain || *n == MANIFEST || files[..i].iter().any(|(m, _)| m == n) {
-            let e = std::io::Error::new(ErrorKind::InvalidInput, format!("'{n}' is not a distinct plain file name"));
+        if !plain || !is_output_name(n) || files[..i].iter().any(|(m, _)| m == n) {
+            let e = std::io::Error::new(
+                ErrorKind::InvalidInput,
+                format!("'{n}' is not a distinct file name of chaosmask's outputs"),
+            );
             return Err(WriteError::io(dir, e));
         }
     }
@@ -203,22 +239,22 @@ pub fn write_folder(dir: &Path, files: &[(&str, &[u8])], opts: &FolderOptions) -
     if let Some(m) = &existing {
         std::fs::set_permissions(tmp.path(), m.permissions()).map_err(|e| t.io(e))?;
     }
-    let manifest = Manifest::new(files.iter().map(|(n, _)| n.to_string()).collect());
-    write_new(&tmp.path().join(MANIFEST), &manifest.to_bytes()).map_err(|e| t.io(e))?;
+    // The files first, the manifest last: a temporary with a manifest is complete.
     for (n, bytes) in files {
         write_new(&tmp.path().join(n), bytes).map_err(|e| t.io(e))?;
     }
+    write_new(&tmp.path().join(MANIFEST), &Manifest::new(files).to_bytes()).map_err(|e| t.io(e))?;
     sys::sync_dir(tmp.path());
     if existing.is_none() {
         sys::rename_noreplace(tmp.path(), &t.real).map_err(|e| t.io(e))?;
         let _ = tmp.keep();
     } else if opts.swap == Swap::TwoStep {
-        two_step(tmp, &t)?;
+        two_step(tmp, &t, opts.force)?;
     } else {
         match sys::exchange(tmp.path(), &t.real) {
-            // The temporary now holds the old folder; dropping it removes it.
-            Ok(()) => drop(tmp),
-            Err(e) if sys::unsupported(&e) => two_step(tmp, &t)?,
+            // The temporary's name now holds the old folder.
+            Ok(()) => dispose(&tmp.keep(), opts.force),
+            Err(e) if sys::unsupported(&e) => two_step(tmp, &t, opts.force)?,
             Err(e) => return Err(t.io(e)),
         }
     }
@@ -227,8 +263,9 @@ pub fn write_folder(dir: &Path, files: &[(&str, &[u8])], opts: &FolderOptions) -
 }
 
 /// The old folder to a reserved `.NAME.chaosmask-old-RANDOM` (an empty folder a rename may
-/// replace), the new one into place, the old one removed; a failed second rename puts it back.
-fn two_step(tmp: tempfile::TempDir, t: &Target) -> Result<(), WriteError> {
+/// replace), the new one into place, the old one disposed of; a failed second rename puts it
+/// back.
+fn two_step(tmp: tempfile::TempDir, t: &Target, force: bool) -> Result<(), WriteError> {
     let reserved = tempfile::Builder::new().prefix(&t.sibling_prefix(OLD_TAG)).tempdir_in(&t.parent);
     let old = reserved.map_err(|e| t.io(e))?.keep();
     if let Err(e) = std::fs::rename(&t.real, &old) {
@@ -240,7 +277,7 @@ fn two_step(tmp: tempfile::TempDir, t: &Target) -> Result<(), WriteError> {
         return Err(t.io(e));
     }
     let _ = tmp.keep();
-    let _ = std::fs::remove_dir_all(&old);
+    dispose(&old, force);
     Ok(())
 }
 

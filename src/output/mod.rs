@@ -12,9 +12,12 @@
 //!   takes the target's place in one atomic exchange (`renameat2(RENAME_EXCHANGE)` on Linux), or
 //!   where that is unavailable in two renames whose leftovers the next write repairs
 //!   ([`recover_folder`]). The folder gets a manifest ([`MANIFEST`]) listing what chaosmask
-//!   wrote; an existing target is replaced only when it is empty or a chaosmask report holding
-//!   nothing but the files its manifest lists (or with [`FolderOptions::force`]), never when it
-//!   is not a folder, is the working directory or holds it, or holds a path the caller keeps.
+//!   wrote with each file's SHA-256; an existing target is replaced only when it is empty or
+//!   chaosmask's provably: nothing but files its manifest lists, each of a name chaosmask writes
+//!   ([`is_output_name`]), a regular file, and with the recorded hash (or with
+//!   [`FolderOptions::force`]); never when it is not a folder, is the working directory or holds
+//!   it, or holds a path the caller keeps. The folder that is replaced is removed file by listed
+//!   file, never recursively (but with `force`).
 //!   Writes to one folder are serialised by an advisory lock (`flock`) on its parent folder.
 //!
 //! Refusals are decided before anything is written and are checkable up front ([`check_file`],
@@ -35,5 +38,5 @@ mod writes;
 pub use error::{WriteError, WriteErrorKind};
 pub use file::{check_file, write_file};
 pub use folder::{FolderOptions, OLD_TAG, Swap, TMP_TAG, check_folder, recover_folder, write_folder};
-pub use manifest::{MANIFEST, MANIFEST_MAX_BYTES, Manifest};
+pub use manifest::{Entry, Foreign, MANIFEST, MANIFEST_MAX_BYTES, Manifest, is_output_name};
 pub use writes::hold_writes;
