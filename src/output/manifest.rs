@@ -111,6 +111,9 @@ impl Foreign {
     }
 }
 
+/// The files of a folder proved chaosmask's, or the entries that are not, each with the reason.
+pub type Ownership = Result<Vec<String>, Vec<(String, Foreign)>>;
+
 /// Hex SHA-256 of `bytes`.
 pub(super) fn sha256_hex(bytes: &[u8]) -> String {
     format!("{:x}", Sha256::digest(bytes))
@@ -149,7 +152,7 @@ impl Manifest {
     /// The listed files present in `dir`, each proved chaosmask's; or the entries of `dir` that
     /// are not (every unlisted entry, and every listed one whose name chaosmask never writes,
     /// that is not a regular file or whose content changed), with the reason.
-    pub fn prove(&self, dir: &Path) -> std::io::Result<Result<Vec<String>, Vec<(String, Foreign)>>> {
+    pub fn prove(&self, dir: &Path) -> std::io::Result<Ownership> {
         let mut foreign = Vec::new();
         let mut present = Vec::new();
         for name in entries(dir)? {
@@ -184,7 +187,7 @@ fn verify(dir: &Path, e: &Entry) -> std::io::Result<Option<Foreign>> {
 
 /// The entries of `dir` that are provably chaosmask's (see [`Manifest::prove`]), or the ones
 /// that are not; a folder without a manifest proves nothing unless it is empty.
-pub(super) fn owned(dir: &Path) -> std::io::Result<Result<Vec<String>, Vec<(String, Foreign)>>> {
+pub(super) fn owned(dir: &Path) -> std::io::Result<Ownership> {
     match Manifest::read(dir) {
         Some(m) => m.prove(dir),
         None => {
