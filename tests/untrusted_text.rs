@@ -276,12 +276,19 @@ proptest! {
     /// them) gives exit 2 and no raw hidden character on the terminal, in text, JSON and JUnit;
     /// the JUnit parses with one test case.
     #[test]
-    fn hostile_values_never_reach_the_terminal_raw(value in hostile()) {
+    fn hostile_values_never_reach_the_terminal_raw(value in hostile(), place in 0usize..3) {
         let dir = tempfile::tempdir().unwrap();
-        let text = replace_once(REFERENCE, "form = \"paper\"", &format!("form = \"{}\"", toml_escape(&value)));
+        let v = toml_escape(&value);
+        // A setting's value, a secret parameter's name, a data file's path: each refused by the
+        // loader, which quotes it.
+        let text = match place {
+            0 => replace_once(REFERENCE, "form = \"paper\"", &format!("form = \"{v}\"")),
+            1 => common::reference_with_key(&format!("[key]\nsecret = [\"Phi(1,2)\", \"{v}\"]\n\n")),
+            _ => replace_once(REFERENCE, "[plant]\nA = [", &format!("[plant]\nA = {{ file = \"/{v}.csv\" }}\nAold = [")),
+        };
         let p = write(dir.path(), "hostile.toml", &text);
-        for args in [vec!["validate"], vec!["check"], vec!["check", "--format", "junit"], vec!["synth", "-q"]] {
-            let out = Command::new(BIN).args(&args).arg(&p).output().unwrap();
+        for args in [vec!["validate"], vec!["check"], vec!["check", "--format", "junit"], vec!["synth", "-q"], vec!["report", "-q"], vec!["adversary", "-q"]] {
+            let out = Command::new(BIN).args(&args).arg(&p).current_dir(dir.path()).output().unwrap();
             prop_assert_eq!(out.status.code(), Some(2), "{:?}: {}", args, String::from_utf8_lossy(&out.stderr));
             assert_terminal_clean(&out, &format!("{args:?} on {value:?}"));
             if args.contains(&"junit") {
@@ -290,6 +297,81 @@ proptest! {
                 prop_assert_eq!(doc.descendants().filter(|n| n.has_tag_name("testcase")).count(), 1);
             }
         }
+        prop_assert!(!dir.path().join("reports").exists(), "a report was written for a refused design");
+    }
+}
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    /// Error text a section quotes (why the adversary's study or the simulation could not run,
+    /// which may quote the design's input) is literal in the report: no hidden character, no raw
+    /// HTML, no link, and no line it did not have.
+    #[test]
+    fn any_error_a_section_quotes_is_literal_text_in_the_report(text in hostile()) {
+        let (d, run) = reference_run();
+        let mut inputs = ReportInputs::from_full(d, run);
+        inputs.key = Some(Err(format!("key.secret: unknown secret parameter \"{text}\"")));
+        inputs.sim = None;
+        inputs.sim_error = Some(text.clone());
+        let md = build(&inputs).unwrap().markdown;
+        prop_assert!(!md.chars().any(|c| c != '\n' && is_hidden(c)));
+        for prefix in ["The study could not run: ", "No simulation: "] {
+            let lines: Vec<&str> = md.lines().filter(|l| l.starts_with(prefix)).collect();
+            prop_assert_eq!(lines.len(), 1, "one line starting {:?}", prefix);
+            let l = lines[0];
+            prop_assert_eq!(l.matches('<').count(), l.matches("\\<").count(), "raw HTML in {:?}", l);
+            prop_assert_eq!(l.matches('[').count(), l.matches("\\[").count(), "a link in {:?}", l);
+            prop_assert_eq!(l.matches('`').count(), l.matches("\\`").count(), "a code span in {:?}", l);
+        }
+        // The quoted text added no line: the report's line count is the one of a plain message.
+        let mut plain = ReportInputs::from_full(d, run);
+        plain.key = Some(Err("key.secret: unknown secret parameter \"x\"".into()));
+        plain.sim = None;
+        plain.sim_error = Some("x".into());
+        let plain_md = build(&plain).unwrap().markdown;
+        prop_assert_eq!(md.lines().count(), plain_md.lines().count());
+    }
+}
+
+/// The break-it case (issue 42): a `[key] secret` that names no parameter, holding ESC, BEL, CR,
+/// a heading, an `<img onerror>` and a `javascript:` link. Before: `validate` said valid, `check`
+/// PASS, and `report` wrote the bytes raw into report.md. Now every command refuses it at load
+/// with exit 2 at `key.secret[2]`, the bytes escaped, and no report is written.
+#[test]
+fn an_unknown_secret_is_refused_at_load_by_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = "\u{1b}[31m\u{7}\r# heading <img src=x onerror=alert(1)> [x](javascript:alert(1))";
+    let text = common::reference_with_key(&format!("[key]\nsecret = [\"Phi(1,2)\", \"{}\"]\n\n", toml_escape(bad)));
+    let p = write(dir.path(), "badkey.toml", &text);
+    for args in [
+        vec!["validate"],
+        vec!["check"],
+        vec!["check", "--format", "junit"],
+        vec!["synth", "-q"],
+        vec!["report", "-q"],
+        vec!["adversary", "-q"],
+        vec!["simulate", "-q"],
+        vec!["analyze", "-q"],
+    ] {
+        let out = Command::new(BIN).args(&args).arg(&p).current_dir(dir.path()).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_terminal_clean(&out, &format!("{args:?}"));
+        let shown = String::from_utf8_lossy(if args[0] == "check" { &out.stdout } else { &out.stderr }).into_owned();
+        assert!(
+            shown.contains("key.secret[2]") && shown.contains("is not a parameter of the mask"),
+            "{args:?}: {shown}"
+        );
+        assert!(shown.contains("Phi(1,3)") && shown.contains("phi(3):xi2^2"), "the known names are listed: {shown}");
+    }
+    assert!(!dir.path().join("reports").exists());
+    // An empty list names nothing, and a group name or "all" is accepted.
+    let empty = common::reference_with_key("[key]\nsecret = []\n\n");
+    let e = parse_design(empty.as_bytes(), Path::new("e.toml")).unwrap_err();
+    assert_eq!(e.key(), Some("key.secret"), "{e}");
+    for ok in ["secret = \"all\"", "secret = [\"Lambda\", \"phi(3):xi2^2\"]", "secret = \"Phi(3,2)\""] {
+        let t = common::reference_with_key(&format!("[key]\n{ok}\n\n"));
+        parse_design(t.as_bytes(), Path::new("ok.toml")).unwrap_or_else(|e| panic!("{ok}: {e}"));
     }
 }
 

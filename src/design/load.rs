@@ -223,7 +223,7 @@ fn build(t: &Table<'_>, source: Source) -> Result<Design, DesignError> {
         None => CheckSpec::default(),
     };
     let key = match t.table("key")? {
-        Some(k) => super::key::key(&k, simulation.t_end)?,
+        Some(k) => super::key::key(&k, simulation.t_end, &mask)?,
         None => crate::key::settings::KeySettings::default(),
     };
     // A map mask (`[mask] map`) runs only as the digital protocol, in its own coordinates.

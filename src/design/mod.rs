@@ -30,7 +30,7 @@
 //!   1 to 64 of `[A-Za-z0-9._-]`, not only dots), state names ASCII identifiers; the description
 //!   free text, escaped by every output that shows it ([`crate::text`]).
 
-mod key;
+pub(crate) mod key;
 mod load;
 mod matrix_file;
 mod model;

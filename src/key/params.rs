@@ -2,19 +2,9 @@
 //! model, its name, and the model with the parameters moved by relative errors.
 
 use super::settings::Secret;
+use crate::design::key::{Loc, mask_parameters};
 use crate::poly::{Monomial, PolyMap, Polynomial};
 use crate::system::MaskModel;
-
-/// Where a parameter sits.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Loc {
-    /// Entry `(i, j)` of `Phi`.
-    Phi(usize, usize),
-    /// Entry `(i, j)` of `Lambda`.
-    Lambda(usize, usize),
-    /// Coefficient of term `k` of `phi_i`.
-    Coef(usize, usize),
-}
 
 /// The secret parameters of a mask model (observer coordinates): names, true values, places.
 #[derive(Clone, Debug)]
@@ -31,43 +21,14 @@ pub struct KeyParams {
 #[error("unknown secret parameter \"{0}\": the mask's parameters are {1}")]
 pub struct UnknownParameter(pub String, pub String);
 
-fn monomial_name(t: &Monomial, states: &[String]) -> String {
-    let parts: Vec<String> = t
-        .powers
-        .iter()
-        .zip(states)
-        .filter(|(p, _)| **p > 0)
-        .map(|(p, s)| if *p == 1 { s.clone() } else { format!("{s}^{p}") })
-        .collect();
-    if parts.is_empty() { "1".into() } else { parts.join("*") }
-}
-
 impl KeyParams {
     /// The parameters `secret` selects from `mask`, named with the mask's `states`.
     pub fn select(mask: &MaskModel, states: &[String], secret: &Secret) -> Result<Self, UnknownParameter> {
-        let mut all: Vec<(String, &'static str, f64, Loc)> = Vec::new();
-        let n = mask.nxi();
-        for i in 0..n {
-            for j in 0..n {
-                let v = mask.phi_linear[(i, j)];
-                if v != 0.0 {
-                    all.push((format!("Phi({},{})", i + 1, j + 1), "Phi", v, Loc::Phi(i, j)));
-                }
-            }
-        }
-        for i in 0..mask.lambda.nrows() {
-            for j in 0..n {
-                let v = mask.lambda[(i, j)];
-                if v != 0.0 {
-                    all.push((format!("Lambda({},{})", i + 1, j + 1), "Lambda", v, Loc::Lambda(i, j)));
-                }
-            }
-        }
-        for (i, p) in mask.phi.components().iter().enumerate() {
-            for (k, t) in p.terms().iter().enumerate() {
-                all.push((format!("phi({}):{}", i + 1, monomial_name(t, states)), "phi", t.coef, Loc::Coef(i, k)));
-            }
-        }
+        let all: Vec<(String, &'static str, f64, Loc)> =
+            mask_parameters(&mask.phi_linear, &mask.lambda, &mask.phi, states)
+                .into_iter()
+                .map(|p| (p.name, p.group, p.value, p.loc))
+                .collect();
         let keep: Vec<bool> = match secret {
             Secret::All => vec![true; all.len()],
             Secret::Named(list) => {

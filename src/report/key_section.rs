@@ -66,7 +66,7 @@ pub(super) fn key_section(o: &mut String, c: &Ctx<'_>) {
     let k = match k {
         Ok(k) => *k,
         Err(e) => {
-            let _ = writeln!(o, "The study could not run: {e}\n");
+            let _ = writeln!(o, "The study could not run: {}.\n", crate::text::markdown_inline(&e.to_string()));
             return;
         }
     };

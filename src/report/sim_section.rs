@@ -279,7 +279,7 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
             }
         }
         (None, Some(e)) => {
-            let _ = writeln!(o, "No simulation: {e}\n");
+            let _ = writeln!(o, "No simulation: {}.\n", crate::text::markdown_inline(&e.to_string()));
         }
         (None, None) => {
             let _ = writeln!(o, "No simulation was run.\n");
