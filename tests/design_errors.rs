@@ -345,3 +345,21 @@ fn a_map_mask_is_checked_with_its_key_paths() {
     assert_eq!(d.mask.phi.components()[0].eval(&[2.0, 5.0]), 1.0 - 1.4 * 4.0);
     assert!(d.mask.phi.components()[1].terms().is_empty());
 }
+
+/// A mask state named like a plant state (`x1` .. `xnx`, the names of the extended state's
+/// plant part) is refused: before, `validate` printed "x3: -0.70711, x3: 0.70711" for an
+/// unobservable direction (issue 42). A name that only looks alike (`x5` beside four plant
+/// states, `x01`, `X3`) is another name and is accepted.
+#[test]
+fn a_mask_state_with_a_plant_states_name_is_refused() {
+    let with_states = |a: &str, b: &str| {
+        let t =
+            reference_with("states = [\"xi1\", \"xi2\", \"xi3\"]", &format!("states = [\"xi1\", \"{a}\", \"xi3\"]"));
+        common::replace_once(&t, "-0.5*xi2^2", &format!("-0.5*{b}^2"))
+    };
+    assert_refused(&with_states("x3", "x3"), "mask.states[2]", &["'x3' is the name of plant state 3", "x1 .. x4"]);
+    assert_refused(&with_states("x1", "x1"), "mask.states[2]", &["plant state 1"]);
+    for ok in ["x5", "x01", "X3", "x"] {
+        parse_design(with_states(ok, ok).as_bytes(), Path::new("ok.toml")).unwrap_or_else(|e| panic!("{ok}: {e}"));
+    }
+}

@@ -343,6 +343,17 @@ fn mask(t: &Table<'_>, nx: usize, ny: usize) -> Result<Mask, DesignError> {
         if let Some(j) = states[..i].iter().position(|p| p == s) {
             return Err(states_item.err_at(i, format!("duplicate state name '{s}' (also entry {})", j + 1)));
         }
+        // The extended state is (xi, x) with the plant's states named x1 .. xnx.
+        if let Some(k) = s.strip_prefix('x').and_then(|k| k.parse::<usize>().ok()).filter(|k| (1..=nx).contains(k))
+            && s == &format!("x{k}")
+        {
+            return Err(states_item.err_at(
+                i,
+                format!(
+                    "'{s}' is the name of plant state {k} (the plant's states are x1 .. x{nx}); rename the mask state"
+                ),
+            ));
+        }
     }
     let nxi = states.len();
     // A flow (Phi and phi) or a discrete map (map), never both.
