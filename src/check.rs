@@ -9,6 +9,7 @@ use crate::lmi::usability::Finding;
 use crate::pipeline::{simulate, synth};
 use crate::progress::Quiet;
 use crate::sim::SimOptions;
+use crate::text::Number;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -133,7 +134,10 @@ pub fn check_design(design: &Design) -> CheckResult {
         Expectation::Infeasible => {
             details.push("expect = \"infeasible\": no verified gain may be found".into());
             if out.status() == LmiStatus::Feasible {
-                failures.push(format!("expected infeasible, but a verified gain was found (margin {margin:.4})"));
+                failures.push(format!(
+                    "expected infeasible, but a verified gain was found (margin {margin:.4})",
+                    margin = Number::of(margin)
+                ));
             }
         }
         Expectation::Feasible => {
@@ -151,46 +155,76 @@ pub fn check_design(design: &Design) -> CheckResult {
             if let Some(min) = spec.min_margin {
                 details.push(format!(
                     "min_margin = {min}: {what} {margin:.6}{at_least}, verified (the LMI's headroom is {:.6})",
-                    headroom.margin
+                    Number::of(headroom.margin),
+                    margin = Number::of(margin),
+                    min = Number::of(min)
                 ));
                 if margin.is_nan() || margin < min {
-                    failures.push(format!("{what} {margin:.6} is below min_margin = {min}"));
+                    failures.push(format!(
+                        "{what} {margin:.6} is below min_margin = {min}",
+                        margin = Number::of(margin),
+                        min = Number::of(min)
+                    ));
                 }
             }
             if let Some(max) = spec.max_gain_norm {
                 match gain_norm {
                     Some(n) => {
-                        details.push(format!("max_gain_norm = {max}: ||L|| = {n:.6}"));
+                        details.push(format!(
+                            "max_gain_norm = {max}: ||L|| = {n:.6}",
+                            n = Number::of(n),
+                            max = Number::of(max)
+                        ));
                         if n > max {
-                            failures.push(format!("||L|| = {n:.6} exceeds max_gain_norm = {max}"));
+                            failures.push(format!(
+                                "||L|| = {n:.6} exceeds max_gain_norm = {max}",
+                                n = Number::of(n),
+                                max = Number::of(max)
+                            ));
                         }
                     }
-                    None => failures.push(format!("max_gain_norm = {max} cannot be checked: there is no gain")),
+                    None => failures.push(format!(
+                        "max_gain_norm = {max} cannot be checked: there is no gain",
+                        max = Number::of(max)
+                    )),
                 }
             }
             let s = &report.synthesis;
             if let Some(max) = spec.max_cond_p {
                 match crate::lmi::usability::cond_p(s) {
                     Some(c) => {
-                        details.push(format!("max_cond_p = {max}: cond(P) = {c:.4e}"));
+                        details.push(format!("max_cond_p = {max}: cond(P) = {c:.4e}", max = Number::of(max)));
                         if c > max {
-                            failures.push(format!("cond(P) = {c:.4e} exceeds max_cond_p = {max}"));
+                            failures
+                                .push(format!("cond(P) = {c:.4e} exceeds max_cond_p = {max}", max = Number::of(max)));
                         }
                     }
-                    None => failures.push(format!("max_cond_p = {max} cannot be checked: there is no certificate")),
+                    None => failures.push(format!(
+                        "max_cond_p = {max} cannot be checked: there is no certificate",
+                        max = Number::of(max)
+                    )),
                 }
             }
             if let Some(max) = spec.max_pole_step {
                 match crate::lmi::usability::pole_step(s, design.simulation.dt) {
                     Some((_, x)) => {
-                        details.push(format!("max_pole_step = {max}: |fastest pole| dt = {x:.4}"));
+                        details.push(format!(
+                            "max_pole_step = {max}: |fastest pole| dt = {x:.4}",
+                            x = Number::of(x),
+                            max = Number::of(max)
+                        ));
                         if x > max {
                             failures.push(format!(
-                                "the fastest observer pole times simulation.dt is {x:.4}, above max_pole_step = {max}"
+                                "the fastest observer pole times simulation.dt is {x:.4}, above max_pole_step = {max}",
+                                x = Number::of(x),
+                                max = Number::of(max)
                             ));
                         }
                     }
-                    None => failures.push(format!("max_pole_step = {max} cannot be checked: there is no gain")),
+                    None => failures.push(format!(
+                        "max_pole_step = {max} cannot be checked: there is no gain",
+                        max = Number::of(max)
+                    )),
                 }
             }
             if spec.beta_inside_range {
@@ -198,7 +232,7 @@ pub fn check_design(design: &Design) -> CheckResult {
                     if let Finding::BetaAtRangeEnd { coordinate, beta } = f {
                         failures.push(format!(
                             "beta_inside_range: the scaling search chose beta = {beta} for mask state {} at the end of its range",
-                            coordinate + 1
+                            coordinate + 1, beta = Number::of(beta)
                         ));
                     }
                 }
@@ -219,13 +253,15 @@ pub fn check_design(design: &Design) -> CheckResult {
                                 k.key_tolerance
                                     .map_or("not reached on the grid (every key unmasks)".into(), |t| format!(
                                         "{t:.3e}"
-                                    ))
+                                    )),
+                                max = Number::of(max)
                             ));
                         }
                         if spec.recovery_fails && k.recovery.parameters_recovered {
                             failures.push(format!(
                                 "recovery_fails: the recovery attack found every parameter within {} ({} evaluations)",
-                                design.key.recovery.parameter_tolerance, k.recovery.evaluations
+                                Number::of(design.key.recovery.parameter_tolerance),
+                                k.recovery.evaluations
                             ));
                         }
                     }
@@ -244,7 +280,7 @@ pub fn check_design(design: &Design) -> CheckResult {
                         if !ok {
                             failures.push(format!(
                                 "simulated estimation error does not fall below {decay} of its start ({:.3e} -> {:.3e})",
-                                s.no_attack.initial_error, s.no_attack.final_error
+                                s.no_attack.initial_error, s.no_attack.final_error, decay = Number::of(decay)
                             ));
                         }
                     }
@@ -290,16 +326,16 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
     let d = &r.digital;
     let mut details = vec![format!(
         "digital protocol, h = {} s: {}; discrete LMI margin {:.4}; the exported gain's margin {}",
-        d.sample_time,
+        Number::of(d.sample_time),
         if d.feasible { "verified" } else { "not verified" },
-        d.margin.margin,
+        Number::of(d.margin.margin),
         d.gain.as_ref().map_or("n/a".into(), |g| format!("{:.4}", g.gain_margin))
     )];
     let mut failures = Vec::new();
     match (spec.expect, d.feasible) {
         (Expectation::Feasible, false) => failures.push(format!(
             "not verified at h = {} s{}",
-            d.sample_time,
+            Number::of(d.sample_time),
             if d.box_check.inside { "" } else { " (the sensor's orbit leaves the box)" }
         )),
         (Expectation::Infeasible, true) => failures.push("expected infeasible, but a verified design exists".into()),
@@ -311,19 +347,30 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
         && let Some(g) = d.gain.as_ref().filter(|_| d.feasible)
         && g.gain_margin < min
     {
-        failures.push(format!("the exported gain's margin {:.4} is below min_margin = {min}", g.gain_margin));
+        failures.push(format!(
+            "the exported gain's margin {:.4} is below min_margin = {min}",
+            Number::of(g.gain_margin),
+            min = Number::of(min)
+        ));
     }
     let norm = d.gain.as_ref().map(|g| g.norm);
     if let (Some(max), Some(n)) = (spec.max_gain_norm, norm)
         && n > max
     {
-        failures.push(format!("||L||_2 = {n:.4} is above max_gain_norm = {max}"));
+        failures.push(format!(
+            "||L||_2 = {n:.4} is above max_gain_norm = {max}",
+            n = Number::of(n),
+            max = Number::of(max)
+        ));
     }
     if let Some(min) = spec.min_h_max {
         let h = r.h_max.verified;
         details.push(format!("h_max {}", h.map_or("none in the range".into(), |h| format!(">= {h:.6} s"))));
         if h.is_none_or(|h| h < min) {
-            failures.push(format!("the largest verified sample period is below min_h_max = {min} s"));
+            failures.push(format!(
+                "the largest verified sample period is below min_h_max = {min} s",
+                min = Number::of(min)
+            ));
         }
     }
     let unsupported: Vec<&str> = [

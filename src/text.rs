@@ -164,6 +164,44 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// An `f64` for an output line, in a bounded form: as `f64` prints itself (with the precision
+/// a format asks for, `{:.4}`) when it is zero, not finite or of magnitude in `[1e-4, 1e9)`, and
+/// in scientific notation outside that range (the precision then counts the mantissa's
+/// decimals), so that no number prints as hundreds of digits (`sample_time = 1e-300`, a margin
+/// of 2e11). Width, alignment and `+` are honoured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Number(pub f64);
+
+impl Number {
+    /// The number `v` (by value or by reference).
+    pub fn of(v: impl std::borrow::Borrow<f64>) -> Self {
+        Self(*v.borrow())
+    }
+}
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        let plain = !v.is_finite() || v == 0.0 || (1e-4..1e9).contains(&v.abs());
+        let body = match (plain, f.precision()) {
+            (true, Some(p)) => format!("{v:.p$}"),
+            (true, None) => format!("{v}"),
+            (false, Some(p)) => format!("{v:.p$e}"),
+            (false, None) => format!("{v:e}"),
+        };
+        let body = if f.sign_plus() && !body.starts_with('-') { format!("+{body}") } else { body };
+        let Some(width) = f.width().filter(|&w| w > body.chars().count()) else { return f.write_str(&body) };
+        let pad = width - body.chars().count();
+        let fill = f.fill().to_string();
+        let (left, right) = match f.align() {
+            Some(std::fmt::Alignment::Left) => (0, pad),
+            Some(std::fmt::Alignment::Center) => (pad / 2, pad - pad / 2),
+            Some(std::fmt::Alignment::Right) | None => (pad, 0),
+        };
+        write!(f, "{}{body}{}", fill.repeat(left), fill.repeat(right))
+    }
+}
+
 /// An eigenvalue `[re, im]` as `lambda = re` or `lambda = re +- |im|j` (one of a conjugate pair
 /// stands for both), in the [`num`] format.
 pub fn eigenvalue(z: [f64; 2]) -> String {
@@ -198,6 +236,28 @@ pub fn direction(v: &[[f64; 2]], names: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn number_is_plain_inside_its_range_and_scientific_outside() {
+        assert_eq!(format!("{:.4}", Number(2.71828183)), "2.7183");
+        assert_eq!(format!("{}", Number(0.01)), "0.01");
+        assert_eq!(format!("{:.4}", Number(0.0)), "0.0000");
+        assert_eq!(format!("{}", Number(1e-300)), "1e-300");
+        assert_eq!(format!("{:.4}", Number(204308281397.2584)), "2.0431e11");
+        assert_eq!(format!("{:.4}", Number(-2.5e-5)), "-2.5000e-5");
+        assert_eq!(format!("{:.2}", Number(f64::INFINITY)), "inf");
+        assert_eq!(format!("{:.2}", Number(f64::NAN)), "NaN");
+        assert_eq!(format!("{:+.1}", Number(2.0)), "+2.0");
+        assert_eq!(format!("{:>8.2}|{:<8.2}|", Number(1.5), Number(1e12)), "    1.50|1.00e12 |");
+        // The range's ends: 1e-4 and just below 1e9 are plain, 1e9 is not.
+        assert_eq!(format!("{}", Number(1e-4)), "0.0001");
+        assert_eq!(format!("{:.1}", Number(999_999_999.0)), "999999999.0");
+        assert_eq!(format!("{}", Number(1e9)), "1e9");
+        // Never long: the widest finite double prints in at most a few dozen characters.
+        for v in [f64::MAX, f64::MIN_POSITIVE, 5e-324, -1.2345678901234567e-300] {
+            assert!(format!("{}", Number(v)).len() <= 26 && format!("{:.6}", Number(v)).len() <= 14, "{v}");
+        }
+    }
 
     #[test]
     fn an_eigenvalue_and_a_direction_read_as_written() {

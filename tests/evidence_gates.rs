@@ -135,7 +135,7 @@ fn a_horizon_too_short_to_visit_the_attractor_is_refused() {
     assert_eq!(l.dynamics, MaskDynamics::HorizonTooShort, "{l}");
     let (code, out, _) = run(&["synth"], &text);
     assert_eq!(code, Some(1), "{out}");
-    assert!(out.contains("attractor.horizon = 0.000001 s is too short to have visited the attractor"), "{out}");
+    assert!(out.contains("attractor.horizon = 1e-6 s is too short to have visited the attractor"), "{out}");
     let (code, out, _) = run(&["check"], &text);
     assert_eq!(code, Some(1), "{out}");
     assert!(out.starts_with("FAIL"));

@@ -20,6 +20,7 @@ use super::settings::AttractorSettings;
 use crate::numerics::ode::{Dopri5Settings, Flow, OdeError, OdeStats, dopri5};
 use crate::poly::{Expr, Polynomial};
 use crate::system::MaskModel;
+use crate::text::Number;
 use serde::Serialize;
 
 /// The largest Lyapunov exponent over the horizon, with its evidence.
@@ -123,27 +124,41 @@ impl std::fmt::Display for LyapunovEstimate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let th = &self.thresholds;
         let (lam, se, z, need) = (self.exponent, self.std_error, th.confidence, th.min_lyapunov_times);
-        let exp = format!("largest Lyapunov exponent {lam:.4} +- {se:.4} /s");
+        let exp =
+            format!("largest Lyapunov exponent {lam:.4} +- {se:.4} /s", lam = Number::of(lam), se = Number::of(se));
         match self.dynamics {
             MaskDynamics::Chaotic => write!(
                 f,
                 "chaotic: {exp}, so nearby trajectories separate by {:.1} e-foldings over the {} s horizon (at least {need} needed, at {z} standard errors); the trajectory crossed its box {:.0} times",
-                self.lyapunov_times, th.horizon, self.crossings
+                Number::of(self.lyapunov_times),
+                Number::of(th.horizon),
+                Number::of(self.crossings),
+                need = Number::of(need),
+                z = Number::of(z)
             ),
             MaskDynamics::Settles => write!(
                 f,
                 "not chaotic: the mask settles ({exp}: nearby trajectories converge, by {:.1} e-foldings over the {} s horizon), so its output becomes predictable and the mask gives no protection; choose a chaotic mask",
-                -self.lyapunov_times, th.horizon
+                Number::of(-self.lyapunov_times),
+                Number::of(th.horizon)
             ),
             MaskDynamics::HorizonTooShort => write!(
                 f,
                 "attractor.horizon = {} s is too short to have visited the attractor: the trajectory crossed its box {:.1} times (at least {} needed) and nearby trajectories separated by {:.2} e-foldings ({exp}; at least {need} needed); the box bounds phi on a piece of the trajectory, not on the attractor: lengthen the horizon",
-                th.horizon, self.crossings, th.min_crossings, self.lyapunov_times
+                Number::of(th.horizon),
+                Number::of(self.crossings),
+                Number::of(th.min_crossings),
+                Number::of(self.lyapunov_times),
+                need = Number::of(need)
             ),
             MaskDynamics::Regular => write!(
                 f,
                 "not shown chaotic: over the {} s horizon the trajectory crossed its box {:.0} times, but nearby trajectories separated by only {:.2} e-foldings ({exp}; at least {need} needed at {z} standard errors): a periodic or quasi-periodic orbit, which is predictable and gives no protection (if the mask is chaotic after all, lengthen attractor.horizon)",
-                th.horizon, self.crossings, self.lyapunov_times
+                Number::of(th.horizon),
+                Number::of(self.crossings),
+                Number::of(self.lyapunov_times),
+                need = Number::of(need),
+                z = Number::of(z)
             ),
         }
     }

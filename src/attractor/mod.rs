@@ -12,6 +12,7 @@ pub use settings::{AttractorSettings, GAP_WARNING, TRAJECTORY_POINTS};
 use crate::numerics::evt::{TailFit, tail_fit};
 use crate::numerics::ode::{OdeError, OdeStats};
 use crate::system::MaskModel;
+use crate::text::Number;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -205,8 +206,8 @@ pub fn attractor_box(
     if !converged {
         warnings.push(format!(
             "the box's estimated upper bound lies up to {:.2} % above the measured maxima (threshold {:.0} %): the data leave the box's end points loose{}; a longer attractor.horizon tightens the estimate",
-            100.0 * bound_gap,
-            100.0 * settings.gap_warning,
+            Number::of(100.0 * bound_gap),
+            Number::of(100.0 * settings.gap_warning),
             if settings.margin.is_none() { " and the box used is correspondingly conservative" } else { "" }
         ));
     }
@@ -214,10 +215,10 @@ pub fn attractor_box(
         if let Some(i) = (0..n).find(|&i| inflated[i] < estimate.upper[i]) {
             warnings.push(format!(
                 "attractor.margin = {} leaves the box below the extreme-value estimate in {} ({:.6} < {:.6}); the Lipschitz bound then rests on a box that a longer run is expected to exceed; remove the key to use the estimate",
-                settings.margin.unwrap_or(0.0),
+                Number::of(settings.margin.unwrap_or(0.0)),
                 names.get(i).map_or("a coordinate", |s| s.as_str()),
-                inflated[i],
-                estimate.upper[i]
+                Number::of(inflated[i]),
+                Number::of(estimate.upper[i])
             ));
         }
     }

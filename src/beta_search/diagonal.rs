@@ -12,6 +12,7 @@ use crate::analysis::AnalysisError;
 use crate::attractor::AttractorBox;
 use crate::design::{Design, ScalingMode, SearchObjective, SearchSpec};
 use crate::scaling::Scaling;
+use crate::text::Number;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -84,7 +85,7 @@ impl DiagonalSearch {
             self.sweeps,
             self.moves(),
             points,
-            self.seconds,
+            Number::of(self.seconds),
             if self.converged {
                 "converged: the last pass moved no coordinate"
             } else {

@@ -3,6 +3,7 @@
 use crate::design::{LmiSettings, ScalingMode, SearchObjective};
 use crate::lipschitz::LipschitzSettings;
 use crate::scaling::Scaling;
+use crate::text::Number;
 use serde::Serialize;
 
 /// The scaling search's settings: the LMI's and the Lipschitz bound's, and its own tolerances.
@@ -159,7 +160,7 @@ impl BetaSearch {
                     format!(
                         "the smallest grid beta whose ||L|| ({}) is within {:.0} % of the smallest ({} at beta = {}) among the {n} point(s) whose verified margin is at least the target {}",
                         num(norm),
-                        100.0 * self.choice_tol,
+                        Number::of(100.0 * self.choice_tol),
                         num(best),
                         num(self.best_beta),
                         num(target_margin)
@@ -182,7 +183,7 @@ impl BetaSearch {
             s.push_str(&format!(
                 "; {} point(s) with a loose bracket (verified below {:.0} % of the estimate, up to {} verified) were not eligible",
                 self.unresolved,
-                100.0 * self.resolved_ratio,
+                Number::of(100.0 * self.resolved_ratio),
                 num(self.unresolved_best)
             ));
         }
@@ -204,7 +205,7 @@ impl BetaSearch {
         } else {
             format!(
                 "the smallest grid beta within {:.0} % of the best resolved margin {} (at beta = {}), a choice that rounding-level changes do not move",
-                100.0 * self.choice_tol,
+                Number::of(100.0 * self.choice_tol),
                 crate::text::num(self.best_margin),
                 crate::text::num(self.best_beta)
             )

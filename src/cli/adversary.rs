@@ -5,6 +5,7 @@ use super::{EXIT_OK, Failure, load_design, print_json_results};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::key::KeyStudy;
 use chaosmask::pipeline;
+use chaosmask::text::Number;
 use std::path::PathBuf;
 
 fn opt(v: Option<f64>) -> String {
@@ -15,7 +16,7 @@ fn print_text(name: &str, k: &KeyStudy) -> Result<(), Failure> {
     outln!("{name}: known-structure adversary, {} secret parameters: {}", k.parameters.len(), k.parameters.join(", "));
     outln!(
         "  key sensitivity: unmasked means the eavesdropper's plant estimate within {} (RMS) of the receiver's; with the exact key it is {:.3e}",
-        k.tolerance_fraction,
+        Number::of(k.tolerance_fraction),
         k.floor
     );
     for c in &k.curves {
@@ -27,7 +28,7 @@ fn print_text(name: &str, k: &KeyStudy) -> Result<(), Failure> {
         k.weakest.as_deref().unwrap_or("no curve below the fraction"),
         k.curves.len(),
         k.deltas.len(),
-        k.sweep_seconds
+        Number::of(k.sweep_seconds)
     );
     if !k.insensitive.is_empty() {
         outln!("  wrong by up to the prior, these still unmask the data: {}", k.insensitive.join(", "));
@@ -35,14 +36,14 @@ fn print_text(name: &str, k: &KeyStudy) -> Result<(), Failure> {
     let r = &k.recovery;
     outln!(
         "  recovery from [{:.1}, {:.1}] s intercepted (the first {:.1} s left out), {} from {} starts x {} evaluations ({} used) in {:.2} s: {}; largest parameter error {:.3e}, plant-state error {:.3e} of its RMS; innovation energy {:.4e} (true key {:.4e})",
-        r.window[0],
-        r.window[1],
-        r.burn_in,
+        Number::of(r.window[0]),
+        Number::of(r.window[1]),
+        Number::of(r.burn_in),
         r.method.name(),
         r.starts,
         r.budget,
         r.evaluations,
-        r.seconds,
+        Number::of(r.seconds),
         match (r.parameters_recovered, r.state_recovered) {
             (true, _) => "parameters recovered",
             (false, true) => "plant state recovered, parameters not",

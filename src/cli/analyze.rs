@@ -5,6 +5,7 @@ use super::{EXIT_OK, Failure, fmt_vec, load_design, print_json};
 use chaosmask::analysis::{Analysis, AnalysisSettings};
 use chaosmask::pipeline;
 use chaosmask::tables::{analysis_table, detectability_lines};
+use chaosmask::text::Number;
 use chaosmask::unobservability::Method;
 use std::path::PathBuf;
 
@@ -19,7 +20,12 @@ pub struct Options {
 fn print_text(name: &str, a: &Analysis, names: &[String]) -> Result<(), Failure> {
     let b = &a.attractor;
     outln!("{name}: analysis");
-    outln!("  attractor box: sigma = {}  ({} steps, {:.3} s)", fmt_vec(&b.sigma, 6), b.steps.accepted, b.seconds);
+    outln!(
+        "  attractor box: sigma = {}  ({} steps, {:.3} s)",
+        fmt_vec(&b.sigma, 6),
+        b.steps.accepted,
+        Number::of(b.seconds)
+    );
     for line in chaosmask::tables::box_lines(b) {
         outln!("    {line}");
     }
@@ -38,9 +44,9 @@ fn print_text(name: &str, a: &Analysis, names: &[String]) -> Result<(), Failure>
         };
         outln!(
             "  same S in \"{other}\" mode: delta_jw in [{:.9}, {:.9}] at w* = {:.6}",
-            o.delta_jw.lower,
-            o.delta_jw.upper,
-            o.delta_jw.omega
+            Number::of(o.delta_jw.lower),
+            Number::of(o.delta_jw.upper),
+            Number::of(o.delta_jw.omega)
         );
     }
     for c in std::iter::once(&a.unscaled).chain(a.scaled.as_ref()) {

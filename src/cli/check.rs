@@ -4,6 +4,7 @@ use super::progress::Bar;
 use super::{Failure, print_json};
 use chaosmask::check::{CheckResult, Verdict, check_all, exit_code};
 use chaosmask::junit::junit;
+use chaosmask::text::Number;
 use std::path::PathBuf;
 
 /// Output formats of `check`.
@@ -24,12 +25,15 @@ fn line(r: &CheckResult) -> String {
         Verdict::Invalid => "INVALID",
     };
     let at_least = if r.margin_lower_bound { ">=" } else { "" };
-    let margin = r.margin.map_or("-".into(), |m| format!("{at_least}{m:.4}"));
-    let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}"));
+    let margin = r.margin.map_or("-".into(), |m| format!("{at_least}{m:.4}", m = Number::of(m)));
+    let gain = r.gain_norm.map_or("-".into(), |g| format!("{g:.4}", g = Number::of(g)));
     let status = r.lmi_status.map_or("-", |s| s.as_str());
     let design = chaosmask::text::visible(&r.design);
     let kind = if r.margin_kind == Some(chaosmask::check::MarginKind::Gain) { "gain" } else { "lmi" };
-    format!("{v:<8} {design:<32} lmi {status:<10} {kind:<4} margin {margin:<12} ||L|| {gain:<12} {:.2} s", r.seconds)
+    format!(
+        "{v:<8} {design:<32} lmi {status:<10} {kind:<4} margin {margin:<12} ||L|| {gain:<12} {:.2} s",
+        Number::of(r.seconds)
+    )
 }
 
 /// Checks the designs; the exit code is 0 (all pass), 1 (a failure) or 2 (an invalid file).

@@ -5,6 +5,7 @@ use super::{EXIT_OK, Failure, load_design, print_json_results};
 use chaosmask::analysis::AnalysisSettings;
 use chaosmask::pipeline;
 use chaosmask::sim::{Scenario, SimOptions, Simulation};
+use chaosmask::text::Number;
 use std::path::PathBuf;
 
 /// Options of `simulate`.
@@ -16,21 +17,21 @@ pub struct Options {
 }
 
 fn opt(v: Option<f64>) -> String {
-    v.map_or("never".into(), |t| format!("{t:.3} s"))
+    v.map_or("never".into(), |t| format!("{t:.3} s", t = Number::of(t)))
 }
 
 fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     outln!(
         "{name}: simulation over {} s at dt = {} s, {} receiver{}",
-        s.t_end,
-        s.dt,
+        Number::of(s.t_end),
+        Number::of(s.dt),
         s.receiver.as_str(),
         if s.plain_gain_designed { " (unprotected gain designed by chaosmask)" } else { "" }
     );
     let n = &s.no_attack;
     outln!(
         "  no attack: ||xbar - xhat|| from {:.4} to {:.3e}; below 1e-3 of its start after {}",
-        n.initial_error,
+        Number::of(n.initial_error),
         n.final_error,
         opt(n.settle_time)
     );
@@ -45,15 +46,15 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     for r in &s.replay {
         outln!(
             "  replay over [{}, {}] s: max ||z|| {:.4e} with the mask, {:.4e} without; alarm (z'z > {:e}): {} with, {} without; in alarm {:.1} % of the window with, {:.1} % without; silent again (re-lock) from {} with, {} without",
-            r.window[0],
-            r.window[1],
+            Number::of(r.window[0]),
+            Number::of(r.window[1]),
             r.max_innovation_masked,
             r.max_innovation_unmasked,
             r.threshold,
             opt(r.alarm_time_masked),
             opt(r.alarm_time_unmasked),
-            100.0 * r.alarm_fraction_masked,
-            100.0 * r.alarm_fraction_unmasked,
+            Number::of(100.0 * r.alarm_fraction_masked),
+            Number::of(100.0 * r.alarm_fraction_unmasked),
             r.relock_time_masked.map_or("never".into(), |t| format!("{t:.3} s")),
             r.relock_time_unmasked.map_or("never".into(), |t| format!("{t:.3} s"))
         );
@@ -61,18 +62,18 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
     for f in &s.fdi {
         outln!(
             "  FDI from {} s, M = {}: max ||dz|| {:.4} with the mask ({}), {:.4} without; attacker moves the unprotected estimate by up to {:.4}",
-            f.window[0],
-            f.m,
-            f.max_dz_masked,
+            Number::of(f.window[0]),
+            Number::of(f.m),
+            Number::of(f.max_dz_masked),
             if f.exposed { "exceeds M: exposed" } else { "stays below M: stealthy" },
-            f.max_dz_unmasked,
-            f.estimate_deviation
+            Number::of(f.max_dz_unmasked),
+            Number::of(f.estimate_deviation)
         );
         let pm = |se: Option<f64>| se.map_or(String::new(), |se| format!(" +- {se:.1e}"));
         outln!(
             "  FDI visibility: min sigma_min(T(jw)) = {:.4e} at w = {:.4} rad/s; worst-case sinusoid: predicted {:.4e} (T(jw)), {:.4e} (sampled loop), {:.4e} (with the mask's mean Jacobian); simulated steady amplitude at w (lock-in) {:.4e}{} in the linear regime, {:.4e}{} at M; peak {:.4e} over all frequencies, against M = {}",
             f.visibility,
-            f.visibility_omega,
+            Number::of(f.visibility_omega),
             f.worst_case_predicted,
             f.worst_case_predicted_sampled,
             f.worst_case_predicted_mean_jacobian,
@@ -81,15 +82,15 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
             f.worst_case_steady_dz,
             pm(f.worst_case_steady_dz_se),
             f.worst_case_max_dz,
-            f.m
+            Number::of(f.m)
         );
     }
     if let Some(d) = &s.detection {
         outln!(
             "  detection under noise (std {}, {} runs per set, target false-alarm {}):",
-            d.noise_std,
+            Number::of(d.noise_std),
             d.runs,
-            d.target_false_alarm
+            Number::of(d.target_false_alarm)
         );
         for (name, a) in [("replay", &d.replay), ("fdi", &d.fdi)] {
             for a in a {
@@ -103,14 +104,14 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
                     let Some(l) = l else { continue };
                     outln!(
                         "    {name:<6} {loop_name:<8} {det:<5} window [{:.1}, {:.1}] s: rate {:.3}, delay {}, AUC {:.3}, measured false alarm {:.3} [{:.3}, {:.3}], threshold {:.4e}",
-                        a.window[0],
-                        a.window[1],
-                        l.rate,
+                        Number::of(a.window[0]),
+                        Number::of(a.window[1]),
+                        Number::of(l.rate),
                         opt(l.delay),
-                        l.roc.auc,
-                        l.false_alarm,
-                        l.false_alarm_ci[0],
-                        l.false_alarm_ci[1],
+                        Number::of(l.roc.auc),
+                        Number::of(l.false_alarm),
+                        Number::of(l.false_alarm_ci[0]),
+                        Number::of(l.false_alarm_ci[1]),
                         l.threshold
                     );
                 }
@@ -119,10 +120,10 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
                     outln!(
                         "    fdi at the stealthy M = {:.4e} (the largest M whose unprotected chi2 alarm rate stays within [{:.3}, {:.3}]; at the design's M = {} it is {:.3}): {}",
                         z.m,
-                        st.false_alarm_ci[0],
-                        st.false_alarm_ci[1],
-                        st.design_m,
-                        z.unprotected_rate_at_design_m,
+                        Number::of(st.false_alarm_ci[0]),
+                        Number::of(st.false_alarm_ci[1]),
+                        Number::of(st.design_m),
+                        Number::of(z.unprotected_rate_at_design_m),
                         sized_rates(z)
                     );
                     if let Some(b) = &st.against_both {
@@ -135,7 +136,7 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
                     if let Some(w) = &st.worst_case {
                         outln!(
                             "    fdi worst-case sinusoid (w = {:.4} rad/s) at its stealthy M = {:.4e}: {}",
-                            w.omega,
+                            Number::of(w.omega),
                             w.sized.m,
                             sized_rates(&w.sized)
                         );
@@ -150,13 +151,15 @@ fn print_text(name: &str, s: &Simulation) -> Result<(), Failure> {
 /// Both loops' rates at a stealthy size, the masked delay, and the CUSUM's rates when it ran.
 fn sized_rates(z: &chaosmask::sim::detection::StealthyFdi) -> String {
     let cusum = match (&z.cusum_unprotected, &z.cusum_masked) {
-        (Some(u), Some(m)) => format!("; CUSUM: unmasked rate {:.3}, masked rate {:.3}", u.rate, m.rate),
+        (Some(u), Some(m)) => {
+            format!("; CUSUM: unmasked rate {:.3}, masked rate {:.3}", Number::of(u.rate), Number::of(m.rate))
+        }
         _ => String::new(),
     };
     format!(
         "unmasked rate {:.3}, masked rate {:.3}, delay {}{cusum}",
-        z.unprotected.rate,
-        z.masked.rate,
+        Number::of(z.unprotected.rate),
+        Number::of(z.masked.rate),
         opt(z.masked.delay)
     )
 }

@@ -9,6 +9,7 @@ use chaosmask::lmi::LmiStatus;
 use chaosmask::pipeline;
 use chaosmask::summary::{SynthSummary, synth_summary};
 use chaosmask::tables::{detectability_lines, margins_table};
+use chaosmask::text::Number;
 use std::path::PathBuf;
 
 /// Options of `synth`.
@@ -35,7 +36,7 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
         if l.given_gain { " (given gain checked)" } else { "" },
         l.ell,
         l.eps,
-        l.decay_rate
+        Number::of(l.decay_rate)
     );
     outln!(
         "  scaling S = {} ({} mode{})",
@@ -55,17 +56,17 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
     if let Some(g) = &s.gain {
         outln!(
             "  ||L||_2 = {:.6}; slowest observer pole {:.6}; tolerates ell < {:.6} (bounded-real test)",
-            g.norm,
-            g.slowest_pole,
-            g.ell_tolerated
+            Number::of(g.norm),
+            Number::of(g.slowest_pole),
+            Number::of(g.ell_tolerated)
         );
         if let Some(m) = &l.gain_margin {
             outln!(
                 "  this gain's margin {:.6}: its own LMI holds for ell up to {:.6} (verified, {} certificate); the LMI's headroom over all gains is {:.6}",
-                m.margin,
-                m.ell_max,
+                Number::of(m.margin),
+                Number::of(m.ell_max),
                 m.certificate.as_str(),
-                l.margin
+                Number::of(l.margin)
             );
         }
         outln!("  L =");
@@ -75,7 +76,13 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
         let poles: Vec<String> = s
             .observer_poles
             .iter()
-            .map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") })
+            .map(|[re, im]| {
+                if *im == 0.0 {
+                    format!("{re:.4}", re = Number::of(re))
+                } else {
+                    format!("{re:.4}{im:+.4}j", re = Number::of(re), im = Number::of(im))
+                }
+            })
             .collect();
         outln!("  observer poles: {}", poles.join(", "));
     }
@@ -85,18 +92,18 @@ fn print_text(s: &SynthSummary, report: &SynthReport, names: &[String]) -> Resul
             o.mode.as_str(),
             o.status.as_str(),
             o.hurwitz.map_or("-".into(), |h| h.to_string()),
-            o.margin,
+            Number::of(o.margin),
             o.message
         );
     }
     if let Some(b) = &s.beta_search {
         outln!(
             "  beta search: chose beta = {:.6} (margin {:.4}{}) from {} points in {:.2} s: {}",
-            b.beta,
-            b.margin,
+            Number::of(b.beta),
+            Number::of(b.margin),
             b.gain_norm.map_or(String::new(), |g| format!(", ||L|| {g:.4}")),
             b.points.len(),
-            b.seconds,
+            Number::of(b.seconds),
             b.choice_note()
         );
     }
@@ -220,7 +227,7 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         "{}: {} (digital protocol, h = {} s, sensor map = {map})",
         r.design,
         if d.feasible { "feasible, verified" } else { "not verified" },
-        d.sample_time,
+        Number::of(d.sample_time),
     );
     if let Some(b) = &r.map_box {
         outln!(
@@ -229,20 +236,20 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
             b.measured_steps,
             b.transient_steps,
             b.measured.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>(),
-            100.0 * b.margin
+            Number::of(100.0 * b.margin)
         );
         let l = &b.lyapunov;
         outln!(
             "  largest Lyapunov exponent of the map: {:.4} +- {:.4} per step ({})",
-            l.per_step,
-            l.std_error,
+            Number::of(l.per_step),
+            Number::of(l.std_error),
             if l.chaotic { "chaotic" } else { "NOT shown chaotic: the box may not be an attractor's" }
         );
     }
     outln!(
         "  sensor orbit over {} steps: largest |xi_i| / sigma_i = {:.4} ({})",
         d.box_check.steps,
-        d.box_check.worst_ratio,
+        Number::of(d.box_check.worst_ratio),
         if d.box_check.inside { "inside the box" } else { "OUTSIDE the box: no bound holds along it" }
     );
     outln!(
@@ -259,15 +266,21 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
     let u = &d.unobservability;
     outln!(
         "  discrete distance to unobservability in [{:.7}, {:.7}] (at theta = {:.6} rad); screening: {}",
-        u.lower,
-        u.upper,
-        u.argmin,
+        Number::of(u.lower),
+        Number::of(u.upper),
+        Number::of(u.argmin),
         if u.lower > d.lipschitz.upper { "above ell_h" } else { "not above ell_h" }
     );
     match (&d.unobservability_level_set, d.unobservability_agree) {
-        (Some(b), Some(true)) => outln!("    level-set method: [{:.7}, {:.7}], agrees", b.lower, b.upper),
+        (Some(b), Some(true)) => {
+            outln!("    level-set method: [{:.7}, {:.7}], agrees", Number::of(b.lower), Number::of(b.upper))
+        }
         (Some(b), _) => {
-            outln!("    level-set method: [{:.7}, {:.7}], DISAGREES: the pair may be ill-conditioned", b.lower, b.upper)
+            outln!(
+                "    level-set method: [{:.7}, {:.7}], DISAGREES: the pair may be ill-conditioned",
+                Number::of(b.lower),
+                Number::of(b.upper)
+            )
         }
         (None, _) => {
             outln!("    level-set method: unit-circle test not resolved numerically (the bracket above stands alone)")
@@ -276,9 +289,9 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
     outln!(
         "  discrete LMI ({} form, spectral radius at most {}): margin {:.4} verified (estimate {:.4}){}",
         d.margin.form.as_str(),
-        d.spectral_radius_bound,
-        d.margin.margin,
-        d.margin.margin_estimate,
+        Number::of(d.spectral_radius_bound),
+        Number::of(d.margin.margin),
+        Number::of(d.margin.margin_estimate),
         if d.margin.limited_by_eps { ", a lower bound" } else { "" }
     );
     if let Some(g) = &d.gain {
@@ -291,30 +304,35 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
             } else {
                 "exported"
             },
-            g.norm,
-            g.spectral_radius
+            Number::of(g.norm),
+            Number::of(g.spectral_radius)
         );
         outln!(
             "  its own margin {:.4} (ell up to that multiple of ell_h): discrete bounded-real norm in [{:.6}, {:.6}] at theta = {:.6} rad",
-            g.gain_margin,
-            g.bounded_real.lower,
-            g.bounded_real.upper,
-            g.bounded_real.omega
+            Number::of(g.gain_margin),
+            Number::of(g.bounded_real.lower),
+            Number::of(g.bounded_real.upper),
+            Number::of(g.bounded_real.omega)
         );
     }
     if let Some(o) = &d.obstruction {
         outln!(
             "  no gain can pass this LMI: ell_h = {:.6} >= rho = {} and phi_h's rows are among its inputs (docs/method.md §12){}",
-            o.ell_h,
-            o.rho,
+            Number::of(o.ell_h),
+            Number::of(o.rho),
             if o.attained { "; the attained lower end is above rho too" } else { "" }
         );
     }
     match (r.h_max.verified, r.h_max.fails) {
         (Some(a), Some(b)) => {
-            outln!("  largest sample period h_max in [{a:.6}, {b:.6}] s ({} designs)", r.h_max.evaluations)
+            outln!(
+                "  largest sample period h_max in [{a:.6}, {b:.6}] s ({} designs)",
+                r.h_max.evaluations,
+                a = Number::of(a),
+                b = Number::of(b)
+            )
         }
-        (Some(a), None) => outln!("  largest sample period h_max >= {a} s (the search's upper end)"),
+        (Some(a), None) => outln!("  largest sample period h_max >= {a} s (the search's upper end)", a = Number::of(a)),
         (None, _) => outln!("  no sample period in the search's range verifies"),
     }
     Ok(())

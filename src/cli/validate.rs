@@ -2,11 +2,18 @@
 
 use super::{EXIT_OK, Failure, load_any_design, print_json_results};
 use chaosmask::system::{DesignSummary, summarize};
+use chaosmask::text::Number;
 use std::path::PathBuf;
 
 fn fmt_eigs(e: &[[f64; 2]]) -> String {
     e.iter()
-        .map(|[re, im]| if *im == 0.0 { format!("{re:.4}") } else { format!("{re:.4}{im:+.4}j") })
+        .map(|[re, im]| {
+            if *im == 0.0 {
+                format!("{re:.4}", re = Number::of(re))
+            } else {
+                format!("{re:.4}{im:+.4}j", re = Number::of(re), im = Number::of(im))
+            }
+        })
         .collect::<Vec<_>>()
         .join(", ")
 }

@@ -5,6 +5,7 @@ use super::DesignError;
 use super::reader::{Num, Table, shown};
 use crate::key::settings::{KeySettings, Method, RecoverySettings, Secret};
 use crate::poly::{Monomial, PolyMap};
+use crate::text::Number;
 use faer::Mat;
 
 /// Where a mask parameter sits.
@@ -121,13 +122,19 @@ pub(super) fn key(t: &Table<'_>, t_end: f64, mask: &super::Mask) -> Result<KeySe
     check_secret(t, &secret, mask)?;
     let prior = t.num_or("prior", Num::Positive, d.prior)?;
     if prior >= 1.0 {
-        return Err(t.err("prior", format!("must be below 1 (a relative half-width), found {prior}")));
+        return Err(t.err(
+            "prior",
+            format!("must be below 1 (a relative half-width), found {prior}", prior = Number::of(prior)),
+        ));
     }
     let tolerance_fraction = t.num_or("tolerance", Num::Positive, d.tolerance_fraction)?;
     if tolerance_fraction >= 1.0 {
         return Err(t.err(
             "tolerance",
-            format!("must be below 1 (a fraction of the receiver's estimate's RMS), found {tolerance_fraction}"),
+            format!(
+                "must be below 1 (a fraction of the receiver's estimate's RMS), found {tolerance_fraction}",
+                tolerance_fraction = Number::of(tolerance_fraction)
+            ),
         ));
     }
     let deltas = t.count_or("deltas", d.deltas, 2..=200)?;
@@ -140,18 +147,31 @@ pub(super) fn key(t: &Table<'_>, t_end: f64, mask: &super::Mask) -> Result<KeySe
             if window > t_end {
                 return Err(r.err(
                     "window",
-                    format!("{window} s is longer than the simulated run (simulation.t_end = {t_end} s)"),
+                    format!(
+                        "{window} s is longer than the simulated run (simulation.t_end = {t_end} s)",
+                        window = Number::of(window),
+                        t_end = Number::of(t_end)
+                    ),
                 ));
             }
             let starts = r.count_or("starts", dr.starts, 1..=MAX_STARTS)?;
             let evaluations = r.count_or("evaluations", dr.evaluations, 1..=MAX_EVALUATIONS)?;
             let burn_in = r.num_or("burn_in", Num::NonNegative, dr.burn_in)?;
             if burn_in >= 0.9 {
-                return Err(r.err("burn_in", format!("must be below 0.9 (a fraction of the window), found {burn_in}")));
+                return Err(r.err(
+                    "burn_in",
+                    format!(
+                        "must be below 0.9 (a fraction of the window), found {burn_in}",
+                        burn_in = Number::of(burn_in)
+                    ),
+                ));
             }
             let forget = r.num_or("forget", Num::Positive, dr.forget)?;
             if forget >= 1.0 {
-                return Err(r.err("forget", format!("must be below 1 (a decay factor), found {forget}")));
+                return Err(r.err(
+                    "forget",
+                    format!("must be below 1 (a decay factor), found {forget}", forget = Number::of(forget)),
+                ));
             }
             let method = match r.get("method") {
                 Some(i) => match i.as_str()? {

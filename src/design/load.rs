@@ -7,6 +7,7 @@ use super::{AttractorSettings, LmiForm, LmiSettings, Objective, SimulationSettin
 use crate::numerics::linalg::mat_from_rows;
 use crate::poly::{self, PolyMap, Polynomial};
 use crate::sim::settings::Receiver;
+use crate::text::Number;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 
@@ -463,7 +464,7 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
             "exceedance",
             format!(
                 "{} is outside [1e-3, 0.5): a probability (1e-3 = one coordinate in a thousand exceeds the estimate); a smaller one needs more simulation than a command should spend, and [mask] saturate = true gives a certified box instead",
-                s.exceedance
+                Number::of(s.exceedance)
             ),
         ));
     }
@@ -472,7 +473,9 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
         return Err(t.err(
             "horizon",
             format!(
-                "trajectories x transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s"
+                "trajectories x transient + horizon = {span} s exceeds the supported maximum of {MAX_ATTRACTOR_SPAN} s",
+                span = Number::of(span),
+                MAX_ATTRACTOR_SPAN = Number::of(MAX_ATTRACTOR_SPAN)
             ),
         ));
     }
@@ -482,7 +485,7 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
     if span / h_max > MAX_ATTRACTOR_STEPS {
         return Err(t.err("horizon", format!(
             "trajectories x transient + horizon = {span} s needs at least {:.3e} steps of at most {h_max:e} s (horizon / 100), more than the supported maximum of {MAX_ATTRACTOR_STEPS:.0e}; lengthen the horizon or shorten the transient",
-            span / h_max
+            span / h_max, span = Number::of(span)
         )));
     }
     if s.rtol < 1e-14 || s.atol < 1e-14 {
@@ -490,9 +493,14 @@ fn attractor(t: &Table<'_>) -> Result<AttractorSettings, DesignError> {
         return Err(t.err(key, "below 1e-14: unreachable in double precision"));
     }
     if let Some(m) = s.margin.filter(|&m| m > 10.0) {
-        return Err(
-            t.err("margin", format!("{m} means inflating the box {}-fold; margin is relative (0.05 = 5 %)", 1.0 + m))
-        );
+        return Err(t.err(
+            "margin",
+            format!(
+                "{m} means inflating the box {}-fold; margin is relative (0.05 = 5 %)",
+                Number::of(1.0 + m),
+                m = Number::of(m)
+            ),
+        ));
     }
     t.finish(&["transient", "horizon", "margin", "trajectories", "exceedance", "rtol", "atol", "divergence_bound"])?;
     Ok(s)
@@ -532,16 +540,16 @@ fn scaling(t: &Table<'_>, mask: &Mask) -> Result<ScalingSpec, DesignError> {
     let spec = if let Some(i) = t.get("S") {
         let s = i.as_vector_len(nxi, "nxi")?;
         if let Some(k) = s.iter().position(|&v| v <= 0.0) {
-            return Err(i.err_at(k, format!("scaling entries must be positive, found {}", s[k])));
+            return Err(i.err_at(k, format!("scaling entries must be positive, found {}", Number::of(s[k]))));
         }
         if let Some(k) = s.iter().position(|&v| !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&v)) {
-            return Err(i.err_at(k, format!("{} is outside the supported range [1e-8, 1e8]", s[k])));
+            return Err(i.err_at(k, format!("{} is outside the supported range [1e-8, 1e8]", Number::of(s[k]))));
         }
         ScalingSpec::Fixed { s, mode: need_mode()? }
     } else if let Some(i) = t.get("beta") {
         let beta = i.as_positive()?;
         if !(1.0 / BETA_LIMIT..=BETA_LIMIT).contains(&beta) {
-            return Err(i.err(format!("{beta} is outside the supported range [1e-8, 1e8]")));
+            return Err(i.err(format!("{beta} is outside the supported range [1e-8, 1e8]", beta = Number::of(beta))));
         }
         let c = t.req("coordinate", "the mask state (1-based) divided by beta")?;
         ScalingSpec::Beta { coordinate: coordinate(&c, nxi)?, beta, mode: need_mode()? }
@@ -576,9 +584,11 @@ fn search(s: &Table<'_>, nxi: usize, mode: ScalingMode) -> Result<SearchSpec, De
     let hi_item = s.req("beta_max", "the upper end of the beta search")?;
     let beta_max = hi_item.as_positive()?;
     if beta_min >= beta_max {
-        return Err(
-            hi_item.err(format!("beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}"))
-        );
+        return Err(hi_item.err(format!(
+            "beta bounds out of order: beta_max = {beta_max} must exceed beta_min = {beta_min}",
+            beta_max = Number::of(beta_max),
+            beta_min = Number::of(beta_min)
+        )));
     }
     if beta_min < 1.0 / BETA_LIMIT || beta_max > BETA_LIMIT {
         return Err(hi_item.err("beta bounds must lie in [1e-8, 1e8]"));
@@ -617,7 +627,10 @@ fn search(s: &Table<'_>, nxi: usize, mode: ScalingMode) -> Result<SearchSpec, De
                 Some(i) => {
                     let v = i.as_positive()?;
                     if v < 1.0 {
-                        return Err(i.err(format!("must be at least 1 (a margin below 1 is infeasible), found {v}")));
+                        return Err(i.err(format!(
+                            "must be at least 1 (a margin below 1 is infeasible), found {v}",
+                            v = Number::of(v)
+                        )));
                     }
                     v
                 }
@@ -636,7 +649,10 @@ fn lmi(t: &Table<'_>) -> Result<LmiSettings, DesignError> {
     let d = LmiSettings::default();
     let eps = t.num_or("eps", Num::Positive, d.eps)?;
     if eps > 1.0 {
-        return Err(t.err("eps", format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)")));
+        return Err(t.err(
+            "eps",
+            format!("{eps} is larger than 1; eps is a small strictness margin (default 1e-6)", eps = Number::of(eps)),
+        ));
     }
     let form = match t.get("form") {
         Some(i) => match i.as_str()? {
@@ -678,7 +694,7 @@ fn monte_carlo_work(file: &Path, s: &SimulationSettings, n: usize, attacks: usiz
             "simulation.runs",
             format!(
                 "the detection study's work, {runs} runs (runs x (2 + {attacks} attacks)) x t_end / dt = {:.0} steps x n^2 = {} = {work:.3e}, exceeds the supported maximum of {MAX_MONTE_CARLO_WORK:.0e}; lower runs or t_end, or raise dt",
-                (s.t_end / s.dt).ceil(),
+                Number::of((s.t_end / s.dt).ceil()),
                 n * n
             ),
         ));
@@ -691,7 +707,10 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     let t_end = t.num_or("t_end", Num::Positive, d.t_end)?;
     let dt = t.num_or("dt", Num::Positive, d.dt)?;
     if dt > t_end {
-        return Err(t.err("dt", format!("dt = {dt} s is larger than t_end = {t_end} s")));
+        return Err(t.err(
+            "dt",
+            format!("dt = {dt} s is larger than t_end = {t_end} s", dt = Number::of(dt), t_end = Number::of(t_end)),
+        ));
     }
     if t_end / dt > MAX_SIM_STEPS {
         return Err(t.err(
@@ -707,7 +726,10 @@ fn simulation(t: &Table<'_>) -> Result<SimulationSettings, DesignError> {
     let runs = t.count_or("runs", d.runs, 10..=100_000)?;
     let false_alarm = t.num_or("false_alarm", Num::Positive, d.false_alarm)?;
     if false_alarm >= 0.5 {
-        return Err(t.err("false_alarm", format!("{false_alarm} is not a small probability (use e.g. 0.01)")));
+        return Err(t.err(
+            "false_alarm",
+            format!("{false_alarm} is not a small probability (use e.g. 0.01)", false_alarm = Number::of(false_alarm)),
+        ));
     }
     let threshold = t.num_or("threshold", Num::Positive, d.threshold)?;
     let receiver = match t.get("receiver") {
@@ -734,7 +756,11 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
             if start >= sim.t_end {
                 return Err(a.err(
                     "start",
-                    format!("{start} s is not before the end of the run (simulation.t_end = {} s)", sim.t_end),
+                    format!(
+                        "{start} s is not before the end of the run (simulation.t_end = {} s)",
+                        Number::of(sim.t_end),
+                        start = Number::of(start)
+                    ),
                 ));
             }
             Ok(start)
@@ -748,14 +774,14 @@ fn attacks(item: &Item<'_>, plant: &Plant, sim: &SimulationSettings) -> Result<V
                 let start = start_in_run(&a, 40.0)?;
                 let duration = a.num_or("duration", Num::Positive, 10.0)?;
                 if duration > start {
-                    return Err(a.err("duration", format!("the recording [start - duration, start) would begin before t = 0 (start = {start} s, duration = {duration} s)")));
+                    return Err(a.err("duration", format!("the recording [start - duration, start) would begin before t = 0 (start = {start} s, duration = {duration} s)", start = Number::of(start), duration = Number::of(duration))));
                 }
                 let values = (duration / sim.dt).ceil() * plant.ny() as f64;
                 if values > MAX_REPLAY_VALUES {
                     return Err(a.err("duration", format!(
                         "recording {duration} s at dt = {} s of {} outputs means {values:.3e} stored values, more than the supported maximum of {MAX_REPLAY_VALUES:.0e}",
-                        sim.dt,
-                        plant.ny()
+                        Number::of(sim.dt),
+                        plant.ny(), duration = Number::of(duration)
                     )));
                 }
                 let input = match a.get("input") {

@@ -10,6 +10,7 @@
 //! touched (every integer and the size overflow-checked), and the data must have exactly the
 //! shape's length.
 
+use crate::text::Number;
 use sha2::{Digest, Sha256};
 use std::path::{Component, Path, PathBuf};
 
@@ -151,7 +152,7 @@ pub(super) fn read(path: &Path, written: &Path, limits: &Limits) -> Result<Loade
     for (k, &x) in m.values.iter().enumerate() {
         let (i, j) = (k / m.cols + 1, k % m.cols + 1);
         if !x.is_finite() {
-            return Err(format!("row {i}, column {j}: {x} is not a finite number"));
+            return Err(format!("row {i}, column {j}: {x} is not a finite number", x = Number::of(x)));
         }
         if x.abs() > limits.max_entry {
             return Err(format!(
@@ -218,7 +219,9 @@ fn parse_npy(bytes: &[u8], max_dim: usize) -> Result<Dense, String> {
     let len_bytes = match (major, minor) {
         (1, 0) => 2,
         (2, 0) | (3, 0) => 4,
-        _ => return Err(format!("unsupported .npy format version {major}.{minor} (1.0, 2.0 and 3.0 are read)")),
+        _ => {
+            return Err(format!("unsupported .npy format version {major}.{minor} (1.0, 2.0 and 3.0 are read)"));
+        }
     };
     let Some(len_field) = bytes.get(8..8 + len_bytes) else {
         return Err("truncated .npy file: it ends inside the header length".into());

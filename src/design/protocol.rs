@@ -7,6 +7,7 @@ use super::model::{DigitalProtocol, Protocol};
 use super::reader::{Num, Table, shown};
 use crate::numerics::expm::zoh;
 use crate::poly::map::Integrator;
+use crate::text::Number;
 use faer::MatRef;
 
 /// `[protocol]`; the plant `(a, b)` is sampled at load time so that a sample time whose
@@ -31,9 +32,10 @@ pub(super) fn protocol(
             let sample_time = t.req("sample_time", "the sample period h in seconds")?;
             let h = sample_time.as_num(Num::Positive)?;
             if let Err(e) = zoh(a, b, h) {
-                return Err(
-                    sample_time.err(format!("the plant sampled at h = {h} s: {e}; choose a shorter sample time"))
-                );
+                return Err(sample_time.err(format!(
+                    "the plant sampled at h = {h} s: {e}; choose a shorter sample time",
+                    h = Number::of(h)
+                )));
             }
             let integrator = match t.get("integrator") {
                 Some(i) if map_mask => {
@@ -64,7 +66,8 @@ pub(super) fn protocol(
                     let rho = i.as_positive()?;
                     if rho > 1.0 {
                         return Err(i.err(format!(
-                            "must be in (0, 1] (1: stability, below 1: a decay per sample), found {rho}"
+                            "must be in (0, 1] (1: stability, below 1: a decay per sample), found {rho}",
+                            rho = Number::of(rho)
                         )));
                     }
                     rho

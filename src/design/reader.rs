@@ -6,6 +6,7 @@
 use super::DesignError;
 use super::matrix_file::{self, Limits};
 use super::model::{DataFile, resolve_data_path};
+use crate::text::Number;
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -192,13 +193,13 @@ impl<'a> Item<'a> {
     /// A finite number that is strictly positive.
     pub(crate) fn as_positive(&self) -> Result<f64, DesignError> {
         let v = self.as_f64()?;
-        if v > 0.0 { Ok(v) } else { Err(self.err(format!("must be positive, found {v}"))) }
+        if v > 0.0 { Ok(v) } else { Err(self.err(format!("must be positive, found {v}", v = Number::of(v)))) }
     }
 
     /// A finite number that is zero or positive.
     pub(crate) fn as_non_negative(&self) -> Result<f64, DesignError> {
         let v = self.as_f64()?;
-        if v >= 0.0 { Ok(v) } else { Err(self.err(format!("must not be negative, found {v}"))) }
+        if v >= 0.0 { Ok(v) } else { Err(self.err(format!("must not be negative, found {v}", v = Number::of(v)))) }
     }
 
     /// A number checked by `kind`.
@@ -444,7 +445,7 @@ fn entry(v: &Value) -> Result<f64, String> {
 fn number(v: &Value) -> Result<f64, String> {
     match v {
         Value::Float(f) if f.is_finite() => Ok(*f),
-        Value::Float(f) => Err(format!("{f} is not a finite number")),
+        Value::Float(f) => Err(format!("{f} is not a finite number", f = Number::of(f))),
         Value::Integer(i) => Ok(*i as f64),
         other => Err(format!("expected a number, found {}", type_name(other))),
     }

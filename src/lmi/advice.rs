@@ -5,6 +5,7 @@
 use super::settings::LmiForm;
 use super::synthesis::Synthesis;
 use crate::numerics::pbh::Detectability;
+use crate::text::Number;
 use serde::Serialize;
 use std::fmt;
 
@@ -132,14 +133,18 @@ impl fmt::Display for Hint {
             Self::MarginBelowOne { form, ell_max, ell, margin } => write!(
                 f,
                 "the {} form tolerates ell up to {ell_max:.4} (verified) but the mask needs ell = {ell:.4}: margin {margin:.3} < 1",
-                form.as_str()
+                form.as_str(),
+                ell_max = Number::of(ell_max),
+                ell = Number::of(ell),
+                margin = Number::of(margin)
             ),
             Self::OtherForm { form, margin, lower_bound } => write!(
                 f,
                 "the {} form has margin {margin:.3}{}: set [lmi] form = \"{}\"",
                 form.as_str(),
                 if *lower_bound { " (a lower bound)" } else { "" },
-                form.as_str()
+                form.as_str(),
+                margin = Number::of(margin)
             ),
             Self::TryScaling { states, coordinate } => write!(
                 f,
@@ -147,7 +152,11 @@ impl fmt::Display for Hint {
                 states.join(", ")
             ),
             Self::LowerDecayRate { decay_rate } => {
-                write!(f, "lower [lmi] decay_rate (now {decay_rate}): a smaller certified decay leaves more room")
+                write!(
+                    f,
+                    "lower [lmi] decay_rate (now {decay_rate}): a smaller certified decay leaves more room",
+                    decay_rate = Number::of(decay_rate)
+                )
             }
             Self::NotDetectable { eigenvalue, direction } => write!(
                 f,

@@ -5,6 +5,7 @@ use crate::analysis::Analysis;
 use crate::beta_search::{BetaSearch, DiagonalSearch};
 use crate::sim::Simulation;
 use crate::sim::detection::LoopDetection;
+use crate::text::Number;
 use plotters::style::{BLACK, RGBColor};
 
 /// A rendered figure: file name, alt text, SVG document.
@@ -91,7 +92,7 @@ pub fn distance(a: &Analysis) -> Result<Option<Figure>, String> {
     let mut series = vec![Series::new("unscaled", u.sweep.omega.clone(), u.sweep.s.clone(), PALETTE[0])];
     let mut hlines = vec![RefLine {
         at: u.delta_jw.upper,
-        label: format!("delta_jw unscaled = {:.4}", u.delta_jw.upper),
+        label: format!("delta_jw unscaled = {:.4}", Number::of(u.delta_jw.upper)),
         color: PALETTE[0],
     }];
     if let Some(s) = &a.scaled
@@ -105,7 +106,7 @@ pub fn distance(a: &Analysis) -> Result<Option<Figure>, String> {
         ));
         hlines.push(RefLine {
             at: su.delta_jw.upper,
-            label: format!("delta_jw scaled = {:.4}", su.delta_jw.upper),
+            label: format!("delta_jw scaled = {:.4}", Number::of(su.delta_jw.upper)),
             color: PALETTE[1],
         });
     }
@@ -136,7 +137,11 @@ pub fn beta_search(b: &BetaSearch) -> Result<Figure, String> {
             PALETTE[0],
         )],
         hlines: vec![RefLine { at: 1.0, label: "margin = 1".into(), color: BLACK }],
-        vlines: vec![RefLine { at: b.beta, label: format!("chosen beta = {:.4}", b.beta), color: PALETTE[1] }],
+        vlines: vec![RefLine {
+            at: b.beta,
+            label: format!("chosen beta = {:.4}", Number::of(b.beta)),
+            color: PALETTE[1],
+        }],
         log_x: true,
         log_y: true,
         ..Chart::default()
@@ -171,7 +176,11 @@ pub fn beta_search(b: &BetaSearch) -> Result<Figure, String> {
             with_gain.iter().filter_map(|p| p.gain_norm).collect(),
             PALETTE[4],
         )],
-        vlines: vec![RefLine { at: b.beta, label: format!("chosen beta = {:.4}", b.beta), color: PALETTE[1] }],
+        vlines: vec![RefLine {
+            at: b.beta,
+            label: format!("chosen beta = {:.4}", Number::of(b.beta)),
+            color: PALETTE[1],
+        }],
         log_x: true,
         log_y: true,
         ..Chart::default()
@@ -341,8 +350,11 @@ pub fn replay(s: &Simulation) -> Result<Vec<Figure>, String> {
             legend: Legend::LowerRight,
             ..Chart::default()
         };
-        let caption =
-            format!("Innovation under the replay attack over [{}, {}] s (paper Fig. 6)", r.window[0], r.window[1]);
+        let caption = format!(
+            "Innovation under the replay attack over [{}, {}] s (paper Fig. 6)",
+            Number::of(r.window[0]),
+            Number::of(r.window[1])
+        );
         out.push(fig(&attack_file("replay", k), &caption, svg(&c, W, H))?);
     }
     Ok(out)
@@ -374,7 +386,7 @@ pub fn fdi(s: &Simulation) -> Result<Vec<Figure>, String> {
             x_label: "t (s)".into(),
             y_label: "||dz||".into(),
             series,
-            hlines: vec![RefLine { at: f.m, label: format!("M = {}", f.m), color: BLACK }],
+            hlines: vec![RefLine { at: f.m, label: format!("M = {}", Number::of(f.m)), color: BLACK }],
             log_y: true,
             legend: Legend::LowerRight,
             y_range: Some((1e-6, 10.0 * f.max_dz_masked.max(f.m))),
@@ -382,7 +394,8 @@ pub fn fdi(s: &Simulation) -> Result<Vec<Figure>, String> {
         };
         let caption = format!(
             "Innovation difference under the stealthy FDI attack from {} s, M = {} (paper Fig. 7)",
-            f.window[0], f.m
+            Number::of(f.window[0]),
+            Number::of(f.m)
         );
         out.push(fig(&attack_file("fdi", k), &caption, svg(&c, W, H))?);
     }
@@ -420,7 +433,7 @@ pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
         hlines: vec![RefLine { at: 1.0, label: "gain 1".into(), color: BLACK }],
         vlines: vec![RefLine {
             at: f.visibility_omega.max(v.curve_omega.get(1).copied().unwrap_or(1e-6)),
-            label: format!("w* = {:.4}", f.visibility_omega),
+            label: format!("w* = {:.4}", Number::of(f.visibility_omega)),
             color: PALETTE[3],
         }],
         log_x: true,
@@ -433,7 +446,7 @@ pub fn visibility(s: &Simulation) -> Result<Option<Figure>, String> {
 /// One ROC curve's series: solid with the mask, dashed without.
 fn roc_series(name: String, l: &LoopDetection, color: RGBColor, masked: bool) -> Series {
     let s = Series::new(
-        format!("{name} (AUC {:.3})", l.roc.auc),
+        format!("{name} (AUC {:.3})", Number::of(l.roc.auc)),
         l.roc.false_alarm.clone(),
         l.roc.detection.clone(),
         color,
@@ -476,7 +489,9 @@ fn add_both(
 pub fn roc(s: &Simulation) -> Result<Option<Figure>, String> {
     let Some(d) = s.detection.as_ref() else { return Ok(None) };
     let mut series = Vec::new();
-    let label = |kind: &str, k: usize, n: usize| if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() };
+    let label = |kind: &str, k: usize, n: usize| {
+        if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() }
+    };
     let attacks = d.replay.iter().enumerate().map(|(k, a)| (label("replay", k, d.replay.len()), a, 2 * k + 1));
     let attacks = attacks.chain(d.fdi.iter().enumerate().map(|(k, a)| (label("FDI", k, d.fdi.len()), a, 2 * k + 2)));
     for (name, a, c) in attacks {
@@ -503,7 +518,7 @@ pub fn roc_stealthy(s: &Simulation) -> Result<Option<Figure>, String> {
             let name = format!(
                 "{}{which}, M = {:.3}",
                 if d.fdi.len() > 1 { format!("FDI {}, ", k + 1) } else { String::new() },
-                z.m
+                Number::of(z.m)
             );
             let loops = [(&z.masked, z.cusum_masked.as_ref()), (&z.unprotected, z.cusum_unprotected.as_ref())];
             add_both(&mut series, &name, loops, (PALETTE[(c + 2 * k) % 5], PALETTE[(c + 1 + 2 * k) % 5]));

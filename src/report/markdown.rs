@@ -9,6 +9,7 @@ use crate::beta_search::BetaSearch;
 use crate::design::SearchObjective;
 use crate::tables::{analysis_table, fmt_num, fmt_vec};
 use crate::text;
+use crate::text::Number;
 use std::fmt::Write as _;
 
 /// Renders the report.
@@ -267,7 +268,7 @@ fn beta_search_section(o: &mut String, c: &Ctx<'_>) {
             "S = diag(1/beta_1, .., 1/beta_n) ({} mode), searched for {} by cyclic coordinate search from S = I: each step searches one coordinate's beta with the others held, and moves it only when the objective improves by more than {:.0} %. {}.\n",
             ds.mode.as_str(),
             objective_words(ds.objective),
-            100.0 * ds.lines.first().map_or(0.0, |l| l.search.choice_tol),
+            Number::of(100.0 * ds.lines.first().map_or(0.0, |l| l.search.choice_tol)),
             text::markdown_inline(&ds.note())
         );
         let rows: Vec<Vec<String>> = ds

@@ -6,6 +6,7 @@ use super::figures::attack_file;
 use super::inputs::Ctx;
 use crate::sim::detection::LoopDetection;
 use crate::tables::fmt_num;
+use crate::text::Number;
 use std::fmt::Write as _;
 
 /// The simulation, the attacks and the detection study.
@@ -42,8 +43,9 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                     format!("{} / {} (ratio {})", fmt_num(e.rms_masked), fmt_num(e.rms_unmasked), fmt_num(e.ratio)),
                 ],
             ];
-            let label =
-                |kind: &str, k: usize, n: usize| if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() };
+            let label = |kind: &str, k: usize, n: usize| {
+                if n > 1 { format!("{kind} {}", k + 1) } else { kind.to_string() }
+            };
             for (k, rp) in sim.replay.iter().enumerate() {
                 let name = label("replay", k, sim.replay.len());
                 rows.push(vec![
@@ -60,7 +62,11 @@ pub(super) fn simulation_section(o: &mut String, c: &Ctx<'_>) {
                 ]);
                 rows.push(vec![
                     format!("{name}: share of the window in alarm, with / without mask"),
-                    format!("{:.1} % / {:.1} %", 100.0 * rp.alarm_fraction_masked, 100.0 * rp.alarm_fraction_unmasked),
+                    format!(
+                        "{:.1} % / {:.1} %",
+                        Number::of(100.0 * rp.alarm_fraction_masked),
+                        Number::of(100.0 * rp.alarm_fraction_unmasked)
+                    ),
                 ]);
                 let relock = |t: Option<f64>| {
                     t.map_or("still alarming at the window's end".into(), |t| format!("{} s", fmt_num(t)))

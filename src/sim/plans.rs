@@ -5,6 +5,7 @@ use super::error::SimError;
 use super::model::SimModel;
 use super::run::{PhiA, RunOutput};
 use crate::design::{Attack, Design, FdiSignal};
+use crate::text::Number;
 
 /// Steps of `t` seconds at `dt`, rounded.
 pub(super) fn steps_of(t: f64, dt: f64) -> usize {
@@ -18,7 +19,7 @@ pub(super) fn check(model: &SimModel, out: &RunOutput, scenario: &'static str) -
             let cause = if out.mask_outside_box > 0.0 {
                 format!(
                     "the sensor's mask left the box the observer clips to for {:.3} s before, where the observer's guarantee no longer holds ([mask] saturate = true keeps it inside)",
-                    out.mask_outside_box
+                    Number::of(out.mask_outside_box)
                 )
             } else if let Some(p) =
                 model.observer_poles.iter().filter(|z| z.re >= 0.0).max_by(|a, b| a.re.total_cmp(&b.re))
@@ -44,7 +45,7 @@ pub(super) fn phi_a_of(m: f64, direction: &[f64], signal: &FdiSignal) -> (PhiA, 
     match signal {
         FdiSignal::Sine { omega } => (
             PhiA::Sine { m, direction: direction.to_vec(), omega: *omega },
-            format!("M d sin({omega} (t - start)), d = {direction:.3?}"),
+            format!("M d sin({omega} (t - start)), d = {direction:.3?}", omega = Number::of(omega)),
         ),
         FdiSignal::Constant => {
             (PhiA::Constant { m, direction: direction.to_vec() }, format!("M d, d = {direction:.3?}"))

@@ -22,6 +22,7 @@ use minimum::certified_minimum;
 
 use crate::numerics::linalg::{NoConvergence, spectral_norm};
 use crate::numerics::lipschitz1d::Bracket1d;
+use crate::text::Number;
 use faer::MatRef;
 use serde::Serialize;
 use std::time::Instant;
@@ -203,7 +204,7 @@ pub fn distance_to_unobservability(
         if !agree {
             warnings.push(format!(
                 "the two methods disagree: [{:.9}, {:.9}] ({:?}) vs [{:.9}, {:.9}] ({:?}); the pair may be ill-conditioned",
-                primary.lower, primary.upper, primary.method, other.lower, other.upper, other.method
+                Number::of(primary.lower), Number::of(primary.upper), primary.method, Number::of(other.lower), Number::of(other.upper), other.method
             ));
         }
         (Some(other), Some(agree))
