@@ -239,7 +239,7 @@ mod tests {
 
     #[test]
     fn number_is_plain_inside_its_range_and_scientific_outside() {
-        assert_eq!(format!("{:.4}", Number(2.71828183)), "2.7183");
+        assert_eq!(format!("{:.4}", Number(1.23456789)), "1.2346");
         assert_eq!(format!("{}", Number(0.01)), "0.01");
         assert_eq!(format!("{:.4}", Number(0.0)), "0.0000");
         assert_eq!(format!("{}", Number(1e-300)), "1e-300");
