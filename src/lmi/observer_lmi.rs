@@ -168,13 +168,36 @@ impl ObserverLmi {
         self.n() + self.r() + if self.is_discrete() { self.n() } else { 0 }
     }
 
-    /// `||E_in' (sI - a_cl)^-1 E_out||_inf` in this LMI's structure (bounded-real lemma: a
-    /// closed loop `a_cl` tolerates any `ell < 1 / upper`), bracketed to `rel_tol`.
+    /// The bounded-real norm of the closed loop `a_cl` (this LMI's `At - L Ct`) in this LMI's
+    /// structure and units, bracketed to `rel_tol`: a closed loop tolerates any `ell < 1 / upper`
+    /// (bounded-real lemma). In continuous time `||E_in' (sI - a_cl)^-1 E_out||_inf`; in
+    /// discrete time the norm on the unit circle of the plain closed loop `Abar_d - L Cbar =
+    /// rho (I + h a_cl)` (see [`Self::bounded_real_norm_discrete`]) times `h`, so that `ell` is
+    /// in the delta form's units `ell_h / h` as everywhere else in the LMI; `stable` is then
+    /// the closed loop's spectral radius below `rho`.
     pub fn bounded_real_norm(&self, a_cl: MatRef<'_, f64>, rel_tol: f64) -> Result<HinfNorm, NoConvergence> {
         let n = self.n();
+        if let Time::Discrete { rho, h } = self.time {
+            let plain = Mat::from_fn(n, n, |i, j| rho * (h * a_cl[(i, j)] + f64::from(u8::from(i == j))));
+            let d = self.bounded_real_norm_discrete(plain.as_ref(), rel_tol)?;
+            return Ok(HinfNorm { lower: h * d.lower, upper: h * d.upper, ..d });
+        }
         let e_out = Mat::from_fn(n, self.r(), |i, q| f64::from(u8::from(self.e_out[q] == i)));
         let e_in_t = Mat::from_fn(self.e_in.len(), n, |q, i| f64::from(u8::from(self.e_in[q] == i)));
         hinf_norm(a_cl, e_out.as_ref(), e_in_t.as_ref(), rel_tol)
+    }
+
+    /// The closed loop of this LMI's `At - L Ct` in the protocol's own terms: `Abar - L Cbar`
+    /// in continuous time, `Abar_d - L Cbar = rho (I + h a_cl)` in discrete time (without the
+    /// decay rate, which the continuous `At` holds).
+    pub fn plain_closed_loop(&self, a_cl: MatRef<'_, f64>) -> Mat<f64> {
+        let n = self.n();
+        match self.time {
+            Time::Continuous => Mat::from_fn(n, n, |i, j| a_cl[(i, j)] - if i == j { self.decay_rate } else { 0.0 }),
+            Time::Discrete { rho, h } => {
+                Mat::from_fn(n, n, |i, j| rho * (h * a_cl[(i, j)] + f64::from(u8::from(i == j))))
+            }
+        }
     }
 
     /// The discrete bounded-real norm `||E_in' (z I - a_cl_d / rho)^-1 E_out / rho||` on the unit

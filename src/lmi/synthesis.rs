@@ -258,18 +258,45 @@ pub fn design_gain(lmi: &ObserverLmi, ell: f64, settings: &LmiSettings) -> Resul
     Ok(consistent(found, ell).feasible().map(|(_, g)| g.clone()))
 }
 
+/// What a synthesis reads, whatever the protocol: the LMI data of each form (continuous, or the
+/// discrete delta form of the sampled design), the certified Lipschitz bound in the LMI's units
+/// (`ell`, or `ell_h / h` in discrete time), and the unobservable modes that cap `ell_max`.
+pub struct SynthesisProblem<'a> {
+    /// The LMI of a form, before any gain is fixed.
+    pub lmi_of: &'a dyn Fn(LmiForm) -> ObserverLmi,
+    /// The certified Lipschitz bound, in the LMI's units.
+    pub ell: f64,
+    /// The unobservable modes of `(Abar, Cbar)` (docs/method.md §3.5); empty when not computed.
+    pub modes: &'a [crate::numerics::pbh::UnobservableMode],
+}
+
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of
-/// both forms.
+/// both forms: [`synthesize_problem`] on the continuous LMI of `coords`.
 pub fn synthesize(
     coords: &CoordinateAnalysis,
     settings: &LmiSettings,
     given: Option<&Mat<f64>>,
 ) -> Result<Synthesis, NoConvergence> {
+    let lmi_of =
+        |form: LmiForm| ObserverLmi::new(&coords.system, &coords.mask.phi, form, settings.decay_rate, settings.eps);
+    let problem = SynthesisProblem { lmi_of: &lmi_of, ell: coords.lipschitz.upper, modes: &coords.detectability.modes };
+    synthesize_problem(&problem, settings, given)
+}
+
+/// The synthesis of `problem` in the design's form and objective (or the check of `given`),
+/// with the margins of both forms, the exported gain's own margin, and the verdict: `Feasible`
+/// only with a certificate that passed the independent check, a consistent bounded-real test
+/// and an exported gain whose own LMI certifies at least `ell` (gain margin >= 1).
+pub fn synthesize_problem(
+    problem: &SynthesisProblem<'_>,
+    settings: &LmiSettings,
+    given: Option<&Mat<f64>>,
+) -> Result<Synthesis, NoConvergence> {
     let started = Instant::now();
-    let ell = coords.lipschitz.upper;
+    let ell = problem.ell;
     let gamma = ell.powi(-2);
     let lmi_of = |form: LmiForm| {
-        let mut l = ObserverLmi::new(&coords.system, &coords.mask.phi, form, settings.decay_rate, settings.eps);
+        let mut l = (problem.lmi_of)(form);
         if ell == 0.0 {
             // No nonlinearity to dominate: the gamma block disappears.
             l.e_out.clear();
@@ -302,7 +329,7 @@ pub fn synthesize(
         _ => None,
     };
     let outcome = gain_checked(outcome, gain_margin.as_ref(), ell);
-    let mode_cap = mode_cap(&lmi, &coords.detectability.modes);
+    let mode_cap = mode_cap(&lmi, problem.modes);
     Ok(Synthesis {
         ell,
         gamma,

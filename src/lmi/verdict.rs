@@ -20,15 +20,18 @@ pub struct Gain {
     pub l: Mat<f64>,
     /// `||Lbar||_2`.
     pub norm: f64,
-    /// Eigenvalues of `Abar - Lbar Cbar` (the observer poles).
+    /// Eigenvalues of the closed loop (the observer poles): of `Abar - Lbar Cbar` in continuous
+    /// time, of `Abar_d - Lbar Cbar` in discrete time.
     #[serde(serialize_with = "crate::serialize::complex_vec")]
     pub poles: Vec<c64>,
-    /// Largest real part of the poles (the slowest mode; negative when stable).
+    /// The slowest mode: the largest real part of the poles in continuous time (negative when
+    /// stable), their largest modulus in discrete time (below 1 when stable).
     pub slowest_pole: f64,
-    /// Whether every pole has negative real part.
+    /// Whether the closed loop is stable: every pole in the open left half-plane (Hurwitz), or
+    /// in discrete time inside the unit circle (Schur).
     pub hurwitz: bool,
-    /// Bounded-real check: `||E_in' (sI - (Abar + alpha I - Lbar Cbar))^-1 E_out||_inf` in the
-    /// form's structure; the gain tolerates any `ell < 1 / upper`.
+    /// Bounded-real check in the form's structure and the LMI's units
+    /// ([`ObserverLmi::bounded_real_norm`]); the gain tolerates any `ell < 1 / upper`.
     pub hinf: HinfNorm,
     /// The largest Lipschitz constant this gain is proved to tolerate, `1 / hinf.upper`.
     pub ell_tolerated: f64,
@@ -37,19 +40,22 @@ pub struct Gain {
 /// Figures of a gain `l` for the LMI data `lmi` (which supplies `Abar + alpha I`, `Cbar`,
 /// `E_out`, `E_in`), the H-infinity bracket to relative width `hinf_tol`.
 pub fn gain_figures(lmi: &ObserverLmi, l: Mat<f64>, hinf_tol: f64) -> Result<Gain, NoConvergence> {
-    let n = lmi.n();
     let a_cl = &lmi.a_tilde - &l * &lmi.c_bar;
-    let alpha = lmi.decay_rate;
-    let plain = Mat::from_fn(n, n, |i, j| a_cl[(i, j)] - if i == j { alpha } else { 0.0 });
-    let poles = linalg::eigenvalues(plain.as_ref())?;
-    let slowest_pole = poles.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+    let poles = linalg::eigenvalues(lmi.plain_closed_loop(a_cl.as_ref()).as_ref())?;
+    let (slowest_pole, hurwitz) = if lmi.is_discrete() {
+        let radius = poles.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        (radius, radius < 1.0)
+    } else {
+        let slowest = poles.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+        (slowest, slowest < 0.0)
+    };
     let hinf = lmi.bounded_real_norm(a_cl.as_ref(), hinf_tol)?;
     Ok(Gain {
         norm: spectral_norm(l.as_ref())?,
         l,
         poles,
         slowest_pole,
-        hurwitz: slowest_pole < 0.0,
+        hurwitz,
         ell_tolerated: if hinf.upper > 0.0 { 1.0 / hinf.upper } else { f64::INFINITY },
         hinf,
     })
