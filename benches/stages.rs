@@ -196,12 +196,13 @@ fn digital_stages(c: &mut Criterion) {
         lmi: &d.lmi,
         settings: &settings,
         gain: None,
+        chaotic: r.analysis.attractor.lyapunov.dynamics.is_chaotic(),
     };
     let at = |h: f64| DigitalProtocol { sample_time: h, integrator: Integrator::Rk4, spectral_radius: 1.0 };
     let mut g = c.benchmark_group("digital");
     g.sample_size(10);
     g.bench_function("digital design at h = 10 ms", |b| b.iter(|| digital_design(&cx, &at(0.01)).unwrap()));
-    g.bench_function("h_max search from 10 ms", |b| b.iter(|| h_max(&cx, &at(0.01))));
+    g.bench_function("h_max search from 10 ms", |b| b.iter(|| h_max(&cx, &at(0.01), true)));
     let one = digital_design(&cx, &at(1e-3)).unwrap();
     let l = one.gain.as_ref().expect("verified at 1 ms").l.clone();
     g.bench_function("60 s at h = 1 ms, the exact digital loop", |b| {

@@ -3,7 +3,7 @@
 
 use crate::attractor::{AttractorBox, AttractorError, attractor_box};
 use crate::design::{Design, ScalingMode};
-use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
+use crate::lipschitz::{LipschitzBound, LipschitzError, LipschitzSettings, lipschitz_bound};
 use crate::numerics::linalg::{NoConvergence, observable_dimension};
 use crate::numerics::pbh::{Detectability, PbhSettings, pbh_test};
 use crate::scaling::{Scaling, scale_mask};
@@ -17,9 +17,45 @@ pub enum AnalysisError {
     /// No attractor box (diverging mask, zero-width box, integrator failure).
     #[error(transparent)]
     Attractor(#[from] AttractorError),
+    /// `phi` overflows a double over the box, so no Lipschitz bound can be certified.
+    #[error("{}: {source}", phi_key(source))]
+    PhiOverflow {
+        /// The Lipschitz stage's error ([`LipschitzError::Overflow`]).
+        source: LipschitzError,
+    },
     /// A dense decomposition failed to converge.
     #[error("numerical failure: {0}")]
     Numerics(NoConvergence),
+}
+
+/// The key of the `phi` component an overflow is in (`mask.phi[2]`, 1-based as the loader's).
+fn phi_key(e: &LipschitzError) -> String {
+    match e {
+        LipschitzError::Overflow { row, .. } => format!("mask.phi[{}]", row + 1),
+        LipschitzError::Numerics(_) => "mask.phi".into(),
+    }
+}
+
+impl AnalysisError {
+    /// Whether the design's input is what is wrong (exit 2 for every command): a mask that
+    /// diverges, settles at 0, is too stiff to integrate or overflows over its box. A numerical
+    /// failure of a decomposition is not.
+    pub fn is_input(&self) -> bool {
+        match self {
+            Self::Attractor(e) => e.is_input(),
+            Self::PhiOverflow { .. } => true,
+            Self::Numerics(_) => false,
+        }
+    }
+}
+
+impl From<LipschitzError> for AnalysisError {
+    fn from(e: LipschitzError) -> Self {
+        match e {
+            LipschitzError::Numerics(n) => Self::Numerics(n),
+            overflow => Self::PhiOverflow { source: overflow },
+        }
+    }
 }
 
 /// The message carries the cause's text, so the cause is not also exposed as `source` (an error

@@ -98,6 +98,18 @@ fn invalid(path: &Path, message: String, seconds: f64) -> CheckResult {
     }
 }
 
+/// The result of a design whose stages could not run: invalid when its input is what is wrong
+/// (exit 2, as every other command says of the same file), failed otherwise (exit 1, as they
+/// say too).
+fn not_run(design: &Design, error: &str, input: bool, started: Instant) -> CheckResult {
+    let (path, seconds) = (&design.source.path, started.elapsed().as_secs_f64());
+    let name = design.name.clone();
+    if input {
+        return CheckResult { design: name, ..invalid(path, format!("{}: {error}", crate::text::path(path)), seconds) };
+    }
+    CheckResult { design: name, verdict: Verdict::Fail, ..invalid(path, format!("analysis failed: {error}"), seconds) }
+}
+
 /// Checks one loaded design against its `[check]` requirements.
 pub fn check_design(design: &Design) -> CheckResult {
     let started = Instant::now();
@@ -107,7 +119,7 @@ pub fn check_design(design: &Design) -> CheckResult {
     }
     let report = match synth(design, &AnalysisSettings::for_synthesis(), &mut Quiet) {
         Ok(r) => r,
-        Err(e) => return invalid(path, format!("analysis failed: {e}"), started.elapsed().as_secs_f64()),
+        Err(e) => return not_run(design, &e.to_string(), e.is_input(), started),
     };
     let spec = &design.check;
     let out = &report.synthesis.outcome;
@@ -321,7 +333,7 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
     let spec = &design.check;
     let r = match crate::pipeline::digital(design, &mut Quiet) {
         Ok(r) => r,
-        Err(e) => return invalid(path, format!("analysis failed: {e}"), started.elapsed().as_secs_f64()),
+        Err(e) => return not_run(design, &e.to_string(), e.is_input(), started),
     };
     let d = &r.digital;
     let mut details = vec![format!(
@@ -334,9 +346,9 @@ fn check_digital(design: &Design, started: Instant) -> CheckResult {
     let mut failures = Vec::new();
     match (spec.expect, d.feasible) {
         (Expectation::Feasible, false) => failures.push(format!(
-            "not verified at h = {} s{}",
+            "not verified at h = {} s: {}",
             Number::of(d.sample_time),
-            if d.box_check.inside { "" } else { " (the sensor's orbit leaves the box)" }
+            crate::digital::describe::WhyNot(d)
         )),
         (Expectation::Infeasible, true) => failures.push("expected infeasible, but a verified design exists".into()),
         _ => {}

@@ -21,6 +21,69 @@ pub struct CFile {
     pub text: String,
 }
 
+/// Why no C code was generated.
+#[derive(Debug, thiserror::Error)]
+pub enum FirmwareError {
+    /// The design is not verified at its sample period: no code for an unproved design.
+    #[error("not verified, so no code is written: {0}")]
+    NotVerified(String),
+    /// A number the code would hold is not finite (a C compiler would reject `inf`, and a
+    /// device would compute garbage with it).
+    #[error("the generated C would hold a non-finite number in {0}; no code is written")]
+    NonFinite(String),
+}
+
+/// Both modules of a verified digital design, the sensor's then the receiver's, each number
+/// in them a finite C literal: the design's numbers are checked by name, and the text once more
+/// for any literal that is not finite (a constant folded to infinity inside `phi`, say).
+pub fn generate(
+    p: &Provenance<'_>,
+    d: &DigitalDesign,
+    mask: &MaskModel,
+    sigma: &[f64],
+) -> Result<Vec<CFile>, FirmwareError> {
+    let Some(rx) = receiver(p, d, sigma).filter(|_| d.feasible) else {
+        return Err(FirmwareError::NotVerified(crate::digital::describe::WhyNot(d).to_string()));
+    };
+    let sys = &d.model.system;
+    let named: [(&str, &Mat<f64>); 6] = [
+        ("PHI", &mask.phi_linear),
+        ("LAMBDA", &mask.lambda),
+        ("ABAR", &sys.a_bar),
+        ("BBAR", &sys.b_bar),
+        ("CBAR", &sys.c_bar),
+        ("L", &d.gain.as_ref().expect("a receiver has a gain").l),
+    ];
+    for (name, m) in named {
+        if let Some((i, j)) =
+            (0..m.nrows()).flat_map(|i| (0..m.ncols()).map(move |j| (i, j))).find(|&(i, j)| !m[(i, j)].is_finite())
+        {
+            return Err(FirmwareError::NonFinite(format!("{name}[{i}][{j}]")));
+        }
+    }
+    for (name, v) in [("XI0", &mask.xi0[..]), ("SIGMA", sigma), ("H", &[d.sample_time][..])] {
+        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+            return Err(FirmwareError::NonFinite(format!("{name}[{k}]")));
+        }
+    }
+    let mut files = sensor(p, d, mask).to_vec();
+    files.extend(rx);
+    for f in &files {
+        if let Some((k, _)) =
+            f.text.lines().enumerate().find(|(_, l)| !l.trim_start().starts_with('*') && has_non_finite_literal(l))
+        {
+            return Err(FirmwareError::NonFinite(format!("{} line {}", f.name, k + 1)));
+        }
+    }
+    Ok(files)
+}
+
+/// Whether a line of generated code holds a literal [`c_literal`] wrote for a non-finite value
+/// (`infe0`, `-infe0`, `NaNe0`).
+fn has_non_finite_literal(line: &str) -> bool {
+    line.split(|c: char| !(c.is_ascii_alphanumeric() || c == '.')).any(|w| w == "infe0" || w == "NaNe0")
+}
+
 /// What the files' headers say about the design.
 pub struct Provenance<'a> {
     /// The design's name.
@@ -83,7 +146,7 @@ fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
         "/* chaosmask: {what}\n * design {} (design file SHA-256 {})\n * digital protocol: h = {} s, sensor map = {} (observer coordinates)\n * verification: {}; Lipschitz bound of phi_h over the box {}; LMI margin {}; spectral radius of Abar_d - L Cbar {}\n * Generated code: C99, double only, no allocation. Do not edit; regenerate with `chaosmask export`.\n */\n",
         crate::text::visible(p.name),
         p.sha256,
-        c_literal(d.sample_time),
+        crate::text::Number(d.sample_time),
         match d.integrator {
             crate::poly::map::Integrator::Map => "the mask's own map".to_string(),
             i => format!("one {} step of the mask", i.name()),
@@ -93,9 +156,9 @@ fn banner(p: &Provenance<'_>, d: &DigitalDesign, what: &str) -> String {
         } else {
             "NOT VERIFIED"
         },
-        c_literal(d.lipschitz.upper),
-        c_literal(d.margin.margin),
-        g.map_or("n/a".into(), |g| c_literal(g.spectral_radius)),
+        crate::text::Number(d.lipschitz.upper),
+        crate::text::Number(d.margin.margin),
+        g.map_or("n/a".into(), |g| crate::text::Number(g.spectral_radius).to_string()),
     )
 }
 
@@ -166,6 +229,12 @@ pub fn receiver(p: &Provenance<'_>, d: &DigitalDesign, sigma: &[f64]) -> Option<
     c.push_str("\nvoid cm_receiver_init(cm_receiver *r)\n{\n    int i;\n    for (i = 0; i < CM_RECEIVER_N; i++) {\n        r->z[i] = 0.0;\n    }\n}\n\n");
     c.push_str("double cm_receiver_step(cm_receiver *r, const double *ybar, const double *u, double *xhat, double *innovation)\n{\n    double sat[CM_RECEIVER_NXI], phi[CM_RECEIVER_NXI], next[CM_RECEIVER_N], stat = 0.0;\n    int i, j;\n    for (i = 0; i < CM_RECEIVER_NX; i++) {\n        xhat[i] = r->z[CM_RECEIVER_NXI + i];\n    }\n    for (i = 0; i < CM_RECEIVER_NY; i++) {\n        double acc = 0.0;\n        for (j = 0; j < CM_RECEIVER_N; j++) {\n            acc = acc + CBAR[i][j] * r->z[j];\n        }\n        innovation[i] = ybar[i] - acc;\n        stat = stat + innovation[i] * innovation[i];\n    }\n    for (i = 0; i < CM_RECEIVER_NXI; i++) {\n        double v = r->z[i];\n        sat[i] = v < -SIGMA[i] ? -SIGMA[i] : (v > SIGMA[i] ? SIGMA[i] : v);\n        phi[i] = 0.0;\n    }\n");
     phi_terms(&mut c, &d.model.map.phi, "sat", "phi", "    ");
+    if d.model.map.phi.components().iter().all(|p| p.terms().is_empty())
+        && d.model.map.phi.elementary_terms().next().is_none()
+    {
+        // phi_h is zero: the clipped estimate is not read (and -Wunused-but-set-variable says so).
+        c.push_str("    (void)sat;\n");
+    }
     c.push_str("    for (i = 0; i < CM_RECEIVER_N; i++) {\n        double acc = 0.0;\n        for (j = 0; j < CM_RECEIVER_N; j++) {\n            acc = acc + ABAR[i][j] * r->z[j];\n        }\n        for (j = 0; j < CM_RECEIVER_NU; j++) {\n            acc = acc + BBAR[i][j] * u[j];\n        }\n        for (j = 0; j < CM_RECEIVER_NY; j++) {\n            acc = acc + L[i][j] * innovation[j];\n        }\n        if (i < CM_RECEIVER_NXI) {\n            acc += phi[i];\n        }\n        next[i] = acc;\n    }\n    for (i = 0; i < CM_RECEIVER_N; i++) {\n        r->z[i] = next[i];\n    }\n    return stat;\n}\n");
     Some([
         CFile { name: "chaosmask_receiver.h".into(), text: h },

@@ -19,6 +19,35 @@ use std::time::Instant;
 /// norm of the same matrix: the SVD's backward error is below `n * u * ||M||`, far under this.
 pub const NORM_SAFETY: f64 = 1e-12;
 
+/// Why no Lipschitz bound was certified.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LipschitzError {
+    /// A dense decomposition failed.
+    #[error("numerical failure: {0}")]
+    Numerics(NoConvergence),
+    /// The enclosure of a Jacobian entry over the box is not finite: `phi` overflows a double
+    /// there (an input error: the box or the expression is out of double range).
+    #[error(
+        "its derivative with respect to state {} overflows a double over the box (the enclosure of d phi_{}/d xi_{} over |xi_i| <= sigma_i reaches {}), so no Lipschitz bound can be certified; rescale the mask or bound the term",
+        input + 1, row + 1, input + 1, crate::text::Number(*reached)
+    )]
+    Overflow {
+        /// The component of `phi` (0-based).
+        row: usize,
+        /// The state it is differentiated by (0-based).
+        input: usize,
+        /// The end of the enclosure that is not finite (`inf`, `-inf` or NaN).
+        reached: f64,
+    },
+}
+
+/// The message carries the cause's text, so the cause is not also exposed as `source`.
+impl From<NoConvergence> for LipschitzError {
+    fn from(e: NoConvergence) -> Self {
+        Self::Numerics(e)
+    }
+}
+
 /// Settings of the branch and bound.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LipschitzSettings {
@@ -230,18 +259,25 @@ pub fn vertex_sup(phi: &PolyMap, sigma: &[f64]) -> Result<Option<(f64, Vec<f64>)
 /// Certified bracket on the Lipschitz constant of `phi` over `prod [-sigma_i, sigma_i]`.
 /// `samples` are extra points (e.g. attractor samples) where the norm is evaluated for the
 /// lower bound.
+/// A Jacobian entry whose enclosure over `root` is not finite is an overflow of `phi` there.
 pub fn lipschitz_bound(
     phi: &PolyMap,
     sigma: &[f64],
     samples: &[Vec<f64>],
     settings: &LipschitzSettings,
-) -> Result<LipschitzBound, NoConvergence> {
+) -> Result<LipschitzBound, LipschitzError> {
     let started = Instant::now();
     let jac = phi.jacobian();
     let n = jac.dim();
     let vars = jac.variables_used();
     let mut buf = vec![0.0; n * n];
     let root: Vec<Interval> = sigma.iter().map(|&s| Interval::new(-s, s)).collect();
+    let enclosure = jac.eval_interval(&root);
+    if let Some(k) = enclosure.iter().position(|e| !(e.lo.is_finite() && e.hi.is_finite())) {
+        let e = enclosure[k];
+        let reached = if e.hi.is_finite() { e.lo } else { e.hi };
+        return Err(LipschitzError::Overflow { row: k / n, input: k % n, reached });
+    }
 
     // Lower bound: the centre, the vertices (when few), the given samples.
     let mut lower = (norm_at(&jac, &vec![0.0; n], &mut buf)?, vec![0.0; n]);

@@ -111,7 +111,7 @@ fn h_max_brackets_the_largest_verified_sample_period() {
 
 fn h_max_case(cx: &Context<'_>) {
     let p = common::twin_protocol(0.01);
-    let hm = h_max(cx, &p);
+    let hm = h_max(cx, &p, digital_design(cx, &p).unwrap().feasible);
     let (good, bad) = (hm.verified.unwrap(), hm.fails.unwrap());
     assert!(bad / good <= cx.settings.h_max.ratio, "[{good}, {bad}]");
     let at = |h: f64| digital_design(cx, &DigitalProtocol { sample_time: h, ..p });
@@ -138,10 +138,10 @@ fn the_digital_twin_unmasks_to_machine_precision() {
     assert!(g.spectral_radius < 1.0);
     // The discrete distance's two methods agree on the twin.
     assert_eq!(r.unobservability_agree, Some(true), "{:?} vs {:?}", r.unobservability, r.unobservability_level_set);
-    // The exported gain's own margin two ways: the bounded-real norm on the unit circle (level
-    // sets, no SDP) and the LMI in P alone for that gain (Clarabel and the verifier); the
-    // S-procedure with one block is lossless, so they agree up to the LMI's eps and the
-    // margin driver's bisection.
+    // The exported gain's own margin two ways: the LMI in P alone for that gain (Clarabel and
+    // the verifier, the synthesis's figure, recomputed here by the margin driver) and the
+    // bounded-real norm on the unit circle (level sets, no SDP); the S-procedure with one block
+    // is lossless, so they agree up to the LMI's eps and the margin driver's bisection.
     let lmi = ObserverLmi::discrete(&r.model.system, &r.model.map.phi, d.lmi.form, (1.0, 0.01), d.lmi.eps);
     let m = lipschitz_margin(&lmi.for_gain(&g.l), g.ell_certified / 0.01, &d.lmi).unwrap();
     assert!(
@@ -150,7 +150,9 @@ fn the_digital_twin_unmasks_to_machine_precision() {
         g.gain_margin,
         r.margin.margin
     );
-    assert!((m.margin / g.gain_margin - 1.0).abs() < 1e-3, "LMI {} vs bounded-real {}", m.margin, g.gain_margin);
+    assert!((m.margin / g.gain_margin - 1.0).abs() < 1e-3, "LMI {} vs the synthesis's {}", m.margin, g.gain_margin);
+    let bounded_real = 1.0 / (g.ell_certified * g.bounded_real.upper);
+    assert!((bounded_real / g.gain_margin - 1.0).abs() < 1e-3, "bounded-real {bounded_real} vs LMI {}", g.gain_margin);
     // 200 s: the slowest error mode (spectral radius 0.996 per 10 ms) falls below rounding
     // after about 90 s.
     let run = simulate(&r.model, &d.plant, &scaled.mask, &g.l, &scaled.attractor.sigma, 20_000);

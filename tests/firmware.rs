@@ -6,7 +6,7 @@
 mod common;
 
 use chaosmask::digital::sim::simulate;
-use chaosmask::firmware::{Provenance, receiver, sensor};
+use chaosmask::firmware::{FirmwareError, Provenance, generate, sensor};
 use std::fmt::Write as _;
 use std::process::Command;
 
@@ -86,21 +86,11 @@ fn c_matches_simulator(
     let steps = 10_000;
     let run = simulate(&r.model, &d.plant, mask, &g.l, sigma, steps);
     let prov = Provenance { name: &d.name, sha256: &d.source.sha256 };
-    let dir = tempfile::tempdir().unwrap();
-    let mut files = sensor(&prov, r, mask).to_vec();
-    files.extend(receiver(&prov, r, sigma).expect("a verified gain"));
+    let files = generate(&prov, r, mask, sigma).expect("a verified design's code");
     for f in &files {
         assert!(f.text.contains(&d.source.sha256), "{} names the design's hash", f.name);
-        std::fs::write(dir.path().join(&f.name), &f.text).unwrap();
     }
-    std::fs::write(dir.path().join("main.c"), HARNESS).unwrap();
-    let cc = Command::new("cc")
-        .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-o", "harness"])
-        .args(["main.c", "chaosmask_sensor.c", "chaosmask_receiver.c", "-lm"])
-        .current_dir(dir.path())
-        .output()
-        .expect("a C compiler (cc)");
-    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    let dir = compile_werror(&files);
     let (ny, nu, nx) = (d.plant.ny(), d.plant.nu(), d.plant.nx());
     let mut input = format!("{steps}\n");
     for k in 0..steps {
@@ -135,4 +125,88 @@ fn c_matches_simulator(
     }
     assert!(worst.0 <= 1e-12 && worst.1 <= 1e-12, "ybar {:e}, xhat {:e} relative", worst.0, worst.1);
     eprintln!("C against Rust over {steps} steps: ybar {:e}, xhat {:e}", worst.0, worst.1);
+}
+
+/// Writes `files` and the harness to a new folder and compiles them as C99 with `-pedantic
+/// -Wall -Wextra -Werror` (and `-Wunused-but-set-variable`, which found the unused clip of a
+/// zero `phi_h`); panics with the compiler's message unless it compiles.
+fn compile_werror(files: &[chaosmask::firmware::CFile]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for f in files {
+        std::fs::write(dir.path().join(&f.name), &f.text).unwrap();
+    }
+    std::fs::write(dir.path().join("main.c"), HARNESS).unwrap();
+    let cc = Command::new("cc")
+        .args(["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wunused-but-set-variable", "-O2"])
+        .args(["-o", "harness", "main.c", "chaosmask_sensor.c", "chaosmask_receiver.c", "-lm"])
+        .current_dir(dir.path())
+        .output()
+        .expect("a C compiler (cc)");
+    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    dir
+}
+
+/// The digital protocol's C export of `text` (a design file): the code of a verified design,
+/// or the refusal of an unverified one.
+fn export_of(text: &str, name: &str) -> Result<Vec<chaosmask::firmware::CFile>, FirmwareError> {
+    let d = chaosmask::design::parse_design(text.as_bytes(), std::path::Path::new(name)).unwrap();
+    let r = chaosmask::pipeline::digital(&d, &mut chaosmask::progress::Quiet).unwrap();
+    generate(&Provenance { name: &d.name, sha256: &d.source.sha256 }, &r.digital, &r.mask, &r.sigma)
+}
+
+/// The chaotic cubic Chua system (alpha = 10, beta = 100/7, diode x^3/16 - x/6; largest Lyapunov
+/// exponent about 0.32 /s here) beside a mass-spring-damper plant.
+const CUBIC_CHUA: &str = "name = \"cubic-chua\"\n[plant]\nA = [[0.0, 1.0], [-4.0, -0.8]]\nB = [[0.0], [1.0]]\nC = [[1.0, 0.0]]\nx0 = [0.1, 0.0]\n[mask]\nstates = [\"x\", \"y\", \"z\"]\nPhi = [[1.6666666666666667, 10.0, 0.0], [1.0, -1.0, 1.0], [0.0, -14.285714285714286, 0.0]]\nphi = [\"-0.625*x^3\", \"0\", \"0\"]\nLambda = [[1.0, 0.0, 0.0]]\nxi0 = [0.7, 0.0, 0.0]\n[lmi]\nform = \"structured\"\n[protocol]\nkind = \"digital\"\nsample_time = 0.005\nintegrator = \"heun\"\n";
+
+/// Every verified design's code compiles with warnings as errors, whatever the mask (quadratic,
+/// cubic, piecewise linear) and on random plants nobody tuned (seeds 4201 to 4205); an
+/// unverified design gets no code and a reason, and no generated text ever holds a non-finite
+/// literal (issue 42: a map with a zero nonlinearity gave `LMI margin infe0` and C that failed
+/// `-Werror` with `variable 'sat' set but not used`).
+#[test]
+fn every_verified_designs_code_compiles_with_werror_and_an_unverified_one_gets_none() {
+    let mut texts: Vec<(String, String)> = vec![
+        ("twin".into(), std::fs::read_to_string("designs/b747-rossler-digital.toml").unwrap()),
+        ("cubic".into(), CUBIC_CHUA.into()),
+        (
+            "pwl".into(),
+            format!(
+                "{}\n[protocol]\nkind = \"digital\"\nsample_time = 0.0005\nintegrator = \"euler\"\n",
+                std::fs::read_to_string("designs/chua-dcmotor.toml").unwrap()
+            ),
+        ),
+    ];
+    for seed in 4201..4206u64 {
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+        let plant = common::random_plant(&mut rng, &common::PlantSpec::new(4));
+        let extra = "[lmi]\nform = \"structured\"\n[protocol]\nkind = \"digital\"\nsample_time = 0.01\n";
+        texts.push((format!("plant {seed}"), common::design_text(&format!("p{seed}"), &plant, Some(100.0), extra)));
+    }
+    let mut verified = 0;
+    for (what, text) in &texts {
+        match export_of(text, "x.toml") {
+            Ok(files) => {
+                verified += 1;
+                for f in &files {
+                    assert!(f.text.lines().all(|l| !l.contains("infe0") && !l.contains("NaN")), "{what}: {}", f.name);
+                }
+                compile_werror(&files);
+            }
+            Err(FirmwareError::NotVerified(why)) => assert!(!why.is_empty(), "{what}: a refusal names its reason"),
+            Err(e) => panic!("{what}: {e}"),
+        }
+    }
+    assert!(
+        verified >= 3,
+        "the twin, the cubic and the piecewise-linear designs verify: {verified} of {}",
+        texts.len()
+    );
+    // The break-it map: phi_h = 0, box from orbits that settle. Not verified, so no code, and the
+    // reason says the mask is not chaotic.
+    let henon = std::fs::read_to_string("designs/b747-henon-digital.toml").unwrap();
+    let flat = common::replace_once(&henon, "map = [\"1 - 1.4*x^2 + y\", \"0.3*x\"]", "map = [\"0.5*x\", \"0.5*y\"]");
+    match export_of(&flat, "flat.toml") {
+        Err(FirmwareError::NotVerified(why)) => assert!(why.contains("not shown chaotic"), "{why}"),
+        other => panic!("the zero nonlinearity must be refused: {:?}", other.map(|f| f.len())),
+    }
 }

@@ -1,6 +1,6 @@
 //! The exported gain's own margin (docs/method.md §2.8): a feasible verdict implies it is at least
-//! 1, it lies below the gain's bounded-real limit, and `check`'s `min_margin` gates it, not the
-//! LMI's headroom.
+//! 1 (in both protocols), it lies below the gain's bounded-real limit, and `check`'s `min_margin`
+//! gates it, not the LMI's headroom.
 
 mod common;
 
@@ -20,13 +20,14 @@ fn a_feasible_verdict_implies_a_gain_margin_of_at_least_one_on_every_shipped_des
     let mut feasible = 0;
     for p in paths.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
         let d = chaosmask::design::load(p).unwrap();
-        // The exported gain's own margin is the continuous protocol's (the digital one's
-        // bounded-real check on the unit circle is not built).
-        if d.protocol.digital().is_some() {
-            continue;
-        }
-        let r = chaosmask::pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut chaosmask::Quiet).unwrap();
-        let s = &r.synthesis;
+        // Both protocols go through the one synthesis (the digital one on the discrete LMI,
+        // whose ell and bounded-real norm are in the delta form's units, ell_h / h).
+        let s = if d.protocol.digital().is_some() {
+            chaosmask::pipeline::digital(&d, &mut chaosmask::Quiet).unwrap().digital.synthesis
+        } else {
+            chaosmask::pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut chaosmask::Quiet).unwrap().synthesis
+        };
+        let s = &s;
         let Some((_, gain)) = s.outcome.feasible() else {
             assert!(s.gain_margin.is_none() || s.given_gain, "{}", p.display());
             continue;
@@ -46,8 +47,9 @@ fn a_feasible_verdict_implies_a_gain_margin_of_at_least_one_on_every_shipped_des
         assert!(m.ell_max_verified >= limit * (1.0 - 1e-3), "{}: {} vs {limit}", p.display(), m.ell_max_verified);
     }
     // b747-rossler-files.toml is the reference design's numbers read from data files;
-    // chua-dcmotor.toml and hopfield-tanh-dcmotor.toml have masks with elementary functions.
-    assert_eq!(feasible, 8, "the eight shipped feasible designs");
+    // chua-dcmotor.toml and hopfield-tanh-dcmotor.toml have masks with elementary functions;
+    // b747-rossler-digital.toml is the digital protocol's.
+    assert_eq!(feasible, 9, "the nine shipped feasible designs");
 }
 
 /// The reference design's headroom is 7.16 and its exported gain's margin 3.15: min_margin = 5

@@ -237,8 +237,10 @@ fn almost_marginal_linear_mask_is_handled() {
     assert!(r.synthesis.margin().margin.is_infinite());
 }
 
+/// A mask that diverges from xi0 is unusable input: exit 2 from `synth` and `check` alike (before,
+/// `synth` said 1 and `check` 2), naming `mask.xi0`, and nothing is written.
 #[test]
-fn diverging_mask_is_refused_with_exit_code_1() {
+fn diverging_mask_is_refused_with_exit_code_2_by_every_command() {
     let text = reference_with("phi = [\"0\", \"0\", \"-0.5*xi2^2\"]", "phi = [\"xi1^2\", \"0\", \"-0.5*xi2^2\"]");
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("diverging.toml");
@@ -250,10 +252,12 @@ fn diverging_mask_is_refused_with_exit_code_1() {
         .arg(dir.path().join("g.json"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("diverges"), "{err}");
+    assert!(err.contains("diverges") && err.contains("mask.xi0"), "{err}");
     assert!(!dir.path().join("g.json").exists(), "nothing may be written");
+    let check = Command::new(env!("CARGO_BIN_EXE_chaosmask")).arg("check").arg(&p).output().unwrap();
+    assert_eq!(check.status.code(), Some(2), "{}", String::from_utf8_lossy(&check.stdout));
 }
 
 #[test]

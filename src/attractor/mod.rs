@@ -23,7 +23,7 @@ use std::time::Instant;
 pub enum AttractorError {
     /// The trajectory left every reasonable bound: the mask is not bounded from xi0.
     #[error(
-        "the mask diverges from xi0{}: |xi| = {norm:.3e} exceeds the divergence bound {bound:.1e} at t = {t:.3} s; the mask is not bounded from that initial state, so no box, Lipschitz constant or gain can be computed", if *.trajectory == 0 { String::new() } else { format!(" moved by attractor.start_offset (trajectory {} of the box estimate)", trajectory + 1) }
+        "mask.xi0: the mask diverges from xi0{}: |xi| = {norm:.3e} exceeds the divergence bound {bound:.1e} at t = {t:.3} s; the mask is not bounded from that initial state, so no box, Lipschitz constant or gain can be computed", if *.trajectory == 0 { String::new() } else { format!(" moved by attractor.start_offset (trajectory {} of the box estimate)", trajectory + 1) }
     )]
     Diverged {
         /// The trajectory that diverged (0: the one from `xi0` itself).
@@ -37,7 +37,7 @@ pub enum AttractorError {
     },
     /// A coordinate never moved: the box has zero width there.
     #[error(
-        "the attractor box has zero width in {state} (it stays at 0 from xi0): the mask is not chaotic from that initial state; choose another xi0"
+        "mask.xi0: the attractor box has zero width in {state} (it stays at 0 from xi0): the mask is not chaotic from that initial state; choose another xi0"
     )]
     ZeroBox {
         /// Name of the state.
@@ -48,8 +48,17 @@ pub enum AttractorError {
     #[error("attractor setting {0} is out of its range")]
     Setting(&'static str),
     /// The integrator failed.
-    #[error("integration of the mask failed: {0}")]
+    #[error("mask.phi: integration of the mask failed: {0} (its field is too stiff there, or not finite)")]
     Integration(OdeError),
+}
+
+impl AttractorError {
+    /// Whether the design's input is what is wrong (exit 2): the mask diverges from `xi0`, stays
+    /// at 0 in a coordinate, or its field cannot be integrated (too stiff, not finite, more
+    /// steps than the horizon allows). A setting out of range is a library caller's error.
+    pub fn is_input(&self) -> bool {
+        !matches!(self, Self::Setting(_))
+    }
 }
 
 /// The message carries the cause's text, so the cause is not also exposed as `source` (an error

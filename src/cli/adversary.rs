@@ -63,9 +63,8 @@ pub fn run(paths: &[PathBuf], json: bool, quiet: bool) -> Result<u8, Failure> {
     for p in paths {
         let d = load_design(p)?;
         let mut bar = Bar::new(quiet || json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
-        })?;
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
+            .map_err(|e| Failure::stage(p, "synthesis failed", e))?;
         let threads = chaosmask::parallel::available_threads();
         let k = pipeline::adversary(&d, &report, threads, &mut bar).map_err(|e| {
             let file = chaosmask::text::path(p);

@@ -69,9 +69,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         let a = pipeline::scaled_analysis(&d, &settings, &mut bar);
         bar.finish();
-        let (a, _) = a.map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: analysis failed", chaosmask::text::path(p))))
-        })?;
+        let (a, _) = a.map_err(|e| Failure::stage(p, "analysis failed", e))?;
         if !opts.json {
             print_text(&d.name, &a, &d.extended_state_names())?;
         }

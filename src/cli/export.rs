@@ -3,7 +3,7 @@
 
 use super::progress::Bar;
 use super::{EXIT_FAILED, EXIT_OK, Failure, load_any_design, print_json};
-use chaosmask::firmware::{Provenance, receiver, sensor};
+use chaosmask::firmware::{Provenance, generate};
 use chaosmask::output::{FolderOptions, write_folder};
 use chaosmask::pipeline;
 use std::path::{Path, PathBuf};
@@ -18,17 +18,16 @@ pub fn run(path: &Path, dir: &Path, force: bool, json: bool, quiet: bool) -> Res
         )));
     }
     let mut bar = Bar::new(quiet || json, &d.name);
-    let r = pipeline::digital(&d, &mut bar).map_err(|e| {
-        Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(path))))
-    })?;
+    let r = pipeline::digital(&d, &mut bar).map_err(|e| Failure::stage(path, "synthesis failed", e))?;
     bar.finish();
     let prov = Provenance { name: &d.name, sha256: &d.source.sha256 };
-    let Some(rx) = receiver(&prov, &r.digital, &r.sigma).filter(|_| r.digital.feasible) else {
-        errln!("{}: not verified, so no code is written", d.name);
-        return Ok(EXIT_FAILED);
+    let files = match generate(&prov, &r.digital, &r.mask, &r.sigma) {
+        Ok(files) => files,
+        Err(e) => {
+            errln!("{}: {e}", d.name);
+            return Ok(EXIT_FAILED);
+        }
     };
-    let mut files = sensor(&prov, &r.digital, &r.mask).to_vec();
-    files.extend(rx);
     let bytes: Vec<(&str, &[u8])> = files.iter().map(|f| (f.name.as_str(), f.text.as_bytes())).collect();
     let mut keep = vec![path.to_path_buf()];
     keep.extend(d.source.data_file_paths());

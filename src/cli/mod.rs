@@ -315,6 +315,38 @@ impl Failure {
     }
 }
 
+/// A stage's error that knows whether the design's input is what is wrong.
+pub trait StageError: std::error::Error + Send + Sync + 'static {
+    /// Whether the design's input is what is wrong (exit 2).
+    fn is_input(&self) -> bool;
+}
+
+impl StageError for chaosmask::analysis::AnalysisError {
+    fn is_input(&self) -> bool {
+        chaosmask::analysis::AnalysisError::is_input(self)
+    }
+}
+
+impl StageError for chaosmask::pipeline::DigitalPipelineError {
+    fn is_input(&self) -> bool {
+        chaosmask::pipeline::DigitalPipelineError::is_input(self)
+    }
+}
+
+impl Failure {
+    /// A stage's error on the design file `path`: input errors exit 2 with the message alone
+    /// (it starts with the key path), the same for every command; anything else exits 1 with
+    /// `what` ("synthesis failed") before it.
+    pub fn stage(path: &std::path::Path, what: &str, e: impl StageError) -> Self {
+        let file = chaosmask::text::path(path);
+        if e.is_input() {
+            Self::input(anyhow::anyhow!("{file}: {e}"))
+        } else {
+            Self::failed(anyhow::Error::new(e).context(format!("{file}: {what}")))
+        }
+    }
+}
+
 /// Writes to stdout; a failure is a [`Failure`] with exit code 3 (used by [`out!`]).
 pub fn write_stdout(args: std::fmt::Arguments<'_>) -> Result<(), Failure> {
     std::io::stdout().lock().write_fmt(args).map_err(|e| Failure::stream("stdout", e))

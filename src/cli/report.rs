@@ -50,10 +50,10 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     for ((d, dir), p) in plan(paths, opts, &mut folder)?.into_iter().zip(paths) {
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
         if d.protocol.digital().is_some() {
-            let (files, verified) = digital_report(&d, p, &dir, &folder, &mut bar)?;
+            let (files, why_not) = digital_report(&d, p, &dir, &folder, &mut bar)?;
             bar.finish();
-            failed |= !verified;
-            let verdict = if verified { "feasible" } else { "not verified" };
+            failed |= why_not.is_some();
+            let verdict = if why_not.is_none() { "feasible" } else { "not verified" };
             if opts.json {
                 listing
                     .push(serde_json::json!({ "design": d.name, "status": verdict, "directory": dir, "files": files }));
@@ -64,15 +64,14 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
                     chaosmask::text::path(&dir),
                     files.len()
                 );
+                if let Some(why) = why_not {
+                    outln!("  not verified: {why}");
+                }
             }
             continue;
         }
-        let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar).map_err(|e| {
-            Failure::failed(
-                anyhow::Error::new(e)
-                    .context(format!("{}: analysis failed; no report written", chaosmask::text::path(p))),
-            )
-        })?;
+        let full = pipeline::full(&d, &AnalysisSettings::default(), &SimOptions::default(), &mut bar)
+            .map_err(|e| Failure::stage(p, "analysis failed; no report written", e))?;
         if let Err(e) = &full.sim
             && e.is_input()
         {
@@ -110,22 +109,22 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     Ok(if failed { EXIT_FAILED } else { EXIT_OK })
 }
 
-/// The report of a digital design: its run, then the files; returns them and whether the
-/// design verified.
+/// The report of a digital design: its run, then the files; returns them and, when the design
+/// is not verified, why.
 fn digital_report(
     d: &Design,
     p: &Path,
     dir: &Path,
     folder: &FolderOptions,
     bar: &mut Bar,
-) -> Result<(Vec<PathBuf>, bool), Failure> {
+) -> Result<(Vec<PathBuf>, Option<String>), Failure> {
     let file = chaosmask::text::path(p);
-    let full = pipeline::digital_full(d, bar).map_err(|e| {
-        Failure::failed(anyhow::Error::new(e).context(format!("{file}: analysis failed; no report written")))
-    })?;
+    let full =
+        pipeline::digital_full(d, bar).map_err(|e| Failure::stage(p, "analysis failed; no report written", e))?;
     bar.begin_stage("rendering the report");
     let report = chaosmask::report::build_digital(d, &full)
         .map_err(|e| Failure::failed(anyhow::Error::new(e).context(format!("{file}: no report written"))))?;
     let files = write(&report, dir, folder).map_err(Failure::write)?;
-    Ok((files, full.report.digital.feasible))
+    let d = &full.report.digital;
+    Ok((files, (!d.feasible).then(|| chaosmask::digital::describe::WhyNot(d).to_string())))
 }

@@ -181,9 +181,8 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
     for p in paths {
         let d = load_design(p)?;
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
-        })?;
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
+            .map_err(|e| Failure::stage(p, "synthesis failed", e))?;
         let so = SimOptions { scenario: opts.scenario, runs: opts.runs, ..SimOptions::default() };
         let s = pipeline::simulate(&d, &report, &so, &mut bar).map_err(|e| sim_failure(p, e))?;
         bar.finish();

@@ -155,11 +155,7 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
                 )));
             }
             let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-            let r = pipeline::digital(&d, &mut bar).map_err(|e| {
-                Failure::failed(
-                    anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))),
-                )
-            })?;
+            let r = pipeline::digital(&d, &mut bar).map_err(|e| Failure::stage(p, "synthesis failed", e))?;
             bar.finish();
             if !r.digital.feasible {
                 code = EXIT_FAILED;
@@ -171,9 +167,8 @@ pub fn run(paths: &[PathBuf], opts: &Options) -> Result<u8, Failure> {
             continue;
         }
         let mut bar = Bar::new(opts.quiet || opts.json, &d.name);
-        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar).map_err(|e| {
-            Failure::failed(anyhow::Error::new(e).context(format!("{}: synthesis failed", chaosmask::text::path(p))))
-        })?;
+        let report = pipeline::synth(&d, &AnalysisSettings::for_synthesis(), &mut bar)
+            .map_err(|e| Failure::stage(p, "synthesis failed", e))?;
         bar.finish();
         let s = synth_summary(&d, &report);
         let feasible = s.status == LmiStatus::Feasible;
@@ -229,6 +224,9 @@ fn print_digital(r: &pipeline::DigitalReport) -> Result<(), Failure> {
         if d.feasible { "feasible, verified" } else { "not verified" },
         Number::of(d.sample_time),
     );
+    if !d.feasible {
+        outln!("  not verified: {}", chaosmask::digital::describe::WhyNot(d));
+    }
     if let Some(b) = &r.map_box {
         outln!(
             "  map box: {} orbits x {} steps after {} (not the one from xi0), measured maxima {:?}, inflated by {:.0} %",

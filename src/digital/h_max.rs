@@ -44,9 +44,11 @@ fn point(cx: &Context<'_>, protocol: &DigitalProtocol, h: f64) -> HPoint {
     }
 }
 
-/// `h_max` for the design's integrator: from the design's own `h`, doubled (or halved) within
-/// the range until the verdict changes, then bisected on `ln h` to the settings' ratio.
-pub fn h_max(cx: &Context<'_>, protocol: &DigitalProtocol) -> HMax {
+/// `h_max` for the design's integrator: from the design's own `h`, whose verdict
+/// (`verified_at_h`, the design's own) seeds the search, doubled (or halved) within the range
+/// until the verdict changes, then bisected on `ln h` to the settings' ratio. A design verified
+/// at its `h` gets an `h_max` of at least `h`, inside the range or not.
+pub fn h_max(cx: &Context<'_>, protocol: &DigitalProtocol, verified_at_h: bool) -> HMax {
     let s = &cx.settings.h_max;
     let [lo, hi] = s.range;
     let mut evaluations = 0;
@@ -56,12 +58,12 @@ pub fn h_max(cx: &Context<'_>, protocol: &DigitalProtocol) -> HMax {
         let at = DigitalProtocol { sample_time: h, ..*protocol };
         verifies(cx, &at).unwrap_or(false)
     };
-    let start = protocol.sample_time.clamp(lo, hi);
-    let (mut good, mut bad) = if ok(start) {
-        let mut g = start;
+    let h = protocol.sample_time;
+    let (mut good, mut bad) = if verified_at_h {
+        let mut g = h;
         loop {
             if g >= hi {
-                return HMax { verified: Some(hi), fails: None, evaluations };
+                return HMax { verified: Some(g), fails: None, evaluations };
             }
             let next = (2.0 * g).min(hi);
             if !ok(next) {
@@ -70,10 +72,10 @@ pub fn h_max(cx: &Context<'_>, protocol: &DigitalProtocol) -> HMax {
             g = next;
         }
     } else {
-        let mut b = start;
+        let mut b = h;
         loop {
             if b <= lo {
-                return HMax { verified: None, fails: Some(lo), evaluations };
+                return HMax { verified: None, fails: Some(b), evaluations };
             }
             let next = (0.5 * b).max(lo);
             if ok(next) {

@@ -4,8 +4,9 @@
 //! steps of `h`) and inflated by the design's `attractor.margin` or the settings' default; the
 //! box check of [`super::digital_design`] then runs the orbit from `xi0`, which the box never
 //! saw, as the out-of-sample test. Beside the box, the map's largest Lyapunov exponent along
-//! the first measured orbit (tangent vectors through the exact Jacobian, renormalised each
-//! step) says whether the orbit is chaotic, as the attractor stage says it of a flow.
+//! the first measured orbit over the whole horizon (tangent vectors through the exact Jacobian,
+//! renormalised each step) says whether the orbit is chaotic, as the attractor stage says it of
+//! a flow; the digital stage's verdict requires it.
 
 use super::DigitalError;
 use super::model::SensorStep;
@@ -32,6 +33,15 @@ pub struct MapLyapunov {
     pub chaotic: bool,
 }
 
+impl MapLyapunov {
+    /// The estimate when the tangent vector's norm became `norm` (0: collapsed, so the exponent
+    /// is `-inf`; not finite: overflowed, so no exponent is known), never chaotic.
+    fn collapsed(h: f64, norm: f64) -> Self {
+        let per_step = if norm == 0.0 { f64::NEG_INFINITY } else { f64::NAN };
+        Self { per_step, std_error: 0.0, per_second: per_step / h, lyapunov_times: per_step, chaotic: false }
+    }
+}
+
 /// The measured box of a map mask with its evidence.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MapBox {
@@ -47,16 +57,19 @@ pub struct MapBox {
     pub transient_steps: usize,
     /// Steps measured on each orbit.
     pub measured_steps: usize,
-    /// The largest Lyapunov exponent along the first measured orbit.
+    /// The largest Lyapunov exponent along the first measured orbit, over the whole horizon.
     pub lyapunov: MapLyapunov,
 }
 
-/// The box of the map `mask` (its `Phi` and `phi` are the map's parts) at packet period `h`.
+/// The box of the map `mask` (its `Phi` and `phi` are the map's parts, its states `names`) at
+/// packet period `h`; a coordinate the orbits never move is a zero-width box, refused as the
+/// attractor stage refuses a flow's.
 pub fn map_box(
     mask: &MaskModel,
     h: f64,
     attractor: &AttractorSettings,
     settings: &DigitalSettings,
+    names: &[String],
 ) -> Result<MapBox, DigitalError> {
     let starts = trajectory_starts(&mask.xi0, attractor);
     let others: Vec<&Vec<f64>> = starts.iter().skip(1).collect();
@@ -79,10 +92,17 @@ pub fn map_box(
             }
         }
     }
+    if let Some(i) = measured.iter().position(|&m| m == 0.0) {
+        let state = names.get(i).cloned().unwrap_or_else(|| format!("xi{}", i + 1));
+        return Err(DigitalError::ZeroBox { state });
+    }
     let margin = attractor.margin.unwrap_or(settings.map_box_margin);
     let sigma = measured.iter().map(|m| m * (1.0 + margin)).collect();
     let first = starts.get(1).unwrap_or(&starts[0]);
-    let lyapunov = map_lyapunov(mask, h, first, (transient_steps, measured_steps), attractor);
+    // The exponent over the whole horizon, as the attractor stage measures a flow's (the box's
+    // orbits share the horizon between them; a slow exponent needs all of it to show).
+    let horizon_steps = ((attractor.horizon / h).ceil() as usize).clamp(1, settings.box_check_steps);
+    let lyapunov = map_lyapunov(mask, h, first, (transient_steps, horizon_steps), attractor);
     Ok(MapBox { sigma, measured, margin, orbits, transient_steps, measured_steps, lyapunov })
 }
 
@@ -114,6 +134,11 @@ fn map_lyapunov(
                 *wi = (0..n).map(|k| (mask.phi_linear[(i, k)] + j[i * n + k]) * v[k]).sum();
             }
             let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(norm > 0.0 && norm.is_finite()) {
+                // The tangent collapsed (a singular Jacobian along the orbit) or overflowed:
+                // no exponent can be read off it, and it shows no chaos.
+                return MapLyapunov::collapsed(h, norm);
+            }
             sum += norm.ln();
             v.iter_mut().zip(&w).for_each(|(a, b)| *a = b / norm);
             step.step(&mut xi);

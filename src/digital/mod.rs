@@ -7,6 +7,7 @@
 //! driver of stage 5, checked by the same independent verifier).
 
 pub mod attacks;
+pub mod describe;
 pub mod h_max;
 pub mod map_box;
 pub mod model;
@@ -15,12 +16,11 @@ pub mod sim;
 
 use crate::design::{DigitalProtocol, Plant};
 use crate::lipschitz::{LipschitzBound, LipschitzSettings, lipschitz_bound};
-use crate::lmi::min_gain::MinGainResult;
 use crate::lmi::observer_lmi::ObserverLmi;
-use crate::lmi::settings::Objective;
-use crate::lmi::verdict::gain_of;
-use crate::lmi::{LmiSettings, Margin, lipschitz_margin, solve_feasibility};
-use crate::numerics::linalg::{NoConvergence, eigenvalues, spectral_norm};
+use crate::lmi::settings::LmiForm;
+use crate::lmi::{Gain, LmiSettings, LmiStatus, Margin, Synthesis, SynthesisProblem, synthesize_problem};
+use crate::numerics::hinf::HinfNorm;
+use crate::numerics::linalg::NoConvergence;
 use crate::system::MaskModel;
 use faer::Mat;
 use model::{DiscreteModel, ModelError, SensorStep};
@@ -32,14 +32,69 @@ use std::time::Instant;
 #[derive(Debug, thiserror::Error)]
 pub enum DigitalError {
     /// The model could not be built.
-    #[error(transparent)]
-    Model(#[from] ModelError),
+    #[error("{}: {model}", model_key(model))]
+    Model {
+        /// Why.
+        #[from]
+        model: ModelError,
+    },
     /// A decomposition did not converge.
-    #[error(transparent)]
-    Numerics(#[from] NoConvergence),
+    #[error("numerical failure: {0}")]
+    Numerics(NoConvergence),
     /// The sensor's orbit diverged.
-    #[error("the sensor's map diverges from xi0 at step {0} (h too large for the integrator?)")]
+    #[error("protocol.sample_time: the sensor's map diverges from xi0 at step {0} (h too large for the integrator?)")]
     Diverged(usize),
+    /// A map mask's orbits never moved a coordinate: the box has zero width there.
+    #[error(
+        "mask.map: the map's box has zero width in {state} (its orbits stay at 0 there): the map is not chaotic from those starts; choose another map or xi0"
+    )]
+    ZeroBox {
+        /// Name of the state (`xi1`, ... when the caller has no names).
+        state: String,
+    },
+    /// The sensor map's nonlinear part overflows a double over the box.
+    #[error("protocol.integrator: component {} of the sensor's map, phi_h: {source}", overflow_row(source) + 1)]
+    Overflow {
+        /// The Lipschitz stage's error.
+        source: crate::lipschitz::LipschitzError,
+    },
+}
+
+fn model_key(e: &ModelError) -> &'static str {
+    match e {
+        ModelError::Map(_) => "protocol.integrator",
+        ModelError::Sampling(_) => "protocol.sample_time",
+    }
+}
+
+fn overflow_row(e: &crate::lipschitz::LipschitzError) -> usize {
+    match e {
+        crate::lipschitz::LipschitzError::Overflow { row, .. } => *row,
+        crate::lipschitz::LipschitzError::Numerics(_) => 0,
+    }
+}
+
+impl From<NoConvergence> for DigitalError {
+    fn from(e: NoConvergence) -> Self {
+        Self::Numerics(e)
+    }
+}
+
+impl From<crate::lipschitz::LipschitzError> for DigitalError {
+    fn from(e: crate::lipschitz::LipschitzError) -> Self {
+        match e {
+            crate::lipschitz::LipschitzError::Numerics(n) => Self::Numerics(n),
+            overflow => Self::Overflow { source: overflow },
+        }
+    }
+}
+
+impl DigitalError {
+    /// Whether the design's input is what is wrong (exit 2): a map too large to expand, a
+    /// sampled plant that overflows, a map whose orbits diverge, never move or overflow.
+    pub fn is_input(&self) -> bool {
+        !matches!(self, Self::Numerics(_))
+    }
 }
 
 /// The sensor's orbit against the box the receiver clips to.
@@ -55,8 +110,7 @@ pub struct BoxCheck {
     pub inside: bool,
 }
 
-/// The receiver's gain `L = P^-1 N` from a verified certificate of the LMI at the design's
-/// `ell_h`.
+/// The receiver's gain, the synthesis's verified one, in the digital protocol's terms.
 #[derive(Clone, Debug, Serialize)]
 pub struct DigitalGain {
     /// `Lbar` (n x ny).
@@ -70,16 +124,59 @@ pub struct DigitalGain {
     /// The Lipschitz constant `ell_h` its certificate covers (the certified bound's upper end).
     pub ell_certified: f64,
     /// The gain's own discrete bounded-real norm `||E_in' (zI - Acl / rho)^-1 E_out / rho||_inf`
-    /// on the unit circle, a certified bracket computed without the LMI.
-    pub bounded_real: crate::numerics::hinf::HinfNorm,
-    /// The exported gain's margin, `1 / (ell_h ||.||_inf upper)`: it tolerates any Lipschitz
-    /// constant up to this multiple of `ell_h` (certified lower end; 0 when not stable).
+    /// on the unit circle, a certified bracket computed without the LMI (`ell_h` tolerated
+    /// below `1 / upper`).
+    pub bounded_real: HinfNorm,
+    /// The exported gain's own margin: the largest `ell_h` its fixed-gain discrete LMI
+    /// certifies, over `ell_h` (verified lower end, at least 1 for a verified gain;
+    /// docs/method.md §2.8).
     pub gain_margin: f64,
     /// The gain was given by the design (`[observer] L`) rather than synthesised.
     pub given: bool,
     /// It is the min-gain search's (`[lmi] objective = "min-gain"`), smaller than the
     /// feasibility solve's.
     pub min_gain: bool,
+}
+
+impl DigitalGain {
+    /// The digital view of the synthesis's verified gain `g` at period `h` (the LMI's units are
+    /// `ell_h / h`; this gain's are `ell_h`).
+    fn of(g: &Gain, synthesis: &Synthesis, h: f64, ell_h: f64) -> Self {
+        let hinf = &g.hinf;
+        Self {
+            l: g.l.clone(),
+            norm: g.norm,
+            spectral_radius: g.slowest_pole,
+            ell_certified: ell_h,
+            bounded_real: HinfNorm { lower: hinf.lower / h, upper: hinf.upper / h, ..*hinf },
+            gain_margin: synthesis.gain_margin.as_ref().map_or(0.0, |m| m.margin),
+            given: synthesis.given_gain,
+            min_gain: synthesis.mu_search.is_some(),
+        }
+    }
+}
+
+/// Why a digital design is not verified at its sample period. Each reason is one gate of the
+/// verdict; a design is verified only when none applies.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "reason", rename_all = "kebab-case")]
+pub enum NotVerified {
+    /// The discrete LMI at `ell_h` has no verified answer for the design's gain (synthesised,
+    /// or `[observer] L`): the synthesis's verdict says why (`synthesis.outcome`).
+    Lmi {
+        /// The verdict's status.
+        status: LmiStatus,
+        /// Whether the gain was the design's own (`[observer] L`).
+        given_gain: bool,
+    },
+    /// The sensor's orbit from `xi0` leaves the box the Lipschitz bound holds on.
+    OrbitLeavesBox {
+        /// `max_i |xi_i| / sigma_i` along the orbit.
+        worst_ratio: f64,
+    },
+    /// The mask is not shown chaotic over the horizon: its box is a settling or periodic
+    /// orbit's, and its output is predictable (no protection).
+    NotChaotic,
 }
 
 /// A closed-form reason why the discrete LMI has no solution for any gain (docs/method.md §12):
@@ -136,15 +233,22 @@ pub struct DigitalDesign {
     /// Whether the two brackets overlap (they must, up to rounding).
     pub unobservability_agree: Option<bool>,
     /// The discrete LMI's margin in the design's form, relative to `lipschitz.upper` (its
-    /// `ell` fields are in the delta form's units, `ell_h / h`).
+    /// `ell` fields are in the delta form's units, `ell_h / h`): the synthesis's first margin.
     pub margin: Margin,
     /// Set when the LMI cannot be feasible for any gain ([`Obstruction`]).
     pub obstruction: Option<Obstruction>,
-    /// The gain, when the certificate at `ell_h` passed the independent check.
+    /// The gain, when the synthesis verified one (its certificate at `ell_h` passed the
+    /// independent check and its own margin is at least 1).
     pub gain: Option<DigitalGain>,
-    /// Verified: the certificate at `ell_h` passed the independent check and the orbit stayed
-    /// in the box.
+    /// Why the design is not verified (empty when it is).
+    pub not_verified: Vec<NotVerified>,
+    /// Verified: no reason in `not_verified`.
     pub feasible: bool,
+    /// The synthesis (stage 5, the continuous protocol's own) on the discrete LMI: the verdict
+    /// with its certificate, both forms' margins, the exported gain's own margin (not in JSON;
+    /// `margin` and `gain` carry its figures).
+    #[serde(skip)]
+    pub synthesis: Synthesis,
     /// The model (not in JSON).
     #[serde(skip)]
     pub model: DiscreteModel,
@@ -171,6 +275,9 @@ pub struct Context<'a> {
     pub settings: &'a DigitalSettings,
     /// A given extended gain to check instead of synthesising (`[observer] L`).
     pub gain: Option<&'a Mat<f64>>,
+    /// Whether the mask the box was measured on is shown chaotic (the attractor stage's
+    /// Lyapunov test for a flow, the map's own for a map mask).
+    pub chaotic: bool,
 }
 
 /// Runs the sensor's map from `mask.xi0` over `transient + horizon` seconds and compares its
@@ -200,99 +307,69 @@ fn check_box(
     Ok(BoxCheck { steps, maxima, worst_ratio, inside: worst_ratio <= 1.0 })
 }
 
-/// The parts of a digital design that do not need an SDP: the model, the box check, the
-/// Lipschitz bound and the LMI's data.
+/// The parts of a digital design that do not need an SDP: the model, the box check and the
+/// Lipschitz bound.
 struct Prepared {
     model: DiscreteModel,
     box_check: BoxCheck,
     lipschitz: LipschitzBound,
-    lmi: ObserverLmi,
 }
 
 fn prepare(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Prepared, DigitalError> {
-    let Context { plant, mask, sigma, span, lmi, settings, .. } = *cx;
-    let h = protocol.sample_time;
-    let model = DiscreteModel::new(plant, mask, h, protocol.integrator, settings.map_terms)?;
+    let Context { plant, mask, sigma, span, settings, .. } = *cx;
+    let model = DiscreteModel::new(plant, mask, protocol.sample_time, protocol.integrator, settings.map_terms)?;
     let box_check = check_box((mask, sigma), protocol, span, settings)?;
     let lipschitz = lipschitz_bound(&model.map.phi, sigma, &[], &LipschitzSettings::default())?;
-    // The delta form's Lipschitz constant is ell_h / h; the margin is a ratio, the same in both.
-    let lmi = ObserverLmi::discrete(&model.system, &model.map.phi, lmi.form, (protocol.spectral_radius, h), lmi.eps);
-    Ok(Prepared { model, box_check, lipschitz, lmi })
+    Ok(Prepared { model, box_check, lipschitz })
 }
 
-/// The gain of a verified certificate of `p`'s LMI at its own `ell_h`: a feasibility solve
-/// (the interior point's central solution, as the continuous synthesis does), not the margin's
-/// certificate, which sits at the boundary of the feasible set with the slowest error decay.
-/// A given gain is checked instead: the LMI in `P` alone for it must verify.
-fn certified_gain(
-    p: &Prepared,
-    h: f64,
-    (lmi, given): (&LmiSettings, Option<&Mat<f64>>),
-) -> Result<Option<Mat<f64>>, DigitalError> {
-    let gamma = (p.lipschitz.upper / h).powi(-2);
-    Ok(match given {
-        Some(l) => solve_feasibility(&p.lmi.for_gain(l), gamma, lmi)?.found.into_verified().map(|_| l.clone()),
-        None => solve_feasibility(&p.lmi, gamma, lmi)?.found.into_verified().as_ref().and_then(gain_of),
-    })
+impl Prepared {
+    /// The discrete LMI (delta form) of `form` for this model.
+    fn lmi(&self, form: LmiForm, protocol: &DigitalProtocol, eps: f64) -> ObserverLmi {
+        let rho_h = (protocol.spectral_radius, protocol.sample_time);
+        ObserverLmi::discrete(&self.model.system, &self.model.map.phi, form, rho_h, eps)
+    }
+
+    /// The synthesis problem: the discrete LMI of each form, `ell = ell_h / h` (the delta form's
+    /// units; the margin is a ratio, the same in both).
+    fn problem<'a>(&self, lmi_of: &'a dyn Fn(LmiForm) -> ObserverLmi, h: f64) -> SynthesisProblem<'a> {
+        SynthesisProblem { lmi_of, ell: self.lipschitz.upper / h, modes: &[] }
+    }
 }
 
-/// [`certified_gain`] with its evidence: the norm, the spectral radius and the gain's own
-/// bounded-real margin.
-fn design_gain(
-    p: &Prepared,
-    h: f64,
-    (lmi, given): (&LmiSettings, Option<&Mat<f64>>),
-    settings: &DigitalSettings,
-) -> Result<Option<DigitalGain>, DigitalError> {
-    let Some(l) = certified_gain(p, h, (lmi, given))? else { return Ok(None) };
-    // The design's objective: the min-gain search's gain, kept only when it is smaller.
-    let mut min_gain = false;
-    let l = if given.is_none() && lmi.objective == Objective::MinGain {
-        let gamma = (p.lipschitz.upper / h).powi(-2);
-        match crate::lmi::min_gain::min_gain(&p.lmi, gamma, lmi)? {
-            MinGainResult::Applied(found) => match gain_of(&found.0) {
-                Some(m) if spectral_norm(m.as_ref())? < spectral_norm(l.as_ref())? => {
-                    min_gain = true;
-                    m
-                }
-                _ => l,
-            },
-            MinGainResult::NotApplied(_) => l,
-        }
-    } else {
-        l
-    };
-    let a_cl = &p.model.system.a_bar - &l * &p.model.system.c_bar;
-    let spectral_radius = eigenvalues(a_cl.as_ref())?.iter().map(|z| z.norm()).fold(0.0, f64::max);
-    let bounded_real = p.lmi.bounded_real_norm_discrete(a_cl.as_ref(), settings.hinf_rel_tol)?;
-    let gain_margin = if bounded_real.upper.is_finite() && bounded_real.upper > 0.0 {
-        1.0 / (p.lipschitz.upper * bounded_real.upper)
-    } else {
-        0.0
-    };
-    Ok(Some(DigitalGain {
-        norm: spectral_norm(l.as_ref())?,
-        l,
-        spectral_radius,
-        ell_certified: p.lipschitz.upper,
-        bounded_real,
-        gain_margin,
-        given: given.is_some(),
-        min_gain,
-    }))
+/// The gates of the verdict: the synthesis's, the orbit against the box, the mask's chaos.
+fn gates(synthesis: &Synthesis, box_check: &BoxCheck, chaotic: bool) -> Vec<NotVerified> {
+    let mut out = Vec::new();
+    let status = synthesis.outcome.status();
+    if status != LmiStatus::Feasible {
+        out.push(NotVerified::Lmi { status, given_gain: synthesis.given_gain });
+    }
+    if !box_check.inside {
+        out.push(NotVerified::OrbitLeavesBox { worst_ratio: box_check.worst_ratio });
+    }
+    if !chaotic {
+        out.push(NotVerified::NotChaotic);
+    }
+    out
 }
 
-/// Whether a digital design at `protocol`'s period verifies (the box check and the
-/// certificate at `ell_h`; no margin), for the `h_max` search.
+/// Whether a digital design at `protocol`'s period verifies (every gate of [`digital_design`]'s
+/// verdict, by the synthesis's solve alone: no margins), for the `h_max` search.
 pub fn verifies(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<bool, DigitalError> {
     let p = prepare(cx, protocol)?;
-    Ok(p.box_check.inside && certified_gain(&p, protocol.sample_time, (cx.lmi, cx.gain))?.is_some())
+    if !(p.box_check.inside && cx.chaotic) {
+        return Ok(false);
+    }
+    let lmi_of = |form: LmiForm| p.lmi(form, protocol, cx.lmi.eps);
+    Ok(crate::lmi::verifies(&p.problem(&lmi_of, protocol.sample_time), cx.lmi, cx.gain)?)
 }
 
-/// The digital stage in the context `cx` at the protocol's sample period.
+/// The digital stage in the context `cx` at the protocol's sample period: the model, the box
+/// check, the certified `ell_h`, both discrete distances, and stage 5's synthesis on the
+/// discrete LMI, with the verdict's gates.
 pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<DigitalDesign, DigitalError> {
     let started = Instant::now();
-    let (h, lmi) = (protocol.sample_time, cx.lmi);
+    let h = protocol.sample_time;
     let p = prepare(cx, protocol)?;
     let sys = &p.model.system;
     let (a_d, c_bar, tol) = (sys.a_bar.as_ref(), sys.c_bar.as_ref(), cx.settings.distance_tol);
@@ -303,10 +380,11 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         let slack = 1e-12 * (1.0 + b.upper);
         b.lower <= unobservability.upper + slack && unobservability.lower <= b.upper + slack
     });
-    let margin = lipschitz_margin(&p.lmi, p.lipschitz.upper / h, lmi)?;
-    let gain = design_gain(&p, h, (lmi, cx.gain), cx.settings)?;
-    let feasible = p.box_check.inside && gain.is_some();
-    let obstruction = obstruction(&p.lmi, &p.lipschitz, protocol.spectral_radius);
+    let lmi_of = |form: LmiForm| p.lmi(form, protocol, cx.lmi.eps);
+    let synthesis = synthesize_problem(&p.problem(&lmi_of, h), cx.lmi, cx.gain)?;
+    let gain = synthesis.outcome.feasible().map(|(_, g)| DigitalGain::of(g, &synthesis, h, p.lipschitz.upper));
+    let not_verified = gates(&synthesis, &p.box_check, cx.chaotic);
+    let obstruction = obstruction(&lmi_of(cx.lmi.form), &p.lipschitz, protocol.spectral_radius);
     Ok(DigitalDesign {
         sample_time: h,
         integrator: protocol.integrator,
@@ -319,10 +397,12 @@ pub fn digital_design(cx: &Context<'_>, protocol: &DigitalProtocol) -> Result<Di
         unobservability,
         unobservability_level_set,
         unobservability_agree,
-        margin,
+        margin: synthesis.margin().clone(),
         obstruction,
         gain,
-        feasible,
+        feasible: not_verified.is_empty(),
+        not_verified,
+        synthesis,
         model: p.model,
         seconds: started.elapsed().as_secs_f64(),
     })

@@ -85,11 +85,20 @@ impl fmt::Display for Outcome {
         match &self.verdict {
             Verdict::Feasible { certificate: c, .. } => feasible(f, c.max_eig_lmi, c.min_eig_p, &self.route),
             Verdict::Infeasible(Infeasibility::Dual { dual, .. }) => infeasible_dual(f, dual, status),
-            Verdict::Infeasible(Infeasibility::NotHurwitz { slowest_pole, .. }) => write!(
+            Verdict::Infeasible(Infeasibility::NotHurwitz { slowest_pole, discrete: false, .. }) => write!(
                 f,
                 "infeasible: Abar - L Cbar is not Hurwitz (an observer pole has real part {slowest_pole:.4e} >= 0), so no P > 0 can satisfy the LMI"
             ),
+            Verdict::Infeasible(Infeasibility::NotHurwitz { slowest_pole, discrete: true, .. }) => write!(
+                f,
+                "infeasible: Abar_d - L Cbar is not Schur stable (its spectral radius is {slowest_pole:.4e} >= 1), so no P > 0 can satisfy the LMI"
+            ),
             Verdict::Unverified(Unverified::CheckFailed(c)) => check_failed(f, c, status),
+            Verdict::Unverified(Unverified::NotHurwitz { gain, .. }) if gain.discrete => write!(
+                f,
+                "unverified: the certificate passed but Abar_d - L Cbar is not Schur stable (spectral radius {:.3e})",
+                gain.slowest_pole
+            ),
             Verdict::Unverified(Unverified::NotHurwitz { gain, .. }) => write!(
                 f,
                 "unverified: the certificate passed but Abar - L Cbar is not Hurwitz (slowest pole {:.3e})",

@@ -43,6 +43,6 @@ pub use plan::{Plan, Purpose, Route, plan};
 pub use riccati::RiccatiEvidence;
 pub use settings::{LmiForm, LmiSettings, Objective};
 pub use solve::{Found, LmiStatus};
-pub use synthesis::{Synthesis, SynthesisProblem, design_gain, synthesize, synthesize_problem};
+pub use synthesis::{Synthesis, SynthesisProblem, design_gain, synthesize, synthesize_problem, verifies};
 pub use unprotected::unprotected_gain;
 pub use verdict::{Gain, Infeasibility, Outcome, Unverified, Verdict, gain_figures};

@@ -125,7 +125,12 @@ fn given_gain(solved: Solved, figures: &Gain) -> Outcome {
                 Found::Failed(f) => (f.last_point, f.dual),
                 Found::Certificate(_) => unreachable!("matched above"),
             };
-            Verdict::Infeasible(Infeasibility::NotHurwitz { slowest_pole: figures.slowest_pole, last_point, dual })
+            Verdict::Infeasible(Infeasibility::NotHurwitz {
+                slowest_pole: figures.slowest_pole,
+                discrete: figures.discrete,
+                last_point,
+                dual,
+            })
         }
         other => unproved(other),
     };
@@ -268,6 +273,32 @@ pub struct SynthesisProblem<'a> {
     pub ell: f64,
     /// The unobservable modes of `(Abar, Cbar)` (docs/method.md §3.5); empty when not computed.
     pub modes: &'a [crate::numerics::pbh::UnobservableMode],
+}
+
+/// Whether `problem` has a verified gain in the design's form and objective (or `given` passes),
+/// without the margins: the verdict of [`synthesize_problem`] when its solve settles it (a
+/// certificate, a consistent bounded-real test, and the exported gain's own LMI holding at the
+/// design's `ell`), `false` where only the margin's certificate could rescue it. Cheap enough to
+/// ask at many sample periods (the `h_max` search); every `true` is a proof.
+pub fn verifies(
+    problem: &SynthesisProblem<'_>,
+    settings: &LmiSettings,
+    given: Option<&Mat<f64>>,
+) -> Result<bool, NoConvergence> {
+    let ell = problem.ell;
+    let gamma = ell.powi(-2);
+    let mut base = (problem.lmi_of)(settings.form);
+    if ell == 0.0 {
+        base.e_out.clear();
+    }
+    let lmi = given.map_or_else(|| base.clone(), |l| base.for_gain(l));
+    let found = consistent(outcome(&lmi, &base, given, gamma, settings)?.outcome, ell);
+    let Some((cert, gain)) = found.feasible() else { return Ok(false) };
+    if given.is_some() || super::certificate::verify(&base.for_gain(&gain.l), &cert.p, None, gamma)?.passed().is_some()
+    {
+        return Ok(true);
+    }
+    Ok(gain_margin(&base, &gain.l, Some(&cert.p), ell, settings)?.margin >= 1.0)
 }
 
 /// Synthesises a gain for the coordinates in `coords` (or checks `given`), with the margins of

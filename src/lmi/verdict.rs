@@ -35,6 +35,9 @@ pub struct Gain {
     pub hinf: HinfNorm,
     /// The largest Lipschitz constant this gain is proved to tolerate, `1 / hinf.upper`.
     pub ell_tolerated: f64,
+    /// Whether the figures are of a discrete-time closed loop (poles in the z-plane).
+    #[serde(skip)]
+    pub discrete: bool,
 }
 
 /// Figures of a gain `l` for the LMI data `lmi` (which supplies `Abar + alpha I`, `Cbar`,
@@ -58,6 +61,7 @@ pub fn gain_figures(lmi: &ObserverLmi, l: Mat<f64>, hinf_tol: f64) -> Result<Gai
         hurwitz,
         ell_tolerated: if hinf.upper > 0.0 { 1.0 / hinf.upper } else { f64::INFINITY },
         hinf,
+        discrete: lmi.is_discrete(),
     })
 }
 
@@ -76,10 +80,14 @@ pub enum Infeasibility {
         /// The solver's last point, when it returned one (it failed the check).
         last_point: Option<Certificate>,
     },
-    /// A given gain whose `Abar - L Cbar` is not Hurwitz: no `P > 0` exists (Lyapunov).
+    /// A given gain whose closed loop is not stable (`Abar - L Cbar` not Hurwitz, or in
+    /// discrete time `Abar_d - L Cbar` not Schur): no `P > 0` exists (Lyapunov).
     NotHurwitz {
-        /// The largest real part of its poles (>= 0).
+        /// The largest real part of its poles (>= 0), or in discrete time their largest
+        /// modulus (>= 1).
         slowest_pole: f64,
+        /// Whether the closed loop is a discrete-time one.
+        discrete: bool,
         /// The solver's last point, when it returned one (it failed the check).
         last_point: Option<Certificate>,
         /// The check of the solver's dual, when there is one (not valid).

@@ -51,6 +51,18 @@ pub enum DigitalPipelineError {
     NotDigital,
 }
 
+impl DigitalPipelineError {
+    /// Whether the design's input is what is wrong (exit 2), as [`AnalysisError::is_input`] and
+    /// [`DigitalError::is_input`] say.
+    pub fn is_input(&self) -> bool {
+        match self {
+            Self::Analysis(e) => e.is_input(),
+            Self::Digital(e) => e.is_input(),
+            Self::NotDigital => true,
+        }
+    }
+}
+
 /// The mask and box a digital design runs on, with the stage's settings.
 struct Setup<'d> {
     design: &'d Design,
@@ -59,6 +71,8 @@ struct Setup<'d> {
     sigma: Vec<f64>,
     map_box: Option<MapBox>,
     settings: DigitalSettings,
+    /// Whether the box's mask is shown chaotic (the map's Lyapunov test, or the flow's).
+    chaotic: bool,
 }
 
 impl<'d> Setup<'d> {
@@ -66,17 +80,19 @@ impl<'d> Setup<'d> {
     fn new(design: &'d Design, progress: &mut dyn Progress) -> Result<Self, DigitalPipelineError> {
         let protocol = design.protocol.digital().ok_or(DigitalPipelineError::NotDigital)?;
         let settings = DigitalSettings::default();
-        let (mask, sigma, map_box) = if protocol.integrator == Integrator::Map {
+        let (mask, sigma, map_box, chaotic) = if protocol.integrator == Integrator::Map {
             progress.begin("map box", 0);
             let mask = MaskModel::from_mask(&design.mask);
-            let b = map_box(&mask, protocol.sample_time, &design.attractor, &settings)?;
-            (mask, b.sigma.clone(), Some(b))
+            let b = map_box(&mask, protocol.sample_time, &design.attractor, &settings, &design.mask.states)?;
+            let chaotic = b.lyapunov.chaotic;
+            (mask, b.sigma.clone(), Some(b), chaotic)
         } else {
             let (analysis, _) = scaled_analysis(design, &AnalysisSettings::for_synthesis(), progress)?;
             let coords = analysis.design_coordinates();
-            (coords.mask.clone(), coords.attractor.sigma.clone(), None)
+            let chaotic = analysis.attractor.lyapunov.dynamics.is_chaotic();
+            (coords.mask.clone(), coords.attractor.sigma.clone(), None, chaotic)
         };
-        Ok(Self { design, protocol, mask, sigma, map_box, settings })
+        Ok(Self { design, protocol, mask, sigma, map_box, settings, chaotic })
     }
 
     fn context(&self) -> Context<'_> {
@@ -89,6 +105,7 @@ impl<'d> Setup<'d> {
             lmi: &d.lmi,
             settings: &self.settings,
             gain: d.observer_gain.as_ref(),
+            chaotic: self.chaotic,
         }
     }
 
@@ -98,7 +115,7 @@ impl<'d> Setup<'d> {
         let cx = self.context();
         let digital = digital_design(&cx, self.protocol)?;
         progress.begin("digital protocol: the largest sample period", 0);
-        let h_max = h_max(&cx, self.protocol);
+        let h_max = h_max(&cx, self.protocol, digital.feasible);
         let Self { design, mask, sigma, map_box, .. } = self;
         Ok(DigitalReport { design: design.name.clone(), digital, h_max, map_box, sigma, mask })
     }
@@ -187,7 +204,7 @@ pub fn digital_full(design: &Design, progress: &mut dyn Progress) -> Result<Digi
             let model = &report.digital.model;
             let run = crate::digital::sim::simulate(model, &design.plant, &report.mask, &g.l, &report.sigma, steps);
             let intersample = crate::digital::sim::intersample(&run, &design.plant, points)
-                .map_err(|e| DigitalPipelineError::Digital(DigitalError::Model(e.into())))?;
+                .map_err(|e| DigitalPipelineError::Digital(DigitalError::Model { model: e.into() }))?;
             let mut l = LoopSummary::new((0..steps).map(|k| k as f64 * h).collect(), run.error, h);
             l.intersample = Some(intersample);
             Some(l)

@@ -46,13 +46,9 @@ fn render(design: &Design, full: &DigitalFull, figs: &[Figure]) -> String {
         }
     );
     let verdict = if d.feasible {
-        "verified: the certificate of the discrete LMI at the certified ell_h passed the independent eigenvalue check, and the sensor's orbit stayed in the box"
-    } else if d.obstruction.is_some() {
-        "not verified: no gain can pass this LMI (the obstruction below)"
-    } else if !d.box_check.inside {
-        "not verified: the sensor's orbit leaves the box"
+        "verified: the certificate of the discrete LMI at the certified ell_h passed the independent eigenvalue check, the exported gain's own LMI holds at ell_h, the sensor's orbit stayed in the box and the mask is shown chaotic".to_string()
     } else {
-        "not verified: no certificate at the certified ell_h passed the independent check"
+        format!("not verified: {}", text::markdown_inline(&crate::digital::describe::WhyNot(d).to_string()))
     };
     let _ = writeln!(o, "**Verdict:** {verdict}.\n");
     let description = text::markdown_quote(&design.description);

@@ -72,6 +72,8 @@ pub fn with_twin_context<R>(f: impl FnOnce(&Design, &chaosmask::digital::Context
         lmi: &d.lmi,
         settings: &settings,
         gain: None,
+        // The reference mask is shown chaotic (its analysis says so; tests/evidence_gates.rs).
+        chaotic: true,
     };
     f(&d, &cx)
 }
