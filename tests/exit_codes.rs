@@ -135,3 +135,20 @@ fn a_verified_digital_design_has_gain_margin_at_least_one_and_h_max_at_least_h()
         assert!(r.h_max.verified.is_some_and(|v| v >= h), "h = {h}: {:?}", r.h_max);
     }
 }
+
+/// Numbers print in a bounded form (issue 42): `sample_time = 1e-300` printed about 300 zeros in
+/// `synth` and `check`. Now no line of either holds a run of more than 20 digits, and the period
+/// reads `1e-300`.
+#[test]
+fn a_tiny_sample_time_prints_in_scientific_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let p =
+        write(dir.path(), "tiny.toml", &replace_once(DIGITAL_TWIN, "sample_time = 0.01\n", "sample_time = 1e-300\n"));
+    for args in [&["synth", "-q"][..], &["check"][..], &["check", "--format", "junit"][..]] {
+        let out = run(args, &p);
+        let t = text(&out);
+        let longest = t.split(|c: char| !c.is_ascii_digit()).map(str::len).max().unwrap_or(0);
+        assert!(longest <= 20, "{args:?}: a {longest}-digit run in {t}");
+        assert!(t.contains("h = 1e-300 s"), "{args:?}: {t}");
+    }
+}

@@ -287,8 +287,12 @@ proptest! {
             _ => replace_once(REFERENCE, "[plant]\nA = [", &format!("[plant]\nA = {{ file = \"/{v}.csv\" }}\nAold = [")),
         };
         let p = write(dir.path(), "hostile.toml", &text);
-        for args in [vec!["validate"], vec!["check"], vec!["check", "--format", "junit"], vec!["synth", "-q"], vec!["report", "-q"], vec!["adversary", "-q"]] {
+        for args in [vec!["validate"], vec!["check"], vec!["check", "--format", "junit"], vec!["check", "--json"], vec!["synth", "-q"], vec!["synth", "--json"], vec!["report", "-q"], vec!["adversary", "-q"]] {
             let out = Command::new(BIN).args(&args).arg(&p).current_dir(dir.path()).output().unwrap();
+            if args.contains(&"--json") && args[0] == "check" {
+                let v: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| TestCaseError::fail(format!("{e}")))?;
+                prop_assert_eq!(v[0]["verdict"].as_str(), Some("invalid"));
+            }
             prop_assert_eq!(out.status.code(), Some(2), "{:?}: {}", args, String::from_utf8_lossy(&out.stderr));
             assert_terminal_clean(&out, &format!("{args:?} on {value:?}"));
             if args.contains(&"junit") {
