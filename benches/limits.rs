@@ -25,7 +25,7 @@
 //! It prints one Markdown table (median and worst over the designs of a case, per command) and
 //! writes it to `target/limits.md`.
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/suite/common/mod.rs"]
 mod common;
 
 use chaosmask::design::{MAX_MASK_STATES, MAX_STATES};

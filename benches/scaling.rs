@@ -11,7 +11,7 @@
 //! random input, `C` dense. Slow plant modes are what push the structured LMI's margin below its
 //! eps floor, the case that once sent large designs to a minutes-long SDP.
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/suite/common/mod.rs"]
 mod common;
 
 use chaosmask::Quiet;

@@ -14,7 +14,7 @@ use toml::Value;
 
 /// Largest accepted matrix dimension (rows or columns) anywhere in a design file: equal to the
 /// extended dimension limit `MAX_STATES`, which no matrix of a valid design exceeds (checked
-/// by tests/input_limits.rs; the reader sits below the loader, so it cannot name it).
+/// by tests/suite/input_limits.rs; the reader sits below the loader, so it cannot name it).
 pub const MAX_MATRIX_DIM: usize = 200;
 
 /// Largest accepted magnitude of a matrix or vector entry. The solvers' tolerances are

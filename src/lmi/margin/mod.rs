@@ -233,7 +233,7 @@ mod tests {
     #[test]
     fn a_small_gamma_is_solved_again_only_when_the_plan_allows_it() {
         // The reference design's structured form at beta = 100: gamma about 1e-5 on the first
-        // solve, the eps floor 1e-6 after the rescaled one (tests/lmi.rs checks the value).
+        // solve, the eps floor 1e-6 after the rescaled one (tests/suite/lmi.rs checks the value).
         let d = load(std::path::Path::new("designs/b747-rossler.toml")).unwrap();
         let sc = Scaling::beta(3, 2, 100.0, ScalingMode::Mask);
         let a = analyze(&d, Some(&sc), &AnalysisSettings::for_synthesis()).unwrap();
